@@ -1,0 +1,89 @@
+"""Desired signals r(t) for the feedback laws, symbolic (CasADi) and numeric.
+
+Each signal is a small spec dict; ``signal_expression`` returns an SX expression
+in t whose numbers are symbolic parameters, so derivatives ṙ and r̈ come from AD
+and a sweep over set-points never recompiles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import casadi as ca
+
+from pipeline.errors import SpecError
+
+SIGNAL_TYPES = {
+    "constant": {"value": 0.0},
+    "ramp": {"slope": 0.0, "offset": 0.0},
+    "sine": {"amplitude": 1.0, "frequency": 1.0, "phase": 0.0, "offset": 0.0},
+    # piecewise-constant set-points with smooth (tanh) transitions of width `transition`
+    "schedule": {"times": [], "values": [], "initial": 0.0, "transition": 0.5},
+}
+
+
+def validate_signal(spec, path: str) -> dict:
+    """Check a signal spec; returns it with defaults filled in."""
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        spec = {"type": "constant", "value": float(spec)}
+    if not isinstance(spec, dict):
+        raise SpecError(path, "must be a number or a mapping with a 'type'", spec)
+    kind = spec.get("type", "constant")
+    if kind not in SIGNAL_TYPES:
+        raise SpecError(f"{path}.type", "unknown signal type", kind, sorted(SIGNAL_TYPES))
+    out = {"type": kind, **SIGNAL_TYPES[kind]}
+    for key, value in spec.items():
+        if key == "type":
+            continue
+        if key not in SIGNAL_TYPES[kind]:
+            raise SpecError(f"{path}.{key}", f"unknown key for a {kind} signal", key,
+                            sorted(SIGNAL_TYPES[kind]))
+        out[key] = value
+    if kind == "schedule":
+        times, values = out["times"], out["values"]
+        if not isinstance(times, list) or not isinstance(values, list) or len(times) != len(values):
+            raise SpecError(f"{path}.times", "times and values must be lists of equal length",
+                            times)
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise SpecError(f"{path}.times", "must be strictly increasing", times)
+        if out["transition"] <= 0:
+            raise SpecError(f"{path}.transition", "must be > 0", out["transition"])
+    else:
+        for key, value in out.items():
+            if key != "type" and (not isinstance(value, (int, float)) or isinstance(value, bool)):
+                raise SpecError(f"{path}.{key}", "must be a number", value)
+    return out
+
+
+def signal_parameters(spec: dict, prefix: str) -> dict[str, float]:
+    """The numbers of a validated signal as named parameters."""
+    if spec["type"] == "schedule":
+        out = {f"{prefix}initial": float(spec["initial"]),
+               f"{prefix}transition": float(spec["transition"])}
+        for i, (t, v) in enumerate(zip(spec["times"], spec["values"], strict=True)):
+            out[f"{prefix}t{i}"] = float(t)
+            out[f"{prefix}v{i}"] = float(v)
+        return out
+    return {f"{prefix}{k}": float(v) for k, v in spec.items() if k != "type"}
+
+
+def signal_expression(spec: dict, t, p: Callable[[str], object], prefix: str):
+    """r(t) with parameters looked up by ``p(name)`` (SX symbols or floats)."""
+    kind = spec["type"]
+    if kind == "constant":
+        return p(f"{prefix}value") + 0 * t
+    if kind == "ramp":
+        return p(f"{prefix}offset") + p(f"{prefix}slope") * t
+    if kind == "sine":
+        return p(f"{prefix}offset") + p(f"{prefix}amplitude") * ca.sin(
+            2 * ca.pi * p(f"{prefix}frequency") * t + p(f"{prefix}phase")
+        )
+    # schedule: value jumps from the previous value to v_i around t_i, smoothly
+    r = p(f"{prefix}initial") + 0 * t
+    prev = p(f"{prefix}initial")
+    w = p(f"{prefix}transition")
+    for i in range(len(spec["times"])):
+        ti, vi = p(f"{prefix}t{i}"), p(f"{prefix}v{i}")
+        r = r + (vi - prev) * 0.5 * (1 + ca.tanh(2 * (t - ti) / w))
+        prev = vi
+    return r

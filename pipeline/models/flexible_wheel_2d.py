@@ -1,0 +1,111 @@
+"""Two-dimensional flexible wheel on terrain f(x), q = (x, θ, r) (thesis 4.1–4.16).
+
+Contact point (x, f(x)), contact angle ε = arctan f'(x) (4.1), centre
+P_c = (x, f) + r(−sin ε, cos ε) (4.3), six rim points of mass m/6 at
+P_c + r(cos(θ + iπ/3), −sin(θ + iπ/3)) (4.4). T = ½ (m/6) Σ vᵢ·vᵢ,
+U = ½ k (r − r0)² + m g y_c (4.5), D = ½ μ ṙ² (4.9), no-slip constraint
+ẋ − r θ̇ cos ε = 0 (4.6), input τ_θ (the PD law 4.16 is a controller).
+
+Departures from the printed text (docs/errata.md):
+- damping: the thesis writes μ = −10 with −∂D/∂q̇; that is ordinary positive
+  damping, implemented as +∂D/∂q̇ with μ = +10 N·s/m;
+- 4.14–4.15 are garbled; the stabilized constraint is derived from 4.6 by
+  Ṅ + γN = 0 by the engine;
+- 4.6 is not the material no-slip condition on curved ground (which is
+  ẋ = r cos ε (θ̇ + ε̇)); 4.6 is the default and ``material_no_slip = 1`` blends in
+  the ε̇ term: N = ẋ − r cos ε (θ̇ + s ε̇) with s = material_no_slip ∈ [0, 1].
+On flat ground the derived equations are exactly 4.10–4.12 (including 2m r̈).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import casadi as ca
+import numpy as np
+
+from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
+from pipeline.models.common import terrain_height
+from pipeline.models.registry import ModelEntry, register
+
+
+def build(terrain=None) -> MechanicalSystem:
+    b = SystemBuilder("flexible_wheel_2d", __doc__.splitlines()[0], "4.1–4.16")
+    x = b.coordinate("x", "m", "contact point abscissa")
+    theta = b.coordinate("theta", "rad", "rolling angle")
+    r = b.coordinate("r", "m", "wheel radius")
+    m = b.parameter("m", 1.0, "kg", "wheel mass", "thesis 4.1", positive=True)
+    r0 = b.parameter("r0", 1.0, "m", "natural radius l0", "thesis 4.1", positive=True)
+    k = b.parameter("k", 100.0, "N/m", "total radial stiffness k_tot", "thesis 4.1", positive=True)
+    g = b.parameter("g", 9.81, "m/s^2", "gravity", "thesis 4.1", positive=True)
+    mu = b.parameter("mu", 10.0, "N·s/m", "radial damping", "thesis 4.1 (sign erratum: +10)")
+    s_mat = b.parameter(
+        "material_no_slip", 0.0, "-", "0: constraint 4.6 as printed, 1: material no-slip",
+        "option (DESIGN.md §3, Section 4.1)",
+    )
+    f = terrain_height(b, terrain, x, 0.0)
+    eps = ca.atan(ca.jacobian(f, x))
+    contact = ca.vertcat(x, f)
+    center = contact + r * ca.vertcat(-ca.sin(eps), ca.cos(eps))
+    b.point("contact", contact)
+    b.point("center", center)
+    for i in range(6):
+        a = theta + i * ca.pi / 3
+        b.point_mass(m / 6, center + r * ca.vertcat(ca.cos(a), -ca.sin(a)), label=f"rim_{i}")
+    b.potential(0.5 * k * (r - r0) ** 2 + m * g * center[1])
+    b.dissipation(0.5 * mu * b.velocity("r") ** 2)
+    eps_dot = b.time_derivative(eps)
+    b.nonholonomic(
+        "no_slip",
+        b.velocity("x") - r * ca.cos(eps) * (b.velocity("theta") + s_mat * eps_dot),
+        "no slip along the ground (4.6)",
+    )
+    b.input("theta")
+    return b.build()
+
+
+def scene(traj, params, terrain=None):
+    from pipeline.io.scene import Ring, Scene
+
+    x, th, r = traj.column("x"), traj.column("theta"), traj.column("r")
+    f, fp = _terrain_profile(terrain, params, x)
+    eps = np.arctan(fp)
+    cx, cz = x - r * np.sin(eps), f + r * np.cos(eps)
+    center = np.stack([cx, np.zeros_like(x), cz], axis=1)
+    axis = np.tile([0.0, 1.0, 0.0], (len(x), 1))
+    out = Scene(
+        t=traj.t,
+        rings=[Ring("world/robot/wheel", center, axis, r, -th)],
+        actual_path=np.stack([x, np.zeros_like(x), f], axis=1),
+    )
+    if terrain is not None:
+        from pipeline.terrain import mesh
+
+        out.terrain_mesh = mesh(terrain, (x.min() - 2, x.max() + 2), (-1.0, 1.0), (200, 4))
+    return out
+
+
+def _terrain_profile(terrain, params, x):
+    if terrain is None:
+        return np.zeros_like(x), np.zeros_like(x)
+    from pipeline.terrain import gradient
+
+    p = terrain.parameters()
+    z = np.asarray(terrain.height(x, np.zeros_like(x), p), dtype=float)
+    gx = np.asarray(gradient(terrain, x, np.zeros_like(x), p)[0], dtype=float)
+    return z, gx
+
+
+ENTRY = register(
+    ModelEntry(
+        name="flexible_wheel_2d",
+        build=build,
+        description="2D six-point flexible wheel with spring-damper radius on terrain f(x)",
+        equations="4.1–4.18",
+        uses_terrain=True,
+        default_formulation="lambda_dot",
+        default_gains={"alpha": 1.0, "beta": 1.0, "gamma": 1.0},
+        scene=scene,
+        module=sys.modules[__name__],
+    )
+)

@@ -1,0 +1,81 @@
+"""The closed loop ẋ = f(x, κ(t, x), p) as compiled CasADi functions.
+
+Parameters of the model, the formulation gains and the controller's numbers
+form one vector ``p`` (names in ``param_names``): every compiled function takes
+it as an input, so one compiled closed loop serves every parameter value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from pipeline.mechanics.formulations.base import FirstOrderSystem
+
+
+@dataclass
+class ClosedLoop:
+    fos: FirstOrderSystem
+    controller: object
+    t: ca.SX
+    p: ca.SX
+    param_names: list[str]
+    u: ca.SX  # input expression of (t, x, p)
+    rhs: ca.SX | None  # ẋ for ODE formulations
+    residual: ca.SX | None  # F(t, x, ẋ, p) for implicit formulations
+    reference: dict[str, ca.SX] = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict)
+
+    def function(self, name: str) -> ca.Function:
+        """Compiled functions, built once: rhs, jac, u, outputs, residual, reference."""
+        if name in self._cache:
+            return self._cache[name]
+        fos, t, x, p = self.fos, self.t, self.fos.x, self.p
+        outs = fos.outputs()
+        sub = lambda e: ca.substitute(e, fos.u, self.u)  # noqa: E731
+        if name == "rhs":
+            f = ca.Function("rhs", [t, x, p], [self.rhs])
+        elif name == "jac":
+            f = ca.Function("rhs_jacobian", [t, x, p], [ca.jacobian(self.rhs, x)])
+        elif name == "u":
+            f = ca.Function("u", [t, x, p], [self.u])
+        elif name == "outputs":
+            f = ca.Function(
+                "outputs",
+                [t, x, p],
+                [outs["holonomic"], outs["nonholonomic"], outs["energy"], sub(outs["multipliers"])],
+            )
+        elif name == "residual":
+            f = ca.Function("residual", [t, x, fos.xdot, p], [self.residual])
+        elif name == "residual_jac":
+            cj = ca.SX.sym("cj")
+            J = ca.jacobian(self.residual, x) + cj * ca.jacobian(self.residual, fos.xdot)
+            f = ca.Function("residual_jac", [t, x, fos.xdot, p, cj], [J])
+        elif name == "reference":
+            vals = list(self.reference.values()) or [ca.SX(0, 1)]
+            f = ca.Function("reference", [t, p], vals)
+        else:
+            raise KeyError(name)
+        self._cache[name] = f
+        return f
+
+
+def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
+    """Substitute the controller's law for the inputs of ``fos``."""
+    t = ca.SX.sym("t")
+    c_params = controller.parameters()
+    c_syms = {n: ca.SX.sym(n) for n in c_params}
+
+    def lookup(name: str):
+        return c_syms[name]
+
+    u = controller.expression(t, fos, lookup)
+    if u.numel() != fos.nu:
+        raise ValueError(f"controller gives {u.numel()} inputs, model has {fos.nu}")
+    p = ca.vertcat(fos.p, *c_syms.values())
+    names = fos.parameter_names + list(c_params)
+    rhs = ca.substitute(fos.rhs, fos.u, u) if fos.kind == "ode" else ca.substitute(fos.rhs, fos.u, u)
+    residual = ca.substitute(fos.residual, fos.u, u) if fos.residual is not None else None
+    reference = controller.reference(t, fos, lookup)
+    return ClosedLoop(fos, controller, t, p, names, u, rhs, residual, reference)

@@ -1,0 +1,152 @@
+"""``simulate(experiment) -> Trajectory``: segments, disturbances, monitoring, outputs."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+
+from pipeline.errors import SimulationFailure
+from pipeline.experiment import Experiment
+from pipeline.simulate.initial import initial_state, project_initial
+from pipeline.simulate.integrators import _merge_stats, integrate_segment
+from pipeline.trajectory import Trajectory
+
+CHUNKS = 20  # output grid split into this many pieces: progress and residual checks
+
+
+def initial_vector(exp: Experiment) -> np.ndarray:
+    fos = exp.fos
+    coords = fos.eom.system.coordinate_names
+    q0 = np.array([exp.q0.get(c, 0.0) for c in coords])
+    qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords])
+    p_sys = exp.param_vector()[: fos.eom.system.p.numel()]
+    return initial_state(fos, q0, qd0, p_sys, exp.lambda0, exp.consistent)
+
+
+def _segments(grid: np.ndarray, cuts: list[float]) -> list[np.ndarray]:
+    """Split the grid at disturbance times (inserted when off-grid); pieces share ends."""
+    for c in cuts:
+        if not np.any(np.isclose(grid, c, atol=1e-12)):
+            grid = np.sort(np.append(grid, c))
+    idx = [0] + [int(np.argmin(np.abs(grid - c))) for c in cuts] + [len(grid) - 1]
+    pieces = []
+    for a, b in zip(idx, idx[1:], strict=False):
+        seg = grid[a : b + 1]
+        n_chunk = max(1, int(np.ceil((len(seg) - 1) / max(1, (len(grid) - 1) // CHUNKS))))
+        bounds = np.linspace(0, len(seg) - 1, n_chunk + 1).round().astype(int)
+        for i, j in zip(bounds, bounds[1:], strict=False):
+            if j > i:
+                pieces.append((seg[i : j + 1], j == len(seg) - 1 and b != len(grid) - 1))
+    return pieces
+
+
+def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    fos = exp.fos
+    x = x.copy()
+    for d in exp.disturbances:
+        if abs(d.t - t) < 1e-12:
+            x[fos.state_names.index(d.state)] += d.impulse
+            if d.consistent:
+                nq = fos.nq
+                p_sys = p[: fos.eom.system.p.numel()]
+                q, qd = project_initial(fos, x[:nq], x[nq : 2 * nq], p_sys)
+                x[:nq], x[nq : 2 * nq] = q, qd
+    return x
+
+
+def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -> Trajectory:
+    """Integrate ``exp`` on its output grid and evaluate every recorded quantity."""
+    fos, loop = exp.fos, exp.loop
+    p = exp.param_vector()
+    x = initial_vector(exp)
+    grid = exp.grid()
+    cuts = sorted({d.t for d in exp.disturbances if 0 < d.t < exp.t_end})
+    stats: dict = {}
+    times, states = [np.array([0.0])], [x[None, :]]
+    wall0 = time.perf_counter()
+    outputs = loop.function("outputs")
+    failure = None
+    for seg, ends_at_cut in _segments(grid, cuts):
+        try:
+            X, st = integrate_segment(loop, x, seg, p, exp.solver)
+        except SimulationFailure as exc:
+            failure = {"message": str(exc), **exc.diagnostics}
+            break
+        _merge_stats(stats, st)
+        bad = _check(exp, outputs, seg, X, p)
+        times.append(seg[1:])
+        states.append(X[1:])
+        x = X[-1]
+        if bad:
+            failure = bad
+            break
+        if ends_at_cut:
+            x = _apply_disturbances(exp, float(seg[-1]), x, p)
+            states[-1][-1] = x
+        if progress:
+            progress(float(seg[-1]))
+    t = np.concatenate(times)
+    X = np.vstack(states)
+    stats["wall_s"] = time.perf_counter() - wall0
+    stats["solver"] = exp.solver.method
+    traj = evaluate_outputs(exp, t, X, p)
+    traj.stats = stats
+    if failure is not None:
+        traj.complete = False
+        traj.failure = failure
+    return traj
+
+
+def _check(exp: Experiment, outputs: ca.Function, seg, X, p) -> dict | None:
+    """Diagnostics when the chunk produced NaN or constraint residuals past the limit."""
+    finite = np.all(np.isfinite(X), axis=1)
+    if not np.all(finite):
+        k = int(np.argmin(finite))
+        return {"message": "non-finite state", "t": float(seg[k]),
+                "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(), strict=True))}
+    H, N, _, _ = outputs.map(X.shape[0])(seg, X.T, p)
+    for kind, R in (("holonomic", np.array(H)), ("nonholonomic", np.array(N))):
+        if R.size and np.max(np.abs(R)) > exp.max_residual:
+            j, k = np.unravel_index(np.argmax(np.abs(R)), R.shape)
+            return {
+                "message": f"{kind} constraint residual exceeded {exp.max_residual:g}",
+                "t": float(seg[k]),
+                "residual": f"{kind}[{j}]",
+                "value": float(R[j, k]),
+                "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=True)),
+            }
+    return None
+
+
+def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> Trajectory:
+    """Inputs, multipliers, residuals, energy and references along (t, X)."""
+    fos, loop = exp.fos, exp.loop
+    n = len(t)
+    H, N, E, L = loop.function("outputs").map(n)(t, X.T, p)
+    U = np.array(loop.function("u").map(n)(t, X.T, p)).T.reshape(n, fos.nu)
+    ref = {}
+    if loop.reference:
+        vals = loop.function("reference").map(n)(t, p)
+        vals = vals if isinstance(vals, (list, tuple)) else [vals]
+        ref = {k: np.array(v).ravel() for k, v in zip(loop.reference, vals, strict=True)}
+    eom = fos.eom
+    return Trajectory(
+        t=t,
+        state=X,
+        state_names=list(fos.state_names),
+        state_units=list(fos.state_units),
+        inputs=U,
+        input_names=list(fos.input_names),
+        multipliers=np.array(L).T.reshape(n, -1) if eom.n_multipliers else None,
+        multiplier_names=fos.multiplier_names,
+        residuals_holonomic=np.array(H).T.reshape(n, -1) if eom.H.numel() else None,
+        holonomic_names=[c.name for c in eom.system.holonomic],
+        residuals_nonholonomic=np.array(N).T.reshape(n, -1) if eom.N.numel() else None,
+        nonholonomic_names=[c.name for c in eom.system.nonholonomic],
+        energy=np.array(E).ravel(),
+        reference=ref,
+        metadata={"model": exp.model.name, "formulation": fos.formulation},
+    )
