@@ -96,6 +96,17 @@ def _terrain_profile(terrain, params, x):
     return z, gx
 
 
+def initial(params: dict) -> dict:
+    """Static radius of 4.12 on flat ground, r(0) = r0 − m g / k (thesis 4.2)."""
+    return {"r": params["r0"] - params["m"] * params["g"] / params["k"]}
+
+
+def metrics(traj, params) -> dict:
+    r = traj.column("r")
+    return {"r_min": float(r.min()), "r_max": float(r.max()), "r_final": float(r[-1]),
+            "r_static": params["r0"] - params["m"] * params["g"] / params["k"]}
+
+
 ENTRY = register(
     ModelEntry(
         name="flexible_wheel_2d",
@@ -106,6 +117,8 @@ ENTRY = register(
         default_formulation="lambda_dot",
         default_gains={"alpha": 1.0, "beta": 1.0, "gamma": 1.0},
         scene=scene,
+        initial=initial,
+        metrics=metrics,
         module=sys.modules[__name__],
     )
 )

@@ -23,6 +23,8 @@ class ModelEntry:
     default_formulation: str = "lambda_dot"
     default_gains: dict[str, float] = field(default_factory=dict)
     scene: Callable[..., Any] | None = None  # scene(traj, params, terrain) -> Scene
+    initial: Callable[[dict], dict] | None = None  # params -> {coord: q0} defaults
+    metrics: Callable[..., dict] | None = None  # metrics(traj, params) -> summary columns
     module: Any = None
 
     def code_version(self) -> str:

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from pipeline.errors import SimulationFailure
-from pipeline.experiment import Experiment
 from pipeline.simulate.initial import initial_state, project_initial
 from pipeline.simulate.integrators import _merge_stats, integrate_segment
 from pipeline.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from pipeline.experiment import Experiment
 
 CHUNKS = 20  # output grid split into this many pieces: progress and residual checks
 

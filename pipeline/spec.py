@@ -1,0 +1,301 @@
+"""The YAML experiment spec: loading, ``extends``, overrides, validation, hashing.
+
+The spec is a public contract (README "Writing a spec"). Unknown keys are
+errors; every error is a :class:`~pipeline.errors.SpecError` naming the field.
+YAML is read with the safe loader only.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from pipeline.errors import SpecError
+from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
+from pipeline.simulate.integrators import SOLVERS
+
+MAX_SPEC_BYTES = 1_000_000
+MAX_EXTENDS_DEPTH = 8
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class ModelSection(_Section):
+    name: str
+    params: dict[str, float] = Field(default_factory=dict)
+
+
+class FormulationSection(_Section):
+    method: Literal[tuple(FORMULATIONS)] | None = None  # type: ignore[valid-type]
+    alpha: float | None = Field(default=None, ge=0)
+    beta: float | None = Field(default=None, ge=0)
+    gamma: float | None = Field(default=None, ge=0)
+    sigma: float | None = Field(default=None, ge=0)
+
+
+class InitialSection(_Section):
+    q: dict[str, float] = Field(default_factory=dict)
+    qdot: dict[str, float] = Field(default_factory=dict)
+    lambda_: list[float] | None = Field(default=None, alias="lambda")
+    consistent: bool = True
+
+
+class DisturbanceSection(_Section):
+    t: float = Field(ge=0)
+    state: str
+    impulse: float
+    consistent: bool = False
+
+
+class HorizonSection(_Section):
+    t_end: float = Field(gt=0, le=1e7)
+    dt: float = Field(default=0.01, gt=0)
+
+
+class SolverSection(_Section):
+    method: Literal[tuple(SOLVERS)] = "cvodes_bdf"  # type: ignore[valid-type]
+    rtol: float = Field(default=1e-8, gt=0, lt=1)
+    atol: float = Field(default=1e-10, gt=0, lt=1)
+    max_step: float = Field(default=0.0, ge=0)
+    max_residual: float = Field(default=1e-2, gt=0)
+
+
+class OutputsSection(_Section):
+    hdf5: bool = True
+    table: bool = True
+    rerun: bool = True
+
+
+class Spec(_Section):
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
+    description: str = ""
+    model: ModelSection
+    formulation: FormulationSection = Field(default_factory=FormulationSection)
+    terrain: dict[str, Any] | None = None
+    initial: InitialSection = Field(default_factory=InitialSection)
+    controller: dict[str, Any] | None = None
+    disturbances: list[DisturbanceSection] = Field(default_factory=list)
+    horizon: HorizonSection
+    solver: SolverSection = Field(default_factory=SolverSection)
+    outputs: OutputsSection = Field(default_factory=OutputsSection)
+    figure: str | None = None  # thesis figure/table this spec reproduces, e.g. "4.4"
+    sweep: dict[str, Any] | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _no_dots_only(cls, v: str) -> str:
+        if set(v) <= {"."}:
+            raise ValueError("must not be only dots")
+        return v
+
+
+# --- loading ---------------------------------------------------------------
+MAX_ALIASES = 100
+
+
+class _SafeLoader(yaml.SafeLoader):
+    """Safe loader that refuses alias-heavy documents (billion laughs)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            self._aliases = getattr(self, "_aliases", 0) + 1
+            if self._aliases > MAX_ALIASES:
+                raise SpecError("", f"more than {MAX_ALIASES} YAML aliases (refusing expansion)")
+        return super().compose_node(parent, index)
+
+
+def load_yaml(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError("", f"spec file not found: {path}") from None
+    except IsADirectoryError:
+        raise SpecError("", f"spec path is a directory: {path}") from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise SpecError("", f"spec file larger than {MAX_SPEC_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError("", "spec file is not UTF-8 text") from None
+    return parse_yaml(text)
+
+
+def parse_yaml(text: str) -> dict:
+    try:
+        data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SpecError("", f"malformed YAML{where}: {problem}") from None
+    if data is None:
+        raise SpecError("", "spec is empty")
+    if not isinstance(data, dict):
+        raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
+    _check_depth(data, "", 0)
+    return data
+
+
+def _check_depth(obj, path: str, depth: int) -> None:
+    if depth > 12:
+        raise SpecError(path, "nesting too deep (more than 12 levels)")
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if not isinstance(k, str):
+                raise SpecError(path, "keys must be strings", k)
+            _check_depth(v, f"{path}.{k}" if path else k, depth + 1)
+    elif isinstance(obj, list):
+        if len(obj) > 100_000:
+            raise SpecError(path, "list too long")
+        for i, v in enumerate(obj):
+            _check_depth(v, f"{path}[{i}]", depth + 1)
+
+
+def deep_merge(base: dict, top: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def resolve_extends(data: dict, origin: Path | None, depth: int = 0) -> dict:
+    parent = data.get("extends")
+    if parent is None:
+        return data
+    if depth >= MAX_EXTENDS_DEPTH:
+        raise SpecError("extends", f"chain longer than {MAX_EXTENDS_DEPTH} (a cycle?)", parent)
+    if not isinstance(parent, str):
+        raise SpecError("extends", "must be a path to another spec", parent)
+    base_dir = origin.parent if origin else Path.cwd()
+    ppath = (base_dir / parent).resolve()
+    if not ppath.is_file():
+        raise SpecError("extends", f"spec to extend not found: {ppath}", parent)
+    base = resolve_extends(load_yaml(ppath), ppath, depth + 1)
+    child = {k: v for k, v in data.items() if k != "extends"}
+    merged = deep_merge(base, child)
+    merged.pop("extends", None)
+    return merged
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """``key.sub=value`` overrides (value parsed as YAML, safely)."""
+    out = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise SpecError(item, "override must look like section.key=value")
+        key, _, value = item.partition("=")
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise SpecError(key, "override key has an empty part")
+        try:
+            parsed = yaml.safe_load(value) if value.strip() else ""
+        except yaml.YAMLError:
+            parsed = value
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part)
+            if nxt is None:
+                if i == 0 and part not in Spec.model_fields:
+                    raise SpecError(key, "override of a key that does not exist", part,
+                                    sorted(Spec.model_fields))
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise SpecError(".".join(parts[: i + 1]), "is not a section", nxt)
+            node = nxt
+        if len(parts) == 1 and parts[0] not in Spec.model_fields:
+            raise SpecError(key, "override of a key that does not exist", parts[0],
+                            sorted(Spec.model_fields))
+        node[parts[-1]] = parsed
+    return out
+
+
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            part = "lambda" if part == "lambda_" else str(part)
+            if part.startswith(("literal[", "function-")):
+                continue
+            out += f".{part}" if out else part
+    return out
+
+
+def validate_structure(data: dict) -> Spec:
+    """Section-level validation (types, ranges, unknown keys)."""
+    data = {k: v for k, v in data.items() if k != "extends"}
+    try:
+        return Spec.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        path = _loc(err["loc"])
+        msg = err["msg"]
+        valid = None
+        if err["type"] == "extra_forbidden":
+            parent = path.rsplit(".", 1)[0] if "." in path else ""
+            msg = "unknown key"
+            valid = _valid_keys(parent)
+        elif err["type"] == "literal_error":
+            valid = err.get("ctx", {}).get("expected")
+        raise SpecError(path, msg, err.get("input") if err["type"] != "missing" else None,
+                        valid) from None
+
+
+def _valid_keys(section: str) -> list[str]:
+    cls: Any = Spec
+    for part in section.split(".") if section else []:
+        field = cls.model_fields.get(part) if hasattr(cls, "model_fields") else None
+        ann = getattr(field, "annotation", None)
+        ann = getattr(ann, "__args__", [ann])[0] if ann is not None else None
+        if ann is None or not hasattr(ann, "model_fields"):
+            return []
+        cls = ann
+    return [f.alias or n for n, f in cls.model_fields.items()]
+
+
+def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
+    """Raw spec dict after ``extends`` and overrides (validate with the runner)."""
+    path = Path(path)
+    data = load_yaml(path)
+    data = resolve_extends(data, path.resolve())
+    return apply_overrides(data, overrides or [])
+
+
+def canonical_json(obj) -> str:
+    def clean(o):
+        if isinstance(o, float):
+            if math.isnan(o) or math.isinf(o):
+                raise SpecError("", "non-finite number in spec", o)
+            return float(repr(o)) if o != int(o) or abs(o) > 2**52 else float(o)
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in sorted(o.items())}
+        if isinstance(o, list):
+            return [clean(v) for v in o]
+        return o
+
+    return json.dumps(clean(obj), sort_keys=True, separators=(",", ":"))
+
+
+def spec_hash(resolved: dict, code_version: str) -> str:
+    h = hashlib.sha256()
+    h.update(canonical_json(resolved).encode())
+    h.update(code_version.encode())
+    return h.hexdigest()[:16]
+
+
+def default_gains(method: str) -> dict[str, float]:
+    return dict(FORMULATION_DOCS[method]["gains"])
