@@ -1,0 +1,38 @@
+# dde — make targets. Every target creates .venv and installs the project first.
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+QUICK   ?=
+JOBS    ?= 2
+export MPLCONFIGDIR := $(CURDIR)/.mplconfig
+export MPLBACKEND := Agg
+
+.PHONY: install test lint bench reproduce clean
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	-$(BIN)/rerun analytics disable >/dev/null 2>&1
+	@mkdir -p $(MPLCONFIGDIR)
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/ruff check pipeline tests
+	$(BIN)/pytest -q -p no:cacheprovider tests
+
+lint: $(STAMP)
+	$(BIN)/ruff check pipeline tests
+
+bench: $(STAMP)
+	$(BIN)/python -m pipeline.bench
+
+reproduce: $(STAMP)
+	$(BIN)/python -m pipeline.reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)
+
+clean:
+	rm -rf results/*/ results/figures results/tables results/REPRODUCTION.md .mplconfig
+	find . -name __pycache__ -prune -exec rm -rf {} +
