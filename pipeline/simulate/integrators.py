@@ -149,7 +149,11 @@ def _integrate_ida(loop, x0, grid, p, opts):
         JJ[:, :] = np.asarray(J(t, y, yp, pv, cj))
 
     yp0 = np.asarray(rhs(grid[0], x0, pv)).ravel()
-    kw = {"rtol": opts.rtol, "atol": opts.atol, "jacfn": jacfn,
+    # the correction states ν of the gear formulation are integrals of corrections whose
+    # values never matter (only ν̇ does): a huge atol keeps them out of the error test
+    atol = np.full(loop.fos.nx, opts.atol)
+    atol[2 * loop.fos.nq :] = 1e6
+    kw = {"rtol": opts.rtol, "atol": atol, "jacfn": jacfn,
           "max_num_steps": min(opts.max_num_steps, 10_000_000)}
     if opts.max_step > 0:
         kw["max_step"] = opts.max_step

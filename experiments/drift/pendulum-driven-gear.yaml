@@ -1,0 +1,5 @@
+# Constraint drift study: the pendulum pushed by a small constant horizontal force tau_x = 0.05 N, formulation gear.
+extends: _pendulum-driven.yaml
+name: drift-pendulum-driven-gear
+formulation: {method: gear}
+solver: {method: idas}

@@ -1,0 +1,57 @@
+"""The figure/table registry and what each entry reports to REPRODUCTION.md."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pipeline.io.hdf5 import read_trajectory
+
+
+@dataclass
+class Comparison:
+    quantity: str
+    thesis: str
+    reproduced: str
+    note: str = ""
+
+
+@dataclass
+class Outcome:
+    """What a drawn figure or table tells the reproduction report."""
+
+    files: list[Path]
+    comparisons: list[Comparison] = field(default_factory=list)
+    verdict: str = "qualitatively reproduced"
+    reason: str = ""
+    assumptions: list[str] = field(default_factory=list)
+    table_md: str = ""
+
+
+@dataclass
+class Entry:
+    key: str  # "fig-4.2" or "table-5.2"
+    caption: str
+    experiments: list[str]
+    draw: Callable[[Path, Path], Outcome]  # draw(results_root, out_folder)
+
+
+REGISTRY: dict[str, Entry] = {}
+
+
+def register(key: str, caption: str, experiments: list[str]):
+    def deco(fn):
+        REGISTRY[key] = Entry(key, caption, experiments, fn)
+        return fn
+
+    return deco
+
+
+def load(results: Path, name: str):
+    """Trajectory and attributes of one experiment (figures read HDF5 only)."""
+    return read_trajectory(results / name / "trajectory.h5")
+
+
+def fmt(v: float, digits: int = 4) -> str:
+    return f"{v:.{digits}g}"

@@ -1,0 +1,457 @@
+"""The HDF5 result file: writer, reader and a pandas view.
+
+Layout version 1.0 (the public contract is ``docs/output-format.md``)::
+
+    /                         root attributes: the runner's ``attrs`` + format_version,
+                              complete, failure, stats, metadata, json_attrs
+    /time                     (n,)       float64, dimension scale, units="s"
+    /state                    (n, nx)    float64, names, units
+    /input                    (n, nu)    float64, names
+    /multipliers              (n, nm)    float64, names                (optional)
+    /residuals/holonomic      (n, nh)    float64, names                (optional)
+    /residuals/nonholonomic   (n, nn)    float64, names                (optional)
+    /energy                   (n,)       float64, units="J"            (optional)
+    /reference/<name>         (n, ...)   as given                      (optional)
+
+Every dataset whose first axis has length n has ``/time`` attached as the
+dimension scale of axis 0. Non-empty datasets are chunked along time and
+gzip-compressed (level 4, byte shuffle). Objects are written with
+``track_times=False`` so that the same inputs give bit-identical datasets; the
+only time-dependent content is whatever the caller puts in ``attrs``
+(conventionally ``created``).
+
+h5py files are not PyTables files: ``pandas.read_hdf`` cannot read them, use
+:func:`trajectory_frame` instead.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import pandas as pd
+
+from pipeline.trajectory import Trajectory
+
+__all__ = [
+    "FORMAT_VERSION",
+    "RESERVED_ATTRS",
+    "read_trajectory",
+    "trajectory_frame",
+    "write_trajectory",
+]
+
+FORMAT_VERSION = "1.0"
+"""Version of the layout written by :func:`write_trajectory` (major.minor)."""
+
+RESERVED_ATTRS = ("format_version", "complete", "failure", "stats", "metadata", "json_attrs")
+"""Root attributes owned by the writer; ``attrs`` passed by the caller must not use them."""
+
+_CHUNK_BYTES = 1 << 18  # target size of one chunk (256 KiB) before compression
+_GZIP_LEVEL = 4
+_STR = h5py.string_dtype(encoding="utf-8")
+
+
+# --------------------------------------------------------------------------- write
+
+
+def write_trajectory(
+    path: str | os.PathLike[str], traj: Trajectory, attrs: Mapping[str, Any]
+) -> Path:
+    """Write ``traj`` to the HDF5 file ``path`` (layout :data:`FORMAT_VERSION`).
+
+    Parameters
+    ----------
+    path:
+        Destination file; parent folders are created. The file is written to a
+        temporary sibling and renamed into place, so a crash never leaves a
+        truncated file under ``path``.
+    traj:
+        The trajectory. Arrays are stored as float64 (references keep their dtype).
+    attrs:
+        Root attributes supplied by the runner (``spec``, ``spec_hash``,
+        ``dde_version``, ``git_commit``, ``model``, ``formulation``, ``created``,
+        ``nsteps``, ``nfev``, ``wall_s``, ...). Strings, bools, integers and floats
+        are stored natively, numeric numpy arrays as array attributes; anything
+        else (dicts, lists, None) is stored as a JSON string and its key listed in
+        the ``json_attrs`` root attribute so that :func:`read_trajectory` decodes it.
+
+    Returns
+    -------
+    The path written.
+
+    Raises
+    ------
+    ValueError
+        If array shapes and name lists disagree, a name is duplicated or not a
+        valid HDF5 link name, or ``attrs`` uses a key of :data:`RESERVED_ATTRS`.
+    """
+    path = Path(path)
+    _validate(traj)
+    clash = sorted(set(attrs) & set(RESERVED_ATTRS))
+    if clash:
+        raise ValueError(
+            f"attrs may not use the reserved root attribute(s) {clash}; "
+            f"reserved: {list(RESERVED_ATTRS)}"
+        )
+    for key in attrs:
+        if not isinstance(key, str) or not key:
+            raise ValueError(f"attribute names must be non-empty strings, got {key!r}")
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        with h5py.File(tmp, "w") as f:
+            _write_body(f, traj)
+            _write_root_attrs(f, traj, attrs)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write_body(f: h5py.File, traj: Trajectory) -> None:
+    n = len(traj.t)
+    time = _dataset(f, "time", np.asarray(traj.t, dtype=np.float64))
+    time.make_scale("time")
+    time.attrs["units"] = "s"
+
+    def series(group: h5py.Group, name: str, data: Any, dtype: Any = np.float64) -> h5py.Dataset:
+        arr = np.asarray(data) if dtype is None else np.asarray(data, dtype=dtype)
+        ds = _dataset(group, name, arr)
+        if arr.ndim >= 1 and arr.shape[0] == n:
+            ds.dims[0].attach_scale(time)
+        return ds
+
+    ds = series(f, "state", traj.state)
+    ds.attrs["names"] = _str_array(traj.state_names)
+    ds.attrs["units"] = _str_array(traj.state_units)
+
+    ds = series(f, "input", traj.inputs)
+    ds.attrs["names"] = _str_array(traj.input_names)
+
+    if traj.multipliers is not None:
+        ds = series(f, "multipliers", traj.multipliers)
+        ds.attrs["names"] = _str_array(traj.multiplier_names)
+
+    if traj.residuals_holonomic is not None or traj.residuals_nonholonomic is not None:
+        group = _group(f, "residuals")
+        if traj.residuals_holonomic is not None:
+            ds = series(group, "holonomic", traj.residuals_holonomic)
+            ds.attrs["names"] = _str_array(traj.holonomic_names)
+        if traj.residuals_nonholonomic is not None:
+            ds = series(group, "nonholonomic", traj.residuals_nonholonomic)
+            ds.attrs["names"] = _str_array(traj.nonholonomic_names)
+
+    if traj.energy is not None:
+        ds = series(f, "energy", traj.energy)
+        ds.attrs["units"] = "J"
+
+    if traj.reference:
+        group = _group(f, "reference")
+        for name, value in traj.reference.items():
+            series(group, name, value, dtype=None)
+
+
+def _write_root_attrs(f: h5py.File, traj: Trajectory, attrs: Mapping[str, Any]) -> None:
+    json_keys: list[str] = []
+    for key, value in attrs.items():
+        native = _native_attr(value)
+        if native is None:
+            f.attrs[key] = _to_json(value)
+            json_keys.append(key)
+        else:
+            f.attrs[key] = native
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["complete"] = np.bool_(bool(traj.complete))
+    f.attrs["failure"] = "" if traj.failure is None else _to_json(traj.failure)
+    f.attrs["stats"] = _to_json(traj.stats)
+    f.attrs["metadata"] = _to_json(traj.metadata)
+    f.attrs["json_attrs"] = _str_array(json_keys)
+
+
+def _dataset(group: h5py.Group, name: str, data: np.ndarray) -> h5py.Dataset:
+    if data.dtype == object or data.dtype.kind in "OUSV":
+        raise ValueError(
+            f"dataset {group.name.rstrip('/')}/{name}: need a numeric array, got dtype {data.dtype}"
+        )
+    kwargs: dict[str, Any] = {"track_times": False}
+    if data.ndim >= 1 and data.size > 0:
+        kwargs.update(
+            chunks=_chunk_shape(data.shape, data.dtype.itemsize),
+            compression="gzip",
+            compression_opts=_GZIP_LEVEL,
+            shuffle=True,
+        )
+    return group.create_dataset(name, data=np.ascontiguousarray(data), **kwargs)
+
+
+def _chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
+    """Chunks hold whole rows (all columns of a range of time steps): a pure
+    function of shape and dtype, so chunking never depends on anything else."""
+    row_bytes = itemsize * math.prod(shape[1:])
+    rows = max(1, min(shape[0], _CHUNK_BYTES // max(row_bytes, 1)))
+    return (rows, *shape[1:])
+
+
+def _group(parent: h5py.Group, name: str) -> h5py.Group:
+    """A group without modification times and with link creation order tracked
+    (so ``/reference`` reads back in the order it was written)."""
+    gcpl = h5py.h5p.create(h5py.h5p.GROUP_CREATE)
+    gcpl.set_obj_track_times(False)
+    gcpl.set_link_creation_order(h5py.h5p.CRT_ORDER_TRACKED | h5py.h5p.CRT_ORDER_INDEXED)
+    gid = h5py.h5g.create(parent.id, name.encode(), gcpl=gcpl)
+    return h5py.Group(gid)
+
+
+def _str_array(items: list[str]) -> np.ndarray:
+    return np.array([str(s) for s in items], dtype=_STR)
+
+
+def _native_attr(value: Any) -> Any:
+    """The HDF5-native form of an attribute value, or None if it must go as JSON."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool | np.bool_):
+        return np.bool_(value)
+    if isinstance(value, int | np.integer):
+        if -(2**63) <= int(value) < 2**63:
+            return np.int64(value)
+        return None
+    if isinstance(value, float | np.floating):
+        return np.float64(value)
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.ndim >= 1:
+        return value
+    return None
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if isinstance(obj, set | frozenset):
+        return sorted(obj, key=repr)
+    isoformat = getattr(obj, "isoformat", None)
+    if callable(isoformat):
+        return isoformat()
+    raise TypeError(f"cannot store {type(obj).__name__} value {obj!r} as JSON")
+
+
+def _to_json(value: Any) -> str:
+    # Non-finite floats come out as NaN/Infinity, which Python's json reads back.
+    return json.dumps(value, default=_json_default, ensure_ascii=False)
+
+
+def _validate(traj: Trajectory) -> None:
+    t = np.asarray(traj.t)
+    if t.ndim != 1:
+        raise ValueError(f"Trajectory.t must be 1-D, got shape {t.shape}")
+    n = t.shape[0]
+
+    def table(field: str, data: Any, names_field: str) -> None:
+        arr = np.asarray(data)
+        names = getattr(traj, names_field)
+        if arr.ndim != 2 or arr.shape != (n, len(names)):
+            raise ValueError(
+                f"Trajectory.{field} must have shape (len(t), len({names_field})) = "
+                f"({n}, {len(names)}), got {arr.shape}"
+            )
+        _check_names(names_field, names)
+
+    table("state", traj.state, "state_names")
+    if len(traj.state_units) != len(traj.state_names):
+        raise ValueError(
+            f"Trajectory.state_units has {len(traj.state_units)} entries for "
+            f"{len(traj.state_names)} states"
+        )
+    table("inputs", traj.inputs, "input_names")
+    if traj.multipliers is not None:
+        table("multipliers", traj.multipliers, "multiplier_names")
+    if traj.residuals_holonomic is not None:
+        table("residuals_holonomic", traj.residuals_holonomic, "holonomic_names")
+    if traj.residuals_nonholonomic is not None:
+        table("residuals_nonholonomic", traj.residuals_nonholonomic, "nonholonomic_names")
+    if traj.energy is not None:
+        energy = np.asarray(traj.energy)
+        if energy.ndim < 1 or energy.shape[0] != n:
+            raise ValueError(f"Trajectory.energy must have len(t) = {n} rows, got {energy.shape}")
+    for name in traj.reference:
+        if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
+            raise ValueError(
+                f"Trajectory.reference key {name!r} is not a valid HDF5 name "
+                "(non-empty, no '/', not '.' or '..')"
+            )
+
+
+def _check_names(label: str, names: list[str]) -> None:
+    seen: set[str] = set()
+    for name in names:
+        if not isinstance(name, str):
+            raise ValueError(f"Trajectory.{label}: names must be strings, got {name!r}")
+        if name in seen:
+            raise ValueError(f"Trajectory.{label}: duplicate name {name!r}")
+        seen.add(name)
+
+
+# --------------------------------------------------------------------------- read
+
+
+def read_trajectory(path: str | os.PathLike[str]) -> tuple[Trajectory, dict[str, Any]]:
+    """Read a file written by :func:`write_trajectory`.
+
+    Returns
+    -------
+    (trajectory, attrs)
+        ``trajectory`` carries the arrays, names, units, ``stats``, ``complete``,
+        ``failure`` and ``metadata``; ``attrs`` is the caller's root attributes as
+        passed to :func:`write_trajectory` (numpy scalars turned into Python
+        scalars, JSON-encoded values decoded), without the writer's reserved keys.
+
+    Raises
+    ------
+    ValueError
+        If the file's ``format_version`` has a different major version.
+    """
+    with h5py.File(path, "r") as f:
+        _check_version(f, path)
+        trajectory = _read_body(f)
+        attrs = _read_root_attrs(f, trajectory)
+    return trajectory, attrs
+
+
+def _check_version(f: h5py.File, path: Any) -> None:
+    version = f.attrs.get("format_version")
+    if version is None:
+        raise ValueError(f"{os.fspath(path)}: not a dde result file (no format_version attribute)")
+    version = _decode(version)
+    major = str(version).split(".", 1)[0]
+    if major != FORMAT_VERSION.split(".", 1)[0]:
+        raise ValueError(
+            f"{os.fspath(path)}: format_version {version} is not readable by this reader "
+            f"(reads {FORMAT_VERSION.split('.', 1)[0]}.x)"
+        )
+
+
+def _read_body(f: h5py.File) -> Trajectory:
+    def names(ds: h5py.Dataset, key: str = "names") -> list[str]:
+        return [str(_decode(s)) for s in ds.attrs.get(key, [])]
+
+    def optional(name: str) -> h5py.Dataset | None:
+        obj = f.get(name)
+        return obj if isinstance(obj, h5py.Dataset) else None
+
+    state = f["state"]
+    inputs = f["input"]
+    multipliers = optional("multipliers")
+    holonomic = optional("residuals/holonomic")
+    nonholonomic = optional("residuals/nonholonomic")
+    energy = optional("energy")
+    reference: dict[str, np.ndarray] = {}
+    if isinstance(f.get("reference"), h5py.Group):
+        for name, obj in f["reference"].items():
+            if isinstance(obj, h5py.Dataset):
+                reference[name] = obj[()]
+
+    return Trajectory(
+        t=f["time"][()],
+        state=state[()],
+        state_names=names(state),
+        state_units=names(state, "units"),
+        inputs=inputs[()],
+        input_names=names(inputs),
+        multipliers=None if multipliers is None else multipliers[()],
+        multiplier_names=[] if multipliers is None else names(multipliers),
+        residuals_holonomic=None if holonomic is None else holonomic[()],
+        holonomic_names=[] if holonomic is None else names(holonomic),
+        residuals_nonholonomic=None if nonholonomic is None else nonholonomic[()],
+        nonholonomic_names=[] if nonholonomic is None else names(nonholonomic),
+        energy=None if energy is None else energy[()],
+        reference=reference,
+    )
+
+
+def _read_root_attrs(f: h5py.File, traj: Trajectory) -> dict[str, Any]:
+    raw = {key: f.attrs[key] for key in f.attrs}
+    json_keys = {str(_decode(k)) for k in raw.get("json_attrs", [])}
+    traj.complete = bool(raw.get("complete", True))
+    failure = str(_decode(raw.get("failure", "")))
+    traj.failure = json.loads(failure) if failure else None
+    traj.stats = json.loads(str(_decode(raw.get("stats", "{}"))))
+    traj.metadata = json.loads(str(_decode(raw.get("metadata", "{}"))))
+    attrs: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key in RESERVED_ATTRS:
+            continue
+        value = _decode(value)
+        attrs[key] = json.loads(value) if key in json_keys else value
+    return attrs
+
+
+def _decode(value: Any) -> Any:
+    """numpy scalars → Python scalars, bytes → str; arrays stay arrays."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    if isinstance(value, np.generic):
+        value = value.item()
+        return value.decode("utf-8") if isinstance(value, bytes) else value
+    return value
+
+
+# --------------------------------------------------------------------------- pandas
+
+
+def trajectory_frame(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """The time series of a result file as a DataFrame indexed by ``time`` (s).
+
+    Columns, in order: states, inputs, multipliers, holonomic then nonholonomic
+    residuals (each by its name), ``energy``, and every reference series whose
+    first axis is time (``name``, or ``name[j]`` for multi-column references).
+    A name that already labels an earlier column is qualified with its dataset
+    (``input/x``). The root attributes (see :func:`read_trajectory`) and
+    ``complete`` are copied to ``DataFrame.attrs``.
+    """
+    traj, attrs = read_trajectory(path)
+    n = len(traj.t)
+    columns: dict[str, np.ndarray] = {}
+
+    def add(where: str, names: list[str], data: np.ndarray | None) -> None:
+        if data is None:
+            return
+        for j, name in enumerate(names):
+            key = name if name not in columns else f"{where}/{name}"
+            columns[key] = data[:, j]
+
+    add("state", traj.state_names, traj.state)
+    add("input", traj.input_names, traj.inputs)
+    add("multipliers", traj.multiplier_names, traj.multipliers)
+    add("residuals/holonomic", traj.holonomic_names, traj.residuals_holonomic)
+    add("residuals/nonholonomic", traj.nonholonomic_names, traj.residuals_nonholonomic)
+
+    def add_series(where: str, name: str, data: np.ndarray) -> None:
+        if data.ndim < 1 or data.shape[0] != n:
+            return
+        flat = data.reshape(n, -1)
+        labels = [name] if data.ndim == 1 else [f"{name}[{j}]" for j in range(flat.shape[1])]
+        for j, label in enumerate(labels):
+            key = label if label not in columns else f"{where}/{label}"
+            columns[key] = flat[:, j]
+
+    if traj.energy is not None:
+        add_series("energy", "energy", np.asarray(traj.energy))
+    for name, value in traj.reference.items():
+        add_series("reference", name, np.asarray(value))
+
+    frame = pd.DataFrame(columns, index=pd.Index(traj.t, name="time"))
+    frame.attrs.update(attrs)
+    frame.attrs["complete"] = traj.complete
+    return frame

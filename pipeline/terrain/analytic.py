@@ -1,0 +1,272 @@
+"""Closed-form terrains: flat ground, Gaussian bump, smooth step and washboard."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pipeline.terrain import _validate as V
+from pipeline.terrain.base import Field, Terrain
+
+
+def _unit(dx: Any, dy: Any, m: Any) -> tuple[Any, Any]:
+    """(dx, dy) / |(dx, dy)|, so a swept direction stays a unit vector."""
+    n = m.sqrt(dx * dx + dy * dy)
+    return dx / n, dy / n
+
+
+class FlatTerrain(Terrain):
+    """Flat ground. Parameters: z0 (m, default 0). z = z0 (thesis 4.10–4.17, 5.1)."""
+
+    type_name: ClassVar[str] = "flat"
+    formula: ClassVar[str] = "z = z0"
+    thesis: ClassVar[str] = "4.10-4.17, section 5.1"
+    FIELDS: ClassVar[tuple[Field, ...]] = (Field("z0", 0.0, "m", "constant height"),)
+
+    def __init__(self, z0: float = 0.0, *, spec_path: str = "terrain"):
+        self.z0 = V.number(z0, f"{spec_path}.z0")
+
+    def parameters(self) -> dict[str, float]:
+        return {"z0": self.z0}
+
+    def _height(self, x, y, p, m):
+        return p["z0"] + 0.0 * x + 0.0 * y
+
+    def _grad_np(self, x, y, p):
+        z = np.zeros(np.broadcast(x, y).shape)
+        return z, z.copy()
+
+    def _hess_np(self, x, y, p):
+        z = np.zeros(np.broadcast(x, y).shape)
+        return z, z.copy(), z.copy()
+
+    def to_spec(self) -> dict:
+        return {"type": "flat", "z0": self.z0}
+
+
+class GaussianTerrain(Terrain):
+    """Gaussian bump. Parameters: center [cx, cy] (m, default [0, 0]), amplitude A (m, default 1),
+    sigma [sx, sy] (m, default 1; a scalar means both, must be > 0).
+    z = A exp(-(x-cx)²/(2 sx²) - (y-cy)²/(2 sy²)); thesis 4.18 (2D: center 10, sigma 1, A 1)
+    and 4.33 (center [10, 0], sigma 1, A 1).
+    """
+
+    type_name: ClassVar[str] = "gaussian"
+    formula: ClassVar[str] = "z = A exp(-(x-cx)^2/(2 sx^2) - (y-cy)^2/(2 sy^2))"
+    thesis: ClassVar[str] = "4.18, 4.33"
+    FIELDS: ClassVar[tuple[Field, ...]] = (
+        Field("center", [0.0, 0.0], "m", "bump centre [cx, cy]"),
+        Field("amplitude", 1.0, "m", "peak height A (negative for a dip)"),
+        Field("sigma", [1.0, 1.0], "m", "standard deviations [sx, sy] > 0 (scalar: both)"),
+    )
+
+    def __init__(
+        self,
+        center: Any = (0.0, 0.0),
+        amplitude: float = 1.0,
+        sigma: Any = 1.0,
+        *,
+        spec_path: str = "terrain",
+    ):
+        self.center = V.vec2(center, f"{spec_path}.center")
+        self.amplitude = V.number(amplitude, f"{spec_path}.amplitude")
+        self.sigma = V.positive_vec2(sigma, f"{spec_path}.sigma")
+
+    def parameters(self) -> dict[str, float]:
+        return {
+            "amplitude": self.amplitude,
+            "center_x": self.center[0],
+            "center_y": self.center[1],
+            "sigma_x": self.sigma[0],
+            "sigma_y": self.sigma[1],
+        }
+
+    def _height(self, x, y, p, m):
+        u = x - p["center_x"]
+        v = y - p["center_y"]
+        sx, sy = p["sigma_x"], p["sigma_y"]
+        return p["amplitude"] * m.exp(-(u * u) / (2 * sx * sx) - (v * v) / (2 * sy * sy))
+
+    def _parts(self, x, y, p):
+        u = np.asarray(x, dtype=float) - p["center_x"]
+        v = np.asarray(y, dtype=float) - p["center_y"]
+        ax, ay = 1.0 / p["sigma_x"] ** 2, 1.0 / p["sigma_y"] ** 2
+        h = p["amplitude"] * np.exp(-0.5 * (u * u * ax + v * v * ay))
+        return u, v, ax, ay, h
+
+    def _grad_np(self, x, y, p):
+        u, v, ax, ay, h = self._parts(x, y, p)
+        return -u * ax * h, -v * ay * h
+
+    def _hess_np(self, x, y, p):
+        u, v, ax, ay, h = self._parts(x, y, p)
+        return (u * u * ax * ax - ax) * h, u * v * ax * ay * h, (v * v * ay * ay - ay) * h
+
+    def to_spec(self) -> dict:
+        return {
+            "type": "gaussian",
+            "center": list(self.center),
+            "amplitude": self.amplitude,
+            "sigma": list(self.sigma),
+        }
+
+
+class StepTerrain(Terrain):
+    """Smooth (C-infinity) step. Parameters: z0 (m, default 0), z1 (m, default 0.5),
+    direction [dx, dy] (-, default [1, 0], normalized), position (m, default 0), width (m, > 0,
+    default 1). z = z0 + (z1-z0)(1 + tanh(2 s/width))/2 with s = d·(x, y) - position;
+    thesis Fig. 4.8 (a bump from 0 to 0.5).
+    """
+
+    type_name: ClassVar[str] = "step"
+    formula: ClassVar[str] = "z = z0 + (z1-z0) (1 + tanh(2 s/width))/2, s = d.(x, y) - position"
+    thesis: ClassVar[str] = "Fig. 4.8"
+    FIELDS: ClassVar[tuple[Field, ...]] = (
+        Field("z0", 0.0, "m", "height far behind the step (s -> -inf)"),
+        Field("z1", 0.5, "m", "height far beyond the step (s -> +inf)"),
+        Field("direction", [1.0, 0.0], "-", "direction of ascent [dx, dy], normalized"),
+        Field("position", 0.0, "m", "signed distance of the step's midpoint along direction"),
+        Field(
+            "width",
+            1.0,
+            "m",
+            "transition width > 0: 12%..88% of the rise, max slope (z1-z0)/width",
+        ),
+    )
+
+    def __init__(
+        self,
+        z0: float = 0.0,
+        z1: float = 0.5,
+        direction: Any = (1.0, 0.0),
+        position: float = 0.0,
+        width: float = 1.0,
+        *,
+        spec_path: str = "terrain",
+    ):
+        self.z0 = V.number(z0, f"{spec_path}.z0")
+        self.z1 = V.number(z1, f"{spec_path}.z1")
+        self.direction = V.direction(direction, f"{spec_path}.direction")
+        self.position = V.number(position, f"{spec_path}.position")
+        self.width = V.positive(width, f"{spec_path}.width")
+
+    def parameters(self) -> dict[str, float]:
+        return {
+            "z0": self.z0,
+            "z1": self.z1,
+            "direction_x": self.direction[0],
+            "direction_y": self.direction[1],
+            "position": self.position,
+            "width": self.width,
+        }
+
+    def _height(self, x, y, p, m):
+        ux, uy = _unit(p["direction_x"], p["direction_y"], m)
+        s = ux * x + uy * y - p["position"]
+        return p["z0"] + (p["z1"] - p["z0"]) * (1 + m.tanh(2 * s / p["width"])) / 2
+
+    def _parts(self, x, y, p):
+        ux, uy = _unit(p["direction_x"], p["direction_y"], np)
+        s = ux * np.asarray(x, dtype=float) + uy * np.asarray(y, dtype=float) - p["position"]
+        w = p["width"]
+        t = np.tanh(2 * s / w)
+        dz = p["z1"] - p["z0"]
+        d1 = dz / w * (1 - t * t)  # dz/ds
+        d2 = -4 * dz / (w * w) * t * (1 - t * t)  # d2z/ds2
+        return ux, uy, d1, d2
+
+    def _grad_np(self, x, y, p):
+        ux, uy, d1, _ = self._parts(x, y, p)
+        return d1 * ux, d1 * uy
+
+    def _hess_np(self, x, y, p):
+        ux, uy, _, d2 = self._parts(x, y, p)
+        return d2 * ux * ux, d2 * ux * uy, d2 * uy * uy
+
+    def to_spec(self) -> dict:
+        return {
+            "type": "step",
+            "z0": self.z0,
+            "z1": self.z1,
+            "direction": list(self.direction),
+            "position": self.position,
+            "width": self.width,
+        }
+
+
+class SinusoidTerrain(Terrain):
+    """Washboard. Parameters: amplitude (m, default 0.1), wavelength (m, > 0, default 2),
+    direction [dx, dy] (-, default [1, 0], normalized), phase (rad, default 0), offset (m,
+    default 0). z = offset + amplitude sin(2π s/wavelength + phase), s = d·(x, y)
+    (no thesis equation: a periodic test surface).
+    """
+
+    type_name: ClassVar[str] = "sinusoid"
+    formula: ClassVar[str] = "z = offset + amplitude sin(2 pi d.(x, y)/wavelength + phase)"
+    thesis: ClassVar[str] = "-"
+    FIELDS: ClassVar[tuple[Field, ...]] = (
+        Field("amplitude", 0.1, "m", "half the peak-to-peak height"),
+        Field("wavelength", 2.0, "m", "distance between crests > 0"),
+        Field("direction", [1.0, 0.0], "-", "direction across the crests [dx, dy], normalized"),
+        Field("phase", 0.0, "rad", "phase at the origin"),
+        Field("offset", 0.0, "m", "mean height"),
+    )
+
+    def __init__(
+        self,
+        amplitude: float = 0.1,
+        wavelength: float = 2.0,
+        direction: Any = (1.0, 0.0),
+        phase: float = 0.0,
+        offset: float = 0.0,
+        *,
+        spec_path: str = "terrain",
+    ):
+        self.amplitude = V.number(amplitude, f"{spec_path}.amplitude")
+        self.wavelength = V.positive(wavelength, f"{spec_path}.wavelength")
+        self.direction = V.direction(direction, f"{spec_path}.direction")
+        self.phase = V.number(phase, f"{spec_path}.phase")
+        self.offset = V.number(offset, f"{spec_path}.offset")
+
+    def parameters(self) -> dict[str, float]:
+        return {
+            "amplitude": self.amplitude,
+            "wavelength": self.wavelength,
+            "direction_x": self.direction[0],
+            "direction_y": self.direction[1],
+            "phase": self.phase,
+            "offset": self.offset,
+        }
+
+    def _height(self, x, y, p, m):
+        ux, uy = _unit(p["direction_x"], p["direction_y"], m)
+        arg = 2 * math.pi * (ux * x + uy * y) / p["wavelength"] + p["phase"]
+        return p["offset"] + p["amplitude"] * m.sin(arg)
+
+    def _parts(self, x, y, p):
+        ux, uy = _unit(p["direction_x"], p["direction_y"], np)
+        k = 2 * math.pi / p["wavelength"]
+        arg = k * (ux * np.asarray(x, dtype=float) + uy * np.asarray(y, dtype=float)) + p["phase"]
+        return ux, uy, k, arg
+
+    def _grad_np(self, x, y, p):
+        ux, uy, k, arg = self._parts(x, y, p)
+        d1 = p["amplitude"] * k * np.cos(arg)
+        return d1 * ux, d1 * uy
+
+    def _hess_np(self, x, y, p):
+        ux, uy, k, arg = self._parts(x, y, p)
+        d2 = -p["amplitude"] * k * k * np.sin(arg)
+        return d2 * ux * ux, d2 * ux * uy, d2 * uy * uy
+
+    def to_spec(self) -> dict:
+        return {
+            "type": "sinusoid",
+            "amplitude": self.amplitude,
+            "wavelength": self.wavelength,
+            "direction": list(self.direction),
+            "phase": self.phase,
+            "offset": self.offset,
+        }

@@ -1,0 +1,118 @@
+"""The :class:`Terrain` protocol: a surface z = f(x, y) the engine can differentiate.
+
+A terrain is a type (``type_name``), a flat dict of numeric ``parameters()`` and a
+height formula written once for both CasADi and numpy. The engine turns every
+parameter into a symbolic input of the compiled model, so a sweep over a parameter
+never recompiles; ``structure()`` (the type tree without numbers) is the part of a
+terrain that a compiled model depends on and serves as its cache key.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from pipeline.terrain._math import namespace
+
+
+@dataclass(frozen=True)
+class Field:
+    """One spec key of a terrain type, for validation messages and ``describe_types``."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+
+
+class Terrain(ABC):
+    """A terrain surface z = f(x, y).
+
+    Subclasses set ``type_name`` (the spec ``type``), ``FIELDS`` (spec keys with
+    defaults and units), ``formula``, ``thesis`` (equation numbers, "-" if none) and implement
+    :meth:`parameters`, :meth:`_height`, :meth:`_grad_np`, :meth:`_hess_np` and
+    :meth:`to_spec`.
+
+    ``requires_mx``: True if the symbolic height must be built on ``casadi.MX``
+    (the heightmap, which calls a CasADi interpolant); False for closed-form terrains,
+    which work on SX, MX, DM and numpy alike.
+    """
+
+    type_name: ClassVar[str]
+    requires_mx: ClassVar[bool] = False
+    formula: ClassVar[str] = ""
+    thesis: ClassVar[str] = "-"
+    FIELDS: ClassVar[tuple[Field, ...]] = ()
+
+    # -- parameters ------------------------------------------------------------------
+    @abstractmethod
+    def parameters(self) -> dict[str, float]:
+        """Numeric parameters as a flat ``{identifier: float}`` dict."""
+
+    def resolve_parameters(self, p: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Complete ``p`` with the terrain's own values; reject unknown names.
+
+        ``p`` maps parameter names to CasADi symbols/expressions or numbers; names not
+        in ``p`` take the terrain's values. ``None`` means all own values.
+        """
+        own = self.parameters()
+        if p is None:
+            return own
+        unknown = sorted(set(p) - set(own))
+        if unknown:
+            raise KeyError(
+                f"unknown parameter(s) {unknown} for terrain {self.type_name!r}; "
+                f"valid: {sorted(own)}"
+            )
+        return {**own, **p}
+
+    # -- height ----------------------------------------------------------------------
+    def height(self, x: Any, y: Any, p: Mapping[str, Any] | None = None) -> Any:
+        """Height f(x, y).
+
+        ``x``, ``y``: CasADi SX/MX/DM or numpy arrays/floats (broadcast together);
+        ``p``: parameter name → symbol or number (missing names take own values).
+        Returns a CasADi expression if any input is a CasADi object, else numpy.
+        """
+        q = self.resolve_parameters(p)
+        return self._height(x, y, q, namespace(x, y, q))
+
+    @abstractmethod
+    def _height(self, x: Any, y: Any, p: dict[str, Any], m: Any) -> Any:
+        """Height with a complete parameter dict ``p`` in math namespace ``m``."""
+
+    @abstractmethod
+    def _grad_np(self, x: Any, y: Any, p: dict[str, Any]) -> tuple[Any, Any]:
+        """Closed-form (f_x, f_y) for numpy inputs and numeric ``p``."""
+
+    @abstractmethod
+    def _hess_np(self, x: Any, y: Any, p: dict[str, Any]) -> tuple[Any, Any, Any]:
+        """Closed-form (f_xx, f_xy, f_yy) for numpy inputs and numeric ``p``."""
+
+    # -- identity ----------------------------------------------------------------------
+    def structure(self) -> dict:
+        """The type tree without numeric values (a compile-cache key)."""
+        return {"type": self.type_name}
+
+    @abstractmethod
+    def to_spec(self) -> dict:
+        """A spec dict that :func:`terrain_from_spec` turns back into this terrain."""
+
+    @classmethod
+    def spec_keys(cls) -> list[str]:
+        """Valid spec keys besides ``type``."""
+        return [f.name for f in cls.FIELDS]
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.to_spec().items() if k != "type")
+        return f"{type(self).__name__}({args})"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Terrain):
+            return NotImplemented
+        return self.structure() == other.structure() and self.to_spec() == other.to_spec()
+
+    def __hash__(self) -> int:
+        return hash(repr(self.to_spec()))
