@@ -313,7 +313,7 @@ def controllability_rank(
     method: Method = "staircase",
     tol: float | None = None,
     *,
-    balance: bool = False,
+    balance: bool | None = None,
     cluster_tol: float = 1e-4,
 ) -> RankReport:
     """Numerically sound controllability rank, reported beside the naive one.
@@ -333,10 +333,14 @@ def controllability_rank(
         normalized to unit norm; ``"svd"``: SVD rank of the raw matrix (3.37).
     tol : float, optional
         Relative tolerance (dimensionless); default :func:`default_tolerance`.
-    balance : bool
+    balance : bool, optional
         For ``"staircase"`` and ``"pbh"``: apply the diagonal power-of-two state
-        scaling of ``"scaled"`` first (rank-preserving). Helps when the state scaling
-        is so uneven that couplings drop below ``eps |A|``.
+        scaling of ``"scaled"`` first (rank-preserving). Default: True for ``"pbh"``
+        (eigenvalues of a badly scaled matrix are inaccurate, and the test needs them),
+        False for ``"staircase"`` (so that the rank is that of
+        :func:`kalman_decomposition`, which keeps an orthonormal basis of the original
+        coordinates); balancing the staircase helps when the state scaling is so
+        uneven that couplings drop below ``eps |A|``.
     cluster_tol : float
         ``"pbh"`` only: eigenvalues closer than ``cluster_tol * |A|_2`` are treated as
         one multiple eigenvalue (Jordan blocks split under rounding by roughly
@@ -377,6 +381,8 @@ def controllability_rank(
     naive_threshold = float(s_raw[0] * max(C.shape) * _EPS) if s_raw.size else 0.0
     naive_rank = int(np.linalg.matrix_rank(C)) if C.size else 0
 
+    if balance is None:
+        balance = method == "pbh"
     Aw, Bw = (A, B)
     if method == "scaled" or balance:
         Aw, Bw, _ = _balance(A, B) if n else (A, B, None)

@@ -27,6 +27,13 @@ class ClosedLoop:
     reference: dict[str, ca.SX] = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
 
+    def mapped(self, name: str, n: int) -> ca.Function:
+        """``function(name)`` evaluated column-wise over n samples (cached per n)."""
+        key = ("map", name, n)
+        if key not in self._cache:
+            self._cache[key] = self.function(name).map(n)
+        return self._cache[key]
+
     def function(self, name: str) -> ca.Function:
         """Compiled functions, built once: rhs, jac, u, outputs, residual, reference."""
         if name in self._cache:
@@ -38,6 +45,8 @@ class ClosedLoop:
             f = ca.Function("rhs", [t, x, p], [self.rhs])
         elif name == "jac":
             f = ca.Function("rhs_jacobian", [t, x, p], [ca.jacobian(self.rhs, x)])
+        elif name == "residuals":
+            f = ca.Function("residuals", [t, x, p], [outs["holonomic"], outs["nonholonomic"]])
         elif name == "u":
             f = ca.Function("u", [t, x, p], [self.u])
         elif name == "outputs":

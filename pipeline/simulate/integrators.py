@@ -74,7 +74,6 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     integrator = loop._cache.get(key)
     if integrator is None:
         integrator = ca.integrator("I", plugin, dae, float(grid[0]), list(grid[1:]), o)
-        loop._cache.clear() if len(loop._cache) > 64 else None
         loop._cache[key] = integrator
     t0 = time.perf_counter()
     try:

@@ -6,7 +6,6 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
 
 from pipeline.errors import SimulationFailure
@@ -17,7 +16,7 @@ from pipeline.trajectory import Trajectory
 if TYPE_CHECKING:
     from pipeline.experiment import Experiment
 
-CHUNKS = 20  # output grid split into this many pieces: progress and residual checks
+CHUNKS = 8  # output grid split into this many pieces: progress and residual checks
 
 
 def initial_vector(exp: Experiment) -> np.ndarray:
@@ -70,7 +69,6 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     stats: dict = {}
     times, states = [np.array([0.0])], [x[None, :]]
     wall0 = time.perf_counter()
-    outputs = loop.function("outputs")
     failure = None
     for seg, ends_at_cut in _segments(grid, cuts):
         try:
@@ -79,7 +77,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             failure = {"message": str(exc), **exc.diagnostics}
             break
         _merge_stats(stats, st)
-        bad = _check(exp, outputs, seg, X, p)
+        bad = _check(exp, seg, X, p)
         times.append(seg[1:])
         states.append(X[1:])
         x = X[-1]
@@ -93,7 +91,8 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             progress(float(seg[-1]))
     t = np.concatenate(times)
     X = np.vstack(states)
-    stats["wall_s"] = time.perf_counter() - wall0
+    stats["integrate_s"] = stats.pop("wall_s", 0.0)  # time inside the integrators
+    stats["wall_s"] = time.perf_counter() - wall0  # whole simulate() call
     stats["solver"] = exp.solver.method
     traj = evaluate_outputs(exp, t, X, p)
     traj.stats = stats
@@ -103,14 +102,14 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     return traj
 
 
-def _check(exp: Experiment, outputs: ca.Function, seg, X, p) -> dict | None:
+def _check(exp: Experiment, seg, X, p) -> dict | None:
     """Diagnostics when the chunk produced NaN or constraint residuals past the limit."""
     finite = np.all(np.isfinite(X), axis=1)
     if not np.all(finite):
         k = int(np.argmin(finite))
         return {"message": "non-finite state", "t": float(seg[k]),
                 "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(), strict=True))}
-    H, N, _, _ = outputs.map(X.shape[0])(seg, X.T, p)
+    H, N = exp.loop.mapped("residuals", X.shape[0])(seg, X.T, p)
     for kind, R in (("holonomic", np.array(H)), ("nonholonomic", np.array(N))):
         if R.size and np.max(np.abs(R)) > exp.max_residual:
             j, k = np.unravel_index(np.argmax(np.abs(R)), R.shape)
@@ -128,11 +127,11 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
     """Inputs, multipliers, residuals, energy and references along (t, X)."""
     fos, loop = exp.fos, exp.loop
     n = len(t)
-    H, N, E, L = loop.function("outputs").map(n)(t, X.T, p)
-    U = np.array(loop.function("u").map(n)(t, X.T, p)).T.reshape(n, fos.nu)
+    H, N, E, L = loop.mapped("outputs", n)(t, X.T, p)
+    U = np.array(loop.mapped("u", n)(t, X.T, p)).T.reshape(n, fos.nu)
     ref = {}
     if loop.reference:
-        vals = loop.function("reference").map(n)(t, p)
+        vals = loop.mapped("reference", n)(t, p)
         vals = vals if isinstance(vals, (list, tuple)) else [vals]
         ref = {k: np.array(v).ravel() for k, v in zip(loop.reference, vals, strict=True)}
     eom = fos.eom

@@ -147,8 +147,19 @@ def test_badly_scaled_chain_with_uncontrollable_state():
 
 def test_staircase_rank_invariant_to_scaling_of_b():
     A, B = _chain(np.ones(6))
-    for s in (1e-12, 1.0, 1e12):
+    for s in (1e-16, 1.0, 1e16):
         assert controllability_rank(A, s * B).rank == 6
+
+
+def test_pbh_counts_geometric_deficiency_only():
+    # an uncontrollable Jordan block (double integrator w1' = w2, w2' = 0) next to a
+    # controllable integrator: c = 1, the staircase finds it, PBH sees one deficient
+    # eigenvector only and reports an upper bound (documented limitation)
+    A = np.zeros((3, 3))
+    A[1, 2] = 1.0
+    B = np.array([[1.0], [0.0], [0.0]])
+    assert controllability_rank(A, B, "staircase").rank == 1
+    assert controllability_rank(A, B, "pbh").rank == 2
 
 
 # ----------------------------------------------------------------------------------------
@@ -345,6 +356,31 @@ def test_uncontrollable_directions_named_by_state():
     np.testing.assert_allclose(
         np.sort(rep.uncontrollable_eigenvalues.real), [-1.0, 0.0], atol=1e-12
     )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_uncontrollable_state_axes_are_recovered_in_a_dense_system(seed):
+    # states 0..4 controllable (dense), states 5..7 dense among themselves and feeding the
+    # rest, never driven; scattered by a permutation. The complement from the SVDs is an
+    # arbitrary basis of span(e_5, e_6, e_7); the decomposition must rotate it onto axes.
+    rng = np.random.default_rng(seed)
+    n, c, m = 8, 5, 2
+    A = rng.normal(size=(n, n))
+    A[c:, :c] = 0.0
+    B = np.vstack([rng.normal(size=(c, m)), np.zeros((n - c, m))])
+    perm = rng.permutation(n)
+    names = [f"s{i}" for i in range(n)]
+    Ap, Bp = A[np.ix_(perm, perm)], B[perm]
+    names_p = [names[i] for i in perm]
+    dec = kalman_decomposition(Ap, Bp, state_names=names_p)
+    assert dec.c == c
+    dirs = dec.uncontrollable_directions()
+    assert sorted(d.name for d in dirs) == ["s5", "s6", "s7"]
+    for d in dirs:
+        assert len(d.components) == 1
+        assert abs(d.components[0][1]) == pytest.approx(1.0, abs=1e-10)
+    np.testing.assert_allclose(dec.P.T @ dec.P, np.eye(n), atol=1e-12)
+    assert max(dec.residual) < 1e-10
 
 
 def test_uncontrollable_direction_mixing_two_states():

@@ -1,0 +1,99 @@
+"""``make bench``: dde's compiled pipeline against plain numpy/scipy, in one process.
+
+For each Chapter 2–4 system: build time (derivation + formulation + closed loop),
+cost of one RHS evaluation inside the integrator (CVODES' own timer), and
+integration wall time (inside the integrators; ``simulate_s`` adds the
+evaluation of inputs, multipliers, residuals and energy on the output grid), each beside a hand-written numpy RHS integrated by
+scipy's solve_ivp (LSODA, the stiff/non-stiff switcher) at the same tolerance.
+Ratios > 1 mean dde is faster.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from pipeline import bench_baselines as base
+from pipeline.build import build
+from pipeline.simulate import simulate
+
+CASES = {
+    "pendulum": (
+        {"name": "bench-pendulum", "model": {"name": "pendulum"},
+         "formulation": {"method": "baumgarte", "alpha": 5.0, "beta": 5.0, "gamma": 5.0},
+         "initial": {"q": {"x": float(np.sin(0.3)), "y": float(-np.cos(0.3))}},
+         "horizon": {"t_end": 100.0, "dt": 0.01}},
+        base.pendulum_rhs(), [np.sin(0.3), -np.cos(0.3), 0.0, 0.0],
+    ),
+    "rolling_disk": (
+        {"name": "bench-disk", "model": {"name": "rolling_disk"},
+         "formulation": {"method": "baumgarte", "alpha": 5.0, "beta": 5.0, "gamma": 5.0},
+         "initial": {"qdot": {"x": 2.0, "theta": 0.4, "phi": 2.0}},
+         "horizon": {"t_end": 100.0, "dt": 0.01}},
+        base.rolling_disk_rhs(), [0, 0, 0, 0, 2.0, 0, 0.4, 2.0],
+    ),
+    "flexible_wheel_2d": (
+        {"name": "bench-wheel", "model": {"name": "flexible_wheel_2d"},
+         "terrain": {"type": "flat"},
+         "formulation": {"method": "baumgarte", "gamma": 1.0},
+         "controller": {"type": "pd", "laws": {"tau_theta": {
+             "coordinate": "theta", "kp": 100.0, "kd": 10.0,
+             "desired": {"type": "ramp", "slope": 0.5}}}},
+         "horizon": {"t_end": 20.0, "dt": 0.01}},
+        base.wheel2d_flat_rhs(), [0, 0, 1.0 - 9.81 / 100.0, 0, 0, 0],
+    ),
+}
+RTOL, ATOL = 1e-8, 1e-10
+
+
+def bench_case(name: str, spec: dict, rhs, x0) -> dict:
+    spec = {**spec, "solver": {"method": "cvodes_bdf", "rtol": RTOL, "atol": ATOL}}
+    from pipeline import build as build_mod
+
+    build_mod._SYSTEMS.clear()
+    build_mod._LOOPS.clear()
+    t0 = time.perf_counter()
+    b = build(spec)
+    b.experiment.loop.function("rhs")
+    t_build = time.perf_counter() - t0
+    simulate(b.experiment)  # warm (integrator construction cached)
+    tr = simulate(b.experiment)
+    t_dde = tr.stats["integrate_s"]
+    integ = [v for k, v in b.experiment.loop._cache.items() if k[0] == "casadi"][-1]
+    st = integ.stats()
+    us_rhs = 1e6 * st["t_wall_daeF"] / max(st["n_call_daeF"], 1)
+    grid = b.experiment.grid()
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0, grid[-1]), np.asarray(x0, float), method="LSODA", t_eval=grid,
+                    rtol=RTOL, atol=ATOL)
+    t_np = time.perf_counter() - t0
+    n_eval = 2000
+    x = np.asarray(x0, float)
+    t0 = time.perf_counter()
+    for _ in range(n_eval):
+        rhs(0.0, x)
+    us_np = 1e6 * (time.perf_counter() - t0) / n_eval
+    err = float(np.max(np.abs(sol.y.T[:, : len(x0)] - tr.state[:, : len(x0)])))
+    return {"system": name, "build_s": t_build, "rhs_us": us_rhs, "numpy_rhs_us": us_np,
+            "rhs_ratio": us_np / us_rhs, "integrate_s": t_dde, "scipy_s": t_np,
+            "integrate_ratio": t_np / t_dde, "simulate_s": tr.stats["wall_s"], "nfev": tr.stats["nfev"], "scipy_nfev": sol.nfev,
+            "max_state_diff": err}
+
+
+def main() -> int:
+    from pipeline.io.summary import to_markdown
+
+    import pandas as pd
+
+    rows = [bench_case(n, *c) for n, c in CASES.items()]
+    df = pd.DataFrame(rows)
+    print(to_markdown(df))
+    ok = (df.rhs_us < 2.0).all() and (df.integrate_ratio >= 10).all()
+    print("\ntargets (RHS < 2 µs, integration ≥ 10x scipy):", "met" if ok else "NOT met")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
