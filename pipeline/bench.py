@@ -3,7 +3,8 @@
 For each Chapter 2–4 system: build time (derivation + formulation + closed loop),
 cost of one RHS evaluation inside the integrator (CVODES' own timer), and
 integration wall time (inside the integrators; ``simulate_s`` adds the
-evaluation of inputs, multipliers, residuals and energy on the output grid), each beside a hand-written numpy RHS integrated by
+evaluation of inputs, multipliers, residuals and energy on the output grid),
+each beside a hand-written numpy RHS integrated by
 scipy's solve_ivp (LSODA, the stiff/non-stiff switcher) at the same tolerance.
 Ratios > 1 mean dde is faster.
 """
@@ -78,14 +79,15 @@ def bench_case(name: str, spec: dict, rhs, x0) -> dict:
     err = float(np.max(np.abs(sol.y.T[:, : len(x0)] - tr.state[:, : len(x0)])))
     return {"system": name, "build_s": t_build, "rhs_us": us_rhs, "numpy_rhs_us": us_np,
             "rhs_ratio": us_np / us_rhs, "integrate_s": t_dde, "scipy_s": t_np,
-            "integrate_ratio": t_np / t_dde, "simulate_s": tr.stats["wall_s"], "nfev": tr.stats["nfev"], "scipy_nfev": sol.nfev,
+            "integrate_ratio": t_np / t_dde, "simulate_s": tr.stats["wall_s"],
+            "nfev": tr.stats["nfev"], "scipy_nfev": sol.nfev,
             "max_state_diff": err}
 
 
 def main() -> int:
-    from pipeline.io.summary import to_markdown
-
     import pandas as pd
+
+    from pipeline.io.summary import to_markdown
 
     rows = [bench_case(n, *c) for n, c in CASES.items()]
     df = pd.DataFrame(rows)

@@ -52,7 +52,9 @@ def wheel2d_flat_rhs(gamma=1.0, m=1.0, r0=1.0, k=100.0, g=9.81, mu=10.0, kp=100.
         x, th, r, xd, thd, rd = s
         tau = kp * (w * t - th) + kd * (w - thd)
         M = np.diag([m, m * r * r, 2 * m])
-        bias = np.array([0.0, 2 * m * r * rd * thd, m * g + k * (r - r0) + mu * rd - m * r * thd**2])
+        bias = np.array(
+            [0.0, 2 * m * r * rd * thd, m * g + k * (r - r0) + mu * rd - m * r * thd**2]
+        )
         A = np.array([1.0, -r, 0.0])
         N = xd - r * thd
         Nd_bias = -rd * thd

@@ -128,7 +128,8 @@ def build(raw: dict) -> Built:
     n_extra = fos.nx - 2 * fos.nq
     if lam0 is not None:
         if method != "lambda_dot":
-            raise SpecError("initial.lambda", f"only lambda_dot has multiplier states, not {method}")
+            raise SpecError("initial.lambda",
+                            f"only lambda_dot has multiplier states, not {method}")
         if len(lam0) != n_extra:
             raise SpecError("initial.lambda", f"needs {n_extra} values", lam0)
 

@@ -102,9 +102,11 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
         raise typer.Exit(2)
 
 
+LIST_HELP = "models|terrains|controllers|formulations|solvers"
+
+
 @app.command("list")
-def list_(what: Annotated[str, typer.Argument(help="models|terrains|controllers|formulations|solvers")]
-          = "models") -> None:
+def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> None:
     """List registered models, terrains, controllers, formulations or solvers."""
     from pipeline import catalog
 
@@ -129,9 +131,10 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         _err(f"error: {path} is not a dde trajectory file ({exc})")
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
-               f"spec_hash {attrs.get('spec_hash')}  complete {attrs.get('complete')}")
+               f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
     typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
-               f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  wall {attrs.get('wall_s')} s")
+               f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
+               f"wall {attrs.get('wall_s')} s")
     typer.echo("final state:")
     for k, v in traj.final_state().items():
         typer.echo(f"  {k:>16} = {v: .6g}")

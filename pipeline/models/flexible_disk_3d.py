@@ -163,7 +163,7 @@ def scene(traj, params, terrain=None):
 
 def static_radius(params: dict, eps: float = 0.0) -> float:
     """Quasi-static radius on a slope ε, r = r_i − m g cos ε / k (4.35)."""
-    return params["r_i"] - params["m"] * params["g"] * np.cos(eps) / params["k"]
+    return float(params["r_i"] - params["m"] * params["g"] * np.cos(eps) / params["k"])
 
 
 def initial(params: dict) -> dict:
@@ -182,7 +182,7 @@ ENTRY = register(
     ModelEntry(
         name="flexible_disk_3d",
         build=build,
-        description="3D upright six-point flexible disk with spring-damper radius on terrain f(x, y)",
+        description="3D upright six-point flexible disk, spring-damper radius, terrain f(x, y)",
         equations="4.19–4.35",
         uses_terrain=True,
         default_formulation="lambda_dot",

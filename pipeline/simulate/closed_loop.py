@@ -84,7 +84,7 @@ def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
         raise ValueError(f"controller gives {u.numel()} inputs, model has {fos.nu}")
     p = ca.vertcat(fos.p, *c_syms.values())
     names = fos.parameter_names + list(c_params)
-    rhs = ca.substitute(fos.rhs, fos.u, u) if fos.kind == "ode" else ca.substitute(fos.rhs, fos.u, u)
+    rhs = ca.substitute(fos.rhs, fos.u, u)
     residual = ca.substitute(fos.residual, fos.u, u) if fos.residual is not None else None
     reference = controller.reference(t, fos, lookup)
     return ClosedLoop(fos, controller, t, p, names, u, rhs, residual, reference)

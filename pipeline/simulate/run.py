@@ -61,7 +61,7 @@ def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray)
 
 def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -> Trajectory:
     """Integrate ``exp`` on its output grid and evaluate every recorded quantity."""
-    fos, loop = exp.fos, exp.loop
+    loop = exp.loop
     p = exp.param_vector()
     x = initial_vector(exp)
     grid = exp.grid()

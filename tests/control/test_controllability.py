@@ -145,6 +145,34 @@ def test_badly_scaled_chain_with_uncontrollable_state():
     assert dec.uncontrollable_directions()[0].name == f"x{n - 1}"
 
 
+def test_fifteen_state_system_like_the_thesis():
+    # 15 states, 2 inputs, 4 controllable (thesis 5.3.2), the uncontrollable part with a
+    # triple integrator (like the multiplier states) and the state scaled over 1e-3..1e3:
+    # the raw controllability matrix spans more than twenty decades.
+    rng = np.random.default_rng(1)
+    n, c, m = 15, 4, 2
+    A22 = 0.3 * rng.normal(size=(n - c, n - c)) - 0.5 * np.eye(n - c)
+    A22[:3] = 0.0
+    A22[:, :3] = 0.0
+    Abar = np.block(
+        [[rng.normal(size=(c, c)), rng.normal(size=(c, n - c))], [np.zeros((n - c, c)), A22]]
+    )
+    Bbar = np.vstack([rng.normal(size=(c, m)), np.zeros((n - c, m))])
+    T = _random_orthogonal(rng, n)
+    D = np.diag(np.logspace(-3, 3, n))
+    A = D @ T @ Abar @ T.T @ np.linalg.inv(D)
+    B = D @ T @ Bbar
+    rep = controllability_rank(A, B)
+    assert rep.dynamic_range > 1e20
+    assert rep.rank == c
+    assert rep.smallest_accepted > 1e3 * rep.tol and rep.largest_rejected < 1e-2 * rep.tol
+    assert controllability_rank(A, B, "pbh").rank == c  # balanced by default
+    assert controllability_rank(A, B, "scaled").rank == c
+    dec = kalman_decomposition(A, B)
+    assert dec.c == c
+    assert _match(dec.uncontrollable_eigenvalues, np.linalg.eigvals(A22)) < 1e-6
+
+
 def test_staircase_rank_invariant_to_scaling_of_b():
     A, B = _chain(np.ones(6))
     for s in (1e-16, 1.0, 1e16):

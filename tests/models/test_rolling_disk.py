@@ -23,7 +23,8 @@ def test_constant_spin_and_turn_follow_exact_circle(method):
 
 def test_printed_constraint_would_roll_sideways():
     """Erratum 2.28: with the corrected constraint the velocity is along the heading."""
-    tr = run(spec("rolling_disk", 2.0, 0.01, initial={"q": {"theta": 0.7}, "qdot": {"phi": 1.0}}))[0]
+    init = {"q": {"theta": 0.7}, "qdot": {"phi": 1.0}}
+    tr = run(spec("rolling_disk", 2.0, 0.01, initial=init))[0]
     th = tr.column("theta")[-1]
     v = np.array([tr.column("x_dot")[-1], tr.column("y_dot")[-1]])
     np.testing.assert_allclose(v / np.linalg.norm(v), [np.cos(th), np.sin(th)], atol=1e-8)

@@ -44,4 +44,10 @@ def formulate(eom: EquationsOfMotion, method: str) -> FirstOrderSystem:
         raise ValueError(f"unknown formulation {method!r}; valid: {sorted(FORMULATIONS)}") from None
 
 
-__all__ = ["FORMULATIONS", "FORMULATION_DOCS", "FirstOrderSystem", "formulate", "solve_accelerations"]
+__all__ = [
+    "FORMULATIONS",
+    "FORMULATION_DOCS",
+    "FirstOrderSystem",
+    "formulate",
+    "solve_accelerations",
+]
