@@ -33,17 +33,6 @@ class Built:
     experiment: Experiment
 
 
-def _shape(obj):
-    """The structure of a spec fragment with its numbers blanked (a cache key)."""
-    if isinstance(obj, dict):
-        return {k: _shape(v) for k, v in sorted(obj.items())}
-    if isinstance(obj, list):
-        return [_shape(v) for v in obj]
-    if isinstance(obj, (int, float)) and not isinstance(obj, bool):
-        return "#"
-    return obj
-
-
 def _terrain(entry, spec: Spec):
     if not entry.uses_terrain:
         if spec.terrain and spec.terrain.get("type", "flat") != "flat":
@@ -106,8 +95,10 @@ def build(raw: dict) -> Built:
     params.update(gains)
 
     # controller and closed loop
-    controller = controller_from_spec(spec.controller, fos, "controller")
-    loop_key = f"{fos_key}:{json.dumps(_shape(spec.controller or {}), sort_keys=True)}"
+    context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
+               "params": dict(params), "spec": spec}
+    controller = controller_from_spec(spec.controller, fos, "controller", context)
+    loop_key = f"{fos_key}:{controller.structure()}"
     loop = _LOOPS.get(loop_key)
     if loop is None:
         loop = _LOOPS[loop_key] = close_loop(fos, controller)

@@ -44,6 +44,17 @@ class Controller(ABC):
         """Desired signals to store under /reference (name → expression of t)."""
         return {}
 
+    def structure(self) -> str:
+        """Cache key of the compiled closed loop: everything but parameter values.
+
+        Controllers that embed data in the expression (gain tables, nominal
+        trajectories) must add a hash of that data.
+        """
+        return f"{type(self).__name__}:{sorted(self.parameters())}:{self._shape()}"
+
+    def _shape(self) -> str:
+        return ""
+
 
 class ConstantController(Controller):
     type_name = "constant"
@@ -98,6 +109,9 @@ class PDController(Controller):
                 "desired": validate_signal(law.get("desired", 0.0), f"{lp}.desired"),
             }
 
+    def _shape(self) -> str:
+        return str(sorted((n, law["coordinate"]) for n, law in self.laws.items()))
+
     def parameters(self) -> dict[str, float]:
         out: dict[str, float] = {}
         for name, law in self.laws.items():
@@ -146,7 +160,32 @@ CONTROLLER_TYPES: dict[str, type[Controller]] = {
 CONTROLLER_KEYS = {"constant": {"type", "inputs"}, "pd": {"type", "laws"}}
 
 
-def controller_from_spec(spec: dict | None, fos, path: str = "controller") -> Controller:
+def register_controller(cls: type[Controller], keys: set[str]) -> type[Controller]:
+    """Add a controller type (modules under pipeline/control/ call this at import).
+
+    ``cls(spec, fos, path, context)`` may use ``context`` (a dict with the model
+    entry, the system parameters and the terrain) to plan at build time.
+    """
+    CONTROLLER_TYPES[cls.type_name] = cls
+    CONTROLLER_KEYS[cls.type_name] = set(keys) | {"type"}
+    return cls
+
+
+def _load_plugins() -> None:
+    import importlib
+    import pkgutil
+
+    import pipeline.control as pkg
+
+    for mod in pkgutil.iter_modules(pkg.__path__):
+        if mod.name.startswith("ctrl_"):
+            importlib.import_module(f"pipeline.control.{mod.name}")
+
+
+def controller_from_spec(
+    spec: dict | None, fos, path: str = "controller", context: dict | None = None
+) -> Controller:
+    _load_plugins()
     spec = spec or {"type": "constant"}
     if not isinstance(spec, dict):
         raise SpecError(path, "must be a mapping", spec)
@@ -157,4 +196,7 @@ def controller_from_spec(spec: dict | None, fos, path: str = "controller") -> Co
         if key not in CONTROLLER_KEYS[kind]:
             raise SpecError(f"{path}.{key}", f"unknown key for a {kind} controller", key,
                             sorted(CONTROLLER_KEYS[kind]))
-    return CONTROLLER_TYPES[kind](spec, fos, path)
+    cls = CONTROLLER_TYPES[kind]
+    if kind in ("constant", "pd"):
+        return cls(spec, fos, path)
+    return cls(spec, fos, path, context or {})
