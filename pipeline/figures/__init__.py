@@ -1,6 +1,6 @@
 """Thesis figures and tables, drawn from HDF5 only (DESIGN.md §1, principle 3)."""
 
-from pipeline.figures import chapter4, tables  # noqa: F401
+from pipeline.figures import chapter3, chapter4, tables  # noqa: F401
 from pipeline.figures.base import REGISTRY, Comparison, Entry, Outcome
 
 try:  # models landing in parallel add their own figure modules

@@ -25,6 +25,8 @@ class ModelEntry:
     scene: Callable[..., Any] | None = None  # scene(traj, params, terrain) -> Scene
     initial: Callable[[dict], dict] | None = None  # params -> {coord: q0} defaults
     metrics: Callable[..., dict] | None = None  # metrics(traj, params) -> summary columns
+    # nominal_coordinates(reference, params) -> (q, q̇, q̈) dicts along a planar reference
+    nominal_coordinates: Callable[..., tuple] | None = None
     module: Any = None
 
     def code_version(self) -> str:
