@@ -160,8 +160,28 @@ def equations(model: Annotated[str, typer.Argument(help="model name")],
         raise typer.Exit(2) from None
 
 
+def _register_extra_commands() -> None:
+    from pipeline.cli_control import controllability
+
+    app.command()(controllability)
+
+
+_register_extra_commands()
+
+
 def main() -> None:  # pragma: no cover
-    app()
+    """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
+    import os
+
+    try:
+        app()
+    except SystemExit:
+        raise
+    except Exception as exc:  # noqa: BLE001
+        if os.environ.get("DDE_DEBUG"):
+            raise
+        _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
+        raise SystemExit(1) from None
 
 
 if __name__ == "__main__":  # pragma: no cover
