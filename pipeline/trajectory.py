@@ -31,6 +31,8 @@ class Trajectory:
     residuals_nonholonomic: np.ndarray | None = None
     nonholonomic_names: list[str] = field(default_factory=list)
     energy: np.ndarray | None = None
+    work_input: np.ndarray | None = None  # ∫ τ · q̇ dt (exact quadrature)
+    work_dissipated: np.ndarray | None = None  # ∫ ∂D/∂q̇ · q̇ dt
     reference: dict[str, np.ndarray] = field(default_factory=dict)
     stats: dict[str, Any] = field(default_factory=dict)
     complete: bool = True
@@ -50,6 +52,12 @@ class Trajectory:
         raise KeyError(
             f"no series {name!r}; states: {self.state_names}, inputs: {self.input_names}"
         )
+
+    def energy_balance(self) -> np.ndarray | None:
+        """E(t) − E(0) − W_in(t) + W_diss(t): zero up to integration error (ideal constraints)."""
+        if self.energy is None or self.work_input is None or self.work_dissipated is None:
+            return None
+        return self.energy - self.energy[0] - self.work_input + self.work_dissipated
 
     def final_state(self) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.state_names, self.state[-1], strict=True)}

@@ -11,6 +11,7 @@ Layout version 1.0 (the public contract is ``docs/output-format.md``)::
     /residuals/holonomic      (n, nh)    float64, names                (optional)
     /residuals/nonholonomic   (n, nn)    float64, names                (optional)
     /energy                   (n,)       float64, units="J"            (optional)
+    /work/input, /work/dissipated (n,)   float64, units="J"            (optional)
     /reference/<name>         (n, ...)   as given                      (optional)
 
 Every dataset whose first axis has length n has ``/time`` attached as the
@@ -153,6 +154,11 @@ def _write_body(f: h5py.File, traj: Trajectory) -> None:
     if traj.energy is not None:
         ds = series(f, "energy", traj.energy)
         ds.attrs["units"] = "J"
+
+    if traj.work_input is not None and traj.work_dissipated is not None:
+        group = _group(f, "work")
+        series(group, "input", traj.work_input).attrs["units"] = "J"
+        series(group, "dissipated", traj.work_dissipated).attrs["units"] = "J"
 
     if traj.reference:
         group = _group(f, "reference")
@@ -356,6 +362,7 @@ def _read_body(f: h5py.File) -> Trajectory:
     holonomic = optional("residuals/holonomic")
     nonholonomic = optional("residuals/nonholonomic")
     energy = optional("energy")
+    work_in, work_diss = optional("work/input"), optional("work/dissipated")
     reference: dict[str, np.ndarray] = {}
     if isinstance(f.get("reference"), h5py.Group):
         for name, obj in f["reference"].items():
@@ -376,6 +383,8 @@ def _read_body(f: h5py.File) -> Trajectory:
         residuals_nonholonomic=None if nonholonomic is None else nonholonomic[()],
         nonholonomic_names=[] if nonholonomic is None else names(nonholonomic),
         energy=None if energy is None else energy[()],
+        work_input=None if work_in is None else work_in[()],
+        work_dissipated=None if work_diss is None else work_diss[()],
         reference=reference,
     )
 

@@ -40,6 +40,9 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         row["max_abs_N"] = float(np.max(np.abs(traj.residuals_nonholonomic)))
     if traj.energy is not None:
         row["energy_drift"] = float(np.max(np.abs(traj.energy - traj.energy[0])))
+    balance = traj.energy_balance()
+    if balance is not None:
+        row["energy_balance_error"] = float(np.max(np.abs(balance)))
     row.update(tracking_errors(traj))
     row.update(extra or {})
     row["wall_s"] = float(traj.stats.get("wall_s", float("nan")))

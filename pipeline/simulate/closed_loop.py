@@ -25,7 +25,18 @@ class ClosedLoop:
     rhs: ca.SX | None  # ẋ for ODE formulations
     residual: ca.SX | None  # F(t, x, ẋ, p) for implicit formulations
     reference: dict[str, ca.SX] = field(default_factory=dict)
+    work: ca.SX | None = None
+    xdot: ca.SX | None = None  # ẋ symbol of implicit systems (augmented)  # (2,) quadrature states: work of the inputs, energy dissipated
     _cache: dict = field(default_factory=dict)
+
+    @property
+    def x(self) -> ca.SX:
+        """Integrated state: the formulation's state followed by the two work quadratures."""
+        return ca.vertcat(self.fos.x, self.work)
+
+    @property
+    def nx(self) -> int:
+        return self.fos.nx
 
     def mapped(self, name: str, n: int) -> ca.Function:
         """``function(name)`` evaluated column-wise over n samples (cached per n)."""
@@ -38,7 +49,7 @@ class ClosedLoop:
         """Compiled functions, built once: rhs, jac, u, outputs, residual, reference."""
         if name in self._cache:
             return self._cache[name]
-        fos, t, x, p = self.fos, self.t, self.fos.x, self.p
+        fos, t, x, p = self.fos, self.t, self.x, self.p
         outs = fos.outputs()
         sub = lambda e: ca.substitute(e, fos.u, self.u)  # noqa: E731
         if name == "rhs":
@@ -56,11 +67,11 @@ class ClosedLoop:
                 [outs["holonomic"], outs["nonholonomic"], outs["energy"], sub(outs["multipliers"])],
             )
         elif name == "residual":
-            f = ca.Function("residual", [t, x, fos.xdot, p], [self.residual])
+            f = ca.Function("residual", [t, x, self.xdot, p], [self.residual])
         elif name == "residual_jac":
             cj = ca.SX.sym("cj")
-            J = ca.jacobian(self.residual, x) + cj * ca.jacobian(self.residual, fos.xdot)
-            f = ca.Function("residual_jac", [t, x, fos.xdot, p, cj], [J])
+            J = ca.jacobian(self.residual, x) + cj * ca.jacobian(self.residual, self.xdot)
+            f = ca.Function("residual_jac", [t, x, self.xdot, p, cj], [J])
         elif name == "reference":
             vals = list(self.reference.values()) or [ca.SX(0, 1)]
             f = ca.Function("reference", [t, p], vals)
@@ -84,7 +95,18 @@ def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
         raise ValueError(f"controller gives {u.numel()} inputs, model has {fos.nu}")
     p = ca.vertcat(fos.p, *c_syms.values())
     names = fos.parameter_names + list(c_params)
-    rhs = ca.substitute(fos.rhs, fos.u, u)
-    residual = ca.substitute(fos.residual, fos.u, u) if fos.residual is not None else None
-    reference = controller.reference(t, fos, lookup)
-    return ClosedLoop(fos, controller, t, p, names, u, rhs, residual, reference)
+    s = fos.eom.system
+    # power of the generalized inputs (τ · B_uᵀ q̇) and dissipated power (∂D/∂q̇ · q̇)
+    power_in = ca.dot(fos.eom.Bu @ u, fos.qd)
+    power_diss = fos.substitute_qqd(ca.dot(ca.gradient(s.dissipation, s.qd), s.qd))
+    work = ca.SX.sym("work", 2)
+    quad = ca.vertcat(power_in, power_diss)
+    rhs = ca.vertcat(ca.substitute(fos.rhs, fos.u, u), quad)
+    residual = None
+    loop = ClosedLoop(fos, controller, t, p, names, u, rhs, residual,
+                      controller.reference(t, fos, lookup), work)
+    if fos.residual is not None:
+        wdot = ca.SX.sym("work_dot", 2)
+        loop.xdot = ca.vertcat(fos.xdot, wdot)
+        loop.residual = ca.vertcat(ca.substitute(fos.residual, fos.u, u), wdot - quad)
+    return loop

@@ -63,7 +63,10 @@ def integrate_segment(
 
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
-    dae = {"x": loop.fos.x, "p": loop.p, "t": loop.t, "ode": loop.rhs}
+    # the work integrals are quadratures: outside the error test, no Jacobian columns
+    nx = loop.fos.nx
+    dae = {"x": loop.fos.x, "p": loop.p, "t": loop.t,
+           "ode": loop.rhs[:nx], "quad": loop.rhs[nx:]}
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     if opts.max_step > 0:
         o["max_step_size"] = opts.max_step
@@ -77,14 +80,14 @@ def _integrate_casadi(loop, x0, grid, p, opts):
         loop._cache[key] = integrator
     t0 = time.perf_counter()
     try:
-        res = integrator(x0=x0, p=p)
+        res = integrator(x0=x0[:nx], p=p)
     except RuntimeError as exc:
         raise SimulationFailure(
             f"{opts.method} failed: {_first_line(exc)}",
             {"t_start": float(grid[0]), "t_end": float(grid[-1]), "x_start": list(map(float, x0))},
         ) from None
     wall = time.perf_counter() - t0
-    X = np.array(res["xf"]).T
+    X = np.hstack([np.array(res["xf"]).T, np.array(res["qf"]).T + np.asarray(x0)[nx:]])
     st = integrator.stats()
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
              "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
@@ -136,7 +139,7 @@ def _integrate_ida(loop, x0, grid, p, opts):
     import sksundae.ida as ida
 
     F, J = loop.function("residual"), loop.function("residual_jac")
-    rhs = ca.Function("xd", [loop.t, loop.fos.x, loop.p], [loop.rhs])
+    rhs = ca.Function("xd", [loop.t, loop.x, loop.p], [loop.rhs])
     pv = ca.DM(p)
     counter = {"nfev": 0}
 
@@ -150,8 +153,8 @@ def _integrate_ida(loop, x0, grid, p, opts):
     yp0 = np.asarray(rhs(grid[0], x0, pv)).ravel()
     # the correction states ν of the gear formulation are integrals of corrections whose
     # values never matter (only ν̇ does): a huge atol keeps them out of the error test
-    atol = np.full(loop.fos.nx, opts.atol)
-    atol[2 * loop.fos.nq :] = 1e6
+    atol = np.full(loop.fos.nx + 2, opts.atol)
+    atol[2 * loop.fos.nq : loop.fos.nx] = 1e6
     kw = {"rtol": opts.rtol, "atol": atol, "jacfn": jacfn,
           "max_num_steps": min(opts.max_num_steps, 10_000_000)}
     if opts.max_step > 0:

@@ -25,7 +25,8 @@ def initial_vector(exp: Experiment) -> np.ndarray:
     q0 = np.array([exp.q0.get(c, 0.0) for c in coords])
     qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords])
     p_sys = exp.param_vector()[: fos.eom.system.p.numel()]
-    return initial_state(fos, q0, qd0, p_sys, exp.lambda0, exp.consistent)
+    x0 = initial_state(fos, q0, qd0, p_sys, exp.lambda0, exp.consistent)
+    return np.concatenate([x0, np.zeros(2)])  # work quadratures start at 0
 
 
 def _segments(grid: np.ndarray, cuts: list[float]) -> list[np.ndarray]:
@@ -108,7 +109,8 @@ def _check(exp: Experiment, seg, X, p) -> dict | None:
     if not np.all(finite):
         k = int(np.argmin(finite))
         return {"message": "non-finite state", "t": float(seg[k]),
-                "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(), strict=True))}
+                "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(),
+                                  strict=False))}
     H, N = exp.loop.mapped("residuals", X.shape[0])(seg, X.T, p)
     for kind, R in (("holonomic", np.array(H)), ("nonholonomic", np.array(N))):
         if R.size and np.max(np.abs(R)) > exp.max_residual:
@@ -118,7 +120,7 @@ def _check(exp: Experiment, seg, X, p) -> dict | None:
                 "t": float(seg[k]),
                 "residual": f"{kind}[{j}]",
                 "value": float(R[j, k]),
-                "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=True)),
+                "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False)),
             }
     return None
 
@@ -135,9 +137,10 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         vals = vals if isinstance(vals, (list, tuple)) else [vals]
         ref = {k: np.array(v).ravel() for k, v in zip(loop.reference, vals, strict=True)}
     eom = fos.eom
+    nx = fos.nx
     return Trajectory(
         t=t,
-        state=X,
+        state=X[:, :nx],
         state_names=list(fos.state_names),
         state_units=list(fos.state_units),
         inputs=U,
@@ -149,6 +152,8 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         residuals_nonholonomic=np.array(N).T.reshape(n, -1) if eom.N.numel() else None,
         nonholonomic_names=[c.name for c in eom.system.nonholonomic],
         energy=np.array(E).ravel(),
+        work_input=X[:, nx],
+        work_dissipated=X[:, nx + 1],
         reference=ref,
         metadata={"model": exp.model.name, "formulation": fos.formulation},
     )

@@ -72,3 +72,16 @@ def test_lambda_dot_state_integrates_the_multiplier():
     # λ(2x, 2y) is the constraint force; at rest-like small swings |force| ≈ m g
     force = 2 * np.abs(lam_dot) * 1.0
     assert np.all(np.abs(force - 9.81) < 9.81 * 0.2)
+
+
+def test_energy_balance_closes_with_inputs_and_damping():
+    """W_in and W_diss are exact quadratures: E − E0 − W_in + W_diss ≈ 0 (ideal constraints)."""
+    raw = spec("flexible_wheel_2d", 10.0, 0.01, terrain={"type": "flat"},
+               initial={"q": {"r": 1.0}},
+               controller={"type": "pd", "laws": {"tau_theta": {
+                   "coordinate": "theta", "kp": 100.0, "kd": 10.0,
+                   "desired": {"type": "ramp", "slope": 0.5}}}},
+               solver={"rtol": 1e-10, "atol": 1e-12})
+    tr = run(raw)[0]
+    assert tr.work_input[-1] > 0.01 and tr.work_dissipated[-1] > 0.01
+    assert np.max(np.abs(tr.energy_balance())) < 1e-6 * tr.work_input[-1] + 1e-8

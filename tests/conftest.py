@@ -1,0 +1,42 @@
+"""Shared fixtures for the spec / CLI / runner tests.
+
+Every test that may write results runs in a temporary working directory holding
+copies of the shipped experiment specs (``workdir``), so ``dde run`` writes into
+``<tmp>/results`` and never into the repository's own ``results/`` folder.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+REPO = Path(__file__).resolve().parents[1]
+EXPERIMENTS = REPO / "experiments"
+
+
+@pytest.fixture
+def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """tmp_path as the working directory, with every shipped spec copied into it."""
+    for spec in EXPERIMENTS.glob("*.yaml"):
+        shutil.copy(spec, tmp_path / spec.name)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.fixture
+def dde():
+    """``dde(*args) -> click Result``: the CLI invoked in-process (exceptions captured)."""
+    from pipeline.cli import app
+
+    runner = CliRunner()
+
+    def invoke(*args):
+        cwd = Path.cwd().resolve()
+        # results/ is relative to the CWD: never run the CLI inside the repository
+        assert cwd != REPO and REPO not in cwd.parents, f"dde invoked with CWD {cwd}"
+        return runner.invoke(app, [str(a) for a in args])
+
+    return invoke
