@@ -127,7 +127,7 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         raise typer.Exit(2)
     try:
         traj, attrs = read_trajectory(path)
-    except OSError as exc:
+    except (OSError, ValueError, KeyError) as exc:
         _err(f"error: {path} is not a dde trajectory file ({exc})")
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "

@@ -96,12 +96,16 @@ def run_built(
         return RunResult(spec.name, folder, built.spec_hash, True, None, None)
     traj = simulate(exp, progress=progress)
     write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
-    row = write_outputs(built, traj, folder, write_rerun)
     if not traj.complete:
+        # a failed run never replaces earlier results: its partial trajectory
+        # (complete = false) goes beside them, in <name>-failed/
+        failed = folder.parent / f"{folder.name}-failed"
+        write_outputs(built, traj, failed, False)
         raise SimulationFailure(
             f"simulation of {spec.name} failed: {traj.failure.get('message')}",
-            traj.failure, partial=folder,
+            traj.failure, partial=failed,
         )
+    row = write_outputs(built, traj, folder, write_rerun)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
 
 

@@ -11,6 +11,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -100,10 +101,16 @@ class Spec(_Section):
 
 # --- loading ---------------------------------------------------------------
 MAX_ALIASES = 100
+MAX_NODES = 200_000  # after alias expansion (billion laughs)
+_FLOAT_12 = re.compile(
+    r"^[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?$|^[-+]?\.(?:inf|Inf|INF)$"
+    r"|^\.(?:nan|NaN|NAN)$"
+)
 
 
 class _SafeLoader(yaml.SafeLoader):
-    """Safe loader that refuses alias-heavy documents (billion laughs)."""
+    """Safe loader that refuses alias-heavy documents (billion laughs) and reads
+    YAML 1.2 floats such as ``1e-9`` as numbers (PyYAML's 1.1 rules read them as strings)."""
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.events.AliasEvent):
@@ -111,6 +118,29 @@ class _SafeLoader(yaml.SafeLoader):
             if self._aliases > MAX_ALIASES:
                 raise SpecError("", f"more than {MAX_ALIASES} YAML aliases (refusing expansion)")
         return super().compose_node(parent, index)
+
+
+_SafeLoader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_SafeLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
+                                  list("-+0123456789."))
+
+
+def _float_or_int(loader, node):
+    text = loader.construct_scalar(node).replace("_", "")
+    if re.fullmatch(r"[-+]?\d+", text):
+        return int(text)
+    return loader.construct_yaml_float(node)
+
+
+_SafeLoader.add_constructor("tag:yaml.org,2002:float", _float_or_int)
+
+
+def load_value(text: str):
+    """One YAML value with the spec's loader (used by overrides)."""
+    return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
 
 
 def load_yaml(path: str | Path) -> dict:
@@ -146,19 +176,23 @@ def parse_yaml(text: str) -> dict:
     return data
 
 
-def _check_depth(obj, path: str, depth: int) -> None:
+def _check_depth(obj, path: str, depth: int, budget: list[int] | None = None) -> None:
+    budget = [MAX_NODES] if budget is None else budget
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
     if depth > 12:
         raise SpecError(path, "nesting too deep (more than 12 levels)")
     if isinstance(obj, dict):
         for k, v in obj.items():
             if not isinstance(k, str):
                 raise SpecError(path, "keys must be strings", k)
-            _check_depth(v, f"{path}.{k}" if path else k, depth + 1)
+            _check_depth(v, f"{path}.{k}" if path else k, depth + 1, budget)
     elif isinstance(obj, list):
         if len(obj) > 100_000:
             raise SpecError(path, "list too long")
         for i, v in enumerate(obj):
-            _check_depth(v, f"{path}[{i}]", depth + 1)
+            _check_depth(v, f"{path}[{i}]", depth + 1, budget)
 
 
 def deep_merge(base: dict, top: dict) -> dict:
@@ -201,7 +235,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if not all(parts):
             raise SpecError(key, "override key has an empty part")
         try:
-            parsed = yaml.safe_load(value) if value.strip() else ""
+            parsed = load_value(value) if value.strip() else ""
         except yaml.YAMLError:
             parsed = value
         node = out

@@ -269,10 +269,6 @@ def test_bad_spec_exits_2_names_the_field_and_writes_nothing(case, dde, workdir)
     assert not (workdir.parent / "escaped-by-dde-test").exists()  # nothing outside either
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/spec.py _SafeLoader limits the number of aliases (100), not the size "
-    "of the expansion: a classic billion-laughs spec with 80 aliases is accepted and "
-    "_check_depth walks 10**9 nodes, so `dde run` hangs instead of exiting 2"))
 def test_classic_billion_laughs_exits_2(dde, workdir):
     text = "\n".join(
         ["name: bomb", 'a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
@@ -408,10 +404,6 @@ def test_equations_latex(dde):
     assert "\\left(x\\right)^{2}" in rod and "\\left(l\\right)^{2}" in rod
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/mechanics/printing.py _node has no case for casadi.OP_TWICE (2*x), "
-    "so `dde equations pendulum --latex` prints the fallback '\\operatorname{op12}' "
-    "for the constraint force 2x lambda_1 instead of LaTeX"))
 def test_equations_latex_has_no_unknown_operators(dde):
     res = dde("equations", "pendulum", "--latex")
     assert res.exit_code == 0
@@ -459,10 +451,6 @@ def test_show_non_hdf5_file_exits_2(dde):
     assert "not a dde trajectory file" in res.stderr
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/cli.py show catches only OSError around read_trajectory, but "
-    "pipeline/io/hdf5.py _check_version raises ValueError for an HDF5 file without "
-    "format_version (or of another major version): a traceback and exit 1, not exit 2"))
 def test_show_foreign_hdf5_exits_2(dde, workdir):
     with h5py.File(workdir / "foreign.h5", "w") as f:
         f["x"] = [1.0, 2.0]

@@ -233,15 +233,17 @@ def test_numerical_failure_exits_3_and_keeps_a_partial_trajectory(dde, workdir):
     assert "simulation failed" in res.stderr
     assert "nonholonomic" in res.stderr and "residual" in res.stderr
     assert "partial trajectory kept" in res.stderr
-    meta = run_json(workdir)
+    failed = workdir / "results" / f"{NAME}-failed"
+    meta = json.loads((failed / "run.json").read_text())
     assert meta["complete"] is False
     assert meta["failure"]["residual"] == "nonholonomic[0]"
-    traj, attrs = read_trajectory(folder_of(workdir) / "trajectory.h5")
+    traj, attrs = read_trajectory(failed / "trajectory.h5")
     assert traj.complete is False
     assert traj.t[-1] < 0.5  # stopped early
-    assert traj.failure["t"] <= traj.t[-1]
+    assert traj.failure["t"] == traj.t[-1]  # trimmed at the first offending sample
     assert traj.failure == meta["failure"]
-    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]
+    # a failed run never replaces results: only the -failed folder exists
+    assert [p.name for p in (workdir / "results").iterdir()] == [f"{NAME}-failed"]
     # an incomplete result is never "up to date"
     assert dde(*bad).exit_code == 3
 
@@ -249,5 +251,13 @@ def test_numerical_failure_exits_3_and_keeps_a_partial_trajectory(dde, workdir):
 def test_numerical_failure_through_the_api(workdir):
     with pytest.raises(SimulationFailure) as info:
         run_spec(FLAT, ["horizon.t_end=0.5", "solver.max_residual=1.0e-30"], rerun=False)
-    assert info.value.partial == folder_of(workdir).resolve()
+    assert info.value.partial == folder_of(workdir).resolve().parent / f"{NAME}-failed"
     assert "residual" in info.value.diagnostics["message"]
+
+
+def test_failed_run_leaves_an_earlier_good_result_intact(dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    good = (folder_of(workdir) / "trajectory.h5").read_bytes()
+    assert dde(*RUN, "-s", "solver.max_residual=1.0e-30").exit_code == 3
+    assert (folder_of(workdir) / "trajectory.h5").read_bytes() == good
+    assert run_json(workdir)["complete"] is True

@@ -288,10 +288,6 @@ def test_override_of_an_unknown_nested_key_fails_validation():
     assert set(err.valid) == {"name", "params"}
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/spec.py apply_overrides parses values with yaml.safe_load (YAML 1.1), "
-    "which reads 1e-9 as the string '1e-9'; the strict pydantic models then reject it "
-    "('solver.rtol: Input should be a valid number'), so -s solver.rtol=1e-9 is refused"))
 def test_exponent_override_without_dot_is_a_number():
     b = build(load_spec(FLAT, [*SHORT, "solver.rtol=1e-9"]))
     assert b.spec.solver.rtol == 1e-9
@@ -381,22 +377,12 @@ def test_non_finite_numbers_are_refused_with_their_field(override, path):
     assert err.path == path
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/control/signals.py validate_signal checks that ramp/sine numbers are "
-    "numbers but not that they are finite; the NaN is only caught later by "
-    "pipeline/spec.py canonical_json, whose SpecError has an empty path "
-    "('<spec>: non-finite number in spec') instead of naming the field"))
 def test_non_finite_signal_number_names_its_field():
     override = "controller.laws.tau_theta.desired.slope=.nan"
     err = spec_error(build, load_spec(FLAT, [*SHORT, override]))
     assert err.path == "controller.laws.tau_theta.desired.slope"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: pipeline/control/signals.py validate_signal does not type-check the schedule "
-    "fields: times [1, x] raises TypeError ('<=' between str and int) and values [0, x] "
-    "raises ValueError in signal_parameters' float(); both escape as tracebacks "
-    "(exit 1) instead of a SpecError naming controller.laws.tau_theta.desired.*"))
 @pytest.mark.parametrize(
     "desired",
     ["{type: schedule, times: [1, x], values: [0, 1]}",

@@ -7,6 +7,7 @@ and a sweep over set-points never recompiles.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import casadi as ca
@@ -44,15 +45,27 @@ def validate_signal(spec, path: str) -> dict:
         if not isinstance(times, list) or not isinstance(values, list) or len(times) != len(values):
             raise SpecError(f"{path}.times", "times and values must be lists of equal length",
                             times)
+        for key in ("times", "values"):
+            for i, v in enumerate(out[key]):
+                _check_number(v, f"{path}.{key}[{i}]")
+        for key in ("initial", "transition"):
+            _check_number(out[key], f"{path}.{key}")
         if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise SpecError(f"{path}.times", "must be strictly increasing", times)
         if out["transition"] <= 0:
             raise SpecError(f"{path}.transition", "must be > 0", out["transition"])
     else:
         for key, value in out.items():
-            if key != "type" and (not isinstance(value, (int, float)) or isinstance(value, bool)):
-                raise SpecError(f"{path}.{key}", "must be a number", value)
+            if key != "type":
+                _check_number(value, f"{path}.{key}")
     return out
+
+
+def _check_number(value, path: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpecError(path, "must be a number", value)
+    if not math.isfinite(value):
+        raise SpecError(path, "must be finite", value)
 
 
 def signal_parameters(spec: dict, prefix: str) -> dict[str, float]:

@@ -29,6 +29,8 @@ def _node(e) -> str:
     args = [_node(e.dep(i)) for i in range(e.n_dep())]
     if op == ca.OP_NEG:
         return f"-\\left({args[0]}\\right)"
+    if op == ca.OP_TWICE:
+        return f"2\\,{args[0]}"
     if op == ca.OP_SQ:
         return f"\\left({args[0]}\\right)^{{2}}"
     if op == ca.OP_POW or op == ca.OP_CONSTPOW:

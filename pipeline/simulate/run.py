@@ -79,6 +79,9 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             break
         _merge_stats(stats, st)
         bad = _check(exp, seg, X, p)
+        if bad:  # keep the trajectory up to the first offending sample only
+            keep = int(bad.pop("index")) + 1
+            seg, X = seg[:keep], X[:keep]
         times.append(seg[1:])
         states.append(X[1:])
         x = X[-1]
@@ -108,7 +111,7 @@ def _check(exp: Experiment, seg, X, p) -> dict | None:
     finite = np.all(np.isfinite(X), axis=1)
     if not np.all(finite):
         k = int(np.argmin(finite))
-        return {"message": "non-finite state", "t": float(seg[k]),
+        return {"message": "non-finite state", "t": float(seg[k]), "index": max(k - 1, 0),
                 "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(),
                                   strict=False))}
     H, N = exp.loop.mapped("residuals", X.shape[0])(seg, X.T, p)
@@ -118,6 +121,7 @@ def _check(exp: Experiment, seg, X, p) -> dict | None:
             return {
                 "message": f"{kind} constraint residual exceeded {exp.max_residual:g}",
                 "t": float(seg[k]),
+                "index": int(k),
                 "residual": f"{kind}[{j}]",
                 "value": float(R[j, k]),
                 "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False)),
