@@ -25,8 +25,8 @@ class ClosedLoop:
     rhs: ca.SX | None  # ẋ for ODE formulations
     residual: ca.SX | None  # F(t, x, ẋ, p) for implicit formulations
     reference: dict[str, ca.SX] = field(default_factory=dict)
-    work: ca.SX | None = None
-    xdot: ca.SX | None = None  # ẋ symbol of implicit systems (augmented)  # (2,) quadrature states: work of the inputs, energy dissipated
+    work: ca.SX | None = None  # (2,) quadratures: work of the inputs, energy dissipated
+    xdot: ca.SX | None = None  # ẋ symbol of implicit systems (augmented)
     _cache: dict = field(default_factory=dict)
 
     @property
