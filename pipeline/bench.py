@@ -49,8 +49,8 @@ CASES = {
 RTOL, ATOL = 1e-8, 1e-10
 
 
-def bench_case(name: str, spec: dict, rhs, x0) -> dict:
-    spec = {**spec, "solver": {"method": "cvodes_bdf", "rtol": RTOL, "atol": ATOL}}
+def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> dict:
+    spec = {**spec, "solver": {"method": method, "rtol": RTOL, "atol": ATOL}}
     from pipeline import build as build_mod
 
     build_mod._SYSTEMS.clear()
@@ -77,7 +77,8 @@ def bench_case(name: str, spec: dict, rhs, x0) -> dict:
         rhs(0.0, x)
     us_np = 1e6 * (time.perf_counter() - t0) / n_eval
     err = float(np.max(np.abs(sol.y.T[:, : len(x0)] - tr.state[:, : len(x0)])))
-    return {"system": name, "build_s": t_build, "rhs_us": us_rhs, "numpy_rhs_us": us_np,
+    return {"system": name, "method": method, "build_s": t_build, "rhs_us": us_rhs,
+            "numpy_rhs_us": us_np,
             "rhs_ratio": us_np / us_rhs, "integrate_s": t_dde, "scipy_s": t_np,
             "integrate_ratio": t_np / t_dde, "simulate_s": tr.stats["wall_s"],
             "nfev": tr.stats["nfev"], "scipy_nfev": sol.nfev,
@@ -89,7 +90,8 @@ def main() -> int:
 
     from pipeline.io.summary import to_markdown
 
-    rows = [bench_case(n, *c) for n, c in CASES.items()]
+    rows = [bench_case(n, *c, method=m) for n, c in CASES.items()
+            for m in ("cvodes_bdf", "cvodes_adams")]
     df = pd.DataFrame(rows)
     print(to_markdown(df))
     ok = (df.rhs_us < 2.0).all() and (df.integrate_ratio >= 10).all()

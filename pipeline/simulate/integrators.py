@@ -41,6 +41,7 @@ class SolverOptions:
     atol: float = 1e-10
     max_step: float = 0.0  # 0: unbounded
     max_num_steps: int = 1_000_000
+    compile: str = "auto"  # auto | always | never: gcc-compiled RHS and Jacobian (cached)
 
 
 def _merge_stats(total: dict, new: dict) -> None:
@@ -64,15 +65,21 @@ def integrate_segment(
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
     # the work integrals are quadratures: outside the error test, no Jacobian columns
+    from pipeline.simulate.compiled import compiled, dae_function, should_compile
+
     nx = loop.fos.nx
-    dae = {"x": loop.fos.x, "p": loop.p, "t": loop.t,
-           "ode": loop.rhs[:nx], "quad": loop.rhs[nx:]}
+    dae = loop._cache.get("dae_function")
+    if dae is None:
+        dae = dae_function(loop)
+        if should_compile(dae, opts.compile):
+            dae = compiled(dae)
+        loop._cache["dae_function"] = dae
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     if opts.max_step > 0:
         o["max_step_size"] = opts.max_step
     if lmm:
         o["linear_multistep_method"] = lmm
-    key = ("casadi", opts.method, opts.rtol, opts.atol, opts.max_step, float(grid[0]),
+    key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step, float(grid[0]),
            tuple(np.asarray(grid[1:]).tolist()))
     integrator = loop._cache.get(key)
     if integrator is None:

@@ -1,0 +1,83 @@
+"""Compiled right-hand sides: C code from CasADi, built once with gcc, cached on disk.
+
+The closed-loop DAE (ode, quadratures) and its Jacobian are generated as C,
+compiled to a shared library keyed by a hash of the serialized function, and
+loaded with ``casadi.external``; later processes reuse the library (DESIGN.md §2:
+JIT makes the RHS several times faster; the cache makes it free after the first
+build). Parameters stay inputs of the compiled function, so one library serves
+every parameter value. Set ``DDE_CACHE_DIR`` to move the cache, ``DDE_NO_COMPILE=1``
+to disable compilation (CasADi's virtual machine is used instead).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+COMPILE_THRESHOLD = 400  # SX instructions below which the VM is as fast as compiled code
+_LOADED: dict[str, ca.Function] = {}
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("DDE_CACHE_DIR")
+    base = Path(env) if env else Path.home() / ".cache" / "dde" / "compiled"
+    base.mkdir(parents=True, exist_ok=True)
+    return base
+
+
+def compiler_available() -> bool:
+    return shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
+
+
+def dae_function(loop) -> ca.Function:
+    """The closed loop as a CasADi DAE Function (t, x, z, p, u) → (ode, alg, quad, zero)."""
+    nx = loop.fos.nx
+    empty = ca.SX.sym("empty", 0)
+    return ca.Function(
+        "dae", [loop.t, loop.fos.x, empty, loop.p, ca.SX.sym("u_none", 0)],
+        [loop.rhs[:nx], ca.SX(0, 1), loop.rhs[nx:], ca.SX(0, 1)],
+        ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
+    )
+
+
+def compiled(f: ca.Function, flags: str = "-O1") -> ca.Function:
+    """``f`` (with its Jacobian) as a compiled external function, built once per hash."""
+    key = hashlib.sha256((f.serialize() + flags).encode()).hexdigest()[:20]
+    if key in _LOADED:
+        return _LOADED[key]
+    name = f"dde_{key}"
+    lib = cache_dir() / f"{name}.so"
+    if not lib.exists():
+        g = ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
+        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+            src = Path(tmp) / f"{name}.c"
+            cg = ca.CodeGenerator(str(src.name), {"with_header": False})
+            cg.add(g)
+            cg.add(g.jacobian())
+            cwd = os.getcwd()
+            try:
+                os.chdir(tmp)
+                cg.generate()
+            finally:
+                os.chdir(cwd)
+            out = Path(tmp) / f"{name}.so"
+            subprocess.run(["gcc", flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
+                           check=True, capture_output=True, timeout=600)
+            os.replace(out, lib)  # atomic: concurrent builders race harmlessly
+    ext = ca.external(name, str(lib))
+    _LOADED[key] = ext
+    return ext
+
+
+def should_compile(f: ca.Function, mode: str) -> bool:
+    if mode == "never" or not compiler_available():
+        return False
+    if mode == "always":
+        return True
+    return f.n_instructions() >= COMPILE_THRESHOLD
