@@ -11,6 +11,7 @@ to disable compilation (CasADi's virtual machine is used instead).
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
@@ -21,6 +22,10 @@ from pathlib import Path
 import casadi as ca
 
 COMPILE_THRESHOLD = 400  # SX instructions below which the VM is as fast as compiled code
+# above this many instructions (function + Jacobian) gcc -O1 takes tens of seconds to
+# minutes and memory in GB (measured: 1.5 GB, > 3 min for the 3D disk's Jacobian): the
+# VM is used instead unless compile = always
+COMPILE_MAX = 40_000
 _LOADED: dict[str, ca.Function] = {}
 
 
@@ -53,26 +58,31 @@ def compiled(f: ca.Function, flags: str = "-O1") -> ca.Function:
         return _LOADED[key]
     name = f"dde_{key}"
     lib = cache_dir() / f"{name}.so"
-    if not lib.exists():
-        g = ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            src = Path(tmp) / f"{name}.c"
-            cg = ca.CodeGenerator(str(src.name), {"with_header": False})
-            cg.add(g)
-            cg.add(g.jacobian())
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                cg.generate()
-            finally:
-                os.chdir(cwd)
-            out = Path(tmp) / f"{name}.so"
-            subprocess.run(["gcc", flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
-                           check=True, capture_output=True, timeout=600)
-            os.replace(out, lib)  # atomic: concurrent builders race harmlessly
+    lock = open(cache_dir() / f"{name}.lock", "w")  # noqa: SIM115 - held while building
+    fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
+    try:
+        if not lib.exists():
+            _build(f, name, lib, flags)
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
     ext = ca.external(name, str(lib))
     _LOADED[key] = ext
     return ext
+
+
+def _build(f: ca.Function, name: str, lib: Path, flags: str) -> None:
+    """Generate C for f and its Jacobian, compile with gcc, move into place atomically."""
+    g = ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
+    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        cg.add(g)
+        cg.add(g.jacobian())
+        cg.generate(f"{tmp}/")
+        src, out = Path(tmp) / f"{name}.c", Path(tmp) / f"{name}.so"
+        subprocess.run(["gcc", flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
+                       check=True, capture_output=True, timeout=600)
+        os.replace(out, lib)  # atomic
 
 
 def should_compile(f: ca.Function, mode: str) -> bool:
@@ -80,4 +90,7 @@ def should_compile(f: ca.Function, mode: str) -> bool:
         return False
     if mode == "always":
         return True
-    return f.n_instructions() >= COMPILE_THRESHOLD
+    n = f.n_instructions()
+    if n < COMPILE_THRESHOLD:
+        return False
+    return n + f.jacobian().n_instructions() <= COMPILE_MAX
