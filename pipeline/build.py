@@ -22,6 +22,18 @@ from pipeline.simulate.integrators import SolverOptions
 from pipeline.spec import Spec, default_gains, spec_hash, validate_structure
 
 _SYSTEMS: dict[str, Any] = {}
+
+
+def _source_hash(obj) -> str:
+    """Hash of the source file defining ``obj`` (controller plugins join the spec_hash)."""
+    import hashlib
+    import inspect
+
+    try:
+        src = inspect.getsource(inspect.getmodule(obj))
+    except (OSError, TypeError):
+        return ""
+    return hashlib.sha256(src.encode()).hexdigest()[:12]
 _LOOPS: dict[str, ClosedLoop] = {}
 
 
@@ -142,7 +154,7 @@ def build(raw: dict) -> Built:
     resolved["terrain"] = terrain.to_spec() if terrain is not None else None
     resolved["controller"] = spec.controller or {"type": "constant"}
     resolved["initial"]["q"] = q0
-    code = entry.code_version()
+    code = entry.code_version() + _source_hash(type(controller))
     h = spec_hash(resolved, code)
     exp = Experiment(
         name=spec.name,
@@ -161,5 +173,6 @@ def build(raw: dict) -> Built:
                              spec.solver.max_step),
         max_residual=spec.solver.max_residual,
         spec=resolved,
+        controller=controller,
     )
     return Built(spec, resolved, h, exp)

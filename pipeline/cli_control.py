@@ -27,7 +27,7 @@ def controllability(
     except SpecError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    ctrl = b.experiment.loop.controller
+    ctrl = b.experiment.controller
     if not hasattr(ctrl, "A_seq"):
         typer.echo("error: controller: needs type lqr with a reference (the nominal trajectory)",
                    err=True)

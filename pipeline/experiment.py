@@ -43,6 +43,7 @@ class Experiment:
     solver: SolverOptions = field(default_factory=SolverOptions)
     max_residual: float = 1e-2
     spec: dict = field(default_factory=dict)
+    controller: Any = None  # the controller built for this experiment (loop may be shared)
 
     @property
     def fos(self):

@@ -42,7 +42,12 @@ class ClosedLoop:
         """``function(name)`` evaluated column-wise over n samples (cached per n)."""
         key = ("map", name, n)
         if key not in self._cache:
-            self._cache[key] = self.function(name).map(n)
+            from pipeline.simulate.compiled import maybe_compiled
+
+            f = self.function(name)
+            if name in ("outputs", "u", "residuals"):  # evaluated on every output sample
+                f = maybe_compiled(f, "auto", jacobian=False)
+            self._cache[key] = f.map(n)
         return self._cache[key]
 
     def function(self, name: str) -> ca.Function:

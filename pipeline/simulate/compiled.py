@@ -51,9 +51,9 @@ def dae_function(loop) -> ca.Function:
     )
 
 
-def compiled(f: ca.Function, flags: str = "-O1") -> ca.Function:
+def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True) -> ca.Function:
     """``f`` (with its Jacobian) as a compiled external function, built once per hash."""
-    key = hashlib.sha256((f.serialize() + flags).encode()).hexdigest()[:20]
+    key = hashlib.sha256((f.serialize() + flags + str(jacobian)).encode()).hexdigest()[:20]
     if key in _LOADED:
         return _LOADED[key]
     name = f"dde_{key}"
@@ -62,7 +62,7 @@ def compiled(f: ca.Function, flags: str = "-O1") -> ca.Function:
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
         if not lib.exists():
-            _build(f, name, lib, flags)
+            _build(f, name, lib, flags, jacobian)
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
         lock.close()
@@ -71,13 +71,14 @@ def compiled(f: ca.Function, flags: str = "-O1") -> ca.Function:
     return ext
 
 
-def _build(f: ca.Function, name: str, lib: Path, flags: str) -> None:
+def _build(f: ca.Function, name: str, lib: Path, flags: str, jacobian: bool = True) -> None:
     """Generate C for f and its Jacobian, compile with gcc, move into place atomically."""
     g = ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
     with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         cg.add(g)
-        cg.add(g.jacobian())
+        if jacobian:
+            cg.add(g.jacobian())
         cg.generate(f"{tmp}/")
         src, out = Path(tmp) / f"{name}.c", Path(tmp) / f"{name}.so"
         subprocess.run(["gcc", flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
@@ -85,7 +86,17 @@ def _build(f: ca.Function, name: str, lib: Path, flags: str) -> None:
         os.replace(out, lib)  # atomic
 
 
-def should_compile(f: ca.Function, mode: str) -> bool:
+def maybe_compiled(f: ca.Function, mode: str, jacobian: bool = True) -> ca.Function:
+    """``compiled(f)`` when it pays off and works; the VM function otherwise."""
+    if not should_compile(f, mode, jacobian):
+        return f
+    try:
+        return compiled(f, jacobian=jacobian)
+    except (subprocess.SubprocessError, RuntimeError, OSError):
+        return f  # codegen unsupported for some node, or gcc failed: the VM still works
+
+
+def should_compile(f: ca.Function, mode: str, jacobian: bool = True) -> bool:
     if mode == "never" or not compiler_available():
         return False
     if mode == "always":
@@ -93,4 +104,4 @@ def should_compile(f: ca.Function, mode: str) -> bool:
     n = f.n_instructions()
     if n < COMPILE_THRESHOLD:
         return False
-    return n + f.jacobian().n_instructions() <= COMPILE_MAX
+    return n + (f.jacobian().n_instructions() if jacobian else 0) <= COMPILE_MAX

@@ -65,14 +65,12 @@ def integrate_segment(
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
     # the work integrals are quadratures: outside the error test, no Jacobian columns
-    from pipeline.simulate.compiled import compiled, dae_function, should_compile
+    from pipeline.simulate.compiled import dae_function, maybe_compiled
 
     nx = loop.fos.nx
     dae = loop._cache.get("dae_function")
     if dae is None:
-        dae = dae_function(loop)
-        if should_compile(dae, opts.compile):
-            dae = compiled(dae)
+        dae = maybe_compiled(dae_function(loop), opts.compile)
         loop._cache["dae_function"] = dae
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     if opts.max_step > 0:

@@ -21,7 +21,7 @@ def _run(**over):
 def test_linearization_matches_finite_differences():
     b = build(load_spec(SPEC, ["horizon.t_end=2"]))
     fos = b.experiment.fos
-    ctrl = b.experiment.loop.controller
+    ctrl = b.experiment.controller
     lin = Linearizer(fos)
     p = np.array([b.experiment.params[n] for n in fos.parameter_names])
     x, u = ctrl.nominal.X[10], ctrl.nominal.U[10]
@@ -42,7 +42,7 @@ def test_linearization_matches_finite_differences():
 
 def test_nominal_is_dynamically_consistent():
     b = build(load_spec(SPEC, ["horizon.t_end=5"]))
-    nom = b.experiment.loop.controller.nominal
+    nom = b.experiment.controller.nominal
     assert np.max(nom.residual) < 1e-9  # inputs + multipliers reproduce M q̈ + bias exactly
     assert np.max(nom.constraint_residual) < 1e-9  # nominal satisfies H and N
 
@@ -70,7 +70,7 @@ def test_linear_and_nonlinear_agree_as_in_fig_3_5():
 
 def test_frozen_gains_use_the_controllable_subspace():
     b = build(load_spec(SPEC, ["horizon.t_end=2"]))
-    ctrl = b.experiment.loop.controller
+    ctrl = b.experiment.controller
     c = ctrl.controllable_dim
     assert c is not None and np.all(c >= 2) and np.all(c < b.experiment.fos.nx)
     names = b.experiment.fos.state_names
