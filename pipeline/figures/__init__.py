@@ -1,11 +1,16 @@
-"""Thesis figures and tables, drawn from HDF5 only (DESIGN.md §1, principle 3)."""
+"""Thesis figures and tables, drawn from HDF5 only (DESIGN.md §1, principle 3).
 
-from pipeline.figures import chapter3, chapter4, tables  # noqa: F401
+Every module in this package registers its entries with
+:func:`pipeline.figures.base.register`; all of them are imported here.
+"""
+
+import importlib
+import pkgutil
+
 from pipeline.figures.base import REGISTRY, Comparison, Entry, Outcome
 
-try:  # models landing in parallel add their own figure modules
-    from pipeline.figures import chapter4_3d  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
+for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+    if _mod not in ("base", "style"):
+        importlib.import_module(f"{__name__}.{_mod}")
 
 __all__ = ["REGISTRY", "Comparison", "Entry", "Outcome"]
