@@ -7,6 +7,10 @@ copies of the shipped experiment specs (``workdir``), so ``dde run`` writes into
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: tiny solves stall
+
 import shutil
 from pathlib import Path
 

@@ -25,6 +25,7 @@ Spec::
       gain_dt: 0.05                        # gain/nominal grid spacing [s]
       feedforward: true                    # add ū(t)
       linear_prediction: true              # also integrate the linearized closed loop
+      interpolation: linear                # or bspline: smooth tables, fewer solver steps
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ class LQRTracking(Controller):
     type_name = "lqr"
     equations = "3.37–3.49, 5.3.2"
     keys = {"reference", "Q", "R", "flavour", "exclude", "gain_dt", "feedforward",
-            "linear_prediction", "tol"}
+            "linear_prediction", "tol", "interpolation"}
 
     def __init__(self, spec: dict, fos, path: str, context: dict):
         self.fos = fos
@@ -129,18 +130,23 @@ class LQRTracking(Controller):
         self.t_grid, self.K = tg, np.asarray(K, float)
         self.flavour = flavour
         self.feedforward = bool(spec.get("feedforward", True))
+        self.interpolation = spec.get("interpolation", "linear")
+        if self.interpolation not in ("linear", "bspline"):
+            raise SpecError(f"{path}.interpolation", "unknown interpolation",
+                            self.interpolation, ["linear", "bspline"])
         self.linear = None
         if spec.get("linear_prediction", False):
             self.linear = self._linear_prediction(context, p)
         h = hashlib.sha256()
         for arr in (tg, nom.X, nom.U, self.K):
             h.update(np.ascontiguousarray(arr).tobytes())
-        self._hash = h.hexdigest()[:16] + str(self.feedforward)
+        self._hash = h.hexdigest()[:16] + str(self.feedforward) + self.interpolation
 
     # ---- tables as CasADi interpolants (callable inside SX expressions) -------------
     def _interp(self, name: str, table: np.ndarray):
         tab = np.asarray(table, float).reshape(len(self.t_grid), -1)
-        return ca.interpolant(name, "linear", [self.t_grid], tab.ravel(order="C").tolist())
+        return ca.interpolant(name, self.interpolation, [self.t_grid],
+                              tab.ravel(order="C").tolist())
 
     def parameters(self) -> dict[str, float]:
         return {}

@@ -50,7 +50,12 @@ Departures from the printed equations (docs/errata-disk3d.md):
   of Section 4.1 on φ with φ_d = 0.5 t (4.17), kp = 100, kd = 10 (assumed, the
   2D values, so that the 3D and 2D runs are comparable, as the thesis compares
   them);
-- the natural radius is called r_i in 4.24 and r0 in 4.35; one parameter ``r_i``.
+- the natural radius is called r_i in 4.24 and r0 in 4.35; one parameter ``r_i``;
+- 4.34 (m g sin ε = m a) is the static force balance along the slope (what the
+  contact of a held disk supplies); a released disk of this model, all its mass on
+  the rim (J = m r²), rolls down at g sin ε / 2 (fig-4.10 experiments);
+- Fig. 4.8's step is not specified: a tanh step at x = 10, width 1 m is assumed
+  (experiments/fig-4.8-disk3d-step.yaml).
 The mass matrix is singular where the terrain's concave curvature radius in the
 wheel plane equals r (the centre then sits at the centre of curvature and a
 contact shift moves no mass); the engine solves the KKT system and never
