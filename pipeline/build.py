@@ -1,18 +1,25 @@
-"""From a validated spec to an :class:`~pipeline.experiment.Experiment`.
+"""From a validated spec to an :class:`~pipeline.experiment.Experiment`, in two phases.
+
+1. ``resolve``: validate, fill in every default and compute the ``spec_hash``
+   (cheap: no derivation, no controller design) — enough to know a run is up to date;
+2. ``Built.experiment`` (on first access): derive the equations, formulate, design
+   the controller and close the loop.
 
 Model derivation, formulation and the closed loop are built once per process
-for each structure (model, terrain type tree, formulation, controller shape);
+for each structure (model, terrain type tree, formulation, controller structure);
 parameter values are inputs of the compiled functions, so experiments that
 differ only in numbers share one compiled closed loop.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.control.laws import controller_from_spec
+from pipeline.control.laws import CONTROLLER_TYPES, _load_plugins, controller_from_spec
 from pipeline.errors import SpecError
 from pipeline.experiment import Disturbance, Experiment
 from pipeline.mechanics import derive, formulate
@@ -22,27 +29,33 @@ from pipeline.simulate.integrators import SolverOptions
 from pipeline.spec import Spec, default_gains, spec_hash, validate_structure
 
 _SYSTEMS: dict[str, Any] = {}
+_LOOPS: dict[str, ClosedLoop] = {}
 
 
 def _source_hash(obj) -> str:
     """Hash of the source file defining ``obj`` (controller plugins join the spec_hash)."""
-    import hashlib
-    import inspect
-
     try:
         src = inspect.getsource(inspect.getmodule(obj))
     except (OSError, TypeError):
         return ""
     return hashlib.sha256(src.encode()).hexdigest()[:12]
-_LOOPS: dict[str, ClosedLoop] = {}
 
 
 @dataclass
 class Built:
+    """A resolved spec; its experiment is assembled on first access."""
+
     spec: Spec
     resolved: dict
     spec_hash: str
-    experiment: Experiment
+    _parts: dict = field(default_factory=dict, repr=False)
+    _experiment: Experiment | None = field(default=None, repr=False)
+
+    @property
+    def experiment(self) -> Experiment:
+        if self._experiment is None:
+            self._experiment = _assemble(self)
+        return self._experiment
 
 
 def _terrain(entry, spec: Spec):
@@ -56,8 +69,21 @@ def _terrain(entry, spec: Spec):
     return terrain_from_spec(spec.terrain or {"type": "flat"}, "terrain")
 
 
-def build(raw: dict) -> Built:
-    """Validate ``raw`` (after extends/overrides) and build its experiment."""
+def _state_names(system, method: str) -> list[str]:
+    """The formulation's state names without formulating (for validation)."""
+    coords = system.coordinate_names
+    names = coords + [f"{c}_dot" for c in coords]
+    m = len(system.holonomic) + len(system.nonholonomic)
+    if method == "lambda_dot":
+        names += [f"lambda_{i + 1}" for i in range(m)]
+    elif method == "gear":
+        n_nu = 2 * len(system.holonomic) + len(system.nonholonomic)
+        names += [f"nu_{i + 1}" for i in range(n_nu)]
+    return names
+
+
+def resolve(raw: dict) -> Built:
+    """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap."""
     spec = validate_structure(raw)
     try:
         entry = get_model(spec.model.name)
@@ -67,9 +93,8 @@ def build(raw: dict) -> Built:
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
     if sys_key not in _SYSTEMS:
-        system = entry.build(terrain)
-        _SYSTEMS[sys_key] = (system, derive(system))
-    system, eom = _SYSTEMS[sys_key]
+        _SYSTEMS[sys_key] = entry.build(terrain)
+    system = _SYSTEMS[sys_key]
 
     # parameters
     own = [p for p in system.parameters if not p.name.startswith("terrain_")]
@@ -100,26 +125,18 @@ def build(raw: dict) -> Built:
     if method == "gear" and spec.solver.method != "idas":
         raise SpecError("solver.method", "the gear formulation is an implicit DAE: use idas",
                         spec.solver.method, ["idas"])
-    fos_key = f"{sys_key}:{method}"
-    fos = _SYSTEMS.get(fos_key)
-    if fos is None:
-        fos = _SYSTEMS[fos_key] = formulate(eom, method)
     params.update(gains)
 
-    # controller and closed loop
-    context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
-               "params": dict(params), "spec": spec}
-    controller = controller_from_spec(spec.controller, fos, "controller", context)
-    loop_key = f"{fos_key}:{controller.structure()}"
-    loop = _LOOPS.get(loop_key)
-    if loop is None:
-        loop = _LOOPS[loop_key] = close_loop(fos, controller)
-    params.update(controller.parameters())
-    missing = [n for n in loop.param_names if n not in params]
-    if missing:  # pragma: no cover - structure/values mismatch would be a bug
-        raise RuntimeError(f"parameters without values: {missing}")
+    # controller type (its design happens in phase 2)
+    _load_plugins()
+    ctrl_spec = spec.controller or {"type": "constant"}
+    if not isinstance(ctrl_spec, dict):
+        raise SpecError("controller", "must be a mapping", ctrl_spec)
+    kind = ctrl_spec.get("type", "constant")
+    if kind not in CONTROLLER_TYPES:
+        raise SpecError("controller.type", "unknown controller", kind, sorted(CONTROLLER_TYPES))
 
-    # initial state
+    # initial state and disturbances
     coords = system.coordinate_names
     q0 = dict(entry.initial(params)) if entry.initial else {}
     for section, values in (("q", spec.initial.q), ("qdot", spec.initial.qdot)):
@@ -128,18 +145,18 @@ def build(raw: dict) -> Built:
                 raise SpecError(f"initial.{section}.{k}", "unknown coordinate", k, coords)
     q0.update(spec.initial.q)
     lam0 = spec.initial.lambda_
-    n_extra = fos.nx - 2 * fos.nq
+    names = _state_names(system, method)
+    n_extra = len(names) - 2 * len(coords)
     if lam0 is not None:
         if method != "lambda_dot":
             raise SpecError("initial.lambda",
                             f"only lambda_dot has multiplier states, not {method}")
         if len(lam0) != n_extra:
             raise SpecError("initial.lambda", f"needs {n_extra} values", lam0)
-
     disturbances = []
     for i, d in enumerate(spec.disturbances):
-        if d.state not in fos.state_names:
-            raise SpecError(f"disturbances[{i}].state", "unknown state", d.state, fos.state_names)
+        if d.state not in names:
+            raise SpecError(f"disturbances[{i}].state", "unknown state", d.state, names)
         if d.t > spec.horizon.t_end:
             raise SpecError(f"disturbances[{i}].t", "after the end of the horizon", d.t)
         disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
@@ -152,27 +169,63 @@ def build(raw: dict) -> Built:
     resolved["model"]["params"] = {k: params[k] for k in own_names}
     resolved["formulation"] = {"method": method, **gains}
     resolved["terrain"] = terrain.to_spec() if terrain is not None else None
-    resolved["controller"] = spec.controller or {"type": "constant"}
+    resolved["controller"] = ctrl_spec
     resolved["initial"]["q"] = q0
-    code = entry.code_version() + _source_hash(type(controller))
-    h = spec_hash(resolved, code)
-    exp = Experiment(
+    code = entry.code_version() + _source_hash(CONTROLLER_TYPES[kind])
+    parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
+             "method": method, "params": params, "q0": q0, "lam0": lam0,
+             "disturbances": disturbances}
+    return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _assemble(b: Built) -> Experiment:
+    """Phase 2: derive, formulate, design the controller, close the loop."""
+    spec, parts = b.spec, b._parts
+    entry, system, terrain, method = parts["entry"], parts["system"], parts["terrain"], \
+        parts["method"]
+    params = dict(parts["params"])
+    eom_key = f"{parts['sys_key']}:eom"
+    if eom_key not in _SYSTEMS:
+        _SYSTEMS[eom_key] = derive(system)
+    eom = _SYSTEMS[eom_key]
+    fos_key = f"{parts['sys_key']}:{method}"
+    if fos_key not in _SYSTEMS:
+        _SYSTEMS[fos_key] = formulate(eom, method)
+    fos = _SYSTEMS[fos_key]
+    context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
+               "params": dict(params), "spec": spec}
+    controller = controller_from_spec(spec.controller, fos, "controller", context)
+    loop_key = f"{fos_key}:{controller.structure()}"
+    loop = _LOOPS.get(loop_key)
+    if loop is None:
+        loop = _LOOPS[loop_key] = close_loop(fos, controller)
+    params.update(controller.parameters())
+    missing = [n for n in loop.param_names if n not in params]
+    if missing:  # pragma: no cover - structure/values mismatch would be a bug
+        raise RuntimeError(f"parameters without values: {missing}")
+    return Experiment(
         name=spec.name,
         model=entry,
         terrain=terrain,
         loop=loop,
         params={n: params[n] for n in loop.param_names},
-        q0=q0,
+        q0=parts["q0"],
         qd0=dict(spec.initial.qdot),
-        lambda0=lam0,
+        lambda0=parts["lam0"],
         consistent=spec.initial.consistent,
-        disturbances=disturbances,
+        disturbances=parts["disturbances"],
         t_end=spec.horizon.t_end,
         dt=spec.horizon.dt,
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
                              spec.solver.max_step),
         max_residual=spec.solver.max_residual,
-        spec=resolved,
+        spec=b.resolved,
         controller=controller,
     )
-    return Built(spec, resolved, h, exp)
+
+
+def build(raw: dict) -> Built:
+    """Resolve ``raw`` and assemble its experiment (validates everything)."""
+    b = resolve(raw)
+    b.experiment  # noqa: B018 - force phase 2 so every error surfaces here
+    return b

@@ -35,9 +35,9 @@ def _run_one(path: str, quick: bool) -> tuple[str, str, str]:
             raw["horizon"]["t_end"] = t_end
             for d in raw.get("disturbances", []) or []:
                 d["t"] = min(float(d["t"]), t_end)
-        from pipeline.build import build
+        from pipeline.build import resolve
 
-        res = run_built(build(raw), rerun=True)
+        res = run_built(resolve(raw), rerun=True)
         return path, "skipped" if res.skipped else "ran", f"{res.folder}"
     except (SpecError, SimulationFailure) as exc:
         return path, "failed", str(exc)
@@ -59,16 +59,58 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     return sorted(out)
 
 
-def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
-    from pipeline.figures import REGISTRY
+def _input_key(entry, results: Path) -> str | None:
+    """Hash of what a figure depends on: its code and the spec_hash of every input run."""
+    import hashlib
+    import inspect
+    import json
 
+    h = hashlib.sha256(inspect.getsource(inspect.getmodule(entry.draw)).encode())
+    for name in entry.experiments:
+        try:
+            info = json.loads((results / name / "run.json").read_text())
+        except (OSError, ValueError):
+            return None
+        h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode())
+    return h.hexdigest()[:20]
+
+
+def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
+    """Draw every figure/table whose inputs changed; reuse the others' outcomes."""
+    import dataclasses
+    import json
+
+    from pipeline.figures import REGISTRY, Comparison, Outcome
+
+    stamp_file = results / ".figure-stamps.json"
+    try:
+        stamps = json.loads(stamp_file.read_text())
+    except (OSError, ValueError):
+        stamps = {}
     outcomes = []
     for key, entry in REGISTRY.items():
         folder = results / ("figures" if key.startswith("fig") else "tables")
+        ikey = _input_key(entry, results)
+        old = stamps.get(key)
+        if ikey and old and old["key"] == ikey and all(Path(f).exists() for f in old["files"]):
+            o = old["outcome"]
+            o["files"] = [Path(f) for f in o["files"]]
+            o["comparisons"] = [Comparison(**c) for c in o["comparisons"]]
+            outcomes.append((key, Outcome(**o)))
+            continue
         try:
-            outcomes.append((key, entry.draw(results, folder)))
+            oc = entry.draw(results, folder)
         except Exception as exc:  # noqa: BLE001 - reported in REPRODUCTION.md
             outcomes.append((key, exc))
+            stamps.pop(key, None)
+            continue
+        outcomes.append((key, oc))
+        if ikey:
+            d = dataclasses.asdict(oc)
+            d["files"] = [str(f) for f in oc.files]
+            stamps[key] = {"key": ikey, "files": d["files"], "outcome": d}
+    results.mkdir(parents=True, exist_ok=True)
+    stamp_file.write_text(json.dumps(stamps, indent=1, default=str))
     return outcomes
 
 
