@@ -36,8 +36,12 @@ def _run_one(path: str, quick: bool) -> tuple[str, str, str]:
             for d in raw.get("disturbances", []) or []:
                 d["t"] = min(float(d["t"]), t_end)
         from pipeline.build import resolve
+        from pipeline.runner import is_up_to_date
 
-        res = run_built(resolve(raw), rerun=True)
+        built = resolve(raw)
+        if is_up_to_date(RESULTS / built.spec.name, built.spec_hash):  # no controller design
+            return path, "skipped", str(RESULTS / built.spec.name)
+        res = run_built(built, rerun=True)
         return path, "skipped" if res.skipped else "ran", f"{res.folder}"
     except (SpecError, SimulationFailure) as exc:
         return path, "failed", str(exc)
@@ -93,7 +97,7 @@ def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
         ikey = _input_key(entry, results)
         old = stamps.get(key)
         if ikey and old and old["key"] == ikey and all(Path(f).exists() for f in old["files"]):
-            o = old["outcome"]
+            o = json.loads(json.dumps(old["outcome"]))  # a copy: stamps stay plain JSON
             o["files"] = [Path(f) for f in o["files"]]
             o["comparisons"] = [Comparison(**c) for c in o["comparisons"]]
             outcomes.append((key, Outcome(**o)))
