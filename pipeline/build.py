@@ -217,7 +217,7 @@ def _assemble(b: Built) -> Experiment:
         t_end=spec.horizon.t_end,
         dt=spec.horizon.dt,
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
-                             spec.solver.max_step),
+                             spec.solver.max_step, compile=spec.solver.compile),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,

@@ -102,6 +102,6 @@ def should_compile(f: ca.Function, mode: str, jacobian: bool = True) -> bool:
     if mode == "always":
         return True
     n = f.n_instructions()
-    if n < COMPILE_THRESHOLD:
+    if n < COMPILE_THRESHOLD or n > COMPILE_MAX // 4:  # a Jacobian is several times larger
         return False
     return n + (f.jacobian().n_instructions() if jacobian else 0) <= COMPILE_MAX

@@ -68,24 +68,28 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     from pipeline.simulate.compiled import dae_function, maybe_compiled
 
     nx = loop.fos.nx
-    dae = loop._cache.get("dae_function")
+    dkey = ("dae_function", opts.compile)
+    dae = loop._cache.get(dkey)
     if dae is None:
-        dae = maybe_compiled(dae_function(loop), opts.compile)
-        loop._cache["dae_function"] = dae
+        dae = loop._cache[dkey] = _normalized_time(maybe_compiled(dae_function(loop),
+                                                                  opts.compile))
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
+    h = float(grid[-1] - grid[0])
     if opts.max_step > 0:
-        o["max_step_size"] = opts.max_step
+        o["max_step_size"] = opts.max_step / h
     if lmm:
         o["linear_multistep_method"] = lmm
-    key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step, float(grid[0]),
-           tuple(np.asarray(grid[1:]).tolist()))
+    # one integrator serves every chunk with the same normalized output grid
+    tau = np.round((np.asarray(grid) - grid[0]) / h, 12)
+    key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step / h,
+           tuple(tau[1:].tolist()))
     integrator = loop._cache.get(key)
     if integrator is None:
-        integrator = ca.integrator("I", plugin, dae, float(grid[0]), list(grid[1:]), o)
+        integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)
         loop._cache[key] = integrator
     t0 = time.perf_counter()
     try:
-        res = integrator(x0=x0[:nx], p=p)
+        res = integrator(x0=x0[:nx], p=np.concatenate([p, [grid[0], h]]))
     except RuntimeError as exc:
         raise SimulationFailure(
             f"{opts.method} failed: {_first_line(exc)}",
@@ -97,6 +101,23 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
              "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
+
+
+def _normalized_time(dae: ca.Function) -> ca.Function:
+    """The DAE in normalized time τ ∈ [0, 1]: t = t_a + τ h, d/dτ = h d/dt.
+
+    t_a and h are two extra parameters, so one integrator (and its Jacobian
+    set-up) serves every output chunk of the same shape.
+    """
+    sym = ca.SX if dae.is_a("SXFunction") else ca.MX
+    tau, x = sym.sym("tau"), sym.sym("x", dae.size1_in(1))
+    z, u = sym.sym("z", dae.size1_in(2)), sym.sym("u", dae.size1_in(4))
+    pe = sym.sym("p", dae.size1_in(3) + 2)
+    npar = dae.size1_in(3)
+    ta, h = pe[npar], pe[npar + 1]
+    ode, alg, quad, zero = dae(ta + tau * h, x, z, pe[:npar], u)
+    return ca.Function("dae_tau", [tau, x, z, pe, u], [h * ode, alg, h * quad, zero],
+                       ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
 
 
 def _first_line(exc: Exception) -> str:

@@ -9,7 +9,6 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import RectBivariateSpline
 
 from pipeline.errors import SpecError
 from pipeline.terrain import _validate as V
@@ -133,6 +132,8 @@ class HeightmapTerrain(Terrain):
         h.update(np.asarray(self.x_extent + self.y_extent, dtype=float).tobytes())
         h.update(grid.tobytes())
         self.digest = h.hexdigest()
+        from scipy.interpolate import RectBivariateSpline  # lazy: a 1.4 s import
+
         self._spline = RectBivariateSpline(self.xgrid, self.ygrid, grid, kx=3, ky=3, s=0)
         self._interp: ca.Function | None = None
 
