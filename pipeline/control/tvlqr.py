@@ -49,7 +49,7 @@ def _interp(t_grid: np.ndarray, Y: np.ndarray, t: Any, kind: str = "linear") -> 
         out = np.broadcast_to(Y[0], tq.shape + Y.shape[1:]).copy()
         return out[0] if scalar else out
     tc = np.clip(tq, t_grid[0], t_grid[-1])
-    i = np.clip(np.searchsorted(t_grid, tc, side="left"), 0, n_t - 2)
+    i = np.clip(np.searchsorted(t_grid, tc, side="right") - 1, 0, n_t - 2)
     if kind == "previous":
         j = np.where(tc >= t_grid[i + 1], i + 1, i)
         out = Y[j]
