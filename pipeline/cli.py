@@ -169,6 +169,15 @@ def _register_extra_commands() -> None:
 _register_extra_commands()
 
 
+def _register_sweep_command() -> None:  # dde sweep (pipeline/sweep_cli.py)
+    from pipeline.sweep_cli import sweep
+
+    app.command("sweep")(sweep)
+
+
+_register_sweep_command()
+
+
 def main() -> None:  # pragma: no cover
     """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
     import os

@@ -4,17 +4,42 @@ Everything is written into a temporary folder beside the destination and
 renamed into place at the end, so a failed or interrupted run leaves earlier
 results intact and never a half-written folder. Runs are keyed by spec_hash:
 an unchanged spec is skipped unless forced.
+
+Reliability contract (``docs/reliability.md``):
+
+- **Paths.** ``results/<name>`` is always a direct child of the results folder:
+  a name with a path separator, ``.`` or ``..`` is a :class:`SpecError`, and an
+  existing ``results/<name>`` (or ``<name>-failed``) that is a symbolic link is
+  never followed nor replaced. An explicit ``--out`` may point anywhere, but an
+  existing non-empty folder there is replaced only if it holds dde outputs.
+- **One writer per destination.** ``fcntl.flock`` on ``.<name>.lock`` beside the
+  destination serializes runs of the same destination for the whole run (the
+  up-to-date check, the simulation and the swap), so a second concurrent run of
+  an unchanged spec finds the first one's result and is skipped. The lock file
+  is removed on release (with an inode check so that a waiter never holds a lock
+  on an unlinked file).
+- **Atomic swap.** A new folder replaces the old one with one
+  ``renameat2(RENAME_EXCHANGE)`` where the kernel offers it (no moment without a
+  result), else two renames with roll-back; SIGINT/SIGTERM are held back during
+  the swap.
+- **Debris.** A run killed with SIGKILL may leave ``.<name>.tmp-XXXXXXXX``,
+  ``.<name>.old-XXXXXXXX`` or ``.<name>.lock`` (hidden, never ``results/<name>``
+  itself); the next run of that destination removes them under the lock.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
+import errno
 import json
 import os
+import re
 import shutil
+import signal
 import subprocess
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +52,9 @@ from pipeline.spec import load_spec
 from pipeline.trajectory import Trajectory
 
 RESULTS_ROOT = Path("results")
+# files a dde result folder may hold: an explicit --out folder is replaced only if it has one
+RESULT_FILES = ("run.json", "spec.yaml", "trajectory.h5", "summary.csv", "summary.md",
+                "recording.rrd")
 
 
 @dataclass
@@ -49,23 +77,30 @@ def git_commit() -> str:
 
 
 def output_folder(name: str, out: str | Path | None, root: Path) -> Path:
+    """The destination folder: ``out`` as given, else ``<root>/<name>``.
+
+    ``name`` must be a single path component (no separator, not ``.`` or ``..``);
+    the results root itself may be a symbolic link (the user's choice), but the
+    returned folder is ``<resolved root>/<name>`` with ``name`` never resolved, so
+    a symbolic link at ``results/<name>`` is detected (and refused) instead of followed.
+    """
     if out is not None:
         return Path(out)
-    folder = (root / name).resolve()
-    if root.resolve() not in folder.parents:
+    if (not isinstance(name, str) or name in ("", ".", "..")
+            or any(c in name for c in ("/", "\\", "\x00"))):
         raise SpecError("name", "would write outside the results folder", name)
-    return folder
+    return root.resolve() / name
 
 
 def is_up_to_date(folder: Path, h: str) -> bool:
     meta = folder / "run.json"
-    if not meta.is_file():
+    if folder.is_symlink() or not meta.is_file():
         return False
     try:
         info = json.loads(meta.read_text())
     except (OSError, ValueError):
         return False
-    return info.get("spec_hash") == h and info.get("complete") is True
+    return isinstance(info, dict) and info.get("spec_hash") == h and info.get("complete") is True
 
 
 def run_spec(
@@ -90,23 +125,73 @@ def run_built(
     progress: Callable[[float], None] | None = None,
     results_root: Path = RESULTS_ROOT,
 ) -> RunResult:
-    spec, exp = built.spec, built.experiment
+    spec = built.spec  # built.experiment is assembled only if the run is not up to date
     folder = output_folder(spec.name, out, results_root)
-    if not force and is_up_to_date(folder, built.spec_hash):
-        return RunResult(spec.name, folder, built.spec_hash, True, None, None)
-    traj = simulate(exp, progress=progress)
-    write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
-    if not traj.complete:
-        # a failed run never replaces earlier results: its partial trajectory
-        # (complete = false) goes beside them, in <name>-failed/
-        failed = folder.parent / f"{folder.name}-failed"
-        write_outputs(built, traj, failed, False)
-        raise SimulationFailure(
-            f"simulation of {spec.name} failed: {traj.failure.get('message')}",
-            traj.failure, partial=failed,
-        )
-    row = write_outputs(built, traj, folder, write_rerun)
+    field = "name" if out is None else "out"
+    check_destination(folder, field, explicit=out is not None)
+    with destination_lock(folder, field):
+        if not force and is_up_to_date(folder, built.spec_hash):
+            return RunResult(spec.name, folder, built.spec_hash, True, None, None)
+        traj = _simulate(built.experiment, progress)
+        write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
+        if not traj.complete:
+            # a failed run never replaces earlier results: its partial trajectory
+            # (complete = false) goes beside them, in <name>-failed/
+            failed = folder.parent / f"{folder.name}-failed"
+            diagnostics = dict(traj.failure or {})
+            try:
+                check_destination(failed, field, explicit=False)
+                with destination_lock(failed, field):
+                    write_outputs(built, traj, failed, False)
+            except SpecError as exc:
+                diagnostics["partial_not_kept"] = str(exc)
+                failed = None
+            raise SimulationFailure(
+                f"simulation of {spec.name} failed: {diagnostics.get('message')}",
+                diagnostics, partial=failed,
+            )
+        row = write_outputs(built, traj, folder, write_rerun)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
+
+
+def _simulate(exp, progress) -> Trajectory:
+    """``simulate``, except that an initial state that cannot be made consistent
+    gives a one-sample trajectory at t = 0 (complete = false) instead of nothing."""
+    from pipeline.simulate.run import initial_vector
+
+    try:
+        initial_vector(exp)
+    except SimulationFailure as exc:
+        traj = _initial_failure(exp, exc)
+        if traj is None:
+            raise
+        return traj
+    return simulate(exp, progress=progress)
+
+
+def _initial_failure(exp, exc: SimulationFailure) -> Trajectory | None:
+    import numpy as np
+
+    from pipeline.simulate.initial import initial_state
+    from pipeline.simulate.run import evaluate_outputs
+
+    fos = exp.fos
+    coords = fos.eom.system.coordinate_names
+    try:
+        q0 = np.array([exp.q0.get(c, 0.0) for c in coords], float)
+        qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords], float)
+        p = exp.param_vector()
+        x0 = initial_state(fos, q0, qd0, p[: fos.eom.system.p.numel()], exp.lambda0, False)
+        x = np.concatenate([x0, np.zeros(2)])[None, :]
+        traj = evaluate_outputs(exp, np.array([0.0]), x, p)
+    except Exception:  # noqa: BLE001 - the original failure is what gets reported
+        return None
+    traj.complete = False
+    traj.failure = {"message": str(exc), "t": 0.0, "stage": "initial state",
+                    **exc.diagnostics,
+                    "state": dict(zip(fos.state_names, x0.tolist(), strict=False))}
+    traj.stats = {"nsteps": 0, "nfev": 0, "wall_s": 0.0, "solver": exp.solver.method}
+    return traj
 
 
 def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: bool) -> dict:
@@ -149,9 +234,11 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             scene = exp.model.scene(traj, exp.params, exp.terrain) if exp.model.scene else None
             write_recording(tmp / "recording.rrd", traj, scene, recording_name=spec.name)
         (tmp / "spec.yaml").write_text(attrs["spec"])
+        # run.json last: a folder with a complete run.json has every other file
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
              "failure": traj.failure}, indent=2, default=str))
+        _fsync_tree(tmp)
         _swap_into_place(tmp, folder)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -159,13 +246,179 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     return row
 
 
+# --------------------------------------------------------------------------- destination safety
+
+
+def check_destination(folder: Path, field: str = "out", explicit: bool = True) -> None:
+    """Refuse destinations that must not be replaced (SpecError, before any work).
+
+    A symbolic link is never followed nor replaced; a file is not a folder; an
+    explicit destination that is an existing non-empty folder without any dde
+    output file is not ours to delete (``--out ~`` must not wipe a home folder).
+    """
+    if folder.name in ("", ".", ".."):
+        raise SpecError(field, "must name a folder to create (not '.', '..' or '/')",
+                        str(folder))
+    if folder.is_symlink():
+        raise SpecError(field, "destination is a symbolic link: refusing to follow or "
+                        "replace it", str(folder))
+    if folder.exists() and not folder.is_dir():
+        raise SpecError(field, "destination exists and is not a folder", str(folder))
+    if explicit and folder.is_dir():
+        try:
+            entries = {p.name for p in folder.iterdir()}
+        except OSError as exc:
+            raise SpecError(field, f"cannot read destination: {exc.strerror}",
+                            str(folder)) from None
+        if entries and not entries & set(RESULT_FILES):
+            raise SpecError(field, "destination is a non-empty folder that holds no dde "
+                            "result: refusing to replace it", str(folder))
+
+
+@contextlib.contextmanager
+def destination_lock(folder: Path, field: str = "out") -> Iterator[None]:
+    """Exclusive ``flock`` on ``.<name>.lock`` beside ``folder`` for the duration,
+    then removal of stale temporary folders of earlier, killed runs."""
+    import fcntl
+
+    parent = folder.parent
+    lock = parent / f".{folder.name}.lock"
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                mine = os.fstat(fd)
+                try:
+                    now = os.stat(lock, follow_symlinks=False)
+                except FileNotFoundError:
+                    now = None
+            except BaseException:
+                os.close(fd)
+                raise
+            if now is not None and (now.st_dev, now.st_ino) == (mine.st_dev, mine.st_ino):
+                break  # the lock file we hold is still the one at that path
+            os.close(fd)  # its holder removed it meanwhile: lock the new one
+    except OSError as exc:
+        raise SpecError(field, f"cannot write beside the destination: {exc.strerror}",
+                        str(lock)) from None
+    try:
+        clean_debris(folder)
+        yield
+    finally:
+        with _signals_deferred():
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+            os.close(fd)
+
+
+_DEBRIS = r"\.(?:tmp|old)-[0-9a-f]{8}"
+
+
+def clean_debris(folder: Path) -> list[Path]:
+    """Remove ``.<name>.tmp-*`` / ``.<name>.old-*`` left by killed runs (call under the lock)."""
+    pattern = re.compile(re.escape(f".{folder.name}") + _DEBRIS)
+    removed = []
+    try:
+        entries = list(os.scandir(folder.parent))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not pattern.fullmatch(entry.name):
+            continue
+        path = Path(entry.path)
+        if entry.is_symlink() or not entry.is_dir(follow_symlinks=False):
+            with contextlib.suppress(OSError):
+                path.unlink()
+        else:
+            shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM back (delivered on exit) so a critical section completes."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - no POSIX signals
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _fsync_tree(folder: Path) -> None:
+    """Flush the new files before they are published (a power cut after the rename
+    must not expose empty files under a result name)."""
+    for p in folder.iterdir():
+        with contextlib.suppress(OSError):
+            fd = os.open(p, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+_renameat2_fn = None
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """Linux renameat2; False where unsupported (other OS, old kernel, filesystem)."""
+    global _renameat2_fn
+    if _renameat2_fn is None:
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            fn = libc.renameat2
+            fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                           ctypes.c_uint]
+            fn.restype = ctypes.c_int
+            _renameat2_fn = fn
+        except (OSError, AttributeError):
+            _renameat2_fn = False
+    if not _renameat2_fn:
+        return False
+    at_fdcwd = -100
+    if _renameat2_fn(at_fdcwd, os.fsencode(src), at_fdcwd, os.fsencode(dst), flags) == 0:
+        return True
+    import ctypes
+
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
 def _swap_into_place(tmp: Path, folder: Path) -> None:
-    old = None
-    if folder.exists() or folder.is_symlink():
-        if folder.is_symlink() or not folder.is_dir():
+    """Publish ``tmp`` as ``folder``, replacing an earlier result atomically."""
+    with _signals_deferred():
+        if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
             raise SpecError("out", "destination exists and is not a folder", str(folder))
+        if not folder.exists():
+            try:
+                if _renameat2(tmp, folder, _RENAME_NOREPLACE):
+                    return
+            except FileExistsError:
+                pass  # appeared meanwhile: exchange below
+            else:
+                if not folder.exists():
+                    os.rename(tmp, folder)
+                    return
+        if _renameat2(tmp, folder, _RENAME_EXCHANGE):
+            shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the previous result
+            return
         old = folder.parent / f".{folder.name}.old-{uuid.uuid4().hex[:8]}"
         os.replace(folder, old)
-    os.replace(tmp, folder)
-    if old is not None:
+        try:
+            os.replace(tmp, folder)
+        except BaseException:
+            os.replace(old, folder)
+            raise
         shutil.rmtree(old, ignore_errors=True)

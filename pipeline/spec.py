@@ -12,6 +12,7 @@ import hashlib
 import json
 import math
 import re
+import sys
 from pathlib import Path
 from typing import Any, Literal
 
@@ -68,6 +69,7 @@ class SolverSection(_Section):
     atol: float = Field(default=1e-10, gt=0, lt=1)
     max_step: float = Field(default=0.0, ge=0)
     max_residual: float = Field(default=1e-2, gt=0)
+    compile: Literal["auto", "always", "never"] = "auto"  # gcc-compiled RHS (cached)
 
 
 class OutputsSection(_Section):
@@ -163,36 +165,108 @@ def load_yaml(path: str | Path) -> dict:
 def parse_yaml(text: str) -> dict:
     try:
         data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
+    except SpecError:
+        raise
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SpecError("", f"malformed YAML{where}: {problem}") from None
+        raise SpecError("", f"malformed YAML{where}: {_one_line(problem)}") from None
+    except RecursionError:
+        raise SpecError("", f"nesting too deep (more than {MAX_DEPTH} levels)") from None
+    except Exception as exc:  # noqa: BLE001 - whatever the safe constructors throw
+        # a scalar they cannot build: an integer of more than 4300 digits, an
+        # impossible !!timestamp, a malformed !!int / !!float, !!bool maybe ...
+        raise SpecError("", f"malformed YAML value: {type(exc).__name__}: "
+                        f"{_one_line(str(exc))}") from None
     if data is None:
         raise SpecError("", "spec is empty")
     if not isinstance(data, dict):
         raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
-    _check_depth(data, "", 0)
+    check_values(data)
     return data
 
 
-def _check_depth(obj, path: str, depth: int, budget: list[int] | None = None) -> None:
+def _one_line(text: str, limit: int = 200) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+class _Clipped:
+    """A value whose repr is cut short (error messages must stay readable)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+def short(value: Any, limit: int = 200) -> Any:
+    """``value``, or a stand-in with a truncated repr when its repr is long."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a repr that fails is replaced, never raised
+        return _Clipped(f"<{type(value).__name__}>")
+    return value if len(text) <= limit else _Clipped(text[: limit - 1] + "…")
+
+
+MAX_DEPTH = 12
+MAX_KEY = 200
+_PLAIN_SCALARS = (str, bool, int, float, type(None))
+
+
+def check_values(obj, path: str = "", depth: int = 0, budget: list[int] | None = None) -> None:
+    """Everything in a spec is plain data: mappings with string keys, lists, strings,
+    finite numbers, booleans and null; at most 12 levels and 200 000 nodes.
+
+    Run on the parsed YAML and again on the merged dict (extends, overrides, sweeps)
+    before validation, so that dates, sets, bytes, NaN, giant integers or strings
+    that are not UTF-8 never reach the model and controller code.
+    """
     budget = [MAX_NODES] if budget is None else budget
     budget[0] -= 1
     if budget[0] < 0:
         raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
-    if depth > 12:
-        raise SpecError(path, "nesting too deep (more than 12 levels)")
+    if depth > MAX_DEPTH:
+        raise SpecError(path, f"nesting too deep (more than {MAX_DEPTH} levels)")
     if isinstance(obj, dict):
         for k, v in obj.items():
             if not isinstance(k, str):
-                raise SpecError(path, "keys must be strings", k)
-            _check_depth(v, f"{path}.{k}" if path else k, depth + 1, budget)
+                raise SpecError(path, "keys must be strings", short(k))
+            if len(k) > MAX_KEY:
+                raise SpecError(path, f"key longer than {MAX_KEY} characters", short(k))
+            sub = f"{path}.{k}" if path else k
+            _check_text(k, sub, "key")
+            check_values(v, sub, depth + 1, budget)
     elif isinstance(obj, list):
         if len(obj) > 100_000:
             raise SpecError(path, "list too long")
         for i, v in enumerate(obj):
-            _check_depth(v, f"{path}[{i}]", depth + 1, budget)
+            check_values(v, f"{path}[{i}]", depth + 1, budget)
+    elif isinstance(obj, str):
+        _check_text(obj, path, "string")
+    elif isinstance(obj, float):
+        if not math.isfinite(obj):
+            raise SpecError(path, "must be a finite number", obj)
+    elif isinstance(obj, int) and not isinstance(obj, bool):
+        if abs(obj) > sys.float_info.max:
+            raise SpecError(path, "number out of range", short(obj))
+    elif not isinstance(obj, _PLAIN_SCALARS):
+        raise SpecError(path, "values must be strings, numbers, booleans, null, lists or "
+                        f"mappings, not {type(obj).__name__}", short(obj))
+
+
+def _check_text(text: str, path: str, what: str) -> None:
+    if "\x00" in text:
+        raise SpecError(path, f"{what} contains a NUL character", short(text))
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise SpecError(path, f"{what} is not valid UTF-8 text", short(text)) from None
+
+
+_check_depth = check_values  # former name
 
 
 def deep_merge(base: dict, top: dict) -> dict:
@@ -229,28 +303,36 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     out = copy.deepcopy(data)
     for item in overrides:
         if "=" not in item:
-            raise SpecError(item, "override must look like section.key=value")
+            raise SpecError(_one_line(item, 120), "override must look like section.key=value")
         key, _, value = item.partition("=")
         parts = key.strip().split(".")
+        where = _one_line(key, 120)
         if not all(parts):
-            raise SpecError(key, "override key has an empty part")
+            raise SpecError(where, "override key has an empty part")
         try:
             parsed = load_value(value) if value.strip() else ""
+        except SpecError as exc:
+            raise SpecError(where, str(exc).split(": ", 1)[-1]) from None
         except yaml.YAMLError:
-            parsed = value
+            parsed = value  # not YAML: the text itself
+        except RecursionError:
+            raise SpecError(where, f"nesting too deep (more than {MAX_DEPTH} levels)") from None
+        except Exception as exc:  # noqa: BLE001 - whatever the safe constructors throw
+            raise SpecError(where, f"cannot read the value: {type(exc).__name__}: "
+                            f"{_one_line(str(exc))}", short(value)) from None
         node = out
         for i, part in enumerate(parts[:-1]):
             nxt = node.get(part)
             if nxt is None:
                 if i == 0 and part not in Spec.model_fields:
-                    raise SpecError(key, "override of a key that does not exist", part,
+                    raise SpecError(where, "override of a key that does not exist", part,
                                     sorted(Spec.model_fields))
                 nxt = node[part] = {}
             if not isinstance(nxt, dict):
-                raise SpecError(".".join(parts[: i + 1]), "is not a section", nxt)
+                raise SpecError(".".join(parts[: i + 1]), "is not a section", short(nxt))
             node = nxt
         if len(parts) == 1 and parts[0] not in Spec.model_fields:
-            raise SpecError(key, "override of a key that does not exist", parts[0],
+            raise SpecError(where, "override of a key that does not exist", parts[0],
                             sorted(Spec.model_fields))
         node[parts[-1]] = parsed
     return out
@@ -271,6 +353,9 @@ def _loc(loc: tuple) -> str:
 
 def validate_structure(data: dict) -> Spec:
     """Section-level validation (types, ranges, unknown keys)."""
+    if not isinstance(data, dict):
+        raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
+    check_values(data)
     data = {k: v for k, v in data.items() if k != "extends"}
     try:
         return Spec.model_validate(data)
@@ -285,8 +370,8 @@ def validate_structure(data: dict) -> Spec:
             valid = _valid_keys(parent)
         elif err["type"] == "literal_error":
             valid = err.get("ctx", {}).get("expected")
-        raise SpecError(path, msg, err.get("input") if err["type"] != "missing" else None,
-                        valid) from None
+        value = short(err.get("input")) if err["type"] != "missing" else None
+        raise SpecError(path, msg, value, valid) from None
 
 
 def _valid_keys(section: str) -> list[str]:

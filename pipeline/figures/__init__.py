@@ -7,6 +7,7 @@ Every module in this package registers its entries with
 import importlib
 import pkgutil
 
+from pipeline.figures import chapter5_2  # noqa: F401
 from pipeline.figures.base import REGISTRY, Comparison, Entry, Outcome
 
 for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__)):

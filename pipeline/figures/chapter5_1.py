@@ -26,7 +26,7 @@ REST = "table-5.1-sfeir-rest"
 T_C, T_L, T_C_CORR, HOLD = 30.4607, 120.1513, 22.1323, 50.0
 THESIS_POSE = {"uncorrected": (7.86, 13.04, 0.012), "corrected": (10.06, 9.84, 0.011)}
 THESIS_ERR = {"uncorrected": (3.72, 0.012), "corrected": (0.168, 0.011)}
-ASSUMED = ["L = 0.675 m, J from hoop/uniform-disk geometry, g = 9.81 (docs/errata-sfeir.md)",
+ASSUMED = ["L = 0.675 m, J from hoop/uniform-disk geometry, g = 9.81 (docs/errata.md)",
            "start pose (0, 0, 0); alpha_d = -3.21892 t rad/s and d = +-0.525552 m on the arcs, "
            "chosen so that the uncorrected plan has the thesis' durations",
            "lambda_dot with gamma = 1; tanh steps of d_d 1 s wide"]
@@ -164,7 +164,7 @@ def fig_5_6(results: Path, out: Path) -> Outcome:
          Comparison("speed gain in the turns", f"× {fmt(thesis_gain, 4)} (implied by "
                     f"T_c {T_C} → {T_C_CORR} s)", f"× {fmt(gain, 4)} (measured at build time)"),
          Comparison("corrected arc time T_c", f"{T_C_CORR} s", f"{fmt(t_c, 6)} s",
-                    "by the choice of L (assumed), see docs/errata-sfeir.md"),
+                    "by the choice of L (assumed), see docs/errata.md"),
          Comparison("uncorrected arc time / straight time", f"{T_C} / {T_L} s",
                     f"{fmt(pu['plan_T1'], 6)} / {fmt(pu['plan_T2'], 7)} s"),
          Comparison("corrected straight time", f"{T_L} s (unchanged)",

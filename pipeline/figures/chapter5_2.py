@@ -29,7 +29,7 @@ GOAL = (30.0, 30.0)
 ASSUMED = ["k = 250 N/m instead of Table 5.3's 25 N/m (negative static radius)",
            "axle length l = 2.5 m, g = 9.81 m/s² (not in the thesis)",
            "lambda_dot with γ1 = γ2 = γ3 = 12 (Table 5.3); errata of 5.27, 5.31, 5.33 "
-           "(docs/errata-rough.md)"]
+           "(docs/errata.md)"]
 ASSUMED_DUBINS = ASSUMED + ["α̇_d = −10 rad/s, d_turn = 1.0 m, 3 s straight before the plan, "
                             "tanh steps 1 s wide; durations planned on the measured speeds"]
 ASSUMED_BUMP = ASSUMED + ["bump σ = [1.0, 0.8] m, α̇_d = −20 rad/s (about 2.6 m/s: enough "

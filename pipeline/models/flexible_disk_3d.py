@@ -24,7 +24,7 @@ J_θ = m r²/2). On a terrain symmetric in y with θ = y = 0 the motion stays in
 the plane y = 0 and the model is the 2D wheel of Section 4.1 (``flexible_wheel_2d``
 with its θ equal to φ here), as the thesis says after Fig. 4.7.
 
-Departures from the printed equations (docs/errata-disk3d.md):
+Departures from the printed equations (docs/errata.md):
 - 4.22 sign check: with the right-handed R_y(a) = [[cos a, 0, sin a], [0, 1, 0],
   [−sin a, 0, cos a]] the printed rotation R_y(−ε − π/2) gives the centre ABOVE
   the ground, at distance r from the contact point along the normal of the
@@ -92,7 +92,7 @@ def build(terrain=None) -> MechanicalSystem:
     mu = b.parameter("mu", 10.0, "N·s/m", "radial damping", "thesis 4.2 (sign erratum: +10)")
     s_mat = b.parameter(
         "material_no_slip", 0.0, "-", "0: constraints 4.25-4.26 as printed, 1: material no-slip",
-        "option (errata-disk3d: 4.25-4.26 omit the ε̇ term)",
+        "option (errata: 4.25-4.26 omit the ε̇ term)",
     )
     f = terrain_height(b, terrain, x, y)
     grad = ca.jacobian(f, ca.vertcat(x, y))

@@ -32,7 +32,7 @@ with ℓ_i the terrain tangent perpendicular to the rolling direction
 (``pipeline.terrain.contact_frame``). Inputs τ_d and τ_α (5.40); the PD laws 5.43
 are ``pd`` controllers (``feedforward`` is the unscaled d̈_d, α̈_d term).
 
-Departures from the printed text (docs/errata-rough.md):
+Departures from the printed text (docs/errata.md):
 - 5.27: the disk term is ½ (m_d/6) Σ V_d,j·V_d,j (the dot product is missing) and
   the wheel sum runs over the wheel i and its points j (5.26's P_d,i mixes the
   indices: the disk points are P_d,j);
@@ -80,7 +80,7 @@ DESCR = {
 }
 N_POINTS = 6  # points per wheel and on the disk (5.25–5.26)
 
-# Table 5.3 and the assumed/changed values (docs/errata-rough.md)
+# Table 5.3 and the assumed/changed values (docs/errata.md)
 M_D, M_W, R_INI, R_DISK, K_PRINTED, K = 4.0, 0.5, 0.75, 0.4, 25.0, 250.0
 MU, AXLE, G = 12.0, 2.5, 9.81
 GAMMA = 12.0  # γ1 = γ2 = γ3 (Table 5.3)
@@ -115,13 +115,13 @@ def build(terrain=None) -> MechanicalSystem:
                       positive=True)
     k = b.parameter("k", K, "N/m", "wheel radial stiffness",
                     "changed: Table 5.3 prints 25 N/m, which gives a negative static radius "
-                    "(0.75 − 2.5·9.81/25 < 0); ten times that (docs/errata-rough.md)",
+                    "(0.75 − 2.5·9.81/25 < 0); ten times that (docs/errata.md)",
                     positive=True)
     mu = b.parameter("mu", MU, "N·s/m", "wheel radial damping",
                      "thesis Table 5.3 (sign erratum: printed −12, +12 with +∂D/∂q̇)")
     g = b.parameter("g", G, "m/s^2", "gravity", "assumed: standard gravity", positive=True)
     l_ax = b.parameter("l", AXLE, "m", "axle length (wheel centre to wheel centre)",
-                       "assumed: the thesis gives none; 2.5 m (docs/errata-rough.md)",
+                       "assumed: the thesis gives none; 2.5 m (docs/errata.md)",
                        positive=True)
     s_tr = b.parameter("traction_sign", 1.0, "-",
                        "+1: the wheel nearer the disk gets the larger lateral weight (text of "

@@ -27,7 +27,7 @@ positions; they are combined as in 5.12 into ((C_1 + C_2)/2, C_3,
 (C_1 − C_2) cos β / (2L)). Inputs τ_d and τ_α (5.16); the law 5.18 is a
 controller (``pd``, or ``sfeir_dubins`` for the Dubins schedule of 5.1.2).
 
-Departures from the printed text (docs/errata-sfeir.md):
+Departures from the printed text (docs/errata.md):
 - 5.6: the disk spin energy is ½ J_d2 (φ̇ + α̇)², as in 5.26 (the disk turns by
   φ + α); with the printed ½ J_d2 (φ̇² + α̇²) the disk is decoupled from the body
   and the vehicle never moves;
@@ -107,7 +107,7 @@ def build(terrain=None) -> MechanicalSystem:
     L = b.parameter("L", L_HALF, "m", "half axle length (wheel centre to body centre)",
                     "assumed: thesis gives none; 0.675 m makes the speed gain in the "
                     "Table 5.2 turns (ρ ≈ 1.8 m) that of the thesis' corrected T_c "
-                    "(docs/errata-sfeir.md)",
+                    "(docs/errata.md)",
                     positive=True)
     J_b1 = b.parameter("J_b1", M_B * (R_I**2 / 2 + L_HALF**2), "kg·m^2",
                        "body inertia in θ and β",

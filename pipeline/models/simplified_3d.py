@@ -31,7 +31,7 @@ two inputs and three multipliers (:func:`steady_state`). At rest on flat ground
 z_s = r_i − (M + 2m) g / (2k) = 0.2762 m; rolling inflates the wheels
 (2k (z − r_i) + (M + 2m) g = 2 m z φ̇² on a line: z̄ = 0.3127 m at 2 m/s).
 
-Departures from the printed equations (docs/errata-simplified3d.md):
+Departures from the printed equations (docs/errata.md):
 
 - 5.46: the printed axle vector (l, 0, 0) lies along the forward axis, which
   R_x(−β) leaves unchanged: the wheels would sit one behind the other, β would move

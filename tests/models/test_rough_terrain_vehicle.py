@@ -248,7 +248,7 @@ def test_rolling_kinematics_agree_with_sfeir_flat(flat):
 def test_accelerations_from_rest_agree_with_sfeir_flat():
     """From rest, β = d = 0, under the same τ_α the two models accelerate alike once
     sfeir_flat's constant inertias are the six-point rings' (J_b2 = (m_1 + m_2) r², J_d2 =
-    m_d r_d²). Under τ_d they do not (errata-rough.md: the rims' radial energy and the
+    m_d r_d²). Under τ_d they do not (docs/errata.md: the rims' radial energy and the
     ring inertias about the forward axis enter the roll β of this model)."""
     p = rv.build().parameter_defaults()
     r = rv.static_radii(p)[0]
@@ -287,7 +287,7 @@ def test_accelerations_from_rest_agree_with_sfeir_flat():
     theirs_d = np.array(ca.Function("a", [s2.q, s2.qd, s2.p, u2], [qdd2])(
         q2, np.zeros(8), s2.parameter_vector(p2), [-10.0, 0.0])).ravel()
     assert -theirs_d[sf.COORDS.index("d")] == pytest.approx(10.0 / p["m_d"], rel=1e-3)
-    assert ours_d[I["d"]] > 1.3 * 10.0 / p["m_d"]  # 3.54 against 2.50 m/s² (errata-rough.md)
+    assert ours_d[I["d"]] > 1.3 * 10.0 / p["m_d"]  # 3.54 against 2.50 m/s² (docs/errata.md)
 
 
 def test_spinning_rims_expand():
