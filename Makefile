@@ -31,6 +31,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pipeline.bench
+	$(BIN)/python -m pipeline.bench_sweep
 
 reproduce: $(STAMP)
 	$(BIN)/python -m pipeline.reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

@@ -19,8 +19,36 @@ QUICK_FRACTION = 0.25
 
 
 def discover(root: Path = EXPERIMENTS) -> list[Path]:
-    """Every runnable spec (files whose name starts with '_' are bases)."""
-    return sorted(p for p in root.rglob("*.yaml") if not p.name.startswith("_"))
+    """Every single-run spec (files whose name starts with '_' are bases; sweeps apart)."""
+    return sorted(p for p in root.rglob("*.yaml")
+                  if not p.name.startswith("_") and SWEEPS not in p.parents)
+
+
+SWEEPS = EXPERIMENTS / "sweeps"
+
+
+def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
+    """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped."""
+    from pipeline.errors import SpecError
+    from pipeline.sweep import plan_sweep, run_sweep
+
+    out = []
+    for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
+        try:
+            overrides = []
+            if quick:
+                from pipeline.spec import load_spec
+
+                t_end = float(load_spec(path)["horizon"]["t_end"])
+                overrides = [f"horizon.t_end={t_end * QUICK_FRACTION}"]
+            plan = plan_sweep(path, overrides)
+            res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
+            out.append((str(path), "ran", f"{res}"[:200]))
+        except SpecError as exc:
+            out.append((str(path), "failed", str(exc)))
+        except Exception as exc:  # noqa: BLE001 - reported, never a traceback
+            out.append((str(path), "failed", f"{type(exc).__name__}: {exc}"))
+    return out
 
 
 def _run_one(path: str, quick: bool) -> tuple[str, str, str]:
@@ -162,17 +190,28 @@ def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESUL
     return path
 
 
+THESIS_FIGURES = ["3.3", "3.4", "3.5", "4.2", "4.3", "4.4", "4.6", "4.7", "4.8", "4.9",
+                  "4.10", "5.4", "5.5", "5.6", "5.7", "5.11", "5.12", "5.13", "5.14", "5.15",
+                  "5.16", "5.17", "5.18", "5.19", "5.20"]
+THESIS_TABLES = ["table-5.1", "table-5.2", "table-drift"]
+
+
 def check_figures(results: Path = RESULTS) -> list[str]:
-    """Every registered figure exists and is a valid PNG."""
+    """Every thesis figure (and every registered one) is a valid PNG; the tables exist."""
     from pipeline.figures import REGISTRY
 
+    keys = sorted({*(f"fig-{n}" for n in THESIS_FIGURES),
+                   *(k for k in REGISTRY if k.startswith("fig"))})
     bad = []
-    for key in REGISTRY:
-        if not key.startswith("fig"):
-            continue
+    for key in keys:
         f = results / "figures" / f"{key}.png"
         if not f.is_file() or f.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n":
             bad.append(str(f))
+    for key in THESIS_TABLES:
+        if not (results / "tables" / f"{key}.csv").is_file():
+            bad.append(str(results / "tables" / f"{key}.csv"))
+    if not any((results / "tables").glob("table-5.3*.csv")):
+        bad.append(str(results / "tables" / "table-5.3*.csv"))
     return bad
 
 
@@ -190,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if bad else 0
     t0 = time.perf_counter()
     runs = run_all(args.jobs, args.quick)
+    runs += run_sweeps(args.jobs, args.quick)
     for path, status, msg in runs:
         if status == "failed":
             print(f"FAILED {path}: {msg}", file=sys.stderr)
