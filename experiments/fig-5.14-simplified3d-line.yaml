@@ -29,6 +29,7 @@ controller:
   R: {default: 1.0}    # assumed
   exclude: [lambda_1, lambda_2, lambda_3, phi]
   gain_dt: 0.05        # assumed gain/nominal grid [s]
+  interpolation: bspline   # smooth tables: ~10x fewer solver steps than linear (kinks every gain_dt)
 horizon: {t_end: 25.0, dt: 0.01}   # assumed
 # max_residual: a raw impulse on beta or z violates the velocity constraints by about
 # 1.5 m/s until Baumgarte pulls them back (the run must not stop there)

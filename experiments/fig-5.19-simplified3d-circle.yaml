@@ -25,6 +25,7 @@ controller:
   R: {default: 1.0}        # assumed
   exclude: [lambda_1, lambda_2, lambda_3, phi]
   gain_dt: 0.05            # assumed
+  interpolation: bspline   # smooth tables: ~40x fewer solver steps than linear (kinks every gain_dt)
 horizon: {t_end: 20.0, dt: 0.01}   # assumed
 # max_residual: a raw beta impulse violates the velocity constraints (~0.7 m/s) until
 # Baumgarte pulls them back
