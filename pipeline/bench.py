@@ -85,6 +85,53 @@ def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> di
             "max_state_diff": err}
 
 
+# Vehicle models: the baseline is scipy's LSODA calling the same model's right-hand side
+# from Python at every evaluation (numpy in/out), i.e. what a sympy-lambdify + scipy
+# pipeline does; hand-writing these equations in numpy is what dde exists to avoid.
+VEHICLES = {
+    "simplified_3d (20 s line, TVLQR)": ("experiments/fig-5.14-simplified3d-line.yaml",
+                                         ["horizon.t_end=20"]),
+    "rough_terrain_vehicle (50 s bump)": ("experiments/fig-5.13-rough-bump-uncorrected.yaml",
+                                          []),
+}
+
+
+def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
+    import casadi as ca
+
+    from pipeline.spec import load_spec
+
+    t0 = time.perf_counter()
+    b = build(load_spec(path, overrides))
+    t_build = time.perf_counter() - t0
+    exp = b.experiment
+    simulate(exp)
+    tr = simulate(exp)
+    f = exp.loop.function("rhs")
+    jac = exp.loop.function("jac")
+    p = ca.DM(exp.param_vector())
+    nx = exp.fos.nx
+    x0 = np.concatenate([tr.state[0], [0.0, 0.0]])
+
+    def rhs(t, x):
+        return np.asarray(f(t, x, p)).ravel()
+
+    def jacobian(t, x):
+        return np.asarray(jac(t, x, p))
+
+    grid = exp.grid()
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0, grid[-1]), x0, method="LSODA", t_eval=grid, jac=jacobian,
+                    rtol=exp.solver.rtol, atol=exp.solver.atol)
+    t_np = time.perf_counter() - t0
+    err = float(np.max(np.abs(sol.y.T[:, :nx] - tr.state))) if sol.success else float("nan")
+    return {"system": name, "build_s": t_build, "integrate_s": tr.stats["integrate_s"],
+            "simulate_s": tr.stats["wall_s"], "nfev": tr.stats["nfev"],
+            "njev": tr.stats.get("njev", 0), "scipy_callback_s": t_np,
+            "integrate_ratio": t_np / tr.stats["integrate_s"], "scipy_nfev": sol.nfev,
+            "max_state_diff": err}
+
+
 def main() -> int:
     import pandas as pd
 
@@ -96,6 +143,10 @@ def main() -> int:
     print(to_markdown(df))
     ok = (df.rhs_us < 2.0).all() and (df.integrate_ratio >= 10).all()
     print("\ntargets (RHS < 2 µs, integration ≥ 10x scipy):", "met" if ok else "NOT met")
+    print()
+    dv = pd.DataFrame([bench_vehicle(n, *c) for n, c in VEHICLES.items()])
+    print(to_markdown(dv))
+    print("\ntargets: simplified_3d 20 s ≤ 0.05 s, rough terrain 50 s ≤ 1 s of integration")
     return 0
 
 
