@@ -24,7 +24,7 @@ install: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check pipeline tests
-	$(BIN)/pytest -q -p no:cacheprovider tests
+	$(BIN)/pytest -p no:cacheprovider tests
 
 lint: $(STAMP)
 	$(BIN)/ruff check pipeline tests
