@@ -11,7 +11,8 @@ Reliability contract (``docs/reliability.md``):
   a name with a path separator, ``.`` or ``..`` is a :class:`SpecError`, and an
   existing ``results/<name>`` (or ``<name>-failed``) that is a symbolic link is
   never followed nor replaced. An explicit ``--out`` may point anywhere, but an
-  existing non-empty folder there is replaced only if it holds dde outputs.
+  existing non-empty folder there is replaced only if it is a dde result
+  (holds ``run.json``).
 - **One writer per destination.** ``fcntl.flock`` on ``.<name>.lock`` beside the
   destination serializes runs of the same destination for the whole run (the
   up-to-date check, the simulation and the swap), so a second concurrent run of
@@ -52,9 +53,6 @@ from pipeline.spec import load_spec
 from pipeline.trajectory import Trajectory
 
 RESULTS_ROOT = Path("results")
-# files a dde result folder may hold: an explicit --out folder is replaced only if it has one
-RESULT_FILES = ("run.json", "spec.yaml", "trajectory.h5", "summary.csv", "summary.md",
-                "recording.rrd")
 
 
 @dataclass
@@ -132,7 +130,8 @@ def run_built(
     with destination_lock(folder, field):
         if not force and is_up_to_date(folder, built.spec_hash):
             return RunResult(spec.name, folder, built.spec_hash, True, None, None)
-        traj = _simulate(built.experiment, progress)
+        with _interrupts_win():
+            traj = _simulate(built.experiment, progress)
         write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
         if not traj.complete:
             # a failed run never replaces earlier results: its partial trajectory
@@ -154,19 +153,40 @@ def run_built(
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
 
 
+# errors of numerical linear algebra and floating point inside the simulation are
+# numerical failures (exit code 3), not internal errors
+_NUMERICAL = (ArithmeticError,)  # FloatingPointError, OverflowError, ZeroDivisionError
+
+
+def _numerical_errors() -> tuple[type[BaseException], ...]:
+    import numpy as np
+
+    return (*_NUMERICAL, np.linalg.LinAlgError)
+
+
 def _simulate(exp, progress) -> Trajectory:
     """``simulate``, except that an initial state that cannot be made consistent
-    gives a one-sample trajectory at t = 0 (complete = false) instead of nothing."""
+    gives a one-sample trajectory at t = 0 (complete = false) instead of nothing,
+    and that linear-algebra / floating-point errors become :class:`SimulationFailure`."""
     from pipeline.simulate.run import initial_vector
 
+    numerical = _numerical_errors()
     try:
         initial_vector(exp)
-    except SimulationFailure as exc:
+    except (SimulationFailure, *numerical) as exc:
+        if not isinstance(exc, SimulationFailure):
+            exc = SimulationFailure(f"initial state: {type(exc).__name__}: {exc}",
+                                    {"stage": "initial state"})
         traj = _initial_failure(exp, exc)
         if traj is None:
-            raise
+            raise exc from None
         return traj
-    return simulate(exp, progress=progress)
+    try:
+        return simulate(exp, progress=progress)
+    except numerical as exc:
+        raise SimulationFailure(
+            f"numerical error during the simulation: {type(exc).__name__}: {exc}",
+            {"message": f"{type(exc).__name__}: {exc}"}) from None
 
 
 def _initial_failure(exp, exc: SimulationFailure) -> Trajectory | None:
@@ -253,8 +273,9 @@ def check_destination(folder: Path, field: str = "out", explicit: bool = True) -
     """Refuse destinations that must not be replaced (SpecError, before any work).
 
     A symbolic link is never followed nor replaced; a file is not a folder; an
-    explicit destination that is an existing non-empty folder without any dde
-    output file is not ours to delete (``--out ~`` must not wipe a home folder).
+    explicit destination that is an existing non-empty folder without ``run.json``
+    (the mark of a dde result) is not ours to delete: ``--out ~`` or ``--out .``
+    must not wipe a home or working folder.
     """
     if folder.name in ("", ".", ".."):
         raise SpecError(field, "must name a folder to create (not '.', '..' or '/')",
@@ -270,9 +291,9 @@ def check_destination(folder: Path, field: str = "out", explicit: bool = True) -
         except OSError as exc:
             raise SpecError(field, f"cannot read destination: {exc.strerror}",
                             str(folder)) from None
-        if entries and not entries & set(RESULT_FILES):
-            raise SpecError(field, "destination is a non-empty folder that holds no dde "
-                            "result: refusing to replace it", str(folder))
+        if entries and "run.json" not in entries:
+            raise SpecError(field, "destination is a non-empty folder that is not a dde "
+                            "result (no run.json): refusing to replace it", str(folder))
 
 
 @contextlib.contextmanager
@@ -335,6 +356,46 @@ def clean_debris(folder: Path) -> list[Path]:
             shutil.rmtree(path, ignore_errors=True)
         removed.append(path)
     return removed
+
+
+@contextlib.contextmanager
+def _interrupts_win() -> Iterator[None]:
+    """An interrupt (SIGINT, or SIGTERM where a Python handler turns it into
+    KeyboardInterrupt) during the block ends in KeyboardInterrupt, even when a C
+    extension swallowed it: CasADi's SWIG wrappers turn a KeyboardInterrupt raised
+    while they convert numpy arguments into ``NotImplementedError: Wrong number or
+    type of arguments``, and Fortran callbacks (LSODA) drop it."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit: list[int] = []
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        prev = signal.getsignal(sig)
+        if not callable(prev):
+            continue  # SIG_DFL / SIG_IGN: not ours to change
+
+        def handler(signum, frame, prev=prev):
+            hit.append(signum)
+            prev(signum, frame)
+
+        previous[sig] = prev
+        signal.signal(sig, handler)
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        if hit:
+            raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
+        raise
+    finally:
+        for sig, prev in previous.items():
+            signal.signal(sig, prev)
+    if hit:  # swallowed entirely and the block went on: stop now, before writing
+        raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
