@@ -133,7 +133,7 @@ def resolve(raw: dict) -> Built:
     if not isinstance(ctrl_spec, dict):
         raise SpecError("controller", "must be a mapping", ctrl_spec)
     kind = ctrl_spec.get("type", "constant")
-    if kind not in CONTROLLER_TYPES:
+    if not isinstance(kind, str) or kind not in CONTROLLER_TYPES:
         raise SpecError("controller.type", "unknown controller", kind, sorted(CONTROLLER_TYPES))
 
     # initial state and disturbances

@@ -139,8 +139,8 @@ def run_built(
             failed = folder.parent / f"{folder.name}-failed"
             diagnostics = dict(traj.failure or {})
             try:
-                check_destination(failed, field, explicit=False)
-                with destination_lock(failed, field):
+                check_destination(failed, field, explicit=out is not None)
+                with destination_lock(failed, field), _interrupts_win(stop_after=False):
                     write_outputs(built, traj, failed, False)
             except SpecError as exc:
                 diagnostics["partial_not_kept"] = str(exc)
@@ -149,7 +149,8 @@ def run_built(
                 f"simulation of {spec.name} failed: {diagnostics.get('message')}",
                 diagnostics, partial=failed,
             )
-        row = write_outputs(built, traj, folder, write_rerun)
+        with _interrupts_win(stop_after=False):
+            row = write_outputs(built, traj, folder, write_rerun)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
 
 
@@ -359,12 +360,13 @@ def clean_debris(folder: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def _interrupts_win() -> Iterator[None]:
+def _interrupts_win(stop_after: bool = True) -> Iterator[None]:
     """An interrupt (SIGINT, or SIGTERM where a Python handler turns it into
     KeyboardInterrupt) during the block ends in KeyboardInterrupt, even when a C
     extension swallowed it: CasADi's SWIG wrappers turn a KeyboardInterrupt raised
     while they convert numpy arguments into ``NotImplementedError: Wrong number or
-    type of arguments``, and Fortran callbacks (LSODA) drop it."""
+    type of arguments``, and Fortran callbacks (LSODA) drop it. With ``stop_after``
+    an interrupt swallowed entirely raises KeyboardInterrupt when the block ends."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -394,7 +396,7 @@ def _interrupts_win() -> Iterator[None]:
     finally:
         for sig, prev in previous.items():
             signal.signal(sig, prev)
-    if hit:  # swallowed entirely and the block went on: stop now, before writing
+    if hit and stop_after:  # swallowed entirely and the block went on: stop now
         raise KeyboardInterrupt
 
 

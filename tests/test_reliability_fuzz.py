@@ -339,7 +339,7 @@ def hostile_texts(draw) -> str | bytes:
     if kind == "bomb":
         return billion_laughs(draw(st.integers(2, 12)), draw(st.integers(2, 12)))
     if kind == "nesting":
-        n = draw(st.sampled_from([13, 50, 500, 5000]))  # 10**5: the fixed cases below
+        n = draw(st.sampled_from([13, 50, 400, 400, 1000]))  # 10**5: the fixed cases
         opener, closer = draw(st.sampled_from([("[", "]"), ("{a: ", "}"), ("- ", "")]))
         if opener == "- ":
             body = "\n".join("  " * i + "-" for i in range(min(n, 2000))) + " 1"
@@ -640,9 +640,6 @@ def _spec_file(tmp_path: Path, data: dict) -> Path:
     return path
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/control/laws.py controller_from_spec: "
-                   "`kind not in CONTROLLER_TYPES` raises TypeError for an unhashable "
-                   "controller.type (a list or mapping) instead of SpecError")
 def test_bug_controller_type_list_is_a_spec_error(tmp_path):
     data = copy.deepcopy(BASES["pendulum"])
     data["controller"]["type"] = ["constant"]
@@ -651,9 +648,6 @@ def test_bug_controller_type_list_is_a_spec_error(tmp_path):
     assert info.value.path == "controller.type"
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/control/signals.py validate_signal: "
-                   "`kind not in SIGNAL_TYPES` raises TypeError for an unhashable signal "
-                   "type (controller.laws.*.desired.type: []) instead of SpecError")
 def test_bug_signal_type_list_is_a_spec_error(tmp_path):
     data = copy.deepcopy(BASES["wheel"])
     data["controller"]["laws"]["tau_theta"]["desired"]["type"] = []

@@ -347,8 +347,9 @@ def hang_outcomes(tmp_path_factory) -> dict[str, int | None]:
 @pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
                    "_integrate_scipy: RK45 never returns when the state overflows (initial "
                    "y_dot = 1e150, consistent: false): solve_ivp's step size becomes NaN and "
-                   "its loop never ends; check finiteness of f(x0) and of each step, or "
-                   "bound the number of steps (max_num_steps is not passed to scipy)")
+                   "its loop never ends, and SIGTERM does not stop it either; check "
+                   "finiteness of f(x0) and of each step, or bound the number of steps "
+                   "(max_num_steps is not passed to scipy)")
 def test_bug_rk45_hangs_on_overflowing_state(hang_outcomes):
     assert hang_outcomes["rk45"] == 3
 

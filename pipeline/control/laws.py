@@ -190,7 +190,7 @@ def controller_from_spec(
     if not isinstance(spec, dict):
         raise SpecError(path, "must be a mapping", spec)
     kind = spec.get("type", "constant")
-    if kind not in CONTROLLER_TYPES:
+    if not isinstance(kind, str) or kind not in CONTROLLER_TYPES:
         raise SpecError(f"{path}.type", "unknown controller", kind, sorted(CONTROLLER_TYPES))
     for key in spec:
         if key not in CONTROLLER_KEYS[kind]:

@@ -85,7 +85,7 @@ def reference_from_spec(spec: dict, t: np.ndarray, path: str) -> PlanarReference
     if not isinstance(spec, dict):
         raise SpecError(path, "must be a mapping with a type", spec)
     kind = spec.get("type")
-    if kind not in REFERENCE_KEYS:
+    if not isinstance(kind, str) or kind not in REFERENCE_KEYS:
         raise SpecError(f"{path}.type", "unknown reference", kind, sorted(REFERENCE_KEYS))
     for k in spec:
         if k not in REFERENCE_KEYS[kind]:

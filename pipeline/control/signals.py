@@ -30,7 +30,7 @@ def validate_signal(spec, path: str) -> dict:
     if not isinstance(spec, dict):
         raise SpecError(path, "must be a number or a mapping with a 'type'", spec)
     kind = spec.get("type", "constant")
-    if kind not in SIGNAL_TYPES:
+    if not isinstance(kind, str) or kind not in SIGNAL_TYPES:
         raise SpecError(f"{path}.type", "unknown signal type", kind, sorted(SIGNAL_TYPES))
     out = {"type": kind, **SIGNAL_TYPES[kind]}
     for key, value in spec.items():
