@@ -186,6 +186,9 @@ def main() -> None:  # pragma: no cover
         app()
     except SystemExit:
         raise
+    except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
+        _err("interrupted: no results written")
+        raise SystemExit(130) from None
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):
             raise

@@ -361,3 +361,20 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
         run_spec(path, rerun=False)
     assert listing(tmp_path) == set()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_an_early_interrupt_exits_130(monkeypatch):
+    import pipeline.cli as cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "app", interrupted)
+    try:
+        cli.main()
+    except SystemExit as exc:
+        assert exc.code == 130
+    except KeyboardInterrupt:
+        pytest.fail("KeyboardInterrupt escaped main()")
+    else:
+        pytest.fail("main() returned")
