@@ -202,11 +202,6 @@ def test_numerical_failure_exits_3_with_diagnostic_and_partial_trajectory(case, 
     assert res2.exit_code == 3 and "up to date" not in res2.output
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/run.py _check: the chunk is "
-                   "trimmed at the sample of the LARGEST residual (np.argmax over the chunk), "
-                   "not at the first sample past max_residual, so the partial trajectory "
-                   "runs past the limit and the diagnostic time is late; use the first k "
-                   "with max_j |R[j, k]| > max_residual")
 def test_partial_trajectory_ends_at_the_first_offending_sample(dde, workdir):
     spec = pendulum(formulation={"method": "differentiated"},
                     solver={"rtol": 1.0e-3, "atol": 1.0e-3, "max_residual": 1.0e-6})

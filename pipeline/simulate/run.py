@@ -115,17 +115,23 @@ def _check(exp: Experiment, seg, X, p) -> dict | None:
                 "state": dict(zip(exp.fos.state_names, X[max(k - 1, 0)].tolist(),
                                   strict=False))}
     H, N = exp.loop.mapped("residuals", X.shape[0])(seg, X.T, p)
-    for kind, R in (("holonomic", np.array(H)), ("nonholonomic", np.array(N))):
-        if R.size and np.max(np.abs(R)) > exp.max_residual:
-            j, k = np.unravel_index(np.argmax(np.abs(R)), R.shape)
-            return {
-                "message": f"{kind} constraint residual exceeded {exp.max_residual:g}",
-                "t": float(seg[k]),
-                "index": int(k),
-                "residual": f"{kind}[{j}]",
-                "value": float(R[j, k]),
-                "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False)),
-            }
+    first = []  # (first sample past the limit, kind, residual matrix)
+    for kind, R in (("holonomic", np.abs(np.array(H))), ("nonholonomic", np.abs(np.array(N)))):
+        past = np.where(np.max(R, axis=0) > exp.max_residual)[0] if R.size else []
+        if len(past):
+            first.append((int(past[0]), kind, R))
+    if first:
+        k, kind, R = min(first, key=lambda f: f[0])
+        j = int(np.argmax(R[:, k]))
+        signed = np.array(H if kind == "holonomic" else N)
+        return {
+            "message": f"{kind} constraint residual exceeded {exp.max_residual:g}",
+            "t": float(seg[k]),
+            "index": k,
+            "residual": f"{kind}[{j}]",
+            "value": float(signed[j, k]),
+            "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False)),
+        }
     return None
 
 
