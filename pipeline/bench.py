@@ -6,7 +6,8 @@ integration wall time (inside the integrators; ``simulate_s`` adds the
 evaluation of inputs, multipliers, residuals and energy on the output grid),
 each beside a hand-written numpy RHS integrated by
 scipy's solve_ivp (LSODA, the stiff/non-stiff switcher) at the same tolerance.
-Ratios > 1 mean dde is faster.
+Ratios > 1 mean dde is faster. Millisecond timings on a shared machine scatter by
+20-50 %: every timing is the best of ``REPEAT`` runs, for dde and scipy alike.
 """
 
 from __future__ import annotations
@@ -47,6 +48,17 @@ CASES = {
     ),
 }
 RTOL, ATOL = 1e-8, 1e-10
+REPEAT = 5
+
+
+def best_of(fn, repeat: int = REPEAT):
+    """(smallest wall time, last result) of ``repeat`` calls of fn."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
 
 
 def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> dict:
@@ -60,16 +72,15 @@ def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> di
     b.experiment.loop.function("rhs")
     t_build = time.perf_counter() - t0
     simulate(b.experiment)  # warm (integrator construction cached)
-    tr = simulate(b.experiment)
+    runs = [simulate(b.experiment) for _ in range(REPEAT)]
+    tr = min(runs, key=lambda r: r.stats["integrate_s"])
     t_dde = tr.stats["integrate_s"]
     integ = [v for k, v in b.experiment.loop._cache.items() if k[0] == "casadi"][-1]
     st = integ.stats()
     us_rhs = 1e6 * st["t_wall_daeF"] / max(st["n_call_daeF"], 1)
     grid = b.experiment.grid()
-    t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0, grid[-1]), np.asarray(x0, float), method="LSODA", t_eval=grid,
-                    rtol=RTOL, atol=ATOL)
-    t_np = time.perf_counter() - t0
+    t_np, sol = best_of(lambda: solve_ivp(rhs, (0, grid[-1]), np.asarray(x0, float),
+                                          method="LSODA", t_eval=grid, rtol=RTOL, atol=ATOL))
     n_eval = 2000
     x = np.asarray(x0, float)
     t0 = time.perf_counter()
@@ -96,6 +107,25 @@ VEHICLES = {
 }
 
 
+def cold_run(path: str, overrides: list[str]) -> float:
+    """Wall time of a whole ``dde run`` in a new process with an empty compile cache:
+    interpreter start, imports, model derivation, controller design, integration and
+    every output file (HDF5, tables, rerun recording)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "DDE_CACHE_DIR": f"{tmp}/cache"}
+        cmd = [sys.executable, "-m", "pipeline.cli", "run", path, "--out", f"{tmp}/out"]
+        for o in overrides:
+            cmd += ["--set", o]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+
 def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
     import casadi as ca
 
@@ -106,7 +136,7 @@ def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
     t_build = time.perf_counter() - t0
     exp = b.experiment
     simulate(exp)
-    tr = simulate(exp)
+    tr = min((simulate(exp) for _ in range(3)), key=lambda r: r.stats["integrate_s"])
     f = exp.loop.function("rhs")
     jac = exp.loop.function("jac")
     p = ca.DM(exp.param_vector())
@@ -120,15 +150,15 @@ def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
         return np.asarray(jac(t, x, p))
 
     grid = exp.grid()
-    t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0, grid[-1]), x0, method="LSODA", t_eval=grid, jac=jacobian,
-                    rtol=exp.solver.rtol, atol=exp.solver.atol)
-    t_np = time.perf_counter() - t0
+    t_np, sol = best_of(lambda: solve_ivp(rhs, (0, grid[-1]), x0, method="LSODA", t_eval=grid,
+                                          jac=jacobian, rtol=exp.solver.rtol,
+                                          atol=exp.solver.atol), repeat=2)
     err = float(np.max(np.abs(sol.y.T[:, :nx] - tr.state))) if sol.success else float("nan")
     return {"system": name, "build_s": t_build, "integrate_s": tr.stats["integrate_s"],
             "simulate_s": tr.stats["wall_s"], "nfev": tr.stats["nfev"],
             "njev": tr.stats.get("njev", 0), "scipy_callback_s": t_np,
             "integrate_ratio": t_np / tr.stats["integrate_s"], "scipy_nfev": sol.nfev,
+            "cold_dde_run_s": cold_run(path, overrides),
             "max_state_diff": err}
 
 
@@ -146,7 +176,8 @@ def main() -> int:
     print()
     dv = pd.DataFrame([bench_vehicle(n, *c) for n, c in VEHICLES.items()])
     print(to_markdown(dv))
-    print("\ntargets: simplified_3d 20 s ≤ 0.05 s, rough terrain 50 s ≤ 1 s of integration")
+    print("\ntargets: simplified_3d 20 s ≤ 0.05 s, rough terrain 50 s ≤ 1 s of integration "
+          "and ≤ 4 s for a cold dde run (new process, empty compile cache)")
     return 0
 
 

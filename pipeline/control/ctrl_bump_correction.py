@@ -401,13 +401,17 @@ class BumpCorrectionController(Controller):
         if key in _CACHE:
             self.centres, self.coef, self.report = _CACHE[key]
             return
+        if not o["enabled"]:  # d_d = 0: nothing to compute (saves a whole build-time run)
+            self.centres, self.coef, self.report = [0.0], np.zeros(1), dict.fromkeys(REPORT, 0.0)
+            _CACHE[key] = (self.centres, self.coef, self.report)
+            return
         # the uncorrected run: where do the wheels meet the relief?
         zero = BumpCorrectionController(o, fos, self.path, _centres=[0.0], _width=self.width)
         t, X, names, _ = _simulate(context, zero, t_end, dt)
         d1, d2 = _columns(X, names, "delta1", "delta2")
         touched = np.nonzero(np.maximum(np.abs(d1), np.abs(d2)) > 1e-3)[0]
         report = dict.fromkeys(REPORT, 0.0)
-        if touched.size == 0 or not o["enabled"]:
+        if touched.size == 0:
             self.centres, self.coef = [0.0], np.zeros(1)
             self.report = report
             _CACHE[key] = (self.centres, self.coef, self.report)

@@ -1,6 +1,6 @@
 """Compiled right-hand sides: C code from CasADi, built once with gcc, cached on disk.
 
-The closed-loop DAE (ode, quadratures) and its Jacobian are generated as C,
+The closed-loop ODE (with its work integrals) and its Jacobian are generated as C,
 compiled to a shared library keyed by a hash of the serialized function, and
 loaded with ``casadi.external``; later processes reuse the library (DESIGN.md §2:
 JIT makes the RHS several times faster; the cache makes it free after the first
@@ -41,12 +41,18 @@ def compiler_available() -> bool:
 
 
 def dae_function(loop) -> ca.Function:
-    """The closed loop as a CasADi DAE Function (t, x, z, p, u) → (ode, alg, quad, zero)."""
-    nx = loop.fos.nx
+    """The closed loop as a CasADi DAE Function (t, x, z, p, u) → (ode, alg, quad, zero).
+
+    The two work integrals are ordinary states of ``ode`` (not CVODES quadratures):
+    CasADi evaluates quadratures through a second call of the whole function per
+    step, which cost as much as the RHS itself (measured: pendulum 25 → 16.5 ms,
+    2D wheel 2.1 → 1.3 ms for the same trajectory). Their error test keeps the
+    energy balance accurate; their Jacobian columns are zero.
+    """
     empty = ca.SX.sym("empty", 0)
     return ca.Function(
-        "dae", [loop.t, loop.fos.x, empty, loop.p, ca.SX.sym("u_none", 0)],
-        [loop.rhs[:nx], ca.SX(0, 1), loop.rhs[nx:], ca.SX(0, 1)],
+        "dae", [loop.t, loop.x, empty, loop.p, ca.SX.sym("u_none", 0)],
+        [loop.rhs, ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)],
         ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
     )
 

@@ -64,15 +64,13 @@ def integrate_segment(
 
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
-    # the work integrals are quadratures: outside the error test, no Jacobian columns
     from pipeline.simulate.compiled import dae_function, maybe_compiled
 
-    nx = loop.fos.nx
     dkey = ("dae_function", opts.compile)
     dae = loop._cache.get(dkey)
-    if dae is None:
-        dae = loop._cache[dkey] = _normalized_time(maybe_compiled(dae_function(loop),
-                                                                  opts.compile))
+    if dae is None:  # normalized time is built symbolically, then compiled as one function
+        dae = loop._cache[dkey] = maybe_compiled(_normalized_time(dae_function(loop)),
+                                                 opts.compile)
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     h = float(grid[-1] - grid[0])
     if opts.max_step > 0:
@@ -84,22 +82,25 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step / h,
            tuple(tau[1:].tolist()))
     integrator = loop._cache.get(key)
+    setup = 0.0
     if integrator is None:
+        t0 = time.perf_counter()
         integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)
         loop._cache[key] = integrator
+        setup = time.perf_counter() - t0
     t0 = time.perf_counter()
     try:
-        res = integrator(x0=x0[:nx], p=np.concatenate([p, [grid[0], h]]))
+        res = integrator(x0=x0, p=np.concatenate([p, [grid[0], h]]))
     except RuntimeError as exc:
         raise SimulationFailure(
             f"{opts.method} failed: {_first_line(exc)}",
             {"t_start": float(grid[0]), "t_end": float(grid[-1]), "x_start": list(map(float, x0))},
         ) from None
     wall = time.perf_counter() - t0
-    X = np.hstack([np.array(res["xf"]).T, np.array(res["qf"]).T + np.asarray(x0)[nx:]])
+    X = np.array(res["xf"]).T
     st = integrator.stats()
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
-             "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
+             "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall, "setup_s": setup}
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
 
 

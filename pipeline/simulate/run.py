@@ -17,6 +17,10 @@ if TYPE_CHECKING:
     from pipeline.experiment import Experiment
 
 CHUNKS = 8  # output grid split into this many pieces: progress and residual checks
+# a run whose remaining chunks would integrate in less than this is finished in one piece:
+# every chunk restarts the integrator (measured: 10-35 % of a 20 ms run), and progress
+# and early stops only matter for long runs
+MERGE_BELOW_S = 0.1
 
 
 def initial_vector(exp: Experiment) -> np.ndarray:
@@ -39,11 +43,26 @@ def _segments(grid: np.ndarray, cuts: list[float]) -> list[np.ndarray]:
     for a, b in zip(idx, idx[1:], strict=False):
         seg = grid[a : b + 1]
         n_chunk = max(1, int(np.ceil((len(seg) - 1) / max(1, (len(grid) - 1) // CHUNKS))))
+        n_chunk = _equal_chunks(len(seg) - 1, n_chunk)
         bounds = np.linspace(0, len(seg) - 1, n_chunk + 1).round().astype(int)
         for i, j in zip(bounds, bounds[1:], strict=False):
             if j > i:
                 pieces.append((seg[i : j + 1], j == len(seg) - 1 and b != len(grid) - 1))
     return pieces
+
+
+def _equal_chunks(n_intervals: int, wanted: int) -> int:
+    """A chunk count near ``wanted`` that divides the intervals evenly, if there is one.
+
+    Equal chunks share one normalized output grid, hence one integrator: building a
+    CVODES integrator costs 0.2 s for the rough-terrain vehicle (its Jacobian).
+    """
+    if wanted <= 1 or n_intervals % wanted == 0:
+        return wanted
+    for k in sorted(range(max(1, wanted // 2), 2 * wanted + 1), key=lambda k: abs(k - wanted)):
+        if n_intervals % k == 0:
+            return k
+    return wanted
 
 
 def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -71,13 +90,16 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     times, states = [np.array([0.0])], [x[None, :]]
     wall0 = time.perf_counter()
     failure = None
-    for seg, ends_at_cut in _segments(grid, cuts):
+    pieces = _segments(grid, cuts)
+    while pieces:
+        seg, ends_at_cut = pieces.pop(0)
         try:
             X, st = integrate_segment(loop, x, seg, p, exp.solver)
         except SimulationFailure as exc:
             failure = {"message": str(exc), **exc.diagnostics}
             break
         _merge_stats(stats, st)
+        pieces = _merge_if_cheap(pieces, st, len(seg) - 1)
         bad = _check(exp, seg, X, p)
         if bad:  # keep the trajectory up to the first offending sample only
             keep = int(bad.pop("index")) + 1
@@ -104,6 +126,25 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
         traj.complete = False
         traj.failure = failure
     return traj
+
+
+def _merge_if_cheap(pieces: list, st: dict, n_done: int) -> list:
+    """Join the chunks up to the next disturbance when they are predicted to be cheap.
+
+    Prediction: wall time per output interval of the chunk just integrated. A merged
+    chunk has a new shape, so a new integrator: only worth it while building one is
+    cheap too (small models).
+    """
+    upto = next((i for i, (_, at_cut) in enumerate(pieces) if at_cut), len(pieces) - 1)
+    if upto < 1:
+        return pieces
+    run = pieces[: upto + 1]
+    n_left = sum(len(g) - 1 for g, _ in run)
+    predicted = st.get("wall_s", 0.0) / max(n_done, 1) * n_left
+    if predicted > MERGE_BELOW_S or st.get("setup_s", 0.0) > 0.1 * MERGE_BELOW_S:
+        return pieces
+    merged = np.concatenate([run[0][0]] + [g[1:] for g, _ in run[1:]])
+    return [(merged, run[-1][1])] + pieces[upto + 1 :]
 
 
 def _check(exp: Experiment, seg, X, p) -> dict | None:
