@@ -248,7 +248,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         if spec.outputs.hdf5:
             write_trajectory(tmp / "trajectory.h5", traj, attrs)
         if spec.outputs.table:
-            write_summary(tmp, [row])
+            write_summary(tmp, [row], dict(zip(traj.state_names, traj.state_units, strict=True)))
         if write_rerun:
             from pipeline.io.recording import write_recording
 

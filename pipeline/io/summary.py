@@ -53,16 +53,74 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
     return row
 
 
-def write_summary(folder: Path, rows: list[dict]) -> None:
+def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None) -> None:
+    """summary.csv (one wide row per run, for machines) and summary.md (for people).
+
+    A one-run summary.md is a vertical table grouped by kind (run, constraints and
+    energy, tracking, model metrics, solver, final state); several runs stay one row each.
+    """
     df = pd.DataFrame(rows)
     df.to_csv(folder / "summary.csv", index=False)
-    (folder / "summary.md").write_text(to_markdown(df) + "\n")
+    md = run_markdown(rows[0], units) if len(rows) == 1 else to_markdown(df)
+    (folder / "summary.md").write_text(md + "\n")
+
+
+RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
+CHECK_KEYS = ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error")
+SOLVER_KEYS = ("wall_s", "nfev", "nsteps")
+CHECK_DOCS = {
+    "max_abs_H": "largest holonomic residual, max abs(H)",
+    "max_abs_N": "largest nonholonomic residual, max abs(N)",
+    "energy_drift": "max abs(E(t) − E(0)), J",
+    "energy_balance_error": "max abs(E(t) − E(0) − W_in + W_diss), J",
+    "wall_s": "wall time of simulate(), s",
+    "nfev": "right-hand-side evaluations",
+    "nsteps": "integrator steps",
+}
+
+
+def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
+    """One run's summary as grouped two-column Markdown tables."""
+    units = units or {}
+    tracking = [k for k in row if k.startswith(("max_err_", "rms_err_"))]
+    final = [k for k in row if k.startswith("final_")]
+    known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final}
+    metrics = [k for k in row if k not in known]
+
+    def table(title: str, keys, head: str = "quantity", doc=None) -> list[str]:
+        keys = [k for k in keys if k in row]
+        if not keys:
+            return []
+        out = ["", f"## {title}", "", f"| {head} | value |", "|---|---|"]
+        for k in keys:
+            label = doc(k) if doc else k
+            out.append(f"| {_cell(label)} | {_cell(_fmt(row[k]))} |")
+        return out
+
+    def final_label(k: str) -> str:
+        name = k.removeprefix("final_")
+        return f"{name} ({units[name]})" if units.get(name) else name
+
+    lines = [f"# {row.get('name', 'run')}: summary"]
+    lines += table("Run", RUN_KEYS)
+    lines += table("Constraints and energy", CHECK_KEYS,
+                   doc=lambda k: f"{k}: {CHECK_DOCS[k]}")
+    lines += table("Tracking errors (state − desired)", tracking)
+    lines += table("Model metrics", metrics, head="metric")
+    lines += table("Solver", SOLVER_KEYS, doc=lambda k: f"{k}: {CHECK_DOCS[k]}")
+    lines += table("Final state", final, head="state", doc=final_label)
+    return "\n".join(lines)
 
 
 def _fmt(v) -> str:
     if isinstance(v, (float, np.floating)):
         return f"{v:.6g}"
     return str(v)
+
+
+def _cell(text: str) -> str:
+    """A Markdown table cell: pipes escaped."""
+    return text.replace("|", "\\|")
 
 
 def to_markdown(df: pd.DataFrame) -> str:

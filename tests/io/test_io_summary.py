@@ -1,0 +1,53 @@
+"""summary.csv stays one wide row per run; summary.md is a grouped table a person can read."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from pipeline.io.summary import run_markdown, write_summary
+
+ROW = {"name": "demo", "model": "pendulum", "formulation": "baumgarte", "solver": "cvodes_bdf",
+       "t_end": 10.0, "complete": True, "spec_hash": "abc", "max_abs_H": 1e-9,
+       "energy_drift": 2e-7, "max_err_theta": 0.25, "r_static": 0.9019, "wall_s": 0.01,
+       "nfev": 100, "nsteps": 90, "final_x": 0.5, "final_x_dot": -1.0, "final_note": "a|b"}
+
+
+def _sections(md: str) -> dict[str, list[list[str]]]:
+    out, current = {}, None
+    for line in md.splitlines():
+        if line.startswith("## "):
+            current = out.setdefault(line[3:], [])
+        elif line.startswith("| ") and current is not None:
+            cells = [c.strip() for c in line.strip("|").replace("\\|", "\0").split("|")]
+            current.append([c.replace("\0", "|") for c in cells])
+    return out
+
+
+def test_every_value_lands_in_its_group_with_units():
+    md = run_markdown(ROW, {"x": "m", "x_dot": "m/s"})
+    assert md.startswith("# demo")
+    sec = _sections(md)
+    assert set(sec) == {"Run", "Constraints and energy", "Tracking errors (state − desired)",
+                        "Model metrics", "Solver", "Final state"}
+    run = dict(r for r in sec["Run"][1:])
+    assert run["model"] == "pendulum" and run["spec_hash"] == "abc"
+    final = dict(r for r in sec["Final state"][1:])
+    assert final["x (m)"] == "0.5" and final["x_dot (m/s)"] == "-1"
+    assert final["note"] == "a|b"  # pipes escaped: the row still has two cells
+    assert dict(sec["Model metrics"][1:])["r_static"] == "0.9019"
+    every = [r for rows in sec.values() for r in rows[1:]]
+    assert all(len(r) == 2 for r in every)
+    assert len(every) == len(ROW) - 1  # every key but the title
+
+
+def test_csv_keeps_the_wide_row(tmp_path):
+    write_summary(tmp_path, [ROW], {"x": "m"})
+    df = pd.read_csv(tmp_path / "summary.csv")
+    assert list(df.columns) == list(ROW) and len(df) == 1
+    assert (tmp_path / "summary.md").read_text().startswith("# demo")
+
+
+def test_several_runs_stay_one_row_each(tmp_path):
+    write_summary(tmp_path, [ROW, {**ROW, "name": "other"}])
+    lines = (tmp_path / "summary.md").read_text().splitlines()
+    assert lines[0].startswith("| name |") and len(lines) == 4
