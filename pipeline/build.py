@@ -32,13 +32,22 @@ _SYSTEMS: dict[str, Any] = {}
 _LOOPS: dict[str, ClosedLoop] = {}
 
 
-def _source_hash(obj) -> str:
-    """Hash of the source file defining ``obj`` (controller plugins join the spec_hash)."""
-    try:
-        src = inspect.getsource(inspect.getmodule(obj))
-    except (OSError, TypeError):
-        return ""
-    return hashlib.sha256(src.encode()).hexdigest()[:12]
+def _source_hash(cls: type) -> str:
+    """Hash of the source files defining a controller class and its bases.
+
+    Joins the spec_hash: an edit of a base class or of a plugin that another plugin
+    builds on (rough_dubins on sfeir_dubins, every PD law on laws.py) re-runs its specs.
+    """
+    modules = dict.fromkeys(inspect.getmodule(c) for c in cls.__mro__)
+    src = ""
+    for module in modules:
+        if module is None or not module.__name__.startswith("pipeline."):
+            continue
+        try:
+            src += inspect.getsource(module)
+        except (OSError, TypeError):
+            continue
+    return hashlib.sha256(src.encode()).hexdigest()[:12] if src else ""
 
 
 @dataclass
@@ -217,12 +226,18 @@ def _assemble(b: Built) -> Experiment:
         t_end=spec.horizon.t_end,
         dt=spec.horizon.dt,
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
-                             spec.solver.max_step,
+                             _max_step(spec.solver.max_step, controller.max_step()),
                              compile=getattr(spec.solver, "compile", "auto")),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,
     )
+
+
+def _max_step(from_spec: float, from_controller: float) -> float:
+    """The tighter of the spec's step cap and the controller's (0 means none)."""
+    caps = [c for c in (from_spec, from_controller) if c > 0]
+    return min(caps) if caps else 0.0
 
 
 def build(raw: dict) -> Built:

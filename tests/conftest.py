@@ -3,6 +3,7 @@
 Every test that may write results runs in a temporary working directory holding
 copies of the shipped experiment specs (``workdir``), so ``dde run`` writes into
 ``<tmp>/results`` and never into the repository's own ``results/`` folder.
+``hang_guard`` turns a hang into a failure.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: tiny solves stall
 
+import contextlib
 import shutil
+import signal
 from pathlib import Path
 
 import pytest
@@ -44,3 +47,27 @@ def dde():
         return runner.invoke(app, [str(a) for a in args])
 
     return invoke
+
+
+@contextlib.contextmanager
+def _hang_guard(seconds: float, error: type[Exception] = TimeoutError):
+    def _raise(signum, frame):
+        raise error(f"did not finish within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, _raise)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.fixture(scope="session")
+def hang_guard():
+    """``with hang_guard(seconds[, error]):`` turns a hang into ``error`` (TimeoutError)
+    by SIGALRM after ``seconds`` (a guard, not a timing assertion; main thread only).
+
+    Session-scoped, so hypothesis' ``@given`` tests may take it as well.
+    """
+    return _hang_guard

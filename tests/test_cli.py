@@ -6,9 +6,7 @@ copies of the shipped specs, so results land in ``<tmp>/results``.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import signal
 from pathlib import Path
 
 import h5py
@@ -37,22 +35,6 @@ STATES = ["x", "theta", "r", "x_dot", "theta_dot", "r_dot", "lambda_1"]
 
 def flat_dict() -> dict:
     return yaml.safe_load(Path(FLAT).read_text())
-
-
-@contextlib.contextmanager
-def hang_guard(seconds: float):
-    """Turn a hang into a TimeoutError (a guard, not a timing assertion)."""
-
-    def _raise(signum, frame):
-        raise TimeoutError(f"did not finish within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 # --------------------------------------------------------------------------- end to end
@@ -109,7 +91,7 @@ def test_run_writes_every_output(dde, workdir):
     assert row["final_r"] == pytest.approx(state[-1, STATES.index("r")], rel=1e-12)
     assert row["final_x"] == pytest.approx(state[-1, STATES.index("x")], rel=1e-12)
     md = (folder / "summary.md").read_text()
-    assert md.startswith("| name |") and NAME in md and expected_hash in md
+    assert md.startswith(f"# {NAME}") and expected_hash in md  # grouped two-column tables
 
 
 def f_attr_spec(folder: Path) -> str:
@@ -253,7 +235,7 @@ BAD_SPECS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_SPECS))
-def test_bad_spec_exits_2_names_the_field_and_writes_nothing(case, dde, workdir):
+def test_bad_spec_exits_2_names_the_field_and_writes_nothing(case, dde, workdir, hang_guard):
     make, extra, needles = BAD_SPECS[case]
     (workdir / "bad.yaml").write_text(make())
     with hang_guard(1.5):
@@ -269,7 +251,7 @@ def test_bad_spec_exits_2_names_the_field_and_writes_nothing(case, dde, workdir)
     assert not (workdir.parent / "escaped-by-dde-test").exists()  # nothing outside either
 
 
-def test_classic_billion_laughs_exits_2(dde, workdir):
+def test_classic_billion_laughs_exits_2(dde, workdir, hang_guard):
     text = "\n".join(
         ["name: bomb", 'a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
         + [f"a{i}: &a{i} [" + ",".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 9)]

@@ -6,9 +6,7 @@ the same failures seen through the command line are in ``test_cli.py``.
 
 from __future__ import annotations
 
-import contextlib
 import copy
-import signal
 from pathlib import Path
 
 import pytest
@@ -58,22 +56,6 @@ def alias_bomb(width: int, levels: int) -> str:
     for i in range(1, levels + 1):
         lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * width) + "]")
     return "\n".join(lines) + "\n"
-
-
-@contextlib.contextmanager
-def hang_guard(seconds: float):
-    """Turn a hang into a TimeoutError (a guard, not a timing assertion)."""
-
-    def _raise(signum, frame):
-        raise TimeoutError(f"did not finish within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 # --------------------------------------------------------------------------- YAML loading
@@ -130,7 +112,7 @@ def test_deep_nesting_is_refused():
     assert "nesting too deep" in str(err)
 
 
-def test_many_aliases_are_refused_before_expansion():
+def test_many_aliases_are_refused_before_expansion(hang_guard):
     # (the classic 80-alias billion laughs is accepted and hangs: see
     # test_cli.py::test_classic_billion_laughs_exits_2)
     # 11 levels of 10 aliases: 110 aliases > MAX_ALIASES, 10**11 strings if expanded

@@ -60,10 +60,16 @@ import math
 import casadi as ca
 import numpy as np
 
-from pipeline.control.ctrl_sfeir_dubins import _TURN, N_SEG, SfeirDubinsController, _advance
+from pipeline.control.ctrl_sfeir_dubins import (
+    SfeirDubinsController,
+    _goal,
+    _mapping,
+    _probe_plan,
+    _probe_speeds,
+    _word,
+)
 from pipeline.control.laws import Controller, PDController, _number, register_controller
 from pipeline.errors import SpecError
-from pipeline.paths import WORDS, dubins_path
 
 GAINS = {"kp_alpha": 100.0, "kd_alpha": 10.0, "ff_alpha": 1.0, "kp_d": 10000.0, "kd_d": 100.0,
          "ff_d": 1.0}  # Table 5.3, 5.43 (feedforward as printed)
@@ -82,16 +88,6 @@ def _require_model(context: dict, path: str, kind: str) -> None:
     if model is None or model.name != MODEL:
         raise SpecError(f"{path}.type", f"{kind} drives the {MODEL} model only",
                         getattr(model, "name", None), [MODEL])
-
-
-def _mapping(spec: dict, key: str, defaults: dict, path: str) -> dict:
-    given = spec.get(key, {}) or {}
-    if not isinstance(given, dict):
-        raise SpecError(f"{path}.{key}", "must be a mapping", given)
-    for k in given:
-        if k not in defaults:
-            raise SpecError(f"{path}.{key}.{k}", "unknown key", k, sorted(defaults))
-    return {k: _number(given, k, f"{path}.{key}", v) for k, v in defaults.items()}
 
 
 def _laws(gains: dict, alpha_rate: float, d_desired: dict) -> dict:
@@ -139,7 +135,10 @@ def _simulate(context: dict, controller, t_end: float, dt: float, values: dict |
         sv = {"rtol": spec.solver.rtol, "atol": spec.solver.atol, **sv}
     # CasADi's VM: this model's Jacobian is far above the engine's COMPILE_MAX, and the
     # "auto" test would build the whole (t, x, p) Jacobian (~5 s) only to find that out
-    opts = SolverOptions("cvodes_bdf", sv.get("rtol", 1e-8), sv.get("atol", 1e-10),
+    # the step cap of the law as run: pulse coefficients may come in ``values``
+    pulses = any(v != 0 for k, v in (values or {}).items() if k.startswith("corr_c"))
+    cap = 0.5 * controller.width if pulses else controller.max_step()
+    opts = SolverOptions("cvodes_bdf", sv.get("rtol", 1e-8), sv.get("atol", 1e-10), cap,
                          compile="never")
     X, stats = integrate_segment(loop, x0, grid, p, opts)
     return grid, X, list(fos.state_names), stats
@@ -183,11 +182,7 @@ class RoughDubinsController(SfeirDubinsController):
 
     @staticmethod
     def _validate_rough(spec: dict, path: str) -> dict:
-        goal = spec.get("goal", [30.0, 30.0, 0.0])
-        if (not isinstance(goal, list) or len(goal) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in goal)):
-            raise SpecError(f"{path}.goal", "must be a pose [x, y, theta] of 3 numbers", goal)
-        out = {"goal": [float(v) for v in goal],
+        out = {"goal": _goal(spec, path, [30.0, 30.0, 0.0]),
                "alpha_rate": _number(spec, "alpha_rate", path),
                "d_turn": _number(spec, "d_turn", path),
                "t_hold": _number(spec, "t_hold", path, 4.0),
@@ -197,10 +192,7 @@ class RoughDubinsController(SfeirDubinsController):
         for k in ("d_turn", "t_hold", "transition"):
             if out[k] <= 0:
                 raise SpecError(f"{path}.{k}", "must be > 0", out[k])
-        word = spec.get("word")
-        if word is not None and (not isinstance(word, str) or word.upper() not in WORDS):
-            raise SpecError(f"{path}.word", "unknown Dubins word", word, WORDS)
-        out["word"] = word.upper() if word else None
+        out["word"] = _word(spec, path)
         out["gains"] = _mapping(spec, "gains", GAINS, path)
         out["probe"] = _mapping(spec, "probe", PROBE, path)
         for k, v in out["probe"].items():
@@ -223,35 +215,8 @@ class RoughDubinsController(SfeirDubinsController):
         v_s, v_t, rho = pr["v_straight"], pr["v_turn"], pr["rho_turn"]
         th = o["t_hold"]
         v_hold = (v_s * th - pr["lag"]) / th
-        p1 = (start[0] + v_hold * th * math.cos(th0), start[1] + v_hold * th * math.sin(th0), th0)
-        try:
-            path = dubins_path(p1, o["goal"], rho, o["word"])
-        except ValueError as exc:
-            raise SpecError(f"{self.path}.word", str(exc), o["word"]) from None
-        segments = [{"t0": 0.0, "x": start[0], "y": start[1], "h": th0, "kappa": 0.0,
-                     "v": v_hold}]
-        t, pose = th, p1
-        times, values, durations = [], [], []
-        for letter, length in zip(path.word, path.segment_lengths, strict=True):
-            v = v_s if letter == "S" else v_t
-            dur = max(length / v, 1e-6)
-            kappa = _TURN[letter] / rho
-            segments.append({"t0": t, "x": pose[0], "y": pose[1], "h": pose[2], "kappa": kappa,
-                             "v": v})
-            times.append(t)
-            values.append(-_TURN[letter] * o["d_turn"])  # d > 0 (towards wheel 1) turns right
-            durations.append(dur)
-            pose = _advance(*pose, kappa, length)
-            t += dur
-        goal = o["goal"]
-        segments.append({"t0": t, "x": goal[0], "y": goal[1], "h": goal[2], "kappa": 0.0,
-                         "v": v_s})
-        times.append(t)
-        values.append(0.0)
-        assert len(segments) == N_SEG
-        return {"start": start, "goal": tuple(goal), "p1": p1, "word": path.word, "rho": rho,
-                "lengths": tuple(path.segment_lengths), "durations": tuple(durations),
-                "arrival": t, "segments": segments, "schedule": {"times": times, "values": values},
+        # d > 0 (towards wheel 1) turns right: the offset on a left arc is −d_turn
+        return {**self._dubins_schedule(start, rho, v_hold, v_s, v_t, -o["d_turn"]),
                 "v_pred": v_s, "phi_dot_pred": pr["phi_dot_straight"], "v_hold": v_hold,
                 "v_straight": v_s, "v_turn": v_t, "probe": pr, "correction": "measured"}
 
@@ -273,35 +238,16 @@ def probe(context: dict, ctrl: RoughDubinsController, fos) -> dict:
     if key in _CACHE:
         return _CACHE[key]
     pr = o["probe"]
-    t_a, t_end = pr["t_straight"], pr["t_straight"] + pr["t_turn"]
-    plan = {"schedule": {"times": [t_a, t_end + 1.0, t_end + 2.0, t_end + 3.0],
-                         "values": [-o["d_turn"]] * 3 + [0.0]},
-            "segments": [{"t0": 0.0, "x": 0.0, "y": 0.0, "h": 0.0, "kappa": 0.0, "v": 0.0}] * N_SEG,
-            "arrival": t_end + 3.0, "goal": (0.0, 0.0, 0.0), "rho": 0.0, "v_pred": 0.0,
-            "v_straight": 0.0, "v_turn": 0.0, "correction": "probe", "word": "LSL",
-            "durations": (1.0, 1.0, 1.0)}
-    probe_ctrl = RoughDubinsController(o, fos, ctrl.path, context, _plan=plan)
+    t_end = pr["t_straight"] + pr["t_turn"]
+    probe_ctrl = RoughDubinsController(o, fos, ctrl.path, context,
+                                       _plan=_probe_plan(o, -o["d_turn"]))
     t, X, names, _ = _simulate(context, probe_ctrl, t_end, pr["dt"])
     cx, cy = centre_path(X, names, params)
     vx, vy = np.gradient(cx, t), np.gradient(cy, t)
     v = np.hypot(vx, vy)
     (theta_dot, phi_dot) = _columns(X, names, "theta_dot", "phi_dot")
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-    w = o["transition"]
-    straight = (t > t_a - 3 * w - 3.0) & (t < t_a - 3 * w)
-    if straight.sum() < 3:
-        raise SpecError(f"{ctrl.path}.probe.t_straight", "too short to measure the straight "
-                        f"speed (needs > {3 * w + 3.0:g} s)", pr["t_straight"])
-    v_s = float(np.mean(v[straight]))
-    i1 = int(np.nonzero(straight)[0][-1])
-    turn = t > t_end - 5.0
-    v_t = float(np.mean(v[turn]))
-    spread = float(np.ptp(v[turn]) / v_t)
-    if spread > 2e-3 or t[turn][0] < t_a + 3 * w:
-        raise SpecError(f"{ctrl.path}.probe.t_turn", f"the turn speed has not settled "
-                        f"(relative spread {spread:.2g} over the last 5 s): lengthen the probe",
-                        pr["t_turn"])
-    out = {"v_straight": v_s, "lag": float(v_s * t[i1] - s[i1]), "v_turn": v_t,
+    straight, turn, v_s, lag, v_t = _probe_speeds(t, v, o, ctrl.path, 3.0, 2e-3)
+    out = {"v_straight": v_s, "lag": lag, "v_turn": v_t,
            "rho_turn": float(np.mean(v[turn] / theta_dot[turn])),
            "phi_dot_straight": float(np.mean(phi_dot[straight])),
            "phi_dot_turn": float(np.mean(phi_dot[turn])), "speed_gain": v_t / v_s}
@@ -364,6 +310,10 @@ class BumpCorrectionController(Controller):
 
     def _shape(self) -> str:
         return f"pulses={len(self.centres)}"
+
+    def max_step(self) -> float:
+        """Half a pulse width while any pulse is active, so no step skips one."""
+        return 0.5 * self.width if np.any(self.coef) else 0.0
 
     def _desired(self, t, p):
         d = 0 * t

@@ -121,6 +121,35 @@ def turning_radius(params: dict, d_turn: float, kp_d: float) -> dict:
     return static_state(params, d_turn, kp_d)
 
 
+# --------------------------------------------------------------------------- spec helpers
+def _goal(spec: dict, path: str, default: list) -> list[float]:
+    """The ``goal`` pose [x, y, theta] (also ``rough_dubins``')."""
+    goal = spec.get("goal", default)
+    if (not isinstance(goal, list) or len(goal) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in goal)):
+        raise SpecError(f"{path}.goal", "must be a pose [x, y, theta] of 3 numbers", goal)
+    return [float(v) for v in goal]
+
+
+def _word(spec: dict, path: str) -> str | None:
+    """A forced Dubins ``word`` (upper case) or None for the shortest path."""
+    word = spec.get("word")
+    if word is not None and (not isinstance(word, str) or word.upper() not in WORDS):
+        raise SpecError(f"{path}.word", "unknown Dubins word", word, WORDS)
+    return word.upper() if word else None
+
+
+def _mapping(spec: dict, key: str, defaults: dict, path: str) -> dict:
+    """The numbers of the sub-mapping ``key`` (gains, probe, ...), ``defaults`` filled in."""
+    given = spec.get(key, {}) or {}
+    if not isinstance(given, dict):
+        raise SpecError(f"{path}.{key}", "must be a mapping", given)
+    for k in given:
+        if k not in defaults:
+            raise SpecError(f"{path}.{key}.{k}", "unknown key", k, sorted(defaults))
+    return {k: _number(given, k, f"{path}.{key}", v) for k, v in defaults.items()}
+
+
 # --------------------------------------------------------------------------- the controller
 class SfeirDubinsController(PDController):
     """5.18 with a Dubins disk-offset schedule planned at build time (5.1.2)."""
@@ -159,11 +188,7 @@ class SfeirDubinsController(PDController):
     # ---- spec ---------------------------------------------------------------------------
     @staticmethod
     def _validate(spec: dict, path: str) -> dict:
-        goal = spec.get("goal", [10.0, 10.0, 0.0])
-        if (not isinstance(goal, list) or len(goal) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in goal)):
-            raise SpecError(f"{path}.goal", "must be a pose [x, y, theta] of 3 numbers", goal)
-        out = {"goal": [float(v) for v in goal]}
+        out = {"goal": _goal(spec, path, [10.0, 10.0, 0.0])}
         out["alpha_rate"] = _number(spec, "alpha_rate", path)
         if out["alpha_rate"] == 0:
             raise SpecError(f"{path}.alpha_rate", "must be non-zero (the disk must spin)", 0)
@@ -182,18 +207,9 @@ class SfeirDubinsController(PDController):
             raise SpecError(f"{path}.correction", "unknown correction", corr,
                             ["corrected", "uncorrected"])
         out["correction"] = corr
-        word = spec.get("word")
-        if word is not None and (not isinstance(word, str) or word.upper() not in WORDS):
-            raise SpecError(f"{path}.word", "unknown Dubins word", word, WORDS)
-        out["word"] = word.upper() if word else None
-        for key, defaults in (("gains", GAINS), ("probe", PROBE)):
-            given = spec.get(key, {}) or {}
-            if not isinstance(given, dict):
-                raise SpecError(f"{path}.{key}", "must be a mapping", given)
-            for k in given:
-                if k not in defaults:
-                    raise SpecError(f"{path}.{key}.{k}", "unknown key", k, sorted(defaults))
-            out[key] = {k: _number(given, k, f"{path}.{key}", v) for k, v in defaults.items()}
+        out["word"] = _word(spec, path)
+        out["gains"] = _mapping(spec, "gains", GAINS, path)
+        out["probe"] = _mapping(spec, "probe", PROBE, path)
         for k in ("t_straight", "t_turn", "dt"):
             if out["probe"][k] <= 0:
                 raise SpecError(f"{path}.probe.{k}", "must be > 0", out["probe"][k])
@@ -219,6 +235,25 @@ class SfeirDubinsController(PDController):
         else:
             v_straight, v_turn = probe["v_straight"], probe["v_turn"]
             v_hold = (v_straight * o["t_hold"] - probe["lag"]) / o["t_hold"]
+        return {
+            **self._dubins_schedule(start, rho, v_hold, v_straight, v_turn, o["d_turn"]),
+            "v_pred": pred["speed"], "phi_dot_pred": pred["phi_dot"],
+            "v_hold": v_hold, "v_straight": v_straight, "v_turn": v_turn,
+            "static_turn": static, "probe": probe, "correction": o["correction"],
+        }
+
+    def _dubins_schedule(self, start, rho: float, v_hold: float, v_straight: float,
+                         v_turn: float, d_left: float) -> dict:
+        """The plan's poses and offset schedule (also ``rough_dubins``'): straight from
+        ``start`` for ``t_hold`` at ``v_hold``, the Dubins path of radius ``rho`` from the
+        pose reached (p1) to ``goal`` at ``v_straight`` / ``v_turn``, straight after
+        arrival. The offset set-point is ``d_left`` on a left arc, −``d_left`` on a right
+        arc and 0 on a straight, centred after arrival.
+
+        Returns the plan's ``start``, ``goal``, ``p1``, ``word``, ``rho``, ``lengths``,
+        ``durations``, ``arrival``, ``segments`` (N_SEG) and ``schedule``.
+        """
+        o = self.options
         th = o["t_hold"]
         p1 = (start[0] + v_hold * th * math.cos(start[2]),
               start[1] + v_hold * th * math.sin(start[2]), start[2])
@@ -237,7 +272,7 @@ class SfeirDubinsController(PDController):
             segments.append({"t0": t, "x": pose[0], "y": pose[1], "h": pose[2],
                              "kappa": kappa, "v": v})
             times.append(t)
-            values.append(_TURN[letter] * o["d_turn"])
+            values.append(_TURN[letter] * d_left)
             durations.append(dur)
             pose = _advance(*pose, kappa, length)
             t += dur
@@ -246,14 +281,11 @@ class SfeirDubinsController(PDController):
                          "v": v_straight})
         times.append(t)
         values.append(0.0)
-        return {
-            "start": start, "goal": tuple(goal), "p1": p1, "word": path.word, "rho": rho,
-            "lengths": tuple(path.segment_lengths), "durations": tuple(durations),
-            "arrival": t, "segments": segments, "schedule": {"times": times, "values": values},
-            "v_pred": pred["speed"], "phi_dot_pred": pred["phi_dot"],
-            "v_hold": v_hold, "v_straight": v_straight, "v_turn": v_turn,
-            "static_turn": static, "probe": probe, "correction": o["correction"],
-        }
+        assert len(segments) == N_SEG
+        return {"start": start, "goal": tuple(goal), "p1": p1, "word": path.word, "rho": rho,
+                "lengths": tuple(path.segment_lengths), "durations": tuple(durations),
+                "arrival": t, "segments": segments,
+                "schedule": {"times": times, "values": values}}
 
     # ---- controller protocol ------------------------------------------------------------
     def parameters(self) -> dict[str, float]:
@@ -305,17 +337,46 @@ register_controller(SfeirDubinsController, set(SfeirDubinsController.keys))
 
 
 # --------------------------------------------------------------------------- build-time probe
-def _probe_plan(options: dict) -> dict:
-    """A schedule of the controller's own shape: straight, then one steady left turn."""
+def _probe_plan(options: dict, d_left: float) -> dict:
+    """A schedule of the controller's own shape: straight, then one steady left turn at
+    the offset ``d_left`` (also ``rough_dubins``' probe)."""
     pr = options["probe"]
     t_a = pr["t_straight"]
     end = t_a + pr["t_turn"]
     seg = [{"t0": 0.0, "x": 0.0, "y": 0.0, "h": 0.0, "kappa": 0.0, "v": 0.0}] * N_SEG
     return {"schedule": {"times": [t_a, end + 1.0, end + 2.0, end + 3.0],
-                         "values": [options["d_turn"]] * 3 + [0.0]},
+                         "values": [d_left] * 3 + [0.0]},
             "segments": seg, "arrival": end + 3.0, "goal": (0.0, 0.0, 0.0), "rho": 0.0,
             "v_pred": 0.0, "v_straight": 0.0, "v_turn": 0.0, "correction": "probe",
             "word": "LSL", "durations": (1.0, 1.0, 1.0)}
+
+
+def _probe_speeds(t, v, options: dict, path: str, window: float, spread_tol: float):
+    """Straight speed, spin-up lag and steady turn speed from a probe's speed history v(t).
+
+    The straight is measured over ``window`` seconds ending three transition widths
+    before the turn's step at ``probe.t_straight``; the lag is V_s t − s(t) at its end
+    (s the distance rolled); the turn over the last 5 s, whose relative spread must stay
+    below ``spread_tol``. Returns the (straight, turn) masks, V_s, the lag and V_t.
+    """
+    pr, w = options["probe"], options["transition"]
+    t_a, t_end = pr["t_straight"], pr["t_straight"] + pr["t_turn"]
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    straight = (t > t_a - 3 * w - window) & (t < t_a - 3 * w)
+    if straight.sum() < 3:
+        raise SpecError(f"{path}.probe.t_straight", "too short to measure the straight "
+                        f"speed (needs > {3 * w + window:g} s)", pr["t_straight"])
+    v_s = float(np.mean(v[straight]))
+    i1 = int(np.nonzero(straight)[0][-1])
+    lag = float(v_s * t[i1] - s[i1])
+    turn = t > t_end - 5.0
+    v_t = float(np.mean(v[turn]))
+    spread = float(np.ptp(v[turn]) / v_t)
+    if spread > spread_tol or t[turn][0] < t_a + 3 * w:
+        raise SpecError(f"{path}.probe.t_turn", f"the turn speed has not settled "
+                        f"(relative spread {spread:.2g} over the last 5 s): lengthen the probe",
+                        pr["t_turn"])
+    return straight, turn, v_s, lag, v_t
 
 
 def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
@@ -337,7 +398,8 @@ def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
     if key in _PROBE_CACHE:
         return _PROBE_CACHE[key]
     probe_opts = dict(o, correction="probe")
-    probe = SfeirDubinsController(probe_opts, fos, ctrl.path, context, _plan=_probe_plan(o))
+    probe = SfeirDubinsController(probe_opts, fos, ctrl.path, context,
+                                  _plan=_probe_plan(o, o["d_turn"]))
     loop = close_loop(fos, probe)
     from pipeline.models.sfeir_flat import COORDS, static_radius
 
@@ -350,28 +412,14 @@ def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
     cp = probe.parameters()
     p = np.array([params[n] if n in params else cp[n] for n in loop.param_names])
     pr = o["probe"]
-    t_a, t_end = pr["t_straight"], pr["t_straight"] + pr["t_turn"]
+    t_end = pr["t_straight"] + pr["t_turn"]
     grid = np.linspace(0.0, t_end, int(round(t_end / pr["dt"])) + 1)
-    X, _ = integrate_segment(loop, x0, grid, p, SolverOptions("cvodes_bdf", 1e-9, 1e-11))
+    X, _ = integrate_segment(loop, x0, grid, p,
+                             SolverOptions("cvodes_bdf", 1e-9, 1e-11, probe.max_step()))
     names = fos.state_names
     col = {n: X[:, names.index(n)] for n in ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")}
     v = col["x_dot"] * np.cos(col["theta"]) + col["y_dot"] * np.sin(col["theta"])
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(grid))])
-    w = o["transition"]
-    straight = (grid > t_a - 3 * w - 5.0) & (grid < t_a - 3 * w)
-    if straight.sum() < 3:
-        raise SpecError(f"{ctrl.path}.probe.t_straight", "too short to measure the straight "
-                        f"speed (needs > {3 * w + 5.0:g} s)", pr["t_straight"])
-    v_s = float(np.mean(v[straight]))
-    i1 = int(np.nonzero(straight)[0][-1])
-    lag = float(v_s * grid[i1] - s[i1])
-    turn = grid > t_end - 5.0
-    v_t = float(np.mean(v[turn]))
-    spread = float(np.ptp(v[turn]) / v_t)
-    if spread > 1e-3 or grid[turn][0] < t_a + 3 * w:
-        raise SpecError(f"{ctrl.path}.probe.t_turn", f"the turn speed has not settled "
-                        f"(relative spread {spread:.2g} over the last 5 s): lengthen the probe",
-                        pr["t_turn"])
+    _straight, turn, v_s, lag, v_t = _probe_speeds(grid, v, o, ctrl.path, 5.0, 1e-3)
     rho = float(np.mean(v[turn] / col["theta_dot"][turn]))
     out = {"v_straight": v_s, "lag": lag, "v_turn": v_t, "rho_turn": rho,
            "speed_gain": v_t / v_s, "t": grid, "speed": v}

@@ -55,6 +55,16 @@ class Controller(ABC):
     def _shape(self) -> str:
         return ""
 
+    def max_step(self) -> float:
+        """Largest integrator step that cannot jump over a feature of the law (0: none).
+
+        After a long quiet phase BDF steps grow to tens of seconds and a set-point
+        step of width w that follows is stepped over unseen (measured: a Sfeir RSR
+        run integrated in one piece landed 6.8 m off its goal instead of 0.016 m).
+        The experiment caps the solver's step at this value.
+        """
+        return 0.0
+
 
 class ConstantController(Controller):
     type_name = "constant"
@@ -111,6 +121,12 @@ class PDController(Controller):
 
     def _shape(self) -> str:
         return str(sorted((n, law["coordinate"]) for n, law in self.laws.items()))
+
+    def max_step(self) -> float:
+        """Half the narrowest transition of a scheduled set-point (0 without schedules)."""
+        widths = [law["desired"]["transition"] for law in self.laws.values()
+                  if law["desired"]["type"] == "schedule" and law["desired"]["times"]]
+        return 0.5 * min(widths) if widths else 0.0
 
     def parameters(self) -> dict[str, float]:
         out: dict[str, float] = {}

@@ -1,8 +1,13 @@
-"""Pieces several model files share."""
+"""Pieces several model files share.
+
+Not a model (``pipeline/models/__init__.py`` skips it); its source joins the
+code_version of every model that imports it (``registry.helper_modules``).
+"""
 
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from pipeline.mechanics.system import SystemBuilder
 
@@ -23,6 +28,23 @@ def terrain_height(b: SystemBuilder, terrain, x: ca.SX, y: ca.SX | float = 0.0) 
             TERRAIN_PREFIX + name, value, "", f"terrain {name}", "terrain spec"
         )
     return terrain.height(x, y, symbols)
+
+
+def terrain_surface(terrain, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Numeric height f and slopes (f_x, f_y) of ``terrain`` along a trajectory.
+
+    ``x``, ``y``: arrays of one shape; the three results have that shape (zeros
+    without a terrain). The scenes and figures use it with the terrain's own numbers.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if terrain is None:
+        return np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
+    from pipeline.terrain import gradient
+
+    p = terrain.parameters()
+    f = np.array(np.broadcast_to(np.asarray(terrain.height(x, y, p), dtype=float), x.shape))
+    gx, gy = gradient(terrain, x, y, p)
+    return f, gx, gy
 
 
 def rotation_z(a):

@@ -70,7 +70,7 @@ import casadi as ca
 import numpy as np
 
 from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import rotation_y, rotation_z, terrain_height
+from pipeline.models.common import rotation_y, rotation_z, terrain_height, terrain_surface
 from pipeline.models.registry import ModelEntry, register
 
 N_RIM = 6  # rim points of mass m/6 (4.23)
@@ -124,19 +124,12 @@ def geometry(terrain, x, y, theta, r):
     scene use it; it mirrors the symbolic expressions of :func:`build`.
     """
     x, y, theta, r = (np.asarray(v, dtype=float) for v in (x, y, theta, r))
-    if terrain is None:
-        f, gx, gy = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
-    else:
-        from pipeline.terrain import gradient
-
-        p = terrain.parameters()
-        f = np.broadcast_to(np.asarray(terrain.height(x, y, p), dtype=float), x.shape)
-        gx, gy = gradient(terrain, x, y, p)
+    f, gx, gy = terrain_surface(terrain, x, y)
     eps = np.arctan(gx * np.cos(theta) + gy * np.sin(theta))
     center = np.stack([x - r * np.sin(eps) * np.cos(theta),
                        y - r * np.sin(eps) * np.sin(theta),
                        f + r * np.cos(eps)], axis=1)
-    return np.array(f), eps, center
+    return f, eps, center
 
 
 def scene(traj, params, terrain=None):

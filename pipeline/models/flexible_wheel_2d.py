@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import terrain_height
+from pipeline.models.common import terrain_height, terrain_surface
 from pipeline.models.registry import ModelEntry, register
 
 
@@ -68,14 +68,16 @@ def scene(traj, params, terrain=None):
     from pipeline.io.scene import Ring, Scene
 
     x, th, r = traj.column("x"), traj.column("theta"), traj.column("r")
-    f, fp = _terrain_profile(terrain, params, x)
+    f, fp, _ = terrain_surface(terrain, x, np.zeros_like(x))
     eps = np.arctan(fp)
     cx, cz = x - r * np.sin(eps), f + r * np.cos(eps)
     center = np.stack([cx, np.zeros_like(x), cz], axis=1)
     axis = np.tile([0.0, 1.0, 0.0], (len(x), 1))
     out = Scene(
         t=traj.t,
-        rings=[Ring("world/robot/wheel", center, axis, r, -th)],
+        # spoke angle θ + π/2 (pipeline.io.scene): the Ring's spoke at 0 points up and turns
+        # from +z towards +x about the axle +y; rim point 0 (4.4) starts along +x
+        rings=[Ring("world/robot/wheel", center, axis, r, th + np.pi / 2)],
         actual_path=np.stack([x, np.zeros_like(x), f], axis=1),
     )
     if terrain is not None:
@@ -83,17 +85,6 @@ def scene(traj, params, terrain=None):
 
         out.terrain_mesh = mesh(terrain, (x.min() - 2, x.max() + 2), (-1.0, 1.0), (200, 4))
     return out
-
-
-def _terrain_profile(terrain, params, x):
-    if terrain is None:
-        return np.zeros_like(x), np.zeros_like(x)
-    from pipeline.terrain import gradient
-
-    p = terrain.parameters()
-    z = np.asarray(terrain.height(x, np.zeros_like(x), p), dtype=float)
-    gx = np.asarray(gradient(terrain, x, np.zeros_like(x), p)[0], dtype=float)
-    return z, gx
 
 
 def initial(params: dict) -> dict:

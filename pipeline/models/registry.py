@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import importlib
+import importlib.util
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 from pipeline.mechanics.system import MechanicalSystem
@@ -30,12 +34,54 @@ class ModelEntry:
     module: Any = None
 
     def code_version(self) -> str:
-        """Hash of the model's source file: part of every spec_hash."""
-        src = inspect.getsource(self.module) if self.module else self.name
+        """Hash of the model's source file and of the ``pipeline.models`` modules it
+        imports (the shared helpers of ``common``, transitively; not the registry): part of
+        every spec_hash, so an edit of a shared helper re-runs every model that uses it."""
+        if not self.module:
+            src = self.name
+        else:
+            src = inspect.getsource(self.module) + "".join(
+                inspect.getsource(importlib.import_module(name))
+                for name in helper_modules(self.module.__name__))
         return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
 MODELS: dict[str, ModelEntry] = {}
+_PACKAGE = __name__.rpartition(".")[0]  # pipeline.models
+_NOT_HASHED = {_PACKAGE, __name__}  # the package's __init__ and this registry
+
+
+@cache
+def _imports(src: str, module: str) -> tuple[str, ...]:
+    """The ``pipeline.models`` submodules that the source ``src`` of ``module`` imports
+    (at the top or inside a function), sorted."""
+    found, package = set(), module.rpartition(".")[0]
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names)  # from pkg import submodule
+    return tuple(sorted(
+        n for n in found
+        if n.rpartition(".")[0] == _PACKAGE and n not in _NOT_HASHED and n != module
+        and importlib.util.find_spec(n) is not None))
+
+
+def helper_modules(module: str) -> list[str]:
+    """Every ``pipeline.models`` module that ``module`` imports, directly or through
+    another one (the registry excepted), in a fixed order: what its code_version covers
+    besides its own file."""
+    out: list[str] = []
+    todo = [module]
+    while todo:
+        name = todo.pop(0)
+        for dep in _imports(inspect.getsource(importlib.import_module(name)), name):
+            if dep != module and dep not in out:
+                out.append(dep)
+                todo.append(dep)
+    return out
 
 
 def register(entry: ModelEntry) -> ModelEntry:

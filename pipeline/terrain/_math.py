@@ -1,9 +1,10 @@
 """Pick the math namespace (CasADi or numpy) from the argument types.
 
-Every terrain formula is written once against a tiny namespace ``m`` with
-``exp, tanh, sin, cos, sqrt, atan, atan2, fmin, fmax``; :func:`namespace` returns the
-CasADi one when any argument is a CasADi object (SX, MX or DM) and the numpy one
-otherwise, so the same code builds symbolic expressions and evaluates arrays.
+Every terrain formula is written once against a tiny namespace ``m`` with the
+functions of ``FUNCTIONS`` (exp, tanh, sin, cos, sqrt, atan, atan2, asin, fmin, fmax)
+and ``pi``; :func:`namespace` returns the CasADi one when any argument is a CasADi
+object (SX, MX or DM) and the numpy one otherwise, so the same code builds symbolic
+expressions and evaluates arrays.
 """
 
 from __future__ import annotations
@@ -18,34 +19,20 @@ import numpy as np
 CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 SYMBOLIC_TYPES = (ca.SX, ca.MX)
 
-CA = SimpleNamespace(
-    name="casadi",
-    exp=ca.exp,
-    tanh=ca.tanh,
-    sin=ca.sin,
-    cos=ca.cos,
-    sqrt=ca.sqrt,
-    atan=ca.atan,
-    atan2=ca.atan2,
-    asin=ca.asin,
-    fmin=ca.fmin,
-    fmax=ca.fmax,
-    pi=np.pi,
-)
+FUNCTIONS = ("exp", "tanh", "sin", "cos", "sqrt", "atan", "atan2", "asin", "fmin", "fmax")
 
-NP = SimpleNamespace(
-    name="numpy",
-    exp=np.exp,
-    tanh=np.tanh,
-    sin=np.sin,
-    cos=np.cos,
-    sqrt=np.sqrt,
-    atan=np.arctan,
-    atan2=np.arctan2,
-    asin=np.arcsin,
-    fmin=np.minimum,
-    fmax=np.maximum,
-    pi=np.pi,
+
+def _math_namespace(name: str, lib: Any, **spelled: str) -> SimpleNamespace:
+    """``lib``'s function for every name in FUNCTIONS (``spelled`` where ``lib`` names
+    it otherwise), and ``pi``: the two namespaces cannot drift apart."""
+    return SimpleNamespace(
+        name=name, **{f: getattr(lib, spelled.get(f, f)) for f in FUNCTIONS}, pi=np.pi
+    )
+
+
+CA = _math_namespace("casadi", ca)
+NP = _math_namespace(
+    "numpy", np, atan="arctan", atan2="arctan2", asin="arcsin", fmin="minimum", fmax="maximum"
 )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
@@ -15,6 +16,43 @@ def _unit(dx: Any, dy: Any, m: Any) -> tuple[Any, Any]:
     """(dx, dy) / |(dx, dy)|, so a swept direction stays a unit vector."""
     n = m.sqrt(dx * dx + dy * dy)
     return dx / n, dy / n
+
+
+class _RidgeTerrain(Terrain):
+    """A height z = g(s) of the distance s = d·(x, y) along a unit direction d (the
+    parameters ``direction_x``, ``direction_y``, normalized): the step and the washboard.
+
+    Subclasses write g once in :meth:`_height` (through :meth:`_along`) and its
+    derivatives g'(s), g''(s) in :meth:`_slope` and :meth:`_curvature`; the gradient
+    g' d and the Hessian g'' d dᵀ are the same for every ridge.
+    """
+
+    @staticmethod
+    def _along(x, y, p, m):
+        """(d_x, d_y, d·(x, y)) in math namespace ``m``."""
+        ux, uy = _unit(p["direction_x"], p["direction_y"], m)
+        return ux, uy, ux * x + uy * y
+
+    def _along_np(self, x, y, p):
+        return self._along(np.asarray(x, dtype=float), np.asarray(y, dtype=float), p, np)
+
+    @abstractmethod
+    def _slope(self, s, p):
+        """dz/ds at s = d·(x, y) (numpy)."""
+
+    @abstractmethod
+    def _curvature(self, s, p):
+        """d²z/ds² at s = d·(x, y) (numpy)."""
+
+    def _grad_np(self, x, y, p):
+        ux, uy, s = self._along_np(x, y, p)
+        d1 = self._slope(s, p)
+        return d1 * ux, d1 * uy
+
+    def _hess_np(self, x, y, p):
+        ux, uy, s = self._along_np(x, y, p)
+        d2 = self._curvature(s, p)
+        return d2 * ux * ux, d2 * ux * uy, d2 * uy * uy
 
 
 class FlatTerrain(Terrain):
@@ -113,7 +151,7 @@ class GaussianTerrain(Terrain):
         }
 
 
-class StepTerrain(Terrain):
+class StepTerrain(_RidgeTerrain):
     """Smooth (C-infinity) step. Parameters: z0 (m, default 0), z1 (m, default 0.5),
     direction [dx, dy] (-, default [1, 0], normalized), position (m, default 0), width (m, > 0,
     default 1). z = z0 + (z1-z0)(1 + tanh(2 s/width))/2 with s = d·(x, y) - position;
@@ -163,27 +201,16 @@ class StepTerrain(Terrain):
         }
 
     def _height(self, x, y, p, m):
-        ux, uy = _unit(p["direction_x"], p["direction_y"], m)
-        s = ux * x + uy * y - p["position"]
+        s = self._along(x, y, p, m)[2] - p["position"]
         return p["z0"] + (p["z1"] - p["z0"]) * (1 + m.tanh(2 * s / p["width"])) / 2
 
-    def _parts(self, x, y, p):
-        ux, uy = _unit(p["direction_x"], p["direction_y"], np)
-        s = ux * np.asarray(x, dtype=float) + uy * np.asarray(y, dtype=float) - p["position"]
-        w = p["width"]
-        t = np.tanh(2 * s / w)
-        dz = p["z1"] - p["z0"]
-        d1 = dz / w * (1 - t * t)  # dz/ds
-        d2 = -4 * dz / (w * w) * t * (1 - t * t)  # d2z/ds2
-        return ux, uy, d1, d2
+    def _slope(self, s, p):
+        w, t = p["width"], np.tanh(2 * (s - p["position"]) / p["width"])
+        return (p["z1"] - p["z0"]) / w * (1 - t * t)
 
-    def _grad_np(self, x, y, p):
-        ux, uy, d1, _ = self._parts(x, y, p)
-        return d1 * ux, d1 * uy
-
-    def _hess_np(self, x, y, p):
-        ux, uy, _, d2 = self._parts(x, y, p)
-        return d2 * ux * ux, d2 * ux * uy, d2 * uy * uy
+    def _curvature(self, s, p):
+        w, t = p["width"], np.tanh(2 * (s - p["position"]) / p["width"])
+        return -4 * (p["z1"] - p["z0"]) / (w * w) * t * (1 - t * t)
 
     def to_spec(self) -> dict:
         return {
@@ -196,7 +223,7 @@ class StepTerrain(Terrain):
         }
 
 
-class SinusoidTerrain(Terrain):
+class SinusoidTerrain(_RidgeTerrain):
     """Washboard. Parameters: amplitude (m, default 0.1), wavelength (m, > 0, default 2),
     direction [dx, dy] (-, default [1, 0], normalized), phase (rad, default 0), offset (m,
     default 0). z = offset + amplitude sin(2π s/wavelength + phase), s = d·(x, y)
@@ -241,25 +268,16 @@ class SinusoidTerrain(Terrain):
         }
 
     def _height(self, x, y, p, m):
-        ux, uy = _unit(p["direction_x"], p["direction_y"], m)
-        arg = 2 * math.pi * (ux * x + uy * y) / p["wavelength"] + p["phase"]
+        arg = 2 * math.pi * self._along(x, y, p, m)[2] / p["wavelength"] + p["phase"]
         return p["offset"] + p["amplitude"] * m.sin(arg)
 
-    def _parts(self, x, y, p):
-        ux, uy = _unit(p["direction_x"], p["direction_y"], np)
+    def _slope(self, s, p):
         k = 2 * math.pi / p["wavelength"]
-        arg = k * (ux * np.asarray(x, dtype=float) + uy * np.asarray(y, dtype=float)) + p["phase"]
-        return ux, uy, k, arg
+        return p["amplitude"] * k * np.cos(k * s + p["phase"])
 
-    def _grad_np(self, x, y, p):
-        ux, uy, k, arg = self._parts(x, y, p)
-        d1 = p["amplitude"] * k * np.cos(arg)
-        return d1 * ux, d1 * uy
-
-    def _hess_np(self, x, y, p):
-        ux, uy, k, arg = self._parts(x, y, p)
-        d2 = -p["amplitude"] * k * k * np.sin(arg)
-        return d2 * ux * ux, d2 * ux * uy, d2 * uy * uy
+    def _curvature(self, s, p):
+        k = 2 * math.pi / p["wavelength"]
+        return -p["amplitude"] * k * k * np.sin(k * s + p["phase"])
 
     def to_spec(self) -> dict:
         return {

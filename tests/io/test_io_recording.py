@@ -21,13 +21,15 @@ from pipeline.io.recording import (
 )
 from pipeline.io.scene import Body, Points, Ring, Scene, Segments
 
-PLOT_ENTITIES = {
+STATE_AND_INPUT_PLOTS = {
     "plots/state/x",
     "plots/state/theta",
     "plots/state/x_dot",
     "plots/state/theta_dot",
     "plots/input/tau",
     "plots/input/u_r",
+}
+PLOT_ENTITIES = STATE_AND_INPUT_PLOTS | {
     "plots/multipliers/lambda_1",
     "plots/multipliers/lambda_2",
     "plots/residuals/contact_z",
@@ -209,14 +211,7 @@ def test_plots_only_recording_without_a_scene(tmp_path, make_trajectory):
     path = write_recording(
         tmp_path / "p.rrd", make_trajectory(full=False), None, recording_name="plots only"
     )
-    assert read_recording_entities(path) == {
-        "plots/state/x",
-        "plots/state/theta",
-        "plots/state/x_dot",
-        "plots/state/theta_dot",
-        "plots/input/tau",
-        "plots/input/u_r",
-    }
+    assert read_recording_entities(path) == STATE_AND_INPUT_PLOTS
     assert len(RrdReader(path).blueprints()) == 1
 
 

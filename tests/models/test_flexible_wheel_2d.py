@@ -45,3 +45,27 @@ def test_fig_4_4_radius_rises_on_slopes_and_returns():
     assert up > before + 2e-3 and down > before + 2e-3
     assert top < up and top < down
     assert np.max(np.abs(tr.residuals_nonholonomic)) < 1e-6
+
+
+def test_scene_spoke_turns_with_the_wheel():
+    """The replay's spoke is rim point 0 of 4.4 and turns the way the wheel rolls."""
+    from pipeline.io.recording import _ring_geometry
+    from pipeline.models.flexible_wheel_2d import scene
+
+    tr, b = run(spec("flexible_wheel_2d", 2.0, 0.01, terrain={"type": "flat"}, controller=PD))
+    (ring,) = scene(tr, b.experiment.params).rings
+    _rim, spoke = _ring_geometry(ring.center, ring.axis, ring.radius, ring.spoke_angle)
+    tip = spoke[:, 1] - ring.center
+    th, r = tr.column("theta"), tr.column("r")
+    rim_0 = r[:, None] * np.stack([np.cos(th), np.zeros_like(th), -np.sin(th)], axis=1)
+    np.testing.assert_allclose(tip, rim_0, atol=1e-12)
+    # rolling towards +x: the spoke turns about the axle +y at θ̇ > 0, so the centre moves
+    # as ω × (centre − contact) (no slip on flat ground)
+    x_dot = tr.column("x_dot")
+    assert x_dot[-1] > 0.1
+    turn = np.cross(tip[:-1], tip[1:]) @ ring.axis[0]
+    assert np.all(np.sign(turn[x_dot[1:] > 1e-3]) == 1.0)
+    omega = np.gradient(np.unwrap(ring.spoke_angle), tr.t)
+    v_center = np.cross(omega[:, None] * ring.axis, ring.center - np.c_[tr.column("x"), 0 * th,
+                                                                         0 * th])
+    np.testing.assert_allclose(v_center[5:-5, 0], x_dot[5:-5], rtol=1e-2, atol=1e-3)

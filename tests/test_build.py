@@ -1,0 +1,36 @@
+"""build.py: what joins the spec_hash."""
+
+from __future__ import annotations
+
+import inspect
+
+from pipeline import build as build_mod
+from pipeline.control.laws import CONTROLLER_TYPES, _load_plugins
+
+
+def _hash_with_edit(monkeypatch, cls, edited_module: str) -> str:
+    real = inspect.getsource
+
+    def edited(obj):
+        src = real(obj)
+        return src + "\n# edited\n" if getattr(obj, "__name__", "") == edited_module else src
+
+    monkeypatch.setattr(build_mod.inspect, "getsource", edited)
+    return build_mod._source_hash(cls)
+
+
+def test_an_edit_of_a_base_controller_module_changes_the_hash(monkeypatch):
+    _load_plugins()
+    rough = CONTROLLER_TYPES["rough_dubins"]
+    before = build_mod._source_hash(rough)
+    for module in ("pipeline.control.ctrl_bump_correction", "pipeline.control.ctrl_sfeir_dubins",
+                   "pipeline.control.laws"):
+        assert _hash_with_edit(monkeypatch, rough, module) != before, module
+        monkeypatch.undo()
+
+
+def test_an_unrelated_module_leaves_the_hash(monkeypatch):
+    _load_plugins()
+    pd = CONTROLLER_TYPES["pd"]
+    before = build_mod._source_hash(pd)
+    assert _hash_with_edit(monkeypatch, pd, "pipeline.control.ctrl_sfeir_dubins") == before
