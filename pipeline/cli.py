@@ -39,7 +39,11 @@ def run(
     force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
 ) -> None:
-    """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd)."""
+    """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
+
+    A spec with a `sweep:` section runs its base point (the spec as written); use
+    `dde sweep` to run the sweep.
+    """
     from pipeline.build import build
     from pipeline.runner import run_built
     from pipeline.spec import load_spec

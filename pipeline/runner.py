@@ -66,12 +66,21 @@ class RunResult:
 
 
 def git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=5, cwd=Path(__file__).parent)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
+    """The short commit of the checkout this code runs from (``unknown`` outside git).
+
+    Asked once per process and remembered (``git`` is a subprocess, and a sweep
+    worker writes hundreds of runs): the code a process has imported does not
+    change while it runs."""
+    cached = getattr(git_commit, "cached", None)
+    if cached is None:
+        try:
+            out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                 text=True, timeout=5, cwd=Path(__file__).parent)
+            cached = out.stdout.strip() or "unknown"
+        except (OSError, subprocess.SubprocessError):
+            cached = "unknown"
+        git_commit.cached = cached  # type: ignore[attr-defined]
+    return cached
 
 
 def output_folder(name: str, out: str | Path | None, root: Path) -> Path:

@@ -17,11 +17,19 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_serializer,
+    field_validator,
+)
 
 from pipeline.errors import SpecError
 from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 from pipeline.simulate.integrators import SOLVERS
+from pipeline.sweep_expand import SweepSection, check_section
 
 MAX_SPEC_BYTES = 1_000_000
 MAX_EXTENDS_DEPTH = 8
@@ -79,6 +87,21 @@ class OutputsSection(_Section):
 
 
 class Spec(_Section):
+    """A validated spec.
+
+    ``sweep`` (schema :class:`~pipeline.sweep_expand.SweepSection`, documented in
+    :mod:`pipeline.sweep_expand`) describes *other* runs: ``dde sweep`` expands it
+    into points, each this spec with the swept keys set and no sweep section. For
+    everything else the section is inert but validated: ``dde validate`` and
+    ``dde run`` reject a malformed one (exit 2, the field named, e.g.
+    ``sweep.count``), ``dde run`` then runs the *base point* (the spec as written,
+    into ``results/<name>/``), and the dump of a spec (the resolved spec: run.json,
+    trajectory.h5, ``spec_hash``) always has ``sweep: null``. So adding, editing or
+    removing a sweep section never changes a spec's ``spec_hash``: ``dde run`` of
+    a sweep spec has the hash of the same spec without the section, and a sweep
+    point equal to the base point shares its hash.
+    """
+
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
     description: str = ""
     model: ModelSection
@@ -91,7 +114,11 @@ class Spec(_Section):
     solver: SolverSection = Field(default_factory=SolverSection)
     outputs: OutputsSection = Field(default_factory=OutputsSection)
     figure: str | None = None  # thesis figure/table this spec reproduces, e.g. "4.4"
-    sweep: dict[str, Any] | None = None
+    sweep: SweepSection | None = None
+
+    @field_serializer("sweep")
+    def _sweep_is_not_part_of_the_run(self, value: SweepSection | None) -> None:
+        return None  # see the class docstring: the dump (and spec_hash) never has a sweep
 
     @field_validator("name")
     @classmethod
@@ -352,26 +379,41 @@ def _loc(loc: tuple) -> str:
 
 
 def validate_structure(data: dict) -> Spec:
-    """Section-level validation (types, ranges, unknown keys)."""
+    """Section-level validation (types, ranges, unknown keys; the sweep section's own checks)."""
     if not isinstance(data, dict):
         raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
     check_values(data)
     data = {k: v for k, v in data.items() if k != "extends"}
     try:
-        return Spec.model_validate(data)
+        spec = Spec.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        path = _loc(err["loc"])
-        msg = err["msg"]
-        valid = None
-        if err["type"] == "extra_forbidden":
-            parent = path.rsplit(".", 1)[0] if "." in path else ""
-            msg = "unknown key"
-            valid = _valid_keys(parent)
-        elif err["type"] == "literal_error":
-            valid = err.get("ctx", {}).get("expected")
-        value = short(err.get("input")) if err["type"] != "missing" else None
-        raise SpecError(path, msg, value, valid) from None
+        error = _spec_error(exc, data)
+    else:
+        if spec.sweep is not None:
+            check_section(spec.sweep)  # what a schema cannot check (count without sampling, ...)
+        return spec
+    raise error from None
+
+
+def _spec_error(exc: ValidationError, data: dict) -> SpecError:
+    """The first error of ``exc`` as a SpecError naming the field and what is valid."""
+    err = exc.errors()[0]
+    path = _loc(err["loc"])
+    if path == "sweep" or path.startswith(("sweep.", "sweep[")):
+        try:
+            check_section(data["sweep"])  # the sweep schema words its own errors
+        except SpecError as sweep_error:
+            return sweep_error
+    msg = err["msg"]
+    valid = None
+    if err["type"] == "extra_forbidden":
+        parent = path.rsplit(".", 1)[0] if "." in path else ""
+        msg = "unknown key"
+        valid = _valid_keys(parent)
+    elif err["type"] == "literal_error":
+        valid = err.get("ctx", {}).get("expected")
+    value = short(err.get("input")) if err["type"] != "missing" else None
+    return SpecError(path, msg, value, valid)
 
 
 def _valid_keys(section: str) -> list[str]:

@@ -35,14 +35,24 @@ killed sweep restarted with the same command only runs what is missing. Run
 folders are swapped into place atomically by the runner, so a kill leaves at
 worst a hidden ``.<hash>.tmp-*`` folder, removed at the next start. Failed runs
 (``status`` ``failed``: numerical failure, partial trajectory kept; ``error``:
-anything else, with the traceback) are recorded and do not stop the others;
-they are retried by the next invocation.
+anything else, with the traceback, including a run that kills its worker process
+three times, which is pinned on that run alone: :class:`pipeline.sweep_exec.PoolBackend`)
+are recorded and do not stop the others; they are retried by the next invocation.
 
 Compilation: each worker compiles every model structure of the sweep once, before
-its first run (:func:`pipeline.sweep_exec.warm_up`); runs then reuse the compiled
-closed loop (:mod:`pipeline.build` caches per process). ``SweepResult.workers``
-counts, per worker, the runs that still grew the build caches
+its first run (:func:`pipeline.sweep_exec.warm_up`: derivation, closed loop, and
+the gcc-compiled functions of each solver used); runs then reuse them
+(:mod:`pipeline.build` and :mod:`pipeline.simulate.compiled` cache per process).
+``SweepResult.workers`` counts, per worker, the runs that still grew those caches
 (``compiled_runs``); it is 0 when nothing recompiled.
+
+A spec with a ``sweep:`` section is still an ordinary spec: ``dde validate``
+checks the section (a malformed one is exit 2, naming the field), and ``dde run``
+runs its base point (the spec as written, without the sweep) into
+``results/<spec name>/``, with the same ``spec_hash`` as the spec without the
+section (:class:`pipeline.spec.Spec`). ``extends`` and ``-s`` overrides apply to
+the section like to any other (``-s sweep.count=50``); a child spec's ``sweep:``
+is deep-merged into its parent's, and ``sweep: null`` drops an inherited one.
 """
 
 from __future__ import annotations
@@ -78,7 +88,7 @@ class SweepRun:
     values: dict[str, Any]
     raw: dict
     spec_hash: str
-    structure: int  # id of the compiled closed loop this run uses (driver side)
+    structure: tuple  # (id of its compiled closed loop on the driver, solver, compile mode)
 
 
 @dataclass
@@ -101,8 +111,8 @@ class SweepPlan:
         return out
 
     def representatives(self) -> list[dict]:
-        """One raw spec per compiled structure (what each worker warms up with)."""
-        seen: dict[int, dict] = {}
+        """One raw spec per compiled structure and solver (what each worker warms up with)."""
+        seen: dict[tuple, dict] = {}
         for r in self.runs:
             seen.setdefault(r.structure, r.raw)
         return list(seen.values())
@@ -180,7 +190,9 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
             built = build(run_raw)
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
-        runs.append(SweepRun(i, values, run_raw, built.spec_hash, id(built.experiment.loop)))
+        solver = built.spec.solver  # the compiled functions depend on the solver too
+        structure = (id(built.experiment.loop), solver.method, solver.compile)
+        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure))
     return SweepPlan(name, str(spec_name), d, base, runs)
 
 
@@ -440,7 +452,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                         w["busy_s"] += oc["t_end"] - oc["t_start"]
                         w["compiled_runs"] += int(oc["compiled"])
                         w.update(loops=oc["loops"], systems=oc["systems"],
-                                 loop_cache=oc["loop_cache"])
+                                 libraries=oc.get("libraries", 0), loop_cache=oc["loop_cache"])
                         first, last = min(first, oc["t_start"]), max(last, oc["t_end"])
                     n_bad += oc["status"] != "ok"
                     if bar:

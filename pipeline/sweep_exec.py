@@ -1,11 +1,20 @@
 """Where sweep runs execute: a local process pool or a Dask distributed cluster.
 
 Both backends run :func:`execute_run` in long-lived worker processes. Each worker
-first builds one representative spec of every model structure in the sweep
-(:func:`warm_up`), which derives and compiles the model once; every run after
-that only changes numbers, so :func:`pipeline.build.build` reuses the compiled
-closed loop. :func:`execute_run` reports the size of the build caches before and
-after each run, so the driver can prove that no run recompiled.
+first builds one representative spec of every model structure in the sweep and
+integrates it over two output steps (:func:`warm_up`), which derives the model,
+closes the loop and builds (gcc, cached on disk) and loads the compiled
+functions once; every run after that only changes numbers, so
+:func:`pipeline.build.build` reuses the compiled closed loop. :func:`execute_run`
+reports the size of the per-process caches (closed loops, systems, loaded
+compiled libraries) before and after each run, so the driver can prove that no
+run recompiled.
+
+A run that kills its worker process (a crash in compiled code, the out-of-memory
+killer) is retried; on the local pool the runs that were in flight with it are
+then run one at a time, so that the crash is pinned on the run that caused it
+and only that one is recorded as an error (Dask's scheduler does the same
+bookkeeping itself: ``distributed.scheduler.allowed-failures``).
 """
 
 from __future__ import annotations
@@ -19,24 +28,41 @@ import threading
 import time
 import traceback
 import uuid
+from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import process as _cf_process
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 _BUILD_LOCK = threading.Lock()  # Dask workers may run several threads
-MAX_ATTEMPTS = 3  # a run is resubmitted when its worker process dies, up to this many times
+MAX_ATTEMPTS = 3  # a run that kills its worker process is tried this many times
+# the local pool's call queue holds a run per worker and this many more (CPython's
+# concurrent.futures.process.EXTRA_QUEUED_CALLS); plus the runs the workers hold, that
+# bounds the runs a worker may have touched when the pool breaks
+EXTRA_QUEUED_CALLS = int(getattr(_cf_process, "EXTRA_QUEUED_CALLS", 1))
+SUBMIT_BATCH = 1000  # Dask: runs per graph update
 
 
 # --------------------------------------------------------------------------- in the worker
 
 
 def cache_sizes() -> dict[str, int]:
-    """Entries of the per-process build caches (one per compiled structure)."""
+    """Entries of the per-process caches: closed loops and systems (one per compiled
+    structure), loaded compiled libraries, and the loops' function caches."""
     from pipeline import build as b
+    from pipeline.simulate import compiled as c
 
-    return {"loops": len(b._LOOPS), "systems": len(b._SYSTEMS),
+    return {"loops": len(b._LOOPS), "systems": len(b._SYSTEMS), "libraries": len(c._LOADED),
             "loop_cache": sum(len(loop._cache) for loop in b._LOOPS.values())}
+
+
+def _grew(before: dict[str, int], after: dict[str, int]) -> bool:
+    """Did a run derive, close a loop or load a compiled library (i.e. compile)?
+
+    ``loop_cache`` may grow without compiling (a CasADi integrator per output grid),
+    so it is reported but not counted."""
+    return any(after[k] > before[k] for k in ("loops", "systems", "libraries"))
 
 
 def _die_with_parent(parent_pid: int) -> None:
@@ -68,21 +94,40 @@ def _redirect_output(log_dir: str | None) -> None:
     os.close(fd)
 
 
+def _warm_simulation(exp) -> None:
+    """Integrate ``exp`` over its first two output steps, without disturbances: builds
+    (gcc, cached on disk) and loads the compiled functions its runs use. Best effort:
+    a failure here is the run's to report."""
+    import dataclasses
+
+    from pipeline.simulate.run import simulate
+
+    short = dataclasses.replace(exp, t_end=min(exp.t_end, 2 * exp.dt), disturbances=[])
+    try:
+        simulate(short)
+    except Exception:  # noqa: BLE001, S110 - the real run reports whatever this hits
+        pass
+
+
 def warm_up(raws: list[dict], log_dir: str | None = None) -> dict:
-    """Build (derive + compile) each representative spec once in this process."""
+    """Build each representative spec once in this process (derive, formulate, close
+    the loop) and integrate it briefly (compiled functions): runs then compile nothing."""
     _redirect_output(log_dir)
     from pipeline.build import build
 
     with _BUILD_LOCK:
         for raw in raws:
-            build(raw)
+            _warm_simulation(build(raw).experiment)
     return {"pid": os.getpid(), **cache_sizes()}
 
 
 def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
     _die_with_parent(parent_pid)
-    warm_up(raws, log_dir)
+    try:
+        warm_up(raws, log_dir)
+    except Exception:  # noqa: BLE001, S110 - an initializer that raises breaks the whole
+        pass  # pool; the runs meet the same error themselves and each records it
 
 
 def read_summary(folder: Path) -> dict | None:
@@ -128,7 +173,7 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
         "status": status, "error": error, "spec_hash": expected_hash, "row": row,
         "folder": str(written) if written is not None else "",
         "host": socket.gethostname(), "pid": os.getpid(),
-        "compiled": after["loops"] > before["loops"] or after["systems"] > before["systems"],
+        "compiled": _grew(before, after),
         **after, "t_start": t_start, "t_end": time.time(),
         "cpu_s": time.process_time() - cpu_start,
     }
@@ -140,6 +185,13 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
 def _infra_error(task, exc: BaseException) -> dict:
     return {"status": "error", "error": f"{type(exc).__name__}: {exc}",
             "spec_hash": task[2], "row": None, "compiled": False}
+
+
+def _crash_error(task, exc: BaseException, tries: int) -> dict:
+    return _infra_error(task, RuntimeError(
+        f"the worker process died while running this point, {tries} times running alone "
+        f"(killed by a signal, out of memory, or a crash in compiled code): "
+        f"{type(exc).__name__}: {exc}"))
 
 
 class PoolBackend:
@@ -160,31 +212,78 @@ class PoolBackend:
         return ProcessPoolExecutor(max_workers=self.jobs, mp_context=self._ctx,
                                    initializer=_pool_initializer, initargs=self._args)
 
+    def _restart(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
     def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:
-        attempts = dict.fromkeys(range(len(tasks)), 0)
-        pending = list(range(len(tasks)))
-        while pending:
-            futures = {}
-            for i in pending:
-                attempts[i] += 1
-                futures[self._pool.submit(execute_run, *tasks[i])] = i
-            pending = []
-            broken = False
-            for fut in as_completed(futures):
-                i = futures[fut]
+        """Run ``tasks`` (argument tuples of :func:`execute_run`); yield (task, outcome)
+        as each finishes.
+
+        When a worker process dies the pool breaks and every run not finished fails
+        with it, whichever caused it. Only the earliest submitted of those can have
+        reached a worker (the pool hands runs out in submission order, at most
+        ``2 * jobs + 1`` at a time: one held by each worker, the call queue): they
+        become suspects, the others are simply submitted again. Suspects run one at a
+        time on a fresh pool, so that a crash is pinned on its own run; that run is
+        retried alone up to ``MAX_ATTEMPTS`` times, then recorded as an error, and the
+        runs that were merely in flight with it finish normally. If pools keep
+        breaking and no run has ever finished (``2 * MAX_ATTEMPTS`` pools in a row:
+        the workers cannot run at all), the runs not done are recorded as errors.
+        """
+        queue: deque[int] = deque(range(len(tasks)))
+        suspects: deque[int] = deque()
+        crashes = dict.fromkeys(range(len(tasks)), 0)
+        barren = 0  # pools in a row that broke before finishing a run
+        finished_any = False  # a worker finished a run: the workers can run at all
+        handed_out = 2 * self.jobs + EXTRA_QUEUED_CALLS + 1  # held + queued, and a margin
+        while queue or suspects:
+            alone = bool(suspects)
+            batch = [suspects.popleft()] if alone else list(queue)
+            if not alone:
+                queue.clear()
+            futures: dict = {}
+            broken: BaseException | None = None
+            unsent: list[int] = []
+            for n, i in enumerate(batch):
                 try:
-                    yield tasks[i], fut.result()
-                except BrokenProcessPool as exc:
-                    broken = True
-                    if attempts[i] < MAX_ATTEMPTS:
-                        pending.append(i)
+                    futures[self._pool.submit(execute_run, *tasks[i])] = n
+                except BrokenProcessPool as exc:  # broke while idle (a worker was killed)
+                    broken, unsent = exc, batch[n:]
+                    break
+            lost: list[int] = []  # positions in batch
+            for fut in as_completed(futures):
+                n = futures[fut]
+                exc = fut.exception()
+                if isinstance(exc, BrokenProcessPool):
+                    broken = exc
+                    lost.append(n)
+                    continue
+                barren, finished_any = 0, True
+                task = tasks[batch[n]]
+                yield task, (fut.result() if exc is None else _infra_error(task, exc))
+            if broken is None:
+                continue
+            lost = [batch[n] for n in sorted(lost)]
+            if alone:  # the only run in flight: the crash is its own
+                for i in lost:
+                    crashes[i] += 1
+                    if crashes[i] < MAX_ATTEMPTS:
+                        suspects.appendleft(i)
                     else:
-                        yield tasks[i], _infra_error(tasks[i], exc)
-                except Exception as exc:  # noqa: BLE001 - e.g. unpicklable result
-                    yield tasks[i], _infra_error(tasks[i], exc)
-            if broken:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._pool = self._new_pool()
+                        yield tasks[i], _crash_error(tasks[i], broken, crashes[i])
+                suspects.extendleft(unsent)  # not submitted: not charged
+            else:
+                suspects.extend(lost[:handed_out])
+                queue.extendleft(reversed(lost[handed_out:] + unsent))
+            barren += 1
+            self._restart()
+            if barren >= 2 * MAX_ATTEMPTS and not finished_any:
+                for i in [*suspects, *queue]:
+                    yield tasks[i], _infra_error(tasks[i], RuntimeError(
+                        f"not run: {barren} worker pools in a row died before finishing any "
+                        f"run (last: {broken})"))
+                return
 
     def close(self, kill: bool = False) -> None:
         if kill:
@@ -230,9 +329,14 @@ class DaskBackend:
             self.label = f"Dask scheduler {scheduler}"
             log_dir = None  # never touch the output of someone else's workers
         else:
-            self.cluster = LocalCluster(n_workers=n_local, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None,
-                                        silence_logs=logging.ERROR)
+            import dask
+
+            # no dashboard, hence no use for the workers' statistical profiler (a thread
+            # sampling every 10 ms, beside the run)
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                self.cluster = LocalCluster(n_workers=n_local, threads_per_worker=1,
+                                            processes=True, host="127.0.0.1",
+                                            dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
             self.client.wait_for_workers(n_local, timeout=120)
             self.label = f"Dask LocalCluster, {n_local} worker{'s' if n_local != 1 else ''}"
@@ -241,21 +345,27 @@ class DaskBackend:
         self._futures: list = []
 
     def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:
+        """Submit every task (in batches: one graph update each, not one per run) and
+        yield (task, outcome) as they finish."""
         from distributed import as_completed as dask_completed
 
-        futures = {}
-        for task in tasks:
-            fut = self.client.submit(execute_run, *task, pure=False,
-                                     key=f"dde-run-{task[2]}-{uuid.uuid4().hex[:8]}")
-            futures[fut.key] = (fut, task)
-        self._futures = [f for f, _ in futures.values()]
-        for fut in dask_completed(self._futures):
-            task = futures[fut.key][1]
+        by_key: dict[str, tuple] = {}
+        futures: list = []
+        for start in range(0, len(tasks), SUBMIT_BATCH):
+            batch = tasks[start:start + SUBMIT_BATCH]
+            keys = [f"dde-run-{t[2]}-{uuid.uuid4().hex[:8]}" for t in batch]
+            by_key.update(zip(keys, batch, strict=True))
+            futures += self.client.map(execute_run, *zip(*batch, strict=True), key=keys,
+                                       pure=False)
+        self._futures = futures
+        for fut in dask_completed(futures):
+            task = by_key[fut.key]
             try:
-                yield task, fut.result()
+                out = fut.result()
             except Exception as exc:  # noqa: BLE001 - KilledWorker, lost connection, ...
-                yield task, _infra_error(task, exc)
+                out = _infra_error(task, exc)
             fut.release()
+            yield task, out
 
     def close(self, kill: bool = False) -> None:
         try:

@@ -78,7 +78,12 @@ _PART_RE = re.compile(r"\.?([A-Za-z0-9_]+)|\[(\d+)\]")
 
 
 class SweepSection(BaseModel):
-    """Schema of the ``sweep:`` section (unknown keys are errors)."""
+    """Schema of the ``sweep:`` section (unknown keys are errors).
+
+    It is the type of :attr:`pipeline.spec.Spec.sweep`, so every spec load validates
+    it; :func:`check_section` adds the checks that need more than a schema. This
+    module must therefore not import :mod:`pipeline.spec` at import time.
+    """
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
     name: str | None = Field(default=None, pattern=NAME_PATTERN)
@@ -412,7 +417,21 @@ class SweepDef:
         }
 
 
+_VALID = {  # what would be valid, for the schema errors of each field of the section
+    "name": "letters, digits, . _ - (at most 128 characters, first a letter or digit)",
+    "method": list(METHODS),
+    "parameters": "a mapping of swept spec keys (model.params.k, disturbances[0].t, ...) "
+                  "to values",
+    "grid": "a mapping of swept spec keys to value lists (with method random, lhs or "
+            "monte_carlo)",
+    "count": f"an integer from 1 to {MAX_RUNS}",
+    "seed": "an integer >= 0",
+}
+
+
 def _validate_section(data) -> SweepSection:
+    if isinstance(data, SweepSection):
+        return data
     if not isinstance(data, dict):
         raise SpecError("sweep", "must be a mapping", data)
     try:
@@ -423,27 +442,23 @@ def _validate_section(data) -> SweepSection:
         path = f"sweep.{loc}" if loc else "sweep"
         if err["type"] == "extra_forbidden":
             raise SpecError(path, "unknown key", None, list(SweepSection.model_fields)) from None
-        valid = list(METHODS) if loc == "method" else None
-        raise SpecError(path, err["msg"], err.get("input"), valid) from None
+        from pipeline.spec import short  # not at the top: pipeline.spec imports this module
+
+        field_name = str(err["loc"][0]) if err["loc"] else ""
+        value = short(err.get("input")) if err["type"] != "missing" else None
+        raise SpecError(path, err["msg"], value, _VALID.get(field_name)) from None
 
 
-def define(section: dict | None, cli_axes: dict[str, list] | None = None,
-           cli_dists: dict[str, str] | None = None, method: str | None = None,
-           count: int | None = None, seed: int | None = None) -> SweepDef:
-    """Validate a ``sweep:`` section merged with command-line axes/distributions/options."""
-    data = dict(section or {})
-    if method is not None:
-        data["method"] = method
-    if count is not None:
-        data["count"] = count
-    if seed is not None:
-        data["seed"] = seed
-    sec = _validate_section(data)
-    sampling = sec.method in SAMPLING
+def _section_axes(sec: SweepSection) -> tuple[dict[str, list], dict[str, Dist], dict[str, str]]:
+    """Grid axes, distributions and their field paths of a schema-valid section.
+
+    Everything that can be checked from the section alone is checked here: the
+    swept keys, the axes and distributions, and that ``grid``/``count``/``seed``
+    fit the method."""
     origin: dict[str, str] = {}
     axes: dict[str, list] = {}
     dists: dict[str, Dist] = {}
-    if sampling:
+    if sec.method in SAMPLING:
         for key, value in sec.grid.items():
             path = f"sweep.grid.{key}"
             parse_key(key, path)
@@ -454,19 +469,57 @@ def define(section: dict | None, cli_axes: dict[str, list] | None = None,
             if key in axes:
                 raise SpecError(path, "is both a grid axis and a distribution", key)
             dists[key], origin[key] = parse_dist(value, path), path
-    else:
-        if sec.grid:
-            raise SpecError("sweep.grid", "only for random/lhs sampling; with method grid put "
-                            "the axes under sweep.parameters")
-        if sec.count is not None:
-            raise SpecError("sweep.count", "only random, lhs and monte_carlo use a count",
-                            sec.count)
-        if sec.seed is not None:
-            raise SpecError("sweep.seed", "only random, lhs and monte_carlo use a seed", sec.seed)
-        for key, value in sec.parameters.items():
-            path = f"sweep.parameters.{key}"
-            parse_key(key, path)
-            axes[key], origin[key] = parse_axis(value, path), path
+        return axes, dists, origin
+    if sec.grid:
+        raise SpecError("sweep.grid", "only for random/lhs sampling; with method grid put "
+                        "the axes under sweep.parameters")
+    if sec.count is not None:
+        raise SpecError("sweep.count", "only methods random, lhs and monte_carlo use a count: "
+                        "set sweep.method (dde sweep --method) or remove the count", sec.count)
+    if sec.seed is not None:
+        raise SpecError("sweep.seed", "only methods random, lhs and monte_carlo use a seed: "
+                        "set sweep.method (dde sweep --method) or remove the seed", sec.seed)
+    for key, value in sec.parameters.items():
+        path = f"sweep.parameters.{key}"
+        parse_key(key, path)
+        axes[key], origin[key] = parse_axis(value, path), path
+    return axes, dists, origin
+
+
+def check_section(section) -> SweepSection:
+    """Validate a spec's ``sweep:`` section on its own (spec validation: ``dde validate``,
+    ``dde run``, :func:`pipeline.spec.validate_structure`), raising a SpecError that
+    names the field (``sweep.count``, ``sweep.parameters.model.params.k``, ...).
+
+    The section is checked as written, with its own ``method``. What ``dde sweep``
+    may still add on its command line is not required here: grid axes and
+    distributions (``-s key=...``) and ``--count``; :func:`define` checks those
+    when the sweep is expanded. Values of the swept keys are checked there too, as
+    each point is validated as a spec."""
+    sec = _validate_section(section)
+    axes, dists, _ = _section_axes(sec)
+    size = SweepDef(sec.method, axes, dists, sec.count).size()
+    if size > MAX_RUNS:
+        raise SpecError("sweep", f"more than {MAX_RUNS} runs", size)
+    return sec
+
+
+def define(section: dict | SweepSection | None, cli_axes: dict[str, list] | None = None,
+           cli_dists: dict[str, str] | None = None, method: str | None = None,
+           count: int | None = None, seed: int | None = None) -> SweepDef:
+    """Validate a ``sweep:`` section merged with command-line axes/distributions/options."""
+    if isinstance(section, SweepSection):
+        section = section.model_dump(exclude_unset=True)
+    data = dict(section or {})
+    if method is not None:
+        data["method"] = method
+    if count is not None:
+        data["count"] = count
+    if seed is not None:
+        data["seed"] = seed
+    sec = _validate_section(data)
+    sampling = sec.method in SAMPLING
+    axes, dists, origin = _section_axes(sec)
     for key, values in (cli_axes or {}).items():
         path = f"-s {key}"
         parse_key(key, path)

@@ -365,6 +365,15 @@ def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
     assert all(_dead(p) for p in workers), "worker processes outlived the killed driver"
     before = _complete_runs(runs)
     assert 0 < len(before) < n, "the kill came too late to test resuming"
+    # right after the kill, before anything cleans up: every run folder with a complete
+    # run.json is whole, and the sweep table, if written yet, is readable
+    for h in before:
+        traj, attrs = read_trajectory(runs / h / "trajectory.h5")
+        assert traj.complete and attrs["spec_hash"] == h
+        assert len(pd.read_csv(runs / h / "summary.csv")) == 1
+    if (tmp_path / "killed" / "sweep.parquet").exists():
+        partial = read_table(tmp_path / "killed")
+        assert len(partial) == n and set(partial["status"]) <= {"ok", "pending"}
 
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
@@ -392,6 +401,94 @@ def test_an_up_to_date_sweep_runs_nothing(tmp_path):
     assert (again.ran, again.cached, again.backend) == (0, 2, "none (all runs up to date)")
     assert _complete_runs(first.folder / "runs") == stamps
     assert again.table.drop(columns=["cached"]).equals(first.table.drop(columns=["cached"]))
+
+
+class _KillsItsWorker:
+    """Unpickling this (in the worker, as the run's arguments arrive) ends the process
+    at once, as a segfault in compiled code or the out-of-memory killer would."""
+
+    def __reduce__(self):
+        import os
+
+        return (os._exit, (7,))
+
+
+def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, monkeypatch):
+    from pipeline import sweep_exec
+
+    monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)  # driver side: fewer pool restarts
+    raw = {**BASE, "sweep": {"name": "crash", "parameters": {
+        "model.params.k": [100, 150, 200, 250, 300, 350]}}}
+    plan = plan_from_raw(raw)
+    bad = plan.runs[1]  # not the warm-up representative (run 0); crashes at once
+    bad.raw = {**bad.raw, "description": _KillsItsWorker()}
+    res = run_sweep(plan, tmp_path, jobs=2)
+    df = res.table
+    assert df["status"].tolist() == ["ok", "error", "ok", "ok", "ok", "ok"], df["error"].tolist()
+    assert "worker process died while running this point, 2 times" in df["error"][1]
+    assert (res.ran, res.errors, res.failed) == (6, 1, 0)
+    for r in plan.runs:  # the runs in flight with the crashing one were rerun, not charged
+        assert (r is bad) != (tmp_path / "crash" / "runs" / r.spec_hash / "run.json").is_file()
+    assert not res.recompiled  # the fresh pools warmed up before their runs
+
+
+def test_a_run_that_raises_is_reported_not_raised(tmp_path):
+    from pipeline.build import build
+    from pipeline.sweep_exec import execute_run
+
+    out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, False, False)
+    assert out["status"] == "error" and "SpecError: model: Field required" in out["error"]
+    assert out["row"] is None and out["folder"] == ""
+    h = build(BASE).spec_hash
+    out = execute_run(BASE, str(tmp_path / "b"), "f" * 16, False, False)  # other code version
+    assert out["status"] == "error" and f"spec_hash {h} on the worker differs" in out["error"]
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_warm_up_leaves_nothing_to_compile_for_a_run(tmp_path):
+    """What ``compiled_runs`` counts: a run after warm-up grows no cache that means
+    compiling (closed loops, systems, loaded gcc libraries); without warm-up it does."""
+    code = f"""
+import copy, json, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from test_sweep import BASE
+from pipeline.build import build
+from pipeline.sweep_exec import cache_sizes, execute_run, warm_up
+raw = copy.deepcopy(BASE); raw["model"]["params"]["k"] = 321.0
+h = build(raw).spec_hash  # the driver's planning: builds, but integrates nothing
+cold = execute_run(raw, {str(tmp_path / "cold")!r}, h, False, False)
+warm_up([BASE])
+raw["model"]["params"]["k"] = 123.0
+h = build(raw).spec_hash
+warm = execute_run(raw, {str(tmp_path / "warm")!r}, h, False, False)
+print(json.dumps([cold["compiled"], warm["compiled"], warm["libraries"]]))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    cold, warm, libraries = yaml.safe_load(out.stdout.strip().splitlines()[-1])
+    assert warm is False
+    # without warm-up the first run loaded the compiled functions itself (gcc libraries;
+    # none where there is no compiler or DDE_NO_COMPILE is set)
+    assert cold is (libraries > 0)
+
+
+def test_git_is_asked_once_per_process(monkeypatch):
+    from pipeline import runner
+
+    calls = []
+    real = subprocess.run
+
+    def counting(*args, **kwargs):
+        calls.append(args[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner.subprocess, "run", counting)
+    monkeypatch.delattr(runner.git_commit, "cached", raising=False)
+    first = runner.git_commit()
+    assert [runner.git_commit() for _ in range(5)] == [first] * 5
+    assert calls == [["git", "rev-parse", "--short", "HEAD"]]
+    assert first == "unknown" or re.fullmatch(r"[0-9a-f]{4,40}", first)
 
 
 # --------------------------------------------------------------------------- the figure

@@ -7,8 +7,8 @@
 #   dde sweep experiments/sweeps/disk3d-stiffness-amplitude.yaml      # -> results/disk3d-stiffness-amplitude/
 #
 # The base spec's own name differs from the sweep's, so running this file as a plain
-# spec (dde run, make reproduce) writes results/disk3d-stiffness-amplitude-point/ and
-# never touches the sweep folder.
+# spec (dde run) writes results/disk3d-stiffness-amplitude-point/ and
+# never touches the sweep folder (make reproduce runs the sweep itself, not this point).
 name: disk3d-stiffness-amplitude-point
 figure: null
 description: one point of the 3D disk stiffness x bump amplitude sweep (fig-sweep-disk3d)
