@@ -393,18 +393,14 @@ overrides = st.lists(
 # tolerates exactly that signature (exception type + raising module + message
 # fragment) and nothing else. When the fix lands, the xfail test fails: delete
 # both the entry and the xfail marker.
-KNOWN_BUGS: dict[str, tuple[type, str, str]] = {
-    # `kind not in SOME_DICT` on an unhashable value (a list or mapping where a name
-    # is expected): controller.type (laws.py), a signal's type (signals.py), ...
-    "unhashable-type-name": (TypeError, "/pipeline/control/", "unhashable type"),
-    # scipy integrators (test_reliability_numerics.py): a failed solve_ivp whose sol.t
-    # is a list, and ValueError from solve_ivp / Radau's LU on non-finite values
-    "scipy-sol-t-list": (AttributeError, "/pipeline/simulate/integrators.py", "'size'"),
-    "scipy-non-finite": (ValueError, "/pipeline/simulate/integrators.py", ""),
-}
-# SpecError messages that repeat a huge value verbatim (errors.SpecError formats
-# repr(value) unclipped; spec.py clips its own values with spec.short)
-LONG_MESSAGE_IS_KNOWN = True
+#
+# None is open. Fixed (issue #10), each with its regression test: an unhashable
+# controller.type / signal type (pipeline/control/laws.py, signals.py:
+# test_bug_*_type_list_is_a_spec_error), scipy's failures as internal errors
+# (pipeline/simulate/integrators.py: test_reliability_numerics.py::test_bug_scipy_*
+# and test_bug_radau_nan_jacobian) and SpecError messages of tens of kilobytes
+# (pipeline/errors.py: test_bug_spec_error_messages_stay_short).
+KNOWN_BUGS: dict[str, tuple[type, str, str]] = {}
 
 
 def _known(exc: BaseException) -> str | None:
@@ -425,8 +421,7 @@ def assert_clear(exc: SpecError) -> None:
     msg = str(exc)
     assert msg.strip(), "empty error message"
     assert "Traceback" not in msg
-    if not LONG_MESSAGE_IS_KNOWN:
-        assert len(msg) < MAX_MESSAGE, f"error message of {len(msg)} characters: {msg[:300]}..."
+    assert len(msg) < MAX_MESSAGE, f"error message of {len(msg)} characters: {msg[:300]}..."
 
 
 def check_in_process(path: Path, extra: list[str]) -> str:
@@ -577,8 +572,9 @@ def test_fuzz_hostile_texts_through_the_cli(text, extra, sandbox):
                            st.one_of(st.floats(-1e30, 1e30), st.sampled_from(EVIL_FLOATS)),
                            max_size=3),
     rtol=st.sampled_from([1e-12, 1e-6, 0.5, 0.99]),
-    # the SUNDIALS integrators only: scipy's can loop forever on overflowing states
-    # (known bugs, reproduced in test_reliability_numerics.py)
+    # the SUNDIALS integrators only: scipy's step in Python (up to max_num_steps = 1e6
+    # steps per output interval, as SUNDIALS), so a stiff hostile case is bounded but
+    # can outlast the guard; their failures are tested in test_reliability_numerics.py
     method=st.sampled_from(["cvodes_bdf", "cvodes_adams"]),
     ic=st.floats(-1e6, 1e6),
 )
@@ -656,16 +652,28 @@ def test_bug_signal_type_list_is_a_spec_error(tmp_path):
     assert info.value.path == "controller.laws.tau_theta.desired.type"
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/errors.py SpecError.__init__ repeats "
-                   "repr(value) unclipped: a 10 000-element list as controller.laws.*.kd "
-                   "gives a message of tens of kilobytes")
 def test_bug_spec_error_messages_stay_short(tmp_path):
+    """SpecError repeated repr(value) unclipped: a 10 000-element list as
+    controller.laws.*.kd gave a message of tens of kilobytes."""
     data = copy.deepcopy(BASES["wheel"])
     data["controller"]["laws"]["tau_theta"]["kd"] = list(range(10_000))
     with pytest.raises(SpecError) as info:
         build(load_spec(_spec_file(tmp_path, data)))
     assert "controller.laws.tau_theta.kd" in str(info.value)
     assert len(str(info.value)) < MAX_MESSAGE
+    assert str(info.value).endswith("…)")  # the value is quoted, cut short
+    assert info.value.value == list(range(10_000))  # and kept whole on the exception
+
+
+def test_spec_error_clips_every_part_but_the_path():
+    class Unprintable:
+        def __repr__(self):
+            raise RuntimeError("no repr")
+
+    long = SpecError("a.b", "m" * 5000, "v" * 5000, ["name"] * 5000)
+    assert str(long).startswith("a.b: m") and len(str(long)) < MAX_MESSAGE
+    assert str(SpecError("a", "bad", Unprintable())) == "a: bad (got <Unprintable>)"
+    assert str(SpecError("a", "bad", 3, ["x", "y"])) == "a: bad (got 3); valid: x, y"
 
 
 # --------------------------------------------------------------------------- paths

@@ -11,13 +11,14 @@ residuals past ``solver.max_residual``, NaN in the state. Every one must
   false`` in its HDF5 file and its ``run.json`` (both carrying the same failure);
 - never create ``results/<name>`` and never count as up to date.
 
-Failures found in code outside the runner are strict xfail tests at the end.
+Bugs found in the simulator have regression tests at the end.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -34,7 +35,8 @@ from pipeline.io.hdf5 import read_trajectory
 from pipeline.spec import load_spec
 
 pytestmark = [pytest.mark.usefixtures("workdir"),
-              pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")]
+              pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning"),
+              pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")]
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -113,7 +115,7 @@ CASES = {
     # a wheel of radius 0: singular mass matrix, the right-hand side is NaN
     "nan-state-lsoda": (
         wheel(initial={"q": {"r": 0.0}}, solver={"method": "lsoda"}),
-        "non-finite state", None),
+        "non-finite state derivative", None),
     "nan-rhs-cvodes": (
         wheel(initial={"q": {"r": 0.0}}, solver={"method": "cvodes_bdf"}),
         "CV_FIRST_RHSFUNC_ERR", None),
@@ -121,11 +123,11 @@ CASES = {
     "overflowing-disturbance": (
         pendulum(disturbances=[{"t": 0.2, "state": "x_dot", "impulse": 1.0e308},
                                {"t": 0.2, "state": "x_dot", "impulse": 1.0e308}]),
-        "cvodes_bdf failed", None),
-    # |x| = 1e300: the projection's least squares overflows (LinAlgError in numpy)
+        "non-finite state", None),
+    # |x| = 1e300: the projection's residual x² + y² - l² overflows
     "overflowing-initial-position": (
         pendulum(initial={"q": {"x": 1.0e300, "y": 0.0}}),
-        "LinAlgError", None),
+        "constraint residual is not finite", None),
 }
 
 
@@ -255,7 +257,13 @@ def test_the_fixed_cases_really_are_numerical(workdir):
         assert case
 
 
-# --------------------------------------------------------------------------- bugs found
+# --------------------------------------------------------------------------- bugs fixed
+# Regression tests of bugs found in the simulator (issue #10). Each was a strict
+# xfail test until its fix landed.
+
+SCIPY = ("rk45", "dop853", "radau", "lsoda", "bdf")
+# IDAS (scikit-sundae) calls Python back too: the rolling disk in the gear formulation
+GEAR_DISK = disk(formulation={"method": "gear"}, solver={"method": "idas"})
 
 
 def _api_outcome(spec: dict, workdir: Path, seconds: float = 10.0):
@@ -267,41 +275,89 @@ def _api_outcome(spec: dict, workdir: Path, seconds: float = 10.0):
         return simulate(b.experiment)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
-                   "_integrate_scipy: `sol.t.size` on a failed solve_ivp whose sol.t is a "
-                   "list raises AttributeError (internal error, exit 1) instead of "
-                   "SimulationFailure; use np.asarray(sol.t).size")
+def _loop_copy(workdir: Path, spec: dict | None = None):
+    """(experiment of ``spec``, default the pendulum; a copy of its closed loop with an
+    empty function cache, to replace functions in; x0)."""
+    import dataclasses
+
+    from pipeline.simulate.run import initial_vector
+
+    exp = build(load_spec(write(workdir, spec or pendulum()))).experiment
+    return exp, dataclasses.replace(exp.loop, _cache={}), initial_vector(exp)
+
+
 def test_bug_scipy_failure_with_list_sol_t(dde, workdir):
-    # RK45 at rtol = 1e-12 on the wheel: solve_ivp gives up at the first step
-    spec = wheel(horizon={"t_end": 0.05, "dt": 0.01},
-                 solver={"method": "rk45", "rtol": 1.0e-12, "atol": 1.0e-12})
+    """_integrate_scipy: a solve_ivp that failed before its first output sample has
+    ``sol.t == []`` (a list), and ``sol.t.size`` raised AttributeError (exit 1).
+
+    x_dot += 1e20 at t = 0.2: RK45's first step from t = 0.2 would need a step
+    below 10 ulp(0.2). (The first reproduction, the wheel with RK45 at
+    rtol = 1e-12, now runs to the end.)"""
+    spec = pendulum(disturbances=[{"t": 0.2, "state": "x_dot", "impulse": 1.0e20}],
+                    solver={"method": "rk45"})
     res = dde("run", write(workdir, spec), "-q")
     assert res.exit_code == 3, (res.output, res.exception)
+    assert "Required step size is less than spacing between numbers" in res.stderr
+    traj, _ = read_trajectory(workdir / "results" / "num-pendulum-failed" / "trajectory.h5")
+    assert traj.failure["t"] == pytest.approx(0.2) and traj.t[-1] == pytest.approx(0.2)
+    assert traj.failure["state"]["x_dot"] > 1e19
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
-                   "_integrate_scipy: solve_ivp's ValueError for a non-finite y0 (here after "
-                   "an overflowing disturbance) escapes as an internal error; check "
-                   "np.isfinite(x0) first / catch ValueError into SimulationFailure")
 def test_bug_scipy_non_finite_initial_value(dde, workdir):
+    """solve_ivp's ValueError for a non-finite y0 (after an overflowing disturbance)
+    was an internal error; the disturbance is now checked in simulate() itself."""
     spec = pendulum(disturbances=[{"t": 0.2, "state": "x_dot", "impulse": 1.0e308},
                                   {"t": 0.2, "state": "x_dot", "impulse": 1.0e308}],
                     solver={"method": "rk45"})
     res = dde("run", write(workdir, spec), "-q")
     assert res.exit_code == 3, (res.output, res.exception)
+    assert "simulation failed: simulation of num-pendulum failed: non-finite state" \
+        in res.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
-                   "_integrate_scipy: Radau's LU raises ValueError ('array must not contain "
-                   "infs or NaNs') on a NaN Jacobian (a wheel of radius 0): internal error "
-                   "instead of SimulationFailure")
+@pytest.mark.parametrize("method", [*SCIPY, "idas"])
+def test_scipy_integrators_refuse_a_non_finite_initial_state(method, workdir):
+    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+
+    exp, loop, x0 = _loop_copy(workdir, GEAR_DISK if method == "idas" else None)
+    x0[exp.fos.state_names.index("x_dot")] = np.inf
+    with pytest.raises(SimulationFailure) as info:
+        integrate_segment(loop, x0, np.linspace(0.0, 0.1, 3), exp.param_vector(),
+                          SolverOptions(method))
+    assert f"{method} failed: non-finite initial state" in str(info.value)
+    assert info.value.diagnostics["non_finite"] == ["x_dot"]
+    assert info.value.diagnostics["t"] == 0.0
+
+
 def test_bug_radau_nan_jacobian(dde, workdir):
+    """Radau's LU raised ValueError ('array must not contain infs or NaNs') on the NaN
+    Jacobian of a wheel of radius 0: an internal error instead of exit 3."""
     spec = wheel(initial={"q": {"r": 0.0}}, solver={"method": "radau"})
     res = dde("run", write(workdir, spec), "-q")
     assert res.exit_code == 3, (res.output, res.exception)
+    assert "radau failed: non-finite state derivative at t = 0" in res.stderr
+    assert "  non_finite: [" in res.stderr
 
 
-# Both hang in C or in callbacks that swallow SIGALRM's exception, so they run as
+@pytest.mark.parametrize("method", ["radau", "bdf"])
+def test_a_non_finite_jacobian_stops_the_solve(method, workdir):
+    """The Jacobian callback is guarded too (a healthy right-hand side, a NaN Jacobian)."""
+    import casadi as ca
+
+    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+
+    exp, loop, x0 = _loop_copy(workdir)
+    jac = exp.loop.function("jac")
+    t, x, p = (ca.SX.sym(n, jac.size1_in(i)) for i, n in enumerate("txp"))
+    loop._cache["jac"] = ca.Function("nan_jac", [t, x, p], [jac(t, x, p) * np.nan])
+    with pytest.raises(SimulationFailure) as info:
+        integrate_segment(loop, x0, np.linspace(0.0, 0.1, 3), exp.param_vector(),
+                          SolverOptions(method))
+    assert "non-finite Jacobian of the state derivative" in str(info.value)
+    assert set(info.value.diagnostics["state"]) == set(exp.fos.state_names)
+
+
+# Both hung in C or in callbacks that swallow SIGALRM's exception, so they run as
 # real ``dde run`` processes, side by side, given HANG_S seconds.
 HANG_S = 10.0
 OVERFLOW_SPEC = pendulum(initial={"q": {"x": 1.0, "y": 0.0}, "qdot": {"y": 1.0e150},
@@ -339,42 +395,138 @@ def hang_outcomes(tmp_path_factory) -> dict[str, int | None]:
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
-                   "_integrate_scipy: RK45 never returns when the state overflows (initial "
-                   "y_dot = 1e150, consistent: false): solve_ivp's step size becomes NaN and "
-                   "its loop never ends, and SIGTERM does not stop it either; check "
-                   "finiteness of f(x0) and of each step, or bound the number of steps "
-                   "(max_num_steps is not passed to scipy)")
 def test_bug_rk45_hangs_on_overflowing_state(hang_outcomes):
+    """RK45 never returned when y_dot = 1e150 (consistent: false): the first-step
+    estimate is 0 (the derivative weighted by the tolerances overflows), so RK45
+    crept forward from 10 ulp(0) at the pendulum's 1e150 rad/s; SIGTERM was lost in
+    CasADi's argument conversion."""
     assert hang_outcomes["rk45"] == 3
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/integrators.py "
-                   "_integrate_scipy: LSODA never returns on the same overflowing state, "
-                   "and SIGTERM does not stop it (the exception raised in the Python "
-                   "callback is swallowed by the Fortran loop)")
 def test_bug_lsoda_hangs_and_ignores_signals(hang_outcomes):
+    """LSODA took steps of size 0 forever on the same state, and SIGTERM was lost."""
     assert hang_outcomes["lsoda"] == 3
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/run.py simulate: a state "
-                   "made non-finite by a disturbance is never checked; the failure is "
-                   "reported as the integrator's next error (CV_FIRST_RHSFUNC_ERR) instead "
-                   "of 'non-finite state' at the disturbance time with the state")
+@pytest.mark.parametrize("method", SCIPY)
+def test_every_scipy_method_stops_on_the_overflowing_state(method, workdir):
+    traj = _api_outcome(_merge(OVERFLOW_SPEC, {"solver": {"method": method}}), workdir)
+    assert traj.complete is False
+    assert traj.failure["message"].startswith(f"{method} failed: ")
+    assert traj.failure["t"] == 0.0 and traj.failure["state"]["y_dot"] == 1.0e150
+    assert traj.t.tolist() == [0.0]
+
+
+def test_scipy_step_budget_is_max_num_steps_between_output_samples(workdir):
+    """As SUNDIALS' mxstep (CV_TOO_MUCH_WORK): at most max_num_steps steps between two
+    output samples, with the time and state reached and the samples before."""
+    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+
+    exp, loop, x0 = _loop_copy(workdir)
+    grid = np.linspace(0.0, 0.5, 6)
+    opts = SolverOptions("rk45", rtol=1e-10, atol=1e-12, max_step=1e-3, max_num_steps=50)
+    with pytest.raises(SimulationFailure) as info:
+        integrate_segment(loop, x0, grid, exp.param_vector(), opts)
+    d = info.value.diagnostics
+    assert "more than max_num_steps = 50 steps before the next output time 0.1" \
+        in str(info.value)
+    assert 0.0 < d["t"] < 0.1 and d["step_size"] == pytest.approx(1e-3)
+    assert info.value.partial.shape == (1, len(x0))  # grid[0] only
+    X, stats = integrate_segment(loop, x0, grid, exp.param_vector(),
+                                 SolverOptions("rk45", max_step=1e-3, max_num_steps=120))
+    assert X.shape == (6, len(x0)) and stats["nsteps"] >= 500
+
+
+@pytest.mark.parametrize("method", [*SCIPY, "idas"])
+def test_an_interrupt_swallowed_in_a_callback_still_stops_a_scipy_solve(method, workdir):
+    """CasADi's conversion of numpy arguments (``DM_from_array``) has a bare
+    ``except:``: a KeyboardInterrupt raised by the SIGINT/SIGTERM handler while it
+    runs is lost, and a long scipy solve went on. The next callback re-raises it."""
+    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+
+    exp, loop, x0 = _loop_copy(workdir, GEAR_DISK if method == "idas" else None)
+    name = "residual" if method == "idas" else "rhs"
+    rhs = exp.loop.function(name)
+    calls = []
+
+    def swallowing(*args):  # CasADi, with the signal landing in its conversion code
+        calls.append(1)
+        if len(calls) == 20:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)  # the handler runs here and raises KeyboardInterrupt
+            except KeyboardInterrupt:
+                pass
+        return rhs(*args)
+
+    loop._cache[name] = swallowing
+    grid = np.linspace(0.0, 50.0, 11)
+    with hang_guard(30), pytest.raises(KeyboardInterrupt):
+        integrate_segment(loop, x0, grid, exp.param_vector(), SolverOptions(method))
+    assert len(calls) == 20  # the very next callback raised
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
 def test_bug_non_finite_state_after_disturbance_is_named(workdir):
+    """simulate() never checked the state after a disturbance: the failure was the
+    integrator's next error (CV_FIRST_RHSFUNC_ERR) instead of 'non-finite state'."""
     spec = pendulum(disturbances=[{"t": 0.2, "state": "x_dot", "impulse": 1.0e308},
                                   {"t": 0.2, "state": "x_dot", "impulse": 1.0e308}])
     traj = _api_outcome(spec, workdir)
     assert traj.failure["message"] == "non-finite state"
     assert traj.failure["t"] == pytest.approx(0.2)
+    assert traj.failure["state"]["x_dot"] == np.inf
+    assert traj.failure["disturbance"] == "disturbances[1]: x_dot += 1e+308"
+    assert traj.t[-1] == pytest.approx(0.2) and np.all(np.isfinite(traj.state))
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pipeline/simulate/initial.py project_initial: "
-                   "numpy's LinAlgError (lstsq on an overflowing residual) escapes "
-                   "simulate() instead of SimulationFailure (the runner converts it, the "
-                   "API does not); the same from run.py _apply_disturbances for a "
-                   "consistent disturbance loses the partial trajectory")
 def test_bug_projection_linalg_error_is_a_simulation_failure(workdir):
+    """project_initial: numpy's LinAlgError (least squares on an overflowing residual)
+    escaped simulate() (the runner converted it, the API did not)."""
     spec = pendulum(initial={"q": {"x": 1.0e300, "y": 0.0}})
-    with pytest.raises(SimulationFailure):
+    with pytest.raises(SimulationFailure) as info:
         _api_outcome(spec, workdir)
+    assert "constraint residual is not finite" in str(info.value)
+    assert info.value.diagnostics["H"] == [np.inf]
+
+
+def test_a_consistent_disturbance_that_cannot_be_projected_keeps_the_partial(workdir):
+    """The same projection failure from _apply_disturbances (consistent: true) was an
+    exception that lost the trajectory up to the disturbance."""
+    spec = pendulum(disturbances=[{"t": 0.2, "state": "x", "impulse": 1.0e300,
+                                   "consistent": True}])
+    traj = _api_outcome(spec, workdir)
+    assert traj.complete is False
+    assert traj.failure["message"].startswith("disturbed position is not consistent")
+    assert traj.failure["t"] == pytest.approx(0.2) and traj.failure["stage"] == "disturbance"
+    assert traj.failure["state"]["x"] == pytest.approx(1.0e300)
+    assert len(traj.t) == 21 and traj.t[-1] == pytest.approx(0.2)
+
+
+def test_samples_reached_before_an_integrator_failure_are_kept(workdir, monkeypatch):
+    """An integrator that fails mid-chunk hands back the samples it reached: simulate()
+    keeps them (trimmed like any chunk), so the partial trajectory ends at the failure,
+    not at the previous chunk boundary."""
+    import pipeline.simulate.run as run_mod
+
+    real = run_mod.integrate_segment
+    calls = []
+
+    def failing_in_third_chunk(loop, x0, grid, p, opts):
+        calls.append(grid)
+        X, st = real(loop, x0, grid, p, opts)
+        if len(calls) == 3:
+            half = len(grid) // 2
+            raise SimulationFailure("injected", {"t": float(grid[half])}, partial=X[: half + 1])
+        return X, st
+
+    monkeypatch.setattr(run_mod, "integrate_segment", failing_in_third_chunk)
+    monkeypatch.setattr(run_mod, "MERGE_BELOW_S", -1.0)  # keep the 8 chunks
+    spec = pendulum(horizon={"t_end": 8.0, "dt": 0.01})
+    traj = run_mod.simulate(build(load_spec(write(workdir, spec))).experiment)
+    third = calls[2]
+    assert not traj.complete and traj.failure["message"] == "injected"
+    assert traj.t[-1] == pytest.approx(third[len(third) // 2])
+    direct = run_mod.simulate(build(load_spec(write(workdir, spec))).experiment)
+    n = len(traj.t)
+    np.testing.assert_array_equal(traj.state, direct.state[:n])

@@ -325,6 +325,31 @@ def test_sigterm_while_waiting_for_the_lock_exits_130(tmp_path):
     assert not (tmp_path / "results" / NAME).exists()
 
 
+@pytest.mark.parametrize("method", ["rk45", "lsoda"])
+def test_sigterm_during_a_scipy_solve_exits_130(method, tmp_path):
+    """Each right-hand side of scipy's integrators is a Python callback into CasADi,
+    whose argument conversion swallows a KeyboardInterrupt raised there (about one
+    SIGTERM in two was lost, and the run went on). The next callback re-raises it."""
+    name = f"term-{method}"
+    spec = {"name": name, "model": {"name": "pendulum"},
+            "initial": {"q": {"x": 1.0, "y": 0.0}},
+            "horizon": {"t_end": 1000.0, "dt": 0.1},  # minutes of RK45 / LSODA
+            "solver": {"method": method, "rtol": 1.0e-10, "atol": 1.0e-12},
+            "outputs": {"rerun": False}}
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    proc = dde_proc(tmp_path, "run", str(path), "-q")
+    assert wait_for(rf"\.{name}\.lock", tmp_path / "results", proc, 60), "never started"
+    time.sleep(2.0)  # the solve starts right after the lock is taken
+    assert proc.poll() is None
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    rc, _, err = finish(proc, 20)
+    assert rc == 130 and "interrupted" in err, (rc, err[-2000:])
+    assert time.monotonic() - t0 < 5
+    assert listing(tmp_path) == set()
+
+
 def test_lock_file_that_is_a_symlink_is_refused(tmp_path):
     results = tmp_path / "results"
     results.mkdir()

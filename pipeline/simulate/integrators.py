@@ -8,6 +8,7 @@ compiled right-hand side in C with no Python callback per step.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 
@@ -130,36 +131,186 @@ def _first_line(exc: Exception) -> str:
 
 
 def _integrate_scipy(loop, x0, grid, p, opts):
-    from scipy.integrate import solve_ivp
+    """scipy's solvers, stepped here (solve_ivp's loop) so that every step is checked.
+
+    The solve ends with a :class:`SimulationFailure` (the time and state reached,
+    why, and the samples of ``grid`` reached as ``partial``) when
+
+    - the right-hand side or its Jacobian is not finite, or the solver asks for a
+      non-finite time (NaN step size): explicit Runge–Kutta methods would retry
+      such a step forever, and Radau's LU refuses a NaN Jacobian;
+    - the first step size is 0 (the derivative weighted by the tolerances
+      overflows, as CVODES' CV_ILL_INPUT), or a step does not advance time
+      (LSODA repeats steps of size 0 forever);
+    - more than ``opts.max_num_steps`` steps pass between two output samples (as
+      SUNDIALS' mxstep: CV_TOO_MUCH_WORK).
+
+    The guards cost one finiteness check per callback. An exception raised by a
+    Python signal handler (SIGINT, SIGTERM, SIGALRM) during the solve is re-raised
+    by the next callback even when CasADi swallowed it (see ``_signal_exceptions``).
+    """
+    import math
+
+    import scipy.integrate as si
 
     f, jac = loop.function("rhs"), loop.function("jac")
     pv = ca.DM(p)
-    counter = {"nfev": 0}
+    grid = np.asarray(grid, float)
+    x0 = np.asarray(x0, float)
+    isfinite = np.isfinite
+    raised: list[BaseException] = []
 
     def fun(t, x):
-        counter["nfev"] += 1
-        return np.asarray(f(t, x, pv)).ravel()
+        if raised:
+            raise raised[0]
+        out = np.asarray(f(t, x, pv)).ravel()
+        if not (math.isfinite(t) and isfinite(out).all()):
+            raise _NonFinite("state derivative", t, out)
+        return out
 
     def jacfun(t, x):
-        return np.asarray(jac(t, x, pv))
+        if raised:
+            raise raised[0]
+        out = np.asarray(jac(t, x, pv))
+        if not (math.isfinite(t) and isfinite(out).all()):
+            raise _NonFinite("Jacobian of the state derivative", t, out)
+        return out
 
-    kw = {"rtol": opts.rtol, "atol": opts.atol, "t_eval": grid}
+    _check_initial(loop, x0, grid, opts.method)
+    ys = [x0[None, :]]  # the samples of grid reached, grid[0] being x0 itself
+    method = getattr(si, SCIPY_METHODS[opts.method])
+    kw = {"rtol": opts.rtol, "atol": opts.atol}
     if opts.max_step > 0:
         kw["max_step"] = opts.max_step
-    method = SCIPY_METHODS[opts.method]
-    if method in ("Radau", "BDF", "LSODA"):
+    if method in (si.Radau, si.BDF, si.LSODA):
         kw["jac"] = jacfun
+    why, extra = None, {}
+    t_ok, x_ok = float(grid[0]), x0  # the last accepted step
+    steps = since = 0  # steps in all, and since the last output sample
+    solver = None
     t0 = time.perf_counter()
-    sol = solve_ivp(fun, (grid[0], grid[-1]), np.asarray(x0, float), method=method, **kw)
+    with _signal_exceptions(raised):
+        try:
+            solver = method(fun, t_ok, x0, float(grid[-1]), **kw)
+            h0 = getattr(solver, "h_abs", 1.0)  # RK45, DOP853, Radau, BDF: the first step
+            if not h0 > 0:
+                why = (f"no first step: its estimate is {h0:g} (the state derivative "
+                       "weighted by rtol/atol overflows)")
+            i_out = 1
+            while why is None and solver.status == "running":
+                message = solver.step()
+                if solver.status == "failed":
+                    why = message or "step failed"
+                    break
+                steps += 1
+                since += 1
+                if solver.t == t_ok:
+                    why = f"step size 0 at t = {t_ok:g} (t + h == t)"
+                    break
+                t_ok, x_ok = float(solver.t), solver.y
+                j = int(np.searchsorted(grid, t_ok, side="right"))
+                if j > i_out:
+                    ys.append(solver.dense_output()(grid[i_out:j]).T)
+                    i_out, since = j, 0
+                elif since > opts.max_num_steps:
+                    why = (f"more than max_num_steps = {opts.max_num_steps} steps before "
+                           f"the next output time {grid[i_out]:g}")
+                    extra = {"step_size": float(abs(solver.step_size or 0.0))}
+        except _NonFinite as exc:
+            why, extra = exc.describe(loop)
+        except Exception as exc:
+            if raised:  # an interrupt swallowed in a callback, resurfacing as another error
+                raise raised[0] from exc
+            raise
     wall = time.perf_counter() - t0
-    if sol.status < 0 or sol.y.shape[1] != len(grid):
+    if why is None and sum(len(y) for y in ys) != len(grid):  # (finished means t = grid[-1])
+        why = f"the solver stopped at t = {t_ok:g}, before the end of the segment"
+    if why is not None:
         raise SimulationFailure(
-            f"{opts.method} failed: {sol.message}",
-            {"t_reached": float(sol.t[-1]) if sol.t.size else float(grid[0])},
-            partial=sol.y.T if sol.y.size else None,
+            f"{opts.method} failed: {why}",
+            {"t": t_ok, "t_start": float(grid[0]), "t_end": float(grid[-1]),
+             "state": _state_dict(loop, x_ok), **extra},
+            partial=np.vstack(ys),
         )
-    steps = int(len(sol.t)) if not hasattr(sol, "nsteps") else int(sol.nsteps)
-    return sol.y.T, {"nsteps": steps, "nfev": int(sol.nfev), "njev": int(sol.njev), "wall_s": wall}
+    X = np.vstack(ys)
+    return X, {"nsteps": steps, "nfev": int(solver.nfev), "njev": int(solver.njev),
+               "wall_s": wall}
+
+
+class _NonFinite(Exception):
+    """A solver callback saw a non-finite time or value: ends the solve."""
+
+    def __init__(self, what: str, t, values: np.ndarray):
+        super().__init__(what)
+        self.what, self.t, self.values = what, t, values
+
+    def describe(self, loop) -> tuple[str, dict]:
+        """(why, diagnostics): which derivatives are not finite, at which time."""
+        if not np.isfinite(self.t):
+            return f"the solver asked for a non-finite time {self.t} (step size not finite)", {}
+        names = [*loop.fos.state_names, "work_input", "work_dissipated"]
+        rows = np.asarray(self.values).reshape(len(names), -1)
+        bad = np.flatnonzero(~np.isfinite(rows).all(axis=1))
+        return (f"non-finite {self.what} at t = {float(self.t):g}",
+                {"t_eval": float(self.t), "non_finite": [names[i] for i in bad]})
+
+
+def _state_dict(loop, x) -> dict[str, float]:
+    return dict(zip(loop.fos.state_names, np.asarray(x, float).tolist(), strict=False))
+
+
+def _check_initial(loop, x0: np.ndarray, grid, solver: str) -> None:
+    """A non-finite initial state is a numerical failure (solve_ivp: ValueError)."""
+    if not np.isfinite(x0).all():
+        names = [*loop.fos.state_names, "work_input", "work_dissipated"]
+        raise SimulationFailure(
+            f"{solver} failed: non-finite initial state at t = {float(grid[0]):g}",
+            {"t": float(grid[0]), "t_start": float(grid[0]), "t_end": float(grid[-1]),
+             "state": _state_dict(loop, x0),
+             "non_finite": [names[i] for i in np.flatnonzero(~np.isfinite(x0))]},
+            partial=x0[None, :],
+        )
+
+
+_HANDLED_SIGNALS = ("SIGINT", "SIGTERM", "SIGALRM")
+
+
+@contextlib.contextmanager
+def _signal_exceptions(raised: list[BaseException]):
+    """Record in ``raised`` every exception a Python signal handler raises in the block.
+
+    Solver callbacks re-raise the first one. CasADi's conversion of numpy
+    arguments (``DM_from_array``) has a bare ``except:``: a KeyboardInterrupt
+    raised by the SIGINT/SIGTERM handler while it runs is swallowed, and a
+    long scipy solve, whose every callback goes through that code, could then
+    not be stopped. Main thread only (where Python runs its signal handlers);
+    handlers that are not Python callables (SIG_DFL, SIG_IGN) are left alone.
+    """
+    import signal
+    import threading
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for name in _HANDLED_SIGNALS:
+            sig = getattr(signal, name, None)
+            prev = signal.getsignal(sig) if sig is not None else None
+            if not callable(prev):
+                continue
+
+            def handler(signum, frame, prev=prev):
+                try:
+                    prev(signum, frame)
+                except BaseException as exc:
+                    raised.append(exc)
+                    raise
+
+            previous[sig] = prev
+            signal.signal(sig, handler)
+    try:
+        yield raised
+    finally:
+        for sig, prev in previous.items():
+            signal.signal(sig, prev)
 
 
 def _integrate_ida(loop, x0, grid, p, opts):
@@ -169,14 +320,21 @@ def _integrate_ida(loop, x0, grid, p, opts):
     rhs = ca.Function("xd", [loop.t, loop.x, loop.p], [loop.rhs])
     pv = ca.DM(p)
     counter = {"nfev": 0}
+    raised: list[BaseException] = []
 
     def resfn(t, y, yp, res):
+        if raised:
+            raise raised[0]
         counter["nfev"] += 1
         res[:] = np.asarray(F(t, y, yp, pv)).ravel()
 
     def jacfn(t, y, yp, res, cj, JJ):
+        if raised:
+            raise raised[0]
         JJ[:, :] = np.asarray(J(t, y, yp, pv, cj))
 
+    x0 = np.asarray(x0, float)
+    _check_initial(loop, x0, grid, "idas")
     yp0 = np.asarray(rhs(grid[0], x0, pv)).ravel()
     # the correction states ν of the gear formulation are integrals of corrections whose
     # values never matter (only ν̇ does): a huge atol keeps them out of the error test
@@ -188,13 +346,22 @@ def _integrate_ida(loop, x0, grid, p, opts):
         kw["max_step"] = opts.max_step
     solver = ida.IDA(resfn, **kw)
     t0 = time.perf_counter()
-    sol = solver.solve(np.asarray(grid, float), np.asarray(x0, float), yp0)
+    with _signal_exceptions(raised):
+        try:
+            sol = solver.solve(np.asarray(grid, float), x0, yp0)
+        except Exception as exc:
+            if raised:
+                raise raised[0] from exc
+            raise
     wall = time.perf_counter() - t0
     if not sol.success or sol.y.shape[0] != len(grid):
+        reached = len(sol.t) > 0
         raise SimulationFailure(
             f"idas failed: {sol.message}",
-            {"t_reached": float(sol.t[-1]) if len(sol.t) else float(grid[0])},
-            partial=sol.y if len(sol.t) else None,
+            {"t": float(sol.t[-1]) if reached else float(grid[0]),
+             "t_start": float(grid[0]), "t_end": float(grid[-1]),
+             "state": _state_dict(loop, sol.y[-1] if reached else x0)},
+            partial=np.asarray(sol.y) if reached else x0[None, :],
         )
     return np.asarray(sol.y), {"nsteps": int(getattr(sol, "nsteps", 0) or 0),
                                "nfev": int(sol.nfev), "njev": int(sol.njev), "wall_s": wall}

@@ -66,15 +66,29 @@ def _equal_chunks(n_intervals: int, wanted: int) -> int:
 
 
 def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The state just after the disturbances at ``t``; a :class:`SimulationFailure` when
+    an impulse makes it non-finite or a consistent one cannot be projected (its
+    diagnostics: ``t``, the disturbance and the state it produced)."""
     fos = exp.fos
     x = x.copy()
-    for d in exp.disturbances:
+    for i, d in enumerate(exp.disturbances):
         if abs(d.t - t) < 1e-12:
             x[fos.state_names.index(d.state)] += d.impulse
+            where = {"t": float(t), "stage": "disturbance",
+                     "disturbance": f"disturbances[{i}]: {d.state} += {d.impulse:g}"}
+            if not np.all(np.isfinite(x)):
+                raise SimulationFailure("non-finite state", {
+                    **where, "state": dict(zip(fos.state_names, x.tolist(), strict=False))})
             if d.consistent:
                 nq = fos.nq
                 p_sys = p[: fos.eom.system.p.numel()]
-                q, qd = project_initial(fos, x[:nq], x[nq : 2 * nq], p_sys)
+                try:
+                    q, qd = project_initial(fos, x[:nq], x[nq : 2 * nq], p_sys,
+                                            label="disturbed")
+                except SimulationFailure as exc:
+                    state = dict(zip(fos.state_names, x.tolist(), strict=False))
+                    raise SimulationFailure(
+                        str(exc), {**where, **exc.diagnostics, "state": state}) from None
                 x[:nq], x[nq : 2 * nq] = q, qd
     return x
 
@@ -97,6 +111,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             X, st = integrate_segment(loop, x, seg, p, exp.solver)
         except SimulationFailure as exc:
             failure = {"message": str(exc), **exc.diagnostics}
+            _keep_partial(exp, seg, exc.partial, p, times, states)
             break
         _merge_stats(stats, st)
         pieces = _merge_if_cheap(pieces, st, len(seg) - 1)
@@ -110,8 +125,12 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
         if bad:
             failure = bad
             break
-        if ends_at_cut:
-            x = _apply_disturbances(exp, float(seg[-1]), x, p)
+        if ends_at_cut:  # a failure here keeps the trajectory up to the disturbance
+            try:
+                x = _apply_disturbances(exp, float(seg[-1]), x, p)
+            except SimulationFailure as exc:
+                failure = {"message": str(exc), **exc.diagnostics}
+                break
             states[-1][-1] = x
         if progress:
             progress(float(seg[-1]))
@@ -145,6 +164,23 @@ def _merge_if_cheap(pieces: list, st: dict, n_done: int) -> list:
         return pieces
     merged = np.concatenate([run[0][0]] + [g[1:] for g, _ in run[1:]])
     return [(merged, run[-1][1])] + pieces[upto + 1 :]
+
+
+def _keep_partial(exp: Experiment, seg, partial, p, times: list, states: list) -> None:
+    """Samples an integrator reached before it failed join the kept trajectory,
+    trimmed by the same residual and finiteness checks as a whole chunk."""
+    if partial is None:
+        return
+    P = np.asarray(partial, float)[: len(seg)]
+    if P.ndim != 2 or len(P) < 2 or P.shape[1] != states[0].shape[1]:
+        return
+    s = seg[: len(P)]
+    bad = _check(exp, s, P, p)
+    if bad:
+        keep = int(bad["index"]) + 1
+        s, P = s[:keep], P[:keep]
+    times.append(s[1:])
+    states.append(P[1:])
 
 
 def _check(exp: Experiment, seg, X, p) -> dict | None:
