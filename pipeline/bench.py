@@ -171,8 +171,13 @@ def main() -> int:
             for m in ("cvodes_bdf", "cvodes_adams")]
     df = pd.DataFrame(rows)
     print(to_markdown(df))
-    ok = (df.rhs_us < 2.0).all() and (df.integrate_ratio >= 10).all()
-    print("\ntargets (RHS < 2 µs, integration ≥ 10x scipy):", "met" if ok else "NOT met")
+    print(f"\nRHS < 2 µs: {'met' if (df.rhs_us < 2.0).all() else 'NOT met'} "
+          f"(largest {df.rhs_us.max():.2f} µs)")
+    for method, part in df.groupby("method"):
+        low = part.loc[part.integrate_ratio.idxmin()]
+        print(f"integration ≥ 10x scipy LSODA with {method}: "
+              f"{'met' if (part.integrate_ratio >= 10).all() else 'NOT met'} "
+              f"(lowest {low.integrate_ratio:.1f}x, {low.system})")
     print()
     dv = pd.DataFrame([bench_vehicle(n, *c) for n, c in VEHICLES.items()])
     print(to_markdown(dv))

@@ -184,3 +184,28 @@ def _env() -> dict:
     env = dict(os.environ)
     env.pop("DDE_DEBUG", None)
     return env
+
+
+def test_chunking_ignores_wall_time(monkeypatch, tmp_path):
+    """Whether a cheap run finishes in one piece is decided from RHS evaluations and
+    model size, never from timings: a slow machine gives the same bits."""
+    import numpy as np
+
+    import pipeline.simulate.run as run_mod
+    from pipeline.build import build
+
+    spec = {"name": "chunks", "model": {"name": "pendulum"},
+            "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 5.0, "dt": 0.01}}
+    fast = run_mod.simulate(build(spec).experiment)
+    real = run_mod.integrate_segment
+    calls = []
+
+    def slow(*args):
+        X, st = real(*args)
+        calls.append(len(args[2]))
+        return X, {**st, "wall_s": 100.0}
+
+    monkeypatch.setattr(run_mod, "integrate_segment", slow)
+    slowed = run_mod.simulate(build(spec).experiment)
+    np.testing.assert_array_equal(fast.state, slowed.state)
+    assert len(calls) == 2  # the first chunk, then the rest in one piece

@@ -521,7 +521,7 @@ def test_samples_reached_before_an_integrator_failure_are_kept(workdir, monkeypa
         return X, st
 
     monkeypatch.setattr(run_mod, "integrate_segment", failing_in_third_chunk)
-    monkeypatch.setattr(run_mod, "MERGE_BELOW_S", -1.0)  # keep the 8 chunks
+    monkeypatch.setattr(run_mod, "MERGE_BELOW_WORK", -1.0)  # keep the 8 chunks
     spec = pendulum(horizon={"t_end": 8.0, "dt": 0.01})
     traj = run_mod.simulate(build(load_spec(write(workdir, spec))).experiment)
     third = calls[2]

@@ -83,12 +83,9 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step / h,
            tuple(tau[1:].tolist()))
     integrator = loop._cache.get(key)
-    setup = 0.0
     if integrator is None:
-        t0 = time.perf_counter()
         integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)
         loop._cache[key] = integrator
-        setup = time.perf_counter() - t0
     t0 = time.perf_counter()
     try:
         res = integrator(x0=x0, p=np.concatenate([p, [grid[0], h]]))
@@ -101,7 +98,7 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     X = np.array(res["xf"]).T
     st = integrator.stats()
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
-             "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall, "setup_s": setup}
+             "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
 
 

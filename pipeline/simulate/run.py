@@ -17,10 +17,16 @@ if TYPE_CHECKING:
     from pipeline.experiment import Experiment
 
 CHUNKS = 8  # output grid split into this many pieces: progress and residual checks
-# a run whose remaining chunks would integrate in less than this is finished in one piece:
-# every chunk restarts the integrator (measured: 10-35 % of a 20 ms run), and progress
-# and early stops only matter for long runs
-MERGE_BELOW_S = 0.1
+# A run whose remaining chunks are predicted to be cheap is finished in one piece: every
+# chunk restarts the integrator (measured: 10-35 % of a 20 ms run), and progress and early
+# stops only matter for long runs. The prediction must be deterministic (the chunking
+# changes the last bits of the result, and runs are bit-reproducible): RHS evaluations of
+# the first chunk × SX instructions of the RHS, never wall time. Below MERGE_BELOW_WORK
+# (about 0.05 s of VM evaluation); only for RHS below MERGE_MAX_SIZE instructions, as a
+# merged chunk has a new shape and so a new integrator (0.2 s for the 18k-instruction
+# rough-terrain vehicle, milliseconds for the Chapter 2-4 systems).
+MERGE_BELOW_WORK = 5e6
+MERGE_MAX_SIZE = 5_000
 
 
 def initial_vector(exp: Experiment) -> np.ndarray:
@@ -105,6 +111,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     wall0 = time.perf_counter()
     failure = None
     pieces = _segments(grid, cuts)
+    size = loop.function("rhs").n_instructions()
     while pieces:
         seg, ends_at_cut = pieces.pop(0)
         try:
@@ -114,7 +121,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             _keep_partial(exp, seg, exc.partial, p, times, states)
             break
         _merge_stats(stats, st)
-        pieces = _merge_if_cheap(pieces, st, len(seg) - 1)
+        pieces = _merge_if_cheap(pieces, st.get("nfev", 0) / max(len(seg) - 1, 1), size)
         bad = _check(exp, seg, X, p)
         if bad:  # keep the trajectory up to the first offending sample only
             keep = int(bad.pop("index")) + 1
@@ -147,20 +154,18 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     return traj
 
 
-def _merge_if_cheap(pieces: list, st: dict, n_done: int) -> list:
+def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
     """Join the chunks up to the next disturbance when they are predicted to be cheap.
 
-    Prediction: wall time per output interval of the chunk just integrated. A merged
-    chunk has a new shape, so a new integrator: only worth it while building one is
-    cheap too (small models).
+    Prediction (deterministic): RHS evaluations per output interval of the chunk just
+    integrated × intervals left × SX instructions of the RHS.
     """
     upto = next((i for i, (_, at_cut) in enumerate(pieces) if at_cut), len(pieces) - 1)
-    if upto < 1:
+    if upto < 1 or size > MERGE_MAX_SIZE:
         return pieces
     run = pieces[: upto + 1]
     n_left = sum(len(g) - 1 for g, _ in run)
-    predicted = st.get("wall_s", 0.0) / max(n_done, 1) * n_left
-    if predicted > MERGE_BELOW_S or st.get("setup_s", 0.0) > 0.1 * MERGE_BELOW_S:
+    if nfev_per_interval * n_left * size > MERGE_BELOW_WORK:
         return pieces
     merged = np.concatenate([run[0][0]] + [g[1:] for g, _ in run[1:]])
     return [(merged, run[-1][1])] + pieces[upto + 1 :]
