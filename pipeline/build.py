@@ -13,10 +13,12 @@ differ only in numbers share one compiled closed loop.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from pipeline.control.laws import CONTROLLER_TYPES, _load_plugins, controller_from_spec
@@ -30,6 +32,27 @@ from pipeline.spec import Spec, default_gains, spec_hash, validate_structure
 
 _SYSTEMS: dict[str, Any] = {}
 _LOOPS: dict[str, ClosedLoop] = {}
+
+
+ENGINE_PACKAGES = ("mechanics", "simulate", "terrain", "paths", "io", "control")
+ENGINE_MODULES = ("build.py", "spec.py", "experiment.py", "trajectory.py", "errors.py")
+
+
+@functools.cache
+def engine_version() -> str:
+    """Hash of the engine's source: derivation, formulations, integrators, terrain,
+    paths, controllers, output writers and spec handling. Joins every spec_hash, so a
+    result is only ever reused by the code that produced it (models add their own
+    ``code_version``; figures and the CLI do not change results and are not hashed).
+    """
+    root = Path(__file__).parent
+    files = sorted(f for pkg in ENGINE_PACKAGES for f in (root / pkg).rglob("*.py"))
+    files += [root / m for m in ENGINE_MODULES]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _source_hash(cls: type) -> str:
@@ -180,7 +203,7 @@ def resolve(raw: dict) -> Built:
     resolved["terrain"] = terrain.to_spec() if terrain is not None else None
     resolved["controller"] = ctrl_spec
     resolved["initial"]["q"] = q0
-    code = entry.code_version() + _source_hash(CONTROLLER_TYPES[kind])
+    code = entry.code_version() + _source_hash(CONTROLLER_TYPES[kind]) + engine_version()
     parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances}

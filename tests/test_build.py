@@ -34,3 +34,27 @@ def test_an_unrelated_module_leaves_the_hash(monkeypatch):
     pd = CONTROLLER_TYPES["pd"]
     before = build_mod._source_hash(pd)
     assert _hash_with_edit(monkeypatch, pd, "pipeline.control.ctrl_sfeir_dubins") == before
+
+
+def test_an_engine_edit_changes_every_spec_hash(monkeypatch):
+    """Results are keyed by the code that made them: editing an integrator (or any
+    engine module) must not let an old result count as up to date."""
+    from pathlib import Path
+
+    spec = {"name": "h", "model": {"name": "pendulum"}, "horizon": {"t_end": 1.0, "dt": 0.1}}
+    before = build_mod.resolve(spec).spec_hash
+    real = Path.read_bytes
+
+    def edited(self):
+        data = real(self)
+        return data + b"\n# edited\n" if self.name == "integrators.py" else data
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    build_mod.engine_version.cache_clear()
+    try:
+        after = build_mod.resolve(spec).spec_hash
+    finally:
+        monkeypatch.undo()
+        build_mod.engine_version.cache_clear()
+    assert after != before
+    assert build_mod.resolve(spec).spec_hash == before
