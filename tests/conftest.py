@@ -12,13 +12,13 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: tiny solves stall
 
-import contextlib
 import shutil
-import signal
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
+
+from tests.helpers import hang_guard as _hang_guard
 
 REPO = Path(__file__).resolve().parents[1]
 EXPERIMENTS = REPO / "experiments"
@@ -49,20 +49,6 @@ def dde():
     return invoke
 
 
-@contextlib.contextmanager
-def _hang_guard(seconds: float, error: type[Exception] = TimeoutError):
-    def _raise(signum, frame):
-        raise error(f"did not finish within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
-
 @pytest.fixture(scope="session")
 def hang_guard():
     """``with hang_guard(seconds[, error]):`` turns a hang into ``error`` (TimeoutError)
@@ -70,4 +56,4 @@ def hang_guard():
 
     Session-scoped, so hypothesis' ``@given`` tests may take it as well.
     """
-    return _hang_guard
+    return _hang_guard  # tests.helpers.hang_guard

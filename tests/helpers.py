@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import signal
 
 from pipeline.build import build
 from pipeline.simulate import simulate
@@ -18,3 +20,20 @@ def spec(model: str, t_end: float = 1.0, dt: float = 0.01, **sections) -> dict:
 def run(raw: dict):
     b = build(raw)
     return simulate(b.experiment), b
+
+
+@contextlib.contextmanager
+def hang_guard(seconds: float, error: type[Exception] = TimeoutError):
+    """``with hang_guard(seconds[, error]):`` turns a hang into ``error`` by SIGALRM
+    after ``seconds`` (a guard, not a timing assertion; main thread only)."""
+
+    def _raise(signum, frame):
+        raise error(f"did not finish within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, _raise)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)

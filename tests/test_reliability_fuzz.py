@@ -19,12 +19,10 @@ Each example runs under a SIGALRM guard (a hang is a failure, not a timeout).
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import json
 import math
 import os
-import signal
 import tempfile
 import traceback
 from pathlib import Path
@@ -39,6 +37,7 @@ from typer.testing import CliRunner
 from pipeline.build import build
 from pipeline.errors import SpecError
 from pipeline.spec import load_spec, short
+from tests.helpers import hang_guard
 
 REPO = Path(__file__).resolve().parents[1]
 PROFILE = os.environ.get("DDE_FUZZ_PROFILE", "ci")
@@ -74,20 +73,9 @@ class Hang(Exception):
     pass
 
 
-@contextlib.contextmanager
 def guard(seconds: float):
     """A hang becomes a failure (SIGALRM), not a stuck test run."""
-
-    def _raise(signum, frame):
-        raise Hang(f"did not finish within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+    return hang_guard(seconds, Hang)
 
 
 # --------------------------------------------------------------------------- valid bases

@@ -16,7 +16,6 @@ Bugs found in the simulator have regression tests at the end.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
@@ -33,6 +32,7 @@ from pipeline.build import build
 from pipeline.errors import SimulationFailure
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.spec import load_spec
+from tests.helpers import hang_guard
 
 pytestmark = [pytest.mark.usefixtures("workdir"),
               pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning"),
@@ -135,20 +135,6 @@ def write(workdir: Path, spec: dict) -> Path:
     path = workdir / f"{spec['name']}.yaml"
     path.write_text(yaml.safe_dump(spec))
     return path
-
-
-@contextlib.contextmanager
-def hang_guard(seconds: float):
-    def _raise(signum, frame):
-        raise TimeoutError(f"did not finish within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def _diagnostic_time(failure: dict) -> float:
