@@ -54,4 +54,5 @@ def load(results: Path, name: str):
 
 
 def fmt(v: float, digits: int = 4) -> str:
-    return f"{v:.{digits}g}"
+    """A number for the report; NaN (not applicable, not reached) shows as —."""
+    return "—" if v != v else f"{v:.{digits}g}"

@@ -113,8 +113,9 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
 
 
 def _fmt(v) -> str:
+    """A table cell; NaN (a quantity that does not apply to this run) shows as —."""
     if isinstance(v, (float, np.floating)):
-        return f"{v:.6g}"
+        return "—" if np.isnan(v) else f"{v:.6g}"
     return str(v)
 
 

@@ -51,3 +51,10 @@ def test_several_runs_stay_one_row_each(tmp_path):
     write_summary(tmp_path, [ROW, {**ROW, "name": "other"}])
     lines = (tmp_path / "summary.md").read_text().splitlines()
     assert lines[0].startswith("| name |") and len(lines) == 4
+
+
+def test_not_applicable_numbers_show_as_a_dash_in_markdown_only(tmp_path):
+    row = {**ROW, "rms_radial_error": float("nan")}
+    write_summary(tmp_path, [row, row])
+    assert "| — |" in (tmp_path / "summary.md").read_text()
+    assert pd.isna(pd.read_csv(tmp_path / "summary.csv")["rms_radial_error"]).all()
