@@ -43,7 +43,9 @@ def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
                 overrides = [f"horizon.t_end={t_end * QUICK_FRACTION}"]
             plan = plan_sweep(path, overrides)
             res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
-            out.append((str(path), "ran", f"{res}"[:200]))
+            status = "failed" if res.failed or res.errors else "ran" if res.ran else "skipped"
+            out.append((str(path), status, f"{res.name}: {res.ran} runs made, {res.cached} "
+                        f"up to date, {res.failed + res.errors} failed"))
         except SpecError as exc:
             out.append((str(path), "failed", str(exc)))
         except Exception as exc:  # noqa: BLE001 - reported, never a traceback
