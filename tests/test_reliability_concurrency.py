@@ -130,25 +130,28 @@ def _reader(root: str, stop, errors, counts) -> None:
 
     (A reader that opened the previous generation just before the swap may watch
     it being deleted: only a partial listing of the folder that is *still* at the
-    destination, same inode before and after, is an error.)"""
+    destination is an error. The listing is made through an open descriptor, which
+    pins the inode: comparing bare inode numbers of two stat calls was fooled by
+    a deleted generation's number being reused by a newer one.)"""
     dest = Path(root) / "x"
     seen = 0
     while not stop.is_set():
         try:
-            before = os.stat(dest).st_ino
+            fd = os.open(dest, os.O_RDONLY | os.O_DIRECTORY)
         except FileNotFoundError:
             errors.put("destination missing")
             continue
-        try:
-            names = sorted(os.listdir(dest))
-        except FileNotFoundError:
-            names = None
-        try:
-            after = os.stat(dest).st_ino
-        except FileNotFoundError:
-            errors.put("destination missing")
-            continue
-        if before == after and names != ["a.txt", "b.txt", "run.json"]:
+        try:  # the open fd pins the inode: its number cannot be reused meanwhile
+            names = sorted(os.listdir(fd))
+            listed = os.fstat(fd).st_ino
+            try:
+                now = os.stat(dest).st_ino
+            except FileNotFoundError:
+                errors.put("destination missing")
+                continue
+        finally:
+            os.close(fd)
+        if listed == now and names != ["a.txt", "b.txt", "run.json"]:
             errors.put(f"partial folder at the destination: {names}")
         seen += 1
     counts.put(seen)
