@@ -36,7 +36,6 @@ from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
-import scipy.linalg as sla
 
 from pipeline.control.lqr import LQRResult, _as_matrix, _check_AB, lqr
 
@@ -245,6 +244,8 @@ def _balance(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     :func:`scipy.linalg.matrix_balance`; returns the balanced pair and ``diag(D)``.
     Controllability is invariant under state and input scaling.
     """
+    import scipy.linalg as sla  # lazy: scipy costs 0.3 s of every CLI start
+
     n, m = B.shape
     Maug = np.zeros((n + m, n + m))
     Maug[:n, :n] = A
@@ -725,6 +726,8 @@ def _align_complement(Y: np.ndarray) -> np.ndarray:
     ``span(Y)``; the orthogonal Procrustes rotation then makes ``Y Q`` the orthonormal
     basis of the same span closest to those axes. Columns are ordered by axis index.
     """
+    import scipy.linalg as sla  # lazy: scipy costs 0.3 s of every CLI start
+
     k = Y.shape[1]
     if k == 0:
         return Y

@@ -26,8 +26,6 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-import scipy.linalg as sla
-from scipy.integrate import solve_ivp
 
 from pipeline.errors import SimulationFailure
 
@@ -196,6 +194,8 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LQRResult:
     The solution is accepted only if every closed-loop eigenvalue has a negative real
     part.
     """
+    import scipy.linalg as sla  # lazy: scipy costs 0.3 s of every CLI start
+
     A, B = _check_AB(A, B)
     n, m = B.shape
     Q, R, N = _check_weights(n, m, Q, R, N)
@@ -226,6 +226,8 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LQRResult:
 
 def _gain(B: np.ndarray, R: np.ndarray, S: np.ndarray, N: np.ndarray | None) -> np.ndarray:
     """``K = R^{-1} (B^T S + N^T)`` (3.48) by a Cholesky solve."""
+    import scipy.linalg as sla  # lazy: scipy costs 0.3 s of every CLI start
+
     rhs = B.T @ S if N is None else B.T @ S + N.T
     return sla.cho_solve(sla.cho_factor(R), rhs)
 
@@ -369,6 +371,9 @@ def riccati_ode(
     weighted by ``q`` makes its entry of ``S`` grow linearly, ``q (t_f - t)``; an
     uncontrollable unstable mode makes it grow exponentially.
     """
+    import scipy.linalg as sla  # lazy: scipy costs 0.3 s of every CLI start
+    from scipy.integrate import solve_ivp
+
     A_fn = _as_function("A", A)
     B_fn = _as_function("B", B)
     t_grid = np.asarray(t_grid, dtype=float)
