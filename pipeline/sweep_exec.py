@@ -194,6 +194,9 @@ def _crash_error(task, exc: BaseException, tries: int) -> dict:
         f"{type(exc).__name__}: {exc}"))
 
 
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 class PoolBackend:
     """A local pool of spawned processes (one per core by default)."""
 
@@ -204,6 +207,11 @@ class PoolBackend:
 
         self.jobs = jobs
         self._args = (warm, log_dir, os.getpid())
+        # one BLAS thread per worker, as Dask's nanny sets for its workers: the workers
+        # are the parallelism, and threaded BLAS reductions could change the last bits
+        # of a result between the pool and Dask (spawned workers inherit os.environ)
+        for var in BLAS_THREAD_VARIABLES:
+            os.environ.setdefault(var, "1")
         self._ctx = multiprocessing.get_context("spawn")
         self._pool = self._new_pool()
         self.label = f"local pool, {jobs} worker{'s' if jobs != 1 else ''}"

@@ -526,3 +526,19 @@ def test_shipped_sweep_specs_are_valid():
         plan = plan_sweep(path)
         assert len(plan.runs) >= 4 and plan.name != plan.spec_name, path
         assert len(plan.representatives()) == 1
+
+
+def test_local_pool_workers_use_one_blas_thread(monkeypatch):
+    """As Dask's nanny does: one BLAS thread per worker (the workers are the parallelism)."""
+    import os
+
+    from pipeline.sweep_exec import BLAS_THREAD_VARIABLES, PoolBackend
+
+    for var in BLAS_THREAD_VARIABLES:
+        monkeypatch.delenv(var, raising=False)
+    backend = PoolBackend(1, [], None)
+    try:
+        seen = backend._pool.submit(os.getenv, "OPENBLAS_NUM_THREADS").result(timeout=120)
+    finally:
+        backend.close()
+    assert seen == "1"
