@@ -516,3 +516,28 @@ def test_samples_reached_before_an_integrator_failure_are_kept(workdir, monkeypa
     direct = run_mod.simulate(build(load_spec(write(workdir, spec))).experiment)
     n = len(traj.t)
     np.testing.assert_array_equal(traj.state, direct.state[:n])
+
+
+def test_a_casadi_failure_late_in_a_merged_chunk_keeps_the_samples_before_it(workdir,
+                                                                             monkeypatch):
+    """CasADi's integrators return no samples when they fail; the chunk is integrated
+    again in pieces, so the partial trajectory ends just before the failure instead of
+    at the previous chunk boundary (with merging: t = 0 for a cheap run)."""
+    import pipeline.simulate.run as run_mod
+
+    real = run_mod.integrate_segment
+    T_FAIL = 3.0
+
+    def fails_past_3s(loop, x0, grid, p, opts):
+        if grid[-1] >= T_FAIL:
+            raise SimulationFailure("cvodes_bdf failed: CV_CONV_FAILURE (injected)",
+                                    {"t_start": float(grid[0])})
+        return real(loop, x0, grid, p, opts)
+
+    monkeypatch.setattr(run_mod, "integrate_segment", fails_past_3s)
+    spec = pendulum(horizon={"t_end": 8.0, "dt": 0.01})
+    traj = run_mod.simulate(build(load_spec(write(workdir, spec))).experiment)
+    assert not traj.complete and "injected" in traj.failure["message"]
+    # two levels of 8 pieces: the failing piece is at most 8 s / 64 long
+    assert T_FAIL - 8.0 / 64 - 0.011 <= traj.t[-1] < T_FAIL
+    assert np.all(np.isfinite(traj.state)) and np.all(np.diff(traj.t) > 0)

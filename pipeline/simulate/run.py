@@ -115,7 +115,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     while pieces:
         seg, ends_at_cut = pieces.pop(0)
         try:
-            X, st = integrate_segment(loop, x, seg, p, exp.solver)
+            X, st = _integrate_locating_failure(loop, x, seg, p, exp.solver)
         except SimulationFailure as exc:
             failure = {"message": str(exc), **exc.diagnostics}
             _keep_partial(exp, seg, exc.partial, p, times, states)
@@ -152,6 +152,39 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
         traj.complete = False
         traj.failure = failure
     return traj
+
+
+LOCATE_DEPTH = 2  # a failed chunk is integrated again in CHUNKS pieces, this many levels
+
+
+def _integrate_locating_failure(loop, x, seg, p, opts, depth: int = 0):
+    """``integrate_segment``, and when the integrator fails without handing back the
+    samples it reached (CasADi's CVODES/IDAS), the chunk again in ``CHUNKS`` pieces
+    from the last good state, so the samples before the failure are kept and its time
+    is narrowed down (a merged chunk can be 7/8 of the run). The failure is raised
+    with ``partial`` = the samples reached. If every piece succeeds (a restart can get
+    past what a long step history could not), the chunk is simply done: each piece
+    passed the integrator's own error test, and the retry is deterministic.
+    """
+    try:
+        return integrate_segment(loop, x, seg, p, opts)
+    except SimulationFailure as exc:
+        if exc.partial is not None or depth >= LOCATE_DEPTH or len(seg) <= CHUNKS + 1:
+            raise
+    bounds = np.linspace(0, len(seg) - 1, CHUNKS + 1).round().astype(int)
+    reached, stats, xi = [np.asarray(x, float)[None, :]], {}, x
+    for a, b in zip(bounds, bounds[1:], strict=False):
+        try:
+            Xi, st = _integrate_locating_failure(loop, xi, seg[a : b + 1], p, opts, depth + 1)
+        except SimulationFailure as inner:
+            if inner.partial is not None:
+                reached.append(np.asarray(inner.partial)[1:])
+            raise SimulationFailure(str(inner), inner.diagnostics,
+                                    partial=np.vstack(reached)) from None
+        _merge_stats(stats, st)
+        reached.append(Xi[1:])
+        xi = Xi[-1]
+    return np.vstack(reached), stats
 
 
 def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
