@@ -35,7 +35,8 @@ _LOOPS: dict[str, ClosedLoop] = {}
 
 
 ENGINE_PACKAGES = ("mechanics", "simulate", "terrain", "paths", "io", "control")
-ENGINE_MODULES = ("build.py", "spec.py", "experiment.py", "trajectory.py", "errors.py")
+ENGINE_MODULES = ("build.py", "spec.py", "experiment.py", "trajectory.py", "errors.py",
+                  "runner.py")
 
 
 @functools.cache
@@ -46,7 +47,10 @@ def engine_version() -> str:
     ``code_version``; figures and the CLI do not change results and are not hashed).
     """
     root = Path(__file__).parent
-    files = sorted(f for pkg in ENGINE_PACKAGES for f in (root / pkg).rglob("*.py"))
+    # modules only: editor lock files (.#x.py), scratch copies (x copy.py) are not code
+    files = sorted(f for pkg in ENGINE_PACKAGES for f in (root / pkg).rglob("*.py")
+                   if f.stem.isidentifier() and f.is_file()
+                   and all(part.isidentifier() for part in f.relative_to(root).parts[:-1]))
     files += [root / m for m in ENGINE_MODULES]
     h = hashlib.sha256()
     for f in files:

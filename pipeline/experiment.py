@@ -57,8 +57,11 @@ class Experiment:
         return {n: self.params[n] for n in names}
 
     def grid(self) -> np.ndarray:
-        n = int(round(self.t_end / self.dt))
+        """0, dt, 2 dt, … up to t_end (never past it), and t_end itself."""
+        n = int(np.floor(self.t_end / self.dt + 1e-9))
         grid = np.linspace(0.0, n * self.dt, n + 1)
-        if grid[-1] < self.t_end - 1e-12:
+        if grid[-1] < self.t_end - 1e-9 * self.dt:
             grid = np.append(grid, self.t_end)
+        else:
+            grid[-1] = self.t_end
         return grid

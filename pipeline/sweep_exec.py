@@ -194,6 +194,7 @@ def _crash_error(task, exc: BaseException, tries: int) -> dict:
         f"{type(exc).__name__}: {exc}"))
 
 
+WORKER_START_TIMEOUT_S = 120.0  # a fresh worker imports, warms up, then runs a no-op
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -235,9 +236,11 @@ class PoolBackend:
         become suspects, the others are simply submitted again. Suspects run one at a
         time on a fresh pool, so that a crash is pinned on its own run; that run is
         retried alone up to ``MAX_ATTEMPTS`` times, then recorded as an error, and the
-        runs that were merely in flight with it finish normally. If pools keep
-        breaking and no run has ever finished (``2 * MAX_ATTEMPTS`` pools in a row:
-        the workers cannot run at all), the runs not done are recorded as errors.
+        runs that were merely in flight with it finish normally. Before the first
+        run ever finishes, a condemned run is only charged once a no-op task has run
+        on a fresh worker; if that fails too, or batches keep breaking
+        (``2 * MAX_ATTEMPTS`` pools in a row), the workers cannot run at all and the
+        runs not done are recorded as errors.
         """
         queue: deque[int] = deque(range(len(tasks)))
         suspects: deque[int] = deque()
@@ -273,25 +276,44 @@ class PoolBackend:
             if broken is None:
                 continue
             lost = [batch[n] for n in sorted(lost)]
+            condemned = []
             if alone:  # the only run in flight: the crash is its own
                 for i in lost:
                     crashes[i] += 1
                     if crashes[i] < MAX_ATTEMPTS:
                         suspects.appendleft(i)
                     else:
-                        yield tasks[i], _crash_error(tasks[i], broken, crashes[i])
+                        condemned.append(i)
                 suspects.extendleft(unsent)  # not submitted: not charged
-            else:
+            else:  # a run pinned alone proves nothing about the pool: only these count
                 suspects.extend(lost[:handed_out])
                 queue.extendleft(reversed(lost[handed_out:] + unsent))
-            barren += 1
+                barren += 1
             self._restart()
+            if condemned and not finished_any:  # the run, or can no worker run at all?
+                if self._workers_start():
+                    finished_any = True
+                else:
+                    barren = 2 * MAX_ATTEMPTS
+                    suspects.extendleft(condemned)
+                    condemned = []
+            for i in condemned:
+                yield tasks[i], _crash_error(tasks[i], broken, crashes[i])
             if barren >= 2 * MAX_ATTEMPTS and not finished_any:
                 for i in [*suspects, *queue]:
                     yield tasks[i], _infra_error(tasks[i], RuntimeError(
                         f"not run: {barren} worker pools in a row died before finishing any "
                         f"run (last: {broken})"))
                 return
+
+    def _workers_start(self) -> bool:
+        """Can a fresh worker run anything at all (a no-op task)? Restarts a broken pool."""
+        try:
+            self._pool.submit(os.getpid).result(timeout=WORKER_START_TIMEOUT_S)
+            return True
+        except (BrokenProcessPool, TimeoutError):
+            self._restart()
+            return False
 
     def close(self, kill: bool = False) -> None:
         if kill:

@@ -542,3 +542,22 @@ def test_local_pool_workers_use_one_blas_thread(monkeypatch):
     finally:
         backend.close()
     assert seen == "1"
+
+
+def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path, monkeypatch):
+    """Runs 0 and 1 kill their workers before any run has finished: only they are
+    errors (pools broken while pinning a crash on its run do not mean that no worker
+    can run; a no-op probe decides that)."""
+    from pipeline import sweep_exec
+
+    monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 3)
+    raw = {**BASE, "sweep": {"name": "crash2", "parameters": {
+        "model.params.k": [100, 150, 200, 250, 300, 350, 400, 450]}}}
+    plan = plan_from_raw(raw)
+    clean = plan.runs[2].raw
+    plan.representatives = lambda: [clean]  # the workers warm up and start fine
+    for r in plan.runs[0:2]:
+        r.raw = {**r.raw, "description": _KillsItsWorker()}
+    res = run_sweep(plan, tmp_path, jobs=2)
+    assert res.table["status"].tolist() == ["error", "error"] + ["ok"] * 6, \
+        res.table["error"].tolist()

@@ -83,7 +83,10 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
     """One run's summary as grouped two-column Markdown tables."""
     units = units or {}
     tracking = [k for k in row if k.startswith(("max_err_", "rms_err_"))]
-    final = [k for k in row if k.startswith("final_")]
+    # the final state: ``final_<state>`` of the states named in ``units`` (a model metric
+    # may start with final_ too, e.g. final_position_error)
+    final = ([f"final_{n}" for n in units if f"final_{n}" in row] if units
+             else [k for k in row if k.startswith("final_")])
     known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final}
     metrics = [k for k in row if k not in known]
 

@@ -75,13 +75,13 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     h = float(grid[-1] - grid[0])
     if opts.max_step > 0:
-        o["max_step_size"] = opts.max_step / h
+        o["max_step_size"] = round(opts.max_step / h, 12)  # as in the cache key below
     if lmm:
         o["linear_multistep_method"] = lmm
     # one integrator serves every chunk with the same normalized output grid
     tau = np.round((np.asarray(grid) - grid[0]) / h, 12)
-    key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_step / h,
-           tuple(tau[1:].tolist()))
+    key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_num_steps,
+           round(opts.max_step / h, 12), tuple(tau[1:].tolist()))
     integrator = loop._cache.get(key)
     if integrator is None:
         integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)

@@ -39,21 +39,34 @@ def initial_vector(exp: Experiment) -> np.ndarray:
     return np.concatenate([x0, np.zeros(2)])  # work quadratures start at 0
 
 
-def _segments(grid: np.ndarray, cuts: list[float]) -> list[np.ndarray]:
-    """Split the grid at disturbance times (inserted when off-grid); pieces share ends."""
+def _segments(grid: np.ndarray, cuts: list[float]) -> list[tuple[np.ndarray, float | None]]:
+    """Split the grid at disturbance times; pieces share their end samples.
+
+    Returns (chunk grid, cut) pairs: ``cut`` is the disturbance time the chunk ends at
+    (its last sample is exactly that time), else None. A cut within 1e-9 output steps of
+    a grid time replaces it; any other cut is inserted as an extra sample. The cut
+    itself travels with the piece, so the disturbance is applied by identity, never by
+    re-matching floats (a relative np.isclose once swallowed cuts within 1e-5·t).
+    """
+    grid = np.array(grid, float)
+    snap = 1e-9 * (float(np.min(np.diff(grid))) if len(grid) > 1 else 1.0)
     for c in cuts:
-        if not np.any(np.isclose(grid, c, atol=1e-12)):
-            grid = np.sort(np.append(grid, c))
-    idx = [0] + [int(np.argmin(np.abs(grid - c))) for c in cuts] + [len(grid) - 1]
+        k = int(np.argmin(np.abs(grid - c)))
+        if abs(grid[k] - c) <= snap:
+            grid[k] = c
+        else:
+            grid = np.insert(grid, int(np.searchsorted(grid, c)), c)
+    idx = [0] + [int(np.flatnonzero(grid == c)[0]) for c in cuts] + [len(grid) - 1]
+    ends = [*cuts, None]
     pieces = []
-    for a, b in zip(idx, idx[1:], strict=False):
+    for (a, b), cut in zip(zip(idx, idx[1:], strict=False), ends, strict=True):
         seg = grid[a : b + 1]
         n_chunk = max(1, int(np.ceil((len(seg) - 1) / max(1, (len(grid) - 1) // CHUNKS))))
         n_chunk = _equal_chunks(len(seg) - 1, n_chunk)
         bounds = np.linspace(0, len(seg) - 1, n_chunk + 1).round().astype(int)
         for i, j in zip(bounds, bounds[1:], strict=False):
             if j > i:
-                pieces.append((seg[i : j + 1], j == len(seg) - 1 and b != len(grid) - 1))
+                pieces.append((seg[i : j + 1], cut if j == len(seg) - 1 else None))
     return pieces
 
 
@@ -78,7 +91,7 @@ def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray)
     fos = exp.fos
     x = x.copy()
     for i, d in enumerate(exp.disturbances):
-        if abs(d.t - t) < 1e-12:
+        if d.t == t:
             x[fos.state_names.index(d.state)] += d.impulse
             where = {"t": float(t), "stage": "disturbance",
                      "disturbance": f"disturbances[{i}]: {d.state} += {d.impulse:g}"}
@@ -105,15 +118,21 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     p = exp.param_vector()
     x = initial_vector(exp)
     grid = exp.grid()
-    cuts = sorted({d.t for d in exp.disturbances if 0 < d.t < exp.t_end})
+    # a disturbance at t = 0 acts on the initial state; one at t_end on the last sample
+    cuts = sorted({d.t for d in exp.disturbances if 0 < d.t <= exp.t_end})
     stats: dict = {}
     times, states = [np.array([0.0])], [x[None, :]]
     wall0 = time.perf_counter()
     failure = None
-    pieces = _segments(grid, cuts)
+    if any(d.t == 0 for d in exp.disturbances):
+        try:
+            x = states[0][0] = _apply_disturbances(exp, 0.0, x, p)
+        except SimulationFailure as exc:
+            failure, grid = {"message": str(exc), **exc.diagnostics}, grid[:1]
+    pieces = _segments(grid, cuts) if failure is None else []
     size = loop.function("rhs").n_instructions()
     while pieces:
-        seg, ends_at_cut = pieces.pop(0)
+        seg, cut = pieces.pop(0)
         try:
             X, st = _integrate_locating_failure(loop, x, seg, p, exp.solver)
         except SimulationFailure as exc:
@@ -132,9 +151,9 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
         if bad:
             failure = bad
             break
-        if ends_at_cut:  # a failure here keeps the trajectory up to the disturbance
+        if cut is not None:  # a failure here keeps the trajectory up to the disturbance
             try:
-                x = _apply_disturbances(exp, float(seg[-1]), x, p)
+                x = _apply_disturbances(exp, cut, x, p)
             except SimulationFailure as exc:
                 failure = {"message": str(exc), **exc.diagnostics}
                 break
@@ -193,7 +212,7 @@ def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
     Prediction (deterministic): RHS evaluations per output interval of the chunk just
     integrated × intervals left × SX instructions of the RHS.
     """
-    upto = next((i for i, (_, at_cut) in enumerate(pieces) if at_cut), len(pieces) - 1)
+    upto = next((i for i, (_, cut) in enumerate(pieces) if cut is not None), len(pieces) - 1)
     if upto < 1 or size > MERGE_MAX_SIZE:
         return pieces
     run = pieces[: upto + 1]

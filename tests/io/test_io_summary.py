@@ -24,7 +24,7 @@ def _sections(md: str) -> dict[str, list[list[str]]]:
 
 
 def test_every_value_lands_in_its_group_with_units():
-    md = run_markdown(ROW, {"x": "m", "x_dot": "m/s"})
+    md = run_markdown(ROW, {"x": "m", "x_dot": "m/s", "note": ""})
     assert md.startswith("# demo")
     sec = _sections(md)
     assert set(sec) == {"Run", "Constraints and energy", "Tracking errors (state − desired)",
@@ -58,3 +58,10 @@ def test_not_applicable_numbers_show_as_a_dash_in_markdown_only(tmp_path):
     write_summary(tmp_path, [row, row])
     assert "| — |" in (tmp_path / "summary.md").read_text()
     assert pd.isna(pd.read_csv(tmp_path / "summary.csv")["rms_radial_error"]).all()
+
+
+def test_final_metrics_of_a_model_are_metrics_not_states():
+    row = {**ROW, "final_position_error": 0.02}
+    sec = _sections(run_markdown(row, {"x": "m", "x_dot": "m/s", "note": ""}))
+    assert "final_position_error" in dict(sec["Model metrics"][1:])
+    assert "position_error" not in dict(sec["Final state"][1:])

@@ -1,0 +1,59 @@
+"""simulate(): output grid and disturbance times (pipeline/simulate/run.py, experiment.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.build import build
+from pipeline.simulate import simulate
+from pipeline.simulate.run import _segments
+
+
+def _disk(t_end: float = 0.6, dt: float = 0.01, disturbances=()) -> dict:
+    return {"name": "dist", "model": {"name": "rolling_disk"},
+            "formulation": {"method": "baumgarte", "gamma": 5.0},
+            "initial": {"qdot": {"x": 1.0, "theta": 0.4, "phi": 1.0}},
+            "disturbances": [{"t": t, "state": "theta_dot", "impulse": 1.0}
+                             for t in disturbances],
+            "horizon": {"t_end": t_end, "dt": dt}}
+
+
+def _jumps(traj) -> np.ndarray:
+    """Times at which theta_dot jumps by about the impulse (1.0) between two samples."""
+    d = np.diff(traj.column("theta_dot"))
+    return traj.t[1:][np.abs(d - 1.0) < 1e-3]
+
+
+@pytest.mark.parametrize("t", [0.35, 0.350001, 0.350004, 0.123456789, 0.6])
+def test_every_disturbance_is_applied_once_at_its_time(t):
+    traj = simulate(build(_disk(disturbances=[t])).experiment)
+    assert traj.complete
+    assert _jumps(traj).tolist() == [t]  # exactly once, at exactly its time
+
+
+def test_a_disturbance_at_t0_acts_on_the_initial_state():
+    base = simulate(build(_disk()).experiment)
+    hit = simulate(build(_disk(disturbances=[0.0])).experiment)
+    assert hit.column("theta_dot")[0] == pytest.approx(base.column("theta_dot")[0] + 1.0)
+    assert hit.t[0] == 0.0 and len(hit.t) == len(base.t)
+
+
+def test_two_close_disturbances_both_count():
+    traj = simulate(build(_disk(disturbances=[0.2, 0.2 + 3e-7])).experiment)
+    assert traj.column("theta_dot")[-1] == pytest.approx(
+        simulate(build(_disk()).experiment).column("theta_dot")[-1] + 2.0, abs=1e-6)
+
+
+def test_a_long_horizon_disturbance_on_the_grid_is_not_lost():
+    # 33333.34 is 7e-12 away from its grid time 1666667 * 0.02
+    pieces = _segments(np.linspace(0.0, 50000.0, 2_500_001), [33333.34])
+    ends = [(float(g[-1]), cut) for g, cut in pieces if cut is not None]
+    assert ends == [(33333.34, 33333.34)]
+
+
+@pytest.mark.parametrize(("t_end", "dt"), [(1.0, 0.15), (8.0, 0.01), (0.6, 0.25), (2.0, 0.3)])
+def test_the_output_grid_ends_at_t_end_and_never_passes_it(t_end, dt):
+    grid = build(_disk(t_end=t_end, dt=dt)).experiment.grid()
+    assert grid[0] == 0.0 and grid[-1] == t_end and np.all(np.diff(grid) > 0)
+    assert np.all(np.diff(grid)[:-1] == pytest.approx(dt))
