@@ -57,3 +57,34 @@ def test_the_output_grid_ends_at_t_end_and_never_passes_it(t_end, dt):
     grid = build(_disk(t_end=t_end, dt=dt)).experiment.grid()
     assert grid[0] == 0.0 and grid[-1] == t_end and np.all(np.diff(grid) > 0)
     assert np.all(np.diff(grid)[:-1] == pytest.approx(dt))
+
+
+def _coasting_wheel(dt: float) -> dict:
+    """The 2D wheel rolling freely at 2 m/s onto a steep bump, Baumgarte γ = 1: the
+    nonholonomic residual rises past 0.01 on the bump and decays afterwards."""
+    r0 = 1.0 - 9.81 / 100.0
+    return {"name": "coast", "model": {"name": "flexible_wheel_2d"},
+            "terrain": {"type": "gaussian", "center": [60.0, 0.0], "amplitude": 0.2,
+                        "sigma": [0.4, 0.4]},
+            "formulation": {"method": "baumgarte", "gamma": 1.0},
+            "initial": {"q": {"r": r0}, "qdot": {"x": 2.0, "theta": 2.0 / r0}},
+            "horizon": {"t_end": 40.0, "dt": dt}}
+
+
+def test_the_residual_limit_holds_between_coarse_output_samples():
+    fine = simulate(build(_coasting_wheel(0.01)).experiment)
+    coarse = simulate(build(_coasting_wheel(5.0)).experiment)
+    assert not fine.complete and not coarse.complete
+    assert coarse.failure["residual"] == "nonholonomic[0]"
+    # caught within one monitor step (1 / (4 γ) = 0.25 s) of the fine-grid stop
+    assert abs(coarse.failure["t"] - fine.failure["t"]) <= 0.25
+    assert coarse.t[-1] == coarse.failure["t"]  # the offending sample is kept, last
+    assert set(coarse.t[:-1]) <= set(np.arange(0.0, 40.0 + 1e-9, 5.0))  # outputs only
+
+
+def test_monitor_samples_are_not_outputs():
+    spec = _coasting_wheel(5.0)
+    spec["solver"] = {"max_residual": 10.0}
+    traj = simulate(build(spec).experiment)
+    assert traj.complete and traj.t.tolist() == [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0,
+                                                 40.0]

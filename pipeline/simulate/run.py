@@ -131,22 +131,20 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
             failure, grid = {"message": str(exc), **exc.diagnostics}, grid[:1]
     pieces = _segments(grid, cuts) if failure is None else []
     size = loop.function("rhs").n_instructions()
+    monitor = monitor_step(exp)
     while pieces:
         seg, cut = pieces.pop(0)
+        fine, is_out = _refine(seg, monitor)
         try:
-            X, st = _integrate_locating_failure(loop, x, seg, p, exp.solver)
+            X, st = _integrate_locating_failure(loop, x, fine, p, exp.solver)
         except SimulationFailure as exc:
             failure = {"message": str(exc), **exc.diagnostics}
-            _keep_partial(exp, seg, exc.partial, p, times, states)
+            _keep_partial(exp, fine, is_out, exc.partial, p, times, states)
             break
         _merge_stats(stats, st)
         pieces = _merge_if_cheap(pieces, st.get("nfev", 0) / max(len(seg) - 1, 1), size)
-        bad = _check(exp, seg, X, p)
-        if bad:  # keep the trajectory up to the first offending sample only
-            keep = int(bad.pop("index")) + 1
-            seg, X = seg[:keep], X[:keep]
-        times.append(seg[1:])
-        states.append(X[1:])
+        bad = _check(exp, fine, X, p)
+        _append(times, states, fine, is_out, X, bad)
         x = X[-1]
         if bad:
             failure = bad
@@ -223,21 +221,66 @@ def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
     return [(merged, run[-1][1])] + pieces[upto + 1 :]
 
 
-def _keep_partial(exp: Experiment, seg, partial, p, times: list, states: list) -> None:
+def monitor_step(exp: Experiment) -> float:
+    """Largest spacing of the samples on which constraint residuals are checked.
+
+    A residual excursion (driven by terrain, inputs, impulses) decays at the
+    formulation's stabilization rates (α, β, γ, σ): samples ``1 / (4 max rate)``
+    apart see at least ~78 % of its peak, whatever the output step. Measured: a
+    2D wheel crossing a bump with γ = 1 reaches max |N| = 0.084 between two
+    outputs 5 s apart, which saw 6.4e-5. 0 (outputs only) without stabilization
+    gains or constraints.
+    """
+    eom = exp.fos.eom
+    if not (eom.H.numel() or eom.N.numel()):
+        return 0.0
+    rates = [exp.params[g] for g in exp.fos.gain_names if exp.params.get(g, 0.0) > 0]
+    return 1.0 / (4.0 * max(rates)) if rates else 0.0
+
+
+def _refine(seg: np.ndarray, monitor: float) -> tuple[np.ndarray, np.ndarray]:
+    """The chunk's output times with monitor samples in between (every interval split
+    evenly so that no two samples are more than ``monitor`` apart), and the mask of
+    output times."""
+    if monitor <= 0 or len(seg) < 2 or np.max(np.diff(seg)) <= monitor:
+        return seg, np.ones(len(seg), bool)
+    k = np.maximum(1, np.ceil(np.diff(seg) / monitor).astype(int))
+    parts = [np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(seg[:-1], seg[1:], k, strict=True)]
+    fine = np.concatenate([*parts, seg[-1:]])
+    is_out = np.zeros(len(fine), bool)
+    is_out[np.concatenate([[0], np.cumsum(k)])] = True
+    fine[is_out] = seg  # output times exactly as given
+    return fine, is_out
+
+
+def _append(times: list, states: list, fine, is_out, X, bad: dict | None) -> None:
+    """Keep the output samples of a chunk (its first sample is the previous one's end);
+    after a failed check, those up to the offending sample, and that sample itself."""
+    keep = len(fine)
+    if bad:
+        keep = int(bad.pop("index")) + 1
+    sel = is_out[:keep].copy()
+    sel[0] = False
+    if bad:
+        sel[keep - 1] = keep > 1
+    times.append(fine[:keep][sel])
+    states.append(X[:keep][sel])
+
+
+def _keep_partial(exp: Experiment, fine, is_out, partial, p, times: list,
+                  states: list) -> None:
     """Samples an integrator reached before it failed join the kept trajectory,
     trimmed by the same residual and finiteness checks as a whole chunk."""
     if partial is None:
         return
-    P = np.asarray(partial, float)[: len(seg)]
+    P = np.asarray(partial, float)[: len(fine)]
     if P.ndim != 2 or len(P) < 2 or P.shape[1] != states[0].shape[1]:
         return
-    s = seg[: len(P)]
-    bad = _check(exp, s, P, p)
-    if bad:
-        keep = int(bad["index"]) + 1
-        s, P = s[:keep], P[:keep]
-    times.append(s[1:])
-    states.append(P[1:])
+    n = len(P)
+    bad = _check(exp, fine[:n], P, p)
+    if not bad:  # the last sample reached counts, output time or not
+        bad = {"index": n - 1}
+    _append(times, states, fine[:n], is_out[:n], P, bad)
 
 
 def _check(exp: Experiment, seg, X, p) -> dict | None:
