@@ -47,10 +47,13 @@ def engine_version() -> str:
     ``code_version``; figures and the CLI do not change results and are not hashed).
     """
     root = Path(__file__).parent
-    # modules only: editor lock files (.#x.py), scratch copies (x copy.py) are not code
+    # modules only: editor lock files (.#x.py), scratch copies (x copy.py) are not code;
+    # controller plugins (control/ctrl_*.py) are hashed per spec by _source_hash (their
+    # class and its bases), so editing one reruns its own specs, not every spec
     files = sorted(f for pkg in ENGINE_PACKAGES for f in (root / pkg).rglob("*.py")
                    if f.stem.isidentifier() and f.is_file()
-                   and all(part.isidentifier() for part in f.relative_to(root).parts[:-1]))
+                   and all(part.isidentifier() for part in f.relative_to(root).parts[:-1])
+                   and not (f.parent.name == "control" and f.stem.startswith("ctrl_")))
     files += [root / m for m in ENGINE_MODULES]
     h = hashlib.sha256()
     for f in files:
@@ -253,7 +256,7 @@ def _assemble(b: Built) -> Experiment:
         t_end=spec.horizon.t_end,
         dt=spec.horizon.dt,
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
-                             _max_step(spec.solver.max_step, controller.max_step()),
+                             _max_step(spec.solver.max_step, controller.max_step(params)),
                              compile=getattr(spec.solver, "compile", "auto")),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,

@@ -17,6 +17,13 @@ def spec(model: str, t_end: float = 1.0, dt: float = 0.01, **sections) -> dict:
     return out
 
 
+def wheel_pd_controller() -> dict:
+    """The PD law of thesis 4.16 as in Fig. 4.2: kp = 100, kd = 10, θ_d = 0.5 t."""
+    return {"type": "pd", "laws": {"tau_theta": {
+        "coordinate": "theta", "kp": 100.0, "kd": 10.0,
+        "desired": {"type": "ramp", "slope": 0.5}}}}
+
+
 def run(raw: dict):
     b = build(raw)
     return simulate(b.experiment), b

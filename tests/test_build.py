@@ -36,25 +36,38 @@ def test_an_unrelated_module_leaves_the_hash(monkeypatch):
     assert _hash_with_edit(monkeypatch, pd, "pipeline.control.ctrl_sfeir_dubins") == before
 
 
-def test_an_engine_edit_changes_every_spec_hash(monkeypatch):
-    """Results are keyed by the code that made them: editing an integrator (or any
-    engine module) must not let an old result count as up to date."""
+PENDULUM = {"name": "h", "model": {"name": "pendulum"}, "horizon": {"t_end": 1.0, "dt": 0.1}}
+
+
+def _spec_hash_with_file_edit(monkeypatch, filename: str) -> str:
+    """The pendulum spec's hash when the pipeline file ``filename`` reads as edited."""
     from pathlib import Path
 
-    spec = {"name": "h", "model": {"name": "pendulum"}, "horizon": {"t_end": 1.0, "dt": 0.1}}
-    before = build_mod.resolve(spec).spec_hash
     real = Path.read_bytes
 
     def edited(self):
         data = real(self)
-        return data + b"\n# edited\n" if self.name == "integrators.py" else data
+        return data + b"\n# edited\n" if self.name == filename else data
 
     monkeypatch.setattr(Path, "read_bytes", edited)
     build_mod.engine_version.cache_clear()
     try:
-        after = build_mod.resolve(spec).spec_hash
+        return build_mod.resolve(PENDULUM).spec_hash
     finally:
         monkeypatch.undo()
         build_mod.engine_version.cache_clear()
-    assert after != before
-    assert build_mod.resolve(spec).spec_hash == before
+
+
+def test_an_engine_edit_changes_every_spec_hash(monkeypatch):
+    """Results are keyed by the code that made them: editing an integrator (or any
+    engine module) must not let an old result count as up to date."""
+    before = build_mod.resolve(PENDULUM).spec_hash
+    assert _spec_hash_with_file_edit(monkeypatch, "integrators.py") != before
+    assert build_mod.resolve(PENDULUM).spec_hash == before
+
+
+def test_a_plugin_edit_reruns_only_its_own_specs(monkeypatch):
+    """Controller plugins are hashed per spec (class and bases), not with the engine:
+    editing ctrl_lqr.py must not change the hash of a pendulum spec without LQR."""
+    before = build_mod.resolve(PENDULUM).spec_hash
+    assert _spec_hash_with_file_edit(monkeypatch, "ctrl_lqr.py") == before

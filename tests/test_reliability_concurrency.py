@@ -29,15 +29,14 @@ from pipeline.build import build
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.runner import _swap_into_place, destination_lock
 from pipeline.spec import load_spec
+from tests.helpers import wheel_pd_controller
 
 NAME = "conc-wheel"
 SPEC = {
     "name": NAME,
     "model": {"name": "flexible_wheel_2d"},
     "terrain": {"type": "flat"},
-    "controller": {"type": "pd", "laws": {"tau_theta": {
-        "coordinate": "theta", "kp": 100.0, "kd": 10.0,
-        "desired": {"type": "ramp", "slope": 0.5}}}},
+    "controller": wheel_pd_controller(),
     "horizon": {"t_end": 5.0, "dt": 0.002},
     "outputs": {"rerun": False},
 }

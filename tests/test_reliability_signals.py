@@ -38,15 +38,14 @@ from pipeline.errors import SpecError
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.runner import clean_debris, destination_lock, run_spec
 from pipeline.spec import load_spec
+from tests.helpers import wheel_pd_controller
 
 NAME = "kill-wheel"
 SPEC = {
     "name": NAME,
     "model": {"name": "flexible_wheel_2d"},
     "terrain": {"type": "flat"},
-    "controller": {"type": "pd", "laws": {"tau_theta": {
-        "coordinate": "theta", "kp": 100.0, "kd": 10.0,
-        "desired": {"type": "ramp", "slope": 0.5}}}},
+    "controller": wheel_pd_controller(),
     # ~0.2 s of simulation and ~1 s of writing (HDF5 + a 3 MB rerun recording)
     "horizon": {"t_end": 20.0, "dt": 0.002},
     "solver": {"method": "cvodes_bdf", "rtol": 1.0e-9, "atol": 1.0e-11},

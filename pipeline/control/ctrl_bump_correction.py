@@ -135,11 +135,8 @@ def _simulate(context: dict, controller, t_end: float, dt: float, values: dict |
         sv = {"rtol": spec.solver.rtol, "atol": spec.solver.atol, **sv}
     # CasADi's VM: this model's Jacobian is far above the engine's COMPILE_MAX, and the
     # "auto" test would build the whole (t, x, p) Jacobian (~5 s) only to find that out
-    # the step cap of the law as run: pulse coefficients may come in ``values``
-    pulses = any(v != 0 for k, v in (values or {}).items() if k.startswith("corr_c"))
-    cap = 0.5 * controller.width if pulses else controller.max_step()
-    opts = SolverOptions("cvodes_bdf", sv.get("rtol", 1e-8), sv.get("atol", 1e-10), cap,
-                         compile="never")
+    opts = SolverOptions("cvodes_bdf", sv.get("rtol", 1e-8), sv.get("atol", 1e-10),
+                         controller.max_step(values), compile="never")  # the law as run
     X, stats = integrate_segment(loop, x0, grid, p, opts)
     return grid, X, list(fos.state_names), stats
 
@@ -311,9 +308,11 @@ class BumpCorrectionController(Controller):
     def _shape(self) -> str:
         return f"pulses={len(self.centres)}"
 
-    def max_step(self) -> float:
+    def max_step(self, values: dict | None = None) -> float:
         """Half a pulse width while any pulse is active, so no step skips one."""
-        return 0.5 * self.width if np.any(self.coef) else 0.0
+        p = {**self.parameters(), **(values or {})}
+        active = any(v != 0 for k, v in p.items() if k.startswith("corr_c"))
+        return 0.5 * p["corr_width"] if active else 0.0
 
     def _desired(self, t, p):
         d = 0 * t

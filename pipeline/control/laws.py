@@ -55,8 +55,9 @@ class Controller(ABC):
     def _shape(self) -> str:
         return ""
 
-    def max_step(self) -> float:
-        """Largest integrator step that cannot jump over a feature of the law (0: none).
+    def max_step(self, values: dict | None = None) -> float:
+        """Largest integrator step that cannot jump over a feature of the law (0: none),
+        for the parameter ``values`` of the run (default: :meth:`parameters`).
 
         After a long quiet phase BDF steps grow to tens of seconds and a set-point
         step of width w that follows is stepped over unseen (measured: a Sfeir RSR
@@ -122,9 +123,10 @@ class PDController(Controller):
     def _shape(self) -> str:
         return str(sorted((n, law["coordinate"]) for n, law in self.laws.items()))
 
-    def max_step(self) -> float:
+    def max_step(self, values: dict | None = None) -> float:
         """Half the narrowest transition of a scheduled set-point (0 without schedules)."""
-        widths = [law["desired"]["transition"] for law in self.laws.values()
+        p = {**self.parameters(), **(values or {})}
+        widths = [p[f"{name}_r_transition"] for name, law in self.laws.items()
                   if law["desired"]["type"] == "schedule" and law["desired"]["times"]]
         return 0.5 * min(widths) if widths else 0.0
 
