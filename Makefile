@@ -31,10 +31,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pipeline.bench
-	$(BIN)/python -m pipeline.bench_sweep
+	$(BIN)/python -m pipeline.bench.sweep
 
 reproduce: $(STAMP)
-	$(BIN)/python -m pipeline.reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)
+	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)
 
 clean:
 	rm -rf results/*/ results/figures results/tables results/REPRODUCTION.md .mplconfig

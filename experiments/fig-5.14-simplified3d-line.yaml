@@ -10,7 +10,7 @@
 #   - start at rest at the static height z = 0.2762 m, 0.1 m off the line (y0 = 0.1)
 #     so that the controller has to steer ("small error in the y value", 5.3.2)
 #   - weights Q, R and gain_dt below; horizon 25 s, output step 0.01 s
-#   - the design leaves out lambda_1..3 and phi (see docs/errata-simplified3d.md):
+#   - the design leaves out lambda_1..3 and phi (see docs/errata.md (Section 5.3)):
 #     lambda are constraint impulses (feeding them back leaves steady offsets) and phi
 #     is cyclic (with it, one rolling relation x-phi-z is uncontrollable)
 name: fig-5.14-simplified3d-line

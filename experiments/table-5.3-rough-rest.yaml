@@ -7,7 +7,7 @@
 # mu = -12 N s/m printed with -dD/dq_dot (ordinary positive damping, +12 here),
 # gamma_1 = gamma_2 = gamma_3 = 12, kp_alpha = 100, kd_alpha = 10, kd_d = 100, kp_d = 10000.
 # CHANGED: k = 250 N/m instead of the printed 25 N/m (25 gives a negative static
-# radius, 0.75 - 2.5 * 9.81 / 25 = -0.23 m; docs/errata-rough.md).
+# radius, 0.75 - 2.5 * 9.81 / 25 = -0.23 m; docs/errata.md (Section 5.2)).
 # ASSUMED (the thesis gives none): g = 9.81 m/s^2, axle length l = 2.5 m,
 # traction_sign = +1 (erratum 5.31: the wheel nearer the disk has more traction).
 name: table-5.3-rough-rest

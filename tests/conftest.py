@@ -36,7 +36,7 @@ def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 @pytest.fixture
 def dde():
     """``dde(*args) -> click Result``: the CLI invoked in-process (exceptions captured)."""
-    from pipeline.cli import app
+    from pipeline.cli.main import app
 
     runner = CliRunner()
 

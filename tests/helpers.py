@@ -6,7 +6,7 @@ import contextlib
 import copy
 import signal
 
-from pipeline.build import build
+from pipeline.run.assemble import build
 from pipeline.simulate import simulate
 
 

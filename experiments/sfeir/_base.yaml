@@ -3,7 +3,7 @@
 #
 # Table 5.1: m_b = 1 kg, m_d = 16 kg, r_i = 0.25 m, disk radius 0.1 m, k = 1000 N/m,
 # mu = -12 N s/m printed with -dD/dq_dot, i.e. ordinary positive damping +12 (erratum).
-# ASSUMED (the thesis gives none), see docs/errata-sfeir.md and `dde list models`:
+# ASSUMED (the thesis gives none), see docs/errata.md (Section 5.1) and `dde list models`:
 #   g = 9.81 m/s^2; half axle length L = 0.675 m (sets the speed gain in turns, see
 #   the errata); inertias from the geometry: body = two thin hoops m_b/2 of radius
 #   r_i at +-L (J_b1 = m_b (r_i^2/2 + L^2), J_b2 = m_b r_i^2), disk = uniform disk of
@@ -24,7 +24,7 @@ model:
     k: 1000.0         # Table 5.1
     mu: 12.0          # Table 5.1 (printed -12, sign erratum)
     g: 9.81           # assumed
-    L: 0.675          # assumed: see docs/errata-sfeir.md
+    L: 0.675          # assumed: see docs/errata.md (Section 5.1)
     J_b1: 0.486875    # assumed: m_b (r_i^2/2 + L^2), two hoops at +-L
     J_b2: 0.0625      # assumed: m_b r_i^2
     J_d1: 0.04        # assumed: m_d R^2 / 4, uniform disk

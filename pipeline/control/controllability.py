@@ -26,7 +26,7 @@ and always reports the naive rank beside the robust one (:class:`RankReport`).
 :func:`kalman_decomposition` builds the decomposition (3.38-3.42) on an *orthonormal*
 basis ``P = [X Y]`` from the staircase, so ``P^{-1} = P^T`` (3.39), optionally on a
 subset of the states (for instance leaving the multiplier integrators ``lambda_i`` out
-of the design, DESIGN.md section 3).
+of the design, docs/errata.md).
 """
 
 from __future__ import annotations
@@ -773,8 +773,8 @@ def kalman_decomposition(
     Leaving states out designs on the sub-block as if the excluded states were
     exogenous: their coupling ``A[states, excluded]`` into the design is ignored, and
     :meth:`KalmanDecomposition.lift_gain` puts zero gain on them. Feeding back the
-    multiplier integrators ``lambda`` produces steady tracking offsets (DESIGN.md
-    section 3), which is the reason to offer this; check the closed loop of the full
+    multiplier integrators ``lambda`` produces steady tracking offsets (docs/errata.md,
+    Section 5.3), which is the reason to offer this; check the closed loop of the full
     system, ``eig(A - B K)``, afterwards.
 
     The thesis takes ``X`` as linearly independent columns of the controllability

@@ -12,7 +12,7 @@ gives samples ``A_k = A(t_k)``, ``B_k = B(t_k)`` on a time grid. Two gain schedu
   interpolated linearly between the samples (as Drake's
   ``FiniteHorizonLinearQuadraticRegulator`` does with a first-order-hold trajectory).
 
-DESIGN.md section 3 asks for both, to be compared. :class:`GainSchedule` interpolates
+docs/errata.md asks for both, to be compared. :class:`GainSchedule` interpolates
 either result during simulation, ``u = u_ref(t) - K(t) (x - x_ref(t))`` (3.43, 3.49).
 """
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.io.hdf5 import read_trajectory
+from pipeline.registry import Registry, import_package_modules
 
 
 @dataclass
@@ -37,12 +38,18 @@ class Entry:
     draw: Callable[[Path, Path], Outcome]  # draw(results_root, out_folder)
 
 
-REGISTRY: dict[str, Entry] = {}
+def _discover() -> None:
+    import_package_modules("pipeline.figures", skip=("base", "style"))
+
+
+REGISTRY: Registry[Entry] = Registry("figure", discover=_discover)
 
 
 def register(key: str, caption: str, experiments: list[str]):
+    """Register ``draw(results_root, out_folder) -> Outcome`` as figure/table ``key``."""
+
     def deco(fn):
-        REGISTRY[key] = Entry(key, caption, experiments, fn)
+        REGISTRY.register(key, Entry(key, caption, experiments, fn))
         return fn
 
     return deco

@@ -41,7 +41,7 @@ def fig_4_2(results: Path, out: Path) -> Outcome:
         [
             Comparison("θ̇ reaches 0.5 rad/s", "in 0.2 s, no overshoot",
                        f"enters ±2 % band at {fmt(ts, 3)} s; overshoot {overshoot:.0%}",
-                       "the PD law 4.16 is not scaled by the inertia m r² (DESIGN.md §3)"),
+                       "the PD law 4.16 is not scaled by the inertia m r² (docs/errata.md)"),
             Comparison("radius increases with speed", "r grows (Fig. 4.2b)",
                        f"r: {fmt(r[0], 5)} → {fmt(r[-1], 5)} m"),
         ],

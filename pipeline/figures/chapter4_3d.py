@@ -1,6 +1,6 @@
 """Thesis Chapter 4, Sections 4.2–4.3: the 3D flexible disk over bumps (Figs. 4.6–4.10).
 
-Figures read HDF5 only (DESIGN.md §1, principle 3). Velocities are those of the
+Figures read HDF5 only (docs/architecture.md). Velocities are those of the
 contact point (x, y, f(x, y)), the thesis' coordinates: ẋ is a state and
 ż = ∇f·(ẋ, ẏ); the centre's velocities (4.22) are drawn dashed beside them.
 """

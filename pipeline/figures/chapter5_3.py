@@ -375,7 +375,7 @@ def table_decompositions(results: Path, out: Path) -> Outcome:
         comparisons=[Comparison("final position error, λ fed back vs left out (line, frozen)",
                                 "— (the thesis decomposes all 15 states)",
                                 f"{fmt(fed, 3)} m vs {fmt(default, 3)} m")],
-        reason="DESIGN.md §3: λ feedback leaves steady tracking offsets")
+        reason="docs/errata.md, Section 5.3: λ feedback leaves steady tracking offsets")
 
 
 @register("table-5.3-controllability", "Controllable dimension of the linearized simplified "
@@ -383,7 +383,7 @@ def table_decompositions(results: Path, out: Path) -> Outcome:
 def table_controllability(results: Path, out: Path) -> Outcome:
     import yaml
 
-    from pipeline.models.simplified_3d import DECOMPOSITIONS, controllability_report
+    from pipeline.analysis.simplified_3d import DECOMPOSITIONS, controllability_report
 
     rows = []
     funcs = {}

@@ -38,7 +38,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from pipeline.trajectory import Trajectory
+from pipeline.simulate.trajectory import Trajectory
 
 __all__ = [
     "FORMAT_VERSION",

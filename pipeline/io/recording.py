@@ -37,8 +37,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from pipeline.io.scene import Body, Scene
-from pipeline.trajectory import Trajectory
+from pipeline.models.scene import Body, Scene
+from pipeline.simulate.trajectory import Trajectory
 
 __all__ = ["read_recording_entities", "read_recording_timelines", "write_recording"]
 

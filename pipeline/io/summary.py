@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.trajectory import Trajectory
+from pipeline.simulate.trajectory import Trajectory
 
 
 def tracking_errors(traj: Trajectory) -> dict[str, float]:

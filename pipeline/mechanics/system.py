@@ -1,6 +1,6 @@
 """Declaring a mechanical system: coordinates, parameters, energies, constraints.
 
-A model is its Lagrangian (DESIGN.md §1). A model file builds a
+A model is its Lagrangian (docs/architecture.md). A model file builds a
 :class:`MechanicalSystem` with a :class:`SystemBuilder`: generalized coordinates,
 named parameters (symbolic inputs of every compiled function, so one compiled
 model serves every parameter value), kinetic energy from point masses whose

@@ -1,16 +1,12 @@
-"""One module per thesis system, each registered by name (DESIGN.md §1).
+"""The models: one module per thesis system, each a Lagrangian declared on the engine
+(:mod:`pipeline.mechanics`), with its defaults, scene, metrics and nominal hooks.
 
-Every module in this package (but the registry and shared helpers) is imported
-here, so a new model is just a new file.
+Every module in this package but the helpers (``registry``, ``common``, ``scene``)
+registers one :class:`ModelEntry` in :data:`MODELS` when the registry is first read,
+so a new model is just a new file; other packages add models through the
+``dde.models`` entry point group.
 """
 
-import importlib
-import pkgutil
+from pipeline.models.registry import MODELS, ModelEntry, get_model, model_names, register
 
-from pipeline.models.registry import MODELS, ModelEntry, get_model, model_names
-
-for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__)):
-    if _mod not in ("registry", "common"):
-        importlib.import_module(f"{__name__}.{_mod}")
-
-__all__ = ["MODELS", "ModelEntry", "get_model", "model_names"]
+__all__ = ["MODELS", "ModelEntry", "get_model", "model_names", "register"]

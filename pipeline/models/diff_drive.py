@@ -79,7 +79,7 @@ def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Ring, Scene, Segments
+    from pipeline.models.scene import Ring, Scene, Segments
 
     r = params["r"]
     x1, y1, x2, y2, th = (traj.column(c) for c in ("x1", "y1", "x2", "y2", "theta"))

@@ -133,7 +133,7 @@ def geometry(terrain, x, y, theta, r):
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Points, Ring, Scene
+    from pipeline.models.scene import Points, Ring, Scene
 
     x, y, th, ph, r = (traj.column(c) for c in ("x", "y", "theta", "phi", "r"))
     f, _eps, center = geometry(terrain, x, y, th, r)

@@ -41,7 +41,7 @@ def build(terrain=None) -> MechanicalSystem:
     mu = b.parameter("mu", 10.0, "N·s/m", "radial damping", "thesis 4.1 (sign erratum: +10)")
     s_mat = b.parameter(
         "material_no_slip", 0.0, "-", "0: constraint 4.6 as printed, 1: material no-slip",
-        "option (DESIGN.md §3, Section 4.1)",
+        "option (docs/errata.md, Section 4.1)",
     )
     f = terrain_height(b, terrain, x, 0.0)
     eps = ca.atan(ca.jacobian(f, x))
@@ -65,7 +65,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Ring, Scene
+    from pipeline.models.scene import Ring, Scene
 
     x, th, r = traj.column("x"), traj.column("theta"), traj.column("r")
     f, fp, _ = terrain_surface(terrain, x, np.zeros_like(x))
@@ -75,7 +75,7 @@ def scene(traj, params, terrain=None):
     axis = np.tile([0.0, 1.0, 0.0], (len(x), 1))
     out = Scene(
         t=traj.t,
-        # spoke angle θ + π/2 (pipeline.io.scene): the Ring's spoke at 0 points up and turns
+        # spoke angle θ + π/2 (pipeline.models.scene): the Ring's spoke at 0 points up and turns
         # from +z towards +x about the axle +y; rim point 0 (4.4) starts along +x
         rings=[Ring("world/robot/wheel", center, axis, r, th + np.pi / 2)],
         actual_path=np.stack([x, np.zeros_like(x), f], axis=1),

@@ -35,7 +35,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Points, Scene, Segments
+    from pipeline.models.scene import Points, Scene, Segments
 
     x, y = traj.column("x"), traj.column("y")
     bob = np.stack([x, np.zeros_like(x), y], axis=1)

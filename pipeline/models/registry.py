@@ -1,4 +1,7 @@
-"""The model registry: one entry per thesis system, looked up by name."""
+"""The model registry: one :class:`ModelEntry` per system, looked up by name.
+
+dde's own models are the modules of ``pipeline/models/``; other packages add theirs
+through the ``dde.models`` entry point group (:mod:`pipeline.registry`)."""
 
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ from functools import cache
 from typing import Any
 
 from pipeline.mechanics.system import MechanicalSystem
+from pipeline.registry import Registry, import_package_modules
 
 
 @dataclass
@@ -46,9 +50,16 @@ class ModelEntry:
         return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
-MODELS: dict[str, ModelEntry] = {}
 _PACKAGE = __name__.rpartition(".")[0]  # pipeline.models
-_NOT_HASHED = {_PACKAGE, __name__}  # the package's __init__ and this registry
+_NOT_HASHED = {_PACKAGE, __name__, f"{_PACKAGE}.scene"}  # package, registry, scene (engine)
+_NOT_MODELS = ("registry", "common", "scene")  # helper modules of the package
+
+
+def _discover() -> None:
+    import_package_modules(_PACKAGE, skip=_NOT_MODELS)
+
+
+MODELS: Registry[ModelEntry] = Registry("model", group="dde.models", discover=_discover)
 
 
 @cache
@@ -85,20 +96,19 @@ def helper_modules(module: str) -> list[str]:
 
 
 def register(entry: ModelEntry) -> ModelEntry:
-    MODELS[entry.name] = entry
-    return entry
+    """Add a model (dde's model modules and plugins call this at import)."""
+    module = entry.module.__name__ if entry.module is not None else "dde"
+    return MODELS.register(entry.name, entry, origin="dde" if module.startswith("pipeline.")
+                           else module)
 
 
 def get_model(name: str) -> ModelEntry:
-    from pipeline import models  # noqa: F401  (imports every model module)
-
+    """The registered model ``name`` (KeyError if there is none)."""
     try:
-        return MODELS[name]
-    except KeyError:
+        return MODELS.get(name)
+    except LookupError:
         raise KeyError(name) from None
 
 
 def model_names() -> list[str]:
-    from pipeline import models  # noqa: F401
-
-    return sorted(MODELS)
+    return MODELS.names()

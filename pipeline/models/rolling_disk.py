@@ -3,7 +3,7 @@
 T = ½ m (ẋ² + ẏ²) + ½ J_θ θ̇² + ½ J_φ φ̇², no potential. Nonholonomic
 constraints ẋ − r cos θ φ̇ = 0 and ẏ − r sin θ φ̇ = 0 as in 2.6/2.26.
 
-Erratum (DESIGN.md §3, docs/errata.md): equations 2.28, 2.53, 3.21 and 3.22 swap
+Erratum (docs/errata.md): equations 2.28, 2.53, 3.21 and 3.22 swap
 sin and cos relative to 2.6/2.26; the printed version makes the disk roll
 sideways. The physically correct ẋ = r cos θ φ̇, ẏ = r sin θ φ̇ is implemented.
 The thesis gives no numbers: m = 1 kg, r = 1 m and the inertias of a uniform
@@ -47,7 +47,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Ring, Scene
+    from pipeline.models.scene import Ring, Scene
 
     r = params["r"]
     x, y, th, ph = (traj.column(c) for c in ("x", "y", "theta", "phi"))

@@ -363,7 +363,7 @@ SCENE_FRAMES = 1000  # the recording is subsampled to at most this many frames
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Ring, Scene, Segments
+    from pipeline.models.scene import Ring, Scene, Segments
 
     step = max(1, int(np.ceil(len(traj.t) / SCENE_FRAMES)))
     idx = np.unique(np.append(np.arange(0, len(traj.t), step), len(traj.t) - 1))

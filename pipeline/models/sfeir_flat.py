@@ -294,7 +294,7 @@ def metrics(traj, params) -> dict:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.io.scene import Ring, Scene, Segments
+    from pipeline.models.scene import Ring, Scene, Segments
 
     q = {c: traj.column(c) for c in COORDS}
     L, R = _p(params, "L"), _p(params, "R_disk")

@@ -2,11 +2,12 @@
 
 The closed-loop ODE (with its work integrals) and its Jacobian are generated as C,
 compiled to a shared library keyed by a hash of the serialized function, and
-loaded with ``casadi.external``; later processes reuse the library (DESIGN.md §2:
-JIT makes the RHS several times faster; the cache makes it free after the first
-build). Parameters stay inputs of the compiled function, so one library serves
-every parameter value. Set ``DDE_CACHE_DIR`` to move the cache, ``DDE_NO_COMPILE=1``
-to disable compilation (CasADi's virtual machine is used instead).
+loaded with ``casadi.external``; later processes reuse the library (compiling
+makes the RHS several times faster; the cache makes it free after the first build;
+docs/architecture.md, "Performance"). Parameters stay inputs of the compiled
+function, so one library serves every parameter value. Set ``DDE_CACHE_DIR`` to move
+the cache, ``DDE_NO_COMPILE=1`` to disable compilation (CasADi's virtual machine is
+used instead).
 """
 
 from __future__ import annotations

@@ -11,10 +11,10 @@ import numpy as np
 from pipeline.errors import SimulationFailure
 from pipeline.simulate.initial import initial_state, project_initial
 from pipeline.simulate.integrators import _merge_stats, integrate_segment
-from pipeline.trajectory import Trajectory
+from pipeline.simulate.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from pipeline.experiment import Experiment
+    from pipeline.simulate.experiment import Experiment
 
 CHUNKS = 8  # output grid split into this many pieces: progress and residual checks
 # A run whose remaining chunks are predicted to be cheap is finished in one piece: every

@@ -4,7 +4,8 @@ Public API
 ----------
 - :class:`Terrain` — the protocol: ``type_name``, ``parameters()``, ``height(x, y, p)``,
   ``structure()``, ``to_spec()``, ``requires_mx``.
-- Types (``TERRAIN_TYPES``): ``flat``, ``gaussian``, ``step``, ``sinusoid``, ``sum``,
+- Types (the registry ``TERRAINS``; plugins add theirs through the ``dde.terrains``
+  entry point group): ``flat``, ``gaussian``, ``step``, ``sinusoid``, ``sum``,
   ``heightmap``.
 - :func:`terrain_from_spec` (validation with :class:`~pipeline.errors.SpecError`),
   :func:`describe_types` (for ``dde list terrains``).
@@ -24,7 +25,14 @@ both the CasADi and the numpy path.
 """
 
 from pipeline.terrain.analytic import FlatTerrain, GaussianTerrain, SinusoidTerrain, StepTerrain
-from pipeline.terrain.base import Field, Terrain
+from pipeline.terrain.base import (
+    TERRAINS,
+    Field,
+    Terrain,
+    describe_types,
+    register_terrain,
+    terrain_from_spec,
+)
 from pipeline.terrain.composite import SumTerrain
 from pipeline.terrain.geometry import (
     contact_angle,
@@ -38,10 +46,9 @@ from pipeline.terrain.geometry import (
     wheel_plane_angles,
 )
 from pipeline.terrain.heightmap import HeightmapTerrain
-from pipeline.terrain.registry import TERRAIN_TYPES, describe_types, terrain_from_spec
 
 __all__ = [
-    "TERRAIN_TYPES",
+    "TERRAINS",
     "Field",
     "FlatTerrain",
     "GaussianTerrain",
@@ -57,6 +64,7 @@ __all__ = [
     "gradient",
     "hessian",
     "mesh",
+    "register_terrain",
     "parameter_values",
     "symbolic_parameters",
     "terrain_from_spec",

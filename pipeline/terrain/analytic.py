@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Field, Terrain
+from pipeline.terrain.base import Field, Terrain, register_terrain
 
 
 def _unit(dx: Any, dy: Any, m: Any) -> tuple[Any, Any]:
@@ -288,3 +288,7 @@ class SinusoidTerrain(_RidgeTerrain):
             "phase": self.phase,
             "offset": self.offset,
         }
+
+
+for _cls in (FlatTerrain, GaussianTerrain, StepTerrain, SinusoidTerrain):
+    register_terrain(_cls)

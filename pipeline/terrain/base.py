@@ -14,6 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from pipeline.errors import SpecError
+from pipeline.registry import Registry, import_package_modules
 from pipeline.terrain._math import namespace
 
 
@@ -41,6 +43,8 @@ class Terrain(ABC):
     """
 
     type_name: ClassVar[str]
+    # the constructor resolves relative file paths (directly or through child terrains)
+    needs_base_dir: ClassVar[bool] = False
     requires_mx: ClassVar[bool] = False
     formula: ClassVar[str] = ""
     thesis: ClassVar[str] = "-"
@@ -116,3 +120,89 @@ class Terrain(ABC):
 
     def __hash__(self) -> int:
         return hash(repr(self.to_spec()))
+
+
+# --------------------------------------------------------------------------- the registry
+def _discover() -> None:
+    import_package_modules("pipeline.terrain", skip=("base", "geometry"))
+
+
+TERRAINS: Registry[type[Terrain]] = Registry("terrain type", group="dde.terrains",
+                                             discover=_discover)
+
+
+def register_terrain(cls: type[Terrain]) -> type[Terrain]:
+    """Add a terrain type under its ``type_name`` (dde's terrain modules and plugins)."""
+    TERRAINS.register(cls.type_name, cls)
+    return cls
+
+
+def terrain_from_spec(
+    spec: Mapping[str, Any] | None, path: str = "terrain", base_dir: Any = None
+) -> Terrain:
+    """Build a terrain from its spec dict, validating every field.
+
+    ``None`` or ``{}`` is flat ground at z = 0. Errors are :class:`SpecError` naming the
+    field (``terrain.type``, ``terrain.sigma``, ``terrain.terms[1].width``, ...).
+    ``base_dir`` resolves relative heightmap file paths (default: the working directory).
+    """
+    if spec is None:
+        return TERRAINS.get("flat")()
+    if not isinstance(spec, Mapping):
+        raise SpecError(path, "must be a mapping with a 'type' key", value=spec)
+    if len(spec) == 0:
+        return TERRAINS.get("flat")()
+    valid_types = TERRAINS.names()
+    if "type" not in spec:
+        raise SpecError(f"{path}.type", "is required", valid=valid_types)
+    kind = spec["type"]
+    if not isinstance(kind, str) or kind not in TERRAINS:
+        raise SpecError(f"{path}.type", f"unknown terrain type{TERRAINS.suggest(kind)}",
+                        value=kind, valid=valid_types)
+    cls = TERRAINS.get(kind)
+    allowed = cls.spec_keys()
+    for key in spec:
+        if key == "type":
+            continue
+        if key not in allowed:
+            raise SpecError(
+                f"{path}.{key}", f"unknown key for terrain type {kind!r}", valid=["type", *allowed]
+            )
+    kwargs = {k: v for k, v in spec.items() if k != "type"}
+    if cls.needs_base_dir:
+        return cls(**kwargs, spec_path=path, base_dir=base_dir)
+    return cls(**kwargs, spec_path=path)
+
+
+def describe_types() -> list[dict]:
+    """The catalogue of terrain types for ``dde list terrains``.
+
+    Each entry: ``name``; ``description`` (first sentence of the docstring, e.g.
+    "Gaussian bump."); ``summary`` (the docstring's first paragraph: parameters,
+    defaults, units, equation); ``formula``; ``equation`` (the thesis equation numbers,
+    "-" if the type is not in the thesis); ``requires_mx``; ``parameters`` (list of
+    ``name``, ``default``, ``unit``, ``description``).
+    """
+    out = []
+    for name, cls in TERRAINS.items():
+        summary = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+        out.append(
+            {
+                "name": name,
+                "description": summary.split(". ")[0].rstrip(".") + ".",
+                "summary": summary,
+                "formula": cls.formula,
+                "equation": cls.thesis,
+                "requires_mx": bool(cls.requires_mx),
+                "parameters": [
+                    {
+                        "name": f.name,
+                        "default": f.default,
+                        "unit": f.unit,
+                        "description": f.description,
+                    }
+                    for f in cls.FIELDS
+                ],
+            }
+        )
+    return out

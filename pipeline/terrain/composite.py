@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pipeline.errors import SpecError
-from pipeline.terrain.base import Field, Terrain
+from pipeline.terrain.base import Field, Terrain, register_terrain, terrain_from_spec
 
 
 class SumTerrain(Terrain):
@@ -20,6 +20,7 @@ class SumTerrain(Terrain):
     """
 
     type_name: ClassVar[str] = "sum"
+    needs_base_dir: ClassVar[bool] = True
     formula: ClassVar[str] = "z = sum_i f_i(x, y); parameters of term i prefixed t<i>_"
     thesis: ClassVar[str] = "-"
     FIELDS: ClassVar[tuple[Field, ...]] = (
@@ -33,8 +34,6 @@ class SumTerrain(Terrain):
         spec_path: str = "terrain",
         base_dir: Any = None,
     ):
-        from pipeline.terrain.registry import terrain_from_spec
-
         tpath = f"{spec_path}.terms"
         if isinstance(terms, (str, bytes, Mapping)) or not isinstance(terms, (list, tuple)):
             raise SpecError(tpath, "must be a list of terrain specs", value=terms)
@@ -94,3 +93,6 @@ class SumTerrain(Terrain):
 
     def to_spec(self) -> dict:
         return {"type": "sum", "terms": [c.to_spec() for c in self.terms]}
+
+
+register_terrain(SumTerrain)

@@ -6,7 +6,7 @@ path: the terrains' closed-form derivatives, broadcast over the inputs). DM inpu
 treated as numbers. ``p`` maps parameter names to symbols or numbers; missing names
 take the terrain's own values.
 
-Frames (thesis 5.2, with the errata of DESIGN.md): heading θ about z, inclination β,
+Frames (thesis 5.2, with the errata of docs/errata.md): heading θ about z, inclination β,
 applied as R_z(θ) R_x(−β). Horizontal forward direction e_f = (cos θ, sin θ, 0), horizontal
 left e_n = (−sin θ, cos θ, 0); the wheel's axle (body y) is a = cos β e_n − sin β ẑ and its
 in-plane "up" (body z) is w = sin β e_n + cos β ẑ; the wheel plane is span(e_f, w).
@@ -207,7 +207,7 @@ def contact_frame(
 
     These are the columns of R_z(θ) R_x(−β) R_y(−δ) R_x(η) with (δ, η) from
     :func:`wheel_plane_angles`: u is the no-slip direction of thesis 5.30 and ℓ the
-    lateral (no-skid) direction that DESIGN.md prescribes for 5.31 (the terrain tangent
+    lateral (no-skid) direction that docs/errata.md prescribes for 5.31 (the terrain tangent
     perpendicular to the rolling direction). Symbolic: three 3x1 CasADi vectors;
     numeric: three arrays of shape ``(3,) + broadcast shape`` (component first, as
     :func:`gradient`).

@@ -12,7 +12,7 @@ import numpy as np
 
 from pipeline.errors import SpecError
 from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Field, Terrain
+from pipeline.terrain.base import Field, Terrain, register_terrain
 
 SUFFIXES = (".npy", ".csv", ".txt")
 
@@ -57,6 +57,7 @@ class HeightmapTerrain(Terrain):
     """
 
     type_name: ClassVar[str] = "heightmap"
+    needs_base_dir: ClassVar[bool] = True
     requires_mx: ClassVar[bool] = True
     formula: ClassVar[str] = "z = offset + scale * bicubic_spline(grid)(x, y)"
     thesis: ClassVar[str] = "-"
@@ -206,3 +207,6 @@ class HeightmapTerrain(Terrain):
             scale=self.scale,
         )
         return spec
+
+
+register_terrain(HeightmapTerrain)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.trajectory import Trajectory
+from pipeline.simulate.trajectory import Trajectory
 
 
 def _rerun_cli() -> str | None:

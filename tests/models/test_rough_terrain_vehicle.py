@@ -9,11 +9,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.build import build
 from pipeline.mechanics import derive
 from pipeline.models import rough_terrain_vehicle as rv
 from pipeline.models import sfeir_flat as sf
 from pipeline.paths import WORDS
+from pipeline.run.assemble import build
 from pipeline.simulate import simulate
 from pipeline.simulate.run import initial_vector
 from pipeline.spec import load_spec

@@ -6,9 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.build import build
+from pipeline.analysis import simplified_3d as study
 from pipeline.mechanics import derive
 from pipeline.models import simplified_3d as S
+from pipeline.run.assemble import build
 from pipeline.simulate import simulate
 from pipeline.spec import load_spec
 
@@ -103,7 +104,7 @@ def test_steady_states_balance_the_forces():
 
 @pytest.mark.parametrize("reference", [LINE, CIRCLE])
 def test_nominal_is_dynamically_feasible(reference):
-    _, nom, _, _ = S.linearization(reference, t_end=4.0)
+    _, nom, _, _ = study.linearization(reference, t_end=4.0)
     assert np.max(nom.residual) < 1e-9  # inputs + λ̇ reproduce M q̈ + bias: no z residual
     assert np.max(nom.constraint_residual) < 1e-12
 
@@ -112,7 +113,7 @@ def test_nominal_is_dynamically_feasible(reference):
 def test_controllable_dimension_along_the_line():
     """8 of 15 by the staircase (tol 15·15·eps) and PBH (tol √eps); numpy's default
     rank of the raw controllability matrix gives the thesis' four."""
-    rep = S.controllability_report(LINE)
+    rep = study.controllability_report(LINE)
     assert rep["methods"]["staircase"]["rank"] == 8
     assert rep["methods"]["pbh"]["rank"] == 8
     assert rep["methods"]["scaled"]["rank"] == 8
@@ -120,14 +121,14 @@ def test_controllable_dimension_along_the_line():
     assert rep["decades"] > 20  # the raw Krylov matrix is hopelessly scaled
     st = rep["methods"]["staircase"]
     assert st["accepted"] > 1e-4 > 1e-13 > st["rejected"]  # a clean gap of > 9 decades
-    dims = {name: S.controllability_report(LINE, ex)["methods"]["staircase"]["rank"]
-            for name, ex in S.DECOMPOSITIONS.items() if name != "full"}
+    dims = {name: study.controllability_report(LINE, ex)["methods"]["staircase"]["rank"]
+            for name, ex in study.DECOMPOSITIONS.items() if name != "full"}
     assert dims == {"no-lambda": 8, "no-lambda-phi": 8, "no-lambda-phi-x": 7}
 
 
 @pytest.mark.parametrize("gamma", [5.0, 8.0])
 def test_uncontrollable_directions_are_constraints_momenta_and_rolling(gamma):
-    names, nom, A_seq, B_seq = S.linearization(LINE, gamma=gamma)
+    names, nom, A_seq, B_seq = study.linearization(LINE, gamma=gamma)
     A, B = A_seq[0], B_seq[0]
     # Baumgarte modes: δN evolves as −γ δN whatever the input (left eigenvectors ∂N/∂x)
     s = S.build()
@@ -154,13 +155,13 @@ def test_uncontrollable_directions_are_constraints_momenta_and_rolling(gamma):
     # one more conserved functional without λ: the rolling relation of x, φ, z (φ excluded
     # → it is gone)
     keep = [i for i, n in enumerate(names) if not n.startswith("lambda")]
-    E = S.conserved_functionals(A[np.ix_(keep, keep)], B[keep], 0.0)
+    E = study.conserved_functionals(A[np.ix_(keep, keep)], B[keep], 0.0)
     assert E.shape[0] == 1
     row = dict(zip([names[i] for i in keep], E[0], strict=True))
     assert abs(row["x"]) > 0.1 and abs(row["phi"]) > 0.1 and abs(row["z"]) > 0.1
     keep2 = [i for i in keep if names[i] != "phi"]
-    assert S.conserved_functionals(A[np.ix_(keep2, keep2)], B[keep2], 0.0).shape[0] == 0
-    total = sum(S.conserved_functionals(A, B, mu).shape[0] for mu in (0.0, -gamma))
+    assert study.conserved_functionals(A[np.ix_(keep2, keep2)], B[keep2], 0.0).shape[0] == 0
+    total = sum(study.conserved_functionals(A, B, mu).shape[0] for mu in (0.0, -gamma))
     assert total == 15 - 8  # 3 Baumgarte + 3 momenta + 1 rolling relation
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.terrain import (
-    TERRAIN_TYPES,
+    TERRAINS,
     FlatTerrain,
     GaussianTerrain,
     HeightmapTerrain,
@@ -180,10 +180,10 @@ def test_to_spec_round_trip(name):
 
 
 def test_registry_and_catalogue():
-    assert set(TERRAIN_TYPES) == {"flat", "gaussian", "step", "sinusoid", "sum", "heightmap"}
+    assert set(TERRAINS) == {"flat", "gaussian", "step", "sinusoid", "sum", "heightmap"}
     cat = {d["name"]: d for d in describe_types()}
-    assert set(cat) == set(TERRAIN_TYPES)
-    for name, cls in TERRAIN_TYPES.items():
+    assert set(cat) == set(TERRAINS)
+    for name, cls in TERRAINS.items():
         assert issubclass(cls, Terrain) and cls.type_name == name
         assert cls.requires_mx is (name == "heightmap")
         doc = cls.__doc__ or ""
@@ -201,7 +201,7 @@ def test_registry_and_catalogue():
     assert "4.33" in cat["gaussian"]["equation"] and "4.18" in cat["gaussian"]["equation"]
     assert cat["gaussian"]["description"] == "Gaussian bump."
     for name in ("flat", "gaussian", "step", "sinusoid"):
-        cls = TERRAIN_TYPES[name]
+        cls = TERRAINS[name]
         documented = cls(**{f.name: f.default for f in cls.FIELDS})
         assert documented == cls()
 

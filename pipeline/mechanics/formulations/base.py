@@ -97,7 +97,7 @@ def solve_accelerations(
 ) -> tuple[ca.SX, ca.SX]:
     """Solve the KKT system [M −Aᵀ; A 0][q̈; λ] = [B_u u − bias; c_acc].
 
-    M alone may be singular (rough-terrain vehicle, DESIGN.md §3): nothing
+    M alone may be singular (rough-terrain vehicle, docs/errata.md): nothing
     inverts M; the full constrained system is solved at once.
     """
     M, A = eom.M, eom.A

@@ -1,0 +1,1 @@
+"""``make bench``: dde against plain numpy/scipy right-hand sides, sweep throughput."""

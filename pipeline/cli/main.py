@@ -1,0 +1,206 @@
+"""The ``dde`` command line: run, validate, list, show, equations.
+
+Exit codes: 0 success, 2 invalid input (spec, override, path), 3 numerical
+failure (diagnostics printed, partial trajectory kept with complete = false).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from pipeline.errors import SimulationFailure, SpecError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="dde: declarative experiments on constrained Lagrangian robots.")
+
+Overrides = Annotated[list[str] | None, typer.Option("--set", "-s", help="key.sub=value")]
+
+
+def _err(msg: str) -> None:
+    typer.echo(msg, err=True)
+
+
+def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
+    raise KeyboardInterrupt
+
+
+@app.command()
+def run(
+    spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
+    overrides: Overrides = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>)")] = None,
+    no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
+    force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+) -> None:
+    """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
+
+    A spec with a `sweep:` section runs its base point (the spec as written); use
+    `dde sweep` to run the sweep.
+    """
+    from pipeline.run.assemble import build
+    from pipeline.run.single import run_built
+    from pipeline.spec import load_spec
+
+    signal.signal(signal.SIGTERM, _on_signal)
+    try:
+        built = build(load_spec(spec, overrides or []))
+        t_end = built.experiment.t_end
+        if quiet:
+            res = run_built(built, out, force, False if no_rerun else None)
+        else:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                          TextColumn("{task.completed:.1f}/{task.total:.1f} s simulated"),
+                          TimeElapsedColumn(), transient=True) as bar:
+                task = bar.add_task(built.spec.name, total=t_end)
+                res = run_built(built, out, force, False if no_rerun else None,
+                                progress=lambda t: bar.update(task, completed=t))
+    except SpecError as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(2) from None
+    except SimulationFailure as exc:
+        _err(f"simulation failed: {exc}")
+        for k, v in exc.diagnostics.items():
+            if k != "message":
+                _err(f"  {k}: {v}")
+        if exc.partial:
+            _err(f"  partial trajectory kept (complete = false) in {exc.partial}")
+        raise typer.Exit(3) from None
+    except KeyboardInterrupt:
+        _err("interrupted: no results written")
+        raise typer.Exit(130) from None
+    if res.skipped:
+        typer.echo(f"{res.name}: up to date (spec_hash {res.spec_hash}) in {res.folder}; "
+                   "use --force to rerun")
+        return
+    if not quiet:
+        s = res.summary
+        typer.echo(f"{res.name}: wrote {res.folder} (spec_hash {res.spec_hash}, "
+                   f"{s['nfev']} RHS evaluations, {s['wall_s']:.3f} s)")
+
+
+@app.command()
+def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")],
+             overrides: Overrides = None) -> None:
+    """Check specs without running them."""
+    from pipeline.run.assemble import build
+    from pipeline.spec import load_spec
+
+    bad = 0
+    for path in specs:
+        try:
+            b = build(load_spec(path, overrides or []))
+            typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
+        except SpecError as exc:
+            bad += 1
+            _err(f"error {path}: {exc}")
+    if bad:
+        raise typer.Exit(2)
+
+
+LIST_HELP = "models|terrains|controllers|formulations|solvers"
+
+
+@app.command("list")
+def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> None:
+    """List registered models, terrains, controllers, formulations or solvers."""
+    from pipeline.cli import catalog
+
+    try:
+        typer.echo(catalog.describe(what))
+    except KeyError:
+        _err(f"error: unknown list {what!r}; valid: {', '.join(catalog.LISTS)}")
+        raise typer.Exit(2) from None
+
+
+@app.command()
+def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5")]) -> None:
+    """Summary, spec and solver statistics of a trajectory file."""
+    from pipeline.io.hdf5 import read_trajectory
+
+    if not path.is_file():
+        _err(f"error: no such file {path}")
+        raise typer.Exit(2)
+    try:
+        traj, attrs = read_trajectory(path)
+    except (OSError, ValueError, KeyError) as exc:
+        _err(f"error: {path} is not a dde trajectory file ({exc})")
+        raise typer.Exit(2) from None
+    typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
+               f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
+    typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
+               f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
+               f"wall {attrs.get('wall_s')} s")
+    typer.echo("final state:")
+    for k, v in traj.final_state().items():
+        typer.echo(f"  {k:>16} = {v: .6g}")
+    metrics = attrs.get("metrics")
+    if metrics:
+        typer.echo(f"metrics: {metrics if isinstance(metrics, str) else json.dumps(metrics)}")
+    typer.echo("spec:")
+    typer.echo(attrs.get("spec", ""))
+
+
+@app.command()
+def equations(model: Annotated[str, typer.Argument(help="model name")],
+              latex: Annotated[bool, typer.Option(help="print LaTeX")] = False) -> None:
+    """The derived equations of motion and constraints of a model."""
+    from pipeline.cli import catalog
+
+    try:
+        typer.echo(catalog.equations(model, latex=latex))
+    except KeyError:
+        from pipeline.models import model_names
+
+        _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
+        raise typer.Exit(2) from None
+
+
+def _register_extra_commands() -> None:
+    from pipeline.cli.control import controllability
+
+    app.command()(controllability)
+
+
+_register_extra_commands()
+
+
+def _register_sweep_command() -> None:  # dde sweep (pipeline/cli/sweep.py)
+    from pipeline.cli.reproduce import reproduce
+    from pipeline.cli.sweep import sweep
+
+    app.command("sweep")(sweep)
+    app.command("reproduce")(reproduce)
+
+
+_register_sweep_command()
+
+
+def main() -> None:  # pragma: no cover
+    """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
+    import os
+
+    try:
+        app()
+    except SystemExit:
+        raise
+    except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
+        _err("interrupted: no results written")
+        raise SystemExit(130) from None
+    except Exception as exc:  # noqa: BLE001
+        if os.environ.get("DDE_DEBUG"):
+            raise
+        _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
+        raise SystemExit(1) from None
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(app())

@@ -1,0 +1,23 @@
+"""``dde reproduce``: every thesis experiment, figure and table (registered on the app in
+:mod:`pipeline.cli.main`)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+
+def reproduce(
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes")] = 2,
+    quick: Annotated[bool, typer.Option(help="shortened horizons (a smoke test)")] = False,
+    check_figures: Annotated[bool, typer.Option(
+        "--check-figures", help="only check that every figure and table exists")] = False,
+) -> None:
+    """Run every spec in experiments/ (up-to-date ones skipped), draw every thesis figure
+    and table into results/, write results/REPRODUCTION.md."""
+    from pipeline.run.reproduce import main
+
+    argv = ["--jobs", str(jobs), *(["--quick"] if quick else []),
+            *(["--check-figures"] if check_figures else [])]
+    raise typer.Exit(main(argv))

@@ -1,0 +1,87 @@
+"""``dde sweep``: the command (registered on the typer app in :mod:`pipeline.cli.main`).
+
+Exit codes: 0 every run complete, 2 invalid sweep or spec (the field is named),
+3 at least one run failed (recorded in the sweep table), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+SWEEP_SET_HELP = ("key=value override for every run; key=v1,v2,... or key=range(a,b,step) or "
+                  "key=linspace(a,b,n) adds a grid axis; key=uniform(a,b) (loguniform, normal, "
+                  "choice) a distribution for --method random|lhs")
+
+
+def _err(msg: str) -> None:
+    typer.echo(msg, err=True)
+
+
+def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, keep results
+    raise KeyboardInterrupt
+
+
+def sweep(
+    spec: Annotated[Path, typer.Argument(help="experiment spec (YAML), with or without sweep:")],
+    overrides: Annotated[list[str] | None,
+                         typer.Option("--set", "-s", help=SWEEP_SET_HELP)] = None,
+    jobs: Annotated[int | None, typer.Option("--jobs", "-j",
+                                             help="local worker processes (default: cores)")]
+    = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="run on a Dask cluster, e.g. tcp://host:8786 (shared results folder)")] = None,
+    dask_local: Annotated[int | None, typer.Option(
+        "--dask-local", help="run on a Dask LocalCluster of N workers on 127.0.0.1")] = None,
+    method: Annotated[str | None, typer.Option(help="grid|random|lhs|monte_carlo")] = None,
+    count: Annotated[int | None, typer.Option(help="number of random/LHS draws")] = None,
+    seed: Annotated[int | None, typer.Option(help="seed of the random/LHS draws")] = None,
+    name: Annotated[str | None, typer.Option(help="sweep name (default sweep.name, else "
+                                                  "<spec name>-sweep): results/<name>/")] = None,
+    results: Annotated[Path, typer.Option(help="results root folder")] = Path("results"),
+    rerun: Annotated[bool, typer.Option("--rerun", help="also write recording.rrd per run")]
+    = False,
+    force: Annotated[bool, typer.Option(help="rerun finished runs too")] = False,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points, run nothing")]
+    = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+) -> None:
+    """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
+    from pipeline.errors import SpecError
+    from pipeline.run.sweep import SweepBusy, plan_sweep, run_sweep
+
+    signal.signal(signal.SIGTERM, _on_signal)
+    try:
+        plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
+                          name=name)
+        if dry_run:
+            typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
+                       f"runs ({plan.definition.method}) -> {results / plan.name}")
+            for r in plan.runs:
+                shown = "  ".join(f"{k}={v!r}" for k, v in r.values.items())
+                typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
+            return
+        res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
+                        rerun=rerun, force=force, progress=not quiet)
+    except SpecError as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(2) from None
+    except SweepBusy as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        _err("interrupted: finished runs are kept; run the same command again to resume")
+        raise typer.Exit(130) from None
+    recompiled = ("; a run recompiled the model!" if res.recompiled else "")
+    typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
+               f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "
+               f"[{res.backend}]{recompiled} -> {res.folder / 'sweep.parquet'}")
+    if not res.ok:
+        bad = res.table[res.table["status"].isin(["failed", "error"])]
+        for _, row in bad.head(10).iterrows():
+            first = str(row["error"]).strip().splitlines()[0] if row["error"] else ""
+            _err(f"  run {row['run']} {row['status']}: {first}")
+        raise typer.Exit(3)

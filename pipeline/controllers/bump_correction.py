@@ -1,0 +1,162 @@
+"""Open-loop laws for the rough-terrain vehicle (thesis 5.2.3, 5.43), planned at build time.
+
+This module holds ``bump_correction``; ``rough_dubins`` is in
+:mod:`pipeline.controllers.rough_dubins`, both designs in :mod:`pipeline.planners`.
+
+Two controllers for ``rough_terrain_vehicle``, both the PD laws 5.43 on α and d
+
+    τ_d = f_d d̈_d + k_d,d (ḋ_d − ḋ) + k_p,d (d_d − d),
+    τ_α = f_α α̈_d + k_d,α (α̇_d − α̇) + k_p,α (α_d − α),   α_d = α̇_d t,
+
+(the thesis adds d̈_d and α̈_d unscaled by any inertia: f_d = f_α = 1 as printed),
+which differ in how d_d(t) is chosen:
+
+``rough_dubins`` (Figs. 5.11–5.12) — the circle–line–circle schedule of 5.2.3: disk
+centred for ``t_hold`` while the speed settles, then −d_turn on a left arc (the disk
+towards wheel 2 loads it, tilts the axle and turns left), 0 on the straight, +d_turn
+on a right arc, centred after arrival. The plan is the Dubins path (``pipeline.paths``)
+from the pose reached at ``t_hold`` to ``goal`` with the turning radius and speeds the
+model actually has, measured by a short simulation of the model itself at build time
+(spin-up on a straight line, then a steady turn at d_turn): nothing is typed in. The
+vehicle's position is the axle centre P_c (5.23). Plan parameters and references are
+those of ``sfeir_dubins`` (``plan_x``, ``plan_y``, ``plan_arrival``, ``plan_T1..3``, ...),
+whose machinery is reused.
+
+``bump_correction`` (Fig. 5.13) — d_d(t) = Σ_k c_k exp(−(t − t_k)²/2w²), Gaussian
+pulses around the time the wheels meet the terrain's relief, with c computed at build
+time: the uncorrected run (c = 0, the same law and terrain) is simulated, then a few
+Gauss–Newton steps minimise the heading error θ − θ(0) (and, weighted, the lateral
+offset from the straight line of the start pose) from the bump on, each step one
+simulation of the model. The step uses the quasi-static sensitivity of the yaw rate
+to d, ∂θ̇/∂d = φ̇ ∂(sin β)/∂d from the model's own static tilt under the P law; the
+simulations are exact, so the approximation only slows the convergence.
+
+Spec::
+
+    controller:
+      type: rough_dubins
+      goal: [30.0, 30.0, 0.0]
+      alpha_rate: -10.0     # α̇_d [rad/s]; negative drives forward
+      d_turn: 1.0           # |d_d| on arcs [m]
+      t_hold: 4.0           # disk centred while the speed settles [s]
+      gains: {kp_alpha: 100, kd_alpha: 10, ff_alpha: 1, kp_d: 10000, kd_d: 100, ff_d: 1}
+      transition: 1.0       # width of the tanh steps of d_d [s]
+      word: null            # force a Dubins word (default: shortest)
+      probe: {t_straight: 10.0, t_turn: 20.0, dt: 0.05}
+
+    controller:
+      type: bump_correction
+      alpha_rate: -20.0
+      gains: {...}                       # as above
+      basis: {spacing: 0.25, lead: 1.0, tail: 2.0}
+      optimize: {iterations: 3, lateral_weight: 0.2, during_weight: 0.02,
+                 regularization: 1e-2, settle: 4.0}
+      enabled: true                      # false: c = 0 (the uncorrected run)
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from pipeline.controllers.base import Controller, _number, register_controller
+from pipeline.controllers.rough_dubins import GAINS
+from pipeline.controllers.sfeir_dubins import _mapping
+from pipeline.errors import SpecError
+
+BASIS = {"spacing": 0.25, "lead": 1.0, "tail": 2.0}
+OPTIMIZE = {"iterations": 3, "lateral_weight": 0.2, "during_weight": 0.02, "regularization": 1e-2,
+            "settle": 4.0}
+REPORT = ("t_in", "t_out", "cost_uncorrected", "cost", "iterations", "yaw_gain", "d_peak")
+
+
+class BumpCorrectionController(Controller):
+    """5.43 with d_d(t) a sum of Gaussian pulses computed at build time (Fig. 5.13)."""
+
+    type_name = "bump_correction"
+    equations = "5.43, 5.2.3 (open-loop bump rejection)"
+    keys = ("alpha_rate", "gains", "basis", "optimize", "enabled")
+
+    def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
+                 *, centres: list | None = None, width: float | None = None,
+                 coef=None, report: dict | None = None):
+        """The law for the validated options ``spec`` and its pulses (``centres``,
+        ``width``, coefficients ``coef``, zero if not given), as designed by
+        :func:`pipeline.planners.bump_correction.design`."""
+        if centres is None:
+            raise SpecError(f"{path}.type", "bump_correction is designed at build time: build "
+                            "it with pipeline.planners.bump_correction.design", "bump_correction")
+        self.path = path
+        self.options, self.centres, self.width = spec, list(centres), float(width)
+        self.coef = np.zeros(len(self.centres)) if coef is None else coef
+        self.report = dict.fromkeys(REPORT, 0.0) if report is None else report
+
+    @staticmethod
+    def validate(spec: dict, path: str) -> dict:
+        """The options of a ``bump_correction`` section, defaults filled in."""
+        o = {"alpha_rate": _number(spec, "alpha_rate", path),
+             "gains": _mapping(spec, "gains", GAINS, path),
+             "basis": _mapping(spec, "basis", BASIS, path),
+             "optimize": _mapping(spec, "optimize", OPTIMIZE, path)}
+        enabled = spec.get("enabled", True)
+        if not isinstance(enabled, bool):
+            raise SpecError(f"{path}.enabled", "must be true or false", enabled)
+        o["enabled"] = enabled
+        if o["basis"]["spacing"] <= 0:
+            raise SpecError(f"{path}.basis.spacing", "must be > 0", o["basis"]["spacing"])
+        it = o["optimize"]["iterations"]
+        if it < 0 or it != int(it):
+            raise SpecError(f"{path}.optimize.iterations", "must be a whole number >= 0", it)
+        return o
+
+    # ---- controller protocol -------------------------------------------------------------
+    def parameters(self) -> dict[str, float]:
+        g, o = self.options["gains"], self.options
+        out = {f"tau_alpha_{k}": g[f"{k}_alpha"] for k in ("kp", "kd")}
+        out["tau_alpha_feedforward"] = g["ff_alpha"]
+        out.update({f"tau_d_{k}": g[f"{k}_d"] for k in ("kp", "kd")})
+        out["tau_d_feedforward"] = g["ff_d"]
+        out["alpha_rate"] = o["alpha_rate"]
+        out["corr_width"] = self.width
+        for k, (tk, ck) in enumerate(zip(self.centres, self.coef, strict=True)):
+            out[f"corr_t{k}"] = float(tk)
+            out[f"corr_c{k}"] = float(ck)
+        for k in REPORT:
+            out[f"corr_{k}"] = float(self.report[k])
+        return out
+
+    def _shape(self) -> str:
+        return f"pulses={len(self.centres)}"
+
+    def max_step(self, values: dict | None = None) -> float:
+        """Half a pulse width while any pulse is active, so no step skips one."""
+        p = {**self.parameters(), **(values or {})}
+        active = any(v != 0 for k, v in p.items() if k.startswith("corr_c"))
+        return 0.5 * p["corr_width"] if active else 0.0
+
+    def _desired(self, t, p):
+        d = 0 * t
+        w = p("corr_width")
+        for k in range(len(self.centres)):
+            d = d + p(f"corr_c{k}") * ca.exp(-((t - p(f"corr_t{k}")) ** 2) / (2 * w * w))
+        return p("alpha_rate") * t, d
+
+    def expression(self, t, fos, p):
+        coords = fos.eom.system.coordinate_names
+        a_d, d_d = self._desired(t, p)
+        out = []
+        for name in fos.input_names:
+            coord = name.removeprefix("tau_")
+            r = a_d if coord == "alpha" else d_d
+            rd, i = ca.jacobian(r, t), coords.index(coord)
+            out.append(p(f"{name}_feedforward") * ca.jacobian(rd, t)
+                       + p(f"{name}_kp") * (r - fos.q[i]) + p(f"{name}_kd") * (rd - fos.qd[i]))
+        return ca.vertcat(*out)
+
+    def reference(self, t, fos, p):
+        a_d, d_d = self._desired(t, p)
+        return {"alpha_desired": a_d, "alpha_dot_desired": ca.jacobian(a_d, t),
+                "d_desired": d_d, "d_dot_desired": ca.jacobian(d_d, t)}
+
+
+register_controller(BumpCorrectionController)

@@ -1,0 +1,32 @@
+"""``constant``: fixed generalized inputs, ``{type: constant, inputs: {tau_beta: 5.0}}`` (2.21)."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from pipeline.controllers.base import Controller, _number, register_controller
+from pipeline.errors import SpecError
+
+
+class ConstantController(Controller):
+    type_name = "constant"
+    equations = "2.21 (τ)"
+    keys = ("type", "inputs")
+
+    def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
+        inputs = spec.get("inputs", {}) or {}
+        if not isinstance(inputs, dict):
+            raise SpecError(f"{path}.inputs", "must be a mapping input name → value", inputs)
+        for name in inputs:
+            if name not in fos.input_names:
+                raise SpecError(f"{path}.inputs.{name}", "unknown input", name, fos.input_names)
+        self.values = {n: _number(inputs, n, f"{path}.inputs", 0.0) for n in fos.input_names}
+
+    def parameters(self) -> dict[str, float]:
+        return {f"u_{n}": v for n, v in self.values.items()}
+
+    def expression(self, t, fos, p):
+        return ca.vertcat(*[p(f"u_{n}") for n in fos.input_names]) if fos.nu else ca.SX(0, 1)
+
+
+register_controller(ConstantController)

@@ -1,0 +1,216 @@
+"""LQR tracking along a nominal trajectory (thesis 3.2, 5.3.2).
+
+    u = ū(t) − K(t) (x − x̄(t))
+
+The nominal (x̄, ū) comes from a planar reference and the model's constraints
+and dynamics (3.54–3.55); A(t), B(t) from AD of the formulation (3.35–3.36);
+the gain schedule K(t) from one of three flavours:
+
+- ``constant``: one LQR gain at t = 0 (time-invariant design);
+- ``frozen``: the thesis' method — at every grid time the algebraic Riccati
+  equation re-solved on the controllable subsystem of the Kalman decomposition
+  and lifted back, K = [K̃, 0] P⁻¹ (3.38–3.42); frozen-time LQR, not 3.47;
+- ``riccati``: true time-varying LQR from the Riccati differential equation 3.47
+  integrated backwards (as Drake's FiniteHorizonLinearQuadraticRegulator).
+
+Spec::
+
+    controller:
+      type: lqr
+      flavour: frozen            # constant | frozen | riccati
+      reference: {type: dubins, start: [0, 0, 0], goal: [10, 10, 0], radius: 3, speed: 1}
+      Q: {x1: 100, y1: 100, default: 1}   # diagonal by state name (default for the rest)
+      R: {default: 1}                      # or full matrices as lists of lists
+      exclude: [lambda_1, lambda_2]        # states left out of the design (zero gain)
+      gain_dt: 0.05                        # gain/nominal grid spacing [s]
+      feedforward: true                    # add ū(t)
+      linear_prediction: true              # also integrate the linearized closed loop
+      interpolation: linear                # or bspline: smooth tables, fewer solver steps
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import casadi as ca
+import numpy as np
+
+from pipeline.control.controllability import kalman_decomposition
+from pipeline.control.linearize import Linearizer
+from pipeline.control.nominal import nominal_along_reference
+from pipeline.control.reference import reference_from_spec
+from pipeline.control.tvlqr import frozen_lqr_gains, riccati_tvlqr_gains
+from pipeline.controllers.base import Controller, register_controller
+from pipeline.errors import SpecError
+
+FLAVOURS = ("constant", "frozen", "riccati")
+
+
+def weight_matrix(spec, names: list[str], path: str) -> np.ndarray:
+    """Diagonal weights keyed by name (``default`` for the rest) or a full matrix."""
+    n = len(names)
+    if isinstance(spec, list):
+        W = np.asarray(spec, float)
+        if W.shape != (n, n) or not np.all(np.isfinite(W)):
+            raise SpecError(path, f"must be a {n}×{n} matrix (rows: {names})", spec)
+        return W
+    if not isinstance(spec, dict):
+        raise SpecError(path, "must map names to weights or be a matrix", spec)
+    default = spec.get("default", 0.0)
+    d = np.full(n, float(default))
+    for k, v in spec.items():
+        if k == "default":
+            continue
+        if k not in names:
+            raise SpecError(f"{path}.{k}", "unknown name", k, names)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+            raise SpecError(f"{path}.{k}", "must be a number ≥ 0", v)
+        d[names.index(k)] = float(v)
+    return np.diag(d)
+
+
+class LQRTracking(Controller):
+    type_name = "lqr"
+    equations = "3.37–3.49, 5.3.2"
+    keys = {"reference", "Q", "R", "flavour", "exclude", "gain_dt", "feedforward",
+            "linear_prediction", "tol", "interpolation"}
+
+    def __init__(self, spec: dict, fos, path: str, context: dict):
+        self.fos = fos
+        entry, sp = context["model"], context["spec"]
+        flavour = spec.get("flavour", "frozen")
+        if flavour not in FLAVOURS:
+            raise SpecError(f"{path}.flavour", "unknown flavour", flavour, FLAVOURS)
+        if fos.kind != "ode":
+            raise SpecError("formulation.method", "LQR needs an ODE formulation", fos.formulation)
+        dt = spec.get("gain_dt", 0.05)
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or dt <= 0:
+            raise SpecError(f"{path}.gain_dt", "must be > 0", dt)
+        t_end = sp.horizon.t_end
+        tg = np.linspace(0.0, t_end, int(np.ceil(t_end / dt)) + 1)
+        if "reference" not in spec:
+            raise SpecError(f"{path}.reference", "is required")
+        self.ref = reference_from_spec(spec["reference"], tg, f"{path}.reference")
+        params = context["params"]
+        p = np.array([params[n] for n in fos.parameter_names], float)
+        try:
+            nom = nominal_along_reference(fos, entry, self.ref, p, params)
+        except ValueError as exc:
+            raise SpecError("model.name", str(exc), entry.name) from None
+        self.nominal = nom
+        names = fos.state_names
+        Q = weight_matrix(spec.get("Q", {"default": 1.0}), names, f"{path}.Q")
+        R = weight_matrix(spec.get("R", {"default": 1.0}), fos.input_names, f"{path}.R")
+        if np.any(np.linalg.eigvalsh(R) <= 0):
+            raise SpecError(f"{path}.R", "must be positive definite", spec.get("R"))
+        exclude = spec.get("exclude", []) or []
+        for e in exclude:
+            if e not in names:
+                raise SpecError(f"{path}.exclude", "unknown state", e, names)
+        tol = spec.get("tol")
+        _, A, B = Linearizer(fos).along(nom.X, nom.U, p)
+        self.A_seq, self.B_seq = A, B
+        if flavour == "riccati":
+            gains = riccati_tvlqr_gains(tg, A, B, Q, R, exclude=exclude or None,
+                                        state_names=names, tol=tol)
+            K = gains.K
+            self.controllable_dim = None
+        elif flavour == "frozen":
+            gains = frozen_lqr_gains(tg, A, B, Q, R, decompose=True, tol=tol,
+                                     exclude=exclude or None, state_names=names)
+            K = gains.K
+            self.controllable_dim = np.asarray(gains.c)
+        else:
+            dec = kalman_decomposition(A[0], B[0], tol=tol, exclude=exclude or None,
+                                       state_names=names)
+            K0 = dec.lqr(Q, R)
+            K0 = K0[0] if isinstance(K0, tuple) else K0
+            K = np.repeat(np.asarray(K0)[None], len(tg), axis=0)
+            self.controllable_dim = np.full(len(tg), dec.c)
+        self.t_grid, self.K = tg, np.asarray(K, float)
+        self.flavour = flavour
+        self.feedforward = bool(spec.get("feedforward", True))
+        self.interpolation = spec.get("interpolation", "linear")
+        if self.interpolation not in ("linear", "bspline"):
+            raise SpecError(f"{path}.interpolation", "unknown interpolation",
+                            self.interpolation, ["linear", "bspline"])
+        self.linear = None
+        if spec.get("linear_prediction", False):
+            self.linear = self._linear_prediction(context, p)
+        h = hashlib.sha256()
+        for arr in (tg, nom.X, nom.U, self.K):
+            h.update(np.ascontiguousarray(arr).tobytes())
+        self._hash = h.hexdigest()[:16] + str(self.feedforward) + self.interpolation
+
+    # ---- tables as CasADi interpolants (callable inside SX expressions) -------------
+    def _interp(self, name: str, table: np.ndarray):
+        tab = np.asarray(table, float).reshape(len(self.t_grid), -1)
+        return ca.interpolant(name, self.interpolation, [self.t_grid],
+                              tab.ravel(order="C").tolist())
+
+    def parameters(self) -> dict[str, float]:
+        return {}
+
+    def _shape(self) -> str:
+        return self._hash
+
+    def expression(self, t, fos, p):
+        xbar = self._interp("xbar", self.nominal.X)(t)
+        ubar = self._interp("ubar", self.nominal.U)(t)
+        Kt = self._interp("gain", self.K.reshape(len(self.t_grid), -1))(t)
+        K = ca.reshape(Kt, fos.nx, fos.nu).T  # row-major (nu × nx) table
+        u = -K @ (fos.x - xbar)
+        return u + ubar if self.feedforward else u
+
+    def reference(self, t, fos, p):
+        out = {}
+        coords = fos.eom.system.coordinate_names
+        xbar = self._interp("xbar_ref", self.nominal.X)(t)
+        for i, c in enumerate(coords):
+            out[f"{c}_desired"] = xbar[i]
+        for name, arr in (("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi)):
+            if name not in coords:
+                out[f"{name}_desired"] = self._interp(f"path_{name}", arr)(t)
+        ubar = self._interp("ubar_ref", self.nominal.U)(t)
+        for j, u in enumerate(fos.input_names):
+            out[f"{u}_nominal"] = ubar[j]
+        if self.linear is not None:
+            for i, c in enumerate(fos.state_names[: 2 * len(coords)]):
+                out[f"linear_{c}"] = self._interp(f"lin_{i}", self.linear[:, i])(t)
+            for j, u in enumerate(fos.input_names):
+                out[f"linear_{u}"] = self._interp(f"lin_u{j}", self.linear_u[:, j])(t)
+        return out
+
+    def _linear_prediction(self, context, p) -> np.ndarray:
+        """x̄ + x̃ with x̃̇ = (A − B K) x̃ from the experiment's initial deviation (Fig. 3.5a)."""
+        from scipy.integrate import solve_ivp
+
+        from pipeline.simulate.initial import initial_state
+
+        sp = context["spec"]
+        coords = self.fos.eom.system.coordinate_names
+        q0 = np.array([{**(context["model"].initial(context["params"])
+                           if context["model"].initial else {}),
+                        **sp.initial.q}.get(c, 0.0) for c in coords])
+        qd0 = np.array([sp.initial.qdot.get(c, 0.0) for c in coords])
+        p_sys = p[: self.fos.eom.system.p.numel()]
+        x0 = initial_state(self.fos, q0, qd0, p_sys, sp.initial.lambda_, sp.initial.consistent)
+        tg, A, B, K = self.t_grid, self.A_seq, self.B_seq, self.K
+
+        def f(t, xt):
+            k = min(int(t / (tg[1] - tg[0])), len(tg) - 2)
+            w = (t - tg[k]) / (tg[k + 1] - tg[k])
+            Acl = (1 - w) * (A[k] - B[k] @ K[k]) + w * (A[k + 1] - B[k + 1] @ K[k + 1])
+            return Acl @ xt
+
+        sol = solve_ivp(f, (tg[0], tg[-1]), x0 - self.nominal.X[0], t_eval=tg, rtol=1e-8,
+                        atol=1e-10)
+        dx = sol.y.T
+        if dx.shape[0] != len(tg):  # pragma: no cover - diverging linear model
+            dx = np.vstack([dx, np.full((len(tg) - dx.shape[0], dx.shape[1]), np.nan)])
+        du = -np.einsum("kij,kj->ki", K, dx)
+        self.linear_u = self.nominal.U + du
+        return self.nominal.X + dx
+
+
+register_controller(LQRTracking, LQRTracking.keys)

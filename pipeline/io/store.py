@@ -1,0 +1,289 @@
+"""The results store: one implementation of locking, debris and atomic publishing for
+single runs and sweeps alike.
+
+Reliability contract (``docs/reliability.md``):
+
+- **Paths.** ``results/<name>`` is always a direct child of the results folder:
+  a name with a path separator, ``.`` or ``..`` is a :class:`SpecError`, and an
+  existing ``results/<name>`` (or ``<name>-failed``) that is a symbolic link is
+  never followed nor replaced. An explicit ``--out`` may point anywhere, but an
+  existing non-empty folder there is replaced only if it is a dde result
+  (holds ``run.json``).
+- **One writer per destination.** ``fcntl.flock`` on ``.<name>.lock`` beside the
+  destination serializes runs of the same destination for the whole run (the
+  up-to-date check, the simulation and the swap), so a second concurrent run of
+  an unchanged spec finds the first one's result and is skipped. The lock file
+  is removed on release (with an inode check so that a waiter never holds a lock
+  on an unlinked file). A sweep folder is held by :class:`FolderLock` on
+  ``<sweep>/.lock`` (non-blocking: a second sweep is told the folder is busy).
+- **Atomic swap.** A new folder replaces the old one with one
+  ``renameat2(RENAME_EXCHANGE)`` where the kernel offers it (no moment without a
+  result), else two renames with roll-back; SIGINT/SIGTERM are held back during
+  the swap. Single files (sweep tables) are written beside and renamed.
+- **Debris.** A run killed with SIGKILL may leave ``.<name>.tmp-XXXXXXXX``,
+  ``.<name>.old-XXXXXXXX`` or ``.<name>.lock`` (hidden, never ``results/<name>``
+  itself); the next run of that destination removes them under the lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import os
+import re
+import shutil
+import signal
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+from pipeline.errors import SpecError
+
+
+class FolderBusy(RuntimeError):
+    """Another process holds the folder's lock."""
+
+
+def is_up_to_date(folder: Path, h: str) -> bool:
+    meta = folder / "run.json"
+    if folder.is_symlink() or not meta.is_file():
+        return False
+    try:
+        info = json.loads(meta.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(info, dict) and info.get("spec_hash") == h and info.get("complete") is True
+
+
+def check_destination(folder: Path, field: str = "out", explicit: bool = True) -> None:
+    """Refuse destinations that must not be replaced (SpecError, before any work).
+
+    A symbolic link is never followed nor replaced; a file is not a folder; an
+    explicit destination that is an existing non-empty folder without ``run.json``
+    (the mark of a dde result) is not ours to delete: ``--out ~`` or ``--out .``
+    must not wipe a home or working folder.
+    """
+    if folder.name in ("", ".", ".."):
+        raise SpecError(field, "must name a folder to create (not '.', '..' or '/')",
+                        str(folder))
+    if folder.is_symlink():
+        raise SpecError(field, "destination is a symbolic link: refusing to follow or "
+                        "replace it", str(folder))
+    if folder.exists() and not folder.is_dir():
+        raise SpecError(field, "destination exists and is not a folder", str(folder))
+    if explicit and folder.is_dir():
+        try:
+            entries = {p.name for p in folder.iterdir()}
+        except OSError as exc:
+            raise SpecError(field, f"cannot read destination: {exc.strerror}",
+                            str(folder)) from None
+        if entries and "run.json" not in entries:
+            raise SpecError(field, "destination is a non-empty folder that is not a dde "
+                            "result (no run.json): refusing to replace it", str(folder))
+
+
+@contextlib.contextmanager
+def destination_lock(folder: Path, field: str = "out") -> Iterator[None]:
+    """Exclusive ``flock`` on ``.<name>.lock`` beside ``folder`` for the duration,
+    then removal of stale temporary folders of earlier, killed runs."""
+    import fcntl
+
+    parent = folder.parent
+    lock = parent / f".{folder.name}.lock"
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                mine = os.fstat(fd)
+                try:
+                    now = os.stat(lock, follow_symlinks=False)
+                except FileNotFoundError:
+                    now = None
+            except BaseException:
+                os.close(fd)
+                raise
+            if now is not None and (now.st_dev, now.st_ino) == (mine.st_dev, mine.st_ino):
+                break  # the lock file we hold is still the one at that path
+            os.close(fd)  # its holder removed it meanwhile: lock the new one
+    except OSError as exc:
+        raise SpecError(field, f"cannot write beside the destination: {exc.strerror}",
+                        str(lock)) from None
+    try:
+        clean_debris(folder)
+        yield
+    finally:
+        with _signals_deferred():
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+            os.close(fd)
+
+
+_DEBRIS = r"\.(?:tmp|old)-[0-9a-f]{8}"
+
+
+def clean_debris(folder: Path) -> list[Path]:
+    """Remove ``.<name>.tmp-*`` / ``.<name>.old-*`` left by killed runs (call under the lock)."""
+    pattern = re.compile(re.escape(f".{folder.name}") + _DEBRIS)
+    removed = []
+    try:
+        entries = list(os.scandir(folder.parent))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not pattern.fullmatch(entry.name):
+            continue
+        path = Path(entry.path)
+        if entry.is_symlink() or not entry.is_dir(follow_symlinks=False):
+            with contextlib.suppress(OSError):
+                path.unlink()
+        else:
+            shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM back (delivered on exit) so a critical section completes."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - no POSIX signals
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _fsync_tree(folder: Path) -> None:
+    """Flush the new files before they are published (a power cut after the rename
+    must not expose empty files under a result name)."""
+    for p in folder.iterdir():
+        with contextlib.suppress(OSError):
+            fd = os.open(p, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+_renameat2_fn = None
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """Linux renameat2; False where unsupported (other OS, old kernel, filesystem)."""
+    global _renameat2_fn
+    if _renameat2_fn is None:
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            fn = libc.renameat2
+            fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                           ctypes.c_uint]
+            fn.restype = ctypes.c_int
+            _renameat2_fn = fn
+        except (OSError, AttributeError):
+            _renameat2_fn = False
+    if not _renameat2_fn:
+        return False
+    at_fdcwd = -100
+    if _renameat2_fn(at_fdcwd, os.fsencode(src), at_fdcwd, os.fsencode(dst), flags) == 0:
+        return True
+    import ctypes
+
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+def _swap_into_place(tmp: Path, folder: Path) -> None:
+    """Publish ``tmp`` as ``folder``, replacing an earlier result atomically."""
+    with _signals_deferred():
+        if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+            raise SpecError("out", "destination exists and is not a folder", str(folder))
+        if not folder.exists():
+            try:
+                if _renameat2(tmp, folder, _RENAME_NOREPLACE):
+                    return
+            except FileExistsError:
+                pass  # appeared meanwhile: exchange below
+            else:
+                if not folder.exists():
+                    os.rename(tmp, folder)
+                    return
+        if _renameat2(tmp, folder, _RENAME_EXCHANGE):
+            shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the previous result
+            return
+        old = folder.parent / f".{folder.name}.old-{uuid.uuid4().hex[:8]}"
+        os.replace(folder, old)
+        try:
+            os.replace(tmp, folder)
+        except BaseException:
+            os.replace(old, folder)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+
+
+class FolderLock:
+    """An exclusive advisory lock on ``folder/.lock`` (released even on SIGKILL)."""
+
+    def __init__(self, folder: Path):
+        self.path = folder / ".lock"
+        self.fd: int | None = None
+
+    def __enter__(self):
+        import fcntl
+
+        try:  # never through a symbolic link planted at .lock (its target would be truncated)
+            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
+                              0o644)
+        except OSError as exc:
+            raise SpecError("sweep.name", f"cannot lock the sweep folder: {exc.strerror}",
+                            str(self.path)) from None
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self.fd)
+            raise FolderBusy(f"another sweep is writing {self.path.parent}") from None
+        os.ftruncate(self.fd, 0)
+        os.write(self.fd, f"{os.getpid()}\n".encode())
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+
+
+_RUN_DEBRIS = re.compile(r"^\.(.+?)\.(?:lock|tmp-[0-9a-f]{8}|old-[0-9a-f]{8})$")
+
+
+def clean_stale(runs_dir: Path) -> int:
+    """Remove what killed runs left in runs/ (temporary folders, lock files).
+
+    Done through the runner's own per-destination lock, which deletes that
+    destination's debris, so a run still writing somewhere is never disturbed.
+    """
+    names = sorted({m.group(1) for p in runs_dir.iterdir() if (m := _RUN_DEBRIS.match(p.name))})
+    for name in names:
+        with destination_lock(runs_dir / name):
+            pass
+    return len(names)
+
+
+def atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,150 @@
+"""One registry type for every pluggable kind: models, controllers, terrains,
+formulations, solvers and figures.
+
+A :class:`Registry` maps names to entries. It is filled in three ways, in this order,
+the first time it is read:
+
+1. entries registered by the modules that define them (``REGISTRY.register(...)``);
+2. the ``discover`` hook of the registry (dde's own package: every module of
+   ``pipeline/models/`` for models, ...), run once;
+3. Python entry points of the registry's ``group`` (``dde.models``, ``dde.controllers``,
+   ``dde.terrains``): a separate package adds a robot, a controller or a terrain with
+
+   .. code-block:: toml
+
+      [project.entry-points."dde.models"]
+      cart_pole = "dde_cartpole.model:ENTRY"
+
+   The object an entry point names is registered under the entry point's name (a
+   module whose import registers its entries is fine too).
+
+A plugin that fails to import never breaks dde: the failure is kept in
+:attr:`Registry.broken` (shown by ``dde list``), and asking for that name raises a
+:class:`LookupError` that quotes it.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from collections.abc import Callable, Iterator
+from typing import Any, Generic, TypeVar
+
+T = TypeVar("T")
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
+
+
+class Registry(Generic[T]):
+    """Named entries of one kind (``kind`` is used in messages: "model", "terrain type")."""
+
+    def __init__(self, kind: str, group: str | None = None,
+                 discover: Callable[[], None] | None = None):
+        self.kind = kind
+        self.group = group
+        self._discover = discover
+        self._entries: dict[str, T] = {}
+        self._origin: dict[str, str] = {}
+        self.broken: dict[str, str] = {}
+        self._loaded = discover is None and group is None
+
+    # ---- filling -----------------------------------------------------------------------
+    def register(self, name: str, entry: T, origin: str = "dde") -> T:
+        """Add ``entry`` under ``name`` (a later registration of the same name replaces it)."""
+        if not isinstance(name, str) or not _NAME.fullmatch(name):
+            raise ValueError(f"{self.kind} name must be letters, digits, '_', '-' or '.', "
+                             f"got {name!r}")
+        self._entries[name] = entry
+        self._origin[name] = origin
+        return entry
+
+    def load(self) -> None:
+        """Run the discovery hook and load entry points (once per process)."""
+        if self._loaded:
+            return
+        self._loaded = True
+        if self._discover is not None:
+            self._discover()
+        if self.group:
+            self._load_entry_points()
+
+    def _load_entry_points(self) -> None:
+        from importlib.metadata import entry_points
+
+        for ep in entry_points(group=self.group):
+            try:
+                obj = ep.load()
+            except Exception as exc:  # noqa: BLE001 - a broken plugin is reported, not fatal
+                self.broken[ep.name] = f"{ep.value}: {type(exc).__name__}: {exc}"
+                continue
+            if ep.name in self._entries or _is_module(obj):
+                continue  # registered itself on import
+            self.register(ep.name, obj, origin=ep.value)
+
+    # ---- reading -----------------------------------------------------------------------
+    def get(self, name: str) -> T:
+        """The entry ``name``; :class:`LookupError` naming the valid ones otherwise."""
+        self.load()
+        try:
+            return self._entries[name]
+        except (KeyError, TypeError):
+            pass
+        if name in self.broken:
+            raise LookupError(f"{self.kind} {name!r} failed to load: {self.broken[name]}")
+        raise LookupError(f"unknown {self.kind} {name!r}{self.suggest(name)}")
+
+    def suggest(self, name: Any) -> str:
+        """"; did you mean 'x'?" for a near miss, else ""."""
+        if not isinstance(name, str):
+            return ""
+        close = difflib.get_close_matches(name, self.names(), n=1, cutoff=0.6)
+        return f"; did you mean {close[0]!r}?" if close else ""
+
+    def names(self) -> list[str]:
+        self.load()
+        return sorted(self._entries)
+
+    def origin(self, name: str) -> str:
+        """``dde`` for dde's own entries, the entry point's target for plugins."""
+        self.load()
+        return self._origin[name]
+
+    def items(self) -> list[tuple[str, T]]:
+        """(name, entry) in registration order (dde's own first, then plugins)."""
+        self.load()
+        return list(self._entries.items())
+
+    def __contains__(self, name: object) -> bool:
+        self.load()
+        return name in self._entries
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __len__(self) -> int:
+        self.load()
+        return len(self._entries)
+
+    def __getitem__(self, name: str) -> T:
+        self.load()
+        return self._entries[name]
+
+    def __repr__(self) -> str:
+        return f"Registry({self.kind!r}, {len(self._entries)} entries)"
+
+
+def _is_module(obj: Any) -> bool:
+    import types
+
+    return isinstance(obj, types.ModuleType)
+
+
+def import_package_modules(package: str, skip: tuple[str, ...] = ()) -> None:
+    """Import every module of ``package`` (but ``skip``): the discovery hook of dde's
+    own registries, so that a new model, controller or figure is just a new file."""
+    import importlib
+    import pkgutil
+
+    pkg = importlib.import_module(package)
+    for mod in sorted(m.name for m in pkgutil.iter_modules(pkg.__path__)):
+        if mod not in skip and not mod.startswith("_"):
+            importlib.import_module(f"{package}.{mod}")

@@ -1,0 +1,180 @@
+"""The Python API behind ``import pipeline``: load a spec, run it, sweep it, read results.
+
+    import pipeline as dde
+
+    spec = dde.load_spec("experiments/fig-4.2-wheel2d-flat.yaml", {"horizon.t_end": 5})
+    result = dde.run(spec, out="scratch/wheel")       # or a path, or a raw dict
+    df = result.frame()                               # states, inputs, ... indexed by time
+    result.summary["energy_drift_rel"]
+
+Every call goes through the same path as ``dde run`` (validation, ``spec_hash``,
+atomic outputs): a result computed here is the result the CLI would write.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import SpecError
+from pipeline.spec import apply_overrides
+from pipeline.spec import load_spec as _load_raw
+from pipeline.spec.schema import Spec, validate_structure
+
+SpecLike = str | Path | Mapping[str, Any] | Spec
+
+
+def _override_items(overrides: Mapping[str, Any] | list[str] | None) -> list[str]:
+    """``{"model.params.k": 500}`` or ``["model.params.k=500"]`` as override strings."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        import json
+
+        return [f"{k}={json.dumps(v) if not isinstance(v, str) else v}"
+                for k, v in overrides.items()]
+    return [str(o) for o in overrides]
+
+
+def _raw(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None) -> dict:
+    """The raw spec dict of a path, a mapping or a validated :class:`Spec`, overridden."""
+    items = _override_items(overrides)
+    if isinstance(spec, (str, Path)):
+        return _load_raw(spec, items)
+    if isinstance(spec, Spec):
+        raw = spec.model_dump(by_alias=True, exclude_none=True)
+    elif isinstance(spec, Mapping):
+        raw = dict(spec)
+    else:
+        raise SpecError("", "a spec is a path, a mapping or a pipeline.Spec",
+                        type(spec).__name__)
+    return apply_overrides(raw, items)
+
+
+def load_spec(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None) -> Spec:
+    """A validated :class:`Spec` (``extends`` merged, ``overrides`` applied).
+
+    Structure only (types, ranges, unknown keys): model parameters, controller and
+    terrain sections are checked when the spec is run.
+    """
+    return validate_structure(_raw(spec, overrides))
+
+
+@dataclass
+class Result:
+    """One finished run: its folder, resolved spec and summary; arrays on demand."""
+
+    path: Path
+    spec: dict
+    summary: dict
+    spec_hash: str
+    skipped: bool = False
+    _trajectory: Any = field(default=None, repr=False)
+
+    @property
+    def name(self) -> str:
+        return str(self.spec.get("name", self.path.name))
+
+    def trajectory(self):
+        """The :class:`~pipeline.simulate.trajectory.Trajectory` read from trajectory.h5."""
+        if self._trajectory is None:
+            from pipeline.io.hdf5 import read_trajectory
+
+            self._trajectory, _ = read_trajectory(self.path / "trajectory.h5")
+        return self._trajectory
+
+    def frame(self):
+        """A pandas DataFrame indexed by time ``t`` [s]: every state, input, multiplier,
+        constraint residual, the energy and work integrals and the references."""
+        return trajectory_frame(self.trajectory())
+
+
+def trajectory_frame(traj):
+    """The columns of a trajectory as one DataFrame indexed by ``t``."""
+    import numpy as np
+    import pandas as pd
+
+    cols: dict[str, np.ndarray] = {}
+    cols.update(zip(traj.state_names, traj.state.T, strict=True))
+    cols.update(zip(traj.input_names, traj.inputs.T, strict=True))
+    if traj.multipliers is not None:
+        cols.update(zip(traj.multiplier_names, traj.multipliers.T, strict=True))
+    for names, arr in ((traj.holonomic_names, traj.residuals_holonomic),
+                       (traj.nonholonomic_names, traj.residuals_nonholonomic)):
+        if arr is not None:
+            cols.update((f"residual_{n}", a) for n, a in zip(names, arr.T, strict=True))
+    for key in ("energy", "work_input", "work_dissipated"):
+        value = getattr(traj, key)
+        if value is not None:
+            cols[key] = value
+    for k, v in traj.reference.items():
+        cols.setdefault(k, v)
+    return pd.DataFrame(cols, index=pd.Index(traj.t, name="t"))
+
+
+def _summary(folder: Path) -> dict:
+    import math
+
+    import pandas as pd
+
+    csv = folder / "summary.csv"
+    if not csv.is_file():
+        return {}
+    row = pd.read_csv(csv).iloc[0].to_dict()
+    return {k: (None if isinstance(v, float) and math.isnan(v) else
+                v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+
+
+def load_result(path: str | Path) -> Result:
+    """The result in ``results/<name>`` (a run folder or its trajectory.h5)."""
+    import json
+
+    import yaml
+
+    folder = Path(path)
+    if folder.suffix == ".h5":
+        folder = folder.parent
+    meta = folder / "run.json"
+    if not meta.is_file():
+        raise SpecError("path", "not a dde result (no run.json)", str(folder))
+    info = json.loads(meta.read_text())
+    spec_file = folder / "spec.yaml"
+    spec = yaml.safe_load(spec_file.read_text()) if spec_file.is_file() else {}
+    return Result(folder, spec, _summary(folder), str(info.get("spec_hash", "")))
+
+
+def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
+        out: str | Path | None = None, force: bool = False, recording: bool | None = None,
+        results: str | Path = "results") -> Result:
+    """Run one spec as ``dde run`` does and return its :class:`Result`.
+
+    ``overrides`` are dotted keys (``{"model.params.k": 500}``); ``out`` is the result
+    folder (default ``<results>/<name>``); an unchanged spec is not rerun unless
+    ``force``; ``recording=False`` skips the rerun recording. Raises
+    :class:`~pipeline.errors.SpecError` for bad input and
+    :class:`~pipeline.errors.SimulationFailure` for a numerical failure.
+    """
+    from pipeline.run.assemble import build
+    from pipeline.run.single import run_built
+
+    built = build(_raw(spec, overrides))
+    res = run_built(built, out, force, recording, None, Path(results))
+    summary = res.summary if res.summary is not None else _summary(res.folder)
+    return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
+                  res.trajectory)
+
+
+def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
+          axes: Mapping[str, list] | None = None, results: str | Path = "results",
+          jobs: int | None = None, scheduler: str | None = None,
+          dask_local: int | None = None, force: bool = False, progress: bool = False):
+    """Run the sweep of a spec (its ``sweep:`` section, and/or ``axes``: dotted key →
+    values) as ``dde sweep`` does; returns the
+    :class:`~pipeline.run.sweep.SweepResult` (``.table`` is the sweep table)."""
+    from pipeline.run.sweep import plan_from_raw, run_sweep
+
+    plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
+    return run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
+                     force=force, progress=progress)

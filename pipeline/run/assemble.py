@@ -1,0 +1,255 @@
+"""From a validated spec to an :class:`~pipeline.simulate.experiment.Experiment`, in two phases.
+
+1. ``resolve``: validate, fill in every default and compute the ``spec_hash``
+   (cheap: no derivation, no controller design) — enough to know a run is up to date;
+2. ``Built.experiment`` (on first access): derive the equations, formulate, design
+   the controller and close the loop.
+
+Model derivation, formulation and the closed loop are built once per process
+for each structure (model, terrain type tree, formulation, controller structure);
+parameter values are inputs of the compiled functions, so experiments that
+differ only in numbers share one compiled closed loop.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from pipeline.controllers.base import CONTROLLERS, controller_type
+from pipeline.errors import SpecError
+from pipeline.mechanics import derive, formulate
+from pipeline.models import get_model, model_names
+from pipeline.planners import PLANNERS, design_controller
+from pipeline.simulate.closed_loop import ClosedLoop, close_loop
+from pipeline.simulate.experiment import Disturbance, Experiment
+from pipeline.simulate.integrators import SolverOptions
+from pipeline.spec import Spec, default_gains, spec_hash, validate_structure
+from pipeline.spec.hashing import engine_version, source_hash
+from pipeline.terrain import terrain_from_spec
+
+_SYSTEMS: dict[str, Any] = {}
+_LOOPS: dict[str, ClosedLoop] = {}
+
+
+@dataclass
+class Built:
+    """A resolved spec; its experiment is assembled on first access."""
+
+    spec: Spec
+    resolved: dict
+    spec_hash: str
+    _parts: dict = field(default_factory=dict, repr=False)
+    _experiment: Experiment | None = field(default=None, repr=False)
+
+    @property
+    def experiment(self) -> Experiment:
+        if self._experiment is None:
+            self._experiment = _assemble(self)
+        return self._experiment
+
+
+def _terrain(entry, spec: Spec):
+    if not entry.uses_terrain:
+        if spec.terrain and spec.terrain.get("type", "flat") != "flat":
+            raise SpecError("terrain", f"model {entry.name} does not use a terrain",
+                            spec.terrain.get("type"))
+        return None
+    return terrain_from_spec(spec.terrain or {"type": "flat"}, "terrain")
+
+
+def _state_names(system, method: str) -> list[str]:
+    """The formulation's state names without formulating (for validation)."""
+    coords = system.coordinate_names
+    names = coords + [f"{c}_dot" for c in coords]
+    m = len(system.holonomic) + len(system.nonholonomic)
+    if method == "lambda_dot":
+        names += [f"lambda_{i + 1}" for i in range(m)]
+    elif method == "gear":
+        n_nu = 2 * len(system.holonomic) + len(system.nonholonomic)
+        names += [f"nu_{i + 1}" for i in range(n_nu)]
+    return names
+
+
+def resolve(raw: dict) -> Built:
+    """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap."""
+    spec = validate_structure(raw)
+    try:
+        entry = get_model(spec.model.name)
+    except KeyError:
+        raise SpecError("model.name", "unknown model", spec.model.name, model_names()) from None
+    terrain = _terrain(entry, spec)
+    t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
+    sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
+    if sys_key not in _SYSTEMS:
+        _SYSTEMS[sys_key] = entry.build(terrain)
+    system = _SYSTEMS[sys_key]
+
+    # parameters
+    own = [p for p in system.parameters if not p.name.startswith("terrain_")]
+    own_names = [p.name for p in own]
+    params: dict[str, float] = system.parameter_defaults()
+    for k, v in spec.model.params.items():
+        if k not in own_names:
+            raise SpecError(f"model.params.{k}", f"unknown parameter of {entry.name}", k,
+                            own_names)
+        params[k] = float(v)
+    for p in own:
+        if p.positive and params[p.name] <= 0:
+            raise SpecError(f"model.params.{p.name}", "must be > 0", params[p.name])
+    if terrain is not None:
+        for k, v in terrain.parameters().items():
+            params[f"terrain_{k}"] = float(v)
+
+    # formulation
+    method = spec.formulation.method or entry.default_formulation
+    gains_default = default_gains(method)
+    gains = {k: float(entry.default_gains.get(k, v)) for k, v in gains_default.items()}
+    for k in ("alpha", "beta", "gamma", "sigma"):
+        val = getattr(spec.formulation, k)
+        if val is not None:
+            if k not in gains:
+                raise SpecError(f"formulation.{k}", f"not a gain of {method}", k, sorted(gains))
+            gains[k] = float(val)
+    if method == "gear" and spec.solver.method != "idas":
+        raise SpecError("solver.method", "the gear formulation is an implicit DAE: use idas",
+                        spec.solver.method, ["idas"])
+    params.update(gains)
+
+    # controller type (its design happens in phase 2)
+    ctrl_spec = spec.controller or {"type": "constant"}
+    kind = controller_type(ctrl_spec, "controller")
+
+    # initial state and disturbances
+    coords = system.coordinate_names
+    q0 = dict(entry.initial(params)) if entry.initial else {}
+    for section, values in (("q", spec.initial.q), ("qdot", spec.initial.qdot)):
+        for k in values:
+            if k not in coords:
+                raise SpecError(f"initial.{section}.{k}", "unknown coordinate", k, coords)
+    q0.update(spec.initial.q)
+    lam0 = spec.initial.lambda_
+    names = _state_names(system, method)
+    n_extra = len(names) - 2 * len(coords)
+    if lam0 is not None:
+        if method != "lambda_dot":
+            raise SpecError("initial.lambda",
+                            f"only lambda_dot has multiplier states, not {method}")
+        if len(lam0) != n_extra:
+            raise SpecError("initial.lambda", f"needs {n_extra} values", lam0)
+    disturbances = []
+    for i, d in enumerate(spec.disturbances):
+        if d.state not in names:
+            raise SpecError(f"disturbances[{i}].state", "unknown state", d.state, names)
+        if d.t > spec.horizon.t_end:
+            raise SpecError(f"disturbances[{i}].t", "after the end of the horizon", d.t)
+        disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
+    if spec.horizon.dt > spec.horizon.t_end:
+        raise SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt)
+    if spec.horizon.t_end / spec.horizon.dt > 5_000_000:
+        raise SpecError("horizon.dt", "output grid longer than 5e6 points", spec.horizon.dt)
+
+    resolved = spec.model_dump(by_alias=True, exclude_none=False)
+    resolved["model"]["params"] = {k: params[k] for k in own_names}
+    resolved["formulation"] = {"method": method, **gains}
+    resolved["terrain"] = terrain.to_spec() if terrain is not None else None
+    resolved["controller"] = ctrl_spec
+    resolved["initial"]["q"] = q0
+    code = entry.code_version() + _controller_code(kind) + engine_version()
+    parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
+             "method": method, "params": params, "q0": q0, "lam0": lam0,
+             "disturbances": disturbances}
+    return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _controller_code(kind: str) -> str:
+    """Hash of a controller type's law (its class and bases) and, if it is planned at
+    build time, of its planner's module and the planner modules that one imports."""
+    planner = PLANNERS.get(kind) if kind in PLANNERS else None
+    modules = []
+    if planner is not None:
+        import inspect
+
+        modules = [inspect.getmodule(planner).__name__, *planner_helpers(planner)]
+    return source_hash(CONTROLLERS.get(kind), modules)
+
+
+def planner_helpers(planner) -> list[str]:
+    """The ``pipeline.planners`` modules a planner's module imports (transitively)."""
+    import ast
+    import importlib
+
+    seen: list[str] = []
+    todo = [inspect.getmodule(planner).__name__]
+    while todo:
+        name = todo.pop()
+        src = inspect.getsource(importlib.import_module(name))
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, ast.ImportFrom) and node.module \
+                    and node.module.startswith("pipeline.planners.") \
+                    and node.module not in seen and node.module != "pipeline.planners.registry":
+                seen.append(node.module)
+                todo.append(node.module)
+    return seen
+
+
+def _assemble(b: Built) -> Experiment:
+    """Phase 2: derive, formulate, design the controller, close the loop."""
+    spec, parts = b.spec, b._parts
+    entry, system, terrain, method = parts["entry"], parts["system"], parts["terrain"], \
+        parts["method"]
+    params = dict(parts["params"])
+    eom_key = f"{parts['sys_key']}:eom"
+    if eom_key not in _SYSTEMS:
+        _SYSTEMS[eom_key] = derive(system)
+    eom = _SYSTEMS[eom_key]
+    fos_key = f"{parts['sys_key']}:{method}"
+    if fos_key not in _SYSTEMS:
+        _SYSTEMS[fos_key] = formulate(eom, method)
+    fos = _SYSTEMS[fos_key]
+    context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
+               "params": dict(params), "spec": spec}
+    controller = design_controller(spec.controller, fos, "controller", context)
+    loop_key = f"{fos_key}:{controller.structure()}"
+    loop = _LOOPS.get(loop_key)
+    if loop is None:
+        loop = _LOOPS[loop_key] = close_loop(fos, controller)
+    params.update(controller.parameters())
+    missing = [n for n in loop.param_names if n not in params]
+    if missing:  # pragma: no cover - structure/values mismatch would be a bug
+        raise RuntimeError(f"parameters without values: {missing}")
+    return Experiment(
+        name=spec.name,
+        model=entry,
+        terrain=terrain,
+        loop=loop,
+        params={n: params[n] for n in loop.param_names},
+        q0=parts["q0"],
+        qd0=dict(spec.initial.qdot),
+        lambda0=parts["lam0"],
+        consistent=spec.initial.consistent,
+        disturbances=parts["disturbances"],
+        t_end=spec.horizon.t_end,
+        dt=spec.horizon.dt,
+        solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
+                             _max_step(spec.solver.max_step, controller.max_step(params)),
+                             compile=getattr(spec.solver, "compile", "auto")),
+        max_residual=spec.solver.max_residual,
+        spec=b.resolved,
+        controller=controller,
+    )
+
+
+def _max_step(from_spec: float, from_controller: float) -> float:
+    """The tighter of the spec's step cap and the controller's (0 means none)."""
+    caps = [c for c in (from_spec, from_controller) if c > 0]
+    return min(caps) if caps else 0.0
+
+
+def build(raw: dict) -> Built:
+    """Resolve ``raw`` and assemble its experiment (validates everything)."""
+    b = resolve(raw)
+    b.experiment  # noqa: B018 - force phase 2 so every error surfaces here
+    return b

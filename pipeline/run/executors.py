@@ -1,0 +1,407 @@
+"""Where sweep runs execute: a local process pool or a Dask distributed cluster.
+
+Both backends run :func:`execute_run` in long-lived worker processes. Each worker
+first builds one representative spec of every model structure in the sweep and
+integrates it over two output steps (:func:`warm_up`), which derives the model,
+closes the loop and builds (gcc, cached on disk) and loads the compiled
+functions once; every run after that only changes numbers, so
+:func:`pipeline.run.assemble.build` reuses the compiled closed loop. :func:`execute_run`
+reports the size of the per-process caches (closed loops, systems, loaded
+compiled libraries) before and after each run, so the driver can prove that no
+run recompiled.
+
+A run that kills its worker process (a crash in compiled code, the out-of-memory
+killer) is retried; on the local pool the runs that were in flight with it are
+then run one at a time, so that the crash is pinned on the run that caused it
+and only that one is recorded as an error (Dask's scheduler does the same
+bookkeeping itself: ``distributed.scheduler.allowed-failures``).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+import uuid
+from collections import deque
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import process as _cf_process
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+_BUILD_LOCK = threading.Lock()  # Dask workers may run several threads
+MAX_ATTEMPTS = 3  # a run that kills its worker process is tried this many times
+# the local pool's call queue holds a run per worker and this many more (CPython's
+# concurrent.futures.process.EXTRA_QUEUED_CALLS); plus the runs the workers hold, that
+# bounds the runs a worker may have touched when the pool breaks
+EXTRA_QUEUED_CALLS = int(getattr(_cf_process, "EXTRA_QUEUED_CALLS", 1))
+SUBMIT_BATCH = 1000  # Dask: runs per graph update
+
+
+# --------------------------------------------------------------------------- in the worker
+
+
+def cache_sizes() -> dict[str, int]:
+    """Entries of the per-process caches: closed loops and systems (one per compiled
+    structure), loaded compiled libraries, and the loops' function caches."""
+    from pipeline.run import assemble as b
+    from pipeline.simulate import compiled as c
+
+    return {"loops": len(b._LOOPS), "systems": len(b._SYSTEMS), "libraries": len(c._LOADED),
+            "loop_cache": sum(len(loop._cache) for loop in b._LOOPS.values())}
+
+
+def _grew(before: dict[str, int], after: dict[str, int]) -> bool:
+    """Did a run derive, close a loop or load a compiled library (i.e. compile)?
+
+    ``loop_cache`` may grow without compiling (a CasADi integrator per output grid),
+    so it is reported but not counted."""
+    return any(after[k] > before[k] for k in ("loops", "systems", "libraries"))
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Linux: SIGKILL this worker when the driver dies (even by SIGKILL)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent_pid:  # the driver died before prctl took effect
+        os._exit(1)
+
+
+def _redirect_output(log_dir: str | None) -> None:
+    """Send this process' stdout/stderr (SUNDIALS prints there) to a log file."""
+    if not log_dir:
+        return
+    Path(log_dir).mkdir(parents=True, exist_ok=True)
+    fd = os.open(Path(log_dir) / f"worker-{socket.gethostname()}-{os.getpid()}.log",
+                 os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+
+
+def _warm_simulation(exp) -> None:
+    """Integrate ``exp`` over its first two output steps, without disturbances: builds
+    (gcc, cached on disk) and loads the compiled functions its runs use. Best effort:
+    a failure here is the run's to report."""
+    import dataclasses
+
+    from pipeline.simulate.run import simulate
+
+    short = dataclasses.replace(exp, t_end=min(exp.t_end, 2 * exp.dt), disturbances=[])
+    try:
+        simulate(short)
+    except Exception:  # noqa: BLE001, S110 - the real run reports whatever this hits
+        pass
+
+
+def warm_up(raws: list[dict], log_dir: str | None = None) -> dict:
+    """Build each representative spec once in this process (derive, formulate, close
+    the loop) and integrate it briefly (compiled functions): runs then compile nothing."""
+    _redirect_output(log_dir)
+    from pipeline.run.assemble import build
+
+    with _BUILD_LOCK:
+        for raw in raws:
+            _warm_simulation(build(raw).experiment)
+    return {"pid": os.getpid(), **cache_sizes()}
+
+
+def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
+    _die_with_parent(parent_pid)
+    try:
+        warm_up(raws, log_dir)
+    except Exception:  # noqa: BLE001, S110 - an initializer that raises breaks the whole
+        pass  # pool; the runs meet the same error themselves and each records it
+
+
+def read_summary(folder: Path) -> dict | None:
+    """The one row of ``folder/summary.csv`` (floats round-trip exactly)."""
+    import pandas as pd
+
+    path = Path(folder) / "summary.csv"
+    if not path.is_file():
+        return None
+    df = pd.read_csv(path)  # pandas 3 parses floats round-trip exactly
+    if df.empty:
+        return None
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
+
+
+def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: bool) -> dict:
+    """Build and run one point of a sweep into ``folder``; never raises."""
+    from pipeline.errors import SimulationFailure
+    from pipeline.run.assemble import build
+    from pipeline.run.single import run_built
+
+    t_start, cpu_start = time.time(), time.process_time()
+    before = cache_sizes()
+    status, error, written = "ok", "", Path(folder)
+    try:
+        with _BUILD_LOCK:
+            built = build(raw)
+        if built.spec_hash != expected_hash:
+            raise RuntimeError(
+                f"spec_hash {built.spec_hash} on the worker differs from {expected_hash} on "
+                "the driver: the worker runs another version of the code")
+        run_built(built, out=folder, force=force, rerun=rerun)
+    except SimulationFailure as exc:
+        # the runner keeps a failed run's partial trajectory beside, in <folder>-failed/
+        status, error = "failed", str(exc)
+        written = Path(exc.partial) if exc.partial else None
+    except Exception as exc:  # noqa: BLE001 - a worker reports, it does not die
+        status, written = "error", None
+        error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
+    after = cache_sizes()
+    row = read_summary(written) if written is not None else None
+    return {
+        "status": status, "error": error, "spec_hash": expected_hash, "row": row,
+        "folder": str(written) if written is not None else "",
+        "host": socket.gethostname(), "pid": os.getpid(),
+        "compiled": _grew(before, after),
+        **after, "t_start": t_start, "t_end": time.time(),
+        "cpu_s": time.process_time() - cpu_start,
+    }
+
+
+# --------------------------------------------------------------------------- the driver side
+
+
+def _infra_error(task, exc: BaseException) -> dict:
+    return {"status": "error", "error": f"{type(exc).__name__}: {exc}",
+            "spec_hash": task[2], "row": None, "compiled": False}
+
+
+def _crash_error(task, exc: BaseException, tries: int) -> dict:
+    return _infra_error(task, RuntimeError(
+        f"the worker process died while running this point, {tries} times running alone "
+        f"(killed by a signal, out of memory, or a crash in compiled code): "
+        f"{type(exc).__name__}: {exc}"))
+
+
+WORKER_START_TIMEOUT_S = 120.0  # a fresh worker imports, warms up, then runs a no-op
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+class PoolBackend:
+    """A local pool of spawned processes (one per core by default)."""
+
+    kind = "local"
+
+    def __init__(self, jobs: int, warm: list[dict], log_dir: str | None):
+        import multiprocessing
+
+        self.jobs = jobs
+        self._args = (warm, log_dir, os.getpid())
+        # one BLAS thread per worker, as Dask's nanny sets for its workers: the workers
+        # are the parallelism, and threaded BLAS reductions could change the last bits
+        # of a result between the pool and Dask (spawned workers inherit os.environ)
+        for var in BLAS_THREAD_VARIABLES:
+            os.environ.setdefault(var, "1")
+        self._ctx = multiprocessing.get_context("spawn")
+        self._pool = self._new_pool()
+        self.label = f"local pool, {jobs} worker{'s' if jobs != 1 else ''}"
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=self.jobs, mp_context=self._ctx,
+                                   initializer=_pool_initializer, initargs=self._args)
+
+    def _restart(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
+    def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:
+        """Run ``tasks`` (argument tuples of :func:`execute_run`); yield (task, outcome)
+        as each finishes.
+
+        When a worker process dies the pool breaks and every run not finished fails
+        with it, whichever caused it. Only the earliest submitted of those can have
+        reached a worker (the pool hands runs out in submission order, at most
+        ``2 * jobs + 1`` at a time: one held by each worker, the call queue): they
+        become suspects, the others are simply submitted again. Suspects run one at a
+        time on a fresh pool, so that a crash is pinned on its own run; that run is
+        retried alone up to ``MAX_ATTEMPTS`` times, then recorded as an error, and the
+        runs that were merely in flight with it finish normally. Before the first
+        run ever finishes, a condemned run is only charged once a no-op task has run
+        on a fresh worker; if that fails too, or batches keep breaking
+        (``2 * MAX_ATTEMPTS`` pools in a row), the workers cannot run at all and the
+        runs not done are recorded as errors.
+        """
+        queue: deque[int] = deque(range(len(tasks)))
+        suspects: deque[int] = deque()
+        crashes = dict.fromkeys(range(len(tasks)), 0)
+        barren = 0  # pools in a row that broke before finishing a run
+        finished_any = False  # a worker finished a run: the workers can run at all
+        handed_out = 2 * self.jobs + EXTRA_QUEUED_CALLS + 1  # held + queued, and a margin
+        while queue or suspects:
+            alone = bool(suspects)
+            batch = [suspects.popleft()] if alone else list(queue)
+            if not alone:
+                queue.clear()
+            futures: dict = {}
+            broken: BaseException | None = None
+            unsent: list[int] = []
+            for n, i in enumerate(batch):
+                try:
+                    futures[self._pool.submit(execute_run, *tasks[i])] = n
+                except BrokenProcessPool as exc:  # broke while idle (a worker was killed)
+                    broken, unsent = exc, batch[n:]
+                    break
+            lost: list[int] = []  # positions in batch
+            for fut in as_completed(futures):
+                n = futures[fut]
+                exc = fut.exception()
+                if isinstance(exc, BrokenProcessPool):
+                    broken = exc
+                    lost.append(n)
+                    continue
+                barren, finished_any = 0, True
+                task = tasks[batch[n]]
+                yield task, (fut.result() if exc is None else _infra_error(task, exc))
+            if broken is None:
+                continue
+            lost = [batch[n] for n in sorted(lost)]
+            condemned = []
+            if alone:  # the only run in flight: the crash is its own
+                for i in lost:
+                    crashes[i] += 1
+                    if crashes[i] < MAX_ATTEMPTS:
+                        suspects.appendleft(i)
+                    else:
+                        condemned.append(i)
+                suspects.extendleft(unsent)  # not submitted: not charged
+            else:  # a run pinned alone proves nothing about the pool: only these count
+                suspects.extend(lost[:handed_out])
+                queue.extendleft(reversed(lost[handed_out:] + unsent))
+                barren += 1
+            self._restart()
+            if condemned and not finished_any:  # the run, or can no worker run at all?
+                if self._workers_start():
+                    finished_any = True
+                else:
+                    barren = 2 * MAX_ATTEMPTS
+                    suspects.extendleft(condemned)
+                    condemned = []
+            for i in condemned:
+                yield tasks[i], _crash_error(tasks[i], broken, crashes[i])
+            if barren >= 2 * MAX_ATTEMPTS and not finished_any:
+                for i in [*suspects, *queue]:
+                    yield tasks[i], _infra_error(tasks[i], RuntimeError(
+                        f"not run: {barren} worker pools in a row died before finishing any "
+                        f"run (last: {broken})"))
+                return
+
+    def _workers_start(self) -> bool:
+        """Can a fresh worker run anything at all (a no-op task)? Restarts a broken pool."""
+        try:
+            self._pool.submit(os.getpid).result(timeout=WORKER_START_TIMEOUT_S)
+            return True
+        except (BrokenProcessPool, TimeoutError):
+            self._restart()
+            return False
+
+    def close(self, kill: bool = False) -> None:
+        if kill:
+            procs = list((getattr(self._pool, "_processes", None) or {}).values())
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.join(timeout=5)
+        else:
+            self._pool.shutdown(wait=True)
+
+
+class DaskBackend:
+    """A Dask distributed cluster: an existing scheduler or a LocalCluster on loopback.
+
+    Workers on other hosts must see the results folder at the same absolute path
+    (a shared file system) and run the same code (checked through spec_hash).
+    """
+
+    kind = "dask"
+
+    def __init__(self, warm: list[dict], scheduler: str | None = None,
+                 n_local: int | None = None, log_dir: str | None = None):
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler:
+            from pipeline.errors import SpecError
+
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise SpecError("--scheduler", f"cannot connect to the Dask scheduler ({exc})",
+                                scheduler) from None
+            try:
+                self.client.wait_for_workers(1, timeout=60)
+            except TimeoutError:
+                self.client.close()
+                raise SpecError("--scheduler", "the Dask scheduler has no workers (waited 60 s)",
+                                scheduler) from None
+            self.label = f"Dask scheduler {scheduler}"
+            log_dir = None  # never touch the output of someone else's workers
+        else:
+            import dask
+
+            # no dashboard, hence no use for the workers' statistical profiler (a thread
+            # sampling every 10 ms, beside the run)
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                self.cluster = LocalCluster(n_workers=n_local, threads_per_worker=1,
+                                            processes=True, host="127.0.0.1",
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+            self.client.wait_for_workers(n_local, timeout=120)
+            self.label = f"Dask LocalCluster, {n_local} worker{'s' if n_local != 1 else ''}"
+        self.workers = len(self.client.scheduler_info()["workers"])
+        self.client.run(warm_up, warm, log_dir)
+        self._futures: list = []
+
+    def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:
+        """Submit every task (in batches: one graph update each, not one per run) and
+        yield (task, outcome) as they finish."""
+        from distributed import as_completed as dask_completed
+
+        by_key: dict[str, tuple] = {}
+        futures: list = []
+        for start in range(0, len(tasks), SUBMIT_BATCH):
+            batch = tasks[start:start + SUBMIT_BATCH]
+            keys = [f"dde-run-{t[2]}-{uuid.uuid4().hex[:8]}" for t in batch]
+            by_key.update(zip(keys, batch, strict=True))
+            futures += self.client.map(execute_run, *zip(*batch, strict=True), key=keys,
+                                       pure=False)
+        self._futures = futures
+        for fut in dask_completed(futures):
+            task = by_key[fut.key]
+            try:
+                out = fut.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost connection, ...
+                out = _infra_error(task, exc)
+            fut.release()
+            yield task, out
+
+    def close(self, kill: bool = False) -> None:
+        try:
+            if kill and self._futures:
+                self.client.cancel(self._futures)
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()

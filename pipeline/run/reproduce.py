@@ -1,0 +1,264 @@
+"""``dde reproduce`` (``make reproduce``): run every spec in experiments/ (skipping
+up-to-date ones) on the crash-tolerant local pool, every shipped sweep, then draw every
+thesis figure and table and write results/REPRODUCTION.md.
+
+    dde reproduce [--jobs N] [--quick] [--check-figures]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+EXPERIMENTS = Path("experiments")
+RESULTS = Path("results")
+QUICK_FRACTION = 0.25
+
+
+def discover(root: Path = EXPERIMENTS) -> list[Path]:
+    """Every single-run spec (files whose name starts with '_' are bases; sweeps apart)."""
+    return sorted(p for p in root.rglob("*.yaml")
+                  if not p.name.startswith("_") and SWEEPS not in p.parents)
+
+
+SWEEPS = EXPERIMENTS / "sweeps"
+
+
+def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
+    """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped."""
+    from pipeline.errors import SpecError
+    from pipeline.run.sweep import plan_sweep, run_sweep
+
+    out = []
+    for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
+        try:
+            overrides = []
+            if quick:
+                from pipeline.spec import load_spec
+
+                t_end = float(load_spec(path)["horizon"]["t_end"])
+                overrides = [f"horizon.t_end={t_end * QUICK_FRACTION}"]
+            plan = plan_sweep(path, overrides)
+            res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
+            status = "failed" if res.failed or res.errors else "ran" if res.ran else "skipped"
+            out.append((str(path), status, f"{res.name}: {res.ran} runs made, {res.cached} "
+                        f"up to date, {res.failed + res.errors} failed"))
+        except SpecError as exc:
+            out.append((str(path), "failed", str(exc)))
+        except Exception as exc:  # noqa: BLE001 - reported, never a traceback
+            out.append((str(path), "failed", f"{type(exc).__name__}: {exc}"))
+    return out
+
+
+def _task(path: Path, quick: bool) -> tuple[str, str, tuple | None]:
+    """(path, message, task): the executor task of one spec, or None when it is up to date
+    or invalid (then the message says which)."""
+    from pipeline.errors import SpecError
+    from pipeline.io.store import is_up_to_date
+    from pipeline.run.assemble import resolve
+    from pipeline.spec import load_spec
+
+    try:
+        raw = load_spec(path)
+        if quick:
+            t_end = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
+            raw["horizon"]["t_end"] = t_end
+            for d in raw.get("disturbances", []) or []:
+                d["t"] = min(float(d["t"]), t_end)
+        built = resolve(raw)  # cheap: no derivation, no controller design
+    except SpecError as exc:
+        return str(path), f"failed: {exc}", None
+    folder = RESULTS / built.spec.name
+    if is_up_to_date(folder, built.spec_hash):
+        return str(path), "skipped", None
+    return str(path), "", (raw, str(folder), built.spec_hash, True, False)
+
+
+def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
+    """Every spec not up to date, on the crash-tolerant pool that sweeps use (a run that
+    kills its worker is pinned on itself and the others finish)."""
+    from rich.progress import Progress
+
+    from pipeline.run.executors import PoolBackend
+
+    out, tasks, paths = [], [], {}
+    for path in discover():
+        name, msg, task = _task(path, quick)
+        if task is None:
+            status = "skipped" if msg == "skipped" else "failed"
+            out.append((name, status, str(RESULTS / path.stem) if status == "skipped"
+                        else msg.removeprefix("failed: ")))
+        else:
+            tasks.append(task)
+            paths[task[2]] = name
+    if not tasks:
+        return sorted(out)
+    backend = PoolBackend(max(1, min(jobs, len(tasks))), [], None)
+    interrupted = True
+    try:
+        with Progress(transient=False) as bar:
+            job = bar.add_task(f"experiments ({len(out)} up to date)", total=len(tasks))
+            for task, oc in backend.run(tasks):
+                name = paths[task[2]]
+                status = {"ok": "ran"}.get(oc["status"], "failed")
+                msg = oc["folder"] if status == "ran" else oc["error"].strip().splitlines()[0]
+                out.append((name, status, msg))
+                bar.update(job, advance=1, description=f"{Path(name).stem}: {status}")
+        interrupted = False
+    finally:
+        backend.close(kill=interrupted)
+    return sorted(out)
+
+
+def _input_key(entry, results: Path) -> str | None:
+    """Hash of what a figure depends on: its code and the spec_hash of every input run."""
+    import hashlib
+    import inspect
+    import json
+
+    h = hashlib.sha256(inspect.getsource(inspect.getmodule(entry.draw)).encode())
+    for name in entry.experiments:
+        try:
+            info = json.loads((results / name / "run.json").read_text())
+        except (OSError, ValueError):
+            return None
+        h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode())
+    return h.hexdigest()[:20]
+
+
+def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
+    """Draw every figure/table whose inputs changed; reuse the others' outcomes."""
+    import dataclasses
+    import json
+
+    from pipeline.figures import REGISTRY, Comparison, Outcome
+
+    stamp_file = results / ".figure-stamps.json"
+    try:
+        stamps = json.loads(stamp_file.read_text())
+    except (OSError, ValueError):
+        stamps = {}
+    outcomes = []
+    for key, entry in REGISTRY.items():
+        folder = results / ("figures" if key.startswith("fig") else "tables")
+        ikey = _input_key(entry, results)
+        old = stamps.get(key)
+        if ikey and old and old["key"] == ikey and all(Path(f).exists() for f in old["files"]):
+            o = json.loads(json.dumps(old["outcome"]))  # a copy: stamps stay plain JSON
+            o["files"] = [Path(f) for f in o["files"]]
+            o["comparisons"] = [Comparison(**c) for c in o["comparisons"]]
+            outcomes.append((key, Outcome(**o)))
+            continue
+        try:
+            oc = entry.draw(results, folder)
+        except Exception as exc:  # noqa: BLE001 - reported in REPRODUCTION.md
+            outcomes.append((key, exc))
+            stamps.pop(key, None)
+            continue
+        outcomes.append((key, oc))
+        if ikey:
+            d = dataclasses.asdict(oc)
+            d["files"] = [str(f) for f in oc.files]
+            stamps[key] = {"key": ikey, "files": d["files"], "outcome": d}
+    results.mkdir(parents=True, exist_ok=True)
+    stamp_file.write_text(json.dumps(stamps, indent=1, default=str))
+    return outcomes
+
+
+def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS) -> Path:
+    from pipeline.figures import REGISTRY
+
+    lines = ["# Reproduction report", ""]
+    lines.append(f"Generated by `make reproduce{' QUICK=1' if quick else ''}` in {wall:.1f} s "
+                 f"({sum(1 for r in runs if r[1] == 'ran')} simulations run, "
+                 f"{sum(1 for r in runs if r[1] == 'skipped')} up to date, "
+                 f"{sum(1 for r in runs if r[1] == 'failed')} failed).")
+    if quick:
+        lines.append("")
+        lines.append(f"**QUICK mode**: horizons shortened to {QUICK_FRACTION:.0%}; "
+                     "verdicts below are not meaningful.")
+    lines += ["", "| item | verdict |", "|---|---|"]
+    for key, oc in outcomes:
+        verdict = f"error: {oc}" if isinstance(oc, Exception) else oc.verdict
+        lines.append(f"| [{key}](#{key.replace('.', '')}) | {verdict} |")
+    for key, oc in outcomes:
+        entry = REGISTRY[key]
+        lines += ["", f"## {key}", "", entry.caption, ""]
+        if isinstance(oc, Exception):
+            lines.append(f"Could not be drawn: `{oc}`")
+            continue
+        for f in oc.files:
+            rel = Path(f).relative_to(results) if Path(f).is_relative_to(results) else f
+            if str(f).endswith(".png"):
+                lines.append(f"![{key}]({rel})")
+        if oc.table_md:
+            lines += ["", oc.table_md]
+        if oc.comparisons:
+            lines += ["", "| quantity | thesis | reproduced | note |", "|---|---|---|---|"]
+            for c in oc.comparisons:
+                lines.append(f"| {c.quantity} | {c.thesis} | {c.reproduced} | {c.note} |")
+        lines += ["", f"**Verdict: {oc.verdict}**" + (f" — {oc.reason}" if oc.reason else "")]
+        if oc.assumptions:
+            lines += ["", "Assumptions: " + "; ".join(oc.assumptions) + "."]
+    failed = [r for r in runs if r[1] == "failed"]
+    if failed:
+        lines += ["", "## Failed runs", ""]
+        lines += [f"- `{p}`: {msg.splitlines()[0] if msg else ''}" for p, _, msg in failed]
+    path = results / "REPRODUCTION.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+THESIS_FIGURES = ["3.3", "3.4", "3.5", "4.2", "4.3", "4.4", "4.6", "4.7", "4.8", "4.9",
+                  "4.10", "5.4", "5.5", "5.6", "5.7", "5.11", "5.12", "5.13", "5.14", "5.15",
+                  "5.16", "5.17", "5.18", "5.19", "5.20"]
+THESIS_TABLES = ["table-5.1", "table-5.2", "table-drift"]
+
+
+def check_figures(results: Path = RESULTS) -> list[str]:
+    """Every thesis figure (and every registered one) is a valid PNG; the tables exist."""
+    from pipeline.figures import REGISTRY
+
+    keys = sorted({*(f"fig-{n}" for n in THESIS_FIGURES),
+                   *(k for k in REGISTRY if k.startswith("fig"))})
+    bad = []
+    for key in keys:
+        f = results / "figures" / f"{key}.png"
+        if not f.is_file() or f.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n":
+            bad.append(str(f))
+    for key in THESIS_TABLES:
+        if not (results / "tables" / f"{key}.csv").is_file():
+            bad.append(str(results / "tables" / f"{key}.csv"))
+    if not any((results / "tables").glob("table-5.3*.csv")):
+        bad.append(str(results / "tables" / "table-5.3*.csv"))
+    return bad
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--check-figures", action="store_true")
+    args = ap.parse_args(argv)
+    if args.check_figures:
+        bad = check_figures()
+        for b in bad:
+            print(f"missing or invalid PNG: {b}", file=sys.stderr)
+        print(f"{len(bad)} failed, figure check" if bad else "figure check: all PNG valid")
+        return 1 if bad else 0
+    t0 = time.perf_counter()
+    runs = run_all(args.jobs, args.quick)
+    runs += run_sweeps(args.jobs, args.quick)
+    for path, status, msg in runs:
+        if status == "failed":
+            print(f"FAILED {path}: {msg}", file=sys.stderr)
+    outcomes = draw_all()
+    report = write_report(outcomes, runs, time.perf_counter() - t0, args.quick)
+    print(f"wrote {report} ({len(outcomes)} figures/tables) in {time.perf_counter() - t0:.1f} s")
+    return 1 if any(s == "failed" for _, s, _ in runs) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,310 @@
+"""Run one spec end to end: build, simulate, write HDF5 + tables + recording atomically.
+
+Everything is written into a temporary folder beside the destination and
+renamed into place at the end, so a failed or interrupted run leaves earlier
+results intact and never a half-written folder. Runs are keyed by spec_hash:
+an unchanged spec is skipped unless forced.
+
+Reliability contract (``docs/reliability.md``):
+
+- **Paths.** ``results/<name>`` is always a direct child of the results folder:
+  a name with a path separator, ``.`` or ``..`` is a :class:`SpecError`, and an
+  existing ``results/<name>`` (or ``<name>-failed``) that is a symbolic link is
+  never followed nor replaced. An explicit ``--out`` may point anywhere, but an
+  existing non-empty folder there is replaced only if it is a dde result
+  (holds ``run.json``).
+- **One writer per destination.** ``fcntl.flock`` on ``.<name>.lock`` beside the
+  destination serializes runs of the same destination for the whole run (the
+  up-to-date check, the simulation and the swap), so a second concurrent run of
+  an unchanged spec finds the first one's result and is skipped. The lock file
+  is removed on release (with an inode check so that a waiter never holds a lock
+  on an unlinked file).
+- **Atomic swap.** A new folder replaces the old one with one
+  ``renameat2(RENAME_EXCHANGE)`` where the kernel offers it (no moment without a
+  result), else two renames with roll-back; SIGINT/SIGTERM are held back during
+  the swap.
+- **Debris.** A run killed with SIGKILL may leave ``.<name>.tmp-XXXXXXXX``,
+  ``.<name>.old-XXXXXXXX`` or ``.<name>.lock`` (hidden, never ``results/<name>``
+  itself); the next run of that destination removes them under the lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import json
+import shutil
+import signal
+import subprocess
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from pipeline.errors import SimulationFailure, SpecError
+from pipeline.io.store import (
+    _fsync_tree,
+    _swap_into_place,
+    check_destination,
+    destination_lock,
+    is_up_to_date,
+)
+from pipeline.io.summary import summary_row, write_summary
+from pipeline.run.assemble import Built, build
+from pipeline.simulate.run import simulate
+from pipeline.simulate.trajectory import Trajectory
+from pipeline.spec import load_spec
+from pipeline.version import __version__
+
+RESULTS_ROOT = Path("results")
+
+
+@dataclass
+class RunResult:
+    name: str
+    folder: Path
+    spec_hash: str
+    skipped: bool
+    trajectory: Trajectory | None
+    summary: dict | None
+
+
+def git_commit() -> str:
+    """The short commit of the checkout this code runs from (``unknown`` outside git).
+
+    Asked once per process and remembered (``git`` is a subprocess, and a sweep
+    worker writes hundreds of runs): the code a process has imported does not
+    change while it runs."""
+    cached = getattr(git_commit, "cached", None)
+    if cached is None:
+        try:
+            out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                 text=True, timeout=5, cwd=Path(__file__).parent)
+            cached = out.stdout.strip() or "unknown"
+        except (OSError, subprocess.SubprocessError):
+            cached = "unknown"
+        git_commit.cached = cached  # type: ignore[attr-defined]
+    return cached
+
+
+def output_folder(name: str, out: str | Path | None, root: Path) -> Path:
+    """The destination folder: ``out`` as given, else ``<root>/<name>``.
+
+    ``name`` must be a single path component (no separator, not ``.`` or ``..``);
+    the results root itself may be a symbolic link (the user's choice), but the
+    returned folder is ``<resolved root>/<name>`` with ``name`` never resolved, so
+    a symbolic link at ``results/<name>`` is detected (and refused) instead of followed.
+    """
+    if out is not None:
+        return Path(out)
+    if (not isinstance(name, str) or name in ("", ".", "..")
+            or any(c in name for c in ("/", "\\", "\x00"))):
+        raise SpecError("name", "would write outside the results folder", name)
+    return root.resolve() / name
+
+
+def run_spec(
+    spec_path: str | Path,
+    overrides: list[str] | None = None,
+    out: str | Path | None = None,
+    force: bool = False,
+    rerun: bool | None = None,
+    progress: Callable[[float], None] | None = None,
+    results_root: Path = RESULTS_ROOT,
+) -> RunResult:
+    raw = load_spec(spec_path, overrides)
+    built = build(raw)
+    return run_built(built, out, force, rerun, progress, results_root)
+
+
+def run_built(
+    built: Built,
+    out: str | Path | None = None,
+    force: bool = False,
+    rerun: bool | None = None,
+    progress: Callable[[float], None] | None = None,
+    results_root: Path = RESULTS_ROOT,
+) -> RunResult:
+    spec = built.spec  # built.experiment is assembled only if the run is not up to date
+    folder = output_folder(spec.name, out, results_root)
+    field = "name" if out is None else "out"
+    check_destination(folder, field, explicit=out is not None)
+    with destination_lock(folder, field):
+        if not force and is_up_to_date(folder, built.spec_hash):
+            return RunResult(spec.name, folder, built.spec_hash, True, None, None)
+        with _interrupts_win():
+            traj = _simulate(built.experiment, progress)
+        write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
+        if not traj.complete:
+            # a failed run never replaces earlier results: its partial trajectory
+            # (complete = false) goes beside them, in <name>-failed/
+            failed = folder.parent / f"{folder.name}-failed"
+            diagnostics = dict(traj.failure or {})
+            try:
+                check_destination(failed, field, explicit=out is not None)
+                with destination_lock(failed, field), _interrupts_win(stop_after=False):
+                    write_outputs(built, traj, failed, False)
+            except SpecError as exc:
+                diagnostics["partial_not_kept"] = str(exc)
+                failed = None
+            raise SimulationFailure(
+                f"simulation of {spec.name} failed: {diagnostics.get('message')}",
+                diagnostics, partial=failed,
+            )
+        with _interrupts_win(stop_after=False):
+            row = write_outputs(built, traj, folder, write_rerun)
+    return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
+
+
+# errors of numerical linear algebra and floating point inside the simulation are
+# numerical failures (exit code 3), not internal errors
+_NUMERICAL = (ArithmeticError,)  # FloatingPointError, OverflowError, ZeroDivisionError
+
+
+def _numerical_errors() -> tuple[type[BaseException], ...]:
+    import numpy as np
+
+    return (*_NUMERICAL, np.linalg.LinAlgError)
+
+
+def _simulate(exp, progress) -> Trajectory:
+    """``simulate``, except that an initial state that cannot be made consistent
+    gives a one-sample trajectory at t = 0 (complete = false) instead of nothing,
+    and that linear-algebra / floating-point errors become :class:`SimulationFailure`."""
+    from pipeline.simulate.run import initial_vector
+
+    numerical = _numerical_errors()
+    try:
+        initial_vector(exp)
+    except (SimulationFailure, *numerical) as exc:
+        if not isinstance(exc, SimulationFailure):
+            exc = SimulationFailure(f"initial state: {type(exc).__name__}: {exc}",
+                                    {"stage": "initial state"})
+        traj = _initial_failure(exp, exc)
+        if traj is None:
+            raise exc from None
+        return traj
+    try:
+        return simulate(exp, progress=progress)
+    except numerical as exc:
+        raise SimulationFailure(
+            f"numerical error during the simulation: {type(exc).__name__}: {exc}",
+            {"message": f"{type(exc).__name__}: {exc}"}) from None
+
+
+def _initial_failure(exp, exc: SimulationFailure) -> Trajectory | None:
+    import numpy as np
+
+    from pipeline.simulate.initial import initial_state
+    from pipeline.simulate.run import evaluate_outputs
+
+    fos = exp.fos
+    coords = fos.eom.system.coordinate_names
+    try:
+        q0 = np.array([exp.q0.get(c, 0.0) for c in coords], float)
+        qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords], float)
+        p = exp.param_vector()
+        x0 = initial_state(fos, q0, qd0, p[: fos.eom.system.p.numel()], exp.lambda0, False)
+        x = np.concatenate([x0, np.zeros(2)])[None, :]
+        traj = evaluate_outputs(exp, np.array([0.0]), x, p)
+    except Exception:  # noqa: BLE001 - the original failure is what gets reported
+        return None
+    traj.complete = False
+    traj.failure = {"message": str(exc), "t": 0.0, "stage": "initial state",
+                    **exc.diagnostics,
+                    "state": dict(zip(fos.state_names, x0.tolist(), strict=False))}
+    traj.stats = {"nsteps": 0, "nfev": 0, "wall_s": 0.0, "solver": exp.solver.method}
+    return traj
+
+
+def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: bool) -> dict:
+    """Write everything into a temporary folder, then swap it into place."""
+    import yaml
+
+    from pipeline.io.hdf5 import write_trajectory
+
+    spec, exp = built.spec, built.experiment
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = folder.parent / f".{folder.name}.tmp-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    try:
+        params = exp.system_parameters()
+        extra = exp.model.metrics(traj, params) if exp.model.metrics and traj.complete else {}
+        row = summary_row(spec.name, traj, built.spec_hash, extra)
+        traj.metadata.update(extra)
+        attrs = {
+            "spec": yaml.safe_dump(built.resolved, sort_keys=True, allow_unicode=True),
+            "spec_hash": built.spec_hash,
+            "dde_version": __version__,
+            "git_commit": git_commit(),
+            "model": exp.model.name,
+            "formulation": exp.fos.formulation,
+            "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "nsteps": int(traj.stats.get("nsteps", 0)),
+            "nfev": int(traj.stats.get("nfev", 0)),
+            "wall_s": float(traj.stats.get("wall_s", 0.0)),
+            "parameters": json.dumps(exp.params, sort_keys=True),
+            "metrics": json.dumps(extra, sort_keys=True),
+            "figure": spec.figure or "",
+        }
+        if spec.outputs.hdf5:
+            write_trajectory(tmp / "trajectory.h5", traj, attrs)
+        if spec.outputs.table:
+            write_summary(tmp, [row], dict(zip(traj.state_names, traj.state_units, strict=True)))
+        if write_rerun:
+            from pipeline.io.recording import write_recording
+
+            scene = exp.model.scene(traj, exp.params, exp.terrain) if exp.model.scene else None
+            write_recording(tmp / "recording.rrd", traj, scene, recording_name=spec.name)
+        (tmp / "spec.yaml").write_text(attrs["spec"])
+        # run.json last: a folder with a complete run.json has every other file
+        (tmp / "run.json").write_text(json.dumps(
+            {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
+             "failure": traj.failure}, indent=2, default=str))
+        _fsync_tree(tmp)
+        _swap_into_place(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return row
+
+
+@contextlib.contextmanager
+def _interrupts_win(stop_after: bool = True) -> Iterator[None]:
+    """An interrupt (SIGINT, or SIGTERM where a Python handler turns it into
+    KeyboardInterrupt) during the block ends in KeyboardInterrupt, even when a C
+    extension swallowed it: CasADi's SWIG wrappers turn a KeyboardInterrupt raised
+    while they convert numpy arguments into ``NotImplementedError: Wrong number or
+    type of arguments``, and Fortran callbacks (LSODA) drop it. With ``stop_after``
+    an interrupt swallowed entirely raises KeyboardInterrupt when the block ends."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit: list[int] = []
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        prev = signal.getsignal(sig)
+        if not callable(prev):
+            continue  # SIG_DFL / SIG_IGN: not ours to change
+
+        def handler(signum, frame, prev=prev):
+            hit.append(signum)
+            prev(signum, frame)
+
+        previous[sig] = prev
+        signal.signal(sig, handler)
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        if hit:
+            raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
+        raise
+    finally:
+        for sig, prev in previous.items():
+            signal.signal(sig, prev)
+    if hit and stop_after:  # swallowed entirely and the block went on: stop now
+        raise KeyboardInterrupt

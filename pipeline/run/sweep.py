@@ -1,0 +1,423 @@
+"""Parameter sweeps: many runs of one spec, on a local process pool or a Dask cluster.
+
+    dde sweep spec.yaml -s model.params.k=100,350,1000 -s terrain.amplitude=range(0.2,1.0,0.2)
+    dde sweep experiments/sweeps/disk3d-stiffness-amplitude.yaml --dask-local 2
+    dde sweep spec.yaml --scheduler tcp://host:8786
+
+Python API::
+
+    plan = plan_sweep("spec.yaml", ["model.params.k=100,350", "horizon.t_end=5"])
+    result = run_sweep(plan, results_root="results", jobs=2)   # or dask_local=2 / scheduler=...
+    result.table                                                # pandas DataFrame
+
+What a sweep is and how its points are written (grid axes, ``range``/``linspace``,
+random / Latin-hypercube / Monte Carlo draws) is documented in
+:mod:`pipeline.spec.sweep`. Every point is the base spec (after ``extends`` and
+the plain ``-s key=value`` overrides) with the swept keys set and the ``sweep:``
+section removed; it is validated and hashed in the driver before anything runs,
+so an invalid value stops the sweep with a :class:`~pipeline.errors.SpecError`
+naming the field (exit code 2).
+
+The sweep name is ``--name``, else ``sweep.name``, else ``<spec name>-sweep`` (never
+the spec's own ``results/<spec name>/``, which ``dde run`` and ``make reproduce``
+replace as a whole). Layout of ``results/<sweep-name>/``::
+
+    sweep.parquet, sweep.csv   one row per point: run, status, the swept values, the
+                               summary-row metrics, spec_hash, folder, error, cached
+    sweep.yaml                 the sweep definition and the base spec
+    runs/<spec_hash>/          one ordinary run folder per distinct point (run_built)
+    logs/worker-*.log          solver output of the local workers
+    .lock                      held while a sweep writes here
+
+Resuming: a point whose ``runs/<spec_hash>/run.json`` says complete with the same
+hash (and whose summary.csv exists) is not run again; so an interrupted or
+killed sweep restarted with the same command only runs what is missing. Run
+folders are swapped into place atomically by the runner, so a kill leaves at
+worst a hidden ``.<hash>.tmp-*`` folder, removed at the next start. Failed runs
+(``status`` ``failed``: numerical failure, partial trajectory kept; ``error``:
+anything else, with the traceback, including a run that kills its worker process
+three times, which is pinned on that run alone: :class:`pipeline.run.executors.PoolBackend`)
+are recorded and do not stop the others; they are retried by the next invocation.
+
+Compilation: each worker compiles every model structure of the sweep once, before
+its first run (:func:`pipeline.run.executors.warm_up`: derivation, closed loop, and
+the gcc-compiled functions of each solver used); runs then reuse them
+(:mod:`pipeline.run.assemble` and :mod:`pipeline.simulate.compiled` cache per process).
+``SweepResult.workers`` counts, per worker, the runs that still grew those caches
+(``compiled_runs``); it is 0 when nothing recompiled.
+
+A spec with a ``sweep:`` section is still an ordinary spec: ``dde validate``
+checks the section (a malformed one is exit 2, naming the field), and ``dde run``
+runs its base point (the spec as written, without the sweep) into
+``results/<spec name>/``, with the same ``spec_hash`` as the spec without the
+section (:class:`pipeline.spec.Spec`). ``extends`` and ``-s`` overrides apply to
+the section like to any other (``-s sweep.count=50``); a child spec's ``sweep:``
+is deep-merged into its parent's, and ``sweep: null`` drops an inherited one.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import re
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pipeline.errors import SpecError
+from pipeline.io.store import FolderBusy, FolderLock, atomic_write, clean_stale, is_up_to_date
+from pipeline.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
+
+TABLE_EVERY_S = 2.0  # partial sweep tables are rewritten at most this often
+DEFAULT_SUFFIX = "-sweep"  # default sweep name: <spec name>-sweep
+STATUSES = ("ok", "failed", "error", "pending")
+
+
+SweepBusy = FolderBusy  # another sweep is writing the folder
+
+
+@dataclass
+class SweepRun:
+    index: int
+    values: dict[str, Any]
+    raw: dict
+    spec_hash: str
+    structure: tuple  # (id of its compiled closed loop on the driver, solver, compile mode)
+
+
+@dataclass
+class SweepPlan:
+    name: str
+    spec_name: str
+    definition: SweepDef
+    base: dict
+    runs: list[SweepRun]
+
+    @property
+    def keys(self) -> list[str]:
+        return self.definition.keys
+
+    def unique(self) -> dict[str, SweepRun]:
+        """One run per distinct spec_hash (identical points share a folder)."""
+        out: dict[str, SweepRun] = {}
+        for r in self.runs:
+            out.setdefault(r.spec_hash, r)
+        return out
+
+    def representatives(self) -> list[dict]:
+        """One raw spec per compiled structure and solver (what each worker warms up with)."""
+        seen: dict[tuple, dict] = {}
+        for r in self.runs:
+            seen.setdefault(r.structure, r.raw)
+        return list(seen.values())
+
+
+@dataclass
+class SweepResult:
+    name: str
+    folder: Path
+    table: Any  # pandas.DataFrame
+    total: int
+    unique: int
+    ran: int
+    cached: int
+    failed: int
+    errors: int
+    wall_s: float
+    backend: str
+    workers: dict[str, dict] = field(default_factory=dict)
+    t_first_start: float = math.nan
+    t_last_end: float = math.nan
+    driver_cpu_s: float = math.nan  # CPU time of the driver process (planning excluded)
+
+    @property
+    def recompiled(self) -> bool:
+        return any(w["compiled_runs"] > 0 for w in self.workers.values())
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0 and self.errors == 0
+
+    def throughput(self) -> float:
+        """Runs per second between the first run's start and the last run's end."""
+        span = self.t_last_end - self.t_first_start
+        return self.ran / span if self.ran and span > 0 else math.nan
+
+
+# --------------------------------------------------------------------------- planning
+
+
+def _reraise_in_sweep(exc: SpecError, run: int, values: dict, d: SweepDef) -> SpecError:
+    text = str(exc)
+    prefix = f"{exc.path or '<spec>'}: "
+    msg = text[len(prefix):] if text.startswith(prefix) else text
+    key = next((k for k in values if exc.path == k or exc.path.startswith((k + ".", k + "["))
+                or k.startswith((exc.path + ".", exc.path + "["))), None)
+    shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
+    where = f" [sweep run {run}: {shown}]"
+    if key is not None and d.origin.get(key):
+        where += f" (from {d.origin[key]})"
+    return SpecError(exc.path, msg + where)
+
+
+def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | None = None, *,
+                  method: str | None = None, count: int | None = None,
+                  seed: int | None = None, name: str | None = None) -> SweepPlan:
+    """Expand and validate a sweep of the raw spec dict (after extends/overrides)."""
+    from pipeline.run.assemble import build
+
+    base = copy.deepcopy(raw)
+    section = base.pop("sweep", None)
+    d = define(section, cli_axes, cli_dists, method, count, seed)
+    spec_name = base.get("name")
+    if not name and not d.name and isinstance(spec_name, str):
+        name = f"{spec_name}{DEFAULT_SUFFIX}"  # never the spec's own results/<name>/ folder
+    name = name or d.name
+    if not isinstance(name, str) or not re.match(NAME_PATTERN, name) or set(name) <= {"."}:
+        raise SpecError("sweep.name", "must be a file-name-safe name", name)
+    runs = []
+    for i, values in enumerate(d.points()):
+        run_raw = copy.deepcopy(base)
+        for key, value in values.items():
+            set_key(run_raw, key, value, d.origin.get(key, key))
+        try:
+            built = build(run_raw)
+        except SpecError as exc:
+            raise _reraise_in_sweep(exc, i, values, d) from None
+        solver = built.spec.solver  # the compiled functions depend on the solver too
+        structure = (id(built.experiment.loop), solver.method, solver.compile)
+        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure))
+    return SweepPlan(name, str(spec_name), d, base, runs)
+
+
+def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
+               method: str | None = None, count: int | None = None, seed: int | None = None,
+               name: str | None = None) -> SweepPlan:
+    """Load ``spec_path``, apply plain overrides, expand the sweep and validate every point."""
+    from pipeline.spec import load_spec
+
+    plain, axes, dists = split_overrides(list(overrides or []))
+    raw = load_spec(spec_path, plain)
+    return plan_from_raw(raw, axes, dists, method=method, count=count, seed=seed, name=name)
+
+
+# --------------------------------------------------------------------------- folders
+
+
+def _finished(folder: Path, h: str) -> bool:
+    return is_up_to_date(folder, h) and (folder / "summary.csv").is_file()
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def _cell(v):
+    if isinstance(v, (dict, list, tuple)):
+        return json.dumps(v, sort_keys=True)
+    return v
+
+
+def _relative(path: str | None, folder: Path | None) -> str | None:
+    if not path or folder is None:
+        return None
+    p = Path(path)
+    return str(p.relative_to(folder)) if p.is_relative_to(folder) else str(p)
+
+
+def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder: Path | None = None):
+    """One row per point: run, status, swept values, summary metrics, hash, folder, error.
+
+    ``folder`` is where the run folder of each point is, relative to the sweep
+    folder: ``runs/<spec_hash>`` (``runs/<spec_hash>-failed`` for a failed run)."""
+    import pandas as pd
+
+    rows = []
+    for r in plan.runs:
+        oc = outcomes.get(r.spec_hash)
+        row: dict[str, Any] = {"run": r.index, "status": oc["status"] if oc else "pending"}
+        row.update({k: _cell(v) for k, v in r.values.items()})
+        summary = dict((oc or {}).get("row") or {})
+        summary.pop("spec_hash", None)
+        for k, v in summary.items():
+            if k not in row:
+                row[k] = v
+        row["spec_hash"] = r.spec_hash
+        row["folder"] = _relative((oc or {}).get("folder"), folder) or f"runs/{r.spec_hash}"
+        row["error"] = (oc or {}).get("error", "") or ""
+        row["cached"] = bool((oc or {}).get("cached", False))
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    for col in df.columns:  # parquet needs one type per column
+        if df[col].dtype == object:
+            kinds = {type(v) for v in df[col] if v is not None and v == v}
+            if len(kinds) > 1 and not kinds <= {int, float}:
+                df[col] = df[col].map(lambda v: v if v is None else str(v))
+    return df
+
+
+def write_table(df, folder: Path) -> None:
+    atomic_write(folder / "sweep.parquet", lambda p: df.to_parquet(p, index=False))
+    atomic_write(folder / "sweep.csv", lambda p: df.to_csv(p, index=False))
+
+
+def read_table(folder: str | Path):
+    """The sweep table of ``results/<sweep-name>`` (parquet, else CSV)."""
+    import pandas as pd
+
+    folder = Path(folder)
+    if (folder / "sweep.parquet").is_file():
+        return pd.read_parquet(folder / "sweep.parquet")
+    return pd.read_csv(folder / "sweep.csv")
+
+
+def _write_definition(plan: SweepPlan, folder: Path) -> None:
+    doc = {"sweep": plan.definition.describe(), "spec_name": plan.spec_name,
+           "keys": plan.keys, "points": len(plan.runs), "distinct_runs": len(plan.unique()),
+           "base_spec": plan.base}
+    text = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
+    atomic_write(folder / "sweep.yaml", lambda p: p.write_text(text))
+
+
+# --------------------------------------------------------------------------- running
+
+
+def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir):
+    from pipeline.run.executors import DaskBackend, PoolBackend
+
+    warm = plan.representatives()
+    if scheduler and dask_local is not None:
+        raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
+    if scheduler:
+        return DaskBackend(warm, scheduler=scheduler)
+    if dask_local is not None:
+        if dask_local < 1:
+            raise SpecError("--dask-local", "needs at least one worker", dask_local)
+        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir)
+    if jobs is not None and jobs < 1:
+        raise SpecError("--jobs", "needs at least one worker", jobs)
+    jobs = jobs or os.cpu_count() or 1
+    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir)
+
+
+def _progress_bar(enabled: bool, total: int, name: str, note: str):
+    if not enabled:
+        return None
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(bar_width=24),
+                   MofNCompleteColumn(), TextColumn("runs, {task.fields[failed]} failed"),
+                   TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+                   transient=False)
+    bar.console.print(note)
+    bar.start()
+    bar.add_task(name, total=total, failed=0)
+    return bar
+
+
+def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: int | None = None,
+              scheduler: str | None = None, dask_local: int | None = None, rerun: bool = False,
+              force: bool = False, progress: bool = False,
+              worker_logs: bool = True) -> SweepResult:
+    """Run every point of ``plan`` not already finished; write the sweep table.
+
+    ``jobs`` local worker processes (default: one per core), or a Dask cluster:
+    ``scheduler="tcp://host:port"`` or ``dask_local=N`` (a LocalCluster on
+    127.0.0.1). ``rerun`` also writes recording.rrd per run; ``force`` reruns
+    finished points. Raises :class:`SweepBusy` when another sweep holds the folder.
+    """
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    folder = (Path(results_root) / plan.name).resolve()
+    if (folder / "run.json").exists():
+        raise SpecError("sweep.name", f"{folder} holds an ordinary run (dde run): give the "
+                        "sweep another name (sweep.name or --name)", plan.name)
+    runs_dir = folder / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    unique = plan.unique()
+    outcomes: dict[str, dict] = {}
+    workers: dict[str, dict] = {}
+    ran = 0
+    first, last = math.inf, -math.inf
+    backend_label = "none (all runs up to date)"
+    from pipeline.run.executors import read_summary
+
+    with FolderLock(folder):
+        clean_stale(runs_dir)
+        _write_definition(plan, folder)
+        todo = []
+        for h, r in unique.items():
+            out = runs_dir / h
+            if not force and _finished(out, h):
+                outcomes[h] = {"status": "ok", "error": "", "row": read_summary(out),
+                               "folder": str(out), "cached": True}
+            else:
+                todo.append((r.raw, str(out), h, bool(rerun), bool(force)))
+        done_points = sum(1 for r in plan.runs if r.spec_hash in outcomes)
+        bar = None
+        backend = None
+        last_write = time.perf_counter()
+        interrupted = True
+        try:
+            if todo:
+                backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
+                                   str(folder / "logs") if worker_logs else None)
+                backend_label = backend.label
+                bar = _progress_bar(progress, len(plan.runs), plan.name,
+                                    f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "
+                                    f"do on a {backend.label}")
+                if bar:
+                    bar.update(bar.task_ids[0], completed=done_points)
+                per_hash = Counter(r.spec_hash for r in plan.runs)
+                every = TABLE_EVERY_S * max(1.0, len(plan.runs) / 2000)
+                n_bad = 0
+                for task, oc in backend.run(todo):
+                    h = task[2]
+                    oc["cached"] = False
+                    outcomes[h] = oc
+                    ran += 1
+                    if "pid" in oc:
+                        w = workers.setdefault(f"{oc['host']}:{oc['pid']}",
+                                               {"runs": 0, "compiled_runs": 0, "cpu_s": 0.0,
+                                                "busy_s": 0.0})
+                        w["runs"] += 1
+                        w["cpu_s"] += oc.get("cpu_s", 0.0)
+                        w["busy_s"] += oc["t_end"] - oc["t_start"]
+                        w["compiled_runs"] += int(oc["compiled"])
+                        w.update(loops=oc["loops"], systems=oc["systems"],
+                                 libraries=oc.get("libraries", 0), loop_cache=oc["loop_cache"])
+                        first, last = min(first, oc["t_start"]), max(last, oc["t_end"])
+                    n_bad += oc["status"] != "ok"
+                    if bar:
+                        bar.update(bar.task_ids[0], advance=per_hash[h], failed=n_bad)
+                    if time.perf_counter() - last_write > every:
+                        write_table(sweep_table(plan, outcomes, folder), folder)
+                        last_write = time.perf_counter()
+            interrupted = False
+        finally:
+            if bar:
+                bar.stop()
+            if backend is not None:
+                backend.close(kill=interrupted)
+            table = sweep_table(plan, outcomes, folder)
+            write_table(table, folder)
+    counts = table["status"].value_counts().to_dict()
+    return SweepResult(
+        plan.name, folder, table, len(plan.runs), len(unique), ran,
+        sum(1 for oc in outcomes.values() if oc.get("cached")),
+        int(counts.get("failed", 0)), int(counts.get("error", 0)),
+        time.perf_counter() - t0, backend_label, workers,
+        first if ran else math.nan, last if ran else math.nan,
+        time.process_time() - cpu0,
+    )

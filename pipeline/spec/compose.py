@@ -1,0 +1,92 @@
+"""Composing a spec: ``extends`` (deep merge of a base spec) and ``key=value`` overrides."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from pipeline.errors import SpecError
+from pipeline.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
+from pipeline.spec.schema import Spec
+
+MAX_EXTENDS_DEPTH = 8
+
+
+def deep_merge(base: dict, top: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def resolve_extends(data: dict, origin: Path | None, depth: int = 0) -> dict:
+    parent = data.get("extends")
+    if parent is None:
+        return data
+    if depth >= MAX_EXTENDS_DEPTH:
+        raise SpecError("extends", f"chain longer than {MAX_EXTENDS_DEPTH} (a cycle?)", parent)
+    if not isinstance(parent, str):
+        raise SpecError("extends", "must be a path to another spec", parent)
+    base_dir = origin.parent if origin else Path.cwd()
+    ppath = (base_dir / parent).resolve()
+    if not ppath.is_file():
+        raise SpecError("extends", f"spec to extend not found: {ppath}", parent)
+    base = resolve_extends(load_yaml(ppath), ppath, depth + 1)
+    child = {k: v for k, v in data.items() if k != "extends"}
+    merged = deep_merge(base, child)
+    merged.pop("extends", None)
+    return merged
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """``key.sub=value`` overrides (value parsed as YAML, safely)."""
+    out = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise SpecError(_one_line(item, 120), "override must look like section.key=value")
+        key, _, value = item.partition("=")
+        parts = key.strip().split(".")
+        where = _one_line(key, 120)
+        if not all(parts):
+            raise SpecError(where, "override key has an empty part")
+        try:
+            parsed = load_value(value) if value.strip() else ""
+        except SpecError as exc:
+            raise SpecError(where, str(exc).split(": ", 1)[-1]) from None
+        except yaml.YAMLError:
+            parsed = value  # not YAML: the text itself
+        except RecursionError:
+            raise SpecError(where, f"nesting too deep (more than {MAX_DEPTH} levels)") from None
+        except Exception as exc:  # noqa: BLE001 - whatever the safe constructors throw
+            raise SpecError(where, f"cannot read the value: {type(exc).__name__}: "
+                            f"{_one_line(str(exc))}", short(value)) from None
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part)
+            if nxt is None:
+                if i == 0 and part not in Spec.model_fields:
+                    raise SpecError(where, "override of a key that does not exist", part,
+                                    sorted(Spec.model_fields))
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise SpecError(".".join(parts[: i + 1]), "is not a section", short(nxt))
+            node = nxt
+        if len(parts) == 1 and parts[0] not in Spec.model_fields:
+            raise SpecError(where, "override of a key that does not exist", parts[0],
+                            sorted(Spec.model_fields))
+        node[parts[-1]] = parsed
+    return out
+
+
+def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
+    """Raw spec dict after ``extends`` and overrides (validate with the runner)."""
+    path = Path(path)
+    data = load_yaml(path)
+    data = resolve_extends(data, path.resolve())
+    return apply_overrides(data, overrides or [])
+

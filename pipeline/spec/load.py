@@ -1,0 +1,181 @@
+"""Reading spec YAML safely: the safe loader (YAML 1.2 floats, no alias bombs), size and
+nesting limits, and the plain-data check every spec passes before validation."""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pipeline.errors import SpecError
+
+MAX_SPEC_BYTES = 1_000_000
+MAX_ALIASES = 100
+MAX_NODES = 200_000  # after alias expansion (billion laughs)
+_FLOAT_12 = re.compile(
+    r"^[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?$|^[-+]?\.(?:inf|Inf|INF)$"
+    r"|^\.(?:nan|NaN|NAN)$"
+)
+
+
+class _SafeLoader(yaml.SafeLoader):
+    """Safe loader that refuses alias-heavy documents (billion laughs) and reads
+    YAML 1.2 floats such as ``1e-9`` as numbers (PyYAML's 1.1 rules read them as strings)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            self._aliases = getattr(self, "_aliases", 0) + 1
+            if self._aliases > MAX_ALIASES:
+                raise SpecError("", f"more than {MAX_ALIASES} YAML aliases (refusing expansion)")
+        return super().compose_node(parent, index)
+
+
+_SafeLoader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_SafeLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
+                                  list("-+0123456789."))
+
+
+def _float_or_int(loader, node):
+    text = loader.construct_scalar(node).replace("_", "")
+    if re.fullmatch(r"[-+]?\d+", text):
+        return int(text)
+    return loader.construct_yaml_float(node)
+
+
+_SafeLoader.add_constructor("tag:yaml.org,2002:float", _float_or_int)
+
+
+def load_value(text: str):
+    """One YAML value with the spec's loader (used by overrides)."""
+    return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
+
+
+def load_yaml(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError("", f"spec file not found: {path}") from None
+    except IsADirectoryError:
+        raise SpecError("", f"spec path is a directory: {path}") from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise SpecError("", f"spec file larger than {MAX_SPEC_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError("", "spec file is not UTF-8 text") from None
+    return parse_yaml(text)
+
+
+def parse_yaml(text: str) -> dict:
+    try:
+        data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
+    except SpecError:
+        raise
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SpecError("", f"malformed YAML{where}: {_one_line(problem)}") from None
+    except RecursionError:
+        raise SpecError("", f"nesting too deep (more than {MAX_DEPTH} levels)") from None
+    except Exception as exc:  # noqa: BLE001 - whatever the safe constructors throw
+        # a scalar they cannot build: an integer of more than 4300 digits, an
+        # impossible !!timestamp, a malformed !!int / !!float, !!bool maybe ...
+        raise SpecError("", f"malformed YAML value: {type(exc).__name__}: "
+                        f"{_one_line(str(exc))}") from None
+    if data is None:
+        raise SpecError("", "spec is empty")
+    if not isinstance(data, dict):
+        raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
+    check_values(data)
+    return data
+
+
+def _one_line(text: str, limit: int = 200) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+class _Clipped:
+    """A value whose repr is cut short (error messages must stay readable)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+def short(value: Any, limit: int = 200) -> Any:
+    """``value``, or a stand-in with a truncated repr when its repr is long."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a repr that fails is replaced, never raised
+        return _Clipped(f"<{type(value).__name__}>")
+    return value if len(text) <= limit else _Clipped(text[: limit - 1] + "…")
+
+
+MAX_DEPTH = 12
+MAX_KEY = 200
+_PLAIN_SCALARS = (str, bool, int, float, type(None))
+
+
+def check_values(obj, path: str = "", depth: int = 0, budget: list[int] | None = None) -> None:
+    """Everything in a spec is plain data: mappings with string keys, lists, strings,
+    finite numbers, booleans and null; at most 12 levels and 200 000 nodes.
+
+    Run on the parsed YAML and again on the merged dict (extends, overrides, sweeps)
+    before validation, so that dates, sets, bytes, NaN, giant integers or strings
+    that are not UTF-8 never reach the model and controller code.
+    """
+    budget = [MAX_NODES] if budget is None else budget
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
+    if depth > MAX_DEPTH:
+        raise SpecError(path, f"nesting too deep (more than {MAX_DEPTH} levels)")
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if not isinstance(k, str):
+                raise SpecError(path, "keys must be strings", short(k))
+            if len(k) > MAX_KEY:
+                raise SpecError(path, f"key longer than {MAX_KEY} characters", short(k))
+            sub = f"{path}.{k}" if path else k
+            _check_text(k, sub, "key")
+            check_values(v, sub, depth + 1, budget)
+    elif isinstance(obj, list):
+        if len(obj) > 100_000:
+            raise SpecError(path, "list too long")
+        for i, v in enumerate(obj):
+            check_values(v, f"{path}[{i}]", depth + 1, budget)
+    elif isinstance(obj, str):
+        _check_text(obj, path, "string")
+    elif isinstance(obj, float):
+        if not math.isfinite(obj):
+            raise SpecError(path, "must be a finite number", obj)
+    elif isinstance(obj, int) and not isinstance(obj, bool):
+        if abs(obj) > sys.float_info.max:
+            raise SpecError(path, "number out of range", short(obj))
+    elif not isinstance(obj, _PLAIN_SCALARS):
+        raise SpecError(path, "values must be strings, numbers, booleans, null, lists or "
+                        f"mappings, not {type(obj).__name__}", short(obj))
+
+
+def _check_text(text: str, path: str, what: str) -> None:
+    if "\x00" in text:
+        raise SpecError(path, f"{what} contains a NUL character", short(text))
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise SpecError(path, f"{what} is not valid UTF-8 text", short(text)) from None
+
+
+_check_depth = check_values  # former name

@@ -1,0 +1,185 @@
+"""The spec schema: one typed (pydantic) section per part of an experiment, validation
+that names the offending field.
+
+The spec is a public contract (README "Writing a spec"). Unknown keys are
+errors; every error is a :class:`~pipeline.errors.SpecError` naming the field.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_serializer,
+    field_validator,
+)
+
+from pipeline.errors import SpecError
+from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
+from pipeline.simulate.integrators import SOLVERS
+from pipeline.spec.load import check_values, short
+from pipeline.spec.sweep import SweepSection, check_section
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class ModelSection(_Section):
+    name: str
+    params: dict[str, float] = Field(default_factory=dict)
+
+
+class FormulationSection(_Section):
+    method: Literal[tuple(FORMULATIONS)] | None = None  # type: ignore[valid-type]
+    alpha: float | None = Field(default=None, ge=0)
+    beta: float | None = Field(default=None, ge=0)
+    gamma: float | None = Field(default=None, ge=0)
+    sigma: float | None = Field(default=None, ge=0)
+
+
+class InitialSection(_Section):
+    q: dict[str, float] = Field(default_factory=dict)
+    qdot: dict[str, float] = Field(default_factory=dict)
+    lambda_: list[float] | None = Field(default=None, alias="lambda")
+    consistent: bool = True
+
+
+class DisturbanceSection(_Section):
+    t: float = Field(ge=0)
+    state: str
+    impulse: float
+    consistent: bool = False
+
+
+class HorizonSection(_Section):
+    t_end: float = Field(gt=0, le=1e7)
+    dt: float = Field(default=0.01, gt=0)
+
+
+class SolverSection(_Section):
+    method: Literal[tuple(SOLVERS)] = "cvodes_bdf"  # type: ignore[valid-type]
+    rtol: float = Field(default=1e-8, gt=0, lt=1)
+    atol: float = Field(default=1e-10, gt=0, lt=1)
+    max_step: float = Field(default=0.0, ge=0)
+    max_residual: float = Field(default=1e-2, gt=0)
+    compile: Literal["auto", "always", "never"] = "auto"  # gcc-compiled RHS (cached)
+
+
+class OutputsSection(_Section):
+    hdf5: bool = True
+    table: bool = True
+    rerun: bool = True
+
+
+class Spec(_Section):
+    """A validated spec.
+
+    ``sweep`` (schema :class:`~pipeline.spec.sweep.SweepSection`, documented in
+    :mod:`pipeline.spec.sweep`) describes *other* runs: ``dde sweep`` expands it
+    into points, each this spec with the swept keys set and no sweep section. For
+    everything else the section is inert but validated: ``dde validate`` and
+    ``dde run`` reject a malformed one (exit 2, the field named, e.g.
+    ``sweep.count``), ``dde run`` then runs the *base point* (the spec as written,
+    into ``results/<name>/``), and the dump of a spec (the resolved spec: run.json,
+    trajectory.h5, ``spec_hash``) always has ``sweep: null``. So adding, editing or
+    removing a sweep section never changes a spec's ``spec_hash``: ``dde run`` of
+    a sweep spec has the hash of the same spec without the section, and a sweep
+    point equal to the base point shares its hash.
+    """
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
+    description: str = ""
+    model: ModelSection
+    formulation: FormulationSection = Field(default_factory=FormulationSection)
+    terrain: dict[str, Any] | None = None
+    initial: InitialSection = Field(default_factory=InitialSection)
+    controller: dict[str, Any] | None = None
+    disturbances: list[DisturbanceSection] = Field(default_factory=list)
+    horizon: HorizonSection
+    solver: SolverSection = Field(default_factory=SolverSection)
+    outputs: OutputsSection = Field(default_factory=OutputsSection)
+    figure: str | None = None  # thesis figure/table this spec reproduces, e.g. "4.4"
+    sweep: SweepSection | None = None
+
+    @field_serializer("sweep")
+    def _sweep_is_not_part_of_the_run(self, value: SweepSection | None) -> None:
+        return None  # see the class docstring: the dump (and spec_hash) never has a sweep
+
+    @field_validator("name")
+    @classmethod
+    def _no_dots_only(cls, v: str) -> str:
+        if set(v) <= {"."}:
+            raise ValueError("must not be only dots")
+        return v
+
+
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            part = "lambda" if part == "lambda_" else str(part)
+            if part.startswith(("literal[", "function-")):
+                continue
+            out += f".{part}" if out else part
+    return out
+
+
+def validate_structure(data: dict) -> Spec:
+    """Section-level validation (types, ranges, unknown keys; the sweep section's own checks)."""
+    if not isinstance(data, dict):
+        raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
+    check_values(data)
+    data = {k: v for k, v in data.items() if k != "extends"}
+    try:
+        spec = Spec.model_validate(data)
+    except ValidationError as exc:
+        error = _spec_error(exc, data)
+    else:
+        if spec.sweep is not None:
+            check_section(spec.sweep)  # what a schema cannot check (count without sampling, ...)
+        return spec
+    raise error from None
+
+
+def _spec_error(exc: ValidationError, data: dict) -> SpecError:
+    """The first error of ``exc`` as a SpecError naming the field and what is valid."""
+    err = exc.errors()[0]
+    path = _loc(err["loc"])
+    if path == "sweep" or path.startswith(("sweep.", "sweep[")):
+        try:
+            check_section(data["sweep"])  # the sweep schema words its own errors
+        except SpecError as sweep_error:
+            return sweep_error
+    msg = err["msg"]
+    valid = None
+    if err["type"] == "extra_forbidden":
+        parent = path.rsplit(".", 1)[0] if "." in path else ""
+        msg = "unknown key"
+        valid = _valid_keys(parent)
+    elif err["type"] == "literal_error":
+        valid = err.get("ctx", {}).get("expected")
+    value = short(err.get("input")) if err["type"] != "missing" else None
+    return SpecError(path, msg, value, valid)
+
+
+def _valid_keys(section: str) -> list[str]:
+    cls: Any = Spec
+    for part in section.split(".") if section else []:
+        field = cls.model_fields.get(part) if hasattr(cls, "model_fields") else None
+        ann = getattr(field, "annotation", None)
+        ann = getattr(ann, "__args__", [ann])[0] if ann is not None else None
+        if ann is None or not hasattr(ann, "model_fields"):
+            return []
+        cls = ann
+    return [f.alias or n for n, f in cls.model_fields.items()]
+
+
+def default_gains(method: str) -> dict[str, float]:
+    return dict(FORMULATION_DOCS[method]["gains"])

@@ -1,0 +1,264 @@
+"""The runner: skip when up to date, --force, overrides, atomic writes, failures.
+
+All runs happen in a temporary working directory (fixture ``workdir``), so
+``results/`` is ``<tmp>/results``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import SimulationFailure, SpecError
+from pipeline.io.hdf5 import read_trajectory
+from pipeline.io.store import is_up_to_date
+from pipeline.run.assemble import build
+from pipeline.run.single import output_folder, run_spec
+from pipeline.spec import load_spec
+
+pytestmark = pytest.mark.usefixtures("workdir")
+
+FLAT = "fig-4.2-wheel2d-flat.yaml"
+NAME = "fig-4.2-wheel2d-flat"
+SHORT = ["-s", "horizon.t_end=0.5"]
+RUN = ["run", FLAT, *SHORT, "--no-rerun", "-q"]
+
+
+def folder_of(workdir: Path) -> Path:
+    return workdir / "results" / NAME
+
+
+def snapshot(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` (hidden ones included) with its bytes."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def stamp(path: Path) -> tuple[int, int]:
+    st = path.stat()
+    return st.st_ino, st.st_mtime_ns
+
+
+def run_json(workdir: Path) -> dict:
+    return json.loads((folder_of(workdir) / "run.json").read_text())
+
+
+def final_state(workdir: Path) -> dict[str, float]:
+    traj, _ = read_trajectory(folder_of(workdir) / "trajectory.h5")
+    return traj.final_state()
+
+
+# --------------------------------------------------------------------------- up to date / force
+
+
+def test_unchanged_rerun_is_skipped_and_rewrites_nothing(dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    folder = folder_of(workdir)
+    (folder / "marker").write_text("still here")
+    stamps = {p.name: stamp(p) for p in folder.iterdir()}
+    files = snapshot(folder)
+    h = run_json(workdir)["spec_hash"]
+
+    res = dde(*RUN)
+    assert res.exit_code == 0
+    assert "up to date" in res.stdout and h in res.stdout and "--force" in res.stdout
+    assert {p.name: stamp(p) for p in folder.iterdir()} == stamps
+    assert snapshot(folder) == files
+
+
+def test_force_reruns(dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    folder = folder_of(workdir)
+    before = run_json(workdir)
+    state_before = final_state(workdir)
+    (folder / "marker").write_text("from the first run")
+
+    res = dde(*RUN, "--force")
+    assert res.exit_code == 0
+    assert "up to date" not in res.output
+    assert not (folder / "marker").exists()  # the folder was replaced by a fresh one
+    assert run_json(workdir) == before
+    assert final_state(workdir) == state_before  # deterministic: same spec, same numbers
+    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]  # no .old/.tmp left
+
+
+def test_override_changes_hash_and_result(dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    h100, r100 = run_json(workdir)["spec_hash"], final_state(workdir)["r"]
+
+    res = dde(*RUN, "-s", "model.params.k=150")
+    assert res.exit_code == 0
+    assert "up to date" not in res.output
+    h150 = run_json(workdir)["spec_hash"]
+    traj, attrs = read_trajectory(folder_of(workdir) / "trajectory.h5")
+    assert h150 != h100 and attrs["spec_hash"] == h150
+    assert json.loads(attrs["parameters"])["k"] == 150.0
+    r150 = traj.final_state()["r"]
+    assert r150 != pytest.approx(r100, rel=1e-3)
+    assert r150 > r100  # stiffer spring: less static sag (r0 - m g / k)
+
+    # going back to the original spec is a change again: it reruns, restoring the hash
+    res = dde(*RUN)
+    assert "up to date" not in res.output
+    assert run_json(workdir)["spec_hash"] == h100
+    assert final_state(workdir)["r"] == r100
+
+
+def test_explicit_default_value_is_still_up_to_date(dde):
+    assert dde(*RUN).exit_code == 0
+    res = dde(*RUN, "-s", "model.params.k=100", "-s", "model.params.material_no_slip=0")
+    assert res.exit_code == 0
+    assert "up to date" in res.stdout
+
+
+@pytest.mark.parametrize("tamper", ["incomplete", "corrupt", "missing"])
+def test_damaged_run_json_forces_a_rerun(tamper, dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    meta = folder_of(workdir) / "run.json"
+    if tamper == "incomplete":
+        meta.write_text(json.dumps(run_json(workdir) | {"complete": False}))
+    elif tamper == "corrupt":
+        meta.write_text("{not json")
+    else:
+        meta.unlink()
+    res = dde(*RUN)
+    assert res.exit_code == 0
+    assert "up to date" not in res.output
+    assert run_json(workdir)["complete"] is True
+
+
+def test_run_spec_api_reports_skips(workdir):
+    first = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+    assert not first.skipped
+    assert first.folder == folder_of(workdir).resolve()
+    assert first.trajectory is not None and len(first.trajectory.t) == 101
+    assert first.summary["spec_hash"] == first.spec_hash
+    second = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+    assert second.skipped and second.trajectory is None
+    assert second.spec_hash == first.spec_hash
+
+
+def test_results_root_argument(workdir):
+    res = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False, results_root=workdir / "other")
+    assert res.folder == (workdir / "other" / NAME).resolve()
+    assert (res.folder / "trajectory.h5").is_file()
+    assert not (workdir / "results").exists()
+
+
+def test_output_folder_refuses_escaping_names(workdir):
+    root = workdir / "results"
+    assert output_folder("ok", None, root) == (root / "ok").resolve()
+    assert output_folder("ok", "somewhere", root) == Path("somewhere")
+    for name in ("../x", "..", "a/../../x", "/etc"):
+        with pytest.raises(SpecError) as info:
+            output_folder(name, None, root)
+        assert info.value.path == "name"
+
+
+# --------------------------------------------------------------------------- atomicity
+
+
+def _explode_hdf5(monkeypatch, exc: BaseException):
+    calls = []
+
+    def half_written(path, traj, attrs):
+        calls.append(Path(path))
+        Path(path).write_bytes(b"\x89HDF half a file")
+        raise exc
+
+    monkeypatch.setattr("pipeline.io.hdf5.write_trajectory", half_written)
+    return calls
+
+
+def _explode_summary(monkeypatch, exc: BaseException):
+    calls = []
+
+    def half_written(folder, rows, units=None):
+        calls.append(Path(folder))
+        (Path(folder) / "summary.csv").write_text("name,spec_hash\n")
+        raise exc
+
+    monkeypatch.setattr("pipeline.run.single.write_summary", half_written)
+    return calls
+
+
+WRITERS = {"hdf5": _explode_hdf5, "summary": _explode_summary}
+
+
+@pytest.mark.parametrize("writer", sorted(WRITERS))
+def test_failing_writer_leaves_no_result_and_no_temp_folder(writer, monkeypatch, workdir):
+    calls = WRITERS[writer](monkeypatch, RuntimeError("disk on fire"))
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+    assert len(calls) == 1
+    assert calls[0].parent != folder_of(workdir)  # it wrote into a temporary folder
+    assert not folder_of(workdir).exists()
+    assert list((workdir / "results").iterdir()) == []  # no .tmp-* or .old-* leftovers
+
+
+@pytest.mark.parametrize("writer", sorted(WRITERS))
+def test_failing_writer_keeps_the_previous_good_result(writer, dde, monkeypatch, workdir):
+    assert dde(*RUN).exit_code == 0
+    good = snapshot(workdir / "results")
+    WRITERS[writer](monkeypatch, RuntimeError("disk on fire"))
+    res = dde(*RUN, "-s", "model.params.k=150")  # a changed spec: really reruns
+    assert res.exit_code != 0
+    assert isinstance(res.exception, RuntimeError)
+    assert snapshot(workdir / "results") == good
+    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]
+    # and the good result is still recognised as up to date
+    h = build(load_spec(FLAT, ["horizon.t_end=0.5"])).spec_hash
+    assert is_up_to_date(folder_of(workdir), h)
+
+
+def test_interrupt_while_writing_exits_130_and_keeps_the_old_result(dde, monkeypatch, workdir):
+    assert dde(*RUN).exit_code == 0
+    good = snapshot(workdir / "results")
+    _explode_hdf5(monkeypatch, KeyboardInterrupt())
+    res = dde(*RUN, "--force")
+    assert res.exit_code == 130
+    assert "interrupted" in res.stderr
+    assert snapshot(workdir / "results") == good
+    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]
+
+
+# --------------------------------------------------------------------------- numerical failure
+
+
+def test_numerical_failure_exits_3_and_keeps_a_partial_trajectory(dde, workdir):
+    bad = [*RUN, "-s", "solver.max_residual=1.0e-30"]
+    res = dde(*bad)
+    assert res.exit_code == 3, res.output
+    assert "simulation failed" in res.stderr
+    assert "nonholonomic" in res.stderr and "residual" in res.stderr
+    assert "partial trajectory kept" in res.stderr
+    failed = workdir / "results" / f"{NAME}-failed"
+    meta = json.loads((failed / "run.json").read_text())
+    assert meta["complete"] is False
+    assert meta["failure"]["residual"] == "nonholonomic[0]"
+    traj, attrs = read_trajectory(failed / "trajectory.h5")
+    assert traj.complete is False
+    assert traj.t[-1] < 0.5  # stopped early
+    assert traj.failure["t"] == traj.t[-1]  # trimmed at the first offending sample
+    assert traj.failure == meta["failure"]
+    # a failed run never replaces results: only the -failed folder exists
+    assert [p.name for p in (workdir / "results").iterdir()] == [f"{NAME}-failed"]
+    # an incomplete result is never "up to date"
+    assert dde(*bad).exit_code == 3
+
+
+def test_numerical_failure_through_the_api(workdir):
+    with pytest.raises(SimulationFailure) as info:
+        run_spec(FLAT, ["horizon.t_end=0.5", "solver.max_residual=1.0e-30"], rerun=False)
+    assert info.value.partial == folder_of(workdir).resolve().parent / f"{NAME}-failed"
+    assert "residual" in info.value.diagnostics["message"]
+
+
+def test_failed_run_leaves_an_earlier_good_result_intact(dde, workdir):
+    assert dde(*RUN).exit_code == 0
+    good = (folder_of(workdir) / "trajectory.h5").read_bytes()
+    assert dde(*RUN, "-s", "solver.max_residual=1.0e-30").exit_code == 3
+    assert (folder_of(workdir) / "trajectory.h5").read_bytes() == good
+    assert run_json(workdir)["complete"] is True
