@@ -20,7 +20,9 @@ def _models() -> str:
     for name in model_names():
         e = MODELS[name]
         s = e.build(_flat_terrain() if e.uses_terrain else None)
-        out.append(f"{name}: {e.description} (thesis {e.equations})")
+        origin = MODELS.origin(name)
+        source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
+        out.append(f"{name}: {e.description} ({source})")
         out.append(f"  coordinates: {', '.join(s.coordinate_names)}")
         out.append(f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
                    f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}")
@@ -30,6 +32,8 @@ def _models() -> str:
             flag = "  [assumed]" if p.assumed else ""
             out.append(f"    {p.name:>18} = {p.default:<10g} {p.unit:<8} {p.description}"
                        f" ({p.source or 'thesis'}){flag}")
+    for name, why in sorted(MODELS.broken.items()):
+        out.append(f"{name}: BROKEN PLUGIN, not loaded: {why}")
     return "\n".join(out)
 
 

@@ -21,7 +21,7 @@ from typing import Any
 from pipeline.controllers.base import CONTROLLERS, controller_type
 from pipeline.errors import SpecError
 from pipeline.mechanics import derive, formulate
-from pipeline.models import get_model, model_names
+from pipeline.models import MODELS, get_model, model_names
 from pipeline.planners import PLANNERS, design_controller
 from pipeline.simulate.closed_loop import ClosedLoop, close_loop
 from pipeline.simulate.experiment import Disturbance, Experiment
@@ -79,7 +79,12 @@ def resolve(raw: dict) -> Built:
     try:
         entry = get_model(spec.model.name)
     except KeyError:
-        raise SpecError("model.name", "unknown model", spec.model.name, model_names()) from None
+        why = MODELS.broken.get(spec.model.name)
+        if why:
+            raise SpecError("model.name", f"the plugin providing this model failed to load: "
+                            f"{why}", spec.model.name) from None
+        raise SpecError("model.name", f"unknown model{MODELS.suggest(spec.model.name)}",
+                        spec.model.name, model_names()) from None
     terrain = _terrain(entry, spec)
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"

@@ -338,6 +338,11 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     127.0.0.1). ``rerun`` also writes recording.rrd per run; ``force`` reruns
     finished points. Raises :class:`SweepBusy` when another sweep holds the folder.
     """
+    # pandas writes the table, also in the ``finally`` below after an interrupt: import it
+    # before any run, so that a SIGINT/SIGTERM never lands inside its (0.3 s) import and
+    # leaves it half initialized for that last write
+    import pandas  # noqa: F401
+
     t0, cpu0 = time.perf_counter(), time.process_time()
     folder = (Path(results_root) / plan.name).resolve()
     if (folder / "run.json").exists():

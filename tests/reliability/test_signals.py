@@ -304,12 +304,12 @@ def test_swap_without_renameat2_rolls_back_on_failure(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(src, dst)
 
-    monkeypatch.setattr(runner.os, "replace", flaky)
+    monkeypatch.setattr(store.os, "replace", flaky)
     with pytest.raises(KeyboardInterrupt):
         run_spec(path, rerun=False, force=True)
     assert (results / NAME / "trajectory.h5").read_bytes() == before
     assert sorted(p.name for p in results.iterdir()) == [NAME]
-    monkeypatch.setattr(runner.os, "replace", real)
+    monkeypatch.setattr(store.os, "replace", real)
     res = run_spec(path, rerun=False, force=True)  # and the portable swap works
     assert not res.skipped and sorted(p.name for p in results.iterdir()) == [NAME]
 

@@ -23,8 +23,8 @@ def _hash_with_edit(monkeypatch, cls, edited_module: str) -> str:
 def test_an_edit_of_a_base_controller_module_changes_the_hash(monkeypatch):
     rough = CONTROLLERS["rough_dubins"]
     before = hashing.source_hash(rough)
-    for module in ("pipeline.controllers.bump_correction", "pipeline.controllers.sfeir_dubins",
-                   "pipeline.controllers.base"):
+    for module in ("pipeline.controllers.rough_dubins", "pipeline.controllers.sfeir_dubins",
+                   "pipeline.controllers.pd", "pipeline.controllers.base"):
         assert _hash_with_edit(monkeypatch, rough, module) != before, module
         monkeypatch.undo()
 
@@ -70,3 +70,26 @@ def test_a_plugin_edit_reruns_only_its_own_specs(monkeypatch):
     editing ctrl_lqr.py must not change the hash of a pendulum spec without LQR."""
     before = build_mod.resolve(PENDULUM).spec_hash
     assert _spec_hash_with_file_edit(monkeypatch, "ctrl_lqr.py") == before
+
+
+def test_a_planner_edit_changes_its_controllers_hash_only(monkeypatch):
+    """A controller planned at build time is hashed with its planner's modules: editing
+    the Dubins timing of sfeir_dubins reruns rough_dubins (which reuses its probe), and
+    leaves a pd spec alone."""
+    real = inspect.getsource
+
+    def hashes(edited_module=None):
+        def edited(obj):
+            src = real(obj)
+            return src + "\n# edited\n" if getattr(obj, "__name__", "") == edited_module else src
+
+        monkeypatch.setattr(hashing.inspect, "getsource", edited)
+        try:
+            return {k: build_mod._controller_code(k) for k in ("rough_dubins", "pd")}
+        finally:
+            monkeypatch.undo()
+
+    before = hashes()
+    after = hashes("pipeline.planners.sfeir_dubins")
+    assert after["rough_dubins"] != before["rough_dubins"]
+    assert after["pd"] == before["pd"]

@@ -356,7 +356,7 @@ def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
         if proc.poll() is None:
             proc.kill()
     if sig == signal.SIGTERM:
-        assert proc.returncode == 130
+        assert proc.returncode == 130, proc.communicate()
     workers = [int(p.stem.rsplit("-", 1)[1]) for p in (tmp_path / "killed" / "logs").glob("*.log")]
     assert workers
     t_end = time.monotonic() + 10
