@@ -287,7 +287,6 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
 def test_swap_without_renameat2_rolls_back_on_failure(tmp_path, monkeypatch):
     """The portable two-rename swap restores the old result if the second rename fails."""
     import pipeline.io.store as store
-    import pipeline.run.single as runner
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
