@@ -40,6 +40,7 @@ class SpecError(ValueError):
 
     def __init__(self, path: str, message: str, value: Any = None, valid: Any = None):
         self.path = path
+        self.message = message
         self.value = value
         self.valid = valid
         text = f"{path or '<spec>'}: {clip(message, MESSAGE_LIMIT)}"

@@ -60,7 +60,12 @@ def _controllers() -> str:
     out = []
     for name, cls in CONTROLLERS.items():
         doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-        out.append(f"{name}: keys {sorted(cls.keys)} (thesis {cls.equations}) {doc}")
+        origin = CONTROLLERS.origin(name)
+        source = f"thesis {cls.equations}" if origin == "dde" else f"plugin {origin}"
+        out.append(f"{name}: {doc} ({source})")
+        for f in cls.describe():
+            default = "required" if f["required"] else f"= {f['default']!r}"
+            out.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} {f['description']}")
     return "\n".join(out)
 
 

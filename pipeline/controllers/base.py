@@ -17,6 +17,7 @@ from abc import ABC, abstractmethod
 
 import casadi as ca
 
+from pipeline.config import ComponentConfig, describe_config, validate_config
 from pipeline.errors import SpecError
 from pipeline.registry import Registry, import_package_modules
 
@@ -37,7 +38,18 @@ class Controller(ABC):
 
     type_name: str = ""
     equations: str = ""
-    keys: tuple[str, ...] = ("type",)  # the spec keys of this controller type
+    keys: tuple[str, ...] = ("type",)  # the spec keys of this controller type (from Config)
+    Config: type[ComponentConfig] = ComponentConfig  # the typed declaration of the section
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "Config" in cls.__dict__:
+            cls.keys = ("type", *cls.Config.keys())
+
+    @classmethod
+    def describe(cls) -> list[dict]:
+        """The section's keys with defaults, units and descriptions (``dde list``)."""
+        return describe_config(cls.Config)
 
     @abstractmethod
     def parameters(self) -> dict[str, float]: ...
@@ -87,7 +99,8 @@ def register_controller(cls: type[Controller], keys: set[str] | None = None) -> 
     ``cls(spec, fos, path, context)`` builds the law from its spec section; ``keys``
     (default ``cls.keys``) are the keys that section may have besides ``type``.
     """
-    cls.keys = tuple(sorted(set(keys if keys is not None else cls.keys) | {"type"}))
+    if keys is not None:
+        cls.keys = tuple(sorted(set(keys) | {"type"}))
     CONTROLLERS.register(cls.type_name, cls)
     return cls
 
@@ -104,10 +117,15 @@ def controller_type(spec, path: str = "controller") -> str:
     if not isinstance(kind, str) or kind not in CONTROLLERS:
         raise SpecError(f"{path}.type", f"unknown controller{CONTROLLERS.suggest(kind)}", kind,
                         CONTROLLERS.names())
-    for key in spec:
-        if key not in controller_keys(kind):
-            raise SpecError(f"{path}.{key}", f"unknown key for a {kind} controller", key,
-                            sorted(controller_keys(kind)))
+    cls = CONTROLLERS.get(kind)
+    if cls.Config is ComponentConfig:  # a plugin without a typed declaration: keys only
+        for key in spec:
+            if key not in controller_keys(kind):
+                raise SpecError(f"{path}.{key}", f"unknown key for a {kind} controller", key,
+                                sorted(controller_keys(kind)))
+    else:
+        validate_config(cls.Config, {k: v for k, v in spec.items() if k != "type"}, path,
+                        f"a {kind} controller")
     return kind
 
 

@@ -59,6 +59,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from pipeline.config import ComponentConfig, boolean, mapping_config, number, param, typed
 from pipeline.controllers.base import Controller, _number, register_controller
 from pipeline.controllers.rough_dubins import GAINS
 from pipeline.controllers.sfeir_dubins import _mapping
@@ -75,7 +76,19 @@ class BumpCorrectionController(Controller):
 
     type_name = "bump_correction"
     equations = "5.43, 5.2.3 (open-loop bump rejection)"
-    keys = ("alpha_rate", "gains", "basis", "optimize", "enabled")
+
+    class Config(ComponentConfig):
+        alpha_rate: typed(number) = param(..., "rad/s", "disk spin α̇_d (negative drives "
+                                          "forward)")
+        gains: mapping_config("BumpGains", GAINS, "-", "PD gains of 5.43") = param(
+            GAINS, "-", "kp_alpha, kd_alpha, ff_alpha, kp_d, kd_d, ff_d")
+        basis: mapping_config("BumpBasis", BASIS, "s", "pulse basis") = param(
+            BASIS, "s", "spacing (and width) of the pulses, lead before and tail after "
+            "the relief")
+        optimize: mapping_config("BumpOptimize", OPTIMIZE, "-", "Gauss–Newton design") = param(
+            OPTIMIZE, "-", "iterations, lateral_weight, during_weight, regularization, "
+            "settle [s]")
+        enabled: typed(boolean) = param(True, "-", "false: no correction (the uncorrected run)")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, centres: list | None = None, width: float | None = None,

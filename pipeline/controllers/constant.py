@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import casadi as ca
 
+from pipeline.config import ComponentConfig, mapping, param, typed
 from pipeline.controllers.base import Controller, _number, register_controller
 from pipeline.errors import SpecError
 
 
 class ConstantController(Controller):
+    """Fixed generalized inputs (2.21)."""
+
     type_name = "constant"
     equations = "2.21 (τ)"
-    keys = ("type", "inputs")
+
+    class Config(ComponentConfig):
+        inputs: typed(mapping) = param(
+            {}, "N or N·m", "generalized input values by input name (missing inputs: 0)")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
         inputs = spec.get("inputs", {}) or {}

@@ -31,10 +31,21 @@ Spec::
 from __future__ import annotations
 
 import hashlib
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from pipeline.config import (
+    ComponentConfig,
+    boolean,
+    choice,
+    mapping,
+    names,
+    param,
+    positive,
+    typed,
+)
 from pipeline.control.controllability import kalman_decomposition
 from pipeline.control.linearize import Linearizer
 from pipeline.control.nominal import nominal_along_reference
@@ -69,11 +80,35 @@ def weight_matrix(spec, names: list[str], path: str) -> np.ndarray:
     return np.diag(d)
 
 
+def _optional_positive(v, path: str):
+    return None if v is None else positive(v, path)
+
+
 class LQRTracking(Controller):
+    """LQR tracking u = ū(t) − K(t)(x − x̄(t)) along a planar reference's nominal."""
+
     type_name = "lqr"
     equations = "3.37–3.49, 5.3.2"
-    keys = {"reference", "Q", "R", "flavour", "exclude", "gain_dt", "feedforward",
-            "linear_prediction", "tol", "interpolation"}
+
+    class Config(ComponentConfig):
+        reference: typed(mapping) = param(..., "-", "planar reference: {type: line | circle | "
+                                          "dubins, ...} (speed in m/s)")
+        flavour: typed(choice, list(FLAVOURS)) = param(
+            "frozen", "-", "constant (one gain at t = 0), frozen (the thesis' 5.3.2: ARE at "
+            "every grid time) or riccati (the Riccati differential equation 3.47)")
+        Q: Any = param({"default": 1.0}, "1/state unit²", "state weights: by state name "
+                       "(default for the rest) or a full matrix")
+        R: Any = param({"default": 1.0}, "1/input unit²", "input weights: by input name or a "
+                       "full matrix (positive definite)")
+        exclude: typed(names) = param([], "-", "states left out of the design (zero gain)")
+        gain_dt: typed(positive) = param(0.05, "s", "spacing of the gain and nominal grid")
+        feedforward: typed(boolean) = param(True, "-", "add the nominal input ū(t)")
+        linear_prediction: typed(boolean) = param(
+            False, "-", "also integrate the linearized closed loop (stored under /reference)")
+        tol: typed(_optional_positive) = param(
+            None, "-", "rank tolerance of the Kalman decomposition (default: robust choice)")
+        interpolation: typed(choice, ["linear", "bspline"]) = param(
+            "linear", "-", "interpolation of the gain and nominal tables")
 
     def __init__(self, spec: dict, fos, path: str, context: dict):
         self.fos = fos
@@ -213,4 +248,4 @@ class LQRTracking(Controller):
         return self.nominal.X + dx
 
 
-register_controller(LQRTracking, LQRTracking.keys)
+register_controller(LQRTracking)

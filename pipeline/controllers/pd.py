@@ -5,17 +5,38 @@ the law of 2.58, 4.16, 5.18 and 5.43 (the thesis adds r̈ unscaled by any inerti
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 
+from pipeline.config import ComponentConfig, number, param, typed
 from pipeline.control.signals import signal_expression, signal_parameters, validate_signal
 from pipeline.controllers.base import Controller, _number, register_controller
 from pipeline.errors import SpecError
 
 
+class PDLaw(ComponentConfig):
+    """One input's law τ = f·r̈ + kp (r − q) + kd (ṙ − q̇) + offset."""
+
+    coordinate: str | None = param(None, "-", "the coordinate q (default: the input's name "
+                                   "without tau_)")
+    kp: typed(number) = param(0.0, "input/coordinate unit", "proportional gain")
+    kd: typed(number) = param(0.0, "input/(coordinate unit/s)", "derivative gain")
+    feedforward: typed(number) = param(1.0, "-", "factor f of r̈ (1 as printed in the thesis)")
+    offset: typed(number) = param(0.0, "input unit", "constant added to the input")
+    desired: Any = param(0.0, "coordinate unit", "set-point r(t): a number or a signal "
+                         "(constant, ramp, sine, schedule)")
+
+
 class PDController(Controller):
+    """Per input, a PD law on one coordinate with a scheduled set-point."""
+
     type_name = "pd"
     equations = "2.58, 4.16, 5.18, 5.43"
-    keys = ("type", "laws")
+
+    class Config(ComponentConfig):
+        laws: dict[str, PDLaw] = param(..., "-", "input name (tau_<coord>) → its PD law")
+
     law_keys = ("coordinate", "kp", "kd", "feedforward", "offset", "desired")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):

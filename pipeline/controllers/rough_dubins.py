@@ -29,9 +29,17 @@ Spec::
 
 from __future__ import annotations
 
+from pipeline.config import ComponentConfig, mapping_config, number, param, positive, typed
 from pipeline.controllers.base import _number, register_controller
 from pipeline.controllers.pd import PDController
-from pipeline.controllers.sfeir_dubins import SfeirDubinsController, _goal, _mapping, _word
+from pipeline.controllers.sfeir_dubins import (
+    SfeirDubinsController,
+    _goal,
+    _mapping,
+    _word,
+    dubins_word,
+    pose,
+)
 from pipeline.errors import SpecError
 
 GAINS = {"kp_alpha": 100.0, "kd_alpha": 10.0, "ff_alpha": 1.0, "kp_d": 10000.0, "kd_d": 100.0,
@@ -55,7 +63,19 @@ class RoughDubinsController(SfeirDubinsController):
 
     type_name = "rough_dubins"
     equations = "5.43, 5.2.3"
-    keys = ("goal", "alpha_rate", "d_turn", "t_hold", "gains", "transition", "word", "probe")
+
+    class Config(ComponentConfig):
+        goal: typed(pose) = param([30.0, 30.0, 0.0], "m, m, rad", "goal pose [x, y, theta]")
+        alpha_rate: typed(number) = param(..., "rad/s", "disk spin α̇_d (negative drives "
+                                          "forward)")
+        d_turn: typed(positive) = param(..., "m", "|d_d| on arcs (< l/2)")
+        t_hold: typed(positive) = param(4.0, "s", "disk centred while the speed settles")
+        gains: mapping_config("RoughGains", GAINS, "-", "PD gains of 5.43") = param(
+            GAINS, "-", "kp_alpha, kd_alpha, ff_alpha, kp_d, kd_d, ff_d")
+        transition: typed(positive) = param(1.0, "s", "width of the tanh steps of d_d")
+        word: typed(dubins_word) = param(None, "-", "force a Dubins word (default: shortest)")
+        probe: mapping_config("RoughProbe", PROBE, "s", "build-time probe run") = param(
+            PROBE, "s", "t_straight, t_turn, dt of the build-time probe run")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, design: dict | None = None):

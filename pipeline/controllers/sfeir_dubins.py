@@ -49,6 +49,15 @@ import math
 
 import casadi as ca
 
+from pipeline.config import (
+    ComponentConfig,
+    choice,
+    mapping_config,
+    number,
+    param,
+    positive,
+    typed,
+)
 from pipeline.controllers.base import _number, register_controller
 from pipeline.controllers.pd import PDController
 from pipeline.errors import SpecError
@@ -119,14 +128,42 @@ def _mapping(spec: dict, key: str, defaults: dict, path: str) -> dict:
     return {k: _number(given, k, f"{path}.{key}", v) for k, v in defaults.items()}
 
 
+def pose(v, path: str) -> list[float]:
+    """A pose [x, y, theta] of 3 numbers."""
+    if (not isinstance(v, list) or len(v) != 3
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+        raise SpecError(path, "must be a pose [x, y, theta] of 3 numbers", v)
+    return [float(x) for x in v]
+
+
+def dubins_word(v, path: str) -> str | None:
+    """A Dubins word (any case) or null for the shortest path."""
+    if v is not None and (not isinstance(v, str) or v.upper() not in WORDS):
+        raise SpecError(path, "unknown Dubins word", v, WORDS)
+    return v
+
+
 # --------------------------------------------------------------------------- the controller
 class SfeirDubinsController(PDController):
     """5.18 with a Dubins disk-offset schedule planned at build time (5.1.2)."""
 
     type_name = "sfeir_dubins"
     equations = "5.18, 5.1.2"
-    keys = ("goal", "alpha_rate", "d_turn", "t_hold", "correction", "gains", "transition",
-            "word", "probe")
+
+    class Config(ComponentConfig):
+        goal: typed(pose) = param([10.0, 10.0, 0.0], "m, m, rad", "goal pose [x, y, theta]")
+        alpha_rate: typed(number) = param(..., "rad/s", "disk spin α̇_d (negative drives "
+                                          "forward)")
+        d_turn: typed(positive) = param(..., "m", "|d_d| on arcs")
+        t_hold: typed(positive) = param(50.0, "s", "centred phase before the path")
+        correction: typed(choice, ["corrected", "uncorrected"]) = param(
+            "corrected", "-", "speeds measured on the model (corrected) or predicted from α̇")
+        gains: mapping_config("SfeirGains", GAINS, "-", "PD gains of 5.18") = param(
+            GAINS, "-", "kp_alpha, kd_alpha, ff_alpha, kp_d, kd_d")
+        transition: typed(positive) = param(1.0, "s", "width of the smooth steps of d_d")
+        word: typed(dubins_word) = param(None, "-", "force a Dubins word (default: shortest)")
+        probe: mapping_config("SfeirProbe", PROBE, "s", "build-time probe run") = param(
+            PROBE, "s", "t_straight, t_turn, dt of the build-time probe run")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, design: dict | None = None):

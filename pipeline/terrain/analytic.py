@@ -8,8 +8,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from pipeline.config import ComponentConfig, param, typed
 from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Field, Terrain, register_terrain
+from pipeline.terrain.base import Terrain, register_terrain
 
 
 def _unit(dx: Any, dy: Any, m: Any) -> tuple[Any, Any]:
@@ -61,10 +62,12 @@ class FlatTerrain(Terrain):
     type_name: ClassVar[str] = "flat"
     formula: ClassVar[str] = "z = z0"
     thesis: ClassVar[str] = "4.10-4.17, section 5.1"
-    FIELDS: ClassVar[tuple[Field, ...]] = (Field("z0", 0.0, "m", "constant height"),)
+
+    class Config(ComponentConfig):
+        z0: typed(V.number) = param(0.0, "m", "constant height")
 
     def __init__(self, z0: float = 0.0, *, spec_path: str = "terrain"):
-        self.z0 = V.number(z0, f"{spec_path}.z0")
+        self.z0 = self.configure(spec_path, z0=z0).z0
 
     def parameters(self) -> dict[str, float]:
         return {"z0": self.z0}
@@ -94,11 +97,12 @@ class GaussianTerrain(Terrain):
     type_name: ClassVar[str] = "gaussian"
     formula: ClassVar[str] = "z = A exp(-(x-cx)^2/(2 sx^2) - (y-cy)^2/(2 sy^2))"
     thesis: ClassVar[str] = "4.18, 4.33"
-    FIELDS: ClassVar[tuple[Field, ...]] = (
-        Field("center", [0.0, 0.0], "m", "bump centre [cx, cy]"),
-        Field("amplitude", 1.0, "m", "peak height A (negative for a dip)"),
-        Field("sigma", [1.0, 1.0], "m", "standard deviations [sx, sy] > 0 (scalar: both)"),
-    )
+
+    class Config(ComponentConfig):
+        center: typed(V.vec2) = param([0.0, 0.0], "m", "bump centre [cx, cy]")
+        amplitude: typed(V.number) = param(1.0, "m", "peak height A (negative for a dip)")
+        sigma: typed(V.positive_vec2) = param(
+            [1.0, 1.0], "m", "standard deviations [sx, sy] > 0 (scalar: both)")
 
     def __init__(
         self,
@@ -108,9 +112,8 @@ class GaussianTerrain(Terrain):
         *,
         spec_path: str = "terrain",
     ):
-        self.center = V.vec2(center, f"{spec_path}.center")
-        self.amplitude = V.number(amplitude, f"{spec_path}.amplitude")
-        self.sigma = V.positive_vec2(sigma, f"{spec_path}.sigma")
+        c = self.configure(spec_path, center=center, amplitude=amplitude, sigma=sigma)
+        self.center, self.amplitude, self.sigma = c.center, c.amplitude, c.sigma
 
     def parameters(self) -> dict[str, float]:
         return {
@@ -161,18 +164,16 @@ class StepTerrain(_RidgeTerrain):
     type_name: ClassVar[str] = "step"
     formula: ClassVar[str] = "z = z0 + (z1-z0) (1 + tanh(2 s/width))/2, s = d.(x, y) - position"
     thesis: ClassVar[str] = "Fig. 4.8"
-    FIELDS: ClassVar[tuple[Field, ...]] = (
-        Field("z0", 0.0, "m", "height far behind the step (s -> -inf)"),
-        Field("z1", 0.5, "m", "height far beyond the step (s -> +inf)"),
-        Field("direction", [1.0, 0.0], "-", "direction of ascent [dx, dy], normalized"),
-        Field("position", 0.0, "m", "signed distance of the step's midpoint along direction"),
-        Field(
-            "width",
-            1.0,
-            "m",
-            "transition width > 0: 12%..88% of the rise, max slope (z1-z0)/width",
-        ),
-    )
+
+    class Config(ComponentConfig):
+        z0: typed(V.number) = param(0.0, "m", "height far behind the step (s -> -inf)")
+        z1: typed(V.number) = param(0.5, "m", "height far beyond the step (s -> +inf)")
+        direction: typed(V.direction) = param(
+            [1.0, 0.0], "-", "direction of ascent [dx, dy], normalized")
+        position: typed(V.number) = param(
+            0.0, "m", "signed distance of the step's midpoint along direction")
+        width: typed(V.positive) = param(
+            1.0, "m", "transition width > 0: 12%..88% of the rise, max slope (z1-z0)/width")
 
     def __init__(
         self,
@@ -184,11 +185,10 @@ class StepTerrain(_RidgeTerrain):
         *,
         spec_path: str = "terrain",
     ):
-        self.z0 = V.number(z0, f"{spec_path}.z0")
-        self.z1 = V.number(z1, f"{spec_path}.z1")
-        self.direction = V.direction(direction, f"{spec_path}.direction")
-        self.position = V.number(position, f"{spec_path}.position")
-        self.width = V.positive(width, f"{spec_path}.width")
+        c = self.configure(spec_path, z0=z0, z1=z1, direction=direction, position=position,
+                           width=width)
+        self.z0, self.z1, self.direction = c.z0, c.z1, c.direction
+        self.position, self.width = c.position, c.width
 
     def parameters(self) -> dict[str, float]:
         return {
@@ -233,13 +233,14 @@ class SinusoidTerrain(_RidgeTerrain):
     type_name: ClassVar[str] = "sinusoid"
     formula: ClassVar[str] = "z = offset + amplitude sin(2 pi d.(x, y)/wavelength + phase)"
     thesis: ClassVar[str] = "-"
-    FIELDS: ClassVar[tuple[Field, ...]] = (
-        Field("amplitude", 0.1, "m", "half the peak-to-peak height"),
-        Field("wavelength", 2.0, "m", "distance between crests > 0"),
-        Field("direction", [1.0, 0.0], "-", "direction across the crests [dx, dy], normalized"),
-        Field("phase", 0.0, "rad", "phase at the origin"),
-        Field("offset", 0.0, "m", "mean height"),
-    )
+
+    class Config(ComponentConfig):
+        amplitude: typed(V.number) = param(0.1, "m", "half the peak-to-peak height")
+        wavelength: typed(V.positive) = param(2.0, "m", "distance between crests > 0")
+        direction: typed(V.direction) = param(
+            [1.0, 0.0], "-", "direction across the crests [dx, dy], normalized")
+        phase: typed(V.number) = param(0.0, "rad", "phase at the origin")
+        offset: typed(V.number) = param(0.0, "m", "mean height")
 
     def __init__(
         self,
@@ -251,11 +252,10 @@ class SinusoidTerrain(_RidgeTerrain):
         *,
         spec_path: str = "terrain",
     ):
-        self.amplitude = V.number(amplitude, f"{spec_path}.amplitude")
-        self.wavelength = V.positive(wavelength, f"{spec_path}.wavelength")
-        self.direction = V.direction(direction, f"{spec_path}.direction")
-        self.phase = V.number(phase, f"{spec_path}.phase")
-        self.offset = V.number(offset, f"{spec_path}.offset")
+        c = self.configure(spec_path, amplitude=amplitude, wavelength=wavelength,
+                           direction=direction, phase=phase, offset=offset)
+        self.amplitude, self.wavelength, self.direction = c.amplitude, c.wavelength, c.direction
+        self.phase, self.offset = c.phase, c.offset
 
     def parameters(self) -> dict[str, float]:
         return {

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from pipeline.config import ComponentConfig, describe_config, validate_config
 from pipeline.errors import SpecError
 from pipeline.registry import Registry, import_package_modules
 from pipeline.terrain._math import namespace
@@ -32,7 +33,9 @@ class Field:
 class Terrain(ABC):
     """A terrain surface z = f(x, y).
 
-    Subclasses set ``type_name`` (the spec ``type``), ``FIELDS`` (spec keys with
+    Subclasses set ``type_name`` (the spec ``type``), ``Config`` (the typed declaration
+    of their spec section, :mod:`pipeline.config`, from which ``FIELDS`` is derived:
+    spec keys with
     defaults and units), ``formula``, ``thesis`` (equation numbers, "-" if none) and implement
     :meth:`parameters`, :meth:`_height`, :meth:`_grad_np`, :meth:`_hess_np` and
     :meth:`to_spec`.
@@ -48,7 +51,19 @@ class Terrain(ABC):
     requires_mx: ClassVar[bool] = False
     formula: ClassVar[str] = ""
     thesis: ClassVar[str] = "-"
-    FIELDS: ClassVar[tuple[Field, ...]] = ()
+    Config: ClassVar[type[ComponentConfig]] = ComponentConfig
+    FIELDS: ClassVar[tuple[Field, ...]] = ()  # derived from Config
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "Config" in cls.__dict__:
+            cls.FIELDS = tuple(Field(f["name"], f["default"], f["unit"], f["description"])
+                               for f in describe_config(cls.Config))
+
+    @classmethod
+    def configure(cls, spec_path: str, **values: Any) -> Any:
+        """``values`` checked against :attr:`Config` (SpecError naming the field)."""
+        return validate_config(cls.Config, values, spec_path, f"terrain type {cls.type_name!r}")
 
     # -- parameters ------------------------------------------------------------------
     @abstractmethod
@@ -165,9 +180,12 @@ def terrain_from_spec(
         if key == "type":
             continue
         if key not in allowed:
-            raise SpecError(
-                f"{path}.{key}", f"unknown key for terrain type {kind!r}", valid=["type", *allowed]
-            )
+            import difflib
+
+            close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SpecError(f"{path}.{key}", f"unknown key for terrain type {kind!r}{hint}",
+                            valid=["type", *allowed])
     kwargs = {k: v for k, v in spec.items() if k != "type"}
     if cls.needs_base_dir:
         return cls(**kwargs, spec_path=path, base_dir=base_dir)

@@ -7,8 +7,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from pipeline.config import ComponentConfig, param
 from pipeline.errors import SpecError
-from pipeline.terrain.base import Field, Terrain, register_terrain, terrain_from_spec
+from pipeline.terrain.base import Terrain, register_terrain, terrain_from_spec
 
 
 class SumTerrain(Terrain):
@@ -23,9 +24,11 @@ class SumTerrain(Terrain):
     needs_base_dir: ClassVar[bool] = True
     formula: ClassVar[str] = "z = sum_i f_i(x, y); parameters of term i prefixed t<i>_"
     thesis: ClassVar[str] = "-"
-    FIELDS: ClassVar[tuple[Field, ...]] = (
-        Field("terms", [], "-", "non-empty list of terrain specs"),
-    )
+
+    class Config(ComponentConfig):
+        """``terms`` are terrain sections themselves, each checked by its own type."""
+
+        terms: Any = param([], "-", "non-empty list of terrain specs")
 
     def __init__(
         self,

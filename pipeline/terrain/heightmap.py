@@ -10,9 +10,10 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
+from pipeline.config import ComponentConfig, param, typed
 from pipeline.errors import SpecError
 from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Field, Terrain, register_terrain
+from pipeline.terrain.base import Terrain, register_terrain
 
 SUFFIXES = (".npy", ".csv", ".txt")
 
@@ -33,6 +34,12 @@ def _load_grid(file: str, path: str, base_dir: Any) -> tuple[np.ndarray, Path]:
     except (OSError, ValueError) as exc:
         raise SpecError(path, f"cannot read heightmap file: {exc}", value=str(p)) from exc
     return arr, p
+
+
+def _required_extent(v: Any, path: str) -> tuple[float, float]:
+    if v is None:
+        raise SpecError(path, "is required for a heightmap")
+    return V.extent(v, path)
 
 
 class HeightmapTerrain(Terrain):
@@ -61,15 +68,21 @@ class HeightmapTerrain(Terrain):
     requires_mx: ClassVar[bool] = True
     formula: ClassVar[str] = "z = offset + scale * bicubic_spline(grid)(x, y)"
     thesis: ClassVar[str] = "-"
-    FIELDS: ClassVar[tuple[Field, ...]] = (
-        Field("file", None, "-", "path of a .npy 2D array or a .csv grid (or give values)"),
-        Field("values", None, "m", "inline 2D list of heights (instead of file)"),
-        Field("x_extent", None, "m", "required: [x0, x1] of the first and last grid column"),
-        Field("y_extent", None, "m", "required: [y0, y1] of the first and last grid row"),
-        Field("indexing", "ij", "-", "'ij': values[i][j] at (x_i, y_j); 'xy': rows are y"),
-        Field("offset", 0.0, "m", "added to the interpolated height"),
-        Field("scale", 1.0, "-", "multiplies the interpolated height"),
-    )
+
+    class Config(ComponentConfig):
+        """Per-field checks; the grid itself (exactly one of file and values, its shape
+        and values) is checked when it is read."""
+
+        file: Any = param(None, "-", "path of a .npy 2D array or a .csv grid (or give values)")
+        values: Any = param(None, "m", "inline 2D list of heights (instead of file)")
+        x_extent: typed(_required_extent) = param(
+            None, "m", "required: [x0, x1] of the first and last grid column")
+        y_extent: typed(_required_extent) = param(
+            None, "m", "required: [y0, y1] of the first and last grid row")
+        indexing: typed(V.choice, ["ij", "xy"]) = param(
+            "ij", "-", "'ij': values[i][j] at (x_i, y_j); 'xy': rows are y")
+        offset: typed(V.number) = param(0.0, "m", "added to the interpolated height")
+        scale: typed(V.number) = param(1.0, "-", "multiplies the interpolated height")
 
     def __init__(
         self,
@@ -84,7 +97,9 @@ class HeightmapTerrain(Terrain):
         spec_path: str = "terrain",
         base_dir: Any = None,
     ):
-        self.indexing = V.choice(indexing, f"{spec_path}.indexing", ["ij", "xy"])
+        c = self.configure(spec_path, file=file, values=values, x_extent=x_extent,
+                           y_extent=y_extent, indexing=indexing, offset=offset, scale=scale)
+        self.indexing = c.indexing
         if (file is None) == (values is None):
             raise SpecError(
                 f"{spec_path}.file",
@@ -119,10 +134,8 @@ class HeightmapTerrain(Terrain):
         for name, val in (("x_extent", x_extent), ("y_extent", y_extent)):
             if val is None:
                 raise SpecError(f"{spec_path}.{name}", "is required for a heightmap")
-        self.x_extent = V.extent(x_extent, f"{spec_path}.x_extent")
-        self.y_extent = V.extent(y_extent, f"{spec_path}.y_extent")
-        self.offset = V.number(offset, f"{spec_path}.offset")
-        self.scale = V.number(scale, f"{spec_path}.scale")
+        self.x_extent, self.y_extent = c.x_extent, c.y_extent
+        self.offset, self.scale = c.offset, c.scale
 
         self.grid = grid  # shape (nx, ny): grid[i, j] = S(x_i, y_j)
         self.grid.setflags(write=False)
