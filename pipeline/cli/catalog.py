@@ -76,7 +76,7 @@ def _formulations() -> str:
     for name, fn in FORMULATIONS.items():
         d = FORMULATION_DOCS[name]
         gains = ", ".join(f"{k}={v}" for k, v in d["gains"].items()) or "none"
-        first = (fn.__doc__ or "").strip().splitlines()[0]
+        first = (fn.build.__doc__ or "").strip().splitlines()[0]
         out.append(f"{name}: {first} [thesis {d['equations']}; gains {gains}]")
     return "\n".join(out)
 

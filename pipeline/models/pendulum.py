@@ -48,6 +48,12 @@ def scene(traj, params, terrain=None):
     )
 
 
+def initial(params: dict) -> dict:
+    """Hanging at rest below the pivot, (x, y) = (0, −l): on the rod constraint (at the
+    pivot, (0, 0), its gradient vanishes and no state can be made consistent)."""
+    return {"x": 0.0, "y": -float(params["l"])}
+
+
 ENTRY = register(
     ModelEntry(
         name="pendulum",
@@ -57,6 +63,7 @@ ENTRY = register(
         default_formulation="lambda_dot",
         default_gains={"alpha": 5.0, "beta": 5.0, "gamma": 5.0, "sigma": 5.0},
         scene=scene,
+        initial=initial,
         module=sys.modules[__name__],
     )
 )
