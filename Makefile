@@ -7,8 +7,6 @@ QUICK   ?=
 JOBS    ?= 2
 export MPLCONFIGDIR := $(CURDIR)/.mplconfig
 export MPLBACKEND := Agg
-# multithreaded OpenBLAS stalls on the many tiny Riccati solves on 2 cores
-export OPENBLAS_NUM_THREADS := 1
 
 .PHONY: install test lint bench reproduce clean
 

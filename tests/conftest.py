@@ -8,17 +8,23 @@ copies of the shipped experiment specs (``workdir``), so ``dde run`` writes into
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: tiny solves stall
-
 import shutil
+import signal
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
+from pipeline.threads import single_threaded_blas
 from tests.helpers import hang_guard as _hang_guard
+
+single_threaded_blas()  # as the dde command does (numpy is not loaded yet)
+
+# A shell's background job (``make test &``, nohup) starts with SIGINT ignored and Python
+# keeps it ignored: the interrupt tests would then test nothing (and fail). Restore
+# Python's own handler, as in an interactive shell.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parents[1]
 EXPERIMENTS = REPO / "experiments"

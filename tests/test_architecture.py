@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1] / "pipeline"
 # bottom up; a room may import only rooms on lower floors (and its own modules)
 FLOORS: list[set[str]] = [
     {"version", "errors"},
-    {"registry", "config"},
+    {"registry", "config", "threads"},
     {"mechanics", "terrain", "paths"},  # the kernel
     {"simulate", "control"},
     {"models"},  # components
@@ -144,4 +144,4 @@ def test_the_checker_reads_function_level_and_relative_imports(tmp_path):
 
 def test_no_flat_modules_beyond_the_base():
     flat = sorted(p.stem for p in ROOT.glob("*.py") if p.stem != "__init__")
-    assert flat == ["config", "errors", "registry", "version"]
+    assert flat == ["config", "errors", "registry", "threads", "version"]

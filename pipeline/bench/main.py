@@ -62,7 +62,9 @@ def best_of(fn, repeat: int = REPEAT):
 
 
 def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> dict:
-    spec = {**spec, "solver": {"method": method, "rtol": RTOL, "atol": ATOL}}
+    # the compiled tier (what the RHS ratio is about): built before timing, never timed
+    spec = {**spec, "solver": {"method": method, "rtol": RTOL, "atol": ATOL,
+                               "compile": "always"}}
     from pipeline.run import assemble as build_mod
 
     build_mod._SYSTEMS.clear()

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 
@@ -17,6 +16,8 @@ def controllability(
     basis: Annotated[bool, typer.Option(help="print the uncontrollable directions")] = True,
 ) -> None:
     """Rank of the controllability matrix (3.37) over time, controllable dimension, basis."""
+    import numpy as np
+
     from pipeline.control.controllability import controllability_rank, kalman_decomposition
     from pipeline.errors import SpecError
     from pipeline.run.assemble import build

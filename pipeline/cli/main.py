@@ -89,15 +89,20 @@ def run(
 
 @app.command()
 def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")],
-             overrides: Overrides = None) -> None:
-    """Check specs without running them."""
-    from pipeline.run.assemble import build
+             overrides: Overrides = None,
+             deep: Annotated[bool, typer.Option(
+                 "--deep", help="also derive, formulate and design the controller (what "
+                 "needs the model's equations: LQR nominals, build-time planners)")] = False,
+             ) -> None:
+    """Check specs without running them: every section, model parameter, terrain and
+    controller key (--deep: also the controller design)."""
+    from pipeline.run.assemble import build, resolve
     from pipeline.spec import load_spec
 
     bad = 0
     for path in specs:
         try:
-            b = build(load_spec(path, overrides or []))
+            b = (build if deep else resolve)(load_spec(path, overrides or []))
             typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
         except SpecError as exc:
             bad += 1
@@ -174,11 +179,13 @@ _register_extra_commands()
 
 
 def _register_sweep_command() -> None:  # dde sweep (pipeline/cli/sweep.py)
+    from pipeline.cli.cache import cache
     from pipeline.cli.reproduce import reproduce
     from pipeline.cli.sweep import sweep
 
     app.command("sweep")(sweep)
     app.command("reproduce")(reproduce)
+    app.command("cache")(cache)
 
 
 _register_sweep_command()
@@ -188,6 +195,9 @@ def main() -> None:  # pragma: no cover
     """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
     import os
 
+    from pipeline.threads import single_threaded_blas
+
+    single_threaded_blas()  # before numpy loads: the program, not the shell, decides
     try:
         app()
     except SystemExit:

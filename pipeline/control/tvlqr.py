@@ -228,7 +228,9 @@ def frozen_lqr_gains(
     Returns
     -------
     FrozenLQRGains
-        ``K`` (n_t, m, n), ``c`` (n_t,), diagnostics and ``.schedule``.
+        ``K`` (n_t, m, n), ``c`` (n_t,), diagnostics and ``.schedule``. A linearization
+        equal (bit for bit) to an earlier one reuses its decomposition and gain, so a
+        steady nominal (a line) costs one solve.
 
     Notes
     -----
@@ -248,9 +250,16 @@ def frozen_lqr_gains(
     K = np.zeros((n_t, m, n_full))
     c = np.zeros(n_t, dtype=int)
     abscissa = np.zeros(n_t)
+    solved: dict[bytes, tuple[np.ndarray, int, float]] = {}
     for k in range(n_t):
         As = A_seq[k][np.ix_(keep, keep)]
         Bs = B_seq[k][keep]
+        # a linearization met before (a line or any steady nominal: every grid point) is
+        # solved once: the same inputs give the same gain bit for bit
+        key = A_seq[k].tobytes() + B_seq[k].tobytes()
+        if key in solved:
+            K[k], c[k], abscissa[k] = solved[key]
+            continue
         try:
             if decompose:
                 dec = kalman_decomposition(As, Bs, tol)
@@ -265,6 +274,7 @@ def frozen_lqr_gains(
             raise ValueError(f"frozen LQR failed at t[{k}] = {t[k]:.6g}: {exc}") from exc
         K[k] = Kk
         abscissa[k] = float(np.max(np.linalg.eigvals(A_seq[k] - B_seq[k] @ Kk).real))
+        solved[key] = (Kk, c[k], abscissa[k])
     return FrozenLQRGains(t=t, K=K, c=c, closed_loop_abscissa=abscissa, states=keep)
 
 

@@ -158,9 +158,11 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
     """
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
+    from pipeline.threads import blas_threads
 
-    built = build(_raw(spec, overrides))
-    res = run_built(built, out, force, recording, None, Path(results))
+    with blas_threads(1):
+        built = build(_raw(spec, overrides))
+        res = run_built(built, out, force, recording, None, Path(results))
     summary = res.summary if res.summary is not None else _summary(res.folder)
     return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
                   res.trajectory)
@@ -174,7 +176,9 @@ def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None
     values) as ``dde sweep`` does; returns the
     :class:`~pipeline.run.sweep.SweepResult` (``.table`` is the sweep table)."""
     from pipeline.run.sweep import plan_from_raw, run_sweep
+    from pipeline.threads import blas_threads
 
-    plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
+    with blas_threads(1):
+        plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
     return run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
                      force=force, progress=progress)

@@ -109,11 +109,17 @@ def _warm_simulation(exp) -> None:
         pass
 
 
-def warm_up(raws: list[dict], log_dir: str | None = None) -> dict:
+def warm_up(raws: list[dict], log_dir: str | None = None,
+            libraries: frozenset[str] | None = None) -> dict:
     """Build each representative spec once in this process (derive, formulate, close
-    the loop) and integrate it briefly (compiled functions): runs then compile nothing."""
+    the loop) and integrate it briefly (compiled functions): runs then compile nothing.
+    ``libraries`` pins the compiled tiers (see :func:`execute_run`)."""
     _redirect_output(log_dir)
     from pipeline.run.assemble import build
+    from pipeline.simulate import compiled
+
+    if libraries is not None:
+        compiled.pin(libraries)
 
     with _BUILD_LOCK:
         for raw in raws:
@@ -121,11 +127,12 @@ def warm_up(raws: list[dict], log_dir: str | None = None) -> dict:
     return {"pid": os.getpid(), **cache_sizes()}
 
 
-def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int) -> None:
+def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int,
+                      libraries: frozenset[str] | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
     _die_with_parent(parent_pid)
     try:
-        warm_up(raws, log_dir)
+        warm_up(raws, log_dir, libraries)
     except Exception:  # noqa: BLE001, S110 - an initializer that raises breaks the whole
         pass  # pool; the runs meet the same error themselves and each records it
 
@@ -143,11 +150,20 @@ def read_summary(folder: Path) -> dict | None:
     return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
 
 
-def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: bool) -> dict:
-    """Build and run one point of a sweep into ``folder``; never raises."""
+def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: bool,
+                libraries: frozenset[str] | None = None) -> dict:
+    """Build and run one point of a sweep into ``folder``; never raises.
+
+    ``libraries``: the compiled right-hand sides the sweep may use (the cache's content
+    when it started, :func:`pipeline.simulate.compiled.pin`), so that every point runs
+    on the same tier whatever is built meanwhile; a missing one is built here."""
     from pipeline.errors import SimulationFailure
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
+    from pipeline.simulate import compiled
+
+    if libraries is not None:
+        compiled.pin(libraries)
 
     t_start, cpu_start = time.time(), time.process_time()
     before = cache_sizes()
@@ -203,11 +219,12 @@ class PoolBackend:
 
     kind = "local"
 
-    def __init__(self, jobs: int, warm: list[dict], log_dir: str | None):
+    def __init__(self, jobs: int, warm: list[dict], log_dir: str | None,
+                 libraries: frozenset[str] | None = None):
         import multiprocessing
 
         self.jobs = jobs
-        self._args = (warm, log_dir, os.getpid())
+        self._args = (warm, log_dir, os.getpid(), libraries)
         # one BLAS thread per worker, as Dask's nanny sets for its workers: the workers
         # are the parallelism, and threaded BLAS reductions could change the last bits
         # of a result between the pool and Dask (spawned workers inherit os.environ)
@@ -338,7 +355,8 @@ class DaskBackend:
     kind = "dask"
 
     def __init__(self, warm: list[dict], scheduler: str | None = None,
-                 n_local: int | None = None, log_dir: str | None = None):
+                 n_local: int | None = None, log_dir: str | None = None,
+                 libraries: frozenset[str] | None = None):
         from distributed import Client, LocalCluster
 
         self.cluster = None
@@ -371,7 +389,7 @@ class DaskBackend:
             self.client.wait_for_workers(n_local, timeout=120)
             self.label = f"Dask LocalCluster, {n_local} worker{'s' if n_local != 1 else ''}"
         self.workers = len(self.client.scheduler_info()["workers"])
-        self.client.run(warm_up, warm, log_dir)
+        self.client.run(warm_up, warm, log_dir, libraries)
         self._futures: list = []
 
     def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:

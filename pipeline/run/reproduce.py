@@ -52,7 +52,7 @@ def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     return out
 
 
-def _task(path: Path, quick: bool) -> tuple[str, str, tuple | None]:
+def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str, tuple | None]:
     """(path, message, task): the executor task of one spec, or None when it is up to date
     or invalid (then the message says which)."""
     from pipeline.errors import SpecError
@@ -73,7 +73,7 @@ def _task(path: Path, quick: bool) -> tuple[str, str, tuple | None]:
     folder = RESULTS / built.spec.name
     if is_up_to_date(folder, built.spec_hash):
         return str(path), "skipped", None
-    return str(path), "", (raw, str(folder), built.spec_hash, True, False)
+    return str(path), "", (raw, str(folder), built.spec_hash, True, False, libraries)
 
 
 def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
@@ -82,10 +82,12 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     from rich.progress import Progress
 
     from pipeline.run.executors import PoolBackend
+    from pipeline.simulate import compiled
 
     out, tasks, paths = [], [], {}
+    libraries = compiled.snapshot()  # every run on the tiers present at the start
     for path in discover():
-        name, msg, task = _task(path, quick)
+        name, msg, task = _task(path, quick, libraries)
         if task is None:
             status = "skipped" if msg == "skipped" else "failed"
             out.append((name, status, str(RESULTS / path.stem) if status == "skipped"
@@ -95,7 +97,7 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
             paths[task[2]] = name
     if not tasks:
         return sorted(out)
-    backend = PoolBackend(max(1, min(jobs, len(tasks))), [], None)
+    backend = PoolBackend(max(1, min(jobs, len(tasks))), [], None, libraries)
     interrupted = True
     try:
         with Progress(transient=False) as bar:

@@ -243,6 +243,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             "nsteps": int(traj.stats.get("nsteps", 0)),
             "nfev": int(traj.stats.get("nfev", 0)),
             "wall_s": float(traj.stats.get("wall_s", 0.0)),
+            "rhs_tier": str(traj.stats.get("rhs_tier", "vm")),
             "parameters": json.dumps(exp.params, sort_keys=True),
             "metrics": json.dumps(extra, sort_keys=True),
             "figure": spec.figure or "",
@@ -260,7 +261,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         # run.json last: a folder with a complete run.json has every other file
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
-             "failure": traj.failure}, indent=2, default=str))
+             "failure": traj.failure, "rhs_tier": attrs["rhs_tier"]}, indent=2, default=str))
         _fsync_tree(tmp)
         _swap_into_place(tmp, folder)
     except BaseException:

@@ -287,22 +287,23 @@ def _write_definition(plan: SweepPlan, folder: Path) -> None:
 # --------------------------------------------------------------------------- running
 
 
-def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir):
+def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
+             libraries: frozenset[str] | None = None):
     from pipeline.run.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives()
     if scheduler and dask_local is not None:
         raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
     if scheduler:
-        return DaskBackend(warm, scheduler=scheduler)
+        return DaskBackend(warm, scheduler=scheduler, libraries=libraries)
     if dask_local is not None:
         if dask_local < 1:
             raise SpecError("--dask-local", "needs at least one worker", dask_local)
-        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir)
+        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, libraries=libraries)
     if jobs is not None and jobs < 1:
         raise SpecError("--jobs", "needs at least one worker", jobs)
     jobs = jobs or os.cpu_count() or 1
-    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir)
+    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries)
 
 
 def _progress_bar(enabled: bool, total: int, name: str, note: str):
@@ -357,7 +358,11 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     first, last = math.inf, -math.inf
     backend_label = "none (all runs up to date)"
     from pipeline.run.executors import read_summary
+    from pipeline.simulate import compiled
 
+    # every point on the tiers present now, whatever is built meanwhile (bit-identical
+    # points, pool or Dask, resumed or not)
+    libraries = compiled.snapshot()
     with FolderLock(folder):
         clean_stale(runs_dir)
         _write_definition(plan, folder)
@@ -368,7 +373,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 outcomes[h] = {"status": "ok", "error": "", "row": read_summary(out),
                                "folder": str(out), "cached": True}
             else:
-                todo.append((r.raw, str(out), h, bool(rerun), bool(force)))
+                todo.append((r.raw, str(out), h, bool(rerun), bool(force), libraries))
         done_points = sum(1 for r in plan.runs if r.spec_hash in outcomes)
         bar = None
         backend = None
@@ -377,7 +382,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
         try:
             if todo:
                 backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
-                                   str(folder / "logs") if worker_logs else None)
+                                   str(folder / "logs") if worker_logs else None, libraries)
                 backend_label = backend.label
                 bar = _progress_bar(progress, len(plan.runs), plan.name,
                                     f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "

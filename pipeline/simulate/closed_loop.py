@@ -42,11 +42,12 @@ class ClosedLoop:
         """``function(name)`` evaluated column-wise over n samples (cached per n)."""
         key = ("map", name, n)
         if key not in self._cache:
-            from pipeline.simulate.compiled import maybe_compiled
+            from pipeline.simulate.compiled import maybe_compiled, note_evaluations
 
             f = self.function(name)
             if name in ("outputs", "u", "residuals"):  # evaluated on every output sample
                 f = maybe_compiled(f, "auto", jacobian=False)
+                note_evaluations(f, n)
             self._cache[key] = f.map(n)
         return self._cache[key]
 

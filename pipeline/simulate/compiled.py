@@ -1,13 +1,30 @@
-"""Compiled right-hand sides: C code from CasADi, built once with gcc, cached on disk.
+"""Tiered right-hand sides: CasADi's virtual machine first, compiled C when it pays.
 
-The closed-loop ODE (with its work integrals) and its Jacobian are generated as C,
-compiled to a shared library keyed by a hash of the serialized function, and
-loaded with ``casadi.external``; later processes reuse the library (compiling
-makes the RHS several times faster; the cache makes it free after the first build;
-docs/architecture.md, "Performance"). Parameters stay inputs of the compiled
-function, so one library serves every parameter value. Set ``DDE_CACHE_DIR`` to move
-the cache, ``DDE_NO_COMPILE=1`` to disable compilation (CasADi's virtual machine is
-used instead).
+The closed-loop ODE (with its work integrals) and its Jacobian can be generated as C,
+compiled to a shared library keyed by a hash of the serialized function, and loaded
+with ``casadi.external``. Parameters stay inputs of the compiled function, so one
+library serves every parameter value.
+
+``solver.compile``:
+
+- ``auto`` (default): **a run never waits for gcc.** It uses the library if the cache
+  has one, else the VM. After the run, a cost model decides whether compiling pays
+  for later runs (:func:`build_worthwhile`): the VM costs about ``VM_NS_PER_OP`` more
+  per instruction and evaluation than compiled code, gcc about ``GCC_S_PER_OP`` per
+  instruction of the function and its Jacobian (superlinear above 20k); the library is
+  built when the run's evaluations, repeated ``EXPECTED_RUNS`` times, save more than
+  the build costs, in a detached background process (``python -m
+  pipeline.simulate.compile_job``, one builder per library through a lock), and
+  later runs pick it up. ``dde cache`` lists and clears the libraries.
+- ``always``: compile now (waiting for gcc) and use the library;
+- ``never``: the VM only.
+
+The two tiers agree to round-off (measured: 8e-14 absolute on the 2D wheel's states
+over 5 s, relative to states of order 1-30), not bit for bit: ``run.json`` and the
+HDF5 record which tier ran (``rhs_tier``). A sweep pins the tiers of its runs to the
+libraries present when it starts (:func:`pin`), so its points are bit-identical
+whatever is built meanwhile. ``DDE_CACHE_DIR`` moves the cache, ``DDE_NO_COMPILE=1``
+disables compilation.
 """
 
 from __future__ import annotations
@@ -27,7 +44,13 @@ COMPILE_THRESHOLD = 400  # SX instructions below which the VM is as fast as comp
 # minutes and memory in GB (measured: 1.5 GB, > 3 min for the 3D disk's Jacobian): the
 # VM is used instead unless compile = always
 COMPILE_MAX = 40_000
+# the cost model (measured on the 2-core machine, CasADi 3.8, gcc -O1; see the docstring)
+VM_NS_PER_OP = 15.0  # VM minus compiled cost per instruction evaluated [ns]
+GCC_S_PER_OP = 4e-4  # gcc time per instruction of the function and its Jacobian [s]
+EXPECTED_RUNS = 20  # later runs of the same structure a build is amortized over
 _LOADED: dict[str, ca.Function] = {}
+_CANDIDATES: dict[str, dict] = {}  # VM functions of this process that could be compiled
+_PINNED: frozenset[str] | None = None  # libraries a sweep may use (None: any in the cache)
 
 
 def cache_dir() -> Path:
@@ -58,13 +81,22 @@ def dae_function(loop) -> ca.Function:
     )
 
 
-def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True) -> ca.Function:
+def library_key(f: ca.Function, flags: str = "-O1", jacobian: bool = True) -> str:
+    return hashlib.sha256((f.serialize() + flags + str(jacobian)).encode()).hexdigest()[:20]
+
+
+def library_path(key: str) -> Path:
+    return cache_dir() / f"dde_{key}.so"
+
+
+def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
+             key: str | None = None) -> ca.Function:
     """``f`` (with its Jacobian) as a compiled external function, built once per hash."""
-    key = hashlib.sha256((f.serialize() + flags + str(jacobian)).encode()).hexdigest()[:20]
+    key = key or library_key(f, flags, jacobian)
     if key in _LOADED:
         return _LOADED[key]
     name = f"dde_{key}"
-    lib = cache_dir() / f"{name}.so"
+    lib = library_path(key)
     lock = open(cache_dir() / f"{name}.lock", "w")  # noqa: SIM115 - held while building
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
@@ -94,21 +126,139 @@ def _build(f: ca.Function, name: str, lib: Path, flags: str, jacobian: bool = Tr
 
 
 def maybe_compiled(f: ca.Function, mode: str, jacobian: bool = True) -> ca.Function:
-    """``compiled(f)`` when it pays off and works; the VM function otherwise."""
-    if not should_compile(f, mode, jacobian):
+    """The tier of ``f`` for this run: the library (``always``; ``auto`` when the cache
+    has it), else the VM function (``auto`` remembers it as a build candidate)."""
+    if mode == "never" or not compiler_available():
         return f
+    if mode == "always":
+        return _compiled_or_vm(f, jacobian)
+    n = f.n_instructions()
+    if n < COMPILE_THRESHOLD or n > COMPILE_MAX // 4:  # a Jacobian is several times larger
+        return f
+    key = library_key(f, jacobian=jacobian)
+    if key in _LOADED and (_PINNED is None or key in _PINNED):
+        return _LOADED[key]
+    if _PINNED is not None:  # a sweep: exactly the libraries present at its start
+        return _compiled_or_vm(f, jacobian) if key in _PINNED else f
+    if library_path(key).exists():
+        return _compiled_or_vm(f, jacobian)
+    if key not in _CANDIDATES:
+        n_jac = f.jacobian().n_instructions() if jacobian else 0
+        if n + n_jac <= COMPILE_MAX:
+            _CANDIDATES[key] = {"f": f, "jacobian": jacobian, "n": n, "n_jac": n_jac,
+                                "evals": 0, "jac_evals": 0}
+    return f
+
+
+def _compiled_or_vm(f: ca.Function, jacobian: bool) -> ca.Function:
     try:
         return compiled(f, jacobian=jacobian)
     except (subprocess.SubprocessError, RuntimeError, OSError):
         return f  # codegen unsupported for some node, or gcc failed: the VM still works
 
 
-def should_compile(f: ca.Function, mode: str, jacobian: bool = True) -> bool:
-    if mode == "never" or not compiler_available():
-        return False
-    if mode == "always":
-        return True
-    n = f.n_instructions()
-    if n < COMPILE_THRESHOLD or n > COMPILE_MAX // 4:  # a Jacobian is several times larger
-        return False
-    return n + (f.jacobian().n_instructions() if jacobian else 0) <= COMPILE_MAX
+def tier(f: ca.Function) -> str:
+    """``compiled`` for a loaded library, ``vm`` for CasADi's virtual machine."""
+    return "compiled" if any(f is g for g in _LOADED.values()) else "vm"
+
+
+def note_evaluations(f: ca.Function, evals: int, jac_evals: int = 0) -> None:
+    """Count evaluations of a VM function that could be compiled (for the cost model)."""
+    for c in _CANDIDATES.values():
+        if c["f"] is f:
+            c["evals"] += int(evals)
+            c["jac_evals"] += int(jac_evals)
+
+
+def gcc_seconds(n_ops: int) -> float:
+    """Predicted gcc -O1 time for a function and its Jacobian of ``n_ops`` instructions
+    (measured: 5.6k → 2.1 s, 21k → 8.9 s, 99k → 315 s)."""
+    return GCC_S_PER_OP * n_ops * max(1.0, n_ops / 20_000.0)
+
+
+def worth_building(c: dict) -> bool:
+    saved = EXPECTED_RUNS * VM_NS_PER_OP * 1e-9 * (c["evals"] * c["n"] + c["jac_evals"]
+                                                   * c["n_jac"])
+    return saved > gcc_seconds(c["n"] + c["n_jac"])
+
+
+def build_worthwhile(background: bool = True) -> list[str]:
+    """Build (in detached background processes) the libraries the cost model says pay
+    for later runs; returns their keys. Nothing when a sweep pinned its tiers."""
+    if _PINNED is not None or not compiler_available():
+        return []
+    started = []
+    for key, c in list(_CANDIDATES.items()):
+        if not worth_building(c) or library_path(key).exists():
+            continue
+        _CANDIDATES.pop(key)
+        if background:
+            _spawn_build(key, c["f"], c["jacobian"])
+        else:
+            compiled(c["f"], jacobian=c["jacobian"], key=key)
+        started.append(key)
+    return started
+
+
+def _spawn_build(key: str, f: ca.Function, jacobian: bool) -> None:
+    """Start ``python -m pipeline.simulate.compile_job`` detached from this process."""
+    import sys
+
+    job = cache_dir() / f"dde_{key}.pending"
+    if job.exists():
+        return  # another process started this build
+    tmp = job.with_suffix(f".tmp-{os.getpid()}")
+    tmp.write_text(f.serialize())
+    os.replace(tmp, job)
+    log = open(cache_dir() / f"dde_{key}.log", "w")  # noqa: SIM115 - handed to the child
+    try:
+        subprocess.Popen(
+            [sys.executable, "-m", "pipeline.simulate.compile_job", key, "1" if jacobian else "0"],
+            stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
+            close_fds=True, env={**os.environ, "PYTHONPATH": _package_root()})
+    except OSError:
+        job.unlink(missing_ok=True)
+    finally:
+        log.close()
+
+
+def _package_root() -> str:
+    root = str(Path(__file__).resolve().parents[2])
+    extra = os.environ.get("PYTHONPATH")
+    return root + (os.pathsep + extra if extra else "")
+
+
+def pin(libraries: frozenset[str] | None) -> None:
+    """Use exactly ``libraries`` (keys) for ``auto`` functions, building any missing one
+    locally; ``None`` returns to the default (whatever the cache holds)."""
+    global _PINNED
+    _PINNED = None if libraries is None else frozenset(libraries)
+
+
+def snapshot() -> frozenset[str]:
+    """The keys of the libraries in the cache now (what a sweep pins)."""
+    return frozenset(p.stem.removeprefix("dde_") for p in cache_dir().glob("dde_*.so"))
+
+
+def cache_entries() -> list[dict]:
+    """The cache's libraries and pending builds, for ``dde cache list``."""
+    out = []
+    for p in sorted(cache_dir().glob("dde_*")):
+        if p.suffix in (".so", ".pending"):
+            st = p.stat()
+            out.append({"key": p.stem.removeprefix("dde_"), "state":
+                        "compiled" if p.suffix == ".so" else "building", "bytes": st.st_size,
+                        "mtime": st.st_mtime})
+    return out
+
+
+def clear_cache() -> int:
+    """Remove every library, pending build, lock and log; returns the files removed."""
+    n = 0
+    for p in cache_dir().glob("dde_*"):
+        if p.is_file():
+            with open(cache_dir() / f"{p.stem}.lock", "a") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # never under a running builder
+                p.unlink(missing_ok=True)
+            n += 1
+    return n

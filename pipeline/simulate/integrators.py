@@ -65,7 +65,7 @@ def integrate_segment(
 
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
-    from pipeline.simulate.compiled import dae_function, maybe_compiled
+    from pipeline.simulate.compiled import dae_function, maybe_compiled, note_evaluations
 
     dkey = ("dae_function", opts.compile)
     dae = loop._cache.get(dkey)
@@ -99,6 +99,7 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     st = integrator.stats()
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
              "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
+    note_evaluations(dae, stats["nfev"], stats["njev"])  # the compile cost model's input
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
 
 

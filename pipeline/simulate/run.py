@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pipeline.errors import SimulationFailure
+from pipeline.simulate import compiled
 from pipeline.simulate.initial import initial_state, project_initial
 from pipeline.simulate.integrators import _merge_stats, integrate_segment
 from pipeline.simulate.trajectory import Trajectory
@@ -164,6 +165,9 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     stats["wall_s"] = time.perf_counter() - wall0  # whole simulate() call
     stats["solver"] = exp.solver.method
     traj = evaluate_outputs(exp, t, X, p)
+    dae = loop._cache.get(("dae_function", exp.solver.compile))
+    stats["rhs_tier"] = compiled.tier(dae) if dae is not None else "vm"
+    compiled.build_worthwhile()  # for later runs, in the background: never waited for
     traj.stats = stats
     if failure is not None:
         traj.complete = False

@@ -51,7 +51,9 @@ def test_run_writes_every_output(dde, workdir):
 
     expected_hash = build(load_spec(FLAT, ["horizon.t_end=0.5"])).spec_hash
     run = json.loads((folder / "run.json").read_text())
-    assert run == {"spec_hash": expected_hash, "complete": True, "name": NAME, "failure": None}
+    assert {k: run[k] for k in ("spec_hash", "complete", "name", "failure")} == {
+        "spec_hash": expected_hash, "complete": True, "name": NAME, "failure": None}
+    assert run["rhs_tier"] in ("vm", "compiled")
 
     with h5py.File(folder / "trajectory.h5", "r") as f:
         for ds in ("time", "state", "input", "residuals/nonholonomic", "energy"):

@@ -58,7 +58,9 @@ def finish_all(procs: list[subprocess.Popen], timeout: float = 120) -> list[tupl
 
 def check_result(folder: Path, spec_hash: str) -> None:
     meta = json.loads((folder / "run.json").read_text())
-    assert meta == {"spec_hash": spec_hash, "complete": True, "name": NAME, "failure": None}
+    assert {k: meta[k] for k in ("spec_hash", "complete", "name", "failure")} == {
+        "spec_hash": spec_hash, "complete": True, "name": NAME, "failure": None}
+    assert meta["rhs_tier"] in ("vm", "compiled")
     traj, attrs = read_trajectory(folder / "trajectory.h5")
     assert traj.complete and attrs["spec_hash"] == spec_hash and len(traj.t) == 2501
     assert sorted(p.name for p in folder.iterdir()) == [

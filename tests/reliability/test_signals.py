@@ -80,7 +80,9 @@ def finish(proc: subprocess.Popen, timeout: float = 60) -> tuple[int, str, str]:
 def assert_complete_result(folder: Path, spec_hash: str) -> None:
     """A result folder is whole: run.json, spec, tables, recording and a complete HDF5."""
     meta = json.loads((folder / "run.json").read_text())
-    assert meta == {"spec_hash": spec_hash, "complete": True, "name": NAME, "failure": None}
+    assert {k: meta[k] for k in ("spec_hash", "complete", "name", "failure")} == {
+        "spec_hash": spec_hash, "complete": True, "name": NAME, "failure": None}
+    assert meta["rhs_tier"] in ("vm", "compiled")
     traj, attrs = read_trajectory(folder / "trajectory.h5")
     assert traj.complete is True and attrs["spec_hash"] == spec_hash
     assert len(traj.t) == N_SAMPLES and traj.t[-1] == pytest.approx(20.0)
