@@ -30,6 +30,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pipeline.bench
 	$(BIN)/python -m pipeline.bench.sweep
+	$(BIN)/python -m pipeline.bench.experiments
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

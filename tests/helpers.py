@@ -29,18 +29,24 @@ def run(raw: dict):
     return simulate(b.experiment), b
 
 
+CPU_MARGIN = 4.0  # budgets are CPU seconds, times this margin (never wall-clock)
+
+
 @contextlib.contextmanager
 def hang_guard(seconds: float, error: type[Exception] = TimeoutError):
-    """``with hang_guard(seconds[, error]):`` turns a hang into ``error`` by SIGALRM
-    after ``seconds`` (a guard, not a timing assertion; main thread only)."""
+    """``with hang_guard(seconds[, error]):`` turns a hang into ``error`` after
+    ``seconds`` × CPU_MARGIN seconds of this process' CPU time (SIGPROF, ITIMER_PROF):
+    a guard, not a timing assertion, and blind to other jobs loading the machine (a
+    wall-clock limit failed on a loaded CI machine). Main thread only."""
+    budget = seconds * CPU_MARGIN
 
     def _raise(signum, frame):
-        raise error(f"did not finish within {seconds} s")
+        raise error(f"did not finish within {budget:g} s of CPU time")
 
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old = signal.signal(signal.SIGPROF, _raise)
+    signal.setitimer(signal.ITIMER_PROF, budget)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)

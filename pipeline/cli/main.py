@@ -44,9 +44,12 @@ def run(
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
     """
+    from pipeline.run import single
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
     from pipeline.spec import load_spec
+
+    single.STARTUP_S = single.process_age()  # interpreter start-up and imports
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:

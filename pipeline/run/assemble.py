@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +24,7 @@ from pipeline.errors import SpecError
 from pipeline.mechanics import derive, formulate
 from pipeline.models import MODELS, get_model, model_names
 from pipeline.planners import PLANNERS, design_controller
+from pipeline.simulate import compiled
 from pipeline.simulate.closed_loop import ClosedLoop, close_loop
 from pipeline.simulate.experiment import Disturbance, Experiment
 from pipeline.simulate.integrators import SolverOptions
@@ -75,6 +77,7 @@ def _state_names(system, method: str) -> list[str]:
 
 def resolve(raw: dict) -> Built:
     """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap."""
+    t_start = time.perf_counter()
     spec = validate_structure(raw)
     try:
         entry = get_model(spec.model.name)
@@ -165,7 +168,7 @@ def resolve(raw: dict) -> Built:
     code = entry.code_version() + _controller_code(kind) + engine_version()
     parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
-             "disturbances": disturbances}
+             "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
 
 
@@ -206,21 +209,37 @@ def _assemble(b: Built) -> Experiment:
     entry, system, terrain, method = parts["entry"], parts["system"], parts["terrain"], \
         parts["method"]
     params = dict(parts["params"])
+    timings = {"resolve_s": parts.get("resolve_s", 0.0),
+               **dict.fromkeys(("derive_s", "formulate_s", "design_s", "close_loop_s"), 0.0)}
+    gcc0 = compiled.gcc_waited()
+    clock = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] += now - clock
+        clock = now
+
     eom_key = f"{parts['sys_key']}:eom"
     if eom_key not in _SYSTEMS:
         _SYSTEMS[eom_key] = derive(system)
     eom = _SYSTEMS[eom_key]
+    lap("derive_s")
     fos_key = f"{parts['sys_key']}:{method}"
     if fos_key not in _SYSTEMS:
         _SYSTEMS[fos_key] = formulate(eom, method)
     fos = _SYSTEMS[fos_key]
+    lap("formulate_s")
     context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
                "params": dict(params), "spec": spec}
     controller = design_controller(spec.controller, fos, "controller", context)
+    lap("design_s")
     loop_key = f"{fos_key}:{controller.structure()}"
     loop = _LOOPS.get(loop_key)
     if loop is None:
         loop = _LOOPS[loop_key] = close_loop(fos, controller)
+    lap("close_loop_s")
+    timings["compile_s"] = compiled.gcc_waited() - gcc0
     params.update(controller.parameters())
     missing = [n for n in loop.param_names if n not in params]
     if missing:  # pragma: no cover - structure/values mismatch would be a bug
@@ -244,6 +263,7 @@ def _assemble(b: Built) -> Experiment:
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,
+        timings=timings,
     )
 
 

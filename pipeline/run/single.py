@@ -33,9 +33,11 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import json
+import os
 import shutil
 import signal
 import subprocess
+import time
 import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -248,26 +250,63 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             "metrics": json.dumps(extra, sort_keys=True),
             "figure": spec.figure or "",
         }
+        timings = run_timings(exp, traj)
+        clock = time.perf_counter()
         if spec.outputs.hdf5:
-            write_trajectory(tmp / "trajectory.h5", traj, attrs)
-        if spec.outputs.table:
-            write_summary(tmp, [row], dict(zip(traj.state_names, traj.state_units, strict=True)))
-        if write_rerun:
+            write_trajectory(tmp / "trajectory.h5", traj, {**attrs, "timings": json.dumps(
+                timings, sort_keys=True)})
+        timings["write_hdf5_s"] = time.perf_counter() - clock
+        if write_rerun:  # after the HDF5, timed apart (rerun's import included)
+            clock = time.perf_counter()
             from pipeline.io.recording import write_recording
 
             scene = exp.model.scene(traj, exp.params, exp.terrain) if exp.model.scene else None
             write_recording(tmp / "recording.rrd", traj, scene, recording_name=spec.name)
+            timings["write_recording_s"] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        if spec.outputs.table:
+            write_summary(tmp, [{**row, **{f"time_{k}": v for k, v in timings.items()}}],
+                          dict(zip(traj.state_names, traj.state_units, strict=True)))
+        timings["write_table_s"] = time.perf_counter() - clock
+        row.update({f"time_{k}": v for k, v in timings.items()})
         (tmp / "spec.yaml").write_text(attrs["spec"])
         # run.json last: a folder with a complete run.json has every other file
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
-             "failure": traj.failure, "rhs_tier": attrs["rhs_tier"]}, indent=2, default=str))
+             "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings},
+            indent=2, default=str))
         _fsync_tree(tmp)
         _swap_into_place(tmp, folder)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return row
+
+
+def process_age() -> float:
+    """Seconds since this process started (Linux /proc; NaN elsewhere)."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return uptime - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
+STARTUP_S: float | None = None  # set by the dde command: process start to its run command
+
+
+def run_timings(exp, traj: Trajectory) -> dict[str, float]:
+    """Where the run's time went [s]: start-up (interpreter and imports, the dde command
+    only), resolve (validation, model declaration, hash), derive, formulate, design
+    (controller and planners), close_loop, compile (gcc waited for), integrate (inside
+    the integrators), simulate (the whole simulate() call, integrate included)."""
+    out = {"startup_s": STARTUP_S} if STARTUP_S is not None else {}
+    out.update({k: float(v) for k, v in exp.timings.items()})
+    out["compile_s"] = out.get("compile_s", 0.0) + float(traj.stats.get("compile_s", 0.0))
+    out["integrate_s"] = float(traj.stats.get("integrate_s", 0.0))
+    out["simulate_s"] = float(traj.stats.get("wall_s", 0.0))
+    return out
 
 
 @contextlib.contextmanager

@@ -35,6 +35,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -51,6 +52,7 @@ EXPECTED_RUNS = 20  # later runs of the same structure a build is amortized over
 _LOADED: dict[str, ca.Function] = {}
 _CANDIDATES: dict[str, dict] = {}  # VM functions of this process that could be compiled
 _PINNED: frozenset[str] | None = None  # libraries a sweep may use (None: any in the cache)
+_GCC_S = [0.0]  # seconds this process waited for gcc (compile: always)
 
 
 def cache_dir() -> Path:
@@ -101,7 +103,9 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
         if not lib.exists():
+            t0 = time.perf_counter()
             _build(f, name, lib, flags, jacobian)
+            _GCC_S[0] += time.perf_counter() - t0
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
         lock.close()
@@ -155,6 +159,11 @@ def _compiled_or_vm(f: ca.Function, jacobian: bool) -> ca.Function:
         return compiled(f, jacobian=jacobian)
     except (subprocess.SubprocessError, RuntimeError, OSError):
         return f  # codegen unsupported for some node, or gcc failed: the VM still works
+
+
+def gcc_waited() -> float:
+    """Seconds this process has waited for gcc so far (``compile: always`` only)."""
+    return _GCC_S[0]
 
 
 def tier(f: ca.Function) -> str:

@@ -44,6 +44,9 @@ class Experiment:
     max_residual: float = 1e-2
     spec: dict = field(default_factory=dict)
     controller: Any = None  # the controller built for this experiment (loop may be shared)
+    # seconds spent assembling it: derive, formulate, design (controller and planners),
+    # close_loop, compile (gcc waited for); 0 where a per-process cache had it
+    timings: dict[str, float] = field(default_factory=dict)
 
     @property
     def fos(self):

@@ -123,7 +123,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     cuts = sorted({d.t for d in exp.disturbances if 0 < d.t <= exp.t_end})
     stats: dict = {}
     times, states = [np.array([0.0])], [x[None, :]]
-    wall0 = time.perf_counter()
+    wall0, gcc0 = time.perf_counter(), compiled.gcc_waited()
     failure = None
     if any(d.t == 0 for d in exp.disturbances):
         try:
@@ -167,6 +167,7 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     traj = evaluate_outputs(exp, t, X, p)
     dae = loop._cache.get(("dae_function", exp.solver.compile))
     stats["rhs_tier"] = compiled.tier(dae) if dae is not None else "vm"
+    stats["compile_s"] = compiled.gcc_waited() - gcc0  # waited for gcc inside simulate()
     compiled.build_worthwhile()  # for later runs, in the background: never waited for
     traj.stats = stats
     if failure is not None:

@@ -344,16 +344,25 @@ def test_a_non_finite_jacobian_stops_the_solve(method, workdir):
 
 
 # Both hung in C or in callbacks that swallow SIGALRM's exception, so they run as
-# real ``dde run`` processes, side by side, given HANG_S seconds.
-HANG_S = 10.0
+# real ``dde run`` processes, side by side, each given HANG_CPU_S seconds of CPU time
+# (RLIMIT_CPU: a hung process is killed by SIGXCPU whatever else loads the machine; the
+# wall-clock wait below is only a last resort, far above it).
+HANG_CPU_S = 60
 OVERFLOW_SPEC = pendulum(initial={"q": {"x": 1.0, "y": 0.0}, "qdot": {"y": 1.0e150},
                                   "consistent": False},
                          solver={"max_residual": 1.0e300})
 
 
+def _cpu_limit() -> None:  # runs in the child before exec
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_CPU, (HANG_CPU_S, HANG_CPU_S + 5))
+
+
 @pytest.fixture(scope="module")
 def hang_outcomes(tmp_path_factory) -> dict[str, int | None]:
-    """Exit code of ``dde run`` per scipy method on an overflowing state (None: hung)."""
+    """Exit code of ``dde run`` per scipy method on an overflowing state (a negative
+    code: killed by a signal, SIGXCPU when it hung past its CPU budget)."""
     work = tmp_path_factory.mktemp("hangs")
     procs = {}
     for method in ("rk45", "lsoda"):
@@ -362,22 +371,16 @@ def hang_outcomes(tmp_path_factory) -> dict[str, int | None]:
         path.write_text(yaml.safe_dump(spec))
         procs[method] = subprocess.Popen(
             [sys.executable, "-c", "from pipeline.cli.main import main; main()", "run", str(path),
-             "-q"], cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + HANG_S
+             "-q"], cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            preexec_fn=_cpu_limit)
     out: dict[str, int | None] = {}
     for method, proc in procs.items():
         try:
-            out[method] = proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGTERM)  # does Ctrl-C / SIGTERM still work?
-            try:
-                proc.wait(timeout=3)
-                out[method] = None
-                out[f"{method}-term"] = proc.returncode
-            except subprocess.TimeoutExpired:
-                out[method] = out[f"{method}-term"] = None
-                proc.kill()
-                proc.wait()
+            out[method] = proc.wait(timeout=30 * HANG_CPU_S)
+        except subprocess.TimeoutExpired:  # blocked without using CPU: not a dde outcome
+            proc.kill()
+            proc.wait()
+            out[method] = None
     return out
 
 

@@ -79,7 +79,10 @@ def test_force_reruns(dde, workdir):
     assert res.exit_code == 0
     assert "up to date" not in res.output
     assert not (folder / "marker").exists()  # the folder was replaced by a fresh one
-    assert run_json(workdir) == before
+    assert {k: v for k, v in run_json(workdir).items() if k != "timings"} == \
+        {k: v for k, v in before.items() if k != "timings"}  # timings are measurements
+    assert set(before["timings"]) >= {"resolve_s", "derive_s", "design_s", "integrate_s",
+                                      "simulate_s", "write_hdf5_s"}
     assert final_state(workdir) == state_before  # deterministic: same spec, same numbers
     assert [p.name for p in (workdir / "results").iterdir()] == [NAME]  # no .old/.tmp left
 
