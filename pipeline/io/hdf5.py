@@ -36,7 +36,6 @@ from typing import Any
 
 import h5py
 import numpy as np
-import pandas as pd
 
 from pipeline.simulate.trajectory import Trajectory
 
@@ -419,7 +418,7 @@ def _decode(value: Any) -> Any:
 # --------------------------------------------------------------------------- pandas
 
 
-def trajectory_frame(path: str | os.PathLike[str]) -> pd.DataFrame:
+def trajectory_frame(path: str | os.PathLike[str]):
     """The time series of a result file as a DataFrame indexed by ``time`` (s).
 
     Columns, in order: states, inputs, multipliers, holonomic then nonholonomic
@@ -429,6 +428,8 @@ def trajectory_frame(path: str | os.PathLike[str]) -> pd.DataFrame:
     (``input/x``). The root attributes (see :func:`read_trajectory`) and
     ``complete`` are copied to ``DataFrame.attrs``.
     """
+    import pandas as pd
+
     traj, attrs = read_trajectory(path)
     n = len(traj.t)
     columns: dict[str, np.ndarray] = {}

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from pipeline.simulate.trajectory import Trajectory
 
@@ -59,10 +58,40 @@ def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None =
     A one-run summary.md is a vertical table grouped by kind (run, constraints and
     energy, tracking, model metrics, solver, final state); several runs stay one row each.
     """
-    df = pd.DataFrame(rows)
-    df.to_csv(folder / "summary.csv", index=False)
-    md = run_markdown(rows[0], units) if len(rows) == 1 else to_markdown(df)
+    write_csv(folder / "summary.csv", rows)
+    if len(rows) == 1:
+        md = run_markdown(rows[0], units)
+    else:
+        import pandas as pd
+
+        md = to_markdown(pd.DataFrame(rows))
     (folder / "summary.md").write_text(md + "\n")
+
+
+def _csv_cell(v) -> str:
+    """As pandas writes it: NaN and None empty, floats in their shortest round-trip form."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (float, np.floating)):
+        return "" if np.isnan(v) else repr(float(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return str(v)
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows with the union of their keys as columns, in first-seen order (without
+    pandas: importing it costs a third of a second of every ``dde run``)."""
+    import csv
+
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_csv_cell(r.get(c)) for c in cols])
 
 
 RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
@@ -127,7 +156,7 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def to_markdown(df: pd.DataFrame) -> str:
+def to_markdown(df) -> str:
     """A plain GitHub table (no tabulate dependency)."""
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] * len(cols)) + "|"]

@@ -65,3 +65,19 @@ def test_final_metrics_of_a_model_are_metrics_not_states():
     sec = _sections(run_markdown(row, {"x": "m", "x_dot": "m/s", "note": ""}))
     assert "final_position_error" in dict(sec["Model metrics"][1:])
     assert "position_error" not in dict(sec["Final state"][1:])
+
+
+def test_summary_csv_is_written_as_pandas_would(tmp_path):
+    """summary.csv is written without pandas (a third of a second of every run) and
+    reads back exactly as pandas' own to_csv of the same row."""
+    import numpy as np
+    import pandas as pd
+
+    from pipeline.io.summary import write_csv
+
+    rows = [{"name": "a,b \"q\"", "t_end": 0.1, "x": 1 / 3, "nan": float("nan"), "none": None,
+             "ok": True, "np_ok": np.bool_(False), "n": 7, "np_n": np.int64(3),
+             "np_x": np.float64(2.5e-300), "big": 1.2345678901234567e21, "neg": -0.0}]
+    write_csv(tmp_path / "ours.csv", rows)
+    pd.DataFrame(rows).to_csv(tmp_path / "pandas.csv", index=False)
+    assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "pandas.csv").read_bytes()
