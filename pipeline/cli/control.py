@@ -23,8 +23,19 @@ def controllability(
     from pipeline.run.assemble import build
     from pipeline.spec import load_spec
 
+    import math
+
+    if not (math.isfinite(every) and every > 0):
+        typer.echo(f"error: --every: must be a finite number of seconds > 0 (got {every})",
+                   err=True)
+        raise typer.Exit(2)
     try:
-        b = build(load_spec(spec, overrides or []))
+        raw = load_spec(spec, overrides or [])
+        if isinstance(raw.get("controller"), dict) and raw["controller"].get("type") == "lqr":
+            # the linearization along the nominal is what is reported: one gain at t = 0
+            # instead of a whole frozen or Riccati schedule (21.6 s on fig-5.14)
+            raw["controller"] = {**raw["controller"], "flavour": "constant"}
+        b = build(raw)
     except SpecError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
