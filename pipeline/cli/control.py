@@ -16,14 +16,14 @@ def controllability(
     basis: Annotated[bool, typer.Option(help="print the uncontrollable directions")] = True,
 ) -> None:
     """Rank of the controllability matrix (3.37) over time, controllable dimension, basis."""
+    import math
+
     import numpy as np
 
     from pipeline.control.controllability import controllability_rank, kalman_decomposition
     from pipeline.errors import SpecError
     from pipeline.run.assemble import build
     from pipeline.spec import load_spec
-
-    import math
 
     if not (math.isfinite(every) and every > 0):
         typer.echo(f"error: --every: must be a finite number of seconds > 0 (got {every})",

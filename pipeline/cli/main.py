@@ -22,6 +22,9 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 Overrides = Annotated[list[str] | None, typer.Option("--set", "-s", help="key.sub=value")]
 
 
+_CONSOLE = [False]  # set by main(): this process is the dde command
+
+
 def _err(msg: str) -> None:
     typer.echo(msg, err=True)
 
@@ -49,7 +52,8 @@ def run(
     from pipeline.run.single import run_built
     from pipeline.spec import load_spec
 
-    single.STARTUP_S = single.process_age()  # interpreter start-up and imports
+    if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
+        single.STARTUP_S = single.process_age()  # interpreter start-up and imports
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
@@ -200,6 +204,7 @@ def main() -> None:  # pragma: no cover
 
     from pipeline.threads import single_threaded_blas
 
+    _CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
     try:
         app()

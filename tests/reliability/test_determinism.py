@@ -3,7 +3,7 @@
 Compared with h5py, object by object: every dataset's bytes, dtype, shape,
 chunking, filters and attributes, every group and link, and every root
 attribute except the ones that are times by nature (``created``, ``wall_s``,
-``stats``). Runs are compared within one process (the compiled closed loop and
+``stats``, ``timings``). Runs are compared within one process (the compiled closed loop and
 the integrator are cached) and across fresh processes, and the other files of a
 result folder (``run.json``, ``spec.yaml``, ``summary.csv`` without its timing
 column) are compared too.
@@ -23,7 +23,7 @@ import pandas as pd
 import pytest
 import yaml
 
-TIME_ATTRS = {"created", "wall_s", "stats"}
+TIME_ATTRS = {"created", "wall_s", "stats", "timings"}
 CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
 
 SPECS = {
@@ -106,12 +106,16 @@ def compare_folders(a: Path, b: Path) -> None:
     assert da.keys() == db.keys()
     for key in da:
         assert da[key] == db[key], key
-    assert (a / "run.json").read_bytes() == (b / "run.json").read_bytes()
+    ja, jb = (json.loads((f / "run.json").read_text()) for f in (a, b))
+    assert ja.pop("timings") is not None and jb.pop("timings") is not None
+    assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()
     sa, sb = pd.read_csv(a / "summary.csv"), pd.read_csv(b / "summary.csv")
-    timing = [c for c in sa.columns if "wall" in c or c in TIME_ATTRS]
-    pd.testing.assert_frame_equal(sa.drop(columns=timing), sb.drop(columns=timing),
-                                  check_exact=True)
+    def untimed(df):  # an in-process run has no start-up time: compare the rest
+        return df.drop(columns=[c for c in df.columns
+                                if "wall" in c or c in TIME_ATTRS or c.startswith("time_")])
+
+    pd.testing.assert_frame_equal(untimed(sa), untimed(sb), check_exact=True)
     with h5py.File(a / "trajectory.h5", "r") as fa, h5py.File(b / "trajectory.h5", "r") as fb:
         for name in ("time", "state", "input", "energy"):
             assert fa[name][()].tobytes() == fb[name][()].tobytes(), name

@@ -281,7 +281,7 @@ def test_dask_local_cluster_gives_bit_identical_results_to_the_local_pool(tmp_pa
         for name in a:
             assert a[name] == b[name], (r.index, name)
     ta, tb = read_table(local.folder), read_table(dask.folder)
-    cols = [c for c in ta.columns if c not in METRIC_SKIP]
+    cols = [c for c in ta.columns if c not in METRIC_SKIP and not c.startswith("time_")]
     pd.testing.assert_frame_equal(ta[cols], tb[cols])
     assert (ta["status"] == "ok").all() and len(ta) == 10
     assert ta["r_max"].nunique() == 10  # the swept values reached the runs
