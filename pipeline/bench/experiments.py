@@ -51,7 +51,11 @@ def _dde(spec: Path, out: Path, cache: Path, extra: list[str]) -> tuple[float, d
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, check=True, capture_output=True)
     wall = time.perf_counter() - t0
-    return wall, json.loads((out / "run.json").read_text()).get("timings", {})
+    timings = json.loads((out / "run.json").read_text()).get("timings", {})
+    rrd, h5 = out / "recording.rrd", out / "trajectory.h5"
+    if rrd.is_file() and h5.is_file():
+        timings["rrd/h5"] = rrd.stat().st_size / h5.stat().st_size
+    return wall, timings
 
 
 def _wait_for_builds(cache: Path, limit_s: float = 900.0) -> None:
@@ -71,6 +75,8 @@ def bench_experiment(spec: Path, extra: list[str] | None = None) -> dict:
            "cold_s": cold, "warm_s": warm, "cold/warm": cold / warm}
     row.update({f"warm {k.removesuffix('_s')}": t_warm.get(k, float("nan")) for k in SPLIT})
     row["cold compile"] = t_cold.get("compile_s", float("nan"))
+    row["rrd/h5"] = t_warm.get("rrd/h5", float("nan"))
+    row["recording share"] = t_warm.get("write_recording_s", float("nan")) / warm
     return row
 
 
@@ -102,6 +108,12 @@ def main(argv: list[str] | None = None) -> int:
          and by["fig-5.13-rough-bump-uncorrected"]["cold_s"] <= 3.0,
          f"{by['fig-5.13-rough-bump-uncorrected']['warm_s']:.2f} s warm, "
          f"{by['fig-5.13-rough-bump-uncorrected']['cold_s']:.2f} s cold"),
+        ("recording ≤ 1.5 × its HDF5", bool((df["rrd/h5"].dropna() <= 1.5).all()),
+         f"worst {df['rrd/h5'].max():.2f} ({df.loc[df['rrd/h5'].idxmax(), 'experiment']})"),
+        ("writing the recording ≤ 25 % of the whole process",
+         bool((df["recording share"].dropna() <= 0.25).all()),
+         f"worst {df['recording share'].max():.0%} "
+         f"({df.loc[df['recording share'].idxmax(), 'experiment']})"),
     ]
     text = ["# dde run, whole process, cold and warm", "",
             f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {os.cpu_count()} cores "

@@ -189,10 +189,12 @@ def _register_sweep_command() -> None:  # dde sweep (pipeline/cli/sweep.py)
     from pipeline.cli.cache import cache
     from pipeline.cli.reproduce import reproduce
     from pipeline.cli.sweep import sweep
+    from pipeline.cli.view import view
 
     app.command("sweep")(sweep)
     app.command("reproduce")(reproduce)
     app.command("cache")(cache)
+    app.command("view")(view)
 
 
 _register_sweep_command()

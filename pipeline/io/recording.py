@@ -1,30 +1,43 @@
-"""The rerun recording (``.rrd``) of one trajectory.
+"""The rerun recording (``.rrd``) of one trajectory: the robot as bodies in a transform
+hierarchy over its ground, and its time series grouped by unit and meaning.
 
 Entity tree (``<name>`` escaped with :func:`rerun.escape_entity_path_part`)::
 
     world                       ViewCoordinates RIGHT_HAND_Z_UP (static)
-    world/terrain               Mesh3D (static, one mesh)
+    world/ground                Mesh3D (static): the terrain mesh coloured by height, or a
+                                flat patch under the path on flat ground
     world/<body.path>           Transform3D per frame (relative to the enclosing body),
                                 TransformAxes3D (static)
-    world/<ring.path>           LineStrips3D per frame: the rim at its current radius
-                                and, when ``spoke_angle`` is given, a spoke
-    world/<segments.path>       LineStrips3D per frame, one strip per segment
-    world/<points.path>         Points3D per frame
-    world/path/actual           LineStrips3D per frame: the path travelled so far
-    world/path/reference        LineStrips3D (static)
-    plots/state/<name>          Scalars, every output step
-    plots/input/<name>          Scalars
-    plots/multipliers/<name>    Scalars
-    plots/residuals/<name>      Scalars (holonomic, then nonholonomic constraints)
-    plots/energy                Scalars (plots/energy/<j> if energy has j columns)
-    plots/reference/<name>      Scalars (reference series on the trajectory grid;
-                                plots/reference/<name>/<j> for column j of a 2-D one)
+    world/robot/<ring>          a wheel or disk as a body: Transform3D per frame (origin at
+                                its centre, local z along the axle, local x along the spoke,
+                                scaled by the current radius) and its geometry once, static,
+                                in that frame (unit rim and spoke)
+    world/robot/<segment>       one segment (an axle, a rod) as a body: Transform3D per
+                                frame, a static unit segment; several segments per step
+                                are LineStrips3D per frame
+    world/robot/<points>        one point (a pendulum bob) as a body with a static ball;
+                                several (rim points, contacts) are Points3D per frame
+    world/robot/contacts/normals  Arrows3D per frame: contact normals
+    world/path/actual           LineStrips3D on at most PATH_KEYS key frames: the path
+                                travelled so far
+    world/path/reference        LineStrips3D (static); world/path/markers: labelled points
+                                (Dubins transitions), static
+    plots/positions|angles|velocities|states   the states, by unit
+    plots/inputs                generalized inputs [N] or [N·m]
+    plots/multipliers           multiplier states and constraint multipliers
+    plots/residuals             log10 |residual| of each constraint
+    plots/energy                energy, input and dissipated work, balance [J]
+    plots/tracking              state − desired, where the trajectory has a reference
+    plots/references            the reference series
 
-One timeline, ``sim_time`` (a duration in seconds). Scalars are sent in bulk
-with :meth:`rerun.RecordingStream.send_columns` at full resolution; the scene
-geometry is sent the same way on at most ``max_frames`` frames. A blueprint
-(3D view of ``world`` beside the time-series panels) is sent with the data.
-No viewer is ever spawned; open the file with ``rerun <file>.rrd``.
+Each plots entity holds one scalar per series in every row (rr.Scalars with several
+instances), named with their units by a static SeriesLines.
+
+One timeline, ``sim_time`` (a duration in seconds). Time series are sent in bulk with
+:meth:`rerun.RecordingStream.send_columns`, subsampled to at most ``max_samples`` steps
+(the HDF5 file holds every step); the bodies' poses on at most ``max_frames`` frames.
+A blueprint (the 3D view beside one time-series view per group) is sent with the data.
+No viewer is ever spawned; open the file with ``dde view`` or ``rerun <file>.rrd``.
 """
 
 from __future__ import annotations
@@ -56,6 +69,7 @@ _COLORS = {
     "points": (220, 60, 60),
     "actual": (230, 80, 50),
     "reference": (90, 200, 120),
+    "arrows": (250, 220, 60),
 }
 
 
@@ -69,9 +83,9 @@ def write_recording(
     app_id: str = "dde",
     recording_name: str | None = None,
     *,
-    max_frames: int = 2000,
-    trail_points: int = 300,
-    max_samples: int | None = None,
+    max_frames: int = 200,
+    trail_points: int = 150,
+    max_samples: int | None = 200,
 ) -> Path:
     """Write a rerun recording of ``traj`` (and of ``scene`` if given) to ``path``.
 
@@ -94,12 +108,12 @@ def write_recording(
         At most this many frames of scene geometry (evenly subsampled, first and
         last kept). Scalars are not affected (see ``max_samples``).
     trail_points:
-        At most this many points (plus the current one) in each frame of the
+        At most this many points (plus the current one) in each key frame of the
         ``world/path/actual`` trail.
     max_samples:
-        If given, the scalar series are evenly subsampled to at most this many
-        steps (first and last kept). Default: every step. A scalar sample costs
-        about 20-40 bytes in the file.
+        The scalar series are evenly subsampled to at most this many steps (first and
+        last kept; None: every step). A scalar sample costs about 20-40 bytes in the
+        file; the HDF5 file holds every step.
 
     Returns
     -------
@@ -142,66 +156,118 @@ def write_recording(
     return path
 
 
+GROUPS = (  # (group, view title), in the blueprint's order
+    ("positions", "positions [m]"),
+    ("angles", "angles [rad]"),
+    ("velocities", "velocities"),
+    ("states", "other states"),
+    ("inputs", "inputs"),
+    ("tracking", "tracking errors (state − desired)"),
+    ("multipliers", "multipliers"),
+    ("residuals", "constraint residuals, log10 |·|"),
+    ("energy", "energy and work [J]"),
+    ("references", "references"),
+)
+
+
+def state_group(name: str, unit: str) -> str:
+    """The plot group of a state: positions [m], angles [rad], velocities, multipliers."""
+    if name.startswith(("lambda_", "nu_")):
+        return "multipliers"
+    if unit == "m":
+        return "positions"
+    if unit == "rad":
+        return "angles"
+    if unit.endswith("/s"):
+        return "velocities"
+    return "states"
+
+
+def input_unit(name: str, state_units: dict[str, str]) -> str:
+    """τ on a length coordinate is a force [N], on an angle a torque [N·m]."""
+    unit = state_units.get(name.removeprefix("tau_"), "")
+    return {"m": "N", "rad": "N·m"}.get(unit, "")
+
+
 def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | None) -> set[str]:
-    """Scalar series under ``plots/``; returns the groups that got data."""
+    """Scalar series under ``plots/<group>/``; returns the groups that got data."""
     t = np.asarray(traj.t, dtype=np.float64)
     n = len(t)
     plotted: set[str] = set()
     if n == 0:
         return plotted
     keep = _frames(n, max_samples) if max_samples is not None else slice(None)
-    index = [rr.TimeColumn(TIMELINE, duration=t[keep])]
-    used: set[str] = set()
+    groups: dict[str, list[tuple[np.ndarray, str]]] = {}
 
-    def series(group: str, name: str, values: np.ndarray, label: str, sub: int | None = None):
-        entity = f"plots/{group}"
-        if name:
-            entity += "/" + rr.escape_entity_path_part(name)
-        if sub is not None:
-            entity += f"/{sub}"
-        base, k = entity, 2
-        while entity in used:  # e.g. a holonomic and a nonholonomic residual of one name
-            entity, k = f"{base}_{k}", k + 1
-        used.add(entity)
-        rec.send_columns(
-            entity,
-            indexes=index,
-            columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)[keep]),
-            strict=True,
-        )
-        rec.log(entity, rr.SeriesLines(names=label), static=True, strict=True)
-        plotted.add(group)
+    def series(group: str, name: str, values: np.ndarray, label: str) -> None:
+        groups.setdefault(group, []).append((np.asarray(values, dtype=np.float64), label))
 
-    def table(group: str, data: np.ndarray | None, names: list[str], units=None) -> None:
+    def label(name: str, unit: str) -> str:
+        return f"{name} [{unit}]" if unit else name
+
+    units = dict(zip(traj.state_names, traj.state_units, strict=True))
+    state = np.asarray(traj.state, dtype=np.float64)
+    for j, name in enumerate(traj.state_names):
+        unit = units[name]
+        series(state_group(name, unit), name, state[:, j], label(name, unit))
+    if traj.inputs is not None:
+        inputs = np.asarray(traj.inputs, dtype=np.float64)
+        for j, name in enumerate(traj.input_names):
+            series("inputs", name, inputs[:, j], label(name, input_unit(name, units)))
+    if traj.multipliers is not None:
+        lam = np.asarray(traj.multipliers, dtype=np.float64)
+        for j, name in enumerate(traj.multiplier_names):
+            series("multipliers", name, lam[:, j], name)
+    for data, names in ((traj.residuals_holonomic, traj.holonomic_names),
+                        (traj.residuals_nonholonomic, traj.nonholonomic_names)):
         if data is None:
-            return
+            continue
         data = np.asarray(data, dtype=np.float64)
         for j, name in enumerate(names):
-            unit = units[j] if units else ""
-            series(group, name, data[:, j], f"{name} [{unit}]" if unit else name)
-
-    table("state", traj.state, traj.state_names, traj.state_units)
-    table("input", traj.inputs, traj.input_names)
-    table("multipliers", traj.multipliers, traj.multiplier_names)
-    table("residuals", traj.residuals_holonomic, traj.holonomic_names)
-    table("residuals", traj.residuals_nonholonomic, traj.nonholonomic_names)
+            with np.errstate(divide="ignore"):
+                logged = np.log10(np.maximum(np.abs(data[:, j]), 1e-300))
+            series("residuals", name, logged, f"log10 |{name}|")
     if traj.energy is not None:
-        energy = np.asarray(traj.energy, dtype=np.float64).reshape(n, -1)
-        if energy.shape[1] == 1:
-            series("energy", "", energy[:, 0], "energy [J]")
-        else:
-            for j in range(energy.shape[1]):
-                series("energy", "", energy[:, j], f"energy[{j}] [J]", sub=j)
+        energy = np.asarray(traj.energy, dtype=np.float64).reshape(n, -1)[:, 0]
+        series("energy", "energy", energy, "energy E [J]")
+        for key, text in (("work_input", "input work W_in [J]"),
+                          ("work_dissipated", "dissipated work W_diss [J]")):
+            value = getattr(traj, key)
+            if value is not None:
+                series("energy", key, np.asarray(value, dtype=np.float64), text)
+        balance = traj.energy_balance()
+        if balance is not None:
+            series("energy", "balance", np.asarray(balance, dtype=np.float64).reshape(n),
+                   "E − E(0) − W_in + W_diss [J]")
     for name, value in traj.reference.items():
         value = np.asarray(value)
         if value.ndim == 0 or value.shape[0] != n or value.dtype.kind not in "biuf":
             continue  # not a time series on the trajectory grid
         flat = value.reshape(n, -1)
+        coord = name.removesuffix("_desired")
+        if name.endswith("_desired") and coord in units and flat.shape[1] == 1:
+            series("tracking", coord, state[:, traj.state_names.index(coord)] - flat[:, 0],
+                   label(f"{coord} − {coord}_desired", units[coord]))
+            continue  # the set-point itself is the state minus this error
         if flat.shape[1] == 1:
-            series("reference", name, flat[:, 0], name)
+            series("references", name, flat[:, 0], name)
         else:
             for j in range(flat.shape[1]):
-                series("reference", name, flat[:, j], f"{name}[{j}]", sub=j)
+                series("references", f"{name}[{j}]", flat[:, j], f"{name}[{j}]")
+    # one entity per group, one scalar per series in each row: the row overhead (id and
+    # time) is shared by the group's series, which the view draws as separate lines
+    times = t[keep]
+    for group, cols in groups.items():
+        values = np.stack([v[keep] for v, _ in cols], axis=1)  # (samples, series)
+        rec.send_columns(
+            f"plots/{group}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=times)],
+            columns=rr.Scalars.columns(scalars=values.ravel()).partition([len(cols)] * len(times)),
+            strict=True,
+        )
+        rec.log(f"plots/{group}", rr.SeriesLines(names=[lab for _, lab in cols]), static=True,
+                strict=True)
+        plotted.add(group)
     return plotted
 
 
@@ -215,12 +281,12 @@ def _frames(n: int, at_most: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, at_most).round().astype(np.int64))
 
 
+PATH_KEYS = 20  # key frames of the travelled path (a growing strip, logged sparsely)
+
+
 def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_points: int):
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
-
-    if scene.terrain_mesh is not None:
-        vertices, triangles = scene.terrain_mesh
-        rec.log("world/terrain", _terrain(vertices, triangles), static=True, strict=True)
+    rec.log("world/ground", _ground(scene), static=True, strict=True)
 
     if scene.reference_path is not None and len(scene.reference_path) >= 2:
         rec.log(
@@ -231,6 +297,11 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
             static=True,
             strict=True,
         )
+    if scene.markers:
+        rec.log("world/path/markers", rr.Points3D(
+            [m[1] for m in scene.markers], labels=[m[0] for m in scene.markers],
+            colors=[_COLORS["reference"]], radii=[rr.components.Radius.ui_points(5.0)],
+            show_labels=True), static=True, strict=True)
 
     n = len(scene.t)
     if n == 0:
@@ -240,6 +311,12 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
     index = [rr.TimeColumn(TIMELINE, duration=scene.t[idx])]
     frames = _Frames(scene.bodies, idx)
     scale = _scene_scale(scene)
+
+    def pose(path: str, translation: np.ndarray, matrix: np.ndarray) -> None:
+        """A leaf body's world pose (translation, rotation × scale) relative to its parent."""
+        translation, matrix = frames.leaf_pose(path, translation, matrix)
+        rec.send_columns(_entity(path), indexes=index, strict=True, columns=rr.Transform3D.columns(
+            translation=translation, mat3x3=np.ascontiguousarray(matrix)))
 
     for body in scene.bodies:
         translation, rotation = frames.relative_pose(body)
@@ -251,34 +328,35 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
         )
         rec.log(_entity(body.path), rr.TransformAxes3D(axis_length=scale), static=True, strict=True)
 
+    theta = np.linspace(0.0, 2.0 * np.pi, _RIM_SEGMENTS + 1)
+    unit_rim = np.c_[np.cos(theta), np.sin(theta), np.zeros_like(theta)]
+    unit_rim[-1] = unit_rim[0]
     for ring in scene.rings:
-        rim, spoke = _ring_geometry(
-            ring.center[idx],
-            ring.axis[idx],
-            ring.radius[idx],
-            None if ring.spoke_angle is None else ring.spoke_angle[idx],
-        )
-        rim = frames.to_local(ring.path, rim)
-        strips: list[np.ndarray] = list(rim)
-        colors = [_COLORS["ring"]]
-        if spoke is not None:
-            spoke = frames.to_local(ring.path, spoke)
-            strips = [s for pair in zip(rim, spoke, strict=True) for s in pair]
+        translation, matrix = ring_frames(ring.center[idx], ring.axis[idx], ring.radius[idx],
+                                          None if ring.spoke_angle is None
+                                          else ring.spoke_angle[idx])
+        pose(ring.path, translation, matrix)
+        strips, colors = [unit_rim], [_COLORS["ring"]]
+        if ring.spoke_angle is not None:
+            strips.append(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))
             colors.append(_COLORS["spoke"])
-        rec.send_columns(
-            _entity(ring.path),
-            indexes=index,
-            columns=rr.LineStrips3D.columns(strips=strips).partition([len(colors)] * nf),
-            strict=True,
-        )
-        rec.log(
-            _entity(ring.path),
-            rr.LineStrips3D.from_fields(colors=colors, radii=[_LINE_WIDTH] * len(colors)),
-            static=True,
-            strict=True,
-        )
+        rec.log(_entity(ring.path), rr.LineStrips3D(strips, colors=colors,
+                                                    radii=[_LINE_WIDTH] * len(strips)),
+                static=True, strict=True)
+        if ring.rim_points:
+            ang = 2.0 * np.pi * np.arange(ring.rim_points) / ring.rim_points
+            rec.log(_entity(ring.path) + "/rim_points", rr.Points3D(
+                np.c_[np.cos(ang), np.sin(ang), np.zeros_like(ang)], colors=[_COLORS["points"]],
+                radii=[rr.components.Radius.ui_points(4.0)]), static=True, strict=True)
 
     for seg in scene.segments:
+        if seg.points.shape[1] == 1:  # one segment: a body along its local x, scaled
+            a, b = seg.points[idx, 0, 0], seg.points[idx, 0, 1]
+            pose(seg.path, 0.5 * (a + b), segment_frames(a, b))
+            rec.log(_entity(seg.path), rr.LineStrips3D(
+                [[[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]], colors=[_COLORS["segments"]],
+                radii=[_LINE_WIDTH]), static=True, strict=True)
+            continue
         points = frames.to_local(seg.path, seg.points[idx])  # (nf, k, 2, 3)
         k = points.shape[1]
         rec.send_columns(
@@ -297,6 +375,11 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
         )
 
     for pts in scene.points:
+        if pts.positions.shape[1] == 1:  # one point (a bob): a body with a ball at its origin
+            pose(pts.path, pts.positions[idx, 0], np.broadcast_to(np.eye(3), (nf, 3, 3)))
+            rec.log(_entity(pts.path), rr.Points3D([[0.0, 0.0, 0.0]], colors=[_COLORS["points"]],
+                                                   radii=[pts.radii]), static=True, strict=True)
+            continue
         positions = frames.to_local(pts.path, pts.positions[idx])  # (nf, k, 3)
         k = positions.shape[1]
         rec.send_columns(
@@ -312,11 +395,23 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
             strict=True,
         )
 
+    for arr in scene.arrows:
+        origins = frames.to_local(arr.path, arr.origins[idx])
+        vectors = frames.to_local(arr.path, arr.origins[idx] + arr.vectors[idx]) - origins
+        k = origins.shape[1]
+        rec.send_columns(
+            _entity(arr.path), indexes=index, strict=True,
+            columns=rr.Arrows3D.columns(origins=origins.reshape(nf * k, 3),
+                                        vectors=vectors.reshape(nf * k, 3)).partition([k] * nf))
+        rec.log(_entity(arr.path), rr.Arrows3D.from_fields(colors=[_COLORS["arrows"]]),
+                static=True, strict=True)
+
     if scene.actual_path is not None:
+        keys = idx[_frames(nf, PATH_KEYS)]
         rec.send_columns(
             "world/path/actual",
-            indexes=index,
-            columns=rr.LineStrips3D.columns(strips=_trail(scene.actual_path, idx, trail_points)),
+            indexes=[rr.TimeColumn(TIMELINE, duration=scene.t[keys])],
+            columns=rr.LineStrips3D.columns(strips=_trail(scene.actual_path, keys, trail_points)),
             strict=True,
         )
         rec.log(
@@ -325,6 +420,90 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
             static=True,
             strict=True,
         )
+
+
+def ring_frames(center, axis, radius, spoke_angle=None) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of a wheel's frame: (translation (nf, 3), rotation × radius (nf, 3, 3)).
+
+    Local z is the axle, local x the spoke (at ``spoke_angle`` about the axle from the
+    reference direction of :class:`~pipeline.models.scene.Ring`), local y = z × x; the
+    matrix is scaled by the current radius, so the static unit rim has the wheel's size.
+    """
+    a = axis / np.linalg.norm(axis, axis=1, keepdims=True)
+    u, v = _ring_basis(a)
+    if spoke_angle is None:
+        x = u
+    else:
+        x = np.cos(spoke_angle)[:, None] * u + np.sin(spoke_angle)[:, None] * v
+    y = np.cross(a, x)
+    rotation = np.stack([x, y, a], axis=2)  # columns: the local axes in world coordinates
+    return np.asarray(center, float), rotation * np.asarray(radius, float)[:, None, None]
+
+
+def segment_frames(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation × scale mapping the unit segment [(-½,0,0), (½,0,0)] onto a → b."""
+    d = b - a
+    length = np.linalg.norm(d, axis=1)
+    x = d / np.where(length > 0, length, 1.0)[:, None]
+    x[length == 0] = [1.0, 0.0, 0.0]
+    helper = np.where(np.abs(x[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    y = np.cross(helper, x)
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    z = np.cross(x, y)
+    return np.stack([x * length[:, None], y, z], axis=2)
+
+
+def _ring_basis(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v): u the reference direction of the spoke (world +z projected onto the ring
+    plane, world +x for a vertical axle), v = a × u."""
+    up = np.array([0.0, 0.0, 1.0])
+    u = up - (a @ up)[:, None] * a
+    norm = np.linalg.norm(u, axis=1)
+    vertical = norm < 1e-9
+    if vertical.any():  # axis along z: reference direction is world +x instead
+        ex = np.array([1.0, 0.0, 0.0])
+        u[vertical] = ex - (a[vertical] @ ex)[:, None] * a[vertical]
+        norm[vertical] = np.linalg.norm(u[vertical], axis=1)
+    u = u / norm[:, None]
+    return u, np.cross(a, u)
+
+
+def _planar_quad(v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A planar height field (flat ground, an incline) as the two triangles of its
+    bounding box, or None if it is not planar (the mesh is then kept)."""
+    if len(v) < 4:
+        return None
+    A = np.c_[v[:, 0], v[:, 1], np.ones(len(v))]
+    coef, *_ = np.linalg.lstsq(A, v[:, 2], rcond=None)
+    extent = max(float(np.ptp(v[:, 0])), float(np.ptp(v[:, 1])), 1.0)
+    if np.max(np.abs(A @ coef - v[:, 2])) > 1e-9 * extent:
+        return None
+    (x0, y0), (x1, y1) = v[:, :2].min(axis=0), v[:, :2].max(axis=0)
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    quad = np.c_[corners, corners @ coef[:2] + coef[2]]
+    return quad, np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def _ground(scene: Scene) -> rr.Mesh3D:
+    """The terrain mesh, or on flat ground a patch at z = 0 under everything drawn."""
+    if scene.terrain_mesh is not None:
+        vertices, triangles = scene.terrain_mesh
+        quad = _planar_quad(np.asarray(vertices, float))
+        return _terrain(*quad) if quad is not None else _terrain(vertices, triangles)
+    pts = [r.center for r in scene.rings] + [b.translation for b in scene.bodies]
+    pts += [p.positions.reshape(-1, 3) for p in scene.points]
+    pts += [s.points.reshape(-1, 3) for s in scene.segments]
+    if scene.actual_path is not None:
+        pts.append(scene.actual_path)
+    if scene.reference_path is not None:
+        pts.append(scene.reference_path)
+    xy = np.concatenate([np.asarray(p)[:, :2] for p in pts if len(p)]) if pts else np.zeros((1, 2))
+    xy = xy[np.all(np.isfinite(xy), axis=1)] if np.isfinite(xy).any() else np.zeros((1, 2))
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    margin = max(1.0, 0.15 * float(np.max(hi - lo)))
+    (x0, y0), (x1, y1) = lo - margin, hi + margin
+    vertices = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+    return _terrain(vertices, np.array([[0, 1, 2], [0, 2, 3]]))
 
 
 def _entity(path: str) -> str:
@@ -363,6 +542,17 @@ class _Frames:
         # p_local = Rᵀ (p − t), batched over frames
         return np.einsum("fji,f...j->f...i", r, d)
 
+    def leaf_pose(self, path: str, translation: np.ndarray,
+                  matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A world pose (translation, rotation × scale) relative to the body enclosing
+        ``path`` (unchanged when none does)."""
+        parent = self.parent(path)
+        if parent is None:
+            return translation, matrix
+        tp, rp = self._pose[parent]
+        return (np.einsum("fji,fj->fi", rp, translation - tp),
+                np.einsum("fji,fjk->fik", rp, matrix))
+
     def relative_pose(self, body: Body) -> tuple[np.ndarray, np.ndarray]:
         t, r = self._pose[_entity(body.path)]
         parent = self.parent(body.path)
@@ -378,16 +568,7 @@ class _Frames:
 def _ring_geometry(center, axis, radius, spoke_angle):
     """World rim polylines (nf, S+1, 3) and spokes (nf, 2, 3) or None."""
     a = axis / np.linalg.norm(axis, axis=1, keepdims=True)
-    up = np.array([0.0, 0.0, 1.0])
-    u = up - (a @ up)[:, None] * a
-    norm = np.linalg.norm(u, axis=1)
-    vertical = norm < 1e-9
-    if vertical.any():  # axis along z: reference direction is world +x instead
-        ex = np.array([1.0, 0.0, 0.0])
-        u[vertical] = ex - (a[vertical] @ ex)[:, None] * a[vertical]
-        norm[vertical] = np.linalg.norm(u[vertical], axis=1)
-    u /= norm[:, None]
-    v = np.cross(a, u)
+    u, v = _ring_basis(a)
     theta = np.linspace(0.0, 2.0 * np.pi, _RIM_SEGMENTS + 1)
     rim = center[:, None, :] + radius[:, None, None] * (
         np.cos(theta)[None, :, None] * u[:, None, :] + np.sin(theta)[None, :, None] * v[:, None, :]
@@ -401,11 +582,12 @@ def _ring_geometry(center, axis, radius, spoke_angle):
     return rim, np.stack([center, tip], axis=1)
 
 
-def _trail(path: np.ndarray, idx: np.ndarray, at_most: int) -> list[np.ndarray]:
-    """Per frame: the travelled path so far on a coarse grid, plus the current point."""
-    coarse = idx[_frames(len(idx), max(at_most, 2))]
+def _trail(path: np.ndarray, keys: np.ndarray, at_most: int) -> list[np.ndarray]:
+    """Per key frame: the travelled path so far on a grid of at most ``at_most`` samples
+    of the whole path, plus the current point."""
+    coarse = _frames(len(path), max(at_most, 2))
     strips = []
-    for i in idx:
+    for i in keys:
         sofar = coarse[coarse < i]
         strips.append(np.concatenate([path[sofar], path[i : i + 1]], axis=0))
     return strips
@@ -450,31 +632,18 @@ def _scene_scale(scene: Scene) -> float:
 
 
 def _blueprint(plotted: set[str], *, with_world: bool) -> rrb.Blueprint:
-    """3D view of ``world`` on the left, time series on the right: states and
-    inputs stacked, then a tab strip with residuals, multipliers, energy and
-    references (each only when the recording has it)."""
-    stacked = [
-        rrb.TimeSeriesView(origin=f"plots/{group}", name=title)
-        for group, title in (("state", "states"), ("input", "inputs"))
-        if group in plotted
-    ]
-    tabbed = [
-        rrb.TimeSeriesView(origin=f"plots/{group}", name=title)
-        for group, title in (
-            ("residuals", "constraint residuals"),
-            ("multipliers", "multipliers"),
-            ("energy", "energy"),
-            ("reference", "references"),
-        )
-        if group in plotted
-    ]
-    if tabbed:
-        stacked.append(rrb.Tabs(*tabbed, active_tab=0))
+    """The 3D view of ``world`` on the left; on the right one time-series view per group
+    of quantities sharing a unit and a meaning (positions, angles, velocities, inputs,
+    tracking errors, multipliers, residuals, energy, references), in tabs."""
+    views = [rrb.TimeSeriesView(origin=f"plots/{group}", name=title)
+             for group, title in GROUPS if group in plotted]
     parts: list[rrb.Container | rrb.View] = []
     if with_world:
         parts.append(rrb.Spatial3DView(origin="world", name="world"))
-    if stacked:
-        parts.append(rrb.Vertical(*stacked))
+    if views:
+        first, rest = views[:2], views[2:]
+        parts.append(rrb.Vertical(*first, rrb.Tabs(*rest, active_tab=0)) if rest
+                     else rrb.Vertical(*first))
     if not parts:
         parts.append(rrb.TimeSeriesView(origin="plots", name="plots"))
     layout = rrb.Horizontal(*parts, column_shares=[3, 2]) if len(parts) == 2 else parts[0]
@@ -508,3 +677,125 @@ def read_recording_timelines(path: str | os.PathLike[str]) -> set[str]:
     for chunk in _chunks(path):
         timelines.update(chunk.timeline_names)
     return timelines
+
+
+def read_blueprint_views(path: str | os.PathLike[str]) -> dict[str, str]:
+    """The views of the recording's blueprint: space origin → display name."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(os.fspath(path))
+    views: dict[str, str] = {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            cols = batch.schema.names
+            if "ViewBlueprint:space_origin" in cols:
+                origins = batch.column("ViewBlueprint:space_origin").to_pylist()
+                names = (batch.column("ViewBlueprint:display_name").to_pylist()
+                         if "ViewBlueprint:display_name" in cols else [None] * len(origins))
+                for o, n in zip(origins, names, strict=True):
+                    views[str(o[0] if isinstance(o, list) else o)] = str(
+                        (n[0] if isinstance(n, list) else n) or "")
+    return views
+
+
+def read_transforms(path: str | os.PathLike[str], entity: str) -> tuple[np.ndarray, np.ndarray,
+                                                                       np.ndarray]:
+    """(times [s], translations (n, 3), mat3x3 (n, 3, 3) column-major as rerun stores it)
+    of the per-frame Transform3D of ``entity`` (``world/robot/wheel_1``)."""
+    times, trans, mats = [], [], []
+    for chunk in _chunks(path):
+        if chunk.entity_path != "/" + entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if "Transform3D:translation" not in batch.schema.names:
+            continue
+        times.append(batch.column(TIMELINE).cast("int64").to_numpy() * 1e-9)
+        trans.append(np.array([v[0] for v in batch.column("Transform3D:translation").to_pylist()]))
+        if "Transform3D:mat3x3" in batch.schema.names:
+            mats.append(np.array([np.reshape(v[0], (3, 3)).T
+                                  for v in batch.column("Transform3D:mat3x3").to_pylist()]))
+    if not times:
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3, 3))
+    t = np.concatenate(times)
+    order = np.argsort(t, kind="stable")
+    m = np.concatenate(mats) if mats else np.zeros((len(t), 3, 3))
+    return t[order], np.concatenate(trans)[order], m[order]
+
+
+def check_recording(path: str | os.PathLike[str], scene: Scene | None) -> list[str]:
+    """What a recording of ``scene`` must hold (empty: all of it): a ground, a Transform3D
+    on every body of the scene with its static geometry under it, the blueprint's views
+    for every plotted group, entity names under ``world/robot/``."""
+    problems = []
+    entities = read_recording_entities(path)
+    static = {c.entity_path.lstrip("/") for c in _chunks(path) if c.is_static}
+    if scene is not None:
+        if "world/ground" not in entities:
+            problems.append("no world/ground")
+        for body in scene.body_paths():
+            e = _entity(body)
+            t, _, _ = read_transforms(path, e)
+            if len(t) == 0:
+                problems.append(f"{e}: no per-frame Transform3D")
+            if e not in static:
+                problems.append(f"{e}: no static geometry in the body frame")
+            if not e.startswith("world/robot/"):
+                problems.append(f"{e}: not under world/robot/")
+    views = read_blueprint_views(path)
+    for entity in sorted(e for e in entities if e.startswith("plots/") and e.count("/") == 1):
+        if entity not in views:
+            problems.append(f"{entity}: no view in the blueprint")
+    if scene is not None and "world" not in views:
+        problems.append("no 3D view of world in the blueprint")
+    return problems
+
+
+def result_scene(h5_path: str | os.PathLike[str]) -> Scene | None:
+    """The scene of a published result, rebuilt from its HDF5 file alone (the model's
+    own geometry of the stored q, the stored parameters and terrain)."""
+    import json
+
+    import yaml
+
+    from pipeline.io.hdf5 import read_trajectory
+    from pipeline.models import get_model
+    from pipeline.terrain import terrain_from_spec
+
+    traj, attrs = read_trajectory(h5_path)
+    model = get_model(str(attrs["model"]))
+    if model.scene is None:
+        return None
+    params = attrs["parameters"]
+    params = json.loads(params) if isinstance(params, str) else dict(params)
+    spec = yaml.safe_load(attrs["spec"]) if isinstance(attrs.get("spec"), str) else {}
+    terrain = (terrain_from_spec(spec.get("terrain") or {"type": "flat"})
+               if model.uses_terrain else None)
+    return model.scene(traj, params, terrain)
+
+
+def check_result_recording(folder: str | os.PathLike[str], samples: int = 3) -> list[str]:
+    """:func:`check_recording` of ``folder/recording.rrd``, and the poses it holds against
+    the HDF5 trajectory: every ring's (wheel, disk) centre recomputed from q at
+    ``samples`` frame times is, bit for bit, the float32 value rerun can store (its
+    transforms are float32: 1e-9 m is below their resolution beyond ~10 m)."""
+    folder = Path(folder)
+    rrd = folder / "recording.rrd"
+    if not rrd.is_file():
+        return [f"{rrd}: missing"]
+    scene = result_scene(folder / "trajectory.h5")
+    problems = [f"{folder.name}: {p}" for p in check_recording(rrd, scene)]
+    for ring in (scene.rings if scene is not None else []):
+        t, trans, _ = read_transforms(rrd, _entity(ring.path))
+        if len(t) == 0:
+            continue
+        for k in np.unique(np.linspace(0, len(t) - 1, samples).round().astype(int)):
+            i = int(np.argmin(np.abs(scene.t - t[k])))
+            # rerun stores transforms in float32: the recorded centre must be the float32
+            # rounding of the centre recomputed from q (relative 6e-8), bit for bit
+            expected = ring.center[i].astype(np.float32)
+            if abs(scene.t[i] - t[k]) > 1e-9 or not np.array_equal(
+                    trans[k].astype(np.float32), expected):
+                problems.append(f"{folder.name}: {ring.path} at t = {t[k]:.4g} s: "
+                                f"{trans[k]} in the recording, {ring.center[i]} from q")
+    return problems

@@ -60,3 +60,18 @@ def rotation_y(a):
 def rotation_x(a):
     c, s = ca.cos(a), ca.sin(a)
     return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def dubins_markers(params: dict) -> list[tuple[str, list[float]]]:
+    """Labelled points where a planned Dubins path changes segment (the ``plan_*``
+    parameters of ``sfeir_dubins`` / ``rough_dubins``), for the recording; empty without
+    a plan."""
+    from pipeline.paths import WORDS
+
+    if "plan_x1" not in params or "plan_word" not in params:
+        return []
+    word = WORDS[int(params["plan_word"])]
+    out = [(f"T{j} start: {word[j - 1]}", [params[f"plan_x{j}"], params[f"plan_y{j}"], 0.0])
+           for j in (1, 2, 3)]
+    out.append(("arrival", [params["plan_x4"], params["plan_y4"], 0.0]))
+    return out

@@ -92,9 +92,9 @@ def scene(traj, params, terrain=None):
                         np.zeros_like(traj.t)], axis=1)
     return Scene(
         t=traj.t,
-        rings=[Ring("world/robot/wheel_1", w1, axis, np.full_like(x1, r), traj.column("phi1")),
-               Ring("world/robot/wheel_2", w2, axis, np.full_like(x2, r), traj.column("phi2"))],
-        segments=[Segments("world/robot/axle", np.stack([w1, w2], axis=1)[:, None, :, :])],
+        rings=[Ring("robot/wheel_1", w1, axis, np.full_like(x1, r), traj.column("phi1")),
+               Ring("robot/wheel_2", w2, axis, np.full_like(x2, r), traj.column("phi2"))],
+        segments=[Segments("robot/axle", np.stack([w1, w2], axis=1)[:, None, :, :])],
         actual_path=np.stack([(x1 + x2) / 2, (y1 + y2) / 2, np.zeros_like(x1)], axis=1),
         reference_path=ref,
     )

@@ -133,29 +133,27 @@ def geometry(terrain, x, y, theta, r):
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Points, Ring, Scene
+    from pipeline.models.scene import Arrows, Ring, Scene
 
     x, y, th, ph, r = (traj.column(c) for c in ("x", "y", "theta", "phi", "r"))
     f, _eps, center = geometry(terrain, x, y, th, r)
     axis = np.stack([-np.sin(th), np.cos(th), np.zeros_like(th)], axis=1)  # axle e_n (β = 0)
-    e_f = np.stack([np.cos(th), np.sin(th), np.zeros_like(th)], axis=1)
-    rim = np.stack(
-        [center + r[:, None] * (np.cos(ph + i * np.pi / 3)[:, None] * e_f
-                                - np.sin(ph + i * np.pi / 3)[:, None] * np.array([0, 0, 1.0]))
-         for i in range(N_RIM)], axis=1)
     contact = np.stack([x, y, f], axis=1)
     out = Scene(
         t=traj.t,
         # spoke angle φ + π/2: the Ring's spoke at 0 points up; rim point 0 starts along e_f
-        rings=[Ring("robot/disk", center, axis, r, ph + np.pi / 2)],
-        points=[Points("robot/rim_points", rim, 0.03)],
+        # rim point i at φ + iπ/3 is the spoke (φ + π/2 from up) + iπ/3: fixed in the frame
+        rings=[Ring("robot/disk", center, axis, r, ph + np.pi / 2, rim_points=N_RIM)],
+        # the contact normal in the disk's plane: from the contact point to the centre
+        arrows=[Arrows("robot/contacts/normals", contact[:, None, :],
+                       (0.5 * (center - contact))[:, None, :])],
         actual_path=contact,
     )
     if terrain is not None:
         from pipeline.terrain import mesh
 
         out.terrain_mesh = mesh(terrain, (min(x.min(), 0.0) - 2, x.max() + 2),
-                                (y.min() - 3.0, y.max() + 3.0), (160, 40))
+                                (y.min() - 3.0, y.max() + 3.0), (64, 16))
     return out
 
 

@@ -65,7 +65,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Ring, Scene
+    from pipeline.models.scene import Arrows, Ring, Scene
 
     x, th, r = traj.column("x"), traj.column("theta"), traj.column("r")
     f, fp, _ = terrain_surface(terrain, x, np.zeros_like(x))
@@ -73,17 +73,22 @@ def scene(traj, params, terrain=None):
     cx, cz = x - r * np.sin(eps), f + r * np.cos(eps)
     center = np.stack([cx, np.zeros_like(x), cz], axis=1)
     axis = np.tile([0.0, 1.0, 0.0], (len(x), 1))
+    contact = np.stack([x, np.zeros_like(x), f], axis=1)
+    normal = np.stack([-np.sin(eps), np.zeros_like(eps), np.cos(eps)], axis=1)
     out = Scene(
         t=traj.t,
         # spoke angle θ + π/2 (pipeline.models.scene): the Ring's spoke at 0 points up and turns
         # from +z towards +x about the axle +y; rim point 0 (4.4) starts along +x
-        rings=[Ring("world/robot/wheel", center, axis, r, th + np.pi / 2)],
-        actual_path=np.stack([x, np.zeros_like(x), f], axis=1),
+        # the six rim points of 4.4 sit at the spoke + kπ/3: fixed in the wheel's frame
+        rings=[Ring("robot/wheel", center, axis, r, th + np.pi / 2, rim_points=6)],
+        arrows=[Arrows("robot/contacts/normals", contact[:, None, :],
+                       (0.5 * r[:, None] * normal)[:, None, :])],
+        actual_path=contact,
     )
     if terrain is not None:
         from pipeline.terrain import mesh
 
-        out.terrain_mesh = mesh(terrain, (x.min() - 2, x.max() + 2), (-1.0, 1.0), (200, 4))
+        out.terrain_mesh = mesh(terrain, (x.min() - 2, x.max() + 2), (-1.0, 1.0), (120, 2))
     return out
 
 

@@ -42,8 +42,8 @@ def scene(traj, params, terrain=None):
     rod = np.stack([np.zeros_like(bob), bob], axis=1)[:, None, :, :]
     return Scene(
         t=traj.t,
-        points=[Points("world/robot/bob", bob[:, None, :], 0.05)],
-        segments=[Segments("world/robot/rod", rod)],
+        points=[Points("robot/bob", bob[:, None, :], 0.05)],
+        segments=[Segments("robot/rod", rod)],
         actual_path=bob,
     )
 

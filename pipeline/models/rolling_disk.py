@@ -55,7 +55,7 @@ def scene(traj, params, terrain=None):
     axis = np.stack([-np.sin(th), np.cos(th), np.zeros_like(th)], axis=1)
     return Scene(
         t=traj.t,
-        rings=[Ring("world/robot/disk", center, axis, np.full_like(x, r), ph)],
+        rings=[Ring("robot/disk", center, axis, np.full_like(x, r), ph)],
         actual_path=np.stack([x, y, np.zeros_like(x)], axis=1),
     )
 

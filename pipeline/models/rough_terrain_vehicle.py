@@ -363,7 +363,8 @@ SCENE_FRAMES = 1000  # the recording is subsampled to at most this many frames
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Ring, Scene, Segments
+    from pipeline.models.common import dubins_markers
+    from pipeline.models.scene import Arrows, Points, Ring, Scene, Segments
 
     step = max(1, int(np.ceil(len(traj.t) / SCENE_FRAMES)))
     idx = np.unique(np.append(np.arange(0, len(traj.t), step), len(traj.t) - 1))
@@ -391,7 +392,13 @@ def scene(traj, params, terrain=None):
              Ring("robot/disk", p_d, a, np.full(n, _p(params, "r_d")), q["phi"] + q["alpha"])]
     axle = Segments("robot/axle", np.stack([cen[0], cen[1]], axis=1)[:, None, :, :])
     xc, yc = centre_xy(q, _p(params, "l"))
+    contacts = np.stack([np.stack([q[f"x{i}"], q[f"y{i}"], ground[i - 1]], axis=1)
+                         for i in (1, 2)], axis=1)  # (n, 2, 3)
+    towards_centre = np.stack(cen, axis=1) - contacts  # the normal force's line, length r
     out = Scene(t=traj.t[idx], rings=rings, segments=[axle],
+                points=[Points("robot/contacts", contacts, 0.03)],
+                arrows=[Arrows("robot/contacts/normals", contacts, 0.5 * towards_centre)],
+                markers=dubins_markers(params),
                 actual_path=np.stack([xc, yc, 0.5 * (ground[0] + ground[1])], axis=1))
     ref = traj.reference
     if "plan_x" in ref:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Body", "Points", "Ring", "Scene", "Segments"]
+__all__ = ["Arrows", "Body", "Points", "Ring", "Scene", "Segments"]
 
 
 def _array(value: object, shape: tuple[int | None, ...], what: str) -> np.ndarray:
@@ -73,6 +73,9 @@ class Ring:
     axis: np.ndarray  # (n, 3) unit normal of the ring plane
     radius: np.ndarray  # (n,)
     spoke_angle: np.ndarray | None = None  # (n,) rotation about the axis, rad
+    # material points marked on the rim, evenly spaced from the spoke (the six rim points
+    # of the flexible wheels): drawn once, in the wheel's frame, turning and scaling with it
+    rim_points: int = 0
 
     def __post_init__(self) -> None:
         self.path = _path(self.path, "Ring")
@@ -124,6 +127,23 @@ class Points:
 
 
 @dataclass
+class Arrows:
+    """k arrows per step (contact normals): ``origins[i, j]`` and ``vectors[i, j]``."""
+
+    path: str
+    origins: np.ndarray  # (n, k, 3)
+    vectors: np.ndarray  # (n, k, 3)
+
+    def __post_init__(self) -> None:
+        self.path = _path(self.path, "Arrows")
+        self.origins = _array(self.origins, (None, None, 3), f"Arrows {self.path!r} origins")
+        self.vectors = _array(self.vectors, self.origins.shape, f"Arrows {self.path!r} vectors")
+
+    def __len__(self) -> int:
+        return len(self.origins)
+
+
+@dataclass
 class Scene:
     """What to draw for one trajectory, sampled on ``t``."""
 
@@ -132,12 +152,23 @@ class Scene:
     rings: list[Ring] = field(default_factory=list)
     segments: list[Segments] = field(default_factory=list)
     points: list[Points] = field(default_factory=list)
+    arrows: list[Arrows] = field(default_factory=list)
     actual_path: np.ndarray | None = None  # (n, 3) travelled path, e.g. the contact point
     reference_path: np.ndarray | None = None  # (m, 3) the path to follow (static)
     terrain_mesh: tuple[np.ndarray, np.ndarray] | None = None  # vertices (N,3), triangles (M,3)
+    markers: list[tuple[str, np.ndarray]] = field(default_factory=list)  # (label, (3,)) static
+
+    def body_paths(self) -> list[str]:
+        """Every part drawn as a body with a pose per frame: declared bodies, rings, and
+        single segments and points (several per step are drawn as geometry)."""
+        return ([b.path for b in self.bodies] + [r.path for r in self.rings]
+                + [s.path for s in self.segments if s.points.shape[1] == 1]
+                + [p.path for p in self.points if p.positions.shape[1] == 1])
 
     def __post_init__(self) -> None:
         self.t = _array(self.t, (None,), "Scene.t")
+        self.markers = [(str(label), _array(pos, (3,), f"marker {label!r}"))
+                        for label, pos in self.markers]
         n = len(self.t)
         seen: set[str] = set()
         for item in [*self.bodies, *self.rings, *self.segments, *self.points]:

@@ -294,6 +294,7 @@ def metrics(traj, params) -> dict:
 
 
 def scene(traj, params, terrain=None):
+    from pipeline.models.common import dubins_markers
     from pipeline.models.scene import Ring, Scene, Segments
 
     q = {c: traj.column(c) for c in COORDS}
@@ -306,12 +307,12 @@ def scene(traj, params, terrain=None):
     p_d = p_b + d[:, None] * e_a
     r_r, r_l = wheel_radii(be, r, params)
     rings = [
-        Ring("robot/wheel_right", p_wr, e_a, r_r, q["phi"]),
-        Ring("robot/wheel_left", p_wl, e_a, r_l, q["phi"]),
+        Ring("robot/wheel_1", p_wl, e_a, r_l, q["phi"]),  # the left wheel, +L e_a
+        Ring("robot/wheel_2", p_wr, e_a, r_r, q["phi"]),
         Ring("robot/disk", p_d, e_a, np.full_like(r, R), q["phi"] + q["alpha"]),
     ]
     axle = Segments("robot/axle", np.stack([p_wr, p_wl], axis=1)[:, None, :, :])
-    out = Scene(t=traj.t, rings=rings, segments=[axle],
+    out = Scene(t=traj.t, rings=rings, segments=[axle], markers=dubins_markers(params),
                 actual_path=np.stack([q["x"], q["y"], np.zeros_like(th)], axis=1))
     ref = traj.reference
     if "plan_x" in ref:

@@ -235,6 +235,20 @@ def check_figures(results: Path = RESULTS) -> list[str]:
             bad.append(str(results / "tables" / f"{key}.csv"))
     if not any((results / "tables").glob("table-5.3*.csv")):
         bad.append(str(results / "tables" / "table-5.3*.csv"))
+    return bad + check_recordings(results)
+
+
+def check_recordings(results: Path = RESULTS) -> list[str]:
+    """Every experiment's recording holds its bodies (Transform3D, static geometry), a
+    ground, the blueprint's views and the HDF5's poses (pipeline.io.recording)."""
+    from pipeline.io.recording import check_result_recording
+    from pipeline.spec import load_spec
+
+    bad = []
+    for path in discover():
+        folder = results / str(load_spec(path).get("name", path.stem))
+        if (folder / "run.json").is_file() and (folder / "recording.rrd").is_file():
+            bad += [f"recording: {p}" for p in check_result_recording(folder)]
     return bad
 
 
@@ -247,8 +261,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.check_figures:
         bad = check_figures()
         for b in bad:
-            print(f"missing or invalid PNG: {b}", file=sys.stderr)
-        print(f"{len(bad)} failed, figure check" if bad else "figure check: all PNG valid")
+            print(b if b.startswith("recording: ") else f"missing or invalid PNG: {b}",
+                  file=sys.stderr)
+        print(f"{len(bad)} failed, figure and recording check" if bad
+              else "figure check: all PNG valid; every recording holds its bodies")
         return 1 if bad else 0
     t0 = time.perf_counter()
     runs = run_all(args.jobs, args.quick)

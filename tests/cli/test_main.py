@@ -441,3 +441,17 @@ def test_show_foreign_hdf5_exits_2(dde, workdir):
     res = dde("show", "foreign.h5")
     assert res.exit_code == 2, res.exception
     assert "not a dde" in res.stderr
+
+
+def test_view_prints_the_bundled_viewer_command(dde, workdir):
+    assert dde("run", "fig-4.2-wheel2d-flat.yaml", "-s", "horizon.t_end=0.5", "-q",
+               "--out", "r").exit_code == 0
+    res = dde("view", "r", "--print")
+    assert res.exit_code == 0
+    cmd = res.stdout.split()
+    assert cmd[-1].endswith("r/recording.rrd") and Path(cmd[0]).name == "rerun"
+
+
+def test_view_without_a_recording_exits_2(dde, workdir):
+    res = dde("view", "nowhere")
+    assert res.exit_code == 2 and "no recording" in res.stderr

@@ -21,28 +21,21 @@ from pipeline.io.recording import (
 )
 from pipeline.models.scene import Body, Points, Ring, Scene, Segments
 
-STATE_AND_INPUT_PLOTS = {
-    "plots/state/x",
-    "plots/state/theta",
-    "plots/state/x_dot",
-    "plots/state/theta_dot",
-    "plots/input/tau",
-    "plots/input/u_r",
+STATE_AND_INPUT_PLOTS = {  # one entity per group: positions [m], angles [rad], ...
+    "plots/positions",
+    "plots/angles",
+    "plots/velocities",
+    "plots/inputs",
 }
 PLOT_ENTITIES = STATE_AND_INPUT_PLOTS | {
-    "plots/multipliers/lambda_1",
-    "plots/multipliers/lambda_2",
-    "plots/residuals/contact_z",
-    "plots/residuals/roll_x",
-    "plots/residuals/roll_y",
+    "plots/multipliers",
+    "plots/residuals",
     "plots/energy",
-    "plots/reference/x_ref",
-    "plots/reference/path_ref/0",
-    "plots/reference/path_ref/1",
+    "plots/references",
 }
 WORLD_ENTITIES = {
     "world",
-    "world/terrain",
+    "world/ground",
     "world/robot/body",
     "world/robot/body/caster",
     "world/robot/wheel_left",
@@ -121,16 +114,27 @@ def _rows(path, entity: str) -> int:
     )
 
 
-def _scalars(path, entity: str) -> tuple[np.ndarray, np.ndarray]:
+def _scalars(path, entity: str, column: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Times and one series (``column``: its position in the group) of a plots entity."""
     times, values = [], []
     for chunk in RrdReader(path).stream():
         if chunk.entity_path == "/" + entity and not chunk.is_static:
             batch = chunk.to_record_batch()
             times.append(batch.column(TIMELINE).cast("int64").to_numpy())
-            values.append(np.concatenate(batch.column("Scalars:scalars").to_pylist()))
+            values.append(np.array([row[column] for row in
+                                    batch.column("Scalars:scalars").to_pylist()]))
     t, v = np.concatenate(times), np.concatenate(values)
     order = np.argsort(t, kind="stable")
     return t[order] * 1e-9, v[order]
+
+
+def _series_names(path, entity: str) -> list[str]:
+    for chunk in RrdReader(path).stream():
+        if chunk.entity_path == "/" + entity and chunk.is_static:
+            batch = chunk.to_record_batch()
+            if "SeriesLines:names" in batch.schema.names:
+                return [str(n) for n in batch.column("SeriesLines:names").to_pylist()[0]]
+    return []
 
 
 def test_recording_has_the_entity_tree(recording):
@@ -153,17 +157,27 @@ def test_recording_carries_a_blueprint_and_one_recording(recording):
     assert len(reader.blueprints()) == 1
 
 
-def test_scalars_are_every_step_on_a_duration_timeline(recording):
+def test_scalars_are_subsampled_on_a_duration_timeline(recording):
     path, traj = recording
-    t, theta = _scalars(path, "plots/state/theta")
-    np.testing.assert_allclose(t, traj.t, atol=1e-9)  # nanosecond ticks
-    np.testing.assert_array_equal(theta, traj.state[:, 1])
+    t, theta = _scalars(path, "plots/angles")
+    keep = _frames(len(traj.t), 200)  # the default max_samples
+    np.testing.assert_allclose(t, traj.t[keep], atol=1e-9)  # nanosecond ticks
+    np.testing.assert_array_equal(theta, traj.state[keep, 1])
     chunk = next(
         c
         for c in RrdReader(path).stream()
-        if c.entity_path == "/plots/state/theta" and not c.is_static
+        if c.entity_path == "/plots/angles" and not c.is_static
     )
     assert str(chunk.to_record_batch().schema.field(TIMELINE).type) == "duration[ns]"
+
+
+def test_series_are_grouped_by_unit_and_named_with_it(recording):
+    path, _ = recording
+    assert _series_names(path, "plots/positions") == ["x [m]"]
+    assert _series_names(path, "plots/velocities") == ["x_dot [m/s]", "theta_dot [rad/s]"]
+    assert _series_names(path, "plots/residuals") == [
+        "log10 |contact_z|", "log10 |roll_x|", "log10 |roll_y|"]
+    assert _series_names(path, "plots/energy")[0] == "energy E [J]"
 
 
 def test_geometry_is_subsampled_and_static_parts_are_static(recording):
@@ -173,19 +187,19 @@ def test_geometry_is_subsampled_and_static_parts_are_static(recording):
         "world/robot/wheel_left",
         "world/robot/axle",
         "world/robot/contacts",
-        "world/path/actual",
     ):
         assert _rows(path, entity) == 120, entity
-    assert _rows(path, "plots/state/x") == 301
+    assert _rows(path, "world/path/actual") == 20  # the growing path, on key frames only
+    assert _rows(path, "plots/positions") == 200
     static_only = {c.entity_path for c in RrdReader(path).stream() if c.is_static} - {
         c.entity_path for c in RrdReader(path).stream() if not c.is_static
     }
-    assert {"/world/terrain", "/world/path/reference", "/world"} <= static_only
+    assert {"/world/ground", "/world/path/reference", "/world"} <= static_only
 
 
 def test_terrain_is_one_static_mesh(recording):
     path, _ = recording
-    chunks = [c for c in RrdReader(path).stream() if c.entity_path == "/world/terrain"]
+    chunks = [c for c in RrdReader(path).stream() if c.entity_path == "/world/ground"]
     assert len(chunks) == 1 and chunks[0].is_static and chunks[0].num_rows == 1
     names = chunks[0].to_record_batch().schema.names
     assert "Mesh3D:vertex_positions" in names and "Mesh3D:triangle_indices" in names
@@ -202,7 +216,7 @@ def test_file_passes_the_pinned_cli_verifier(recording, rerun_cli):
 def test_scalars_can_be_capped(tmp_path, make_trajectory):
     traj = make_trajectory(n=301)
     path = write_recording(tmp_path / "r.rrd", traj, None, max_samples=50)
-    t, x_dot = _scalars(path, "plots/state/x_dot")
+    t, x_dot = _scalars(path, "plots/velocities")
     assert len(t) == 50 and t[0] == traj.t[0] and abs(t[-1] - traj.t[-1]) < 1e-9
     np.testing.assert_array_equal(x_dot[[0, -1]], traj.state[[0, -1], 2])
 
