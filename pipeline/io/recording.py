@@ -84,7 +84,7 @@ def write_recording(
     recording_name: str | None = None,
     *,
     max_frames: int = 200,
-    trail_points: int = 150,
+    trail_points: int = 100,
     max_samples: int | None = 200,
 ) -> Path:
     """Write a rerun recording of ``traj`` (and of ``scene`` if given) to ``path``.
@@ -396,13 +396,19 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
         )
 
     for arr in scene.arrows:
-        origins = frames.to_local(arr.path, arr.origins[idx])
-        vectors = frames.to_local(arr.path, arr.origins[idx] + arr.vectors[idx]) - origins
-        k = origins.shape[1]
+        # contact normals: every other frame is plenty (all frames under a moving body)
+        grid = idx[_frames(nf, max(2, nf // 2))] if frames.parent(arr.path) is None else idx
+        origins = frames.to_local(arr.path, arr.origins[grid]) if grid is idx \
+            else arr.origins[grid]
+        tips = frames.to_local(arr.path, arr.origins[grid] + arr.vectors[grid]) if grid is idx \
+            else arr.origins[grid] + arr.vectors[grid]
+        vectors = tips - origins
+        k, ng = origins.shape[1], len(grid)
         rec.send_columns(
-            _entity(arr.path), indexes=index, strict=True,
-            columns=rr.Arrows3D.columns(origins=origins.reshape(nf * k, 3),
-                                        vectors=vectors.reshape(nf * k, 3)).partition([k] * nf))
+            _entity(arr.path), indexes=[rr.TimeColumn(TIMELINE, duration=scene.t[grid])],
+            strict=True,
+            columns=rr.Arrows3D.columns(origins=origins.reshape(ng * k, 3),
+                                        vectors=vectors.reshape(ng * k, 3)).partition([k] * ng))
         rec.log(_entity(arr.path), rr.Arrows3D.from_fields(colors=[_COLORS["arrows"]]),
                 static=True, strict=True)
 
