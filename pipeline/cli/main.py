@@ -210,7 +210,8 @@ def main() -> None:  # pragma: no cover
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
     try:
         app()
-    except SystemExit:
+    except SystemExit as done:
+        _exit_now(done.code)
         raise
     except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
         _err("interrupted: no results written")
@@ -220,6 +221,27 @@ def main() -> None:  # pragma: no cover
             raise
         _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
         raise SystemExit(1) from None
+
+
+def _exit_now(code) -> None:
+    """Leave without the interpreter's teardown (0.3 s with casadi, rerun, pandas and h5py
+    loaded: freeing memory the OS frees anyway). Every result is already closed, flushed
+    and fsync'ed when a command returns; with another thread still running (a Dask
+    client, say) the ordinary exit is kept."""
+    import os
+    import threading
+
+    if threading.active_count() > 1:
+        return
+    status = 0 if code is None else code if isinstance(code, int) else 1
+    if not isinstance(code, (int, type(None))):
+        _err(str(code))
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        return
+    os._exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

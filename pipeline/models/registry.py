@@ -5,11 +5,11 @@ through the ``dde.models`` entry point group (:mod:`pipeline.registry`)."""
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import importlib
 import importlib.util
 import inspect
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
@@ -62,18 +62,23 @@ def _discover() -> None:
 MODELS: Registry[ModelEntry] = Registry("model", group="dde.models", discover=_discover)
 
 
+_FROM = re.compile(r"^[ \t]*from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+\(?([\w, \t\n]+)\)?", re.M)
+_IMPORT = re.compile(r"^[ \t]*import[ \t]+([\w.]+)", re.M)
+
+
 @cache
 def _imports(src: str, module: str) -> tuple[str, ...]:
     """The ``pipeline.models`` submodules that the source ``src`` of ``module`` imports
-    (at the top or inside a function), sorted."""
+    (at the top or inside a function; read from its import lines, which is all a model
+    module's imports are), sorted."""
     found, package = set(), module.rpartition(".")[0]
-    for node in ast.walk(ast.parse(src)):
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
-            found.add(base)
-            found.update(f"{base}.{a.name}" for a in node.names)  # from pkg import submodule
+    found.update(_IMPORT.findall(src))
+    for base, names in _FROM.findall(src):
+        level = len(base) - len(base.lstrip("."))
+        base = importlib.util.resolve_name(base, package) if level else base
+        found.add(base)
+        found.update(f"{base}.{n.strip().split(' as ')[0]}" for n in names.split(",")
+                     if n.strip())  # from pkg import submodule
     return tuple(sorted(
         n for n in found
         if n.rpartition(".")[0] == _PACKAGE and n not in _NOT_HASHED and n != module

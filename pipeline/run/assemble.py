@@ -13,8 +13,10 @@ differ only in numbers share one compiled closed loop.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import json
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -184,22 +186,28 @@ def _controller_code(kind: str) -> str:
     return source_hash(CONTROLLERS.get(kind), modules)
 
 
-def planner_helpers(planner) -> list[str]:
-    """The ``pipeline.planners`` modules a planner's module imports (transitively)."""
-    import ast
+_PLANNER_IMPORT = re.compile(r"^\s*from\s+(pipeline\.planners\.\w+)\s+import", re.M)
+
+
+@functools.cache
+def _planner_imports(module: str) -> tuple[str, ...]:
     import importlib
+
+    src = inspect.getsource(importlib.import_module(module))
+    return tuple(m for m in _PLANNER_IMPORT.findall(src) if m != "pipeline.planners.registry")
+
+
+def planner_helpers(planner) -> list[str]:
+    """The ``pipeline.planners`` modules a planner's module imports (transitively; at the
+    top or inside functions: a line ``from pipeline.planners.x import ...``)."""
 
     seen: list[str] = []
     todo = [inspect.getmodule(planner).__name__]
     while todo:
-        name = todo.pop()
-        src = inspect.getsource(importlib.import_module(name))
-        for node in ast.walk(ast.parse(src)):
-            if isinstance(node, ast.ImportFrom) and node.module \
-                    and node.module.startswith("pipeline.planners.") \
-                    and node.module not in seen and node.module != "pipeline.planners.registry":
-                seen.append(node.module)
-                todo.append(node.module)
+        for dep in _planner_imports(todo.pop()):
+            if dep not in seen:
+                seen.append(dep)
+                todo.append(dep)
     return seen
 
 
