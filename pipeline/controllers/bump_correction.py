@@ -1,53 +1,17 @@
-"""Open-loop laws for the rough-terrain vehicle (thesis 5.2.3, 5.43), planned at build time.
+"""``bump_correction``: the law 5.43 of the rough-terrain vehicle (the PD laws on α and d
+of :mod:`pipeline.controllers.rough_dubins`) with a disk-offset set-point designed at
+build time (thesis 5.2.3, Fig. 5.13) by :mod:`pipeline.planners.bump_correction`.
 
-This module holds ``bump_correction``; ``rough_dubins`` is in
-:mod:`pipeline.controllers.rough_dubins`, both designs in :mod:`pipeline.planners`.
-
-Two controllers for ``rough_terrain_vehicle``, both the PD laws 5.43 on α and d
-
-    τ_d = f_d d̈_d + k_d,d (ḋ_d − ḋ) + k_p,d (d_d − d),
-    τ_α = f_α α̈_d + k_d,α (α̇_d − α̇) + k_p,α (α_d − α),   α_d = α̇_d t,
-
-(the thesis adds d̈_d and α̈_d unscaled by any inertia: f_d = f_α = 1 as printed),
-which differ in how d_d(t) is chosen:
-
-``rough_dubins`` (Figs. 5.11–5.12) — the circle–line–circle schedule of 5.2.3: disk
-centred for ``t_hold`` while the speed settles, then −d_turn on a left arc (the disk
-towards wheel 2 loads it, tilts the axle and turns left), 0 on the straight, +d_turn
-on a right arc, centred after arrival. The plan is the Dubins path (``pipeline.paths``)
-from the pose reached at ``t_hold`` to ``goal`` with the turning radius and speeds the
-model actually has, measured by a short simulation of the model itself at build time
-(spin-up on a straight line, then a steady turn at d_turn): nothing is typed in. The
-vehicle's position is the axle centre P_c (5.23). Plan parameters and references are
-those of ``sfeir_dubins`` (``plan_x``, ``plan_y``, ``plan_arrival``, ``plan_T1..3``, ...),
-whose machinery is reused.
-
-``bump_correction`` (Fig. 5.13) — d_d(t) = Σ_k c_k exp(−(t − t_k)²/2w²), Gaussian
-pulses around the time the wheels meet the terrain's relief, with c computed at build
-time: the uncorrected run (c = 0, the same law and terrain) is simulated, then a few
-Gauss–Newton steps minimise the heading error θ − θ(0) (and, weighted, the lateral
-offset from the straight line of the start pose) from the bump on, each step one
-simulation of the model. The step uses the quasi-static sensitivity of the yaw rate
-to d, ∂θ̇/∂d = φ̇ ∂(sin β)/∂d from the model's own static tilt under the P law; the
-simulations are exact, so the approximation only slows the convergence.
+The set-point is d_d(t) = Σ_k c_k exp(−(t − t_k)²/2w²), Gaussian pulses around the
+time the wheels meet the terrain's relief; the planner finds t_k and c_k by simulating
+the model (the uncorrected run, then Gauss–Newton steps on the heading error).
 
 Spec::
 
     controller:
-      type: rough_dubins
-      goal: [30.0, 30.0, 0.0]
-      alpha_rate: -10.0     # α̇_d [rad/s]; negative drives forward
-      d_turn: 1.0           # |d_d| on arcs [m]
-      t_hold: 4.0           # disk centred while the speed settles [s]
-      gains: {kp_alpha: 100, kd_alpha: 10, ff_alpha: 1, kp_d: 10000, kd_d: 100, ff_d: 1}
-      transition: 1.0       # width of the tanh steps of d_d [s]
-      word: null            # force a Dubins word (default: shortest)
-      probe: {t_straight: 10.0, t_turn: 20.0, dt: 0.05}
-
-    controller:
       type: bump_correction
       alpha_rate: -20.0
-      gains: {...}                       # as above
+      gains: {...}                       # as rough_dubins
       basis: {spacing: 0.25, lead: 1.0, tail: 2.0}
       optimize: {iterations: 3, lateral_weight: 0.2, during_weight: 0.02,
                  regularization: 1e-2, settle: 4.0}

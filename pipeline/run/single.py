@@ -5,27 +5,9 @@ renamed into place at the end, so a failed or interrupted run leaves earlier
 results intact and never a half-written folder. Runs are keyed by spec_hash:
 an unchanged spec is skipped unless forced.
 
-Reliability contract (``docs/reliability.md``):
-
-- **Paths.** ``results/<name>`` is always a direct child of the results folder:
-  a name with a path separator, ``.`` or ``..`` is a :class:`SpecError`, and an
-  existing ``results/<name>`` (or ``<name>-failed``) that is a symbolic link is
-  never followed nor replaced. An explicit ``--out`` may point anywhere, but an
-  existing non-empty folder there is replaced only if it is a dde result
-  (holds ``run.json``).
-- **One writer per destination.** ``fcntl.flock`` on ``.<name>.lock`` beside the
-  destination serializes runs of the same destination for the whole run (the
-  up-to-date check, the simulation and the swap), so a second concurrent run of
-  an unchanged spec finds the first one's result and is skipped. The lock file
-  is removed on release (with an inode check so that a waiter never holds a lock
-  on an unlinked file).
-- **Atomic swap.** A new folder replaces the old one with one
-  ``renameat2(RENAME_EXCHANGE)`` where the kernel offers it (no moment without a
-  result), else two renames with roll-back; SIGINT/SIGTERM are held back during
-  the swap.
-- **Debris.** A run killed with SIGKILL may leave ``.<name>.tmp-XXXXXXXX``,
-  ``.<name>.old-XXXXXXXX`` or ``.<name>.lock`` (hidden, never ``results/<name>``
-  itself); the next run of that destination removes them under the lock.
+The destination's safety (paths, one writer per destination, the atomic swap, debris
+of killed runs) is :mod:`pipeline.io.store`'s, as documented there and in
+``docs/reliability.md``.
 """
 
 from __future__ import annotations
