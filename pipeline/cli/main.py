@@ -22,6 +22,21 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 Overrides = Annotated[list[str] | None, typer.Option("--set", "-s", help="key.sub=value")]
 
 
+def _show_version(value: bool) -> None:
+    if value:
+        from pipeline.version import __version__
+
+        typer.echo(f"dde {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _options(version: Annotated[bool, typer.Option(
+        "--version", callback=_show_version, is_eager=True,
+        help="print the version and exit")] = False) -> None:
+    """dde: declarative experiments on constrained Lagrangian robots."""
+
+
 _CONSOLE = [False]  # set by main(): this process is the dde command
 
 
@@ -59,8 +74,11 @@ def run(
     try:
         built = build(load_spec(spec, overrides or []))
         t_end = built.experiment.t_end
+        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],
+                      "spec": str(spec), "overrides": list(overrides or [])}
         if quiet:
-            res = run_built(built, out, force, False if no_rerun else None)
+            res = run_built(built, out, force, False if no_rerun else None,
+                            invocation=invocation)
         else:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -69,7 +87,8 @@ def run(
                           TimeElapsedColumn(), transient=True) as bar:
                 task = bar.add_task(built.spec.name, total=t_end)
                 res = run_built(built, out, force, False if no_rerun else None,
-                                progress=lambda t: bar.update(task, completed=t))
+                                progress=lambda t: bar.update(task, completed=t),
+                                invocation=invocation)
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None

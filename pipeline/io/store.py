@@ -56,13 +56,17 @@ def is_up_to_date(folder: Path, h: str) -> bool:
     return isinstance(info, dict) and info.get("spec_hash") == h and info.get("complete") is True
 
 
-def check_destination(folder: Path, field: str = "out", explicit: bool = True) -> None:
+def check_destination(folder: Path, field: str = "out", name: str | None = None,
+                      failed: bool = False) -> None:
     """Refuse destinations that must not be replaced (SpecError, before any work).
 
     A symbolic link is never followed nor replaced; a file is not a folder; an
-    explicit destination that is an existing non-empty folder without ``run.json``
-    (the mark of a dde result) is not ours to delete: ``--out ~`` or ``--out .``
-    must not wipe a home or working folder.
+    existing non-empty folder without ``run.json`` (the mark of a dde result) is not
+    ours to delete: ``--out ~`` must not wipe a home folder, nor ``name: figures`` the
+    reproduced figures. Results have kinds and owners: a run replaces only a result of
+    its own spec (``name``, from its run.json), never a sweep's folder, and a failed
+    run's partial trajectory (``failed``) never replaces a complete result (that of a
+    spec named ``<name>-failed``).
     """
     if folder.name in ("", ".", ".."):
         raise SpecError(field, "must name a folder to create (not '.', '..' or '/')",
@@ -72,15 +76,34 @@ def check_destination(folder: Path, field: str = "out", explicit: bool = True) -
                         "replace it", str(folder))
     if folder.exists() and not folder.is_dir():
         raise SpecError(field, "destination exists and is not a folder", str(folder))
-    if explicit and folder.is_dir():
-        try:
-            entries = {p.name for p in folder.iterdir()}
-        except OSError as exc:
-            raise SpecError(field, f"cannot read destination: {exc.strerror}",
-                            str(folder)) from None
-        if entries and "run.json" not in entries:
-            raise SpecError(field, "destination is a non-empty folder that is not a dde "
-                            "result (no run.json): refusing to replace it", str(folder))
+    if not folder.is_dir():
+        return
+    try:
+        entries = {p.name for p in folder.iterdir()}
+    except OSError as exc:
+        raise SpecError(field, f"cannot read destination: {exc.strerror}",
+                        str(folder)) from None
+    if entries & {"sweep.yaml", "sweep.parquet", "sweep.csv"}:
+        raise SpecError(field, "destination holds a sweep (dde sweep): a run never replaces "
+                        "it; give the spec another name or use --out", str(folder))
+    if entries and "run.json" not in entries:
+        what = "a non-empty folder that is not a dde result (no run.json)"
+        raise SpecError(field, f"destination is {what}: refusing to replace it", str(folder))
+    if not entries or name is None:
+        return
+    try:
+        info = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return  # an unreadable run.json is a broken result of ours: replaced
+    owner = info.get("name") if isinstance(info, dict) else None
+    complete = isinstance(info, dict) and info.get("complete") is True
+    if failed and complete:
+        raise SpecError(field, f"destination holds the complete result of spec {owner!r}: "
+                        f"the partial trajectory of {name!r} is not written over it",
+                        str(folder))
+    if not failed and isinstance(owner, str) and owner != name:
+        raise SpecError(field, f"destination holds the result of spec {owner!r}, not "
+                        f"{name!r}: a run replaces only its own result", str(folder))
 
 
 @contextlib.contextmanager

@@ -162,7 +162,10 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
 
     with blas_threads(1):
         built = build(_raw(spec, overrides))
-        res = run_built(built, out, force, recording, None, Path(results))
+        res = run_built(built, out, force, recording, None, Path(results),
+                        invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
+                            spec, (str, Path)) else "<in memory>",
+                            "overrides": _override_items(overrides)})
     summary = res.summary if res.summary is not None else _summary(res.folder)
     return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
                   res.trajectory)

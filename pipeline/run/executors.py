@@ -357,7 +357,14 @@ class DaskBackend:
     def __init__(self, warm: list[dict], scheduler: str | None = None,
                  n_local: int | None = None, log_dir: str | None = None,
                  libraries: frozenset[str] | None = None):
-        from distributed import Client, LocalCluster
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            from pipeline.errors import SpecError
+
+            raise SpecError("--scheduler" if scheduler else "--dask-local",
+                            "needs Dask, an optional extra: pip install 'dde[dask]' (or "
+                            "pip install 'dask[distributed]')") from None
 
         self.cluster = None
         if scheduler:

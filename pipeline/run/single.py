@@ -18,7 +18,6 @@ import json
 import os
 import shutil
 import signal
-import subprocess
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -54,21 +53,11 @@ class RunResult:
 
 
 def git_commit() -> str:
-    """The short commit of the checkout this code runs from (``unknown`` outside git).
+    """The short commit of the checkout this code runs from ("not a git checkout" when
+    installed), asked once per process (:func:`pipeline.io.provenance.git_state`)."""
+    from pipeline.io.provenance import git_state
 
-    Asked once per process and remembered (``git`` is a subprocess, and a sweep
-    worker writes hundreds of runs): the code a process has imported does not
-    change while it runs."""
-    cached = getattr(git_commit, "cached", None)
-    if cached is None:
-        try:
-            out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                 text=True, timeout=5, cwd=Path(__file__).parent)
-            cached = out.stdout.strip() or "unknown"
-        except (OSError, subprocess.SubprocessError):
-            cached = "unknown"
-        git_commit.cached = cached  # type: ignore[attr-defined]
-    return cached
+    return str(git_state()["commit"])
 
 
 def output_folder(name: str, out: str | Path | None, root: Path) -> Path:
@@ -108,11 +97,14 @@ def run_built(
     rerun: bool | None = None,
     progress: Callable[[float], None] | None = None,
     results_root: Path = RESULTS_ROOT,
+    invocation: dict | None = None,
 ) -> RunResult:
+    """Run ``built`` into its folder (skipped if up to date unless ``force``);
+    ``invocation`` (the command line, the overrides) is recorded as provenance."""
     spec = built.spec  # built.experiment is assembled only if the run is not up to date
     folder = output_folder(spec.name, out, results_root)
     field = "name" if out is None else "out"
-    check_destination(folder, field, explicit=out is not None)
+    check_destination(folder, field, name=spec.name if out is None else None)
     with destination_lock(folder, field):
         if not force and is_up_to_date(folder, built.spec_hash):
             return RunResult(spec.name, folder, built.spec_hash, True, None, None)
@@ -125,7 +117,7 @@ def run_built(
             failed = folder.parent / f"{folder.name}-failed"
             diagnostics = dict(traj.failure or {})
             try:
-                check_destination(failed, field, explicit=out is not None)
+                check_destination(failed, field, name=spec.name, failed=True)
                 with destination_lock(failed, field), _interrupts_win(stop_after=False):
                     write_outputs(built, traj, failed, False)
             except SpecError as exc:
@@ -136,7 +128,7 @@ def run_built(
                 diagnostics, partial=failed,
             )
         with _interrupts_win(stop_after=False):
-            row = write_outputs(built, traj, folder, write_rerun)
+            row = write_outputs(built, traj, folder, write_rerun, invocation)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
 
 
@@ -201,11 +193,13 @@ def _initial_failure(exp, exc: SimulationFailure) -> Trajectory | None:
     return traj
 
 
-def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: bool) -> dict:
+def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: bool,
+                  invocation: dict | None = None) -> dict:
     """Write everything into a temporary folder, then swap it into place."""
     import yaml
 
     from pipeline.io.hdf5 import write_trajectory
+    from pipeline.io.provenance import provenance
 
     spec, exp = built.spec, built.experiment
     folder.parent.mkdir(parents=True, exist_ok=True)
@@ -231,6 +225,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             "parameters": json.dumps(exp.params, sort_keys=True),
             "metrics": json.dumps(extra, sort_keys=True),
             "figure": spec.figure or "",
+            "provenance": json.dumps(provenance(invocation), sort_keys=True),
         }
         timings = run_timings(exp, traj)
         clock = time.perf_counter()
@@ -255,7 +250,8 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         # run.json last: a folder with a complete run.json has every other file
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
-             "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings},
+             "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings,
+             "provenance": provenance(invocation)},
             indent=2, default=str))
         _fsync_tree(tmp)
         _swap_into_place(tmp, folder)

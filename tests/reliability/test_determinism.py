@@ -23,7 +23,7 @@ import pandas as pd
 import pytest
 import yaml
 
-TIME_ATTRS = {"created", "wall_s", "stats", "timings"}
+TIME_ATTRS = {"created", "wall_s", "stats", "timings", "provenance"}  # + how it was run
 CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
 
 SPECS = {
@@ -108,6 +108,7 @@ def compare_folders(a: Path, b: Path) -> None:
         assert da[key] == db[key], key
     ja, jb = (json.loads((f / "run.json").read_text()) for f in (a, b))
     assert ja.pop("timings") is not None and jb.pop("timings") is not None
+    assert ja.pop("provenance")["versions"] == jb.pop("provenance")["versions"]
     assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()
     sa, sb = pd.read_csv(a / "summary.csv"), pd.read_csv(b / "summary.csv")
