@@ -38,6 +38,8 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
+import yaml
+
 from pipeline.errors import SpecError
 
 
@@ -54,6 +56,22 @@ def is_up_to_date(folder: Path, h: str) -> bool:
     except (OSError, ValueError):
         return False
     return isinstance(info, dict) and info.get("spec_hash") == h and info.get("complete") is True
+
+
+RESULT_FILES = {"trajectory.h5", "summary.csv", "summary.md", "recording.rrd", "spec.yaml",
+                "run.json"}
+
+
+def _damaged_result_of(folder: Path, entries: set[str], name: str | None) -> bool:
+    """A result of spec ``name`` that lost its run.json (only dde's files, and its
+    spec.yaml names that spec): ours to replace."""
+    if name is None or not entries <= RESULT_FILES or "spec.yaml" not in entries:
+        return False
+    try:
+        spec = yaml.safe_load((folder / "spec.yaml").read_text())
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(spec, dict) and spec.get("name") == name
 
 
 def check_destination(folder: Path, field: str = "out", name: str | None = None,
@@ -86,7 +104,7 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
     if entries & {"sweep.yaml", "sweep.parquet", "sweep.csv"}:
         raise SpecError(field, "destination holds a sweep (dde sweep): a run never replaces "
                         "it; give the spec another name or use --out", str(folder))
-    if entries and "run.json" not in entries:
+    if entries and "run.json" not in entries and not _damaged_result_of(folder, entries, name):
         what = "a non-empty folder that is not a dde result (no run.json)"
         raise SpecError(field, f"destination is {what}: refusing to replace it", str(folder))
     if not entries or name is None:

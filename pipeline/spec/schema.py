@@ -149,8 +149,14 @@ def validate_structure(data: dict) -> Spec:
 
 
 def _spec_error(exc: ValidationError, data: dict) -> SpecError:
-    """The first error of ``exc`` as a SpecError naming the field and what is valid."""
-    err = exc.errors()[0]
+    """The first error of ``exc`` as a SpecError naming the field and what is valid; a
+    misspelt key (``horizn``) comes before the required key it misses (``horizon``)."""
+    errors = exc.errors()
+    err = errors[0]
+    if err["type"] == "missing":
+        extra = [e for e in errors if e["type"] == "extra_forbidden"
+                 and e["loc"][:-1] == err["loc"][:-1]]
+        err = extra[0] if extra else err
     path = _loc(err["loc"])
     if path == "sweep" or path.startswith(("sweep.", "sweep[")):
         try:
@@ -160,10 +166,14 @@ def _spec_error(exc: ValidationError, data: dict) -> SpecError:
     msg = err["msg"]
     valid = None
     if err["type"] == "extra_forbidden":
+        import difflib
+
         parent = path.rsplit(".", 1)[0] if "." in path else ""
-        msg = "unknown key"
         valid = _valid_keys(parent)
+        close = difflib.get_close_matches(str(err["loc"][-1]), valid, n=1, cutoff=0.6)
+        msg = f"unknown key; did you mean {close[0]!r}?" if close else "unknown key"
     elif err["type"] == "literal_error":
+        msg = "not one of the valid choices"  # listed once, below
         valid = err.get("ctx", {}).get("expected")
     value = short(err.get("input")) if err["type"] != "missing" else None
     return SpecError(path, msg, value, valid)

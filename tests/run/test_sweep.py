@@ -474,6 +474,7 @@ print(json.dumps([cold["compiled"], warm["compiled"], warm["libraries"]]))
 
 
 def test_git_is_asked_once_per_process(monkeypatch):
+    from pipeline.io import provenance
     from pipeline.run import single as runner
 
     calls = []
@@ -483,12 +484,13 @@ def test_git_is_asked_once_per_process(monkeypatch):
         calls.append(args[0])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner.subprocess, "run", counting)
-    monkeypatch.delattr(runner.git_commit, "cached", raising=False)
+    monkeypatch.setattr(provenance.subprocess, "run", counting)
+    provenance.git_state.cache_clear()
     first = runner.git_commit()
+    asked = len(calls)
     assert [runner.git_commit() for _ in range(5)] == [first] * 5
-    assert calls == [["git", "rev-parse", "--short", "HEAD"]]
-    assert first == "unknown" or re.fullmatch(r"[0-9a-f]{4,40}", first)
+    assert 1 <= asked <= 3 and len(calls) == asked  # once: top level, commit, dirty flag
+    assert first == "not a git checkout" or re.fullmatch(r"[0-9a-f]{4,40}", first)
 
 
 # --------------------------------------------------------------------------- the figure

@@ -476,3 +476,22 @@ def test_resolved_spec_is_complete():
     assert r["initial"]["q"]["r"] == pytest.approx(1.0 - 9.81 / 100.0)
     assert r["horizon"] == {"t_end": 0.5, "dt": 0.005}
     assert b.experiment.grid().shape == (101,)
+
+
+def test_a_misspelt_section_is_named_with_a_suggestion():
+    from pipeline.errors import SpecError
+
+    with pytest.raises(SpecError) as info:
+        validate_structure({"name": "x", "model": {"name": "pendulum"},
+                            "horizn": {"t_end": 1.0}})
+    assert info.value.path == "horizn"  # not "horizon: Field required"
+    assert "did you mean 'horizon'?" in str(info.value)
+
+
+def test_valid_choices_are_listed_once():
+    from pipeline.errors import SpecError
+
+    with pytest.raises(SpecError) as info:
+        validate_structure({"name": "x", "model": {"name": "pendulum"},
+                            "horizon": {"t_end": 1.0}, "solver": {"method": "rk4"}})
+    assert str(info.value).count("cvodes_bdf") == 1
