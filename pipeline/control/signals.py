@@ -14,6 +14,8 @@ import casadi as ca
 
 from pipeline.errors import SpecError
 
+MIN_TRANSITION = 1e-6  # s: narrower tanh steps give rates of 1e6 per unit and beyond
+
 SIGNAL_TYPES = {
     "constant": {"value": 0.0},
     "ramp": {"slope": 0.0, "offset": 0.0},
@@ -52,8 +54,10 @@ def validate_signal(spec, path: str) -> dict:
             _check_number(out[key], f"{path}.{key}")
         if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise SpecError(f"{path}.times", "must be strictly increasing", times)
-        if out["transition"] <= 0:
-            raise SpecError(f"{path}.transition", "must be > 0", out["transition"])
+        if out["transition"] < MIN_TRANSITION:
+            raise SpecError(f"{path}.transition", f"must be at least {MIN_TRANSITION:g} s (the "
+                            "step's derivative, the set-point rate, scales as 1/transition)",
+                            out["transition"])
     else:
         for key, value in out.items():
             if key != "type":

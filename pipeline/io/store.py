@@ -47,7 +47,25 @@ class FolderBusy(RuntimeError):
     """Another process holds the folder's lock."""
 
 
+def file_checksums(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file of a result folder but run.json (recorded in run.json)."""
+    import hashlib
+
+    out = {}
+    for p in sorted(folder.iterdir()):
+        if p.is_file() and p.name != "run.json":
+            h = hashlib.sha256()
+            with open(p, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    h.update(block)
+            out[p.name] = h.hexdigest()
+    return out
+
+
 def is_up_to_date(folder: Path, h: str) -> bool:
+    """The result in ``folder`` has spec_hash ``h``, is complete, and every file its
+    run.json lists is there with its recorded checksum (a deleted or edited
+    trajectory.h5 makes it stale)."""
     meta = folder / "run.json"
     if folder.is_symlink() or not meta.is_file():
         return False
@@ -55,7 +73,13 @@ def is_up_to_date(folder: Path, h: str) -> bool:
         info = json.loads(meta.read_text())
     except (OSError, ValueError):
         return False
-    return isinstance(info, dict) and info.get("spec_hash") == h and info.get("complete") is True
+    if not (isinstance(info, dict) and info.get("spec_hash") == h
+            and info.get("complete") is True and isinstance(info.get("files"), dict)):
+        return False
+    try:
+        return file_checksums(folder) == info["files"]
+    except OSError:
+        return False
 
 
 RESULT_FILES = {"trajectory.h5", "summary.csv", "summary.md", "recording.rrd", "spec.yaml",

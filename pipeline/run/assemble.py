@@ -167,7 +167,9 @@ def resolve(raw: dict) -> Built:
     resolved["terrain"] = terrain.to_spec() if terrain is not None else None
     resolved["controller"] = ctrl_spec
     resolved["initial"]["q"] = q0
-    code = entry.code_version() + _controller_code(kind) + engine_version()
+    # the terrain's structure carries a digest of the data it reads (a heightmap's grid):
+    # an edited ground.npy reruns, although its path in the spec is the same
+    code = entry.code_version() + _controller_code(kind) + engine_version() + t_struct
     parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}

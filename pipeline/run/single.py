@@ -30,6 +30,7 @@ from pipeline.io.store import (
     _swap_into_place,
     check_destination,
     destination_lock,
+    file_checksums,
     is_up_to_date,
 )
 from pipeline.io.summary import summary_row, write_summary
@@ -251,7 +252,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
              "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings,
-             "provenance": provenance(invocation)},
+             "provenance": provenance(invocation), "files": file_checksums(tmp)},
             indent=2, default=str))
         _fsync_tree(tmp)
         _swap_into_place(tmp, folder)

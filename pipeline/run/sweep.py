@@ -211,7 +211,9 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
 
 
 def _finished(folder: Path, h: str) -> bool:
-    return is_up_to_date(folder, h) and (folder / "summary.csv").is_file()
+    """A point's run is done: its outputs are there with their recorded checksums (a
+    sweep with ``outputs: {table: false}`` resumes too; its table then lacks the row)."""
+    return is_up_to_date(folder, h)
 
 
 # --------------------------------------------------------------------------- the table

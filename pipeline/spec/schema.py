@@ -24,6 +24,9 @@ from pipeline.simulate.integrators import SOLVERS
 from pipeline.spec.load import check_values, short
 from pipeline.spec.sweep import SweepSection, check_section
 
+MIN_STEP = 1e-9  # s: the smallest solver.max_step; the integrators normalize time by
+#                  the chunk length and round to 12 digits, so a smaller cap would read 0
+
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
@@ -65,9 +68,18 @@ class SolverSection(_Section):
     method: Literal[tuple(SOLVERS)] = "cvodes_bdf"  # type: ignore[valid-type]
     rtol: float = Field(default=1e-8, gt=0, lt=1)
     atol: float = Field(default=1e-10, gt=0, lt=1)
-    max_step: float = Field(default=0.0, ge=0)
+    max_step: float = Field(default=0.0, ge=0)  # 0: unbounded; else ≥ MIN_STEP
     max_residual: float = Field(default=1e-2, gt=0)
     compile: Literal["auto", "always", "never"] = "auto"  # gcc-compiled RHS (cached)
+
+
+    @field_validator("max_step")
+    @classmethod
+    def _a_cap_stays_a_cap(cls, v: float) -> float:
+        if 0 < v < MIN_STEP:
+            raise ValueError(f"must be 0 (no cap) or at least {MIN_STEP:g} s (a smaller cap "
+                             "is below the integrators' time resolution)")
+        return v
 
 
 class OutputsSection(_Section):
@@ -163,7 +175,7 @@ def _spec_error(exc: ValidationError, data: dict) -> SpecError:
             check_section(data["sweep"])  # the sweep schema words its own errors
         except SpecError as sweep_error:
             return sweep_error
-    msg = err["msg"]
+    msg = err["msg"].removeprefix("Value error, ")
     valid = None
     if err["type"] == "extra_forbidden":
         import difflib

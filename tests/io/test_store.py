@@ -69,3 +69,53 @@ def test_a_failed_run_never_writes_over_a_complete_result_named_like_its_partial
     res = dde("run", str(failing), "-q")
     assert res.exit_code == 3
     assert _tree(victim) == before
+
+
+def test_a_deleted_or_edited_output_makes_the_result_stale(dde, workdir):
+    spec = _spec(workdir, "stale")
+    assert dde("run", str(spec), "-q").exit_code == 0
+    h5 = workdir / "results" / "stale" / "trajectory.h5"
+    assert "up to date" in dde("run", str(spec)).stdout
+    h5.unlink()
+    res = dde("run", str(spec))
+    assert res.exit_code == 0 and "up to date" not in res.stdout and h5.is_file()
+    with open(h5, "r+b") as f:  # a flipped byte
+        f.seek(200)
+        byte = f.read(1)
+        f.seek(200)
+        f.write(bytes([byte[0] ^ 1]))
+    assert "up to date" not in dde("run", str(spec)).stdout
+
+
+def test_an_edited_heightmap_changes_the_spec_hash(workdir):
+    import numpy as np
+
+    from pipeline.run.assemble import resolve
+
+    grid = workdir / "ground.npy"
+    raw = {"name": "hm", "model": {"name": "flexible_wheel_2d"},
+           "terrain": {"type": "heightmap", "file": str(grid), "x_extent": [0, 10],
+                       "y_extent": [-1, 1]},
+           "horizon": {"t_end": 0.1}}
+    np.save(grid, np.zeros((8, 8)))
+    before = resolve(raw).spec_hash
+    np.save(grid, np.full((8, 8), 0.01))
+    assert resolve(raw).spec_hash != before
+
+
+def test_numbers_are_never_rounded_into_another_meaning():
+    import pytest as _pytest
+
+    from pipeline.errors import SpecError
+    from pipeline.run.assemble import resolve
+
+    base = {"name": "n", "model": {"name": "pendulum"}, "horizon": {"t_end": 0.1}}
+    with _pytest.raises(SpecError, match="at least 1e-09"):
+        resolve({**base, "solver": {"max_step": 1e-14}})  # would read 0: unbounded
+    assert resolve({**base, "solver": {"max_step": 1e-9}}).spec.solver.max_step == 1e-9
+    law = {"coordinate": "x", "kp": 1.0, "desired": {
+        "type": "schedule", "times": [0.5], "values": [1.0], "transition": 1e-300}}
+    from pipeline.run.assemble import build
+
+    with _pytest.raises(SpecError, match="transition"):
+        build({**base, "controller": {"type": "pd", "laws": {"tau_x": law}}})
