@@ -47,18 +47,21 @@ class FolderBusy(RuntimeError):
     """Another process holds the folder's lock."""
 
 
-def file_checksums(folder: Path) -> dict[str, str]:
-    """SHA-256 of every file of a result folder but run.json (recorded in run.json)."""
+def file_checksums(folder: Path, names: list[str] | None = None) -> dict[str, str]:
+    """SHA-256 of the files ``names`` of a result folder (default: every file but
+    run.json, which records them)."""
     import hashlib
 
+    if names is None:
+        names = [p.name for p in sorted(folder.iterdir())
+                 if p.is_file() and p.name != "run.json"]
     out = {}
-    for p in sorted(folder.iterdir()):
-        if p.is_file() and p.name != "run.json":
-            h = hashlib.sha256()
-            with open(p, "rb") as f:
-                for block in iter(lambda: f.read(1 << 20), b""):
-                    h.update(block)
-            out[p.name] = h.hexdigest()
+    for name in names:
+        h = hashlib.sha256()
+        with open(folder / name, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        out[name] = h.hexdigest()
     return out
 
 
@@ -76,9 +79,9 @@ def is_up_to_date(folder: Path, h: str) -> bool:
     if not (isinstance(info, dict) and info.get("spec_hash") == h
             and info.get("complete") is True and isinstance(info.get("files"), dict)):
         return False
-    try:
-        return file_checksums(folder) == info["files"]
-    except OSError:
+    try:  # the recorded outputs (a file a user put beside them does not matter)
+        return file_checksums(folder, sorted(info["files"])) == info["files"]
+    except (OSError, TypeError):
         return False
 
 

@@ -109,6 +109,7 @@ def compare_folders(a: Path, b: Path) -> None:
     ja, jb = (json.loads((f / "run.json").read_text()) for f in (a, b))
     assert ja.pop("timings") is not None and jb.pop("timings") is not None
     assert ja.pop("provenance")["versions"] == jb.pop("provenance")["versions"]
+    assert set(ja.pop("files")) == set(jb.pop("files"))  # the HDF5 holds its creation time
     assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()
     sa, sb = pd.read_csv(a / "summary.csv"), pd.read_csv(b / "summary.csv")

@@ -79,8 +79,9 @@ def test_force_reruns(dde, workdir):
     assert res.exit_code == 0
     assert "up to date" not in res.output
     assert not (folder / "marker").exists()  # the folder was replaced by a fresh one
-    assert {k: v for k, v in run_json(workdir).items() if k != "timings"} == \
-        {k: v for k, v in before.items() if k != "timings"}  # timings are measurements
+    measured = ("timings", "files", "provenance")  # times, checksums of timestamped files
+    assert {k: v for k, v in run_json(workdir).items() if k not in measured} == \
+        {k: v for k, v in before.items() if k not in measured}
     assert set(before["timings"]) >= {"resolve_s", "derive_s", "design_s", "integrate_s",
                                       "simulate_s", "write_hdf5_s"}
     assert final_state(workdir) == state_before  # deterministic: same spec, same numbers
