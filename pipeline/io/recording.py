@@ -572,20 +572,17 @@ class _Frames:
 
 
 def _ring_geometry(center, axis, radius, spoke_angle):
-    """World rim polylines (nf, S+1, 3) and spokes (nf, 2, 3) or None."""
-    a = axis / np.linalg.norm(axis, axis=1, keepdims=True)
-    u, v = _ring_basis(a)
+    """World rim polylines (nf, S+1, 3) and spokes (nf, 2, 3) or None, as the recording
+    draws them: its static unit rim and spoke mapped by :func:`ring_frames`."""
+    translation, matrix = ring_frames(np.asarray(center, float), np.asarray(axis, float),
+                                      np.asarray(radius, float), spoke_angle)
     theta = np.linspace(0.0, 2.0 * np.pi, _RIM_SEGMENTS + 1)
-    rim = center[:, None, :] + radius[:, None, None] * (
-        np.cos(theta)[None, :, None] * u[:, None, :] + np.sin(theta)[None, :, None] * v[:, None, :]
-    )
+    unit = np.c_[np.cos(theta), np.sin(theta), np.zeros_like(theta)]
+    rim = translation[:, None, :] + np.einsum("fij,sj->fsi", matrix, unit)
     rim[:, -1] = rim[:, 0]  # exactly closed
     if spoke_angle is None:
         return rim, None
-    tip = center + radius[:, None] * (
-        np.cos(spoke_angle)[:, None] * u + np.sin(spoke_angle)[:, None] * v
-    )
-    return rim, np.stack([center, tip], axis=1)
+    return rim, np.stack([translation, translation + matrix[:, :, 0]], axis=1)
 
 
 def _trail(path: np.ndarray, keys: np.ndarray, at_most: int) -> list[np.ndarray]:
