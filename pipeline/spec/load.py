@@ -33,6 +33,21 @@ class _SafeLoader(yaml.SafeLoader):
                 raise SpecError("", f"more than {MAX_ALIASES} YAML aliases (refusing expansion)")
         return super().compose_node(parent, index)
 
+    def construct_mapping(self, node, deep=False):
+        """A key given twice is an error (YAML would keep the second silently)."""
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if (not isinstance(key_node, yaml.ScalarNode)
+                        or key_node.tag == "tag:yaml.org,2002:merge"):
+                    continue
+                key = key_node.value
+                if key in seen:
+                    raise SpecError(key, f"key given twice (lines {seen[key] + 1} and "
+                                    f"{key_node.start_mark.line + 1}): keep one")
+                seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
 
 _SafeLoader.yaml_implicit_resolvers = {
     k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]

@@ -495,3 +495,16 @@ def test_valid_choices_are_listed_once():
         validate_structure({"name": "x", "model": {"name": "pendulum"},
                             "horizon": {"t_end": 1.0}, "solver": {"method": "rk4"}})
     assert str(info.value).count("cvodes_bdf") == 1
+
+
+def test_a_key_given_twice_is_an_error_naming_it_and_its_lines():
+    from pipeline.errors import SpecError
+
+    text = "name: x\nmodel: {name: pendulum}\nhorizon: {t_end: 1}\nhorizon: {t_end: 2}\n"
+    with pytest.raises(SpecError) as info:
+        parse_yaml(text)
+    assert info.value.path == "horizon" and "lines 3 and 4" in str(info.value)
+    nested = "name: x\nmodel: {name: pendulum, name: rolling_disk}\n"
+    with pytest.raises(SpecError, match="given twice"):
+        parse_yaml(nested)
+    assert parse_yaml("a: &x {b: 1}\nc: *x\n") == {"a": {"b": 1}, "c": {"b": 1}}
