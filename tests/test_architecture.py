@@ -9,6 +9,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1] / "pipeline"
 
 # bottom up; a room may import only rooms on lower floors (and its own modules)
@@ -145,3 +147,21 @@ def test_the_checker_reads_function_level_and_relative_imports(tmp_path):
 def test_no_flat_modules_beyond_the_base():
     flat = sorted(p.stem for p in ROOT.glob("*.py") if p.stem != "__init__")
     assert flat == ["config", "errors", "registry", "threads", "version"]
+
+
+@pytest.mark.parametrize("package", sorted(
+    _module_name(p) for p in ROOT.rglob("__init__.py")
+    if "__all__" in p.read_text()))
+def test_every_exported_name_resolves(package):
+    """A package's public names (lazy ones included) exist: a module moved to another
+    floor leaves no dangling export behind."""
+    import importlib
+
+    mod = importlib.import_module(package)
+    missing = []
+    for name in getattr(mod, "__all__", []):
+        try:
+            getattr(mod, name)
+        except (AttributeError, ImportError) as exc:
+            missing.append(f"{name}: {exc}")
+    assert not missing, missing

@@ -143,6 +143,53 @@ def dubins_word(v, path: str) -> str | None:
     return v
 
 
+# --------------------------------------------------------------------------- the plan
+def dubins_schedule(options: dict, path: str, start, rho: float, v_hold: float, v_straight: float,
+                     v_turn: float, d_left: float) -> dict:
+    """The plan's poses and offset schedule (also ``rough_dubins``'): straight from
+    ``start`` for ``t_hold`` at ``v_hold``, the Dubins path of radius ``rho`` from the
+    pose reached (p1) to ``goal`` at ``v_straight`` / ``v_turn``, straight after
+    arrival. The offset set-point is ``d_left`` on a left arc, −``d_left`` on a right
+    arc and 0 on a straight, centred after arrival.
+
+    Returns the plan's ``start``, ``goal``, ``p1``, ``word``, ``rho``, ``lengths``,
+    ``durations``, ``arrival``, ``segments`` (N_SEG) and ``schedule``.
+    """
+    o = options
+    th = o["t_hold"]
+    p1 = (start[0] + v_hold * th * math.cos(start[2]),
+          start[1] + v_hold * th * math.sin(start[2]), start[2])
+    try:
+        path = dubins_path(p1, o["goal"], rho, o["word"])
+    except ValueError as exc:
+        raise SpecError(f"{path}.word", str(exc), o["word"]) from None
+    segments = [{"t0": 0.0, "x": start[0], "y": start[1], "h": start[2], "kappa": 0.0,
+                 "v": v_hold}]
+    t, pose = th, p1
+    times, values, durations = [], [], []
+    for letter, length in zip(path.word, path.segment_lengths, strict=True):
+        v = v_straight if letter == "S" else v_turn
+        dur = max(length / v, 1e-6)  # strictly increasing schedule times
+        kappa = _TURN[letter] / rho
+        segments.append({"t0": t, "x": pose[0], "y": pose[1], "h": pose[2],
+                         "kappa": kappa, "v": v})
+        times.append(t)
+        values.append(_TURN[letter] * d_left)
+        durations.append(dur)
+        pose = _advance(*pose, kappa, length)
+        t += dur
+    goal = o["goal"]
+    segments.append({"t0": t, "x": goal[0], "y": goal[1], "h": goal[2], "kappa": 0.0,
+                     "v": v_straight})
+    times.append(t)
+    values.append(0.0)
+    assert len(segments) == N_SEG
+    return {"start": start, "goal": tuple(goal), "p1": p1, "word": path.word, "rho": rho,
+            "lengths": tuple(path.segment_lengths), "durations": tuple(durations),
+            "arrival": t, "segments": segments,
+            "schedule": {"times": times, "values": values}}
+
+
 # --------------------------------------------------------------------------- the controller
 class SfeirDubinsController(PDController):
     """5.18 with a Dubins disk-offset schedule planned at build time (5.1.2)."""
@@ -216,51 +263,6 @@ class SfeirDubinsController(PDController):
             if out["probe"][k] <= 0:
                 raise SpecError(f"{path}.probe.{k}", "must be > 0", out["probe"][k])
         return out
-
-    def dubins_schedule(self, start, rho: float, v_hold: float, v_straight: float,
-                         v_turn: float, d_left: float) -> dict:
-        """The plan's poses and offset schedule (also ``rough_dubins``'): straight from
-        ``start`` for ``t_hold`` at ``v_hold``, the Dubins path of radius ``rho`` from the
-        pose reached (p1) to ``goal`` at ``v_straight`` / ``v_turn``, straight after
-        arrival. The offset set-point is ``d_left`` on a left arc, −``d_left`` on a right
-        arc and 0 on a straight, centred after arrival.
-
-        Returns the plan's ``start``, ``goal``, ``p1``, ``word``, ``rho``, ``lengths``,
-        ``durations``, ``arrival``, ``segments`` (N_SEG) and ``schedule``.
-        """
-        o = self.options
-        th = o["t_hold"]
-        p1 = (start[0] + v_hold * th * math.cos(start[2]),
-              start[1] + v_hold * th * math.sin(start[2]), start[2])
-        try:
-            path = dubins_path(p1, o["goal"], rho, o["word"])
-        except ValueError as exc:
-            raise SpecError(f"{self.path}.word", str(exc), o["word"]) from None
-        segments = [{"t0": 0.0, "x": start[0], "y": start[1], "h": start[2], "kappa": 0.0,
-                     "v": v_hold}]
-        t, pose = th, p1
-        times, values, durations = [], [], []
-        for letter, length in zip(path.word, path.segment_lengths, strict=True):
-            v = v_straight if letter == "S" else v_turn
-            dur = max(length / v, 1e-6)  # strictly increasing schedule times
-            kappa = _TURN[letter] / rho
-            segments.append({"t0": t, "x": pose[0], "y": pose[1], "h": pose[2],
-                             "kappa": kappa, "v": v})
-            times.append(t)
-            values.append(_TURN[letter] * d_left)
-            durations.append(dur)
-            pose = _advance(*pose, kappa, length)
-            t += dur
-        goal = o["goal"]
-        segments.append({"t0": t, "x": goal[0], "y": goal[1], "h": goal[2], "kappa": 0.0,
-                         "v": v_straight})
-        times.append(t)
-        values.append(0.0)
-        assert len(segments) == N_SEG
-        return {"start": start, "goal": tuple(goal), "p1": p1, "word": path.word, "rho": rho,
-                "lengths": tuple(path.segment_lengths), "durations": tuple(durations),
-                "arrival": t, "segments": segments,
-                "schedule": {"times": times, "values": values}}
 
     # ---- controller protocol ------------------------------------------------------------
     def parameters(self) -> dict[str, float]:

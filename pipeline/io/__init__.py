@@ -1,5 +1,7 @@
-"""Output writers and readers: the HDF5 result file, the scene description and the
-rerun recording. The HDF5 layout is a public contract, see ``docs/output-format.md``.
+"""Output writers and readers: the HDF5 result file, the summary tables, the rerun
+recording and the results store. The HDF5 layout is a public contract, see
+``docs/output-format.md``; the scene vocabulary the recording draws is
+:mod:`pipeline.models.scene`.
 
 The submodules are imported lazily so that reading an HDF5 file never imports
 rerun, and writing a recording never requires h5py.
@@ -15,11 +17,7 @@ _EXPORTS = {
     "write_trajectory": "hdf5",
     "read_trajectory": "hdf5",
     "trajectory_frame": "hdf5",
-    "Body": "scene",
-    "Ring": "scene",
-    "Segments": "scene",
-    "Points": "scene",
-    "Scene": "scene",
+    "frame_of": "hdf5",
     "write_recording": "recording",
     "read_recording_entities": "recording",
     "read_recording_timelines": "recording",

@@ -43,6 +43,7 @@ __all__ = [
     "FORMAT_VERSION",
     "RESERVED_ATTRS",
     "read_trajectory",
+    "frame_of",
     "trajectory_frame",
     "write_trajectory",
 ]
@@ -422,15 +423,22 @@ def trajectory_frame(path: str | os.PathLike[str]):
     """The time series of a result file as a DataFrame indexed by ``time`` (s).
 
     Columns, in order: states, inputs, multipliers, holonomic then nonholonomic
-    residuals (each by its name), ``energy``, and every reference series whose
-    first axis is time (``name``, or ``name[j]`` for multi-column references).
-    A name that already labels an earlier column is qualified with its dataset
-    (``input/x``). The root attributes (see :func:`read_trajectory`) and
-    ``complete`` are copied to ``DataFrame.attrs``.
+    residuals (each by its name), ``energy``, the work integrals ``work_input`` and
+    ``work_dissipated`` (when stored), and every reference series whose first axis is
+    time (``name``, or ``name[j]`` for multi-column references). A name that already
+    labels an earlier column is qualified with its dataset (``input/x``). The root
+    attributes (see :func:`read_trajectory`) and ``complete`` are copied to
+    ``DataFrame.attrs``.
     """
+    return frame_of(*read_trajectory(path))
+
+
+def frame_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
+    """:func:`trajectory_frame` of a trajectory in memory (``attrs`` into
+    ``DataFrame.attrs``)."""
     import pandas as pd
 
-    traj, attrs = read_trajectory(path)
+    attrs = dict(attrs or {})
     n = len(traj.t)
     columns: dict[str, np.ndarray] = {}
 
@@ -458,6 +466,9 @@ def trajectory_frame(path: str | os.PathLike[str]):
 
     if traj.energy is not None:
         add_series("energy", "energy", np.asarray(traj.energy))
+    for key in ("work_input", "work_dissipated"):
+        if getattr(traj, key) is not None:
+            add_series(key, key, np.asarray(getattr(traj, key)))
     for name, value in traj.reference.items():
         add_series("reference", name, np.asarray(value))
 

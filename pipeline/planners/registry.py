@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from pipeline.controllers.base import Controller, controller_from_spec, controller_type
+from pipeline.controllers.base import CONTROLLERS, Controller, controller_type
 from pipeline.registry import Registry, import_package_modules
 
 Planner = Callable[..., Controller]  # design(spec, fos, path, context) -> Controller
@@ -28,7 +28,7 @@ def design_controller(spec: dict | None, fos, path: str = "controller",
     """The controller of a spec section: planned at build time where its type has a
     planner, else built directly from its law."""
     spec = spec or {"type": "constant"}
-    kind = controller_type(spec, path)
+    kind = controller_type(spec, path)  # validated once, here
     if kind in PLANNERS:
         return PLANNERS.get(kind)(spec, fos, path, context or {})
-    return controller_from_spec(spec, fos, path, context)
+    return CONTROLLERS.get(kind)(spec, fos, path, context or {})

@@ -13,7 +13,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from pipeline.controllers.sfeir_dubins import GAINS, N_SEG, SfeirDubinsController
+from pipeline.controllers.sfeir_dubins import GAINS, N_SEG, SfeirDubinsController, dubins_schedule
 from pipeline.errors import SpecError
 from pipeline.planners.registry import register_planner
 
@@ -27,8 +27,7 @@ def design(spec: dict, fos, path: str, context: dict) -> SfeirDubinsController:
         raise SpecError(f"{path}.type", "sfeir_dubins drives the sfeir_flat model only",
                         getattr(model, "name", None), ["sfeir_flat"])
     options = SfeirDubinsController.validate(spec, path)
-    draft = SfeirDubinsController(options, fos, path, context, design=_probe_plan(options, 0.0))
-    return SfeirDubinsController(options, fos, path, context, design=plan(draft, context))
+    return SfeirDubinsController(options, fos, path, context, design=plan(options, path, context))
 
 
 register_planner("sfeir_dubins", design)
@@ -65,29 +64,29 @@ def turning_radius(params: dict, d_turn: float, kp_d: float) -> dict:
 
 
 # --------------------------------------------------------------------------- planning
-def plan(ctrl: SfeirDubinsController, context: dict) -> dict:
+def plan(options: dict, path: str, context: dict) -> dict:
     """The plan of 5.1.2: start pose, turning radius and speeds (predicted, or measured by
     :func:`measure`), then the Dubins schedule."""
-    o, params = ctrl.options, context["params"]
+    o, params = options, context["params"]
     spec = context.get("spec")
     q0 = dict(spec.initial.q) if spec is not None else {}
     start = (float(q0.get("x", 0.0)), float(q0.get("y", 0.0)), float(q0.get("theta", 0.0)))
     pred = predicted_speed(context, o["alpha_rate"])
     if pred["speed"] <= 0:
-        raise SpecError(f"{ctrl.path}.alpha_rate",
+        raise SpecError(f"{path}.alpha_rate",
                         f"drives the vehicle backwards (predicted speed {pred['speed']:.4g} "
                         f"m/s; φ̇ = −{pred['ratio']:.4g} α̇): use the opposite sign",
                         o["alpha_rate"])
     static = turning_radius(params, o["d_turn"], o["gains"]["kp_d"])
     rho = static["turning_radius"]
-    probe = measure(context, ctrl) if o["correction"] == "corrected" else None
+    probe = measure(context, o, path) if o["correction"] == "corrected" else None
     if probe is None:
         v_hold = v_straight = v_turn = pred["speed"]
     else:
         v_straight, v_turn = probe["v_straight"], probe["v_turn"]
         v_hold = (v_straight * o["t_hold"] - probe["lag"]) / o["t_hold"]
     return {
-        **ctrl.dubins_schedule(start, rho, v_hold, v_straight, v_turn, o["d_turn"]),
+        **dubins_schedule(o, path, start, rho, v_hold, v_straight, v_turn, o["d_turn"]),
         "v_pred": pred["speed"], "phi_dot_pred": pred["phi_dot"],
         "v_hold": v_hold, "v_straight": v_straight, "v_turn": v_turn,
         "static_turn": static, "probe": probe, "correction": o["correction"],
@@ -137,7 +136,7 @@ def _probe_speeds(t, v, options: dict, path: str, window: float, spread_tol: flo
     return straight, turn, v_s, lag, v_t
 
 
-def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
+def measure(context: dict, options: dict, path: str) -> dict:
     """Speeds the model actually reaches: a short simulation of the model at build time.
 
     Spin-up from rest with the disk centred for ``probe.t_straight`` seconds, then a
@@ -150,13 +149,13 @@ def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
     from pipeline.simulate.initial import initial_state
     from pipeline.simulate.integrators import SolverOptions, integrate_segment
 
-    fos, params, o = context["fos"], context["params"], ctrl.options
+    fos, params, o = context["fos"], context["params"], options
     key = (id(fos), tuple(sorted(params.items())), o["alpha_rate"], o["d_turn"],
            tuple(sorted(o["gains"].items())), o["transition"], tuple(sorted(o["probe"].items())))
     if key in _PROBE_CACHE:
         return _PROBE_CACHE[key]
     probe_opts = dict(o, correction="probe")
-    probe = SfeirDubinsController(probe_opts, fos, ctrl.path, context,
+    probe = SfeirDubinsController(probe_opts, fos, path, context,
                                   design=_probe_plan(o, o["d_turn"]))
     loop = close_loop(fos, probe)
     from pipeline.models.sfeir_flat import COORDS, static_radius
@@ -177,7 +176,7 @@ def measure(context: dict, ctrl: SfeirDubinsController) -> dict:
     names = fos.state_names
     col = {n: X[:, names.index(n)] for n in ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")}
     v = col["x_dot"] * np.cos(col["theta"]) + col["y_dot"] * np.sin(col["theta"])
-    _straight, turn, v_s, lag, v_t = _probe_speeds(grid, v, o, ctrl.path, 5.0, 1e-3)
+    _straight, turn, v_s, lag, v_t = _probe_speeds(grid, v, o, path, 5.0, 1e-3)
     rho = float(np.mean(v[turn] / col["theta_dot"][turn]))
     out = {"v_straight": v_s, "lag": lag, "v_turn": v_t, "rho_turn": rho,
            "speed_gain": v_t / v_s, "t": grid, "speed": v}

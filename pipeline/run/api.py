@@ -86,32 +86,12 @@ class Result:
         return self._trajectory
 
     def frame(self):
-        """A pandas DataFrame indexed by time ``t`` [s]: every state, input, multiplier,
-        constraint residual, the energy and work integrals and the references."""
-        return trajectory_frame(self.trajectory())
+        """A pandas DataFrame indexed by ``time`` [s]: every state, input, multiplier,
+        constraint residual, the energy and work integrals and the references
+        (:func:`pipeline.io.hdf5.trajectory_frame`)."""
+        from pipeline.io.hdf5 import frame_of
 
-
-def trajectory_frame(traj):
-    """The columns of a trajectory as one DataFrame indexed by ``t``."""
-    import numpy as np
-    import pandas as pd
-
-    cols: dict[str, np.ndarray] = {}
-    cols.update(zip(traj.state_names, traj.state.T, strict=True))
-    cols.update(zip(traj.input_names, traj.inputs.T, strict=True))
-    if traj.multipliers is not None:
-        cols.update(zip(traj.multiplier_names, traj.multipliers.T, strict=True))
-    for names, arr in ((traj.holonomic_names, traj.residuals_holonomic),
-                       (traj.nonholonomic_names, traj.residuals_nonholonomic)):
-        if arr is not None:
-            cols.update((f"residual_{n}", a) for n, a in zip(names, arr.T, strict=True))
-    for key in ("energy", "work_input", "work_dissipated"):
-        value = getattr(traj, key)
-        if value is not None:
-            cols[key] = value
-    for k, v in traj.reference.items():
-        cols.setdefault(k, v)
-    return pd.DataFrame(cols, index=pd.Index(traj.t, name="t"))
+        return frame_of(self.trajectory())
 
 
 def _summary(folder: Path) -> dict:

@@ -35,6 +35,8 @@ from concurrent.futures import process as _cf_process
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from pipeline.threads import BLAS_VARIABLES
+
 _BUILD_LOCK = threading.Lock()  # Dask workers may run several threads
 MAX_ATTEMPTS = 3  # a run that kills its worker process is tried this many times
 # the local pool's call queue holds a run per worker and this many more (CPython's
@@ -211,7 +213,7 @@ def _crash_error(task, exc: BaseException, tries: int) -> dict:
 
 
 WORKER_START_TIMEOUT_S = 120.0  # a fresh worker imports, warms up, then runs a no-op
-BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+BLAS_THREAD_VARIABLES = BLAS_VARIABLES  # one BLAS thread per worker (pipeline.threads)
 
 
 class PoolBackend:

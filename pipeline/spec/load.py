@@ -193,4 +193,3 @@ def _check_text(text: str, path: str, what: str) -> None:
         raise SpecError(path, f"{what} is not valid UTF-8 text", short(text)) from None
 
 
-_check_depth = check_values  # former name

@@ -25,7 +25,7 @@ def test_the_from_python_snippet_runs(tmp_path, monkeypatch):
     exec(compile(_snippet(), "README.md", "exec"), scope)  # noqa: S102 - our own README
     result = scope["result"]
     df = result.frame()
-    assert df.index.name == "t" and df.index[-1] == pytest.approx(2.0)
+    assert df.index.name == "time" and df.index[-1] == pytest.approx(2.0)
     assert result.spec["model"]["params"]["k"] == 500.0
     assert (tmp_path / "scratch" / "wheel-k500" / "trajectory.h5").is_file()
     # the frame is the trajectory: energy balance closes to the integrator's tolerance
