@@ -219,6 +219,15 @@ def _register_sweep_command() -> None:  # dde sweep (pipeline/cli/sweep.py)
 _register_sweep_command()
 
 
+def _register_optimize_command() -> None:  # dde optimize (pipeline/cli/optimize.py)
+    from pipeline.cli.optimize import optimize
+
+    app.command("optimize")(optimize)
+
+
+_register_optimize_command()
+
+
 def main() -> None:  # pragma: no cover
     """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
     import os

@@ -1,0 +1,240 @@
+"""``table``: replay tabulated input signals, e.g. the optimum of ``dde optimize``.
+
+The table (CSV) has one row per interval [t0, t1] and, per signal, the coefficients
+``<signal>_c0 … <signal>_c<n>`` of the polynomial Σ_j c_j s^j in the local time
+s = (t − t0)/(t1 − t0) (one coefficient: piecewise constant). A signal is either a
+model input (``tau_d``: the generalized input itself, open loop) or a set-point
+``<coordinate>_desired`` of a ``pd`` law of the ``base`` controller (closed loop
+around the tabulated set-point, as 5.18 is around the thesis' schedule). Inputs the
+table does not name follow the ``base`` controller (default: 0).
+
+The expression is the one :mod:`pipeline.run.optimize` collocates, with the
+coefficients picked by ``casadi.pw_const``: the replay by CVODES integrates exactly
+the input the optimizer chose. After the last row the last polynomial is held at its
+end value.
+
+Spec::
+
+    controller:
+      type: table
+      file: results/ext-optimal-sfeir/inputs.csv
+      digest: 3f2a…          # optional sha256 of the file (checked; part of spec_hash)
+      base: {type: pd, laws: {tau_alpha: {...}, tau_d: {kp: 10000.0, ...}}}
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import re
+from contextlib import contextmanager
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from pipeline.config import ComponentConfig, mapping, param, typed
+from pipeline.controllers.base import Controller, controller_from_spec, register_controller
+from pipeline.controllers.pd import PDController
+from pipeline.errors import SpecError
+
+_COEF = re.compile(r"^(?P<name>.+)_c(?P<j>\d+)$")
+MAX_ROWS = 200_000
+
+
+def _file(v, path: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise SpecError(path, "must be the path of a CSV table", v)
+    return v
+
+
+def _digest(v, path: str) -> str | None:
+    if v is not None and (not isinstance(v, str) or not re.fullmatch(r"[0-9a-f]{64}", v)):
+        raise SpecError(path, "must be a sha256 hex digest (64 characters 0-9a-f)", v)
+    return v
+
+
+def file_digest(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def read_table(file: str | Path, path: str = "controller.file"
+               ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Mesh breaks (N + 1,) and the coefficients per signal (N, degree + 1) of a table."""
+    p = Path(file)
+    if not p.is_file():
+        raise SpecError(path, "no such file", str(file))
+    try:
+        with p.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise SpecError(path, f"unreadable table: {exc}", str(file)) from None
+    if len(rows) < 2 or len(rows) > MAX_ROWS + 1:
+        raise SpecError(path, f"needs a header and 1 to {MAX_ROWS} rows", str(file))
+    header = [h.strip() for h in rows[0]]
+    if header[:2] != ["t0", "t1"]:
+        raise SpecError(path, "header must start with t0,t1", header[:2])
+    try:
+        data = np.array([[float(v) for v in r] for r in rows[1:]], float)
+    except ValueError as exc:
+        raise SpecError(path, f"non-numeric entry: {exc}", str(file)) from None
+    if data.shape[1] != len(header) or not np.all(np.isfinite(data)):
+        raise SpecError(path, "every row needs one finite number per column", str(file))
+    t0, t1 = data[:, 0], data[:, 1]
+    if np.any(t1 <= t0) or np.any(np.abs(t0[1:] - t1[:-1]) > 1e-12 * max(1.0, abs(t1[-1]))):
+        raise SpecError(path, "rows must be contiguous intervals t0 < t1 (t0 of a row = t1 "
+                        "of the previous)", str(file))
+    signals: dict[str, dict[int, np.ndarray]] = {}
+    for i, h in enumerate(header[2:], start=2):
+        m = _COEF.match(h)
+        if not m:
+            raise SpecError(path, "columns after t0,t1 are <signal>_c<j>", h)
+        signals.setdefault(m["name"], {})[int(m["j"])] = data[:, i]
+    out = {}
+    for name, cols in signals.items():
+        if sorted(cols) != list(range(len(cols))):
+            raise SpecError(path, f"coefficients of {name} must be c0..c{len(cols) - 1}",
+                            sorted(cols))
+        out[name] = np.stack([cols[j] for j in range(len(cols))], axis=1)
+    return np.append(t0, t1[-1]), out
+
+
+def write_table(file: str | Path, breaks: np.ndarray, coefficients: dict[str, np.ndarray]) -> str:
+    """Write a table (full float precision); returns its sha256."""
+    header = ["t0", "t1"]
+    cols = [breaks[:-1], breaks[1:]]
+    for name, c in coefficients.items():
+        for j in range(c.shape[1]):
+            header.append(f"{name}_c{j}")
+            cols.append(c[:, j])
+    with Path(file).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in np.stack(cols, axis=1):
+            w.writerow([repr(float(v)) for v in row])
+    return file_digest(file)
+
+
+def polynomial(t, coef, t0, h):
+    """Σ_j coef_j s^j, s = (t − t0)/h clipped to [0, 1] (the table's interpolant)."""
+    s = ca.fmin(ca.fmax((t - t0) / h, 0), 1)
+    out = 0 * t
+    for j in range(coef.numel() if hasattr(coef, "numel") else len(coef)):
+        out = out + coef[j] * s**j
+    return out
+
+
+def signal_names(fos, base) -> tuple[list[str], list[str]]:
+    """The names a table may set: model inputs, and ``<coord>_desired`` of base PD laws."""
+    setpoints = []
+    if isinstance(base, PDController):
+        setpoints = [f"{law['coordinate']}_desired" for law in base.laws.values()]
+    return list(fos.input_names), setpoints
+
+
+@contextmanager
+def _setpoints(base, overrides: dict):
+    """``base``'s PD set-points replaced by ``overrides`` (input name → expression of t)
+    while an expression is built (an instance attribute shadows ``_desired``)."""
+    if not overrides:
+        yield
+        return
+
+    def desired(name, t, p):
+        if name in overrides:
+            return overrides[name]
+        return PDController._desired(base, name, t, p)
+
+    base._desired = desired
+    try:
+        yield
+    finally:
+        del base._desired
+
+
+def combined_inputs(base, fos, t, p, signals: dict) -> ca.SX:
+    """The input vector: ``signals`` (name → expression of t) where they name an input
+    or a base set-point, the ``base`` law elsewhere (0 without a base)."""
+    overrides = {}
+    if isinstance(base, PDController):
+        for name, law in base.laws.items():
+            key = f"{law['coordinate']}_desired"
+            if key in signals:
+                overrides[name] = signals[key]
+    if base is not None:
+        with _setpoints(base, overrides):
+            u = base.expression(t, fos, p)
+    else:
+        u = ca.SX.zeros(fos.nu)
+    rows = [signals[n] if n in signals else u[i] for i, n in enumerate(fos.input_names)]
+    return ca.vertcat(*rows) if rows else ca.SX(0, 1)
+
+
+class TableController(Controller):
+    """Tabulated inputs or set-points, piecewise polynomial (the optimizer's output)."""
+
+    type_name = "table"
+    equations = "optimized inputs (dde optimize)"
+
+    class Config(ComponentConfig):
+        file: typed(_file) = param(..., "-", "CSV table: t0, t1, <signal>_c<j> per interval")
+        digest: typed(_digest) = param(None, "-", "sha256 of the file (checked when given)")
+        base: typed(mapping) = param(None, "-", "controller for the inputs the table does not "
+                                     "set; its pd set-points may be tabulated "
+                                     "(<coord>_desired)")
+
+    def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
+        file = spec["file"]
+        if spec.get("digest") and Path(file).is_file() and file_digest(file) != spec["digest"]:
+            raise SpecError(f"{path}.digest", "does not match the file's sha256 (the table "
+                            "changed since the spec was written)", spec["digest"])
+        self.breaks, self.coef = read_table(file, f"{path}.file")
+        self.digest = file_digest(file)
+        base_spec = spec.get("base")
+        self.base = controller_from_spec(base_spec, fos, f"{path}.base", context) \
+            if base_spec else None
+        inputs, setpoints = signal_names(fos, self.base)
+        for name in self.coef:
+            if name not in inputs + setpoints:
+                raise SpecError(f"{path}.file", f"column {name}_c0 names neither an input nor "
+                                "a set-point of the base controller", name, inputs + setpoints)
+
+    def _shape(self) -> str:
+        base = self.base.structure() if self.base is not None else "none"
+        return f"{self.digest}:{base}"
+
+    def parameters(self) -> dict[str, float]:
+        return self.base.parameters() if self.base is not None else {}
+
+    def max_step(self, values: dict | None = None) -> float:
+        """Half the shortest interval (the coefficients jump at the breaks), or the
+        base's cap if tighter."""
+        cap = 0.5 * float(np.min(np.diff(self.breaks)))
+        other = self.base.max_step(values) if self.base is not None else 0.0
+        return min(cap, other) if other > 0 else cap
+
+    def _signals(self, t) -> dict:
+        inner = [float(v) for v in self.breaks[1:-1]]
+        t0 = ca.pw_const(t, inner, [float(v) for v in self.breaks[:-1]])
+        h = ca.pw_const(t, inner, [float(v) for v in np.diff(self.breaks)])
+        out = {}
+        for name, c in self.coef.items():
+            coef = [ca.pw_const(t, inner, [float(v) for v in c[:, j]]) for j in range(c.shape[1])]
+            out[name] = polynomial(t, coef, t0, h)
+        return out
+
+    def expression(self, t, fos, p):
+        return combined_inputs(self.base, fos, t, p, self._signals(t))
+
+    def reference(self, t, fos, p):
+        if self.base is None:
+            return {}
+        signals = self._signals(t)
+        overrides = {n: signals[f"{law['coordinate']}_desired"]
+                     for n, law in getattr(self.base, "laws", {}).items()
+                     if f"{law['coordinate']}_desired" in signals}
+        with _setpoints(self.base, overrides):
+            return self.base.reference(t, fos, p)
+
+
+register_controller(TableController)

@@ -1,0 +1,194 @@
+"""The ``optimize:`` spec section (``dde optimize``), typed like every component section.
+
+    optimize:
+      scheme: radau            # or legendre (collocation points)
+      degree: 3                # collocation points per interval
+      intervals: 120           # uniform mesh over [0, T]
+      inputs:                  # decision signals by name: model inputs (tau_d) or
+        d_desired:             # set-points <coord>_desired of the controller's pd laws
+          shape: polynomial    # or constant (piecewise)
+          degree: 1            # polynomial degree per interval
+          continuous: true     # continuous across mesh points
+          lower: -0.5
+          upper: 0.5
+      objective:
+        effort: {tau_d: 1.0}   # ∫ w τ² dt per model input
+        time: 0.0              # weight of T (minimum time with a free final time)
+        tracking: {weight: 0.0, x: plan_x, y: plan_y, theta: plan_theta}
+      terminal: {x: 10.0, y: 10.0, theta: 0.0}   # state name -> target at T
+      terminal_tolerance: 0.0  # |x(T) − target| ≤ tolerance (0: equality)
+      final_time: {free: false, lower: 1.0, upper: 500.0}   # fixed: horizon.t_end
+      bounds: {d: [-0.5, 0.5]} # state bounds at every collocation point
+      residual_bound: null     # |H|, |N| ≤ bound at every collocation point
+      guess: controller        # the spec's controller run, or initial (x0 held, inputs 0)
+      ipopt: {max_iter: 500, tol: 1.0e-8}
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pipeline.config import (
+    ComponentConfig,
+    boolean,
+    choice,
+    mapping,
+    number,
+    param,
+    positive,
+    typed,
+    validate_config,
+)
+from pipeline.errors import SpecError
+
+SCHEMES = ["radau", "legendre"]
+GUESSES = ["controller", "initial"]
+
+
+def _count(v: Any, path: str, low: int, high: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+        raise SpecError(path, f"must be an integer from {low} to {high}", v)
+    return v
+
+
+def _degree(v: Any, path: str) -> int:
+    return _count(v, path, 1, 9)
+
+
+def _intervals(v: Any, path: str) -> int:
+    return _count(v, path, 1, 5000)
+
+
+def _signal_degree(v: Any, path: str) -> int:
+    return _count(v, path, 0, 9)
+
+
+def _weights(v: Any, path: str) -> dict[str, float]:
+    out = {}
+    for k, w in mapping(v, path).items():
+        f = number(w, f"{path}.{k}")
+        if f < 0:
+            raise SpecError(f"{path}.{k}", "must be ≥ 0 (a weight)", w)
+        out[str(k)] = f
+    return out
+
+
+def _targets(v: Any, path: str) -> dict[str, float]:
+    return {str(k): number(w, f"{path}.{k}") for k, w in mapping(v, path).items()}
+
+
+def _bounds(v: Any, path: str) -> dict[str, tuple[float, float]]:
+    out = {}
+    for k, pair in mapping(v, path).items():
+        p = f"{path}.{k}"
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise SpecError(p, "must be [lower, upper]", pair)
+        lo, hi = (number(x, f"{p}[{i}]") for i, x in enumerate(pair))
+        if lo > hi:
+            raise SpecError(p, "lower bound above upper bound", pair)
+        out[str(k)] = (lo, hi)
+    return out
+
+
+def _nonneg(v: Any, path: str) -> float:
+    f = number(v, path)
+    if f < 0:
+        raise SpecError(path, "must be ≥ 0", v)
+    return f
+
+
+def _bound_or_none(v: Any, path: str) -> float | None:
+    return None if v is None else positive(v, path)
+
+
+def _ipopt(v: Any, path: str) -> dict:
+    out = {}
+    for k, val in mapping(v, path).items():
+        if not isinstance(k, str) or not k.replace("_", "").isalnum():
+            raise SpecError(f"{path}.{k}", "must be an IPOPT option name", k)
+        if isinstance(val, bool) or not isinstance(val, (int, float, str)):
+            raise SpecError(f"{path}.{k}", "must be a number or a string", val)
+        if isinstance(val, float) and not math.isfinite(val):
+            raise SpecError(f"{path}.{k}", "must be finite", val)
+        out[k] = val
+    return out
+
+
+class DecisionSignal(ComponentConfig):
+    """One decision signal: its shape on each mesh interval and its bounds."""
+
+    shape: typed(choice, ["constant", "polynomial"]) = param(
+        "constant", "-", "piecewise constant, or a polynomial per interval")
+    degree: typed(_signal_degree) = param(1, "-", "polynomial degree (shape polynomial)")
+    continuous: typed(boolean) = param(False, "-", "continuous across mesh points "
+                                       "(shape polynomial)")
+    lower: typed(number) = param(-1e20, "signal unit", "lower bound of the signal")
+    upper: typed(number) = param(1e20, "signal unit", "upper bound of the signal")
+    initial: typed(number) = param(None, "signal unit", "constant initial guess (default: "
+                                   "the guess run's value, else 0)")
+
+
+class Tracking(ComponentConfig):
+    """∫ weight · e² dt, e the cross-track error to a reference pose of the controller."""
+
+    weight: typed(_nonneg) = param(0.0, "1/(m²·s)", "weight of the squared cross-track error")
+    x: str = param("plan_x", "-", "reference signal of the path's x")
+    y: str = param("plan_y", "-", "reference signal of the path's y")
+    theta: str = param("plan_theta", "-", "reference signal of the path's heading")
+    state_x: str = param("x", "-", "state compared with x")
+    state_y: str = param("y", "-", "state compared with y")
+
+
+class Objective(ComponentConfig):
+    effort: typed(_weights) = param({}, "1/(input unit²·s)", "∫ w τ² dt per model input")
+    time: typed(_nonneg) = param(0.0, "1/s", "weight of the final time T")
+    tracking: Tracking = param(None, "-", "cross-track error to a reference path")
+
+
+class FinalTime(ComponentConfig):
+    free: typed(boolean) = param(False, "-", "the final time T is a decision")
+    lower: typed(positive) = param(1e-3, "s", "lower bound of a free T")
+    upper: typed(positive) = param(1e6, "s", "upper bound of a free T")
+
+
+class OptimizeConfig(ComponentConfig):
+    """The ``optimize:`` section."""
+
+    method: typed(choice, ["collocation"]) = param("collocation", "-", "transcription")
+    scheme: typed(choice, SCHEMES) = param("radau", "-", "collocation points")
+    degree: typed(_degree) = param(3, "-", "collocation points per interval")
+    intervals: typed(_intervals) = param(50, "-", "mesh intervals (uniform)")
+    inputs: dict[str, DecisionSignal] = param(..., "-", "decision signals by name")
+    objective: Objective = param(None, "-", "effort, time, tracking")
+    terminal: typed(_targets) = param({}, "state unit", "state name -> target at T")
+    terminal_tolerance: typed(_nonneg) = param(0.0, "state unit", "allowed |x(T) − target|")
+    final_time: FinalTime = param(None, "-", "fixed (horizon.t_end) or free final time")
+    bounds: typed(_bounds) = param({}, "state unit", "state name -> [lower, upper]")
+    residual_bound: typed(_bound_or_none) = param(None, "constraint unit",
+                                                  "|H|, |N| ≤ bound at collocation points")
+    guess: typed(choice, GUESSES) = param("controller", "-", "initial guess")
+    ipopt: typed(_ipopt) = param({}, "-", "IPOPT options (max_iter, tol, ...)")
+    quick: typed(mapping) = param({}, "-", "keys replaced in QUICK mode (make reproduce "
+                                  "QUICK=1), e.g. {intervals: 40}")
+
+
+def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
+    """The validated section (SpecError naming the field, exit 2)."""
+    cfg = validate_config(OptimizeConfig, section, path, "the optimize section")
+    if not cfg.inputs:
+        raise SpecError(f"{path}.inputs", "needs at least one decision signal")
+    for name, sig in cfg.inputs.items():
+        if sig.lower > sig.upper:
+            raise SpecError(f"{path}.inputs.{name}.lower", "above upper", sig.lower)
+    ft = cfg.final_time
+    if ft is not None and ft.lower > ft.upper:
+        raise SpecError(f"{path}.final_time.lower", "above final_time.upper", ft.lower)
+    if cfg.quick:
+        for k in cfg.quick:
+            if k not in ("intervals", "degree", "ipopt"):
+                raise SpecError(f"{path}.quick.{k}", "only intervals, degree and ipopt may be "
+                                "replaced in QUICK mode", k, ["intervals", "degree", "ipopt"])
+        validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
+                        "the optimize section")
+    return cfg
