@@ -1,0 +1,142 @@
+"""``dde optimize`` (pipeline/run/optimize.py): the analytic minimum-effort transfer of a
+double integrator, the replay by ``dde run``, bad sections (exit 2), infeasible (exit 3)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import casadi as ca
+import h5py
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from pipeline.cli.main import app
+from pipeline.control.collocation import evaluate_table
+from pipeline.controllers.table import read_table
+from pipeline.errors import SpecError
+from pipeline.mechanics.system import SystemBuilder
+from pipeline.models import MODELS
+from pipeline.models.registry import ModelEntry, register
+from pipeline.run.optimize import optimize_spec
+
+T = 2.0
+
+
+def _build(terrain=None):
+    b = SystemBuilder("double_integrator", "a point mass on a line: m ẍ = τ_x", "-")
+    x = b.coordinate("x", "m", "position")
+    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
+    b.point_mass(m, ca.vertcat(x), label="mass")
+    b.input("x")
+    return b.build()
+
+
+@pytest.fixture
+def double_integrator():
+    register(ModelEntry(name="double_integrator", build=_build, description="test model",
+                        equations="-", default_formulation="differentiated",
+                        module=sys.modules[__name__]))
+    yield
+    MODELS._entries.pop("double_integrator", None)
+
+
+def _spec(**optimize) -> dict:
+    opt = {"scheme": "legendre", "degree": 3, "intervals": 8,
+           "inputs": {"tau_x": {"shape": "polynomial", "degree": 1}},
+           "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
+           "guess": "initial"}
+    opt.update(optimize)
+    return {"name": "di-rest-to-rest", "model": {"name": "double_integrator"},
+            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
+            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
+            "outputs": {"rerun": False}, "optimize": opt}
+
+
+def test_minimum_effort_transfer_is_the_analytic_optimum(double_integrator, tmp_path,
+                                                          monkeypatch):
+    """min ∫τ² with x: 0 → 1, ẋ: 0 → 0 in T: τ = 6/T² (1 − 2t/T), x = 3s² − 2s³, J = 12/T³."""
+    monkeypatch.chdir(tmp_path)
+    res = optimize_spec(_spec(), out=tmp_path / "opt")
+    assert res.info["success"]
+    assert res.info["objective"] == pytest.approx(12 / T**3, abs=1e-6)
+    breaks, coef = read_table(tmp_path / "opt" / "inputs.csv")
+    t = np.linspace(0, T, 201)
+    force = evaluate_table(breaks, coef["tau_x"], t)
+    assert np.max(np.abs(force - 6 / T**2 * (1 - 2 * t / T))) < 1e-6
+    with h5py.File(tmp_path / "opt" / "optimization.h5") as f:
+        assert f.attrs["status"] == "Solve_Succeeded" and f.attrs["complete"]
+        tm, xm = f["mesh/t"][:], f["mesh/state"][:, 0]
+        assert f.attrs["iterations"] >= 1 and f.attrs["constraint_violation"] < 1e-9
+    s = tm / T
+    assert np.max(np.abs(xm - (3 * s**2 - 2 * s**3))) < 1e-6
+    # the replay by dde run (CVODES) reaches the same end and the same effort
+    assert res.info["replay_terminal_error_max"] < 1e-6
+    assert res.info["replay_effort"] == pytest.approx(12 / T**3, rel=1e-3)
+    replay = yaml.safe_load((tmp_path / "opt" / "replay.yaml").read_text())
+    assert replay["controller"]["type"] == "table" and "optimize" not in replay
+    assert json.loads((tmp_path / "opt" / "optimize.json").read_text())["complete"]
+
+
+def test_piecewise_constant_force_costs_more_and_still_arrives(double_integrator, tmp_path,
+                                                               monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = optimize_spec(_spec(inputs={"tau_x": {"shape": "constant"}}), out=tmp_path / "c")
+    assert res.info["objective"] > 12 / T**3 * (1 + 1e-3)  # the optimum is not constant
+    assert res.info["replay_terminal_error_max"] < 1e-6
+
+
+def test_free_final_time_under_a_force_bound(double_integrator, tmp_path, monkeypatch):
+    """Minimum time with |τ| ≤ 1: bang-bang, T* = 2 (x: 0 → 1 at rest)."""
+    monkeypatch.chdir(tmp_path)
+    res = optimize_spec(_spec(intervals=10, inputs={"tau_x": {"shape": "constant", "lower": -1.0,
+                                                               "upper": 1.0}},
+                              objective={"time": 1.0},
+                              final_time={"free": True, "lower": 0.5, "upper": 5.0}),
+                        out=tmp_path / "t")
+    assert res.info["t_final"] == pytest.approx(2.0, abs=1e-6)
+    assert res.info["replay_terminal_error_max"] < 1e-6
+
+
+@pytest.mark.parametrize(("section", "field"), [
+    ({"degree": 0}, "optimize.degree"),
+    ({"scheme": "gauss"}, "optimize.scheme"),
+    ({"inputs": {"tau_y": {}}}, "optimize.inputs.tau_y"),
+    ({"terminal": {"z": 1.0}}, "optimize.terminal.z"),
+    ({"bounds": {"x": [1.0, 0.0]}}, "optimize.bounds.x"),
+    ({"intervalz": 3}, "optimize.intervalz"),
+    ({"objective": {"effort": {"tau_x": -1.0}}}, "optimize.objective.effort.tau_x"),
+])
+def test_bad_sections_name_the_field(double_integrator, tmp_path, section, field):
+    with pytest.raises(SpecError) as err:
+        optimize_spec(_spec(**section), out=tmp_path / "bad")
+    assert err.value.path == field
+    assert not (tmp_path / "bad").exists()
+
+
+def test_cli_exit_codes(double_integrator, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_spec(degree="three")))
+    r = CliRunner().invoke(app, ["optimize", str(bad)])
+    assert r.exit_code == 2 and "optimize.degree" in r.output
+    # |τ| ≤ 0.1 cannot move 1 m in 2 s from rest to rest (needs |τ| ≥ 1): infeasible
+    infeasible = tmp_path / "infeasible.yaml"
+    infeasible.write_text(yaml.safe_dump(_spec(inputs={"tau_x": {"shape": "constant",
+                                                                 "lower": -0.1, "upper": 0.1}},
+                                               ipopt={"max_iter": 200})))
+    r = CliRunner().invoke(app, ["optimize", str(infeasible)])
+    assert r.exit_code == 3, r.output
+    assert "Infeasible" in r.output or "status" in r.output
+    with h5py.File(tmp_path / "results" / "di-rest-to-rest" / "optimization.h5") as f:
+        assert not f.attrs["complete"] and not f.attrs["success"]
+        assert f.attrs["constraint_violation"] > 1e-3
+    assert not (tmp_path / "results" / "di-rest-to-rest" / "replay").exists()
+    good = tmp_path / "good.yaml"
+    good.write_text(yaml.safe_dump(_spec()))
+    r = CliRunner().invoke(app, ["optimize", str(good)])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(app, ["run", "results/di-rest-to-rest/replay.yaml", "--out", "again"])
+    assert r.exit_code == 0, r.output
