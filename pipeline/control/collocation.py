@@ -152,6 +152,24 @@ def _coef_slices(signals: list[Signal]) -> list[slice]:
     return out
 
 
+def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray,
+                                                                    np.ndarray]:
+    """S (samples × coefficients) giving the bounded signals' values at the interval's
+    start, collocation points and end, with their lower and upper bounds."""
+    tau = np.append(0.0, ca.collocation_points(degree, scheme))
+    sample_s = np.unique(np.append(tau, 1.0))
+    rows, lo, hi = [], [], []
+    for sig, sl in zip(pb.signals, _coef_slices(pb.signals), strict=True):
+        if np.isfinite(sig.lower) or np.isfinite(sig.upper):
+            for sv in sample_s if sig.degree else [0.0]:
+                row = np.zeros(pb.ncoef)
+                row[sl] = sv ** np.arange(sig.degree + 1)
+                rows.append(row)
+                lo.append(sig.lower)
+                hi.append(sig.upper)
+    return np.array(rows).reshape(-1, pb.ncoef), np.array(lo, float), np.array(hi, float)
+
+
 def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
           guess_x=None, guess_w=None, ipopt: dict | None = None) -> Solution:
     """Transcribe and solve ``problem`` on ``mesh`` (normalized breaks 0 … 1).
@@ -159,24 +177,17 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     ``guess_x(t)`` → (len(t), nx) and ``guess_w[name](t)`` → values give the initial
     guess (default: the initial state held, signals 0). ``ipopt``: IPOPT options.
     The best iterate is returned whatever IPOPT's status (``success`` says).
+    The interval function is built once in SX and mapped over the mesh, so IPOPT's
+    derivatives (exact Hessian) are those of one interval, evaluated N times.
     """
     if scheme not in SCHEMES:
         raise ValueError(f"scheme {scheme!r}; valid: {SCHEMES}")
     pb = problem
     mesh = np.asarray(mesh, float)
     N, nx, nc = len(mesh) - 1, pb.nx, pb.ncoef
-    tau, C, D, B = coefficients(degree, scheme)
+    tau = coefficients(degree, scheme)[0]
     slices = _coef_slices(pb.signals)
-    T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.t_final)
     T_guess = pb.t_final
-    w, w0, lbw, ubw = [], [], [], []
-    g, lbg, ubg = [], [], []
-    J = pb.time_weight * T if pb.free_time else ca.MX(0)
-    if pb.free_time:
-        w.append(T)
-        w0.append([T_guess])
-        lbw.append([pb.t_bounds[0]])
-        ubw.append([pb.t_bounds[1]])
     xl = np.full(nx, -np.inf) if pb.x_lower is None else pb.x_lower
     xu = np.full(nx, np.inf) if pb.x_upper is None else pb.x_upper
     gx = guess_x or (lambda t: np.tile(pb.x0, (len(np.atleast_1d(t)), 1)))
@@ -190,77 +201,88 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
         vals = np.asarray(gw[name](t0 + s * (t1 - t0)), float)
         return np.polynomial.polynomial.polyfit(s, vals, deg) if deg else np.array([vals.mean()])
 
-    sample_s = np.unique(np.append(tau, 1.0))
-    Xs, Cs, Xk_list = [], [], []
+    # decision variables, interval by interval: [T], X_0, then (c_k, X_c,k, X_k+1)
+    w, w0, lbw, ubw = [], [], [], []
+    T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.t_final)
+    if pb.free_time:
+        w.append(T)
+        w0.append([T_guess])
+        lbw.append([pb.t_bounds[0]])
+        ubw.append([pb.t_bounds[1]])
     X0 = ca.MX.sym("X_0", nx)
     w.append(X0)
     w0.append(pb.x0)
     lbw.append(pb.x0)
     ubw.append(pb.x0)
-    Xk = X0
-    Xk_list.append(X0)
-    prev_coef = None
+    Xk_list, Xc_list, C_list = [X0], [], []
     for k in range(N):
-        t0 = T * mesh[k]
-        h = T * (mesh[k + 1] - mesh[k])
         g0, g1 = T_guess * mesh[k], T_guess * mesh[k + 1]
         ck = ca.MX.sym(f"c_{k}", nc)
-        w.append(ck)
-        cg = np.concatenate([fit(s.name, s.degree, g0, g1) for s in pb.signals]) if nc else []
-        w0.append(cg)
-        lbw.append(np.full(nc, -np.inf))
-        ubw.append(np.full(nc, np.inf))
-        Cs.append(ck)
-        for sig, sl in zip(pb.signals, slices, strict=True):  # bounds on the signal's values
-            if np.isfinite(sig.lower) or np.isfinite(sig.upper):
-                for sv in sample_s if sig.degree else [0.0]:
-                    g.append(ca.dot(ck[sl], ca.DM(sv ** np.arange(sig.degree + 1))))
-                    lbg.append([sig.lower])
-                    ubg.append([sig.upper])
-            if sig.continuous and sig.degree and prev_coef is not None:
-                g.append(ca.sum1(prev_coef[sl]) - ck[sl][0])
+        Xc = ca.MX.sym(f"Xc_{k}", nx * degree)
+        Xn = ca.MX.sym(f"X_{k + 1}", nx)
+        w += [ck, Xc, Xn]
+        w0.append(np.concatenate([fit(s.name, s.degree, g0, g1) for s in pb.signals])
+                  if nc else np.zeros(0))
+        w0.append(np.asarray(gx(g0 + tau[1:] * (g1 - g0)), float).reshape(degree * nx))
+        w0.append(np.asarray(gx(np.array([g1])), float).reshape(nx))
+        lbw += [np.full(nc, -np.inf), np.tile(xl, degree), xl]
+        ubw += [np.full(nc, np.inf), np.tile(xu, degree), xu]
+        C_list.append(ck)
+        Xc_list.append(Xc)
+        Xk_list.append(Xn)
+    # the ODE, cost and path functions are mapped over the mesh (one call node each per
+    # collocation point index j): their derivatives are those of one point, in SX
+    _, Cc, Dc, Bc = coefficients(degree, scheme)
+    Xk_m = ca.horzcat(*Xk_list[:-1])
+    Xn_m = ca.horzcat(*Xk_list[1:])
+    Xc_m = ca.horzcat(*Xc_list)
+    C_m = ca.horzcat(*C_list) if nc else ca.MX(0, N)
+    t0s = T * ca.DM(mesh[:-1]).T
+    hs = T * ca.DM(np.diff(mesh)).T
+    P = ca.repmat(ca.DM(pb.p), 1, N)
+    pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
+    ode, run = pb.ode.map(N), pb.running.map(N) if pb.running is not None else None
+    path_f = pb.path.map(N) if pb.path is not None else None
+    g, lbg, ubg = [], [], []
+    costs = ca.MX.zeros(1, N)
+    path = []
+    x_end = Dc[0] * Xk_m
+    for j in range(1, degree + 1):
+        tj = t0s + tau[j] * hs
+        fj = ode(tj, pts[j], C_m, t0s, hs, P)
+        xp = sum(Cc[r, j] * pts[r] for r in range(degree + 1))
+        g.append(ca.vec(fj * ca.repmat(hs, nx, 1) - xp))
+        if run is not None:
+            costs = costs + Bc[j] * hs * run(tj, pts[j], C_m, t0s, hs, P)
+        if path_f is not None:
+            path.append(path_f(tj, pts[j], C_m, t0s, hs, P))
+        x_end = x_end + Dc[j] * pts[j]
+    lbg.append(np.zeros(N * nx * degree))
+    ubg.append(np.zeros(N * nx * degree))
+    g.append(ca.vec(x_end - Xn_m))
+    lbg.append(np.zeros(N * nx))
+    ubg.append(np.zeros(N * nx))
+    if path_f is not None:
+        path.append(path_f(t0s + hs, Xn_m, C_m, t0s, hs, P))
+        for block in path:
+            g.append(ca.vec(block))
+            lbg.append(np.tile(pb.path_lower, N))
+            ubg.append(np.tile(pb.path_upper, N))
+    S, s_lo, s_hi = _sample_matrix(pb, degree, scheme)
+    if S.shape[0]:
+        g.append(ca.vec(ca.mtimes(ca.DM(S), C_m)))
+        lbg.append(np.tile(s_lo, N))
+        ubg.append(np.tile(s_hi, N))
+    for sig, sl in zip(pb.signals, slices, strict=True):  # continuity of signals (linear)
+        if sig.continuous and sig.degree:
+            for k in range(1, N):
+                g.append(ca.sum1(C_list[k - 1][sl]) - C_list[k][sl][0])
                 lbg.append([0.0])
                 ubg.append([0.0])
-        prev_coef = ck
-        Xc = []
-        tg = g0 + tau[1:] * (g1 - g0)
-        xg = np.asarray(gx(tg), float).reshape(degree, nx)
-        for j in range(degree):
-            Xkj = ca.MX.sym(f"X_{k}_{j + 1}", nx)
-            Xc.append(Xkj)
-            w.append(Xkj)
-            w0.append(xg[j])
-            lbw.append(xl)
-            ubw.append(xu)
-        Xs.append([Xk, *Xc])
-        Xk_end = D[0] * Xk
-        for j in range(1, degree + 1):
-            xp = C[0, j] * Xk + sum(C[r, j] * Xc[r - 1] for r in range(1, degree + 1))
-            tj = t0 + tau[j] * h
-            fj = pb.ode(tj, Xc[j - 1], ck, t0, h, pb.p)
-            g.append(h * fj - xp)
-            lbg.append(np.zeros(nx))
-            ubg.append(np.zeros(nx))
-            if pb.running is not None:
-                J = J + B[j] * h * pb.running(tj, Xc[j - 1], ck, t0, h, pb.p)
-            if pb.path is not None:
-                g.append(pb.path(tj, Xc[j - 1], ck, t0, h, pb.p))
-                lbg.append(pb.path_lower)
-                ubg.append(pb.path_upper)
-            Xk_end = Xk_end + D[j] * Xc[j - 1]
-        Xk = ca.MX.sym(f"X_{k + 1}", nx)
-        w.append(Xk)
-        w0.append(np.asarray(gx(np.array([g1])), float).reshape(nx))
-        lbw.append(xl)
-        ubw.append(xu)
-        Xk_list.append(Xk)
-        g.append(Xk_end - Xk)
-        lbg.append(np.zeros(nx))
-        ubg.append(np.zeros(nx))
-        if pb.path is not None:
-            g.append(pb.path(t0 + h, Xk, ck, t0, h, pb.p))
-            lbg.append(pb.path_lower)
-            ubg.append(pb.path_upper)
+    J = ca.sum2(costs)
+    if pb.free_time:
+        J = J + pb.time_weight * T
+    Xk = Xk_list[-1]
     if pb.terminal is not None:
         g.append(pb.terminal(Xk, T))
         lbg.append(pb.terminal_target - pb.terminal_tol)
@@ -275,21 +297,23 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                  for k, v in (ipopt or {}).items()})
     solver = ca.nlpsol("collocation", "ipopt", {"x": wv, "f": J, "g": gv}, opts)
-    sol = solver(x0=np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in w0]),
-                 lbx=np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in lbw]),
-                 ubx=np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in ubw]),
-                 lbg=np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in lbg]),
-                 ubg=np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in ubg]))
+
+    def flat(parts):
+        return np.concatenate([np.atleast_1d(np.asarray(a, float)).ravel() for a in parts])
+
+    lo_g, hi_g = flat(lbg), flat(ubg)
+    sol = solver(x0=flat(w0), lbx=flat(lbw), ubx=flat(ubw), lbg=lo_g, ubg=hi_g)
     stats = solver.stats()
-    values = ca.Function("values", [wv], [T, ca.horzcat(*Xk_list).T,
-                                          ca.horzcat(*[ca.horzcat(*xs) for xs in Xs]).T,
-                                          ca.horzcat(*Cs).T if Cs else ca.DM(0, 0)])
-    Tv, Xm, Xcoll, Cm = (np.array(v, float) for v in values(sol["x"]))
+    Xcoll = [ca.horzcat(Xk_list[k], ca.reshape(Xc_list[k], nx, degree)) for k in range(N)]
+    values = ca.Function("values", [wv], [T, ca.horzcat(*Xk_list).T, ca.horzcat(*Xcoll).T,
+                                          ca.horzcat(*C_list).T])
+    Tv, Xm, Xcm, Cm = (np.array(v, float) for v in values(sol["x"]))
     Tv = float(Tv.ravel()[0]) if np.size(Tv) else pb.t_final
     g_val = np.array(sol["g"], float).ravel()
-    lo = np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in lbg])
-    hi = np.concatenate([np.atleast_1d(np.asarray(a, float)) for a in ubg])
-    viol = float(np.max(np.maximum(lo - g_val, g_val - hi), initial=0.0))
+    viol = float(np.max(np.maximum(lo_g - g_val, g_val - hi_g), initial=0.0))
+    x_bounds = np.maximum(flat(lbw) - np.array(sol["x"]).ravel(),
+                          np.array(sol["x"]).ravel() - flat(ubw))
+    viol = max(viol, float(np.max(x_bounds, initial=0.0)))
     breaks = Tv * mesh
     Cm = Cm.reshape(N, nc) if nc else np.zeros((N, 0))
     coef = {s.name: Cm[:, sl] for s, sl in zip(pb.signals, slices, strict=True)}
@@ -297,12 +321,11 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     return Solution(
         scheme=scheme, degree=degree, breaks=breaks, states=Xm.reshape(N + 1, nx),
         coll_times=breaks[:-1, None] + tau[None, :] * np.diff(breaks)[:, None],
-        coll_states=Xcoll.reshape(N, degree + 1, nx), coefficients=coef, t_final=Tv,
+        coll_states=Xcm.reshape(N, degree + 1, nx), coefficients=coef, t_final=Tv,
         objective=float(sol["f"]), status=str(stats.get("return_status", "")),
         success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
         constraint_violation=viol,
         stats={"inf_pr": float(iters["inf_pr"][-1]) if iters.get("inf_pr") else viol,
                "inf_du": float(iters["inf_du"][-1]) if iters.get("inf_du") else float("nan"),
-               "t_wall_total": float(stats.get("t_wall_total", float("nan"))),
                "n_variables": int(wv.numel()), "n_constraints": int(gv.numel())},
     )

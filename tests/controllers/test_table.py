@@ -1,0 +1,85 @@
+"""The ``table`` controller (pipeline/controllers/table.py): file round trip, the
+interpolant against its numeric twin, PD set-point replacement, bad tables (exit 2)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from pipeline.control.collocation import evaluate_table
+from pipeline.controllers.table import (
+    TableController,
+    file_digest,
+    polynomial,
+    read_table,
+    write_table,
+)
+from pipeline.errors import SpecError
+from pipeline.run.assemble import build
+
+BREAKS = np.array([0.0, 0.5, 1.25, 2.0])
+COEF = {"tau_x": np.array([[1.0, 2.0], [3.0, -1.0], [0.5, 0.25]])}
+
+
+def test_round_trip_keeps_every_digit(tmp_path):
+    f = tmp_path / "u.csv"
+    digest = write_table(f, BREAKS, COEF)
+    assert digest == file_digest(f)
+    breaks, coef = read_table(f)
+    assert np.array_equal(breaks, BREAKS) and np.array_equal(coef["tau_x"], COEF["tau_x"])
+
+
+def test_symbolic_interpolant_equals_the_numeric_one():
+    t = ca.SX.sym("t")
+    inner = list(BREAKS[1:-1])
+    t0 = ca.pw_const(t, inner, list(BREAKS[:-1]))
+    h = ca.pw_const(t, inner, list(np.diff(BREAKS)))
+    c = [ca.pw_const(t, inner, list(COEF["tau_x"][:, j])) for j in range(2)]
+    f = ca.Function("u", [t], [polynomial(t, c, t0, h)])
+    ts = np.linspace(0, 2.0, 41)
+    got = np.array([float(f(v)) for v in ts])
+    assert np.allclose(got, evaluate_table(BREAKS, COEF["tau_x"], ts), atol=1e-14)
+    assert float(f(3.0)) == pytest.approx(0.75)  # held at the end value after the last row
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ("a,b\n1,2\n", "t0,t1"),
+    ("t0,t1,u_c0\n0,1,2\n2,3,4\n", "contiguous"),
+    ("t0,t1,u_c0\n0,1,x\n", "non-numeric"),
+    ("t0,t1,u_c1\n0,1,2\n", "c0"),
+    ("t0,t1,u\n0,1,2\n", "<signal>_c<j>"),
+])
+def test_bad_tables_are_spec_errors(tmp_path, content, message):
+    f = tmp_path / "bad.csv"
+    f.write_text(content)
+    with pytest.raises(SpecError) as err:
+        read_table(f, "controller.file")
+    assert err.value.path == "controller.file" and message in str(err.value)
+
+
+def test_replay_of_a_setpoint_table_through_a_pd_base(tmp_path, monkeypatch):
+    """Sfeir's d loop around a tabulated d_d: the set-point reference is the table."""
+    monkeypatch.chdir(tmp_path)
+    write_table(tmp_path / "d.csv", np.array([0.0, 1.0, 2.0]),
+                {"d_desired": np.array([[0.0, 0.1], [0.1, 0.0]])})
+    raw = {"name": "sfeir-table", "model": {"name": "sfeir_flat"},
+           "horizon": {"t_end": 2.0, "dt": 0.1},
+           "controller": {"type": "table", "file": "d.csv", "base": {
+               "type": "pd", "laws": {"tau_d": {"kp": 10000.0, "kd": 800.0,
+                                                "feedforward": 0.0}}}}}
+    exp = build(raw).experiment
+    assert isinstance(exp.controller, TableController)
+    ref = exp.loop.function("reference")
+    names = list(exp.loop.reference)
+    out = ref(1.5, exp.param_vector())
+    out = [out] if len(names) == 1 else out
+    assert float(out[names.index("d_desired")]) == pytest.approx(0.1)
+    bad = dict(raw, controller={"type": "table", "file": "d.csv"})  # no base: no set-point
+    with pytest.raises(SpecError) as err:
+        build(bad)
+    assert err.value.path == "controller.file"
+    wrong = dict(raw, controller={**raw["controller"], "digest": "0" * 64})
+    with pytest.raises(SpecError) as err:
+        build(wrong)
+    assert err.value.path == "controller.digest"
