@@ -11,17 +11,23 @@
 #   |d_d| <= 0.525552 m and |d| <= 0.525552 m: the offset the thesis' schedules use on
 #   the arcs (d_turn of fig-5.6), the thesis' largest |d|;
 #   objective: effort 1e-6 * integral tau_d^2 dt (the d force; tau_alpha is the spin law);
-#   d_d continuous and piecewise linear on 107 intervals of 2 s, Radau points, degree 3;
+#   the d loop critically damped, kd_d = 2 sqrt(kp_d m_d) = 800 N s/m (the thesis' kd_d = 0
+#   leaves a 4 Hz undamped oscillation that no affordable mesh resolves, so the optimum
+#   would not survive the replay); the spin law and kp_d as in Table 5.1;
+#   d_d continuous and piecewise linear; mesh: 16 intervals of 0.25 s over the spin-up
+#   (first 4 s), then 105 of about 2 s; Radau points, degree 3;
 #   initial guess: the corrected schedule's run.
 name: ext-optimal-sfeir-table-5.2
 figure: "ext-5.2"
 description: Optimal disk offset d_d(t) for the Table 5.2 Dubins problem (dde optimize)
 extends: fig-5.6-sfeir-dubins-corrected.yaml
 horizon: {t_end: 214.06, dt: 0.05}
+controller:
+  gains: {kp_alpha: 5.0, kd_alpha: 1.0, ff_alpha: 1.0, kp_d: 10000.0, kd_d: 800.0}
 optimize:
   scheme: radau
   degree: 3
-  intervals: 107
+  mesh: [[0.0186863, 16], [1.0, 105]]   # 4 s / 214.06 s
   inputs:
     d_desired: {shape: polynomial, degree: 1, continuous: true, lower: -0.525552, upper: 0.525552}
   objective:

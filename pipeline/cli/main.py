@@ -72,7 +72,12 @@ def run(
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
-        built = build(load_spec(spec, overrides or []))
+        raw = load_spec(spec, overrides or [])
+        if "optimize" in raw:
+            raise SpecError("optimize", "this spec is an optimal-control problem: solve it with "
+                            "`dde optimize`, which replays the optimum with dde run "
+                            "(results/<name>/replay.yaml)")
+        built = build(raw)
         t_end = built.experiment.t_end
         invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],
                       "spec": str(spec), "overrides": list(overrides or [])}
@@ -128,7 +133,12 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
     bad = 0
     for path in specs:
         try:
-            b = (build if deep else resolve)(load_spec(path, overrides or []))
+            raw = load_spec(path, overrides or [])
+            if "optimize" in raw:  # dde optimize's section (pipeline/run/optimize_config.py)
+                from pipeline.run.optimize_config import validate_optimize
+
+                validate_optimize(raw.pop("optimize"))
+            b = (build if deep else resolve)(raw)
             typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
         except SpecError as exc:
             bad += 1

@@ -209,6 +209,17 @@ def build_problem(raw: dict, quick: bool = False):
     return built, cfg, problem, base, base_spec, helpers
 
 
+def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:
+    """Normalized mesh breaks 0 … 1: uniform (``intervals``) or piecewise (``mesh``)."""
+    if not cfg.mesh:
+        return np.linspace(0.0, 1.0, cfg.intervals + 1)
+    out, start = [0.0], 0.0
+    for end, n in cfg.mesh:
+        out += list(np.linspace(start, end, n + 1)[1:])
+        start = end
+    return np.array(out)
+
+
 def _constant(value: float):
     return lambda t: np.full(len(np.atleast_1d(t)), float(value))
 
@@ -349,7 +360,7 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
             and not (folder / "optimization.h5").is_file() and any(folder.iterdir()):
         raise SpecError("out", "is a folder that dde optimize did not write", str(folder))
     gx, gw = _guess(built, cfg)
-    mesh = np.linspace(0.0, 1.0, cfg.intervals + 1)
+    mesh = mesh_breaks(cfg)
     ipopt = {"max_iter": 500, "tol": 1e-8, **cfg.ipopt}
     t_solve = time.perf_counter()
     sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)

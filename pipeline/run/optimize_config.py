@@ -4,6 +4,7 @@
       scheme: radau            # or legendre (collocation points)
       degree: 3                # collocation points per interval
       intervals: 120           # uniform mesh over [0, T]
+      mesh: [[0.02, 8], [1.0, 100]]   # or piecewise uniform: [end fraction of T, intervals]
       inputs:                  # decision signals by name: model inputs (tau_d) or
         d_desired:             # set-points <coord>_desired of the controller's pd laws
           shape: polynomial    # or constant (piecewise)
@@ -91,6 +92,28 @@ def _bounds(v: Any, path: str) -> dict[str, tuple[float, float]]:
     return out
 
 
+def _mesh(v: Any, path: str) -> list[tuple[float, int]]:
+    """Piecewise-uniform mesh: [[fraction of T where the piece ends, intervals], ...]."""
+    if v is None:
+        return []
+    if not isinstance(v, list) or not v:
+        raise SpecError(path, "must be a list of [end fraction of T, intervals] pieces", v)
+    out, last = [], 0.0
+    for i, piece in enumerate(v):
+        p = f"{path}[{i}]"
+        if not isinstance(piece, (list, tuple)) or len(piece) != 2:
+            raise SpecError(p, "must be [end fraction of T, intervals]", piece)
+        end = number(piece[0], f"{p}[0]")
+        if not last < end <= 1.0:
+            raise SpecError(f"{p}[0]", f"must increase, in ({last:g}, 1]", piece[0])
+        out.append((end, _intervals(piece[1], f"{p}[1]")))
+        last = end
+    if out[-1][0] != 1.0:
+        raise SpecError(f"{path}[{len(out) - 1}][0]", "the last piece must end at 1 (T)",
+                        out[-1][0])
+    return out
+
+
 def _nonneg(v: Any, path: str) -> float:
     f = number(v, path)
     if f < 0:
@@ -159,6 +182,8 @@ class OptimizeConfig(ComponentConfig):
     scheme: typed(choice, SCHEMES) = param("radau", "-", "collocation points")
     degree: typed(_degree) = param(3, "-", "collocation points per interval")
     intervals: typed(_intervals) = param(50, "-", "mesh intervals (uniform)")
+    mesh: typed(_mesh) = param(None, "-", "piecewise-uniform mesh instead of intervals: "
+                               "[[end fraction of T, intervals], ...]")
     inputs: dict[str, DecisionSignal] = param(..., "-", "decision signals by name")
     objective: Objective = param(None, "-", "effort, time, tracking")
     terminal: typed(_targets) = param({}, "state unit", "state name -> target at T")
@@ -186,9 +211,10 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
         raise SpecError(f"{path}.final_time.lower", "above final_time.upper", ft.lower)
     if cfg.quick:
         for k in cfg.quick:
-            if k not in ("intervals", "degree", "ipopt"):
-                raise SpecError(f"{path}.quick.{k}", "only intervals, degree and ipopt may be "
-                                "replaced in QUICK mode", k, ["intervals", "degree", "ipopt"])
+            if k not in ("intervals", "mesh", "degree", "ipopt"):
+                raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree and ipopt may "
+                                "be replaced in QUICK mode", k,
+                                ["intervals", "mesh", "degree", "ipopt"])
         validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
                         "the optimize section")
     return cfg

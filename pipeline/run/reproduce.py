@@ -86,7 +86,12 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
 
     out, tasks, paths = [], [], {}
     libraries = compiled.snapshot()  # every run on the tiers present at the start
+    from pipeline.run.optimize import is_optimization, run_optimization
+
     for path in discover():
+        if is_optimization(path):  # an optimize: spec (dde optimize, then its replay)
+            out.append(run_optimization(path, quick, RESULTS))
+            continue
         name, msg, task = _task(path, quick, libraries)
         if task is None:
             status = "skipped" if msg == "skipped" else "failed"
