@@ -1,0 +1,116 @@
+"""Beyond the thesis (issue 20): the optimal disk offset against the thesis' hand-timed
+Dubins schedules (Table 5.2), from ``dde optimize``'s replayed run.
+
+Every number of the optimal row comes from the replay of the optimum by ``dde run``
+(CVODES, ``results/<name>/replay/trajectory.h5``), not from the optimizer; the
+optimizer's statistics are read from ``results/<name>/optimization.h5``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.style import label, panels, save
+from pipeline.io.summary import to_markdown
+
+UNCORR = "fig-5.6-sfeir-dubins-uncorrected"
+CORR = "fig-5.6-sfeir-dubins-corrected"
+OPTIMAL = "ext-optimal-sfeir-table-5.2"
+REPLAY = f"{OPTIMAL}/replay"
+GOAL = (10.0, 10.0, 0.0)
+D_BOUND = 0.525552  # the thesis schedules' |d| on the arcs (fig-5.6 d_turn)
+ASSUMED = ["the optimal run keeps the corrected run's vehicle, spin law and kp_d; its d loop "
+           "is critically damped (kd_d = 800 N·s/m, see the spec)",
+           "T = 214.06 s (the corrected plan's arrival); |d_d|, |d| ≤ 0.525552 m",
+           "effort = ∫ τ_d² dt up to the arrival (the planned arrival for the schedules, T "
+           "for the optimum)"]
+
+
+def _row(name: str, tr, t_end: float) -> dict:
+    m = tr.t <= t_end + 1e-9
+    pose = np.array([np.interp(t_end, tr.t, tr.column(c)) for c in ("x", "y", "theta")])
+    tau_d = tr.column("tau_d")[m]
+    return {"schedule": name,
+            "endpoint_error_m": float(np.hypot(pose[0] - GOAL[0], pose[1] - GOAL[1])),
+            "effort": float(np.trapezoid(tau_d**2, tr.t[m])),
+            "max_abs_d_m": float(np.max(np.abs(tr.column("d")[m]))),
+            "orientation_error_rad": float(abs(np.angle(np.exp(1j * (pose[2] - GOAL[2]))))),
+            "t_end_s": float(t_end)}
+
+
+def _optimizer_stats(results: Path) -> dict:
+    try:
+        return json.loads((results / OPTIMAL / "optimize.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+@register("ext-optimal-table-5.2", "Beyond the thesis: the optimal d_d(t) (direct collocation, "
+          "dde optimize) against the uncorrected and corrected schedules of Table 5.2; "
+          "endpoint errors from the replay by dde run", [UNCORR, CORR, REPLAY])
+def optimal_table(results: Path, out: Path) -> Outcome:
+    rows = []
+    for name, run in (("uncorrected", UNCORR), ("corrected", CORR)):
+        tr, _ = load(results, run)
+        rows.append(_row(name, tr, float(tr.reference["plan_arrival"][0])))
+    tr, _ = load(results, REPLAY)
+    rows.append(_row("optimal", tr, float(tr.t[-1])))
+    df = pd.DataFrame(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "ext-optimal-table-5.2.csv", index=False)
+    md = to_markdown(df)
+    (out / "ext-optimal-table-5.2.md").write_text(md + "\n")
+    opt, corr = rows[2], rows[1]
+    stats = _optimizer_stats(results)
+    ok = opt["endpoint_error_m"] <= 0.01 and opt["max_abs_d_m"] <= D_BOUND + 1e-9
+    match = stats.get("replay_position_error", float("nan"))
+    return Outcome(
+        [out / "ext-optimal-table-5.2.csv", out / "ext-optimal-table-5.2.md"],
+        [Comparison("endpoint error, corrected schedule", "0.168 m (thesis)",
+                    f"{fmt(corr['endpoint_error_m'], 3)} m"),
+         Comparison("endpoint error, optimal d_d(t) (replayed by dde run)", "≤ 0.01 m (issue)",
+                    f"{fmt(opt['endpoint_error_m'], 3)} m"),
+         Comparison("max |d|, optimal", f"≤ {D_BOUND} m", f"{fmt(opt['max_abs_d_m'], 4)} m"),
+         Comparison("IPOPT", "—", f"{stats.get('status', '?')}, {stats.get('iterations', '?')} "
+                    f"iterations, {fmt(stats.get('solve_s', float('nan')), 3)} s; replay vs "
+                    f"optimizer endpoint {fmt(match, 3)} m")],
+        verdict="beyond the thesis: met" if ok else "beyond the thesis: not met",
+        reason="" if ok else "the replayed optimum misses 0.01 m or exceeds the bound on d",
+        assumptions=ASSUMED,
+        table_md=md,
+    )
+
+
+@register("fig-ext-optimal-5.2", "Beyond the thesis: paths and disk offsets of the optimal "
+          "d_d(t) and the thesis' schedules (Table 5.2 problem)", [UNCORR, CORR, REPLAY])
+def optimal_figure(results: Path, out: Path) -> Outcome:
+    runs = []
+    for name, run in (("uncorrected", UNCORR), ("corrected", CORR)):
+        tr, _ = load(results, run)
+        runs.append((name, tr, float(tr.reference["plan_arrival"][0])))
+    tr, _ = load(results, REPLAY)
+    runs.append(("optimal (replayed)", tr, float(tr.t[-1])))
+    fig, (a, b) = panels(2, "Beyond the thesis — optimal disk offset for the Table 5.2 "
+                         "Dubins problem", size=(5.6, 4.6))
+    for name, tr, t_end in runs:
+        m = tr.t <= t_end + 1e-9
+        a.plot(tr.column("x")[m], tr.column("y")[m], label=name)
+        b.plot(tr.t[m], tr.column("d")[m], label=name)
+    a.plot(GOAL[0], GOAL[1], "k*", ms=10, label="goal (10, 10)")
+    a.plot(0.0, 0.0, "ko", ms=5, label="start")
+    a.set_aspect("equal")
+    for v in (D_BOUND, -D_BOUND):
+        b.axhline(v, color="k", ls=":", lw=0.8)
+    label(a, "a", "paths to the arrival", "x [m]", "y [m]")
+    label(b, "b", "disk offset d (dotted: bound)", "t [s]", "d [m]")
+    f = save(fig, out / "fig-ext-optimal-5.2.png")
+    err = _row("optimal", tr, float(tr.t[-1]))["endpoint_error_m"]
+    return Outcome([f], [Comparison("optimal endpoint error (replayed)", "≤ 0.01 m (issue)",
+                                    f"{fmt(err, 3)} m")],
+                   verdict="beyond the thesis: met" if err <= 0.01 else
+                   "beyond the thesis: not met", assumptions=ASSUMED)
