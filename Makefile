@@ -31,6 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python -m pipeline.bench
 	$(BIN)/python -m pipeline.bench.sweep
 	$(BIN)/python -m pipeline.bench.experiments
+	$(BIN)/python -m pipeline.bench.optimize
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

@@ -36,3 +36,4 @@ optimize:
   bounds: {d: [-0.525552, 0.525552]}
   guess: controller
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
+  quick: {mesh: [[0.0186863, 8], [1.0, 40]]}   # make reproduce QUICK=1: a coarser mesh
