@@ -140,3 +140,40 @@ def test_cli_exit_codes(double_integrator, tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
     r = CliRunner().invoke(app, ["run", "results/di-rest-to-rest/replay.yaml", "--out", "again"])
     assert r.exit_code == 0, r.output
+
+
+def test_reproduce_hook_runs_then_skips_and_run_validate_know_the_section(
+        double_integrator, tmp_path, monkeypatch):
+    from pipeline.run.optimize import is_optimization, run_optimization
+
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "di.yaml"
+    path.write_text(yaml.safe_dump(_spec()))
+    assert is_optimization(path)
+    first = run_optimization(path, results_root=tmp_path / "results")
+    assert first[1] == "ran", first
+    assert run_optimization(path, results_root=tmp_path / "results")[1] == "skipped"
+    r = CliRunner().invoke(app, ["run", str(path)])
+    assert r.exit_code == 2 and "dde optimize" in r.output
+    assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_spec(scheme="gauss")))
+    r = CliRunner().invoke(app, ["validate", str(bad)])
+    assert r.exit_code == 2 and "optimize.scheme" in r.output
+
+
+def test_a_set_point_decision_keeps_the_feedback(double_integrator, tmp_path, monkeypatch):
+    """d_desired-style decision: x_desired of a pd law (kp 100, kd 20) is optimized so that
+    the mass arrives at 1 m at rest; the replay (pd around the table) arrives too."""
+    monkeypatch.chdir(tmp_path)
+    spec = _spec(inputs={"x_desired": {"shape": "polynomial", "degree": 1,
+                                       "continuous": True}},
+                 intervals=20)
+    spec["controller"] = {"type": "pd", "laws": {"tau_x": {"kp": 100.0, "kd": 20.0,
+                                                           "feedforward": 0.0}}}
+    res = optimize_spec(spec, out=tmp_path / "sp")
+    assert res.info["success"]
+    # the closed loop is not polynomial: collocation error h^(2d-1), well inside 1e-3
+    assert res.info["replay_terminal_error_max"] < 1e-4
+    replay = yaml.safe_load((tmp_path / "sp" / "replay.yaml").read_text())
+    assert replay["controller"]["base"]["laws"]["tau_x"]["kp"] == 100.0
