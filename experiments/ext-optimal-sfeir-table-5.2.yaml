@@ -35,5 +35,6 @@ optimize:
   terminal: {x: 10.0, y: 10.0, theta: 0.0}
   bounds: {d: [-0.525552, 0.525552]}
   guess: controller
-  ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
+  ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
+          hessian_approximation: limited-memory}   # L-BFGS: 0.4 s per iteration, not 1.4
   quick: {mesh: [[0.0186863, 8], [1.0, 40]]}   # make reproduce QUICK=1: a coarser mesh
