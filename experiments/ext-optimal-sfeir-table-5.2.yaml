@@ -37,4 +37,4 @@ optimize:
   guess: controller
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
           hessian_approximation: limited-memory}   # L-BFGS: 0.4 s per iteration, not 1.4
-  quick: {mesh: [[0.0186863, 8], [1.0, 40]]}   # make reproduce QUICK=1: a coarser mesh
+  quick: {mesh: [[0.0186863, 4], [1.0, 24]]}   # make reproduce QUICK=1: a coarser mesh

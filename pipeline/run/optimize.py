@@ -79,7 +79,7 @@ def base_section(controller, resolved: dict | None) -> dict | None:
 def _opt(cfg: OptimizeConfig, quick: bool) -> OptimizeConfig:
     if not quick or not cfg.quick:
         return cfg
-    data = cfg.model_dump()
+    data = cfg.model_dump(exclude_none=True)
     data.update(cfg.quick)
     data["quick"] = {}
     return OptimizeConfig.model_validate(data)
