@@ -174,7 +174,7 @@ class TableController(Controller):
     """Tabulated inputs or set-points, piecewise polynomial (the optimizer's output)."""
 
     type_name = "table"
-    equations = "optimized inputs (dde optimize)"
+    equations = "—"  # not a thesis law: it replays what dde optimize found
 
     class Config(ComponentConfig):
         file: typed(_file) = param(..., "-", "CSV table: t0, t1, <signal>_c<j> per interval")
