@@ -38,11 +38,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pipeline.control import collocation
 from pipeline.controllers.base import controller_from_spec
 from pipeline.controllers.pd import PDController
 from pipeline.controllers.table import combined_inputs, polynomial, signal_names, write_table
 from pipeline.errors import SimulationFailure, SpecError
+from pipeline.run import collocation
 from pipeline.run.assemble import build
 from pipeline.run.optimize_config import OptimizeConfig, validate_optimize
 

@@ -14,12 +14,12 @@ import yaml
 from typer.testing import CliRunner
 
 from pipeline.cli.main import app
-from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
 from pipeline.mechanics.system import SystemBuilder
 from pipeline.models import MODELS
 from pipeline.models.registry import ModelEntry, register
+from pipeline.run.collocation import evaluate_table
 from pipeline.run.optimize import optimize_spec
 
 T = 2.0
