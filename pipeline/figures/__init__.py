@@ -4,6 +4,16 @@ Every module in this package registers its entries with
 :func:`pipeline.figures.base.register`; the registry imports them when first read.
 """
 
-from pipeline.figures.base import REGISTRY, Comparison, Entry, Outcome
+from pipeline.figures.base import (
+    ALL_VERDICTS,
+    BEYOND_VERDICTS,
+    REGISTRY,
+    VERDICTS,
+    Comparison,
+    Entry,
+    Outcome,
+    is_beyond,
+)
 
-__all__ = ["REGISTRY", "Comparison", "Entry", "Outcome"]
+__all__ = ["ALL_VERDICTS", "BEYOND_VERDICTS", "REGISTRY", "VERDICTS", "Comparison", "Entry",
+           "Outcome", "is_beyond"]

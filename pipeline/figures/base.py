@@ -1,4 +1,15 @@
-"""The figure/table registry and what each entry reports to REPRODUCTION.md."""
+"""The figure/table registry and what each entry reports to REPRODUCTION.md.
+
+Every :class:`Outcome` carries one verdict from a fixed vocabulary, checked when the
+outcome is made (an unknown verdict is an error, not a row in the report):
+
+- thesis entries: :data:`VERDICTS` (``reproduced``, ``reproduced in shape``, ``differs``,
+  ``not a data figure``);
+- entries beyond the thesis (registry keys containing ``ext-``, or dde's own studies):
+  :data:`BEYOND_VERDICTS` (``target met``, ``target missed``, ``new result``).
+
+The definitions below are printed at the top of results/REPRODUCTION.md.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +19,30 @@ from pathlib import Path
 
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.registry import Registry, import_package_modules
+
+VERDICTS: dict[str, str] = {
+    "reproduced": "the thesis states a number or a formula, and dde's value agrees with it "
+                  "within the tolerance stated in the entry",
+    "reproduced in shape": "the thesis states only a qualitative result (a trend, a sign, an "
+                           "ordering, a shape) or leaves out what is needed to set the run up "
+                           "exactly; dde shows that result. No number is claimed to match",
+    "differs": "a claim of the thesis does not hold in dde; the entry says what differs and "
+               "why, and names its entry in docs/errata.md",
+    "not a data figure": "the thesis figure is a schematic or an illustration, not a result; "
+                         "the entry says what dde draws in its place",
+}
+BEYOND_VERDICTS: dict[str, str] = {
+    "target met": "a study beyond the thesis reached the target its issue states",
+    "target missed": "a study beyond the thesis did not reach the target its issue states; "
+                     "the entry gives the measured value",
+    "new result": "a study beyond the thesis with no stated target: reported, not judged",
+}
+ALL_VERDICTS = {**VERDICTS, **BEYOND_VERDICTS}
+
+
+def is_beyond(key: str) -> bool:
+    """Whether registry entry ``key`` belongs to "Beyond the thesis" (its key holds 'ext-')."""
+    return "ext-" in key
 
 
 @dataclass
@@ -20,14 +55,31 @@ class Comparison:
 
 @dataclass
 class Outcome:
-    """What a drawn figure or table tells the reproduction report."""
+    """What a drawn figure or table tells the reproduction report.
+
+    ``verdict`` must be one of :data:`ALL_VERDICTS`. ``reproduced`` needs the
+    ``tolerance`` it was judged with; ``differs`` needs a ``reason`` (and, where the
+    difference is known, the ``errata`` heading of docs/errata.md that explains it);
+    ``not a data figure`` needs a ``reason`` saying what dde shows instead.
+    """
 
     files: list[Path]
     comparisons: list[Comparison] = field(default_factory=list)
-    verdict: str = "qualitatively reproduced"
+    verdict: str = "reproduced in shape"
     reason: str = ""
     assumptions: list[str] = field(default_factory=list)
     table_md: str = ""
+    tolerance: str = ""
+    errata: str = ""
+
+    def __post_init__(self) -> None:
+        if self.verdict not in ALL_VERDICTS:
+            raise ValueError(f"unknown verdict {self.verdict!r}; valid: "
+                             + ", ".join(repr(v) for v in ALL_VERDICTS))
+        if self.verdict == "reproduced" and not self.tolerance.strip():
+            raise ValueError("verdict 'reproduced' needs the tolerance it was judged with")
+        if self.verdict in ("differs", "not a data figure") and not self.reason.strip():
+            raise ValueError(f"verdict {self.verdict!r} needs a reason")
 
 
 @dataclass

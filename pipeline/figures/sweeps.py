@@ -144,3 +144,116 @@ def fig_sweep_disk3d(results: Path, out: Path) -> Outcome:
         assumptions=["drive and parameters of fig-4.6 (φ_d = 0.5 t PD law), start at x = 4 m",
                      f"excursion measured {window}"],
     )
+
+
+# --------------------------------------------------------------------------- Sfeir half axle L
+SFEIR_L_SWEEP = "sfeir-half-axle"
+L_KEY, CORRECTION = "model.params.L", "controller.correction"
+L_USED = 0.675  # m: the calibrated value of experiments/sfeir/_base.yaml
+THESIS_ERROR = {"uncorrected": 3.72, "corrected": 0.168}  # m, Table 5.2
+THESIS_T_C = {"uncorrected": 30.4607, "corrected": 22.1323}  # s, Section 5.1.2
+
+
+def sfeir_l_points(results: Path) -> dict[str, dict[str, np.ndarray]]:
+    """Per correction: L, position error at the planned arrival (NaN when the horizon ends
+    first), arrival time and arc time T_c, sorted by L, from the sweep table and each
+    point's trajectory.h5 (its ``parameters`` attribute holds the plan)."""
+    import json
+
+    from pipeline.io.hdf5 import read_trajectory
+
+    df = load_sweep(results, SFEIR_L_SWEEP)
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        raise RuntimeError(f"no finished runs in the {SFEIR_L_SWEEP} sweep table")
+    out = {}
+    for corr in ("uncorrected", "corrected"):
+        rows = ok[ok[CORRECTION] == corr].sort_values(L_KEY)
+        t_c = []
+        for folder in rows["folder"]:
+            _, attrs = read_trajectory(Path(results) / SFEIR_L_SWEEP / folder / "trajectory.h5")
+            p = attrs.get("parameters", "{}")
+            t_c.append(float((json.loads(p) if isinstance(p, str) else p)["plan_T1"]))
+        arrived = rows["arrived"].astype(bool).to_numpy()
+        out[corr] = {"L": rows[L_KEY].astype(float).to_numpy(),
+                     "error": np.where(arrived, rows["position_error"].astype(float), np.nan),
+                     "t_arrival": rows["t_arrival"].astype(float).to_numpy(),
+                     "t_end": rows["t_end"].astype(float).to_numpy(),
+                     "end_error": np.where(arrived, np.nan, np.hypot(
+                         rows["final_x"].astype(float) - rows["goal_x"].astype(float),
+                         rows["final_y"].astype(float) - rows["goal_y"].astype(float))),
+                     "T_c": np.asarray(t_c)}
+    return out
+
+
+def _slope_at(L: np.ndarray, y: np.ndarray, at: float) -> float:
+    """Central-difference dy/dL at ``at`` from its two grid neighbours (NaN at an edge)."""
+    i = int(np.argmin(np.abs(L - at)))
+    if i == 0 or i == len(L) - 1:
+        return float("nan")
+    return float((y[i + 1] - y[i - 1]) / (L[i + 1] - L[i - 1]))
+
+
+@register("fig-sweep-sfeir-L",
+          "Sensitivity of Table 5.2 to the calibrated half axle L of Sfeir's vehicle: position "
+          "errors at the planned arrival and arc times T_c of the uncorrected and corrected "
+          "Dubins runs against L",
+          [f"sweeps/{SFEIR_L_SWEEP}"])
+def fig_sweep_sfeir_l(results: Path, out: Path) -> Outcome:
+    pts = sfeir_l_points(results)
+    fig, (a, b) = panels(2, "Sweep — Table 5.2 against the Sfeir half axle L (L = 0.675 m is "
+                            "calibrated, not given by the thesis)", size=(5.4, 3.8))
+    for corr, colour in (("uncorrected", "C0"), ("corrected", "C1")):
+        p = pts[corr]
+        a.semilogy(p["L"], p["error"], "o-", color=colour, label=f"{corr} (dde)")
+        if np.isfinite(p["end_error"]).any():
+            a.semilogy(p["L"], p["end_error"], "o", mfc="none", color=colour,
+                       label=f"{corr}: horizon ended first (distance at t_end)")
+        a.axhline(THESIS_ERROR[corr], color=colour, ls=":",
+                  label=f"{corr}, thesis {THESIS_ERROR[corr]} m")
+        b.plot(p["L"], p["T_c"], "s-", color=colour, label=f"T_c {corr} (dde plan)")
+        b.axhline(THESIS_T_C[corr], color=colour, ls=":",
+                  label=f"T_c {corr}, thesis {THESIS_T_C[corr]} s")
+    for ax in (a, b):
+        ax.axvline(L_USED, color="gray", lw=0.9, label=f"L used = {L_USED} m")
+    label(a, "a", "distance from the goal at the planned arrival", "half axle L [m]",
+          "position error [m]")
+    label(b, "b", "arc time of the plan", "half axle L [m]", "T_c [s]")
+    f = save(fig, Path(out) / "fig-sweep-sfeir-L.png")
+
+    comps = []
+    for corr in ("uncorrected", "corrected"):
+        p = pts[corr]
+        err = p["error"]
+        i = int(np.argmin(np.abs(p["L"] - L_USED)))
+        missed = [f"{v:g}" for v, e in zip(p["L"], err, strict=True) if not np.isfinite(e)]
+        span = (f"{fmt(np.nanmin(err), 3)} … {fmt(np.nanmax(err), 3)} m"
+                if np.isfinite(err).any() else "—")
+        comps.append(Comparison(
+            f"{corr} position error over L = {p['L'][0]:g} … {p['L'][-1]:g} m",
+            f"{THESIS_ERROR[corr]} m", f"{span}; {fmt(err[i], 3)} m at L = {p['L'][i]:g} m",
+            (f"no arrival within the horizon at L = {', '.join(missed)} m" if missed else "")))
+        comps.append(Comparison(
+            f"d(error)/dL at L = {L_USED} m, {corr}", "—",
+            f"{fmt(_slope_at(p['L'], err, L_USED), 3)} m per m of L"))
+    pc, pu = pts["corrected"], pts["uncorrected"]
+    i = int(np.argmin(np.abs(pc["L"] - L_USED)))
+    comps.append(Comparison(
+        "corrected arc time T_c (the number L was fitted to)", f"{THESIS_T_C['corrected']} s",
+        f"{fmt(pc['T_c'][i], 5)} s at L = {pc['L'][i]:g} m; {fmt(np.min(pc['T_c']), 3)} … "
+        f"{fmt(np.max(pc['T_c']), 3)} s over the sweep; d T_c/dL = "
+        f"{fmt(_slope_at(pc['L'], pc['T_c'], L_USED), 3)} s/m",
+        "the uncorrected T_c also moves with L: α̇_d and d_turn were fitted at L = 0.675 m"))
+    horizon = float(pu["t_end"].max())
+    quick = horizon < float(np.nanmin(pu["t_arrival"]))
+    return Outcome(
+        [f], comps, verdict="new result",
+        reason=("a sensitivity study of a calibrated parameter: Table 5.2's errors are not "
+                "predictions of dde at L = 0.675 m but depend strongly on it"
+                + ("; the horizon ends before every planned arrival (QUICK mode): no error"
+                   if quick else "")),
+        assumptions=["every other value of fig-5.6-sfeir-dubins-*.yaml, including α̇_d, "
+                     "d_turn (fitted at L = 0.675 m) and J_b1 = 0.486875 kg·m² (held)",
+                     "probe of the corrected plan 60 s in the turn (25 s in the thesis runs) so "
+                     "that the turn speed settles at every L"],
+    )
