@@ -48,7 +48,7 @@ def fig_3_3(results: Path, out: Path) -> Outcome:
     f = save(fig, out / "fig-3.3.png")
     return Outcome([f], [Comparison("path shape", "circle–line–circle, P1…P5",
                                     f"{len(pts)} marked points")],
-                   verdict="qualitatively reproduced",
+                   verdict="reproduced in shape",
                    reason="the thesis gives no start, goal, radius or speed",
                    assumptions=["start (0, 0, 0), goal (10, 10, 0), radius 3 m, speed 1 m/s"])
 
@@ -81,7 +81,7 @@ def fig_3_4(results: Path, out: Path) -> Outcome:
                     f"|φ̇1 − φ̇2| = {fmt(np.max(np.abs(w1[line] - w2[line])), 3)} rad/s mid-run"),
          Comparison("torque peaks at transitions", "large accelerations demanded",
                     f"max |τ| = {fmt(np.max(np.abs(tr.inputs)), 3)} N·m")],
-        verdict="qualitatively reproduced",
+        verdict="reproduced in shape",
         reason="weights and path are not given in the thesis",
     )
 
@@ -110,7 +110,10 @@ def fig_3_5(results: Path, out: Path) -> Outcome:
                     f"max distance between the two: {fmt(gap, 3)} m"),
          Comparison("nonlinear tracking", "follows the desired path",
                     f"max distance to the path: {fmt(err, 3)} m")],
-        verdict="reproduced" if err < 0.5 else "differs",
+        verdict="reproduced in shape" if err < 0.5 else "differs",
+        reason=("the thesis shows the paths without a number; dde's nonlinear loop stays "
+                "within 0.5 m of the path" if err < 0.5 else
+                "the nonlinear loop leaves the Dubins path by more than 0.5 m"),
     )
 
 

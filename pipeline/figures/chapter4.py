@@ -36,6 +36,7 @@ def fig_4_2(results: Path, out: Path) -> Outcome:
     ts = _settling_time(t, thd, 0.5)
     overshoot = (thd.max() - 0.5) / 0.5
     r = tr.column("r")
+    claim_holds = ts <= 0.25 and overshoot <= 0.02
     return Outcome(
         [f],
         [
@@ -45,8 +46,14 @@ def fig_4_2(results: Path, out: Path) -> Outcome:
             Comparison("radius increases with speed", "r grows (Fig. 4.2b)",
                        f"r: {fmt(r[0], 5)} → {fmt(r[-1], 5)} m"),
         ],
-        verdict="qualitatively reproduced",
-        reason="θ̇ overshoots by about a third with the printed gains; the thesis claims none",
+        verdict="reproduced" if claim_holds else "differs",
+        tolerance="settling into ±2 % of 0.5 rad/s by 0.25 s, overshoot ≤ 2 %",
+        reason=("" if claim_holds else
+                f"the thesis' one quantitative claim (0.5 rad/s in 0.2 s, no overshoot) does "
+                f"not hold with the printed gains: θ̇ overshoots by {overshoot:.1%} and "
+                f"settles after {fmt(ts, 3)} s, because the PD law 4.16 is not scaled by the "
+                "inertia m r²; the radius does grow with speed, as Fig. 4.2b shows"),
+        errata="Chapter 4",  # the row "4.16 called PID"
         assumptions=["horizon 5 s", "damping μ = +10 N·s/m (sign erratum)"],
     )
 
@@ -68,8 +75,11 @@ def fig_4_3(results: Path, out: Path) -> Outcome:
     a.plot(x, z, label="terrain f(x)")
     label(a, "a", "bump profile", "x [m]", "height f(x) [m]")
     f = save(fig, out / "fig-4.3.png")
+    ok = abs(z.max() - 1.0) < 1e-9 and abs(x[np.argmax(z)] - 10.0) < 1e-9
     return Outcome([f], [Comparison("peak height at x = 10", "1", fmt(z.max()))],
-                   verdict="reproduced")
+                   verdict="reproduced" if ok else "differs",
+                   tolerance="the plotted terrain is 4.18: peak 1 at x = 10 to 1e-9",
+                   reason="" if ok else "the terrain is not the bump 4.18")
 
 
 @register("fig-4.4", "Fig. 4.4: the 2D disk over a bump, radius and velocity",
@@ -107,7 +117,8 @@ def fig_4_4(results: Path, out: Path) -> Outcome:
                        f"V max {fmt(V[(x > 8) & (x < 12)].max(), 4)} vs flat "
                        f"{fmt(V[(x > 4) & (x < 6)].mean(), 4)} m/s"),
         ],
-        verdict="reproduced" if shape_ok else "differs",
-        reason="" if shape_ok else "radius shape over the bump does not match",
+        verdict="reproduced in shape" if shape_ok else "differs",
+        reason=("the thesis describes the radius over the bump in words only; every phase it "
+                "names is there" if shape_ok else "radius shape over the bump does not match"),
         assumptions=["horizon 40 s", "constraint 4.6 as printed (not the material no-slip)"],
     )

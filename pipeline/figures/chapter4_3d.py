@@ -162,6 +162,8 @@ def fig_4_6(results: Path, out: Path) -> Outcome:
     label(b, "b", "section y = 0", "x [m]", "height [m]")
     f = save(fig, out / "fig-4.6.png")
     p = terrain.parameters()
+    ok = (float(p["amplitude"]), float(p["center_x"]), float(p["center_y"]),
+          float(p["sigma_x"]), float(p["sigma_y"])) == (1.0, 10.0, 0.0, 1.0, 1.0)
     return Outcome(
         [f],
         [Comparison("bump 4.33", "centre (10, 0), σ = 1, amplitude 1",
@@ -171,7 +173,9 @@ def fig_4_6(results: Path, out: Path) -> Outcome:
          Comparison("disk path", "straight over the top (implied)",
                     f"|y| ≤ {np.abs(y).max():.1e} m, "
                     f"|θ| ≤ {np.abs(tr.column('theta')).max():.1e}")],
-        verdict="reproduced",
+        verdict="reproduced" if ok else "differs",
+        tolerance="the terrain's parameters are exactly those of 4.33",
+        reason="" if ok else "the terrain is not the bump 4.33",
     )
 
 
@@ -229,8 +233,10 @@ def fig_4_7(results: Path, out: Path) -> Outcome:
     ok = r_ok and v_ok
     return Outcome(
         [f], comps,
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "phase structure over the bump does not match the text",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis describes the phases over the bump in words; each is there (the "
+                "ẋ peak over the top comes from constraint 4.25 as printed, docs/errata.md)"
+                if ok else "phase structure over the bump does not match the text"),
         assumptions=[ASSUMED_DRIVE, *COMMON],
     )
 
@@ -256,7 +262,7 @@ def fig_4_8(results: Path, out: Path) -> Outcome:
         [Comparison("heights", "0 → 0.5", f"{fmt(zs[0], 3)} → {fmt(zs[-1], 3)}"),
          Comparison("shape", "not given", f"tanh step at x = {fmt(p['position'])}, width "
                     f"{fmt(p['width'])} m, max slope {fmt(slope, 3)}°", "assumed")],
-        verdict="qualitatively reproduced",
+        verdict="reproduced in shape",
         reason="the thesis prints only the two heights; position and width are assumed",
         assumptions=["step at x = 10, width 1 m (tanh profile)"],
     )
@@ -301,8 +307,9 @@ def fig_4_9(results: Path, out: Path) -> Outcome:
             Comparison("φ̇ on the step", "(kept constant)",
                        f"{fmt(pd.min(), 3)} … {fmt(pd.max(), 3)} rad/s"),
         ],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "phase structure over the step does not match the text",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis describes the phases over the step in words; each is there"
+                if ok else "phase structure over the step does not match the text"),
         assumptions=[ASSUMED_DRIVE, "step at x = 10, width 1 m", *COMMON],
     )
 
@@ -386,10 +393,14 @@ def fig_4_10(results: Path, out: Path) -> Outcome:
                        "4.34 omits the rolling inertia: a rim-mass disk rolls down at "
                        "g sin ε / 2"),
         ],
-        verdict="reproduced" if ok else "differs",
-        reason=("4.35 and 4.34 as a force balance hold to integration tolerance; as the "
-                "acceleration of a free rolling disk 4.34 is twice too large") if ok else
-               "the held equilibrium does not match 4.34–4.35",
+        verdict="not a data figure",
+        reason=("the thesis' Fig. 4.10 is a schematic (\"a static figure showing the disk on "
+                "a bump\"); dde draws instead the analysis of 4.34–4.35 it illustrates, "
+                "analytic against simulated: "
+                + ("4.35 and 4.34 as a force balance hold to integration tolerance (1e-6); "
+                   "as the acceleration of a free rolling disk 4.34 is twice too large" if ok
+                   else "the held equilibrium does NOT match 4.34–4.35")),
+        errata="Eq. 4.34: a force balance, not the acceleration of the rolling disk",
         assumptions=["inclined plane = step terrain of width 1e4 m (no plane type)",
                      "held by the PD law 4.16 on φ with φ_d = 0 (assumed)",
                      "released runs: acceleration over the first 10 ms",

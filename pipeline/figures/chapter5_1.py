@@ -95,8 +95,10 @@ def fig_5_4(results: Path, out: Path) -> Outcome:
                     f"steady offset in the left arc {fmt(ed * 1e3, 3)} mm "
                     f"({fmt(100 * ed / d_turn, 2)} % of d_turn)",
                     "a P law: gravity m_d g sin β pulls the disk outward by ≈ m_d g β / kp_d")],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "tracking errors larger than expected",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis shows actual on desired without numbers; dde's errors: α within "
+                "0.01 rad after the spin-up, d within 1 % of d_turn" if ok else
+                "tracking errors larger than 0.01 rad (α) or 1 % of d_turn (d)"),
         assumptions=ASSUMED,
     )
 
@@ -131,8 +133,9 @@ def fig_5_5(results: Path, out: Path) -> Outcome:
                     f"{fmt(mean['right'], 4)} rad/s (× {fmt(g_r, 4)})"),
          Comparison("φ̇ on the middle straight", "back to the straight value",
                     f"{fmt(mean['middle'], 4)} rad/s")],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "φ̇ does not rise in the turns",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis says φ̇ rises in the turns, without a number; it rises by more "
+                "than 1 % in both" if ok else "φ̇ does not rise in the turns"),
         assumptions=ASSUMED,
     )
 
@@ -169,8 +172,15 @@ def fig_5_6(results: Path, out: Path) -> Outcome:
                     f"{fmt(pu['plan_T1'], 6)} / {fmt(pu['plan_T2'], 7)} s"),
          Comparison("corrected straight time", f"{T_L} s (unchanged)",
                     f"{fmt(pc['plan_T2'], 7)} s", "spin-up lag measured by the probe")],
-        verdict="reproduced" if ok else "qualitatively reproduced",
-        reason="" if ok else "the speed gain in turns differs from the thesis'",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the speed rises in the turns as the thesis shows. The arc times are NOT "
+                "independent results: the uncorrected ones match because α̇_d and d_turn were "
+                "fitted to them, the corrected one because the half axle L was calibrated to it "
+                "(see Calibrated parameters and fig-sweep-sfeir-L)" if ok else
+                "the corrected arc time is more than 5 % from the thesis' even with the "
+                "calibrated L"),
+        errata="Values the thesis does not give (all assumed, marked in the specs and "
+               "`dde list models`)",
         assumptions=ASSUMED,
     )
 
@@ -209,8 +219,10 @@ def fig_5_7(results: Path, out: Path) -> Outcome:
         [Comparison("largest distance from the ideal pose (timed)", "corrected close, "
                     "uncorrected metres off", f"uncorrected {fmt(dev['uncorrected'], 3)} m, "
                     f"corrected {fmt(dev['corrected'], 3)} m")],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "the corrected run does not follow the ideal path",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis shows the three paths without numbers: the corrected run stays "
+                "within 0.3 m of the timed ideal pose, the uncorrected one drifts metres off"
+                if ok else "the corrected run does not follow the ideal path"),
         assumptions=ASSUMED,
     )
 
@@ -253,16 +265,24 @@ def table_5_2(results: Path, out: Path) -> Outcome:
     (out / "table-5.2.md").write_text(md + "\n")
     (eu, ou), (ec, oc) = meas["uncorrected"], meas["corrected"]
     ok = eu > 1.0 and ec < 0.3 and oc < 0.05
-    close = ok and abs(eu - 3.72) / 3.72 < 0.25 and ec < 0.3
+    close = ok and abs(eu - 3.72) / 3.72 < 0.10 and abs(ec - 0.168) / 0.168 < 0.10
     return Outcome(
         [out / "table-5.2.csv", out / "table-5.2.md"],
         [Comparison("uncorrected position error", "3.72 m", f"{fmt(eu, 3)} m"),
          Comparison("corrected position error", "0.168 m", f"{fmt(ec, 3)} m"),
          Comparison("orientation errors", "0.012 / 0.011 rad", f"{fmt(ou, 2)} / {fmt(oc, 2)} rad")],
-        verdict="reproduced" if close else ("qualitatively reproduced" if ok else "differs"),
-        reason=("poses taken at the planned arrival (end of the Dubins path); the thesis does "
-                "not say when its 'final pose' is taken (its uncorrected x matches ours at "
-                "250 s, its corrected pose ours at arrival)"),
+        verdict="reproduced" if close else ("reproduced in shape" if ok else "differs"),
+        tolerance="each position error within 10 % of the thesis'",
+        reason=("the errors depend on the calibrated half axle L (fig-sweep-sfeir-L: the "
+                "corrected error falls from 2.5 m at L = 0.25 m to 0.03 m at 0.875 m), so a "
+                "match would not be a prediction. "
+                + ("" if close else f"At L = 0.675 m: uncorrected {eu:.2f} m against 3.72 m "
+                   f"({(eu - 3.72) / 3.72:+.0%}), corrected {ec:.3f} m against 0.168 m "
+                   f"({(ec - 0.168) / 0.168:+.0%}): metres off without the correction, "
+                   "decimetres with it, as in the thesis, but not the same numbers. ")
+                + "Poses taken at the planned arrival (end of the Dubins path); the thesis "
+                "does not say when its 'final pose' is taken (its uncorrected x matches ours "
+                "at 250 s, its corrected pose ours at arrival)"),
         assumptions=ASSUMED,
         table_md=md,
     )
@@ -320,6 +340,8 @@ def table_5_1(results: Path, out: Path) -> Outcome:
                     f"{fmt(r_end, 7)} m vs spring balance r_i − (m_b + m_d) g / 2k = "
                     f"{fmt(r_static, 7)} m; compression {fmt(100 * comp, 3)} % of r_i")],
         verdict="reproduced" if ok else "differs",
+        tolerance="every printed value used as printed (μ with the sign of the damping "
+                  "erratum); rest radius on the spring balance to 1e-6 m",
         reason="" if ok else "rest radius off the spring balance",
         assumptions=["values the table omits are marked assumed (source column)"],
         table_md=md,

@@ -98,8 +98,9 @@ def fig_5_11(results: Path, out: Path) -> Outcome:
                     f"{fmt(straight, 4)} rad/s straight"),
          Comparison("α̇ held by the PD law", "constant", f"max |α̇ − α̇_d| after 2 s = "
                     f"{fmt(float(np.max(a_err)), 3)} rad/s")],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "φ̇ does not rise in the turns",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis describes the schedule and the rise of φ̇ in words; both are there"
+                if ok else "φ̇ does not rise in the turns"),
         assumptions=ASSUMED_DUBINS,
     )
 
@@ -129,6 +130,7 @@ def fig_5_12(results: Path, out: Path) -> Outcome:
     dev = float(np.max(np.hypot(x[m] - tr.reference["plan_x"][m],
                                 y[m] - tr.reference["plan_y"][m])))
     ok = err < 1.5
+    close = abs(err - thesis_err) / thesis_err < 0.10
     return Outcome(
         [f],
         [Comparison("final position", f"({THESIS_END[0]}, {THESIS_END[1]}), "
@@ -137,10 +139,14 @@ def fig_5_12(results: Path, out: Path) -> Outcome:
                     f"arrival t = {fmt(mt['t_arrival'], 4)} s, {fmt(err, 3)} m from the goal"),
          Comparison("heading at arrival", "0", f"{fmt(mt['arrival_theta'], 3)} rad"),
          Comparison("largest distance from the timed Dubins pose", "—", f"{fmt(dev, 3)} m")],
-        verdict="reproduced" if ok else "differs",
-        reason=("" if ok else "the vehicle misses the goal; ") + (
-            "smaller error than the thesis': the durations come from speeds and a turning "
-            "radius measured on the model (the thesis' error came from its kinematic plan)"),
+        verdict="reproduced" if close else ("reproduced in shape" if ok else "differs"),
+        tolerance="distance from the goal within 10 % of the thesis' 0.913 m",
+        reason=(("the thesis' claim 'reaching the final point with high accuracy' holds, but "
+                 f"not its end point: {fmt(err, 3)} m from the goal against {fmt(thesis_err, 3)}"
+                 " m, because dde plans the durations on speeds and a turning radius measured "
+                 "on the model (the thesis' error came from its kinematic plan), with an "
+                 "assumed axle length and a changed k") if ok else
+                "the vehicle misses the goal by more than 1.5 m"),
         assumptions=ASSUMED_DUBINS,
     )
 
@@ -199,8 +205,11 @@ def fig_5_13(results: Path, out: Path) -> Outcome:
          Comparison("lateral offset at 50 s", "the corrected path is the desired one",
                     f"{fmt(mu['lateral_offset_final'], 3)} m uncorrected, "
                     f"{fmt(mc['lateral_offset_final'], 3)} m corrected")],
-        verdict="reproduced" if ok else "differs",
-        reason="" if ok else "the correction leaves more than 20 % of the heading change",
+        verdict="reproduced in shape" if ok else "differs",
+        reason=("the thesis shows the heading change and its rejection without numbers: the "
+                "bump turns the vehicle towards the wheel on it, the correction leaves at most "
+                "20 % of that" if ok else
+                "the correction leaves more than 20 % of the heading change"),
         assumptions=ASSUMED_BUMP,
     )
 
@@ -275,8 +284,12 @@ def table_5_3(results: Path, out: Path) -> Outcome:
                     f"{fmt(r1s, 7)} m"),
          Comparison("static radius with the printed k = 25 N/m", "—",
                     f"{fmt(r_printed, 4)} m < 0: inconsistent, k = {fmt(p['k'], 4)} N/m used")],
-        verdict="reproduced" if ok else "differs",
-        reason="k changed (the printed value is inconsistent); omitted values flagged",
+        verdict="differs",
+        reason=("the printed k = 25 N/m cannot carry the vehicle (static radius "
+                f"{fmt(r_printed, 3)} m < 0): k = {fmt(p['k'], 4)} N/m is used; the other "
+                "printed values are used as printed, omitted ones flagged assumed; rest radii "
+                + ("on the spring balance to 1e-5 m" if ok else "OFF the spring balance")),
+        errata="Table 5.3",
         assumptions=["values the table omits are flagged assumed, the changed k 'changed'"],
         table_md=md,
     )

@@ -38,6 +38,7 @@ def _variants(base: str, consistent: bool = True) -> dict[str, str]:
 STYLE = {"frozen": ("C0", "-"), "riccati": ("C3", "--"),
          "frozen, consistent": ("C2", "-"), "riccati, consistent": ("C1", "--")}
 
+UNPERTURBED = 0.05  # m: the largest lateral excursion still called "unperturbed"
 ASSUMED = ["speed 2 m/s; circle radius 5 m; start at rest at the static height "
            "(line: 0.1 m off the line, circle: on it)",
            "Q = diag(x 10, y 100, z 10, θ 10, β 10, φ̇ 1, others 0.1), R = I, gain_dt 0.05 s, "
@@ -128,7 +129,7 @@ def fig_5_14(results: Path, out: Path) -> Outcome:
                     f"max lateral error {fmt(m['max_lateral_error'], 3)} m (the 0.1 m start "
                     f"offset), final {fmt(m['final_lateral_error'], 2)} m; riccati final "
                     f"{fmt(data['riccati'][1]['final_lateral_error'], 2)} m")],
-        verdict="qualitatively reproduced",
+        verdict="reproduced in shape",
         reason="speed, initial state and weights are not given in the thesis",
         assumptions=ASSUMED,
     )
@@ -173,8 +174,10 @@ def fig_5_15(results: Path, out: Path) -> Outcome:
                              "the disturbance on β is removed")
     ok = all(m.get("disturbance_times") and np.isfinite(m.get("beta_recovery", np.inf))
              for _, m, _ in data.values())
-    return Outcome([f], comps, verdict="reproduced" if ok else "differs",
-                   reason="raw and consistent impulses both recover", assumptions=ASSUMED)
+    return Outcome([f], comps, verdict="reproduced in shape" if ok else "differs",
+                   reason="the thesis shows the recovery without numbers; raw and consistent "
+                   "impulses both recover" if ok else "β does not recover after the impulse",
+                   assumptions=ASSUMED)
 
 
 def _xy_fig(results, out, base, key, title, thesis):
@@ -183,14 +186,23 @@ def _xy_fig(results, out, base, key, title, thesis):
     _plot_xy(a, data)
     label(a, "a", "x–y path", "x [m]", "y [m]")
     f = save(fig, out / f"{key}.png")
-    rows = ", ".join(f"{lab}: {fmt(m.get('max_lateral_error_disturbed', np.nan), 3)} m"
-                     for lab, (_, m, _) in data.items())
+    excursion = {lab: float(m.get("max_lateral_error_disturbed", np.nan))
+                 for lab, (_, m, _) in data.items()}
+    rows = ", ".join(f"{lab}: {fmt(v, 3)} m" for lab, v in excursion.items())
+    worst = max(excursion.values())
+    unperturbed = worst <= UNPERTURBED
     return data, Outcome(
         [f], [Comparison("path after the disturbance", thesis,
                          f"max lateral error after the first impulse: {rows}")],
-        verdict="qualitatively reproduced",
-        reason="the raw β jump yaws the vehicle (θ̇ = sin β φ̇) until β recovers: a visible "
-               "but bounded excursion; the consistent jump is smaller",
+        verdict="reproduced in shape" if unperturbed else "differs",
+        reason=(f"every variant stays within {UNPERTURBED} m of the line" if unperturbed else
+                f"the thesis calls the x–y motion unperturbed, dde's is not: the lateral "
+                f"excursion after the impulse reaches {fmt(worst, 3)} m (raw β jump, frozen "
+                "gains; the consistent jump gives the smallest). The raw jump yaws the vehicle "
+                "(θ̇ = sin β φ̇) until β recovers and the lean moves the centre of mass "
+                "sideways; it is recovered within about 10 m of travel, which on the "
+                "thesis' plot scale (y ±4 m over 100 m) looks unperturbed"),
+        errata="Control (5.3.2)",
         assumptions=ASSUMED)
 
 
@@ -211,7 +223,9 @@ def fig_5_17(results: Path, out: Path) -> Outcome:
                              "the disturbance on β is counteracted")
     ok = all(m.get("disturbance_times") and np.isfinite(m.get("beta_recovery", np.inf))
              for _, m, _ in data.values())
-    return Outcome([f], comps, verdict="reproduced" if ok else "differs", assumptions=ASSUMED)
+    return Outcome([f], comps, verdict="reproduced in shape" if ok else "differs",
+                   reason="the thesis shows z and β counteracted without numbers; both recover"
+                   if ok else "β does not recover after the impulses", assumptions=ASSUMED)
 
 
 @register("fig-5.18", "Fig. 5.18: x–y path with the z and β impulses (line)",
@@ -246,7 +260,7 @@ def fig_5_19(results: Path, out: Path) -> Outcome:
          Comparison("inclination", "oscillates, settles to its equilibrium lean",
                     f"β̄ = {fmt(next(iter(data.values()))[0].reference['beta_desired'][-1], 3)}"
                     f" rad; within 0.01 rad after {fmt(m['beta_settle_initial'], 3)} s")],
-        verdict="qualitatively reproduced",
+        verdict="reproduced in shape",
         reason="radius, speed and weights are not given in the thesis",
         assumptions=ASSUMED,
     )
@@ -276,7 +290,9 @@ def fig_5_20(results: Path, out: Path) -> Outcome:
                     f"within 0.01 rad after {_recovery_text(data)}"),
          Comparison("x–y tracking", "persists within a reasonable error margin",
                     f"RMS radial error {rms}")],
-        verdict="reproduced" if ok else "differs",
+        verdict="reproduced in shape" if ok else "differs",
+        reason="the thesis shows the recovery and the tracking without numbers; β recovers "
+               "and the circle is tracked" if ok else "β does not recover after the impulse",
         assumptions=ASSUMED,
     )
 
@@ -418,6 +434,7 @@ def table_controllability(results: Path, out: Path) -> Outcome:
                                 f"{line_full['staircase rank']} (staircase, PBH, scaled); "
                                 f"naive matrix_rank {line_full['numpy matrix_rank (naive)']}")],
         verdict="differs",
+        errata="Controllability (5.3.2: \"only four states are controllable\")",
         reason="the thesis' four is the default-tolerance rank of a controllability matrix "
                "whose singular values span > 20 decades; the robust tests give 8",
     )

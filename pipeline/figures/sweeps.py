@@ -139,7 +139,7 @@ def fig_sweep_disk3d(results: Path, out: Path) -> Outcome:
               if from_h5 else "whole run, from the sweep table (no trajectory files)")
     return Outcome(
         [f], comparisons,
-        verdict="extension (no thesis figure)",
+        verdict="new result",
         reason="parameter study beyond the thesis, which shows k = 100 N/m and one bump only",
         assumptions=["drive and parameters of fig-4.6 (φ_d = 0.5 t PD law), start at x = 4 m",
                      f"excursion measured {window}"],

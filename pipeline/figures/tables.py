@@ -57,8 +57,10 @@ def drift_table(results: Path, out: Path) -> Outcome:
         [Comparison("differentiated constraints drift, stabilized do not",
                     "drift grows without stabilization (2.2, 3.1)",
                     f"pendulum max |H|: differentiated / lambda_dot = {ratio:.3g}")],
-        verdict="reproduced" if ratio > 10 else "differs",
-        reason="" if ratio > 10 else "no measurable drift difference",
+        verdict="reproduced in shape" if ratio > 10 else "differs",
+        reason=("the thesis plots drift for the unstabilized formulations without numbers; "
+                "dde's differentiated constraints drift more than 10 times as much as λ̇'s"
+                if ratio > 10 else "no measurable drift difference"),
         assumptions=["rtol 1e-6, atol 1e-8, 100 s", "Baumgarte gains α = β = γ = 5, σ = 5",
                      "driven: τ_x = 0.05 N (pendulum), τ_φ = 0.05, τ_θ = 0.01 N·m (disk)"],
         table_md=md,
