@@ -13,11 +13,15 @@ def reproduce(
     quick: Annotated[bool, typer.Option(help="shortened horizons (a smoke test)")] = False,
     check_figures: Annotated[bool, typer.Option(
         "--check-figures", help="only check that every figure and table exists")] = False,
+    debug: Annotated[bool, typer.Option(
+        "--debug", help="print the traceback of every failed figure or run")] = False,
 ) -> None:
     """Run every spec in experiments/ (up-to-date ones skipped), draw every thesis figure
-    and table into results/, write results/REPRODUCTION.md."""
+    and table into results/, write results/REPRODUCTION.md. Exits 1 if anything failed
+    (one line per failure; tracebacks only with --debug) and ends with the tally of
+    verdicts."""
     from pipeline.run.reproduce import main
 
     argv = ["--jobs", str(jobs), *(["--quick"] if quick else []),
-            *(["--check-figures"] if check_figures else [])]
+            *(["--check-figures"] if check_figures else []), *(["--debug"] if debug else [])]
     raise typer.Exit(main(argv))

@@ -1,8 +1,13 @@
 """``dde reproduce`` (``make reproduce``): run every spec in experiments/ (skipping
 up-to-date ones) on the crash-tolerant local pool, every shipped sweep, then draw every
-thesis figure and table and write results/REPRODUCTION.md.
+thesis figure and table and write results/REPRODUCTION.md (:mod:`pipeline.run.report`).
 
-    dde reproduce [--jobs N] [--quick] [--check-figures]
+    dde reproduce [--jobs N] [--quick] [--check-figures] [--debug]
+
+Exit 1 if any run, sweep, figure or table failed; each failure is one line on stderr
+and in REPRODUCTION.md (``--debug`` prints the tracebacks too). The progress bars name
+the experiments running and the figure being drawn; the last line is the tally of
+verdicts.
 """
 
 from __future__ import annotations
@@ -76,9 +81,17 @@ def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str,
     return str(path), "", (raw, str(folder), built.spec_hash, True, False, libraries)
 
 
+def _running(order: list[str], done: set[str], jobs: int) -> str:
+    """The experiments on the workers now: the pool hands runs out in submission order,
+    ``jobs`` at a time, so they are the first ``jobs`` not finished."""
+    names = [Path(n).stem for n in order if n not in done][:jobs]
+    return ", ".join(names)
+
+
 def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     """Every spec not up to date, on the crash-tolerant pool that sweeps use (a run that
-    kills its worker is pinned on itself and the others finish)."""
+    kills its worker is pinned on itself and the others finish). The progress bar names
+    the experiments running."""
     from rich.progress import Progress
 
     from pipeline.run.executors import PoolBackend
@@ -97,17 +110,24 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
             paths[task[2]] = name
     if not tasks:
         return sorted(out)
-    backend = PoolBackend(max(1, min(jobs, len(tasks))), [], None, libraries)
+    workers = max(1, min(jobs, len(tasks)))
+    backend = PoolBackend(workers, [], None, libraries)
+    order, done = [paths[t[2]] for t in tasks], set()
     interrupted = True
     try:
         with Progress(transient=False) as bar:
-            job = bar.add_task(f"experiments ({len(out)} up to date)", total=len(tasks))
+            job = bar.add_task(f"experiments ({len(out)} up to date): running "
+                               f"{_running(order, done, workers)}", total=len(tasks))
             for task, oc in backend.run(tasks):
                 name = paths[task[2]]
+                done.add(name)
                 status = {"ok": "ran"}.get(oc["status"], "failed")
-                msg = oc["folder"] if status == "ran" else oc["error"].strip().splitlines()[0]
+                msg = oc["folder"] if status == "ran" else oc["error"].strip()
                 out.append((name, status, msg))
-                bar.update(job, advance=1, description=f"{Path(name).stem}: {status}")
+                now = _running(order, done, workers)
+                bar.update(job, advance=1, description=(
+                    f"experiments: {Path(name).stem} {status}"
+                    + (f"; running {now}" if now else "")))
         interrupted = False
     finally:
         backend.close(kill=interrupted)
@@ -130,12 +150,76 @@ def _input_key(entry, results: Path) -> str | None:
     return h.hexdigest()[:20]
 
 
-def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
-    """Draw every figure/table whose inputs changed; reuse the others' outcomes."""
+def missing_inputs(entry, results: Path) -> list[str]:
+    """The inputs of a figure that are not there: a run's trajectory.h5, a sweep's table."""
+    missing = []
+    for name in entry.experiments:
+        if name.startswith("sweeps/"):
+            folder = results / name.removeprefix("sweeps/")
+            if not any((folder / f).is_file() for f in ("sweep.parquet", "sweep.csv")):
+                missing.append(f"{folder}/sweep.parquet")
+        elif not (results / name / "trajectory.h5").is_file():
+            missing.append(str(results / name / "trajectory.h5"))
+    return missing
+
+
+def _restore(old: dict):
+    """The Outcome of a stamp, or None if it no longer passes the vocabulary."""
+    import json
+
+    from pipeline.figures import Comparison, Outcome
+
+    try:
+        o = json.loads(json.dumps(old["outcome"]))  # a copy: stamps stay plain JSON
+        o["files"] = [Path(f) for f in o["files"]]
+        o["comparisons"] = [Comparison(**c) for c in o["comparisons"]]
+        return Outcome(**o)
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def draw_one(key: str, entry, results: Path, debug: bool = False):
+    """Draw one entry: its Outcome, or a :class:`~pipeline.run.report.Failure` with one
+    clean line (the traceback is printed only with ``debug``)."""
+    import traceback
+
+    from pipeline.figures import BEYOND_VERDICTS, Outcome, is_beyond
+    from pipeline.run.report import Failure
+
+    missing = missing_inputs(entry, results)
+    if missing:
+        return Failure(key, f"input not available (its run failed or was not run): "
+                            f"{', '.join(missing)}")
+    folder = results / ("figures" if key.startswith("fig") else "tables")
+    try:
+        oc = entry.draw(results, folder)
+    except Exception as exc:  # noqa: BLE001 - one line in the report, never a traceback
+        if debug:
+            traceback.print_exception(exc, file=sys.stderr)
+        return Failure(key, _one_line(exc))
+    if not isinstance(oc, Outcome):
+        return Failure(key, f"draw returned {type(oc).__name__}, not an Outcome")
+    if is_beyond(key) and oc.verdict not in BEYOND_VERDICTS:
+        return Failure(key, f"verdict {oc.verdict!r} of an entry beyond the thesis; valid: "
+                            + ", ".join(repr(v) for v in BEYOND_VERDICTS))
+    return oc
+
+
+def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True):
+    """Draw every figure/table whose inputs changed; reuse the others' outcomes.
+    Returns [(key, Outcome | Failure)] in registry order."""
     import dataclasses
     import json
 
-    from pipeline.figures import REGISTRY, Comparison, Outcome
+    from rich.progress import Progress
+
+    from pipeline.figures import REGISTRY
+    from pipeline.run.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
     try:
@@ -143,74 +227,38 @@ def draw_all(results: Path = RESULTS) -> list[tuple[str, object]]:
     except (OSError, ValueError):
         stamps = {}
     outcomes = []
-    for key, entry in REGISTRY.items():
-        folder = results / ("figures" if key.startswith("fig") else "tables")
-        ikey = _input_key(entry, results)
-        old = stamps.get(key)
-        if ikey and old and old["key"] == ikey and all(Path(f).exists() for f in old["files"]):
-            o = json.loads(json.dumps(old["outcome"]))  # a copy: stamps stay plain JSON
-            o["files"] = [Path(f) for f in o["files"]]
-            o["comparisons"] = [Comparison(**c) for c in o["comparisons"]]
-            outcomes.append((key, Outcome(**o)))
-            continue
-        try:
-            oc = entry.draw(results, folder)
-        except Exception as exc:  # noqa: BLE001 - reported in REPRODUCTION.md
-            outcomes.append((key, exc))
-            stamps.pop(key, None)
-            continue
-        outcomes.append((key, oc))
-        if ikey:
-            d = dataclasses.asdict(oc)
-            d["files"] = [str(f) for f in oc.files]
-            stamps[key] = {"key": ikey, "files": d["files"], "outcome": d}
+    entries = list(REGISTRY.items())
+    with Progress(transient=False, disable=not progress) as bar:
+        job = bar.add_task("figures and tables", total=len(entries))
+        for key, entry in entries:
+            bar.update(job, description=f"figures and tables: drawing {key}")
+            ikey = _input_key(entry, results)
+            old = stamps.get(key)
+            oc = None
+            if ikey and old and old["key"] == ikey and all(Path(f).exists()
+                                                           for f in old["files"]):
+                oc = _restore(old)
+            if oc is None:
+                oc = draw_one(key, entry, results, debug)
+                if isinstance(oc, Failure):
+                    stamps.pop(key, None)
+                elif ikey:
+                    d = dataclasses.asdict(oc)
+                    d["files"] = [str(f) for f in oc.files]
+                    stamps[key] = {"key": ikey, "files": d["files"], "outcome": d}
+            outcomes.append((key, oc))
+            bar.advance(job)
+        bar.update(job, description="figures and tables: done")
     results.mkdir(parents=True, exist_ok=True)
     stamp_file.write_text(json.dumps(stamps, indent=1, default=str))
     return outcomes
 
 
 def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS) -> Path:
-    from pipeline.figures import REGISTRY
+    """results/REPRODUCTION.md (:mod:`pipeline.run.report`)."""
+    from pipeline.run import report
 
-    lines = ["# Reproduction report", ""]
-    lines.append(f"Generated by `make reproduce{' QUICK=1' if quick else ''}` in {wall:.1f} s "
-                 f"({sum(1 for r in runs if r[1] == 'ran')} simulations run, "
-                 f"{sum(1 for r in runs if r[1] == 'skipped')} up to date, "
-                 f"{sum(1 for r in runs if r[1] == 'failed')} failed).")
-    if quick:
-        lines.append("")
-        lines.append(f"**QUICK mode**: horizons shortened to {QUICK_FRACTION:.0%}; "
-                     "verdicts below are not meaningful.")
-    lines += ["", "| item | verdict |", "|---|---|"]
-    for key, oc in outcomes:
-        verdict = f"error: {oc}" if isinstance(oc, Exception) else oc.verdict
-        lines.append(f"| [{key}](#{key.replace('.', '')}) | {verdict} |")
-    for key, oc in outcomes:
-        entry = REGISTRY[key]
-        lines += ["", f"## {key}", "", entry.caption, ""]
-        if isinstance(oc, Exception):
-            lines.append(f"Could not be drawn: `{oc}`")
-            continue
-        for f in oc.files:
-            rel = Path(f).relative_to(results) if Path(f).is_relative_to(results) else f
-            if str(f).endswith(".png"):
-                lines.append(f"![{key}]({rel})")
-        if oc.table_md:
-            lines += ["", oc.table_md]
-        if oc.comparisons:
-            lines += ["", "| quantity | thesis | reproduced | note |", "|---|---|---|---|"]
-            for c in oc.comparisons:
-                lines.append(f"| {c.quantity} | {c.thesis} | {c.reproduced} | {c.note} |")
-        lines += ["", f"**Verdict: {oc.verdict}**" + (f" — {oc.reason}" if oc.reason else "")]
-        if oc.assumptions:
-            lines += ["", "Assumptions: " + "; ".join(oc.assumptions) + "."]
-    failed = [r for r in runs if r[1] == "failed"]
-    if failed:
-        lines += ["", "## Failed runs", ""]
-        lines += [f"- `{p}`: {msg.splitlines()[0] if msg else ''}" for p, _, msg in failed]
-    path = results / "REPRODUCTION.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return report.write_report(outcomes, runs, wall, quick, results, QUICK_FRACTION)
 
 
 THESIS_FIGURES = ["3.3", "3.4", "3.5", "4.2", "4.3", "4.4", "4.6", "4.7", "4.8", "4.9",
@@ -253,10 +301,13 @@ def check_recordings(results: Path = RESULTS) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Exit 0 when every run, sweep, figure and table succeeded, else 1; one line per
+    failure on stderr (``--debug`` adds the tracebacks), the tally of verdicts last."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--check-figures", action="store_true")
+    ap.add_argument("--debug", action="store_true", help="print tracebacks of failures")
     args = ap.parse_args(argv)
     if args.check_figures:
         bad = check_figures()
@@ -266,16 +317,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{len(bad)} failed, figure and recording check" if bad
               else "figure check: all PNG valid; every recording holds its bodies")
         return 1 if bad else 0
+    from pipeline.run.report import Failure, tally_line
+
     t0 = time.perf_counter()
     runs = run_all(args.jobs, args.quick)
     runs += run_sweeps(args.jobs, args.quick)
     for path, status, msg in runs:
         if status == "failed":
-            print(f"FAILED {path}: {msg}", file=sys.stderr)
-    outcomes = draw_all()
+            text = msg.strip() if args.debug else (msg.strip().splitlines() or [""])[0]
+            print(f"FAILED {path}: {text}", file=sys.stderr)
+    outcomes = draw_all(debug=args.debug)
+    failed = [(k, oc) for k, oc in outcomes if isinstance(oc, Failure)]
+    for key, oc in failed:
+        print(f"FAILED {key}: {oc.message}", file=sys.stderr)
     report = write_report(outcomes, runs, time.perf_counter() - t0, args.quick)
+    n_runs_failed = sum(s == "failed" for _, s, _ in runs)
     print(f"wrote {report} ({len(outcomes)} figures/tables) in {time.perf_counter() - t0:.1f} s")
-    return 1 if any(s == "failed" for _, s, _ in runs) else 0
+    print(f"verdicts: {tally_line(outcomes)}"
+          + (f"; {n_runs_failed} runs or sweeps failed" if n_runs_failed else ""))
+    return 1 if n_runs_failed or failed else 0
 
 
 if __name__ == "__main__":

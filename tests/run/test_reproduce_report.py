@@ -1,0 +1,222 @@
+"""make reproduce: exit status and clean failure lines, the verdict vocabulary (enforced),
+"Beyond the thesis", the calibrated parameters and the tally in REPRODUCTION.md."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import pipeline.figures as figures
+from pipeline.figures import BEYOND_VERDICTS, VERDICTS, Outcome
+from pipeline.figures.base import Entry
+from pipeline.registry import Registry
+from pipeline.run import reproduce
+from pipeline.run.report import Failure, anchor, tally
+
+ROOT = Path(__file__).resolve().parents[2]
+ERRATA = ROOT / "docs" / "errata.md"
+
+
+# --------------------------------------------------------------------------- the vocabulary
+def test_an_unknown_verdict_is_an_error():
+    with pytest.raises(ValueError, match="unknown verdict 'qualitatively reproduced'"):
+        Outcome([], verdict="qualitatively reproduced")
+
+
+def test_reproduced_needs_a_tolerance_and_differs_a_reason():
+    with pytest.raises(ValueError, match="tolerance"):
+        Outcome([], verdict="reproduced")
+    with pytest.raises(ValueError, match="reason"):
+        Outcome([], verdict="differs")
+    with pytest.raises(ValueError, match="reason"):
+        Outcome([], verdict="not a data figure")
+    assert Outcome([], verdict="reproduced", tolerance="1e-6 m").verdict == "reproduced"
+
+
+def test_the_vocabulary_is_the_issues():
+    assert list(VERDICTS) == ["reproduced", "reproduced in shape", "differs",
+                              "not a data figure"]
+    assert {"target met", "target missed"} <= set(BEYOND_VERDICTS)
+
+
+def _headings() -> set[str]:
+    return {line.lstrip("#").strip() for line in ERRATA.read_text().splitlines()
+            if line.startswith("#")}
+
+
+def _errata_literals() -> list[tuple[str, str]]:
+    """Every ``errata="..."`` string written in the figure modules."""
+    found = []
+    for path in sorted((ROOT / "pipeline" / "figures").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.keyword) and node.arg == "errata":
+                value = ast.literal_eval(node.value)
+                if value:
+                    found.append((path.name, value))
+    return found
+
+
+def test_every_errata_reference_is_a_heading_of_docs_errata():
+    from pipeline.figures.calibrated import CALIBRATED
+
+    refs = _errata_literals() + [("calibrated.py", c.errata) for c in CALIBRATED if c.errata]
+    assert len(refs) >= 8
+    headings = _headings()
+    assert [r for r in refs if r[1] not in headings] == []
+
+
+def test_the_issues_named_entries_are_judged_honestly():
+    """Fig. 4.2 (36.7 % overshoot) and Figs. 5.16/5.18 (0.52 m excursion) can only be
+    'reproduced' / 'in shape' if their claim holds; Fig. 4.10 is a schematic."""
+    import inspect
+
+    from pipeline.figures import chapter4, chapter4_3d, chapter5_3
+
+    src = inspect.getsource(chapter4.fig_4_2)
+    assert "claim_holds = ts <= 0.25 and overshoot <= 0.02" in src
+    assert 'verdict="not a data figure"' in inspect.getsource(chapter4_3d.fig_4_10)
+    assert "unperturbed = worst <= UNPERTURBED" in inspect.getsource(chapter5_3._xy_fig)
+    assert chapter5_3.UNPERTURBED < 0.52
+
+
+# --------------------------------------------------------------------------- the run
+def _fake_registry(monkeypatch, entries: dict) -> Registry:
+    reg = Registry("figure")
+    for key, draw in entries.items():
+        reg.register(key, Entry(key, f"caption of {key}", [], draw))
+    monkeypatch.setattr(figures, "REGISTRY", reg)
+    return reg
+
+
+def _isolated(tmp_path, monkeypatch):
+    empty = tmp_path / "experiments"
+    (empty / "sweeps").mkdir(parents=True)
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", empty)
+    monkeypatch.setattr(reproduce, "SWEEPS", empty / "sweeps")
+    monkeypatch.setattr(reproduce, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(reproduce, "discover", lambda root=empty: [])
+    monkeypatch.chdir(tmp_path)
+
+
+def _good(results: Path, out: Path) -> Outcome:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "good.csv").write_text("a\n1\n")
+    return Outcome([out / "good.csv"], verdict="reproduced", tolerance="exact")
+
+
+def _broken(results: Path, out: Path) -> Outcome:
+    raise RuntimeError("boom: the figure cannot be drawn\nsecond line")
+
+
+def test_reproduce_exits_nonzero_on_a_broken_figure_without_traceback(tmp_path, monkeypatch,
+                                                                      capsys):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"table-good": _good, "fig-broken": _broken})
+    assert reproduce.main([]) == 1
+    err = capsys.readouterr().err
+    assert "FAILED fig-broken: RuntimeError: boom: the figure cannot be drawn" in err
+    assert "Traceback" not in err and "second line" not in err
+    md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
+    assert "| [fig-broken](#fig-broken) | **failed**: RuntimeError: boom" in md
+    assert "| [table-good](#table-good) | reproduced |" in md
+    assert "1 reproduced, 0 reproduced in shape, 0 differs, 0 not a data figure" in md
+    assert "; 1 failed" in md
+
+
+def test_debug_prints_the_traceback(tmp_path, monkeypatch, capsys):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"fig-broken": _broken})
+    assert reproduce.main(["--debug"]) == 1
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_reproduce_exits_zero_and_prints_the_tally_when_all_is_well(tmp_path, monkeypatch,
+                                                                    capsys):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"table-good": _good})
+    assert reproduce.main([]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1].startswith("verdicts: 1 reproduced, 0 reproduced in shape")
+    assert out[-1].endswith("0 failed")
+
+
+def test_a_figure_with_an_unknown_verdict_fails_the_run(tmp_path, monkeypatch, capsys):
+    def bad_word(results, out):
+        return Outcome([], verdict="mostly reproduced")
+
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"fig-word": bad_word})
+    assert reproduce.main([]) == 1
+    assert "FAILED fig-word: ValueError: unknown verdict 'mostly reproduced'" in (
+        capsys.readouterr().err)
+
+
+def test_a_missing_input_run_is_one_clean_line(tmp_path, monkeypatch):
+    reg = _fake_registry(monkeypatch, {})
+    reg.register("fig-needs", Entry("fig-needs", "c", ["no-such-run"], _good))
+    oc = reproduce.draw_one("fig-needs", reg["fig-needs"], tmp_path)
+    assert isinstance(oc, Failure)
+    assert oc.message.startswith("input not available") and "no-such-run/trajectory.h5" in (
+        oc.message)
+
+
+# --------------------------------------------------------------------------- the sections
+def _beyond_met(results, out):
+    return Outcome([], verdict="target met", reason="3 % against a 5 % target")
+
+
+def test_beyond_the_thesis_holds_every_ext_key(tmp_path, monkeypatch):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"table-good": _good, "fig-ext-demo": _beyond_met,
+                                 "ext-demo-table": _good})
+    assert reproduce.main([]) == 1  # the ext- table uses a thesis verdict
+    md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
+    thesis, beyond = md.split("## Beyond the thesis")
+    beyond = beyond.split("## Entries")[0]
+    assert "fig-ext-demo" in beyond and "target met" in beyond
+    assert "ext-demo-table" in beyond and "verdict 'reproduced' of an entry beyond" in beyond
+    assert "fig-ext-demo" not in thesis.split("## Calibrated parameters")[0]
+
+
+def test_beyond_the_thesis_renders_with_none_present(tmp_path, monkeypatch):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"table-good": _good})
+    assert reproduce.main([]) == 0
+    md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
+    assert "## Beyond the thesis" in md and "None registered." in md
+    head = md.split("## Thesis figures and tables")[0]
+    for word in (*VERDICTS, *BEYOND_VERDICTS):  # defined at the top
+        assert f"| **{word}** |" in head
+
+
+def test_calibrated_parameters_list_the_sfeir_half_axle(tmp_path, monkeypatch):
+    _isolated(tmp_path, monkeypatch)
+    _fake_registry(monkeypatch, {"table-good": _good})
+    reproduce.main([])
+    md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
+    cal = md.split("## Calibrated parameters")[1].split("## Beyond the thesis")[0]
+    assert "| Sfeir half axle L | 0.675 m |" in cal and "22.1323 s" in cal
+
+
+def test_tally_counts_failures_apart():
+    oc = Outcome([], verdict="reproduced in shape")
+    c = tally([("a", oc), ("b", oc), ("c", Failure("c", "x"))])
+    assert c["reproduced in shape"] == 2 and c["failed"] == 1
+
+
+def test_anchor_matches_github():
+    assert anchor("fig-4.2") == "fig-42"
+    assert anchor("Eq. 4.34: a force balance, not the acceleration") == (
+        "eq-434-a-force-balance-not-the-acceleration")
+
+
+def test_the_sfeir_sweep_spans_the_issues_range():
+    import yaml
+
+    spec = yaml.safe_load((ROOT / "experiments" / "sweeps" / "sfeir-half-axle.yaml").read_text())
+    values = spec["sweep"]["parameters"]["model.params.L"]
+    assert min(values) == 0.25 and max(values) == 1.0 and 0.675 in values
+    assert spec["sweep"]["parameters"]["controller.correction"] == ["uncorrected", "corrected"]
+    assert "fig-sweep-sfeir-L" in figures.REGISTRY
