@@ -112,6 +112,17 @@ def load(results: Path, name: str):
     return read_trajectory(results / name / "trajectory.h5")
 
 
+def not_reached(files: list[Path], x_end: float, needed: float, what: str) -> Outcome:
+    """The outcome of a run that stops before the feature its figure is about: the claim
+    cannot be seen in the data (a horizon shortened by ``make reproduce QUICK=1``)."""
+    return Outcome(
+        files, [Comparison("distance travelled", f"past x = {needed:g} m", f"ends at x = "
+                           f"{x_end:.3g} m")],
+        verdict="differs",
+        reason=f"the run ends at x = {x_end:.3g} m, before it has crossed {what} (x = "
+               f"{needed:g} m): nothing to judge (a shortened horizon, QUICK mode?)")
+
+
 def fmt(v: float, digits: int = 4) -> str:
     """A number for the report; NaN (not applicable, not reached) shows as —."""
     return "—" if v != v else f"{v:.{digits}g}"

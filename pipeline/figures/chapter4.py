@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, fmt, load, not_reached, register
 from pipeline.figures.style import label, panels, save
 
 
@@ -97,6 +97,8 @@ def fig_4_4(results: Path, out: Path) -> Outcome:
     c.plot(t, V, label="V = θ̇ r")
     label(c, "c", "total velocity", "time t [s]", "V [m/s]")
     f = save(fig, out / "fig-4.4.png")
+    if x.max() < 13.0:
+        return not_reached([f], float(x.max()), 13.0, "the bump and 1 m after it")
     before = r[(x > 4) & (x < 6)].mean()
     up = r[(x > 8) & (x < 9.8)].max()
     down = r[(x > 10.2) & (x < 12)].max()

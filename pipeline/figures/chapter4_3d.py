@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, fmt, load, not_reached, register
 from pipeline.figures.style import label, panels, save
 
 GAUSSIAN = "fig-4.6-disk3d-gaussian"
@@ -198,6 +198,8 @@ def fig_4_7(results: Path, out: Path) -> Outcome:
     fig = _velocity_radius_panels(s, "Fig. 4.7 — 3D flexible disk over the Gaussian bump 4.33",
                                   v2d)
     f = save(fig, out / "fig-4.7.png")
+    if s["x"].max() < 13.0:
+        return not_reached([f], float(s["x"].max()), 13.0, "the bump and 1 m after it")
     ph = bump_phases(s["x"], s["r"], s["x_dot"])
     r_ok = (ph["r_up"] > ph["r_flat"] + 2e-3 and ph["r_down"] > ph["r_flat"] + 2e-3
             and ph["r_top"] < min(ph["r_up"], ph["r_down"]) - 2e-3
@@ -278,6 +280,8 @@ def fig_4_9(results: Path, out: Path) -> Outcome:
     fig = _velocity_radius_panels(s, "Fig. 4.9 — 3D flexible disk over the step 0 → 0.5")
     f = save(fig, out / "fig-4.9.png")
     pos = terrain.parameters()["position"]
+    if s["x"].max() < pos + 2.5:
+        return not_reached([f], float(s["x"].max()), pos + 2.5, "the step and 1 m after it")
     ph = step_phases(s["x"], s["r"], s["x_dot"], s["z_dot"], pos)
     v_ok = (ph["v_min"] < ph["v_flat"] - 1e-3 and ph["v_max"] > ph["v_min"] + 1e-3
             and ph["x_vmax"] > ph["x_vmin"] and abs(ph["v_after"] - ph["v_flat"]) < 1e-3)

@@ -189,16 +189,18 @@ def _xy_fig(results, out, base, key, title, thesis):
     excursion = {lab: float(m.get("max_lateral_error_disturbed", np.nan))
                  for lab, (_, m, _) in data.items()}
     rows = ", ".join(f"{lab}: {fmt(v, 3)} m" for lab, v in excursion.items())
-    worst = max(excursion.values())
+    worst_label = max(excursion, key=lambda k: excursion[k])
+    worst, best_label = excursion[worst_label], min(excursion, key=lambda k: excursion[k])
     unperturbed = worst <= UNPERTURBED
     return data, Outcome(
         [f], [Comparison("path after the disturbance", thesis,
                          f"max lateral error after the first impulse: {rows}")],
         verdict="reproduced in shape" if unperturbed else "differs",
         reason=(f"every variant stays within {UNPERTURBED} m of the line" if unperturbed else
-                f"the thesis calls the x–y motion unperturbed, dde's is not: the lateral "
-                f"excursion after the impulse reaches {fmt(worst, 3)} m (raw β jump, frozen "
-                "gains; the consistent jump gives the smallest). The raw jump yaws the vehicle "
+                f"the thesis: \"{thesis}\"; dde's path is visibly perturbed: the lateral "
+                f"excursion after the impulse reaches {fmt(worst, 3)} m ({worst_label}; "
+                f"smallest {fmt(excursion[best_label], 3)} m, {best_label}). A raw jump yaws "
+                "the vehicle "
                 "(θ̇ = sin β φ̇) until β recovers and the lean moves the centre of mass "
                 "sideways; it is recovered within about 10 m of travel, which on the "
                 "thesis' plot scale (y ±4 m over 100 m) looks unperturbed"),

@@ -34,18 +34,12 @@ SWEEPS = EXPERIMENTS / "sweeps"
 def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped."""
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import plan_sweep, run_sweep
+    from pipeline.run.sweep import plan_from_raw, plan_sweep, run_sweep
 
     out = []
     for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
         try:
-            overrides = []
-            if quick:
-                from pipeline.spec import load_spec
-
-                t_end = float(load_spec(path)["horizon"]["t_end"])
-                overrides = [f"horizon.t_end={t_end * QUICK_FRACTION}"]
-            plan = plan_sweep(path, overrides)
+            plan = plan_from_raw(quick_sweep(path)) if quick else plan_sweep(path)
             res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
             status = "failed" if res.failed or res.errors else "ran" if res.ran else "skipped"
             out.append((str(path), status, f"{res.name}: {res.ran} runs made, {res.cached} "
@@ -55,6 +49,28 @@ def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
         except Exception as exc:  # noqa: BLE001 - reported, never a traceback
             out.append((str(path), "failed", f"{type(exc).__name__}: {exc}"))
     return out
+
+
+QUICK_AXIS = 3  # values per grid axis in QUICK mode: first, middle, last
+
+
+def quick_sweep(path: Path) -> dict:
+    """The raw sweep spec of a QUICK run: horizon shortened to QUICK_FRACTION and every
+    grid axis thinned to its first, middle and last value (a smoke test of the sweep and
+    its figure, not its numbers)."""
+    from pipeline.spec import load_spec
+    from pipeline.spec.sweep import parse_axis
+
+    raw = load_spec(path)
+    raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
+    section = raw.get("sweep") or {}
+    if section.get("method", "grid") == "grid":
+        axes = section.get("parameters") or {}
+        for key, value in axes.items():
+            values = parse_axis(value, f"sweep.parameters.{key}")
+            if len(values) > QUICK_AXIS:
+                axes[key] = [values[0], values[len(values) // 2], values[-1]]
+    return raw
 
 
 def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str, tuple | None]:
