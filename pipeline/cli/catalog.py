@@ -87,14 +87,22 @@ def _solvers() -> str:
     return "\n".join(f"{k}: {v}" for k, v in SOLVER_DOCS.items())
 
 
-def equations(model: str, latex: bool = False) -> str:
+def equations(model: str, latex: bool = False, document: bool = False) -> str:
+    """The derived equations of ``model`` as text; with ``latex`` one LaTeX equation per
+    line in the matrix form 2.29 (:mod:`pipeline.mechanics.latex`), with ``document`` a
+    compilable LaTeX article of them."""
     from pipeline.mechanics import derive
     from pipeline.models import get_model
 
     entry = get_model(model)
     s = entry.build(_flat_terrain() if entry.uses_terrain else None)
     e = derive(s)
-    fmt = _latex if latex else _plain
+    if latex or document:
+        from pipeline.mechanics import latex as tex
+
+        eqs = tex.matrix_form(e, model)
+        return tex.document(eqs) if document else tex.text(eqs)
+    fmt = _plain
     lines = [f"{model}: M(q) q̈ + C(q, q̇) q̇ + g(q) + ∂D/∂q̇ = B τ + Aᵀ λ   (thesis 2.29)"]
     lines.append(f"q = ({', '.join(s.coordinate_names)})")
     for i, c in enumerate(s.coordinate_names):
@@ -120,7 +128,3 @@ def _plain(expr) -> str:
     return str(ca.simplify(expr)).replace("sq(", "sqr(")
 
 
-def _latex(expr) -> str:
-    from pipeline.mechanics.printing import to_latex
-
-    return to_latex(expr)

@@ -182,11 +182,25 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
 
 @app.command()
 def equations(model: Annotated[str, typer.Argument(help="model name")],
-              latex: Annotated[bool, typer.Option(help="print LaTeX")] = False) -> None:
-    """The derived equations of motion and constraints of a model."""
+              latex: Annotated[bool, typer.Option(help="print LaTeX")] = False,
+              out: Annotated[Path | None, typer.Option(
+                  "--out", help="write a compilable LaTeX document (e.g. equations.tex)")]
+              = None) -> None:
+    """The derived equations of motion and constraints of a model. With --latex: one
+    LaTeX equation per line in the matrix form M q̈ + C q̇ + g + b q̇ = B τ + Aᵀ λ
+    (2.29), entries of M, C q̇, g, b q̇ and A and common subexpressions named apart,
+    lines of at most 200 characters; --out FILE writes them as a LaTeX document."""
     from pipeline.cli import catalog
 
     try:
+        if out is not None:
+            text = catalog.equations(model, document=True)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = out.with_name(f".{out.name}.tmp")
+            tmp.write_text(text)
+            tmp.replace(out)
+            typer.echo(f"wrote {out}")
+            return
         typer.echo(catalog.equations(model, latex=latex))
     except KeyError:
         from pipeline.models import model_names

@@ -384,8 +384,17 @@ def test_equations_rolling_disk_lists_nonholonomic_constraints(dde):
 def test_equations_latex(dde):
     res = dde("equations", "pendulum", "--latex")
     assert res.exit_code == 0
-    rod = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("H rod"))
-    assert "\\left(x\\right)^{2}" in rod and "\\left(l\\right)^{2}" in rod
+    rod = next(ln for ln in res.stdout.splitlines() if ln.startswith("H_{\\mathrm{rod}}"))
+    assert rod == "H_{\\mathrm{rod}} = - l^{2} + x^{2} + y^{2} = 0"
+
+
+def test_equations_out_writes_a_latex_document(dde, tmp_path):
+    out = tmp_path / "eq" / "equations.tex"
+    res = dde("equations", "pendulum", "--out", str(out))
+    assert res.exit_code == 0 and out.is_file()
+    doc = out.read_text()
+    assert doc.startswith("\\documentclass") and doc.rstrip().endswith("\\end{document}")
+    assert "M_{11} = m" in doc
 
 
 def test_equations_latex_has_no_unknown_operators(dde):
