@@ -62,9 +62,9 @@ def symbol_latex(name: str) -> str:
 def _word(w: str) -> str:
     if w in GREEK:
         return f"\\{w}"
-    if w.endswith(tuple(str(d) for d in range(10))) and w.rstrip("0123456789") in GREEK:
-        base = w.rstrip("0123456789")
-        return f"\\{base}_{{{w[len(base):]}}}"
+    base = w.rstrip("0123456789")
+    if base and base != w:  # x1 → x_{1}, phi2 → \\phi_{2}, r0 → r_{0}
+        return f"{_word(base)}_{{{w[len(base):]}}}"
     if len(w) > 1 and not w.isdigit():
         return f"\\mathrm{{{w}}}"
     return w
@@ -195,7 +195,7 @@ def matrix_form(eom, model: str) -> LatexEquations:
     have = {lhs for _, _, lhs, _ in entries}
     Bu = ca.DM(eom.Bu)
     inputs = s.input_names
-    motion = []
+    motion, rows = [], []
     for i in range(n):
         left = [f"M_{{{min(i, j) + 1}{_sep(n)}{max(i, j) + 1}}}\\,{qdd[j]}" for j in range(n)
                 if f"M_{{{min(i, j) + 1}{_sep(n)}{max(i, j) + 1}}}" in have]
@@ -207,11 +207,22 @@ def matrix_form(eom, model: str) -> LatexEquations:
                  for j in range(Bu.shape[1]) if float(Bu[i, j]) != 0.0]
         right += [f"A_{{{k + 1}{_sep(n)}{i + 1}}}\\,\\lambda_{{{k + 1}}}" for k in range(n_lambda)
                   if f"A_{{{k + 1}{_sep(n)}{i + 1}}}" in have]
-        motion.append((" + ".join(left) or "0", " + ".join(right) or "0"))
+        lhs, rhs = " + ".join(left) or "0", " + ".join(right) or "0"
+        if len(lhs) + len(rhs) + 3 > MAX_LINE:  # name the row sums, print them below
+            mq, al = f"(M\\ddot{{q}})_{{{i + 1}}}", f"(A^{{T}}\\lambda)_{{{i + 1}}}"
+            m_terms = [t for t in left if t.startswith("M_")]
+            a_terms = [t for t in right if t.startswith("A_")]
+            rows += _row_sum(mq, m_terms) + _row_sum(al, a_terms)
+            lhs = " + ".join([mq] * bool(m_terms) + [t for t in left if t not in m_terms])
+            rhs = " + ".join([t for t in right if t not in a_terms] + [al] * bool(a_terms))
+        motion.append((lhs or "0", rhs or "0"))
 
     out = LatexEquations(model, list(names))
     out.groups.append(("equations of motion (2.29), one per coordinate",
                        "q = (" + ", ".join(q_sym) + ")", motion))
+    if rows:
+        out.groups.append(("row sums of the long equations", "(M\\ddot{q})_{i}, "
+                           "(A^{T}\\lambda)_{i}", rows))
     groups: dict[tuple[str, str], list[tuple[str, str]]] = {}
     for (title, formula, lhs, _), e in zip(entries, reduced, strict=True):
         rhs = _latex(e)
@@ -224,6 +235,24 @@ def matrix_form(eom, model: str) -> LatexEquations:
         out.groups.append(("common subexpressions", "w_{i}",
                            [(_latex(a), _latex(b)) for a, b in subs]))
     return out
+
+
+def _row_sum(name: str, terms: list[str]) -> list[tuple[str, str]]:
+    """``name = t1 + t2 + …``, cut into partial sums name^{(k)} where it is too long."""
+    if not terms:
+        return []
+    if len(name) + 3 + len(" + ".join(terms)) <= MAX_LINE:
+        return [(name, " + ".join(terms))]
+    chunks, cur = [], []
+    for t in terms:
+        if cur and len(" + ".join([*cur, t])) > MAX_LINE - 40:
+            chunks.append(cur)
+            cur = []
+        cur.append(t)
+    chunks.append(cur)
+    parts = [f"{name}^{{({k + 1})}}" for k in range(len(chunks))]
+    return [(name, " + ".join(parts))] + [(p, " + ".join(c)) for p, c in
+                                          zip(parts, chunks, strict=True)]
 
 
 def _sep(n: int) -> str:

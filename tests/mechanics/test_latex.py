@@ -64,7 +64,7 @@ def test_symbol_names():
     assert tex.symbol_latex("m_b") == "m_{b}"
     assert tex.symbol_latex("J_theta") == "J_{\\theta}"
     assert tex.symbol_latex("phi1") == "\\phi_{1}"
-    assert tex.symbol_latex("r0") == "\\mathrm{r0}"
+    assert tex.symbol_latex("r0") == "r_{0}" and tex.symbol_latex("x1") == "x_{1}"
 
 
 def _big_expression():
