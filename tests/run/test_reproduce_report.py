@@ -220,3 +220,20 @@ def test_the_sfeir_sweep_spans_the_issues_range():
     assert min(values) == 0.25 and max(values) == 1.0 and 0.675 in values
     assert spec["sweep"]["parameters"]["controller.correction"] == ["uncorrected", "corrected"]
     assert "fig-sweep-sfeir-L" in figures.REGISTRY
+
+
+def test_quick_thins_every_grid_axis_to_first_middle_last(tmp_path):
+    import yaml
+
+    spec = {"name": "tiny-point", "model": {"name": "pendulum"},
+            "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 2.0, "dt": 0.01},
+            "outputs": {"rerun": False},
+            "sweep": {"name": "tiny", "method": "grid",
+                      "parameters": {"model.params.m": [1.0, 2.0, 3.0, 4.0, 5.0],
+                                     "model.params.l": "linspace(1, 2, 2)"}}}
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    raw = reproduce.quick_sweep(path)
+    assert raw["horizon"]["t_end"] == 2.0 * reproduce.QUICK_FRACTION
+    assert raw["sweep"]["parameters"]["model.params.m"] == [1.0, 3.0, 5.0]
+    assert raw["sweep"]["parameters"]["model.params.l"] == "linspace(1, 2, 2)"  # 2 values: kept
