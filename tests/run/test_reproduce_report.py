@@ -237,3 +237,17 @@ def test_quick_thins_every_grid_axis_to_first_middle_last(tmp_path):
     assert raw["horizon"]["t_end"] == 2.0 * reproduce.QUICK_FRACTION
     assert raw["sweep"]["parameters"]["model.params.m"] == [1.0, 3.0, 5.0]
     assert raw["sweep"]["parameters"]["model.params.l"] == "linspace(1, 2, 2)"  # 2 values: kept
+
+
+def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path):
+    """The thesis' one quantitative claim for Fig. 4.2 (0.5 rad/s in 0.2 s, no overshoot)
+    does not hold with the printed gains (docs/errata.md, 4.16): the verdict says so."""
+    spec = ROOT / "experiments" / "fig-4.2-wheel2d-flat.yaml"
+    results = tmp_path / "results"
+    res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-rerun",
+              "-q")
+    assert res.exit_code == 0, res.output
+    oc = reproduce.draw_one("fig-4.2", figures.REGISTRY["fig-4.2"], results)
+    assert isinstance(oc, Outcome), oc
+    assert oc.verdict == "differs" and oc.errata == "Chapter 4"
+    assert "overshoots by 36.7%" in oc.reason  # measured, not typed: (max θ̇ − 0.5)/0.5
