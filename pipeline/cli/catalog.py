@@ -98,7 +98,7 @@ def equations(model: str, latex: bool = False, document: bool = False) -> str:
     s = entry.build(_flat_terrain() if entry.uses_terrain else None)
     e = derive(s)
     if latex or document:
-        from pipeline.mechanics import latex as tex
+        from pipeline.cli import latex as tex
 
         eqs = tex.matrix_form(e, model)
         return tex.document(eqs) if document else tex.text(eqs)

@@ -11,8 +11,8 @@ import pytest
 import sympy as sp
 from matplotlib.mathtext import math_to_image
 
+from pipeline.cli import latex as tex
 from pipeline.mechanics import derive
-from pipeline.mechanics import latex as tex
 from pipeline.models import get_model
 
 
