@@ -33,7 +33,8 @@ def sweep(
                                              help="local worker processes (default: cores)")]
     = None,
     scheduler: Annotated[str | None, typer.Option(
-        help="run on a Dask cluster, e.g. tcp://host:8786 (shared results folder)")] = None,
+        help="run on a Dask cluster, e.g. tcp://host:8786 (workers return the outputs; "
+             "no shared file system needed)")] = None,
     dask_local: Annotated[int | None, typer.Option(
         "--dask-local", help="run on a Dask LocalCluster of N workers on 127.0.0.1")] = None,
     method: Annotated[str | None, typer.Option(help="grid|random|lhs|monte_carlo")] = None,
@@ -48,13 +49,17 @@ def sweep(
     dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points, run nothing")]
     = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    shared_results: Annotated[bool, typer.Option(
+        "--shared-results", help="Dask workers write into the results folder themselves "
+                                 "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import SweepBusy, plan_sweep, run_sweep
+    from pipeline.run.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
+        check_backend_options(jobs, scheduler, dask_local, shared_results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
         if dry_run:
@@ -65,7 +70,8 @@ def sweep(
                 typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
             return
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                        rerun=rerun, force=force, progress=not quiet)
+                        rerun=rerun, force=force, progress=not quiet,
+                        shared_results=shared_results)
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import logging
 import os
+import platform
 import signal
 import socket
+import struct
 import sys
 import threading
 import time
@@ -44,6 +46,8 @@ MAX_ATTEMPTS = 3  # a run that kills its worker process is tried this many times
 # bounds the runs a worker may have touched when the pool breaks
 EXTRA_QUEUED_CALLS = int(getattr(_cf_process, "EXTRA_QUEUED_CALLS", 1))
 SUBMIT_BATCH = 1000  # Dask: runs per graph update
+HANDSHAKE_TIMEOUT_S = 10.0  # a Dask scheduler writes its handshake as soon as one connects
+CONNECT_TIMEOUT_S = 20.0  # then distributed's own connection (probe + this <= 30 s)
 
 
 # --------------------------------------------------------------------------- in the worker
@@ -111,11 +115,29 @@ def _warm_simulation(exp) -> None:
         pass
 
 
+def code_identity() -> dict[str, str]:
+    """What a worker must share with the client for its results to be the client's: the
+    dde version, the engine's source hash (which joins every spec_hash) and the versions
+    of the numerical libraries."""
+    import casadi
+    import numpy
+    import scipy
+
+    from pipeline.spec.hashing import engine_version
+    from pipeline.version import __version__
+
+    return {"dde": __version__, "engine": engine_version(), "python": platform.python_version(),
+            "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "casadi": casadi.__version__}
+
+
 def warm_up(raws: list[dict], log_dir: str | None = None,
             libraries: frozenset[str] | None = None) -> dict:
     """Build each representative spec once in this process (derive, formulate, close
     the loop) and integrate it briefly (compiled functions): runs then compile nothing.
-    ``libraries`` pins the compiled tiers (see :func:`execute_run`)."""
+    ``libraries`` pins the compiled tiers (see :func:`execute_run`); a library missing
+    from this host's cache is built here, never shipped. Returns this process' code
+    identity and the representatives' spec_hashes, for the client to compare."""
     _redirect_output(log_dir)
     from pipeline.run.assemble import build
     from pipeline.simulate import compiled
@@ -123,10 +145,14 @@ def warm_up(raws: list[dict], log_dir: str | None = None,
     if libraries is not None:
         compiled.pin(libraries)
 
+    hashes = []
     with _BUILD_LOCK:
         for raw in raws:
-            _warm_simulation(build(raw).experiment)
-    return {"pid": os.getpid(), **cache_sizes()}
+            built = build(raw)
+            hashes.append(built.spec_hash)
+            _warm_simulation(built.experiment)
+    return {"pid": os.getpid(), "host": socket.gethostname(), "identity": code_identity(),
+            "hashes": hashes, **cache_sizes()}
 
 
 def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int,
@@ -195,6 +221,25 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
         **after, "t_start": t_start, "t_end": time.time(),
         "cpu_s": time.process_time() - cpu_start,
     }
+
+
+def execute_run_returning(raw: dict, expected_hash: str, rerun: bool, force: bool,
+                          libraries: frozenset[str] | None = None) -> dict:
+    """:func:`execute_run` into a private folder on this host's own disk; the outputs
+    come back in the outcome as ``bundles`` (:class:`pipeline.run.transfer.RunBundle`:
+    the run folder, or the failed run's partial one) for the client to publish in its
+    own results folder. Nothing is written where the client's results are."""
+    from pipeline.run.transfer import pack, private_folder
+
+    with private_folder() as tmp:
+        oc = execute_run(raw, str(tmp / expected_hash), expected_hash, rerun, force, libraries)
+        written = Path(oc["folder"]) if oc["folder"] else None
+        bundles = [pack(written, written.name)] if written is not None and written.is_dir() \
+            else []
+    oc["folder"] = ""
+    oc["bundles"] = bundles
+    oc["transfer_bytes"] = sum(b.nbytes for b in bundles)
+    return oc
 
 
 # --------------------------------------------------------------------------- the driver side
@@ -347,18 +392,109 @@ class PoolBackend:
             self._pool.shutdown(wait=True)
 
 
+def _split_address(address: str) -> tuple[str, str, int] | None:
+    """(scheme, host, port) of ``tcp://host:port`` / ``host:port`` / ``tcp://[v6]:port``;
+    None for what this probe does not speak (tls://, ucx://, ...)."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return None
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    from pipeline.errors import SpecError
+
+    try:
+        number = int(port)
+    except ValueError:
+        number = -1
+    if not host or not 0 < number < 65536:
+        raise SpecError("--scheduler", "expected tcp://host:port (e.g. tcp://10.0.0.5:8786)",
+                        address)
+    return scheme, host, number
+
+
+def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT_S) -> None:
+    """Refuse, within ``timeout``, an address where no Dask scheduler answers.
+
+    A Dask server writes its handshake as soon as a peer connects: 8 bytes of message
+    length, then the frame count and lengths (``distributed.comm.tcp``). A silent peer,
+    an HTTP server (it waits for a request) or one that answers anything else is refused
+    here, before distributed would wait for minutes or size a buffer from garbage."""
+    from pipeline.errors import SpecError
+
+    parts = _split_address(address)
+    if parts is None:
+        return
+    _, host, port = parts
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except OSError as exc:
+        raise SpecError("--scheduler", f"cannot connect to the Dask scheduler "
+                        f"({exc.strerror or exc})", address) from None
+    head = b""
+    with sock:
+        try:
+            sock.settimeout(timeout)
+            while len(head) < 16:
+                chunk = sock.recv(16 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            raise SpecError("--scheduler", f"accepts connections but sent no Dask handshake "
+                            f"within {timeout:.0f} s (is it a Dask scheduler's address?)",
+                            address) from None
+        except OSError as exc:
+            raise SpecError("--scheduler", f"connection failed during the handshake "
+                            f"({exc.strerror or exc})", address) from None
+    if len(head) < 16:
+        raise SpecError("--scheduler", "closed the connection without a Dask handshake",
+                        address)
+    total, nframes = struct.unpack("<QQ", head)
+    if not (0 < nframes <= 64 and 8 * (nframes + 1) <= total <= 1 << 20):
+        raise SpecError("--scheduler", "answered with something that is not a Dask handshake "
+                        "(is it a Dask scheduler's address?)", address)
+
+
+def check_workers(warmed: dict[str, dict], expected_hashes: list[str] | None) -> None:
+    """Refuse workers whose code differs from the client's (a SpecError naming the
+    worker and what differs): their results would not be the client's results."""
+    from pipeline.errors import SpecError
+
+    mine = code_identity()
+    for address, out in sorted(warmed.items()):
+        theirs = out.get("identity", {})
+        diff = [f"{k} {theirs.get(k)!r} (client {v!r})" for k, v in mine.items()
+                if theirs.get(k) != v]
+        if not diff and expected_hashes is not None and out.get("hashes") != expected_hashes:
+            diff = [f"spec_hash {out.get('hashes')} (client {expected_hashes}): the model or "
+                    "controller code differs"]
+        if diff:
+            raise SpecError("--scheduler", f"worker {address} ({out.get('host', '?')}) runs other "
+                            f"code than this client: {'; '.join(diff)}. Install the same dde "
+                            "(and numerical libraries) on every worker")
+
+
 class DaskBackend:
     """A Dask distributed cluster: an existing scheduler or a LocalCluster on loopback.
 
-    Workers on other hosts must see the results folder at the same absolute path
-    (a shared file system) and run the same code (checked through spec_hash).
+    By default a worker runs each point into a private folder on its own disk and returns
+    the outputs (:func:`execute_run_returning`); the client publishes them into its results
+    folder (:mod:`pipeline.run.transfer`), so workers need no view of it. With
+    ``shared_results`` the workers write the run folders themselves, which needs the
+    results folder at the same absolute path on every worker (a shared file system);
+    the client then checks every reported run is really in its folder. Workers must run
+    the same code as the client: compared at start (:func:`check_workers`) and per run
+    (spec_hash).
     """
 
     kind = "dask"
 
     def __init__(self, warm: list[dict], scheduler: str | None = None,
                  n_local: int | None = None, log_dir: str | None = None,
-                 libraries: frozenset[str] | None = None):
+                 libraries: frozenset[str] | None = None, shared_results: bool = False,
+                 expected_hashes: list[str] | None = None):
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -369,11 +505,14 @@ class DaskBackend:
                             "pip install 'dask[distributed]')") from None
 
         self.cluster = None
+        self.shared_results = shared_results
         if scheduler:
             from pipeline.errors import SpecError
 
+            probe_scheduler(scheduler)
             try:
-                self.client = Client(scheduler, timeout="20s")
+                self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:.0f}s",
+                                     direct_to_workers=True)
             except (OSError, TimeoutError, ValueError) as exc:
                 raise SpecError("--scheduler", f"cannot connect to the Dask scheduler ({exc})",
                                 scheduler) from None
@@ -398,7 +537,13 @@ class DaskBackend:
             self.client.wait_for_workers(n_local, timeout=120)
             self.label = f"Dask LocalCluster, {n_local} worker{'s' if n_local != 1 else ''}"
         self.workers = len(self.client.scheduler_info()["workers"])
-        self.client.run(warm_up, warm, log_dir, libraries)
+        try:
+            check_workers(self.client.run(warm_up, warm, log_dir, libraries), expected_hashes)
+        except BaseException:
+            self.close()
+            raise
+        if not shared_results:
+            self.label += ", results returned to the client"
         self._futures: list = []
 
     def run(self, tasks: list[tuple]) -> Iterator[tuple[tuple, dict]]:
@@ -412,8 +557,13 @@ class DaskBackend:
             batch = tasks[start:start + SUBMIT_BATCH]
             keys = [f"dde-run-{t[2]}-{uuid.uuid4().hex[:8]}" for t in batch]
             by_key.update(zip(keys, batch, strict=True))
-            futures += self.client.map(execute_run, *zip(*batch, strict=True), key=keys,
-                                       pure=False)
+            if self.shared_results:
+                futures += self.client.map(execute_run, *zip(*batch, strict=True), key=keys,
+                                           pure=False)
+            else:  # (raw, folder, hash, ...): the worker never sees the client's folder
+                args = [(t[0], *t[2:]) for t in batch]
+                futures += self.client.map(execute_run_returning, *zip(*args, strict=True),
+                                           key=keys, pure=False)
         self._futures = futures
         for fut in dask_completed(futures):
             task = by_key[fut.key]

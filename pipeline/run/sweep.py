@@ -39,6 +39,18 @@ anything else, with the traceback, including a run that kills its worker process
 three times, which is pinned on that run alone: :class:`pipeline.run.executors.PoolBackend`)
 are recorded and do not stop the others; they are retried by the next invocation.
 
+Where the outputs are written: the local pool's workers write the run folders
+themselves (this machine's disk). Dask workers run each point into a private folder on
+their own disk and return the outputs; this process publishes them into
+``runs/<spec_hash>/`` (:mod:`pipeline.run.transfer`: checksums of run.json verified,
+atomic swap), so a cluster needs no shared file system. ``--shared-results`` lets Dask
+workers write into the results folder themselves (an NFS cluster). Whatever the
+backend, a run counts as done only once its outputs are complete in this process'
+results folder; a run reported done whose files are not there is an ``error`` naming
+the worker and the missing files. Workers that run other code than this process
+(dde version, engine source hash, numerical libraries, or a representative point's
+spec_hash) are refused before any run (exit 2).
+
 Compilation: each worker compiles every model structure of the sweep once, before
 its first run (:func:`pipeline.run.executors.warm_up`: derivation, closed loop, and
 the gcc-compiled functions of each solver used); runs then reuse them
@@ -110,12 +122,19 @@ class SweepPlan:
             out.setdefault(r.spec_hash, r)
         return out
 
+    def _representative_runs(self) -> list[SweepRun]:
+        seen: dict[tuple, SweepRun] = {}
+        for r in self.runs:
+            seen.setdefault(r.structure, r)
+        return list(seen.values())
+
     def representatives(self) -> list[dict]:
         """One raw spec per compiled structure and solver (what each worker warms up with)."""
-        seen: dict[tuple, dict] = {}
-        for r in self.runs:
-            seen.setdefault(r.structure, r.raw)
-        return list(seen.values())
+        return [r.raw for r in self._representative_runs()]
+
+    def representative_hashes(self) -> list[str]:
+        """The spec_hashes of :meth:`representatives` (a worker must compute the same)."""
+        return [r.spec_hash for r in self._representative_runs()]
 
 
 @dataclass
@@ -290,20 +309,16 @@ def _write_definition(plan: SweepPlan, folder: Path) -> None:
 
 
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
-             libraries: frozenset[str] | None = None):
+             libraries: frozenset[str] | None = None, shared_results: bool = False):
     from pipeline.run.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives()
-    if scheduler and dask_local is not None:
-        raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
+    dask = {"libraries": libraries, "shared_results": shared_results,
+            "expected_hashes": plan.representative_hashes()}
     if scheduler:
-        return DaskBackend(warm, scheduler=scheduler, libraries=libraries)
+        return DaskBackend(warm, scheduler=scheduler, **dask)
     if dask_local is not None:
-        if dask_local < 1:
-            raise SpecError("--dask-local", "needs at least one worker", dask_local)
-        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, libraries=libraries)
-    if jobs is not None and jobs < 1:
-        raise SpecError("--jobs", "needs at least one worker", jobs)
+        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, **dask)
     jobs = jobs or os.cpu_count() or 1
     return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries)
 
@@ -330,17 +345,66 @@ def _progress_bar(enabled: bool, total: int, name: str, note: str):
     return bar
 
 
+def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = False) -> None:
+    """The backend options, checked before anything is created on disk (exit 2)."""
+    if scheduler and dask_local is not None:
+        raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
+    if scheduler is not None and not str(scheduler).strip():
+        raise SpecError("--scheduler", "expected tcp://host:port", scheduler)
+    if dask_local is not None and dask_local < 1:
+        raise SpecError("--dask-local", "needs at least one worker", dask_local)
+    if jobs is not None and jobs < 1:
+        raise SpecError("--jobs", "needs at least one worker", jobs)
+    if shared_results and not (scheduler or dask_local is not None):
+        raise SpecError("--shared-results", "applies to Dask only (--scheduler or "
+                        "--dask-local); the local pool always shares this machine's disk")
+
+
+def _settle(oc: dict, h: str, runs_dir: Path) -> None:
+    """Make the outcome of a point true in the client's results folder: publish the
+    outputs a worker returned (:mod:`pipeline.run.transfer`), then check that a run
+    reported done is complete there; otherwise the run is an error naming the worker
+    and the missing files."""
+    from pipeline.run.transfer import TransferError, missing_outputs, publish
+
+    worker = f"{oc.get('host', '?')}:{oc.get('pid', '?')}"
+    for bundle in oc.pop("bundles", None) or []:
+        try:
+            oc["folder"] = str(publish(bundle, runs_dir))
+        except (TransferError, OSError) as exc:
+            oc.update(status="error", folder="", row=None,
+                      error=f"the outputs returned by worker {worker} could not be written "
+                            f"into {runs_dir / bundle.folder_name}: {exc}")
+            return
+    if oc["status"] != "ok":
+        return
+    folder = runs_dir / h
+    missing = missing_outputs(folder, h)
+    if missing:
+        oc.update(status="error", row=None,
+                  error=f"worker {worker} reported the run done, but the client's results "
+                        f"folder {folder} lacks {', '.join(missing)} (does the worker see this "
+                        "folder? without a shared file system, leave --shared-results off)")
+    else:
+        oc["folder"] = str(folder)
+
+
 def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: int | None = None,
               scheduler: str | None = None, dask_local: int | None = None, rerun: bool = False,
               force: bool = False, progress: bool = False,
-              worker_logs: bool = True) -> SweepResult:
+              worker_logs: bool = True, shared_results: bool = False) -> SweepResult:
     """Run every point of ``plan`` not already finished; write the sweep table.
 
     ``jobs`` local worker processes (default: one per core), or a Dask cluster:
     ``scheduler="tcp://host:port"`` or ``dask_local=N`` (a LocalCluster on
-    127.0.0.1). ``rerun`` also writes recording.rrd per run; ``force`` reruns
-    finished points. Raises :class:`SweepBusy` when another sweep holds the folder.
+    127.0.0.1). On Dask the workers return each run's outputs and this process writes
+    them (workers need no view of ``results_root``), unless ``shared_results``: then the
+    workers write into ``results_root`` themselves (a shared file system). Either way a
+    run counts as done only once its outputs are complete in ``results_root``.
+    ``rerun`` also writes recording.rrd per run; ``force`` reruns finished points.
+    Raises :class:`SweepBusy` when another sweep holds the folder.
     """
+    check_backend_options(jobs, scheduler, dask_local, shared_results)
     # pandas writes the table, also in the ``finally`` below after an interrupt: import it
     # before any run, so that a SIGINT/SIGTERM never lands inside its (0.3 s) import and
     # leaves it half initialized for that last write
@@ -384,7 +448,8 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
         try:
             if todo:
                 backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
-                                   str(folder / "logs") if worker_logs else None, libraries)
+                                   str(folder / "logs") if worker_logs else None, libraries,
+                                   shared_results)
                 backend_label = backend.label
                 bar = _progress_bar(progress, len(plan.runs), plan.name,
                                     f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "
@@ -397,6 +462,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 for task, oc in backend.run(todo):
                     h = task[2]
                     oc["cached"] = False
+                    _settle(oc, h, runs_dir)
                     outcomes[h] = oc
                     ran += 1
                     if "pid" in oc:

@@ -1,0 +1,156 @@
+"""Run outputs that travel back to the client instead of through a shared file system.
+
+A Dask worker may run on a host that cannot see the client's results folder (a cloud
+VM, a Kubernetes pod). It then runs the point into a private temporary folder on its
+own disk, packs the files of that result folder into a :class:`RunBundle` (bytes), and
+returns it as the task's result; the client writes the bundle into its own results
+folder with :func:`publish` — a hidden temporary folder beside the destination, every
+file checked against the SHA-256 the worker recorded in ``run.json``, fsynced, then
+swapped into place atomically (:mod:`pipeline.io.store`), exactly as a local run
+publishes. The client never counts a run as done before :func:`missing_outputs` finds
+nothing missing in its own folder.
+
+A result folder is flat (docs/output-format.md): ``trajectory.h5``, ``summary.csv``,
+``summary.md``, ``recording.rrd``, ``spec.yaml``, ``run.json``. Large files are sent as
+Dask frames, which Dask's comm splits itself (``distributed.comm.shard``); the client
+gathers them straight from the worker when it can reach it, else through the scheduler.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import uuid
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from pipeline.io.store import _fsync_tree, _swap_into_place
+
+# a result folder's file names: one path component, no hidden files (a worker's bundle
+# is input to the client: "../x" or ".lock" is refused, never written)
+FILE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,127}$")
+FOLDER_NAME = re.compile(r"^[0-9a-f]{16}(-failed)?$")  # runs/<spec_hash>[-failed]
+
+
+class TransferError(RuntimeError):
+    """A bundle that cannot be published as it is (bad name, checksum mismatch)."""
+
+
+@dataclass(frozen=True)
+class RunBundle:
+    """The files of one result folder: ``runs/<folder_name>/<name>`` = ``files[name]``."""
+
+    folder_name: str
+    files: dict[str, bytes]
+
+    @property
+    def nbytes(self) -> int:
+        return sum(len(b) for b in self.files.values())
+
+
+def pack(folder: Path, folder_name: str) -> RunBundle:
+    """The regular files of ``folder`` (a finished result folder) as a bundle."""
+    files = {}
+    for p in sorted(Path(folder).iterdir()):
+        if p.is_file() and not p.is_symlink():
+            files[p.name] = p.read_bytes()
+    return RunBundle(folder_name, files)
+
+
+@contextmanager
+def private_folder(prefix: str = "dde-run-"):
+    """A temporary folder on this host's own disk (the Dask worker's local directory
+    when there is one), removed afterwards."""
+    base = None
+    try:
+        from distributed import get_worker
+
+        base = get_worker().local_directory
+    except (ImportError, ValueError, AttributeError):
+        base = None
+    path = Path(tempfile.mkdtemp(prefix=prefix, dir=base))
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _recorded_checksums(files: dict[str, bytes]) -> dict[str, str]:
+    try:
+        info = json.loads(files["run.json"])
+        recorded = info["files"]
+    except (KeyError, ValueError, TypeError) as exc:
+        raise TransferError(f"run.json is missing or unreadable ({exc})") from None
+    if not isinstance(recorded, dict):
+        raise TransferError("run.json has no 'files' checksums")
+    return recorded
+
+
+def publish(bundle: RunBundle, runs_dir: Path) -> Path:
+    """Write ``bundle`` as ``runs_dir/<folder_name>`` atomically; return that folder.
+
+    Every file run.json lists must be in the bundle with its recorded checksum, and no
+    other name than a plain file name is written; otherwise :class:`TransferError`
+    and nothing is published."""
+    if not FOLDER_NAME.match(bundle.folder_name):
+        raise TransferError(f"refused folder name {bundle.folder_name!r}")
+    bad = [n for n in bundle.files if not FILE_NAME.match(n)]
+    if bad:
+        raise TransferError(f"refused file names {bad}")
+    recorded = _recorded_checksums(bundle.files)
+    for name, digest in recorded.items():
+        if name not in bundle.files:
+            raise TransferError(f"{name} is listed in run.json but was not sent")
+        if hashlib.sha256(bundle.files[name]).hexdigest() != digest:
+            raise TransferError(f"{name} arrived with another checksum than run.json records")
+    dest = Path(runs_dir) / bundle.folder_name
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.parent / f".{dest.name}.tmp-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    try:
+        for name, data in bundle.files.items():
+            fd = os.open(tmp / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+        _fsync_tree(tmp)
+        _swap_into_place(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return dest
+
+
+def missing_outputs(folder: Path, spec_hash: str) -> list[str]:
+    """What keeps ``folder`` from being the complete result ``spec_hash``: [] when it is
+    (:func:`pipeline.io.store.is_up_to_date`), else the missing or altered files."""
+    folder = Path(folder)
+    meta = folder / "run.json"
+    if folder.is_symlink() or not folder.is_dir():
+        return ["the run folder itself"]
+    try:
+        info = json.loads(meta.read_text())
+    except (OSError, ValueError):
+        return ["run.json"]
+    if not isinstance(info, dict) or not isinstance(info.get("files"), dict):
+        return ["run.json (no file checksums)"]
+    if info.get("spec_hash") != spec_hash:
+        return [f"run.json (spec_hash {info.get('spec_hash')}, expected {spec_hash})"]
+    out = []
+    for name, digest in sorted(info["files"].items()):
+        p = folder / name
+        try:
+            with open(p, "rb") as f:
+                ok = hashlib.file_digest(f, "sha256").hexdigest() == digest
+        except OSError:
+            out.append(name)
+            continue
+        if not ok:
+            out.append(f"{name} (checksum differs)")
+    if not out and info.get("complete") is not True:
+        out.append("run.json (complete is not true)")
+    return out
