@@ -1,7 +1,10 @@
 """Sweep throughput: runs per second at 1 and 2 local workers and on a 2-worker Dask
-LocalCluster, the parallel efficiency at 2 workers, and a recompilation check.
+LocalCluster (outputs returned to the client, and written by the workers into a shared
+folder), the parallel efficiency at 2 workers, the cost of returning the outputs, and a
+recompilation check.
 
     python -m pipeline.bench.sweep [--runs 200] [--t-end 1.0] [--spec PATH] [--json FILE]
+                                   [--dask-only]
 
 Each configuration runs the same sweep (``--runs`` values of the stiffness k,
 short horizons) into a fresh temporary results folder, so nothing is cached.
@@ -17,7 +20,11 @@ Parallel efficiency at 2 workers = throughput(2) / (2 · throughput(1)); the
 target is ≥ 80 % (steady). Beside it: the *work* efficiency (worker CPU time
 per run at 1 vs 2 workers: what running in parallel costs the sweep itself) and
 the *machine* efficiency (two pure CPU-bound processes vs one, measured before
-and after), the ceiling a shared or oversubscribed machine imposes. The
+and after), the ceiling a shared or oversubscribed machine imposes.
+
+Returning the outputs through Dask (the default: workers need no view of the results
+folder) against the shared-folder path (``--shared-results``): end-to-end throughput
+ratio, target >= 80 %, and the bytes returned per run. The
 benchmark fails (exit 1) if any run failed or recompiled the model; it does not
 fail on timing (machines differ).
 """
@@ -35,6 +42,7 @@ from pathlib import Path
 DEFAULT_SPEC = Path("experiments/sweeps/disk3d-stiffness-amplitude.yaml")
 FALLBACK_SPEC = Path("experiments/fig-4.4-wheel2d-bump.yaml")
 TARGET_EFFICIENCY = 0.80
+TARGET_RETURNED = 0.80  # Dask with outputs returned vs workers writing a shared folder
 
 
 def make_plan(spec: Path, runs: int, t_end: float, dt: float):
@@ -73,6 +81,7 @@ def measure(plan, label: str, **backend) -> dict:
         "worker_wall_per_run_s": busy / max(res.ran, 1),
         "cpu_share": cpu / busy if busy else None,  # CPU the workers got while running
         "driver_cpu_per_run_s": res.driver_cpu_s / max(res.ran, 1),
+        "returned_kb_per_run": res.returned_bytes / 1e3 / max(res.ran, 1),
     }
 
 
@@ -142,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--spec", type=Path, default=None)
     ap.add_argument("--json", type=Path, default=None, help="also write the results here")
+    ap.add_argument("--dask-only", action="store_true",
+                    help="only the Dask configurations (returned vs shared folder)")
     args = ap.parse_args(argv)
     spec = args.spec or (DEFAULT_SPEC if DEFAULT_SPEC.is_file() else FALLBACK_SPEC)
     plan = make_plan(spec, args.runs, args.t_end, args.dt)
@@ -154,14 +165,33 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  machine: 2 CPU-bound processes run at {calib[0]:.0%} parallel efficiency now",
           flush=True)
     rows = []
-    for label, kw in (("local, 1 worker", {"jobs": 1}), ("local, 2 workers", {"jobs": 2}),
-                      ("Dask LocalCluster, 2 workers", {"dask_local": 2})):
+    configs = [("local, 1 worker", {"jobs": 1}), ("local, 2 workers", {"jobs": 2})]
+    configs = [] if args.dask_only else configs
+    configs += [("Dask LocalCluster, 2 workers", {"dask_local": 2}),
+                ("Dask, 2 workers, shared folder", {"dask_local": 2, "shared_results": True})]
+    for label, kw in configs:
         rows.append(measure(plan, label, **kw))
         r = rows[-1]
         print(f"  {label:<30} steady {r['steady_rps']:6.2f} runs/s   end to end "
               f"{r['end_to_end_rps']:6.2f} runs/s   wall {r['wall_s']:6.1f} s   "
               f"runs/worker {r['runs_per_worker']}   recompiled runs {r['compiled_runs']}",
               flush=True)
+    by = {r["config"]: r for r in rows}
+    returned, shared = by["Dask LocalCluster, 2 workers"], by["Dask, 2 workers, shared folder"]
+    ratio = returned["end_to_end_rps"] / shared["end_to_end_rps"]
+    bad = any(r["failed"] or r["errors"] for r in rows)
+    recompiled = any(r["recompiled"] for r in rows)
+    returned_note = (
+        f"Dask with the outputs returned to the client vs workers writing a shared folder: "
+        f"{ratio:.0%} of the end-to-end throughput (steady "
+        f"{returned['steady_rps'] / shared['steady_rps']:.0%}) — target "
+        f"{TARGET_RETURNED:.0%} {'met' if ratio >= TARGET_RETURNED else 'NOT met'}; "
+        f"driver CPU {returned['driver_cpu_per_run_s'] * 1e3:.1f} vs "
+        f"{shared['driver_cpu_per_run_s'] * 1e3:.1f} ms per run, "
+        f"{returned['returned_kb_per_run']:.0f} kB returned per run")
+    if args.dask_only:
+        print("\n" + returned_note)
+        return 1 if recompiled or bad else 0
     one = rows[0]
     eff = {r["config"]: {
         "steady": r["steady_rps"] / (2 * one["steady_rps"]),
@@ -190,11 +220,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{TARGET_EFFICIENCY:.0%} {verdict}; work efficiency (CPU per run, 1 vs 2 workers) "
           f"{local2['work']:.0%}; relative to what the machine allows now "
           f"{local2['steady'] / machine:.0%}")
+    print(returned_note)
     busy = machine_note()
     if busy:
         print(busy)
-    recompiled = any(r["recompiled"] for r in rows)
-    bad = any(r["failed"] or r["errors"] for r in rows)
     print("recompilation: " + ("SOME RUN RECOMPILED THE MODEL" if recompiled else
                                 "none (every worker compiled once, before its first run)"))
     if args.json:

@@ -154,6 +154,7 @@ class SweepResult:
     t_first_start: float = math.nan
     t_last_end: float = math.nan
     driver_cpu_s: float = math.nan  # CPU time of the driver process (planning excluded)
+    returned_bytes: int = 0  # outputs the Dask workers sent back (0: written in place)
 
     @property
     def recompiled(self) -> bool:
@@ -420,7 +421,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     unique = plan.unique()
     outcomes: dict[str, dict] = {}
     workers: dict[str, dict] = {}
-    ran = 0
+    ran = returned = 0
     first, last = math.inf, -math.inf
     backend_label = "none (all runs up to date)"
     from pipeline.run.executors import read_summary
@@ -462,6 +463,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 for task, oc in backend.run(todo):
                     h = task[2]
                     oc["cached"] = False
+                    returned += int(oc.get("transfer_bytes", 0))
                     _settle(oc, h, runs_dir)
                     outcomes[h] = oc
                     ran += 1
@@ -497,5 +499,5 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
         int(counts.get("failed", 0)), int(counts.get("error", 0)),
         time.perf_counter() - t0, backend_label, workers,
         first if ran else math.nan, last if ran else math.nan,
-        time.process_time() - cpu0,
+        time.process_time() - cpu0, returned,
     )
