@@ -42,7 +42,9 @@ def sweep(
     seed: Annotated[int | None, typer.Option(help="seed of the random/LHS draws")] = None,
     name: Annotated[str | None, typer.Option(help="sweep name (default sweep.name, else "
                                                   "<spec name>-sweep): results/<name>/")] = None,
-    results: Annotated[Path, typer.Option(help="results root folder")] = Path("results"),
+    results: Annotated[str, typer.Option(
+        help="results root: a folder, or an fsspec URL (s3://bucket/prefix, file:///...)")]
+    = "results",
     rerun: Annotated[bool, typer.Option("--rerun", help="also write recording.rrd per run")]
     = False,
     force: Annotated[bool, typer.Option(help="rerun finished runs too")] = False,
@@ -64,7 +66,7 @@ def sweep(
                           name=name)
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
-                       f"runs ({plan.definition.method}) -> {results / plan.name}")
+                       f"runs ({plan.definition.method}) -> {results}/{plan.name}")
             for r in plan.runs:
                 shown = "  ".join(f"{k}={v!r}" for k, v in r.values.items())
                 typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
@@ -84,7 +86,7 @@ def sweep(
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
                f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "
-               f"[{res.backend}]{recompiled} -> {res.folder / 'sweep.parquet'}")
+               f"[{res.backend}]{recompiled} -> {res.folder}/sweep.parquet")
     if not res.ok:
         bad = res.table[res.table["status"].isin(["failed", "error"])]
         for _, row in bad.head(10).iterrows():

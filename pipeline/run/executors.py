@@ -267,10 +267,13 @@ class PoolBackend:
     kind = "local"
 
     def __init__(self, jobs: int, warm: list[dict], log_dir: str | None,
-                 libraries: frozenset[str] | None = None):
+                 libraries: frozenset[str] | None = None, returning: bool = False):
         import multiprocessing
 
         self.jobs = jobs
+        # ``returning``: the workers return the outputs (results under a URL) instead of
+        # writing the run folders themselves
+        self.returning = returning
         self._args = (warm, log_dir, os.getpid(), libraries)
         # one BLAS thread per worker, as Dask's nanny sets for its workers: the workers
         # are the parallelism, and threaded BLAS reductions could change the last bits
@@ -322,7 +325,7 @@ class PoolBackend:
             unsent: list[int] = []
             for n, i in enumerate(batch):
                 try:
-                    futures[self._pool.submit(execute_run, *tasks[i])] = n
+                    futures[self._submit(tasks[i])] = n
                 except BrokenProcessPool as exc:  # broke while idle (a worker was killed)
                     broken, unsent = exc, batch[n:]
                     break
@@ -369,6 +372,11 @@ class PoolBackend:
                         f"not run: {barren} worker pools in a row died before finishing any "
                         f"run (last: {broken})"))
                 return
+
+    def _submit(self, task: tuple):
+        if self.returning:  # (raw, folder, hash, ...) -> (raw, hash, ...)
+            return self._pool.submit(execute_run_returning, task[0], *task[2:])
+        return self._pool.submit(execute_run, *task)
 
     def _workers_start(self) -> bool:
         """Can a fresh worker run anything at all (a no-op task)? Restarts a broken pool."""

@@ -83,7 +83,8 @@ from typing import Any
 import yaml
 
 from pipeline.errors import SpecError
-from pipeline.io.store import FolderBusy, FolderLock, atomic_write, clean_stale, is_up_to_date
+from pipeline.io.store import FolderBusy
+from pipeline.run.sweep_store import FolderStore, is_url, open_store
 from pipeline.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
 
 TABLE_EVERY_S = 2.0  # partial sweep tables are rewritten at most this often
@@ -140,7 +141,7 @@ class SweepPlan:
 @dataclass
 class SweepResult:
     name: str
-    folder: Path
+    folder: Path | str  # a folder, or the sweep's fsspec URL
     table: Any  # pandas.DataFrame
     total: int
     unique: int
@@ -230,12 +231,6 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
 # --------------------------------------------------------------------------- folders
 
 
-def _finished(folder: Path, h: str) -> bool:
-    """A point's run is done: its outputs are there with their recorded checksums (a
-    sweep with ``outputs: {table: false}`` resumes too; its table then lacks the row)."""
-    return is_up_to_date(folder, h)
-
-
 # --------------------------------------------------------------------------- the table
 
 
@@ -245,18 +240,21 @@ def _cell(v):
     return v
 
 
-def _relative(path: str | None, folder: Path | None) -> str | None:
+def _relative(path: str | None, folder) -> str | None:
     if not path or folder is None:
         return None
+    if hasattr(folder, "relative"):  # a sweep store (folder or URL)
+        return folder.relative(path)
     p = Path(path)
     return str(p.relative_to(folder)) if p.is_relative_to(folder) else str(p)
 
 
-def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder: Path | None = None):
+def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder=None):
     """One row per point: run, status, swept values, summary metrics, hash, folder, error.
 
     ``folder`` is where the run folder of each point is, relative to the sweep
-    folder: ``runs/<spec_hash>`` (``runs/<spec_hash>-failed`` for a failed run)."""
+    folder (a path or a :mod:`pipeline.run.sweep_store` store): ``runs/<spec_hash>``
+    (``runs/<spec_hash>-failed`` for a failed run)."""
     import pandas as pd
 
     rows = []
@@ -283,34 +281,47 @@ def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder: Path | None 
     return df
 
 
-def write_table(df, folder: Path) -> None:
-    atomic_write(folder / "sweep.parquet", lambda p: df.to_parquet(p, index=False))
-    atomic_write(folder / "sweep.csv", lambda p: df.to_csv(p, index=False))
+def write_table(df, store) -> None:
+    """``sweep.parquet`` and ``sweep.csv`` into a store (or a folder), each atomically."""
+    import io
+
+    if not hasattr(store, "write"):
+        store = FolderStore(Path(store).parent, Path(store).name)
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    store.write("sweep.parquet", buf.getvalue())
+    store.write("sweep.csv", df.to_csv(index=False).encode())
 
 
 def read_table(folder: str | Path):
-    """The sweep table of ``results/<sweep-name>`` (parquet, else CSV)."""
+    """The sweep table of ``results/<sweep-name>`` or of a sweep URL (parquet, else CSV)."""
     import pandas as pd
 
+    if is_url(folder):
+        base = str(folder).rstrip("/")
+        try:
+            return pd.read_parquet(f"{base}/sweep.parquet")
+        except FileNotFoundError:
+            return pd.read_csv(f"{base}/sweep.csv")
     folder = Path(folder)
     if (folder / "sweep.parquet").is_file():
         return pd.read_parquet(folder / "sweep.parquet")
     return pd.read_csv(folder / "sweep.csv")
 
 
-def _write_definition(plan: SweepPlan, folder: Path) -> None:
+def _write_definition(plan: SweepPlan, store) -> None:
     doc = {"sweep": plan.definition.describe(), "spec_name": plan.spec_name,
            "keys": plan.keys, "points": len(plan.runs), "distinct_runs": len(plan.unique()),
            "base_spec": plan.base}
-    text = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
-    atomic_write(folder / "sweep.yaml", lambda p: p.write_text(text))
+    store.write("sweep.yaml", yaml.safe_dump(doc, sort_keys=False, allow_unicode=True).encode())
 
 
 # --------------------------------------------------------------------------- running
 
 
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
-             libraries: frozenset[str] | None = None, shared_results: bool = False):
+             libraries: frozenset[str] | None = None, shared_results: bool = False,
+             in_place: bool = True):
     from pipeline.run.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives()
@@ -321,7 +332,8 @@ def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
     if dask_local is not None:
         return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, **dask)
     jobs = jobs or os.cpu_count() or 1
-    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries)
+    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries,
+                       returning=not in_place)
 
 
 def _progress_bar(enabled: bool, total: int, name: str, note: str):
@@ -361,33 +373,33 @@ def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = Fa
                         "--dask-local); the local pool always shares this machine's disk")
 
 
-def _settle(oc: dict, h: str, runs_dir: Path) -> None:
+def _settle(oc: dict, h: str, store) -> None:
     """Make the outcome of a point true in the client's results folder: publish the
     outputs a worker returned (:mod:`pipeline.run.transfer`), then check that a run
     reported done is complete there; otherwise the run is an error naming the worker
     and the missing files."""
-    from pipeline.run.transfer import TransferError, missing_outputs, publish
+    from pipeline.run.transfer import TransferError
 
     worker = f"{oc.get('host', '?')}:{oc.get('pid', '?')}"
     for bundle in oc.pop("bundles", None) or []:
         try:
-            oc["folder"] = str(publish(bundle, runs_dir))
-        except (TransferError, OSError) as exc:
+            oc["folder"] = store.publish(bundle)
+        except (TransferError, OSError, SpecError) as exc:
             oc.update(status="error", folder="", row=None,
                       error=f"the outputs returned by worker {worker} could not be written "
-                            f"into {runs_dir / bundle.folder_name}: {exc}")
+                            f"into {store.location}/runs/{bundle.folder_name}: {exc}")
             return
     if oc["status"] != "ok":
         return
-    folder = runs_dir / h
-    missing = missing_outputs(folder, h)
+    folder = store.run_location(h)
+    missing = store.missing(h)
     if missing:
         oc.update(status="error", row=None,
                   error=f"worker {worker} reported the run done, but the client's results "
                         f"folder {folder} lacks {', '.join(missing)} (does the worker see this "
                         "folder? without a shared file system, leave --shared-results off)")
     else:
-        oc["folder"] = str(folder)
+        oc["folder"] = folder
 
 
 def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: int | None = None,
@@ -406,41 +418,40 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     Raises :class:`SweepBusy` when another sweep holds the folder.
     """
     check_backend_options(jobs, scheduler, dask_local, shared_results)
+    if shared_results and is_url(results_root):
+        raise SpecError("--shared-results", "workers cannot write into a URL themselves: "
+                        "leave --shared-results off (they return the outputs)")
     # pandas writes the table, also in the ``finally`` below after an interrupt: import it
     # before any run, so that a SIGINT/SIGTERM never lands inside its (0.3 s) import and
     # leaves it half initialized for that last write
     import pandas  # noqa: F401
 
     t0, cpu0 = time.perf_counter(), time.process_time()
-    folder = (Path(results_root) / plan.name).resolve()
-    if (folder / "run.json").exists():
-        raise SpecError("sweep.name", f"{folder} holds an ordinary run (dde run): give the "
-                        "sweep another name (sweep.name or --name)", plan.name)
-    runs_dir = folder / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
+    store = open_store(results_root, plan.name)
+    store.prepare()
     unique = plan.unique()
     outcomes: dict[str, dict] = {}
     workers: dict[str, dict] = {}
     ran = returned = 0
     first, last = math.inf, -math.inf
     backend_label = "none (all runs up to date)"
-    from pipeline.run.executors import read_summary
     from pipeline.simulate import compiled
 
     # every point on the tiers present now, whatever is built meanwhile (bit-identical
     # points, pool or Dask, resumed or not)
     libraries = compiled.snapshot()
-    with FolderLock(folder):
-        clean_stale(runs_dir)
-        _write_definition(plan, folder)
+    with store.lock():
+        _write_definition(plan, store)
         todo = []
         for h, r in unique.items():
-            out = runs_dir / h
-            if not force and _finished(out, h):
-                outcomes[h] = {"status": "ok", "error": "", "row": read_summary(out),
-                               "folder": str(out), "cached": True}
+            # done = its outputs are there with their recorded checksums (a sweep with
+            # ``outputs: {table: false}`` resumes too; its table then lacks the row)
+            if not force and not store.missing(h):
+                outcomes[h] = {"status": "ok", "error": "", "row": store.summary(h),
+                               "folder": store.run_location(h), "cached": True}
             else:
-                todo.append((r.raw, str(out), h, bool(rerun), bool(force), libraries))
+                todo.append((r.raw, store.run_location(h), h, bool(rerun), bool(force),
+                             libraries))
         done_points = sum(1 for r in plan.runs if r.spec_hash in outcomes)
         bar = None
         backend = None
@@ -449,8 +460,8 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
         try:
             if todo:
                 backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
-                                   str(folder / "logs") if worker_logs else None, libraries,
-                                   shared_results)
+                                   store.logs() if worker_logs else None, libraries,
+                                   shared_results, store.in_place)
                 backend_label = backend.label
                 bar = _progress_bar(progress, len(plan.runs), plan.name,
                                     f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "
@@ -464,7 +475,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                     h = task[2]
                     oc["cached"] = False
                     returned += int(oc.get("transfer_bytes", 0))
-                    _settle(oc, h, runs_dir)
+                    _settle(oc, h, store)
                     outcomes[h] = oc
                     ran += 1
                     if "pid" in oc:
@@ -482,7 +493,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                     if bar:
                         bar.update(bar.task_ids[0], advance=per_hash[h], failed=n_bad)
                     if time.perf_counter() - last_write > every:
-                        write_table(sweep_table(plan, outcomes, folder), folder)
+                        write_table(sweep_table(plan, outcomes, store), store)
                         last_write = time.perf_counter()
             interrupted = False
         finally:
@@ -490,11 +501,11 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 bar.stop()
             if backend is not None:
                 backend.close(kill=interrupted)
-            table = sweep_table(plan, outcomes, folder)
-            write_table(table, folder)
+            table = sweep_table(plan, outcomes, store)
+            write_table(table, store)
     counts = table["status"].value_counts().to_dict()
     return SweepResult(
-        plan.name, folder, table, len(plan.runs), len(unique), ran,
+        plan.name, store.location, table, len(plan.runs), len(unique), ran,
         sum(1 for oc in outcomes.values() if oc.get("cached")),
         int(counts.get("failed", 0)), int(counts.get("error", 0)),
         time.perf_counter() - t0, backend_label, workers,

@@ -91,12 +91,9 @@ def _recorded_checksums(files: dict[str, bytes]) -> dict[str, str]:
     return recorded
 
 
-def publish(bundle: RunBundle, runs_dir: Path) -> Path:
-    """Write ``bundle`` as ``runs_dir/<folder_name>`` atomically; return that folder.
-
-    Every file run.json lists must be in the bundle with its recorded checksum, and no
-    other name than a plain file name is written; otherwise :class:`TransferError`
-    and nothing is published."""
+def check_bundle(bundle: RunBundle) -> None:
+    """Every file run.json lists is in the bundle with its recorded checksum, and every
+    name is a plain file name; otherwise :class:`TransferError`."""
     if not FOLDER_NAME.match(bundle.folder_name):
         raise TransferError(f"refused folder name {bundle.folder_name!r}")
     bad = [n for n in bundle.files if not FILE_NAME.match(n)]
@@ -108,6 +105,12 @@ def publish(bundle: RunBundle, runs_dir: Path) -> Path:
             raise TransferError(f"{name} is listed in run.json but was not sent")
         if hashlib.sha256(bundle.files[name]).hexdigest() != digest:
             raise TransferError(f"{name} arrived with another checksum than run.json records")
+
+
+def publish(bundle: RunBundle, runs_dir: Path) -> Path:
+    """Write ``bundle`` as ``runs_dir/<folder_name>`` atomically; return that folder.
+    A bundle that fails :func:`check_bundle` publishes nothing."""
+    check_bundle(bundle)
     dest = Path(runs_dir) / bundle.folder_name
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.parent / f".{dest.name}.tmp-{uuid.uuid4().hex[:8]}"

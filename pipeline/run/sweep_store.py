@@ -1,0 +1,222 @@
+"""Where a sweep's files live: a folder on this machine, or any fsspec URL.
+
+``results/<sweep>/`` holds ``sweep.yaml``, ``sweep.parquet|csv`` and
+``runs/<spec_hash>/`` (docs/output-format.md). :class:`FolderStore` is that folder on
+this machine's disk: an advisory ``.lock``, atomic swaps, local workers write their run
+folders in place. :class:`UrlStore` is the same layout under an fsspec URL
+(``s3://bucket/prefix``, ``gs://...``, ``file:///...``): object stores have no rename,
+so a run is published as its data files first and its manifest, ``run.json`` (the
+SHA-256 of every file), last; an earlier manifest is deleted before its files are
+replaced. A run counts as present only when its manifest is there and every file it
+lists has the recorded checksum, so a client killed mid-publish leaves a run that the
+next invocation reruns, never one it trusts. Every worker returns its outputs to the
+client (:mod:`pipeline.run.transfer`), which alone writes to the URL. Object stores
+offer no lock: two clients must not run the same sweep into one URL at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+from pipeline.errors import SpecError
+from pipeline.io.store import FolderLock, atomic_write, clean_stale
+from pipeline.run.transfer import (
+    FILE_NAME,
+    RunBundle,
+    check_bundle,
+    missing_outputs,
+    publish,
+)
+
+
+def is_url(root: str | Path) -> bool:
+    return "://" in str(root)
+
+
+class FolderStore:
+    """A sweep folder on this machine's disk."""
+
+    in_place = True  # local workers may write their run folders here themselves
+
+    def __init__(self, root: str | Path, name: str):
+        self.folder = (Path(root) / name).resolve()
+        self.runs = self.folder / "runs"
+
+    @property
+    def location(self) -> Path:
+        return self.folder
+
+    def prepare(self) -> None:
+        if (self.folder / "run.json").exists():
+            raise SpecError("sweep.name", f"{self.folder} holds an ordinary run (dde run): give "
+                            "the sweep another name (sweep.name or --name)", self.folder.name)
+        self.runs.mkdir(parents=True, exist_ok=True)
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[None]:
+        with FolderLock(self.folder):
+            clean_stale(self.runs)
+            yield
+
+    def run_location(self, h: str) -> str:
+        return str(self.runs / h)
+
+    def missing(self, h: str) -> list[str]:
+        return missing_outputs(self.runs / h, h)
+
+    def summary(self, h: str) -> dict | None:
+        from pipeline.run.executors import read_summary
+
+        return read_summary(self.runs / h)
+
+    def publish(self, bundle: RunBundle) -> str:
+        return str(publish(bundle, self.runs))
+
+    def write(self, name: str, data: bytes) -> None:
+        atomic_write(self.folder / name, lambda p: p.write_bytes(data))
+
+    def relative(self, location: str | None) -> str | None:
+        if not location:
+            return None
+        p = Path(location)
+        return str(p.relative_to(self.folder)) if p.is_relative_to(self.folder) else str(p)
+
+    def logs(self) -> str:
+        return str(self.folder / "logs")
+
+
+class UrlStore:
+    """A sweep under an fsspec URL (object storage or any fsspec file system)."""
+
+    in_place = False
+
+    def __init__(self, root: str, name: str):
+        try:
+            from fsspec.core import url_to_fs
+        except ImportError:
+            raise SpecError("--results", "a URL needs fsspec: pip install 'dde[dask]' (plus "
+                            "s3fs or gcsfs for s3:// or gs://)", root) from None
+        try:
+            self.fs, base = url_to_fs(str(root))
+        except (ImportError, ValueError) as exc:
+            raise SpecError("--results", f"cannot open this URL ({exc})", root) from None
+        self.protocol = str(root).split("://", 1)[0]
+        self.base = base.rstrip("/")
+        self.folder = f"{self.base}/{name}"
+        self.url = f"{self.protocol}://{self.folder}"
+
+    @property
+    def location(self) -> str:
+        return self.url
+
+    def _path(self, *parts: str) -> str:
+        return "/".join([self.folder, *parts])
+
+    def _call(self, what: str, fn, *args):
+        try:
+            return fn(*args)
+        except FileNotFoundError:
+            raise
+        except OSError as exc:
+            raise SpecError("--results", f"cannot {what} ({exc})", self.url) from None
+
+    def prepare(self) -> None:
+        if self._call("read the results URL", self.fs.exists, self._path("run.json")):
+            raise SpecError("sweep.name", f"{self.url} holds an ordinary run (dde run): give the "
+                            "sweep another name (sweep.name or --name)", self.folder)
+        self._call("create the sweep folder", self.fs.makedirs, self._path("runs"), True)
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[None]:
+        yield  # object stores have no advisory lock (see the module's docstring)
+
+    def run_location(self, h: str) -> str:
+        return f"{self.protocol}://{self._path('runs', h)}"
+
+    def _read(self, *parts: str) -> bytes | None:
+        try:
+            return self.fs.cat_file(self._path(*parts))
+        except (FileNotFoundError, IsADirectoryError):
+            return None
+
+    def missing(self, h: str) -> list[str]:
+        """As :func:`pipeline.run.transfer.missing_outputs`, read through fsspec."""
+        raw = self._read("runs", h, "run.json")
+        if raw is None:
+            return ["run.json"]
+        try:
+            info = json.loads(raw)
+        except ValueError:
+            return ["run.json"]
+        if not isinstance(info, dict) or not isinstance(info.get("files"), dict):
+            return ["run.json (no file checksums)"]
+        if info.get("spec_hash") != h:
+            return [f"run.json (spec_hash {info.get('spec_hash')}, expected {h})"]
+        out = []
+        for name, digest in sorted(info["files"].items()):
+            if not isinstance(name, str) or not FILE_NAME.match(name):
+                out.append(f"{name!r} (not a result file name)")
+                continue
+            data = self._read("runs", h, name)
+            if data is None:
+                out.append(name)
+            elif hashlib.sha256(data).hexdigest() != digest:
+                out.append(f"{name} (checksum differs)")
+        if not out and info.get("complete") is not True:
+            out.append("run.json (complete is not true)")
+        return out
+
+    def summary(self, h: str) -> dict | None:
+        import io
+
+        import pandas as pd
+
+        raw = self._read("runs", h, "summary.csv")
+        if raw is None:
+            return None
+        df = pd.read_csv(io.BytesIO(raw))
+        if df.empty:
+            return None
+        return {k: (v.item() if hasattr(v, "item") else v)
+                for k, v in df.iloc[0].to_dict().items()}
+
+    def publish(self, bundle: RunBundle) -> str:
+        """Data files first, the manifest (run.json) last; an earlier manifest is removed
+        before its files are replaced, so a half-published run is never trusted."""
+        check_bundle(bundle)
+        folder = ("runs", bundle.folder_name)
+        with contextlib.suppress(FileNotFoundError):
+            self.fs.rm_file(self._path(*folder, "run.json"))
+        self._call("create the run folder", self.fs.makedirs, self._path(*folder), True)
+        for name, data in sorted(bundle.files.items()):
+            if name != "run.json":
+                self._call(f"write {name}", self.fs.pipe_file, self._path(*folder, name), data)
+        self._call("write run.json", self.fs.pipe_file, self._path(*folder, "run.json"),
+                   bundle.files["run.json"])
+        return f"{self.protocol}://{self._path(*folder)}"
+
+    def write(self, name: str, data: bytes) -> None:
+        self._call(f"write {name}", self.fs.pipe_file, self._path(name), data)
+
+    def relative(self, location: str | None) -> str | None:
+        if not location:
+            return None
+        prefix = self.url + "/"
+        return location[len(prefix):] if location.startswith(prefix) else location
+
+    def logs(self) -> str | None:
+        return None  # worker logs stay on the workers
+
+
+def open_store(root: str | Path, name: str) -> FolderStore | UrlStore:
+    """The store of sweep ``name`` under ``root`` (a folder, or an fsspec URL)."""
+    if is_url(root):
+        return UrlStore(str(root), name)
+    root_path = Path(root)
+    if root_path.exists() and not root_path.is_dir():
+        raise SpecError("--results", "is a file, not a folder", str(root))
+    return FolderStore(root_path, name)
