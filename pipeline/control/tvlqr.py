@@ -25,7 +25,7 @@ from typing import Any, Literal
 import numpy as np
 
 from pipeline.control.controllability import _select_states, kalman_decomposition
-from pipeline.control.lqr import _as_matrix, _check_weights, lqr, riccati_ode
+from pipeline.control.lqr import _as_matrix, _check_weights, lqr
 
 __all__ = [
     "FrozenLQRGains",
@@ -352,8 +352,9 @@ def riccati_tvlqr_gains(
 
     ``A(t)``, ``B(t)`` are interpolated linearly between the samples, the Riccati
     differential equation is integrated backwards from ``S(t[-1]) = Qf`` with
-    :func:`~pipeline.control.lqr.riccati_ode`, and ``K(t) = R^{-1} B(t)^T S(t)``
-    (3.48) is returned on the grid. This minimizes
+    :func:`~pipeline.control.dre.riccati_ode_sampled` (LSODA on a CasADi right-hand
+    side; :func:`~pipeline.control.lqr.riccati_ode` is the same for callables), and
+    ``K(t) = R^{-1} B(t)^T S(t)`` (3.48) is returned on the grid. This minimizes
     ``x(t_f)^T Qf x(t_f) + int_{t_0}^{t_f} x^T Q x + u^T R u dt`` for the linearized
     time-varying system (3.31).
 
@@ -378,7 +379,7 @@ def riccati_tvlqr_gains(
     tol : float, optional
         Staircase tolerance for the default terminal weight.
     rtol, atol, method
-        Passed to :func:`~pipeline.control.lqr.riccati_ode`.
+        Passed to :func:`~pipeline.control.dre.riccati_ode_sampled`.
 
     Returns
     -------
@@ -411,13 +412,11 @@ def riccati_tvlqr_gains(
     else:
         Qf_s, terminal = _sub_weight("Qf", Qf, n_full, keep), "given"
 
-    def A_fn(tt: float) -> np.ndarray:
-        return _interp(t, As_seq, tt)
+    from pipeline.control.dre import riccati_ode_sampled
 
-    def B_fn(tt: float) -> np.ndarray:
-        return _interp(t, Bs_seq, tt)
-
-    sol = riccati_ode(A_fn, B_fn, Qs, R, t, Qf_s, rtol=rtol, atol=atol, method=method)
+    # the right-hand side and its Jacobian are CasADi functions (pipeline/control/dre.py)
+    sol = riccati_ode_sampled(t, As_seq, Bs_seq, Qs, R, Qf_s, rtol=rtol, atol=atol,
+                              method=method)
     K = np.zeros((n_t, m, n_full))
     K[:, :, keep] = sol.K
     S = np.zeros((n_t, n_full, n_full))
