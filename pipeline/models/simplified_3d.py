@@ -196,14 +196,20 @@ def steady_state(speed: float, kappa: float, params: dict) -> dict:
 
 
 def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
-    """q̄, q̄̇, q̄̈ along a planar reference of the centre of mass (5.3.1).
+    """q̄, q̄̇, q̄̈ along a planar reference (5.3.1).
 
+    ``ref.point == "com"`` (the thesis' reading): the centre of mass follows the path.
     θ̄ is the path heading atan2(ẏ, ẋ); for each (speed, curvature) the steady state
     gives z̄ (force balance), β̄ = atan(z̄ κ) (N1 − N2 with N3) and φ̇̄ = v/(z̄ cos β̄)
     (N1 + N2); φ̄ = ∫ φ̇̄ dt. Exact (dynamically feasible, residual ~1e-12) on lines and
     circles at constant speed; on a Dubins path β̄ and z̄ jump at the arc/line joins,
     where the nominal is not feasible.
+
+    ``ref.point == "contact_midpoint"``: the midpoint of the two contact points follows
+    the path, exactly, through any C² curvature (:func:`contact_midpoint_nominal`).
     """
+    if getattr(ref, "point", "com") == "contact_midpoint":
+        return contact_midpoint_nominal(ref, params)
     v, kap = np.asarray(ref.v, float), np.asarray(ref.kappa, float)
     n = len(ref.t)
     z, be, phid = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -222,6 +228,108 @@ def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
     q = {"x": ref.x, "y": ref.y, "z": z, "theta": ref.psi, "beta": be, "phi": phi}
     qd = {"x": ref.xd, "y": ref.yd, "z": zero, "theta": ref.psid, "beta": zero, "phi": phid}
     qdd = {"x": ref.xdd, "y": ref.ydd, "z": zero, "theta": ref.psidd, "beta": zero, "phi": zero}
+    return q, qd, qdd
+
+
+# ------------------------------------------------------------ the contact-midpoint nominal
+def contact_midpoint_offset(z, kappa):
+    """w = z tan β̄ that makes the contact midpoint turn with curvature ``kappa``:
+    κ = w / (z² + w²), the root w = 2κz² / (1 + √(1 − 4κ²z²)) that vanishes with κ."""
+    return 2 * kappa * z**2 / (1 + np.sqrt(1 - 4 * kappa**2 * z**2))
+
+
+@lru_cache(maxsize=1)
+def _midpoint_functions():
+    """q, q̇, q̈ and z̈ of the contact-midpoint nominal as CasADi functions.
+
+    The midpoint of the contact points is Q = P − w e_n with w = z tan β (5.47–5.48 at
+    z_c = 0), and the constraints give Q̇ = (v_f + w θ̇) e_f: Q moves like a unicycle
+    with heading θ (N3 says v_l = ẇ). So along a path of Q with speed u and curvature
+    κ(t): θ̇ = u κ, w = w(z, κ) (:func:`contact_midpoint_offset`), β = atan(w / z),
+    P = Q + w e_n, φ̇ = u (1 − w κ) / (z cos β) (N1 + N2). Everything follows from
+    s = (x_Q, y_Q, θ, κ, κ̇, z, ż); z itself obeys the one Euler–Lagrange combination
+    that the two inputs and three multipliers cannot balance: [G, −∂b/∂z̈] (u, λ̇, z̈) =
+    b|_{z̈=0} with G = [B_u, Aᵀ] and b = M q̈ + bias (2.21), solved exactly (6 × 6).
+    """
+    from pipeline.mechanics import derive
+
+    sysm = build()
+    eom = derive(sysm)
+    s = ca.SX.sym("s", 7)
+    xq, yq, th, kap, kapd, zz, zd = (s[i] for i in range(7))
+    speed, kapdd, zdd = ca.SX.sym("u"), ca.SX.sym("kdd"), ca.SX.sym("zdd")
+    w = 2 * kap * zz**2 / (1 + ca.sqrt(1 - 4 * kap**2 * zz**2))
+    be = ca.atan2(w, zz)
+    q5 = ca.vertcat(xq - w * ca.sin(th), yq + w * ca.cos(th), zz, th, be)
+    sdot = ca.vertcat(speed * ca.cos(th), speed * ca.sin(th), speed * kap, kapd, kapdd, zd, zdd)
+    qd = ca.vertcat(ca.jacobian(q5, s) @ sdot, speed * (1 - w * kap) / (zz * ca.cos(be)))
+    qdd = ca.jacobian(qd, s) @ sdot
+    q = ca.vertcat(q5, 0)  # φ is cyclic: its value enters nothing
+    subs = lambda e: ca.substitute([e], [sysm.q, sysm.qd], [q, qd])[0]  # noqa: E731
+    G = subs(ca.horzcat(eom.Bu, eom.A.T))
+    b = subs(eom.M @ qdd + eom.bias)
+    b1 = ca.jacobian(b, zdd)
+    b0 = ca.substitute(b, zdd, 0)
+    sol = ca.solve(ca.horzcat(G, -b1), b0)
+    args = [s, speed, kapdd, sysm.p]
+    zdd_fn = ca.Function("midpoint_zdd", args, [sol[-1]])
+    coords = ca.Function("midpoint_coords", [*args, zdd], [q, qd, qdd])
+    # right-hand side of (z, ż, φ) for the integration (heading and position do not enter)
+    y = ca.SX.sym("y", 3)
+    k3 = ca.SX.sym("k3", 3)
+    s0 = ca.vertcat(0, 0, 0, k3[0], k3[1], y[0], y[1])
+    rhs = ca.substitute(ca.vertcat(y[1], sol[-1], qd[5]), ca.vertcat(s, kapdd),
+                        ca.vertcat(s0, k3[2]))
+    rhs_fn = ca.Function("midpoint_rhs", [y, k3, speed, sysm.p], [rhs])
+    return zdd_fn, coords, rhs_fn, sysm.parameter_names
+
+
+def contact_midpoint_nominal(ref, params: dict) -> tuple[dict, dict, dict]:
+    """Dynamically consistent q̄, q̄̇, q̄̈ with the contact midpoint on the path (see
+    :func:`_midpoint_functions`): z̄(t) is integrated (CVODES, rtol 1e-11) from the
+    steady height of the starting curvature, φ̄ = ∫ φ̇̄ along with it. The curvature
+    must be C² (``ref.profile``: lines, circles, blended Dubins paths)."""
+    from scipy.optimize import brentq
+
+    if ref.profile is None:
+        raise ValueError("the contact-midpoint nominal needs a C² curvature profile "
+                         "(a dubins reference needs blend > 0)")
+    zdd_fn, coords, rhs_fn, names = _midpoint_functions()
+    p = [float(params[n]) for n in names]
+    u = float(ref.v[0])
+    if np.any(np.abs(np.asarray(ref.v) - u) > 0):
+        raise ValueError("the contact-midpoint nominal needs a constant speed")
+
+    def zdd(t, z, zd):
+        k, kd, kdd = (float(np.asarray(a).ravel()[0]) for a in ref.profile(np.array([t])))
+        return float(zdd_fn([0, 0, 0, k, kd, z, zd], u, kdd, p))
+
+    t0 = float(ref.t[0])
+    z_s = static_height(params)
+    z0 = brentq(lambda z: zdd(t0, z, 0.0), 0.5 * z_s, float(params["r_i"]) * 1.5, xtol=1e-15)
+
+    ts = ca.SX.sym("t")
+    ys = ca.SX.sym("y", 3)
+    ode = rhs_fn(ys, ca.vertcat(*ref.profile(ts)), u, p)
+    grid = np.asarray(ref.t, float)
+    integ = ca.integrator("midpoint_height", "cvodes", {"x": ys, "t": ts, "ode": ode},
+                          t0, grid[1:], {"abstol": 1e-12, "reltol": 1e-11,
+                                         "max_num_steps": 1_000_000})
+    try:
+        out = np.array(integ(x0=[z0, 0.0, 0.0])["xf"])
+    except RuntimeError as exc:  # pragma: no cover - a smooth, stable height dynamics
+        raise ValueError(f"contact-midpoint nominal: height integration failed: {exc}") from None
+    sol_y = np.hstack([np.array([[z0], [0.0], [0.0]]), out])
+    z, zd, phi = sol_y
+    k, kd, kdd = ref.profile(ref.t)
+    S = np.stack([ref.x, ref.y, ref.psi, k, kd, z, zd])
+    n = len(ref.t)
+    zdd_v = np.array(zdd_fn.map(n)(S, u, kdd, p)).ravel()
+    Q, QD, QDD = (np.array(a) for a in coords.map(n)(S, u, kdd, p, zdd_v))
+    Q[5] = phi
+    q = {c: Q[i] for i, c in enumerate(COORDS)}
+    qd = {c: QD[i] for i, c in enumerate(COORDS)}
+    qdd = {c: QDD[i] for i, c in enumerate(COORDS)}
     return q, qd, qdd
 
 
