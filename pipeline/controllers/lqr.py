@@ -209,6 +209,16 @@ class LQRTracking(Controller):
         ubar = self._interp("ubar_ref", self.nominal.U)(t)
         for j, u in enumerate(fos.input_names):
             out[f"{u}_nominal"] = ubar[j]
+        if self.ref.smooth:  # the path itself, for the tracking metrics (control/tracking.py)
+            for name, arr in (("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi),
+                              ("kappa", self.ref.kappa)):
+                out[f"path_{name}"] = self._interp(f"path_ref_{name}", arr)(t)
+            out["path_contact_midpoint"] = ca.SX(float(self.ref.point == "contact_midpoint"))
+            if self.ref.arrival is not None:
+                out["path_arrival"] = ca.SX(self.ref.arrival)
+                for i, name in enumerate(("x", "y", "theta")):
+                    out[f"path_goal_{name}"] = ca.SX(float(self.ref.goal[i]))
+                out["path_goal_miss"] = ca.SX(self.ref.goal_miss)
         if self.linear is not None:
             for i, c in enumerate(fos.state_names[: 2 * len(coords)]):
                 out[f"linear_{c}"] = self._interp(f"lin_{i}", self.linear[:, i])(t)

@@ -410,9 +410,54 @@ def fit_circle(x, y) -> tuple[float, float, float]:
     return float(cx), float(cy), float(np.sqrt(c + cx**2 + cy**2))
 
 
+def contact_midpoint(traj) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoint of the two contact points, Q = P − z tan β e_n (5.46–5.48)."""
+    x, y, z, th, be = (traj.column(c) for c in ("x", "y", "z", "theta", "beta"))
+    w = z * np.tan(be)
+    return x + w * np.sin(th), y - w * np.cos(th)
+
+
+def path_metrics(traj) -> dict:
+    """Cross-track error, along-track lag, heading error and endpoint error against the
+    reference path (``pipeline.control.tracking``), for any planar reference.
+
+    With a smooth reference (``path_*`` columns) the tracked point is the one the
+    reference is for (the contact midpoint or the centre of mass) and the path is the
+    reference path itself; otherwise the centre of mass against its nominal (x̄, ȳ).
+    The curvature changes (for ``max_cross_track_error_settled``) are those of the
+    reference's curvature, or of the nominal heading's rate.
+    """
+    from pipeline.control.tracking import tracking_metrics
+
+    ref, t = traj.reference, traj.t
+    th = traj.column("theta")
+    if "path_x" in ref:
+        x, y = contact_midpoint(traj) if float(ref["path_contact_midpoint"][0]) > 0.5 else \
+            (traj.column("x"), traj.column("y"))
+        arrival = float(ref["path_arrival"][0]) if "path_arrival" in ref else None
+        goal = ([float(ref[f"path_goal_{c}"][0]) for c in ("x", "y", "theta")]
+                if arrival is not None else None)
+        out = tracking_metrics(t, x, y, th, ref["path_x"], ref["path_y"], ref["path_theta"],
+                               ref["path_kappa"], arrival=arrival, goal=goal)
+        if arrival is not None:
+            out["reference_goal_miss"] = float(ref["path_goal_miss"][0])
+        return out
+    psi = np.unwrap(ref["theta_desired"])
+    ds = np.hypot(np.diff(ref["x_desired"]), np.diff(ref["y_desired"]))
+    kappa = np.concatenate([[0.0], np.diff(psi) / np.maximum(ds, 1e-12)])
+    kappa[1:][ds < 1e-12] = 0.0
+    kappa = np.round(kappa, 6)  # the heading's rate from interpolated tables: keep jumps only
+    return tracking_metrics(t, traj.column("x"), traj.column("y"), th, ref["x_desired"],
+                            ref["y_desired"], ref["theta_desired"], kappa)
+
+
 def metrics(traj, params) -> dict:
     """Tracking errors and β recovery (5.3.2).
 
+    - for every path (:func:`path_metrics`): ``max_cross_track_error``,
+      ``max_cross_track_error_settled``, ``max_along_track_lag``, ``max_heading_error``,
+      ``endpoint_error``; ``path`` is ``line``, ``circle`` or ``general`` (no circle
+      fit unless the reference heading turns at a constant rate);
     - ``max_lateral_error`` (line): largest distance of the centre of mass from the
       reference line; ``max_lateral_error_disturbed``: the same after the first
       disturbance (the start transient excluded);
@@ -436,6 +481,8 @@ def metrics(traj, params) -> dict:
     out["disturbance_times"] = ", ".join(f"{v:g}" for v in times)
     out["rms_position_error"] = float(np.sqrt(np.mean(ex**2 + ey**2)))
     out["final_position_error"] = float(np.hypot(ex[-1], ey[-1]))
+    out.update(path_metrics(traj))
+    dpsi = np.diff(np.unwrap(psi))
     if np.ptp(psi) < 1e-9:  # a line through the reference points
         lateral = -(x - xr) * np.sin(psi) + (y - yr) * np.cos(psi)
         out["path"] = "line"
@@ -443,6 +490,8 @@ def metrics(traj, params) -> dict:
         if t_first is not None:
             out["max_lateral_error_disturbed"] = float(np.max(np.abs(lateral[t >= t_first])))
         out["final_lateral_error"] = float(abs(lateral[-1]))
+    elif np.ptp(dpsi) > 1e-6 * np.max(np.abs(dpsi)):  # not a circle: no circle fit
+        out["path"] = "general"
     else:
         cx, cy, R = fit_circle(xr, yr)
         radial = np.hypot(x - cx, y - cy) - R
