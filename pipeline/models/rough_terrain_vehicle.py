@@ -428,6 +428,7 @@ ENTRY = register(
         scene=scene,
         initial=initial,
         metrics=metrics,
+        nominal_coordinates=lambda ref, params: nominal_coordinates(ref, params),
         module=sys.modules[__name__],
     )
 )
@@ -490,3 +491,88 @@ def static_state(params: dict, d_desired: float = 0.0, kp_d: float = 0.0, terrai
     out.update({"curvature": float(kappa),
                 "turning_radius": float(1 / abs(kappa)) if kappa != 0 else float("inf")})
     return out
+
+
+# --------------------------------------------------------------------------- nominal (beyond)
+def _roll_functions():
+    """G = [B_u, Aᵀ] and b = M q̈ + bias (2.21) of the flat-ground model, built once."""
+    key = ("roll",)
+    if key not in _CACHE:
+        from pipeline.mechanics import derive
+
+        s = build(None)
+        e = derive(s)
+        qdd = ca.SX.sym("qdd", len(COORDS))
+        _CACHE[key] = (s, ca.Function("roll", [s.q, s.qd, qdd, s.p],
+                                      [ca.horzcat(e.Bu, e.A.T), e.M @ qdd + e.bias]))
+    return _CACHE[key]
+
+
+def _straight_roll(t, x, y, psi, v, r, params):
+    """q, q̇ of straight rolling at speed v with the axle centre at (x, y), heading ψ, both
+    radii r, β = δ = d = 0 and the disk at rest relative to the body (α̇ = 0)."""
+    L = 0.5 * _p(params, "l")
+    n = len(t)
+    z = np.zeros(n)
+    s, c = np.sin(psi), np.cos(psi)
+    phid = v / r
+    q = {"x1": x + L * s, "y1": y - L * c, "x2": x - L * s, "y2": y + L * c, "delta1": z,
+         "delta2": z, "theta": psi, "beta": z, "r1": r + z, "r2": r + z, "d": z, "alpha": z,
+         "phi": np.concatenate([[0.0], np.cumsum(0.5 * (phid[1:] + phid[:-1]) * np.diff(t))])}
+    qd = {c_: z.copy() for c_ in COORDS}
+    qd.update({"x1": v * c, "y1": v * s, "x2": v * c, "y2": v * s, "phi": phid})
+    return q, qd
+
+
+def steady_roll(speed: float, params: dict) -> dict:
+    """Straight steady rolling on flat ground at ``speed``: the radius r̄ (both wheels,
+    equal masses) at which the springs, weight and the rim points' centrifugal force
+    balance, found by Brent's method on the one Euler–Lagrange combination that the
+    inputs and the eight multipliers cannot balance (the least-squares residual of
+    [B_u, Aᵀ](τ, λ̇) = M q̈ + bias, signed along its direction at the static radius).
+    Returns ``r``, ``phi_dot``, the inputs ``tau`` (0: nothing to hold) and ``residual``."""
+    from scipy.optimize import brentq
+
+    s, f = _roll_functions()
+    pv = [float(params.get(n, s.parameter_defaults()[n])) for n in s.parameter_names]
+
+    def residual(r):
+        q, qd = _straight_roll(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), speed,
+                               np.full(1, r), params)
+        G, b = (np.array(v_, float) for v_ in f([q[c][0] for c in COORDS],
+                                               [qd[c][0] for c in COORDS], np.zeros(13), pv))
+        sol, *_ = np.linalg.lstsq(G, b.ravel(), rcond=None)
+        return G @ sol - b.ravel(), sol
+
+    r0 = static_radii(params)[0]
+    e0 = residual(r0)[0]
+    if np.linalg.norm(e0) == 0:
+        r = r0
+    else:
+        d0 = e0 / np.linalg.norm(e0)
+        r = brentq(lambda r_: residual(r_)[0] @ d0, r0, _p(params, "r_ini") * 1.5, xtol=1e-15)
+    e, sol = residual(r)
+    return {"r": float(r), "phi_dot": speed / r, "tau": sol[:2],
+            "residual": float(np.linalg.norm(e))}
+
+
+def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
+    """q̄, q̄̇, q̄̈ along a straight planar reference of the axle centre (beyond the thesis,
+    docs/extensions.md): steady rolling on flat ground (:func:`steady_roll`), the radii
+    inflated by the rolling, β̄ = δ̄ = d̄ = 0, the disk at rest relative to the body.
+    A reference that turns needs the steady turn of the 13-coordinate model (d̄, β̄, r̄_1,
+    r̄_2 for the curvature), which is not implemented: refused with the reason."""
+    kappa = np.asarray(ref.kappa, float)
+    v = np.asarray(ref.v, float)
+    if np.any(kappa != 0) or np.ptp(v) > 0 or v[0] <= 0:
+        raise ValueError("rough_terrain_vehicle follows only straight references at a constant "
+                         "speed > 0 (a steady turn of the 13-coordinate model is not "
+                         "implemented; docs/extensions.md)")
+    if getattr(ref, "point", "com") != "com":
+        raise ValueError("rough_terrain_vehicle: the reference is for the axle centre "
+                         "(point: com)")
+    roll = steady_roll(float(v[0]), params)
+    q, qd = _straight_roll(ref.t, ref.x, ref.y, ref.psi, v, np.full(len(ref.t), roll["r"]),
+                           params)
+    qdd = {c: np.zeros(len(ref.t)) for c in COORDS}
+    return q, qd, qdd
