@@ -1,0 +1,116 @@
+"""Beyond the thesis (issue 19): the 13-coordinate rough-terrain vehicle in closed loop.
+
+``fig-ext-rough-closed-loop``: the Fig. 5.13 bump under wheel 1 with no correction, with
+the thesis' open-loop disk schedule (fig-5.13-*) and under LQR through τ_d, τ_α
+(ext-rough-bump-lqr); and a field of six bumps, the thesis' open-loop law against the
+same LQR (ext-rough-field-*). Plotted against the axle centre's x, since the open-loop
+runs start at rest and the LQR runs at speed. Metrics are recomputed from the stored
+trajectories by the model's ``metrics`` (``heading_change``: mean θ − θ(0) from 2 s
+after the wheels leave the relief to the end).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.style import label, panels, save
+
+BUMP = {"no correction (thesis law)": "fig-5.13-rough-bump-uncorrected",
+        "open-loop correction (thesis)": "fig-5.13-rough-bump-corrected",
+        "LQR (τ_d, τ_α)": "ext-rough-bump-lqr"}
+FIELD = {"open loop, disk centred (thesis law)": "ext-rough-field-open",
+         "LQR (τ_d, τ_α)": "ext-rough-field-lqr"}
+COLOURS = {"no correction (thesis law)": ("C7", "-"), "open-loop correction (thesis)": ("C1", "--"),
+           "LQR (τ_d, τ_α)": ("C0", "-"), "open loop, disk centred (thesis law)": ("C7", "-")}
+HEADING_TARGET = 0.005  # rad, issue 19
+ASSUMED = ["LQR: one gain from the linearization of the 34-state λ̇ system about steady "
+           "rolling on flat ground at 2.6 m/s (radii from the model); λ1–λ8, φ, α, α̇ left "
+           "out; no feedforward (the nominal inputs are 0); start on the nominal",
+           "the six-bump field is hand-placed (heights 0.15–0.4 m)"]
+
+
+def _params(attrs) -> dict:
+    raw = attrs.get("parameters", "{}")
+    params = json.loads(raw) if isinstance(raw, str) else dict(raw)
+    return {k: float(v) for k, v in params.items()}
+
+
+def _load(results: Path, runs: dict) -> dict:
+    from pipeline.models.rough_terrain_vehicle import metrics, trajectory_centre
+
+    out = {}
+    for lab, name in runs.items():
+        tr, attrs = load(results, name)
+        params = _params(attrs)
+        x, y = trajectory_centre(tr, params)
+        out[lab] = (tr, x, y, metrics(tr, params))
+    return out
+
+
+@register("fig-ext-rough-closed-loop",
+          "Beyond the thesis: the rough-terrain vehicle (13 coordinates) under LQR through "
+          "τ_d, τ_α: the Fig. 5.13 bump against the thesis' open-loop correction, and a "
+          "six-bump field", [*BUMP.values(), *FIELD.values()])
+def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
+    bump = _load(results, BUMP)
+    field = _load(results, FIELD)
+    fig, (a, b, c, d) = panels(4, "Beyond the thesis — the rough-terrain vehicle in closed "
+                               "loop (LQR through τ_d, τ_α)", ncols=2, size=(5.4, 3.4))
+    for lab, (tr, x, _, _) in bump.items():
+        col, ls = COLOURS[lab]
+        a.plot(x, tr.column("theta") - tr.column("theta")[0], color=col, ls=ls, label=lab)
+        b.plot(x, tr.column("d"), color=col, ls=ls, label=lab)
+    for ax in (a, b):
+        ax.axvline(15.0, color="gray", lw=0.8, alpha=0.6)
+        ax.set_xlim(0, 60)
+    label(a, "a", "bump under wheel 1 (x = 15 m): heading", "axle centre x [m]",
+          "θ − θ(0) [rad]")
+    b.axhline(1.25, color="k", lw=0.8, ls=":", label="half axle ±1.25 m")
+    b.axhline(-1.25, color="k", lw=0.8, ls=":")
+    label(b, "b", "bump: disk offset", "axle centre x [m]", "d [m]")
+    for lab, (tr, x, y, _) in field.items():
+        col, ls = COLOURS[lab]
+        c.plot(x, y - y[0], color=col, ls=ls, label=lab)
+        d.plot(x, tr.column("theta") - tr.column("theta")[0], color=col, ls=ls, label=lab)
+    for ax in (c, d):
+        for xc in (10.0, 16.0, 22.0, 28.0, 33.0, 40.0):
+            ax.axvline(xc, color="gray", lw=0.6, alpha=0.5)
+    label(c, "c", "six-bump field: lateral offset", "axle centre x [m]", "y − y(0) [m]")
+    label(d, "d", "six-bump field: heading", "axle centre x [m]", "θ − θ(0) [rad]")
+    f = save(fig, out / "fig-ext-rough-closed-loop.png")
+
+    mb = {lab: v[3] for lab, v in bump.items()}
+    mf = {lab: v[3] for lab, v in field.items()}
+    lqr = mb["LQR (τ_d, τ_α)"]
+    d_max = float(np.max(np.abs(bump["LQR (τ_d, τ_α)"][0].column("d"))))
+    ok = abs(lqr["heading_change"]) <= HEADING_TARGET and d_max < 1.25
+    rows = [
+        Comparison("bump: final heading change",
+                   "open-loop correction cancels it (Fig. 5.13); issue 19 target for the "
+                   "closed loop ≤ 0.005 rad",
+                   f"LQR {fmt(lqr['heading_change'], 3)} rad; open-loop correction "
+                   f"{fmt(mb['open-loop correction (thesis)']['heading_change'], 3)} rad; "
+                   f"uncorrected {fmt(mb['no correction (thesis law)']['heading_change'], 3)} "
+                   "rad"),
+        Comparison("bump: lateral offset at the end", "—",
+                   f"LQR {fmt(lqr['lateral_offset_final'], 3)} m; open-loop correction "
+                   f"{fmt(mb['open-loop correction (thesis)']['lateral_offset_final'], 3)} m; "
+                   f"uncorrected "
+                   f"{fmt(mb['no correction (thesis law)']['lateral_offset_final'], 3)} m"),
+        Comparison("bump: disk excursion (LQR)", "|d| ≤ 1.25 m (on the axle)",
+                   f"max |d| = {fmt(d_max, 3)} m; peak heading swing on the bump "
+                   f"{fmt(lqr['heading_peak'], 3)} rad"),
+        Comparison("six-bump field: lateral offset / heading at the end", "—",
+                   f"LQR {fmt(mf['LQR (τ_d, τ_α)']['lateral_offset_final'], 3)} m / "
+                   f"{fmt(mf['LQR (τ_d, τ_α)']['heading_change'], 3)} rad; open loop "
+                   f"{fmt(mf['open loop, disk centred (thesis law)']['lateral_offset_final'], 3)}"
+                   f" m / {fmt(mf['open loop, disk centred (thesis law)']['heading_change'], 3)}"
+                   " rad"),
+    ]
+    return Outcome([f], rows, verdict="new result" if ok else "target missed",
+                   reason="beyond the thesis: Section 5.2 applies open-loop schedules only",
+                   assumptions=ASSUMED)
