@@ -546,7 +546,7 @@ def steady_roll(speed: float, params: dict) -> dict:
 
     r0 = static_radii(params)[0]
     e0 = residual(r0)[0]
-    if np.linalg.norm(e0) == 0:
+    if np.linalg.norm(e0) < 1e-12:  # at rest: the static radius
         r = r0
     else:
         d0 = e0 / np.linalg.norm(e0)
