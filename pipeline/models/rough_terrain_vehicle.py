@@ -347,6 +347,20 @@ def metrics(traj, params) -> dict:
            "r_max": float(max(traj.column("r1").max(), traj.column("r2").max()))}
     out.update(heading_report(traj, params))
     ref = traj.reference
+    if "x_desired" in ref:  # a planar reference (lqr): errors of the axle centre
+        from pipeline.control.tracking import tracking_metrics
+
+        th = traj.column("theta")
+        if "path_x" in ref:
+            arrival = float(ref["path_arrival"][0]) if "path_arrival" in ref else None
+            goal = ([float(ref[f"path_goal_{c}"][0]) for c in ("x", "y", "theta")]
+                    if arrival is not None else None)
+            out.update(tracking_metrics(traj.t, x, y, th, ref["path_x"], ref["path_y"],
+                                        ref["path_theta"], ref["path_kappa"], arrival=arrival,
+                                        goal=goal))
+        else:
+            out.update(tracking_metrics(traj.t, x, y, th, ref["x_desired"], ref["y_desired"],
+                                        ref["theta_desired"]))
     if "plan_arrival" in ref:  # a Dubins plan (rough_dubins): pose at the planned arrival
         t_arr = float(ref["plan_arrival"][0])
         goal = np.array([float(ref[f"plan_goal_{c}"][0]) for c in ("x", "y", "theta")])
@@ -508,20 +522,98 @@ def _roll_functions():
     return _CACHE[key]
 
 
-def _straight_roll(t, x, y, psi, v, r, params):
-    """q, q̇ of straight rolling at speed v with the axle centre at (x, y), heading ψ, both
-    radii r, β = δ = d = 0 and the disk at rest relative to the body (α̇ = 0)."""
+def _steady_pose(t, x, y, psi, v, kappa, beta, r1, r2, d, params):
+    """q, q̇, q̈ of the axle centre at (x, y) with heading ψ moving at speed v on
+    curvature κ (yaw rate ω = v κ), the wheels leaning by β with radii r_1, r_2, the disk
+    at d and at rest relative to the body (α̇ = 0), on flat ground (δ = 0).
+
+    The contact points sit across the axle centre (5.22–5.23 with δ = 0):
+    P_con,1 = P_c − (r_1 sin β + L cos β) e_n, P_con,2 = P_c + (L cos β − r_2 sin β) e_n;
+    a point at lateral offset y_i moves at (v − ω y_i) e_f, and N1–N2 give
+    φ̇ = (v − ω y_i) / r_i (the same for both wheels in a steady turn)."""
     L = 0.5 * _p(params, "l")
     n = len(t)
-    z = np.zeros(n)
+    zero = np.zeros(n)
     s, c = np.sin(psi), np.cos(psi)
-    phid = v / r
-    q = {"x1": x + L * s, "y1": y - L * c, "x2": x - L * s, "y2": y + L * c, "delta1": z,
-         "delta2": z, "theta": psi, "beta": z, "r1": r + z, "r2": r + z, "d": z, "alpha": z,
+    sb, cb = np.sin(beta), np.cos(beta)
+    off1, off2 = -(r1 * sb + L * cb), L * cb - r2 * sb
+    om = v * kappa
+    v1, v2 = v - om * off1, v - om * off2
+    phid = v1 / r1
+    q = {"x1": x - off1 * s, "y1": y + off1 * c, "x2": x - off2 * s, "y2": y + off2 * c,
+         "delta1": zero, "delta2": zero, "theta": psi, "beta": beta + zero, "r1": r1 + zero,
+         "r2": r2 + zero, "d": d + zero, "alpha": zero,
          "phi": np.concatenate([[0.0], np.cumsum(0.5 * (phid[1:] + phid[:-1]) * np.diff(t))])}
-    qd = {c_: z.copy() for c_ in COORDS}
-    qd.update({"x1": v * c, "y1": v * s, "x2": v * c, "y2": v * s, "phi": phid})
+    qd = {c_: zero.copy() for c_ in COORDS}
+    qd.update({"x1": v1 * c, "y1": v1 * s, "x2": v2 * c, "y2": v2 * s, "theta": om,
+               "phi": phid})
+    qdd = {c_: zero.copy() for c_ in COORDS}
+    qdd.update({"x1": -v1 * om * s, "y1": v1 * om * c, "x2": -v2 * om * s, "y2": v2 * om * c})
+    return q, qd, qdd
+
+
+def _straight_roll(t, x, y, psi, v, r, params):
+    """q, q̇ of straight rolling (:func:`_steady_pose` with κ = β = d = 0, r_1 = r_2 = r)."""
+    z = np.zeros(len(t))
+    q, qd, _ = _steady_pose(t, x, y, psi, v, z, z, r, r, z, params)
     return q, qd
+
+
+def _kkt_residual(q: dict, qd: dict, qdd: dict, params: dict):
+    """Least-squares residual e = G (τ, λ̇) − b of [B_u, Aᵀ](τ, λ̇) = M q̈ + bias at one
+    sample (flat ground), and the solution (τ, λ̇)."""
+    s, f = _roll_functions()
+    pv = [float(params.get(n, s.parameter_defaults()[n])) for n in s.parameter_names]
+    G, b = (np.array(v_, float) for v_ in f([q[c][0] for c in COORDS],
+                                           [qd[c][0] for c in COORDS],
+                                           [qdd[c][0] for c in COORDS], pv))
+    sol, *_ = np.linalg.lstsq(G, b.ravel(), rcond=None)
+    return G @ sol - b.ravel(), sol
+
+
+def steady_turn(speed: float, kappa: float, params: dict) -> dict:
+    """Steady turn of the axle centre at ``speed`` on curvature ``kappa`` (flat ground,
+    disk at rest relative to the body): the lean β̄ and the disk offset d̄ that hold it.
+
+    Kinematics (N1–N3, 5.32 with δ = 0): the rigid axle gives r_1 − r_2 = l tan β and
+    equal rolling rates give κ = sin β / (r̄ cos² β), r̄ = (r_1 + r_2)/2 (as
+    :func:`static_state`); so (β, d) are the unknowns, and the three Euler–Lagrange
+    combinations that τ_d, τ_α and the eight multipliers cannot balance are solved by
+    least squares (scipy, to ~1e-13). κ = 0 is :func:`steady_roll`. ``d`` beyond the half
+    axle (|d| > l/2) means the curvature is not feasible at this speed: ``feasible``."""
+    from scipy.optimize import least_squares
+
+    if kappa == 0:
+        roll = steady_roll(speed, params)
+        return {"beta": 0.0, "d": 0.0, "r1": roll["r"], "r2": roll["r"],
+                "phi_dot": roll["phi_dot"], "tau": roll["tau"], "residual": roll["residual"],
+                "feasible": True}
+    L = 0.5 * _p(params, "l")
+    one = np.ones(1)
+
+    def radii(beta):
+        rb = np.sin(beta) / (kappa * np.cos(beta) ** 2)
+        return rb + L * np.tan(beta), rb - L * np.tan(beta)
+
+    def fun(w):
+        r1, r2 = radii(w[0])
+        q, qd, qdd = _steady_pose(np.zeros(1), 0 * one, 0 * one, 0 * one, speed * one,
+                                  kappa * one, w[0], r1, r2, w[1], params)
+        return _kkt_residual(q, qd, qdd, params)[0]
+
+    r_s = steady_roll(speed, params)["r"]
+    beta0 = float(np.arcsin(np.clip(r_s * kappa, -0.5, 0.5)))
+    # the load moved by d, m_d g d / L, makes k (r_1 − r_2) = 2 k L tan β
+    d0 = -2 * _p(params, "k") * L * np.tan(beta0) * L / (_p(params, "m_d") * _p(params, "g"))
+    sol = least_squares(fun, [beta0, d0], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    beta, d = (float(v_) for v_ in sol.x)
+    r1, r2 = radii(beta)
+    q, qd, qdd = _steady_pose(np.zeros(1), 0 * one, 0 * one, 0 * one, speed * one, kappa * one,
+                              beta, r1, r2, d, params)
+    e, tl = _kkt_residual(q, qd, qdd, params)
+    return {"beta": beta, "d": d, "r1": float(r1), "r2": float(r2),
+            "phi_dot": float(qd["phi"][0]), "tau": tl[:2], "residual": float(np.linalg.norm(e)),
+            "feasible": bool(abs(d) < L)}
 
 
 def steady_roll(speed: float, params: dict) -> dict:
@@ -557,22 +649,32 @@ def steady_roll(speed: float, params: dict) -> dict:
 
 
 def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
-    """q̄, q̄̇, q̄̈ along a straight planar reference of the axle centre (beyond the thesis,
-    docs/extensions.md): steady rolling on flat ground (:func:`steady_roll`), the radii
-    inflated by the rolling, β̄ = δ̄ = d̄ = 0, the disk at rest relative to the body.
-    A reference that turns needs the steady turn of the 13-coordinate model (d̄, β̄, r̄_1,
-    r̄_2 for the curvature), which is not implemented: refused with the reason."""
+    """q̄, q̄̇, q̄̈ along a planar reference of the axle centre at constant speed (beyond the
+    thesis, docs/extensions.md), on flat ground: at every instant the steady roll or the
+    steady turn of the reference's curvature (:func:`steady_turn`: β̄, d̄, r̄_1, r̄_2 from
+    the model itself; the disk at rest relative to the body). Exact on lines and circles;
+    where the curvature changes (Dubins joins, even blended ones) the steady values are
+    taken instant by instant and the nominal is not a solution there."""
     kappa = np.asarray(ref.kappa, float)
     v = np.asarray(ref.v, float)
-    if np.any(kappa != 0) or np.ptp(v) > 0 or v[0] <= 0:
-        raise ValueError("rough_terrain_vehicle follows only straight references at a constant "
-                         "speed > 0 (a steady turn of the 13-coordinate model is not "
-                         "implemented; docs/extensions.md)")
+    if np.ptp(v) > 0 or v[0] <= 0:
+        raise ValueError("rough_terrain_vehicle follows references at a constant speed > 0 "
+                         "only (a Dubins reference with blend > 0 does not stop at the goal)")
     if getattr(ref, "point", "com") != "com":
         raise ValueError("rough_terrain_vehicle: the reference is for the axle centre "
                          "(point: com)")
-    roll = steady_roll(float(v[0]), params)
-    q, qd = _straight_roll(ref.t, ref.x, ref.y, ref.psi, v, np.full(len(ref.t), roll["r"]),
-                           params)
-    qdd = {c: np.zeros(len(ref.t)) for c in COORDS}
-    return q, qd, qdd
+    n = len(ref.t)
+    cols = {k: np.zeros(n) for k in ("beta", "d", "r1", "r2")}
+    cache: dict[float, dict] = {}
+    for i, k in enumerate(np.round(kappa, 12)):
+        if k not in cache:
+            cache[k] = steady_turn(float(v[0]), float(k), params)
+            if not cache[k]["feasible"]:
+                raise ValueError(f"rough_terrain_vehicle: curvature {k:.4g} 1/m at "
+                                 f"{v[0]:g} m/s needs the disk at d = {cache[k]['d']:.3g} m, "
+                                 f"beyond the half axle {0.5 * _p(params, 'l'):g} m (use a "
+                                 "larger turning radius)")
+        for c in cols:
+            cols[c][i] = cache[k][c]
+    return _steady_pose(ref.t, ref.x, ref.y, ref.psi, v, kappa, cols["beta"], cols["r1"],
+                        cols["r2"], cols["d"], params)
