@@ -34,6 +34,11 @@ ASSUMED = ["Dubins LSR, radius 6 m, 2 m/s, 2 s straight before; curvature jumps 
            "of fig-5.14; β impulse 0.4 rad raw at 3.5 s (first arc)"]
 
 
+class _M(dict):
+    def __getitem__(self, k):
+        return self.get(k, float("nan"))
+
+
 def _params(attrs) -> dict:
     raw = attrs.get("parameters", "{}")
     params = json.loads(raw) if isinstance(raw, str) else dict(raw)
@@ -73,6 +78,8 @@ def fig_ext_dubins_simplified3d(results: Path, out: Path) -> Outcome:
     from pipeline.paths import dubins_path
 
     data = _load(results)
+    for lab in data:  # a metric missing (QUICK horizons end before the arrival) is NaN
+        data[lab] = (data[lab][0], _M(data[lab][1]))
     fig, (a, b, c, d) = panels(4, "Beyond the thesis — LQR along a whole Dubins path "
                                "(simplified 3D model)", ncols=2, size=(5.4, 3.6))
     tr0, m0 = data["frozen"]
@@ -126,7 +133,7 @@ def fig_ext_dubins_simplified3d(results: Path, out: Path) -> Outcome:
     ok = True
     for lab in ("frozen", "riccati"):
         m = data[lab][1]
-        good = (m["max_cross_track_error_settled"] <= CROSS_SETTLED
+        good = bool(m["max_cross_track_error_settled"] <= CROSS_SETTLED
                 and m["max_cross_track_error"] <= CROSS_ALL and m["endpoint_error"] <= ENDPOINT)
         ok &= good
         rows.append(Comparison(

@@ -24,9 +24,14 @@ BUMP = {"no correction (thesis law)": "fig-5.13-rough-bump-uncorrected",
         "LQR (τ_d, τ_α)": "ext-rough-bump-lqr"}
 FIELD = {"open loop, disk centred (thesis law)": "ext-rough-field-open",
          "LQR (τ_d, τ_α)": "ext-rough-field-lqr"}
+DUBINS = {"open-loop schedule (thesis, ρ 12.5 m)": "fig-5.11-rough-dubins-flat",
+          "LQR (τ_d, τ_α), ρ 15 m": "ext-dubins-rough-flat"}
 COLOURS = {"no correction (thesis law)": ("C7", "-"), "open-loop correction (thesis)": ("C1", "--"),
-           "LQR (τ_d, τ_α)": ("C0", "-"), "open loop, disk centred (thesis law)": ("C7", "-")}
-HEADING_TARGET = 0.005  # rad, issue 19
+           "LQR (τ_d, τ_α)": ("C0", "-"), "open loop, disk centred (thesis law)": ("C7", "-"),
+           "open-loop schedule (thesis, ρ 12.5 m)": ("C1", "--"),
+           "LQR (τ_d, τ_α), ρ 15 m": ("C0", "-")}
+NAN = float("nan")
+HEADING_TARGET, ENDPOINT_TARGET = 0.005, 0.1  # rad, m: issue 19
 ASSUMED = ["LQR: one gain from the linearization of the 34-state λ̇ system about steady "
            "rolling on flat ground at 2.6 m/s (radii from the model); λ1–λ8, φ, α, α̇ left "
            "out; no feedforward (the nominal inputs are 0); start on the nominal",
@@ -53,13 +58,38 @@ def _load(results: Path, runs: dict) -> dict:
 
 @register("fig-ext-rough-closed-loop",
           "Beyond the thesis: the rough-terrain vehicle (13 coordinates) under LQR through "
-          "τ_d, τ_α: the Fig. 5.13 bump against the thesis' open-loop correction, and a "
-          "six-bump field", [*BUMP.values(), *FIELD.values()])
+          "τ_d, τ_α: the Fig. 5.12 Dubins problem on flat ground and the Fig. 5.13 bump "
+          "against the thesis' open-loop schedules, and a six-bump field",
+          [*DUBINS.values(), *BUMP.values(), *FIELD.values()])
 def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
+    from pipeline.paths import dubins_path
+
+    dub = _load(results, DUBINS)
     bump = _load(results, BUMP)
     field = _load(results, FIELD)
-    fig, (a, b, c, d) = panels(4, "Beyond the thesis — the rough-terrain vehicle in closed "
-                               "loop (LQR through τ_d, τ_α)", ncols=2, size=(5.4, 3.4))
+    fig, (e1, e2, a, b, c, d) = panels(6, "Beyond the thesis — the rough-terrain vehicle in "
+                                       "closed loop (LQR through τ_d, τ_α)", ncols=2,
+                                       size=(5.4, 3.3))
+    for rho, ls in ((12.5, ":"), (15.0, "-.")):
+        path = dubins_path((0.0, 0.0, 0.0), (30.0, 30.0, 0.0), rho).sample(0.1)
+        e1.plot(path.x, path.y, ls, color="k", lw=1.0, label=f"Dubins path ρ = {rho:g} m")
+    for lab, (_tr, x, y, _m) in dub.items():
+        col, ls = COLOURS[lab]
+        e1.plot(x, y, color=col, ls=ls, label=lab)
+    e1.plot(30.0, 30.0, "k*", ms=9, label="goal")
+    e1.set_aspect("equal", adjustable="datalim")
+    label(e1, "a", "Fig. 5.12 problem on flat ground: axle centre", "x [m]", "y [m]")
+    tr, x, y, m = dub["LQR (τ_d, τ_α), ρ 15 m"]
+    if "path_x" in tr.reference:
+        from pipeline.control.tracking import project_onto_path
+
+        err = project_onto_path(tr.t, x, y, tr.column("theta"), tr.reference["path_x"],
+                                tr.reference["path_y"], tr.reference["path_theta"])
+        e2.plot(tr.t, err.cross_track, color="C0", label="cross-track error")
+        e2.plot(tr.t, err.along_track_lag, color="C2", ls="--", label="along-track lag")
+    e2.plot(tr.t, tr.column("d"), color="C3", ls=":", label="disk offset d [m]")
+    label(e2, "b", "LQR on the Dubins path: errors of the axle centre", "time t [s]",
+          "error [m], d [m]")
     for lab, (tr, x, _, _) in bump.items():
         col, ls = COLOURS[lab]
         a.plot(x, tr.column("theta") - tr.column("theta")[0], color=col, ls=ls, label=lab)
@@ -67,11 +97,11 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
     for ax in (a, b):
         ax.axvline(15.0, color="gray", lw=0.8, alpha=0.6)
         ax.set_xlim(0, 60)
-    label(a, "a", "bump under wheel 1 (x = 15 m): heading", "axle centre x [m]",
+    label(a, "c", "bump under wheel 1 (x = 15 m): heading", "axle centre x [m]",
           "θ − θ(0) [rad]")
     b.axhline(1.25, color="k", lw=0.8, ls=":", label="half axle ±1.25 m")
     b.axhline(-1.25, color="k", lw=0.8, ls=":")
-    label(b, "b", "bump: disk offset", "axle centre x [m]", "d [m]")
+    label(b, "d", "bump: disk offset", "axle centre x [m]", "d [m]")
     for lab, (tr, x, y, _) in field.items():
         col, ls = COLOURS[lab]
         c.plot(x, y - y[0], color=col, ls=ls, label=lab)
@@ -79,16 +109,30 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
     for ax in (c, d):
         for xc in (10.0, 16.0, 22.0, 28.0, 33.0, 40.0):
             ax.axvline(xc, color="gray", lw=0.6, alpha=0.5)
-    label(c, "c", "six-bump field: lateral offset", "axle centre x [m]", "y − y(0) [m]")
-    label(d, "d", "six-bump field: heading", "axle centre x [m]", "θ − θ(0) [rad]")
+    label(c, "e", "six-bump field: lateral offset", "axle centre x [m]", "y − y(0) [m]")
+    label(d, "f", "six-bump field: heading", "axle centre x [m]", "θ − θ(0) [rad]")
     f = save(fig, out / "fig-ext-rough-closed-loop.png")
 
-    mb = {lab: v[3] for lab, v in bump.items()}
-    mf = {lab: v[3] for lab, v in field.items()}
+    class _M(dict):  # a metric missing (QUICK horizons end before the relief) is NaN
+        def __getitem__(self, k):
+            return self.get(k, NAN)
+
+    mb = {lab: _M(v[3]) for lab, v in bump.items()}
+    mf = {lab: _M(v[3]) for lab, v in field.items()}
+    md = {lab: _M(v[3]) for lab, v in dub.items()}
     lqr = mb["LQR (τ_d, τ_α)"]
+    dl, do = md["LQR (τ_d, τ_α), ρ 15 m"], md["open-loop schedule (thesis, ρ 12.5 m)"]
     d_max = float(np.max(np.abs(bump["LQR (τ_d, τ_α)"][0].column("d"))))
-    ok = abs(lqr["heading_change"]) <= HEADING_TARGET and d_max < 1.25
+    ok = bool(abs(lqr["heading_change"]) <= HEADING_TARGET and d_max < 1.25
+              and dl["endpoint_error"] <= ENDPOINT_TARGET)
     rows = [
+        Comparison("Fig. 5.12 problem, flat ground: endpoint error",
+                   "open loop 0.913 m (thesis); issue 19 target for the closed loop ≤ 0.1 m",
+                   f"LQR {fmt(dl['endpoint_error'], 3)} m at the arrival "
+                   f"({fmt(dl['t_arrival'], 4)} s; max cross-track "
+                   f"{fmt(dl['max_cross_track_error'], 3)} m, heading "
+                   f"{fmt(dl['max_heading_error'], 3)} rad); dde's open-loop replay "
+                   f"{fmt(do['position_error'], 3)} m"),
         Comparison("bump: final heading change",
                    "open-loop correction cancels it (Fig. 5.13); issue 19 target for the "
                    "closed loop ≤ 0.005 rad",
