@@ -103,3 +103,35 @@ def test_lqr_cancels_the_heading_change_of_the_fig_5_13_bump():
     assert abs(m["lateral_offset_final"]) < 0.01
     assert np.max(np.abs(tr.column("d"))) < 1.25  # the disk stays on the axle
     assert np.max(np.abs(tr.residuals_nonholonomic)) < 1e-6
+
+
+# --------------------------------------------------------------------------- steady turns
+def test_steady_turn_is_mirror_symmetric_and_meets_the_static_turn_at_low_speed():
+    left, right = RV.steady_turn(1.3, 1 / 15, PARAMS), RV.steady_turn(1.3, -1 / 15, PARAMS)
+    assert left["residual"] < 1e-8 and right["residual"] < 1e-8 and left["feasible"]
+    assert right["beta"] == pytest.approx(-left["beta"], abs=1e-12)
+    assert right["d"] == pytest.approx(-left["d"], abs=1e-9)
+    assert left["d"] < 0  # a left turn moves the disk towards wheel 2 (the inner, left one)
+    # slowly, the turn is the static equilibrium of the same disk offset (static_state: a
+    # Newton solve on the potential alone, another code path): same lean and curvature
+    slow = RV.steady_turn(1e-3, 1 / 15, PARAMS)
+    st = RV.static_state(PARAMS, d_desired=slow["d"])
+    assert st["curvature"] == pytest.approx(1 / 15, rel=1e-5)
+    assert st["beta"] == pytest.approx(slow["beta"], rel=1e-5)
+    # rolling faster needs more offset for the same curve (the rim's centrifugal load)
+    assert abs(left["d"]) > abs(slow["d"])
+    assert not RV.steady_turn(1.3, 1 / 6, PARAMS)["feasible"]  # |d| > l/2 for ρ = 6 m
+
+
+def test_circle_nominal_solves_the_dae_and_the_arc_gain_stabilizes():
+    spec = {**SPEC, "terrain": {"type": "flat"}, "horizon": {"t_end": 1.0, "dt": 0.05}}
+    spec["controller"] = {**SPEC["controller"], "flavour": "frozen", "feedforward": True,
+                          "reference": {"type": "circle", "radius": 15.0, "speed": 1.3}}
+    exp = build(spec).experiment
+    ctl = exp.controller
+    assert np.max(ctl.nominal.residual) < 1e-8
+    assert np.max(ctl.nominal.constraint_residual) < 1e-12
+    assert ctl.nominal.U[0, 0] == pytest.approx(RV.steady_turn(1.3, 1 / 15, PARAMS)["tau"][0])
+    cl = np.linalg.eigvals(ctl.A_seq[0] - ctl.B_seq[0] @ ctl.K[0])
+    assert np.max(cl.real) < 1e-9
+    assert np.max(cl.real[np.abs(cl) > 1e-9]) < -0.1
