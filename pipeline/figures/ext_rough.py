@@ -25,11 +25,16 @@ BUMP = {"no correction (thesis law)": "fig-5.13-rough-bump-uncorrected",
 FIELD = {"open loop, disk centred (thesis law)": "ext-rough-field-open",
          "LQR (τ_d, τ_α)": "ext-rough-field-lqr"}
 DUBINS = {"open-loop schedule (thesis, ρ 12.5 m)": "fig-5.11-rough-dubins-flat",
-          "LQR (τ_d, τ_α), ρ 15 m": "ext-dubins-rough-flat"}
+          "LQR (τ_d, τ_α), ρ 15 m": "ext-dubins-rough-flat",
+          "open-loop schedule over five bumps": "ext-dubins-rough-field-open",
+          "LQR over five bumps": "ext-dubins-rough-field-lqr"}
+DUBINS_BUMPS = ((6.33, 0.03), (11.05, 6.82), (16.16, 13.31), (15.22, 21.76), (22.14, 26.28))
 COLOURS = {"no correction (thesis law)": ("C7", "-"), "open-loop correction (thesis)": ("C1", "--"),
            "LQR (τ_d, τ_α)": ("C0", "-"), "open loop, disk centred (thesis law)": ("C7", "-"),
            "open-loop schedule (thesis, ρ 12.5 m)": ("C1", "--"),
-           "LQR (τ_d, τ_α), ρ 15 m": ("C0", "-")}
+           "LQR (τ_d, τ_α), ρ 15 m": ("C0", "-"),
+           "open-loop schedule over five bumps": ("C5", ":"),
+           "LQR over five bumps": ("C2", "--")}
 NAN = float("nan")
 HEADING_TARGET, ENDPOINT_TARGET = 0.005, 0.1  # rad, m: issue 19
 ASSUMED = ["LQR: one gain from the linearization of the 34-state λ̇ system about steady "
@@ -76,9 +81,12 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
     for lab, (_tr, x, y, _m) in dub.items():
         col, ls = COLOURS[lab]
         e1.plot(x, y, color=col, ls=ls, label=lab)
+    e1.plot(*np.array(DUBINS_BUMPS).T, "o", mfc="none", color="C5", ms=9,
+            label="bump centres (five-bump runs)")
     e1.plot(30.0, 30.0, "k*", ms=9, label="goal")
     e1.set_aspect("equal", adjustable="datalim")
-    label(e1, "a", "Fig. 5.12 problem on flat ground: axle centre", "x [m]", "y [m]")
+    label(e1, "a", "Fig. 5.12 problem, flat and over five bumps: axle centre", "x [m]",
+          "y [m]")
     tr, x, y, m = dub["LQR (τ_d, τ_α), ρ 15 m"]
     if "path_x" in tr.reference:
         from pipeline.control.tracking import project_onto_path
@@ -133,6 +141,11 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
                    f"{fmt(dl['max_cross_track_error'], 3)} m, heading "
                    f"{fmt(dl['max_heading_error'], 3)} rad); dde's open-loop replay "
                    f"{fmt(do['position_error'], 3)} m"),
+        Comparison("Fig. 5.12 problem over five bumps: endpoint error", "—",
+                   f"LQR {fmt(md['LQR over five bumps']['endpoint_error'], 3)} m (max "
+                   f"cross-track {fmt(md['LQR over five bumps']['max_cross_track_error'], 3)}"
+                   f" m); open-loop schedule "
+                   f"{fmt(md['open-loop schedule over five bumps']['position_error'], 3)} m"),
         Comparison("bump: final heading change",
                    "open-loop correction cancels it (Fig. 5.13); issue 19 target for the "
                    "closed loop ≤ 0.005 rad",
@@ -148,7 +161,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
         Comparison("bump: disk excursion (LQR)", "|d| ≤ 1.25 m (on the axle)",
                    f"max |d| = {fmt(d_max, 3)} m; peak heading swing on the bump "
                    f"{fmt(lqr['heading_peak'], 3)} rad"),
-        Comparison("six-bump field: lateral offset / heading at the end", "—",
+        Comparison("six-bump field (straight line): lateral offset / heading at the end", "—",
                    f"LQR {fmt(mf['LQR (τ_d, τ_α)']['lateral_offset_final'], 3)} m / "
                    f"{fmt(mf['LQR (τ_d, τ_α)']['heading_change'], 3)} rad; open loop "
                    f"{fmt(mf['open loop, disk centred (thesis law)']['lateral_offset_final'], 3)}"
