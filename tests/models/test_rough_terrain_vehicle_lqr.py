@@ -55,6 +55,24 @@ def test_the_nominal_solves_the_34_state_lambda_dot_system(flat_line):
                                atol=1e-10)  # q̈ = 0, and q̇ as the nominal's
 
 
+def test_linearization_matches_finite_differences_of_the_closed_loop(flat_line):
+    """A − B K of the 34-state KKT/λ̇ system against central differences of the
+    nonlinear closed loop f(x, ū − K (x − x̄))."""
+    ctl, fos = flat_line.controller, flat_line.fos
+    p = np.array([flat_line.params[n] for n in fos.parameter_names], float)
+    lin = Linearizer(fos)
+    xb, ub, K = ctl.nominal.X[5], ctl.nominal.U[5], ctl.K[5]
+
+    def f(x):
+        return np.array(lin._f(x, ub - K @ (x - xb), p)[0]).ravel()
+
+    h = 1e-6
+    J = np.column_stack([(f(xb + h * e) - f(xb - h * e)) / (2 * h) for e in np.eye(fos.nx)])
+    A, B = lin.at(xb, ub, p)
+    np.testing.assert_allclose(A - B @ K, J, atol=1e-6 * np.max(np.abs(J)))
+    assert np.max(np.abs(K)) > 1.0  # a real feedback, not a zero gain
+
+
 def test_what_the_disk_can_control(flat_line):
     """Open loop: a slowly growing lateral oscillation (Re 2.9e-4 s⁻¹, 0.11 rad/s) besides
     the integrators. With the multiplier states out, the angular momentum about the
