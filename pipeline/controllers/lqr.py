@@ -19,6 +19,7 @@ Spec::
       type: lqr
       flavour: frozen            # constant | frozen | riccati
       reference: {type: dubins, start: [0, 0, 0], goal: [10, 10, 0], radius: 3, speed: 1}
+      # beyond the thesis: blend: 1.0 (C² curvature at the joins), point: contact_midpoint
       Q: {x1: 100, y1: 100, default: 1}   # diagonal by state name (default for the rest)
       R: {default: 1}                      # or full matrices as lists of lists
       exclude: [lambda_1, lambda_2]        # states left out of the design (zero gain)
@@ -92,7 +93,8 @@ class LQRTracking(Controller):
 
     class Config(ComponentConfig):
         reference: typed(mapping) = param(..., "-", "planar reference: {type: line | circle | "
-                                          "dubins, ...} (speed in m/s)")
+                                          "dubins, ...} (speed in m/s; dubins blend [m] and "
+                                          "point: com | contact_midpoint, docs/extensions.md)")
         flavour: typed(choice, list(FLAVOURS)) = param(
             "frozen", "-", "constant (one gain at t = 0), frozen (the thesis' 5.3.2: ARE at "
             "every grid time) or riccati (the Riccati differential equation 3.47)")
