@@ -16,7 +16,9 @@ v² dt² κ / 8 of the path: 8 µm at 2 m/s, dt = 0.01 s on a 6 m arc):
 
 The projection searches the path segments within ``window`` seconds of the sample's
 own reference time, so a path that passes near itself (RLR, LRL, loops) is not
-confused with its other branch.
+confused with its other branch. A sample beyond either end of the reference (ahead of
+its last point, behind its first) is measured against the end tangent: its distance
+along the tangent is along-track, not cross-track.
 """
 
 from __future__ import annotations
@@ -58,14 +60,15 @@ def project_onto_path(t, x, y, heading, xr, yr, psir, window: float = 3.0) -> Pa
     seg_of = np.zeros(n, int)
     k = np.arange(n)
     len2 = np.maximum(seg_len**2, 1e-30)
+    u_of = np.zeros(n)
     for off in range(-w, w + 1):
         j = k + off
         ok = (j >= 0) & (j < n - 1)
         if not np.any(ok):
             continue
         kk, jj = k[ok], j[ok]
-        u = ((x[kk] - xr[jj]) * dx[jj] + (y[kk] - yr[jj]) * dy[jj]) / len2[jj]
-        u = np.clip(u, 0.0, 1.0)
+        u_raw = ((x[kk] - xr[jj]) * dx[jj] + (y[kk] - yr[jj]) * dy[jj]) / len2[jj]
+        u = np.clip(u_raw, 0.0, 1.0)
         px, py = xr[jj] + u * dx[jj], yr[jj] + u * dy[jj]
         d = np.hypot(x[kk] - px, y[kk] - py)
         better = d < best[kk]
@@ -73,8 +76,17 @@ def project_onto_path(t, x, y, heading, xr, yr, psir, window: float = 3.0) -> Pa
         best[kb] = d[better]
         s_proj[kb] = s_ref[jj[better]] + u[better] * seg_len[jj[better]]
         seg_of[kb] = jj[better]
+        u_of[kb] = u_raw[better]
         cross = dx[jj] * (y[kk] - yr[jj]) - dy[jj] * (x[kk] - xr[jj])
         signed[kb] = np.sign(cross[better]) * d[better]
+    # beyond either end of the reference (a vehicle ahead of the last reference sample, or
+    # behind the first): distance to the end tangent, the rest is along-track
+    for j_end, beyond in ((n - 2, u_of > 1.0), (0, u_of < 0.0)):
+        kb = k[(seg_of == j_end) & beyond & (seg_len[j_end] > 0)]
+        if kb.size:
+            L = seg_len[j_end]
+            signed[kb] = (dx[j_end] * (y[kb] - yr[j_end]) - dy[j_end] * (x[kb] - xr[j_end])) / L
+            s_proj[kb] = s_ref[j_end] + u_of[kb] * L
     psi_u = np.unwrap(np.asarray(psir, float))
     psi_at = np.interp(s_proj, s_ref, psi_u) if np.all(seg_len > 0) else psi_u[seg_of]
     return PathErrors(signed, s_ref - s_proj, wrap(np.asarray(heading, float) - psi_at), s_proj)

@@ -49,3 +49,12 @@ def test_metrics_settled_window_and_endpoint():
     assert m["max_cross_track_error_settled"] == pytest.approx(0.01)
     assert m["endpoint_error"] == pytest.approx(0.01, abs=1e-12)
     assert m["curvature_changes"] == 1
+
+
+def test_ahead_of_the_last_reference_point_is_along_track_not_cross_track():
+    t = np.linspace(0.0, 5.0, 501)
+    xr, yr = V * t, 0 * t
+    x, y = V * t + 0.3, 0 * t + 0.02  # 0.3 m ahead, 2 cm to the left
+    e = project_onto_path(t, x, y, 0 * t, xr, yr, 0 * t)
+    np.testing.assert_allclose(e.cross_track, 0.02, atol=1e-12)
+    np.testing.assert_allclose(e.along_track_lag, -0.3, atol=1e-12)

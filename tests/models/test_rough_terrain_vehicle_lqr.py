@@ -153,3 +153,17 @@ def test_circle_nominal_solves_the_dae_and_the_arc_gain_stabilizes():
     cl = np.linalg.eigvals(ctl.A_seq[0] - ctl.B_seq[0] @ ctl.K[0])
     assert np.max(cl.real) < 1e-9
     assert np.max(cl.real[np.abs(cl) > 1e-9]) < -0.1
+
+
+def test_lqr_turns_into_the_first_dubins_arc():
+    """ext-dubins-rough-flat through its first (blended) join and 6 s of the left arc:
+    the axle centre stays on the path, the disk goes to the steady turn's offset."""
+    exp = build(load_spec(EXP / "ext-dubins-rough-flat.yaml", ["horizon.t_end=8"])).experiment
+    tr = simulate(exp)
+    assert tr.complete, tr.failure
+    m = RV.metrics(tr, exp.system_parameters())
+    assert m["max_cross_track_error"] < 0.1
+    assert m["max_heading_error"] < 0.05
+    d_turn = RV.steady_turn(1.3, 1 / 15, PARAMS)["d"]
+    assert tr.column("d")[-1] == pytest.approx(d_turn, abs=0.05)
+    assert np.max(np.abs(tr.residuals_nonholonomic)) < 1e-6
