@@ -113,8 +113,9 @@ def tracking_metrics(t, x, y, heading, xr, yr, psir, kappa=None, *, settle: floa
     ``settle`` seconds after each curvature change; needs ``kappa``),
     ``max_along_track_lag`` (largest |lag|), ``max_heading_error``,
     ``final_cross_track_error`` and ``endpoint_error``: at ``arrival`` the distance of
-    the vehicle from ``goal`` (x, y[, ψ]; ``endpoint_heading_error`` too), else at the
-    last sample the distance from the last reference point."""
+    the vehicle from ``goal`` (x, y[, ψ]; ``endpoint_heading_error`` too; NaN if the run
+    ends before the arrival), else at the last sample the distance from the last
+    reference point."""
     t = np.asarray(t, float)
     err = project_onto_path(t, x, y, heading, xr, yr, psir, window)
     ec = np.abs(err.cross_track)
@@ -129,7 +130,9 @@ def tracking_metrics(t, x, y, heading, xr, yr, psir, kappa=None, *, settle: floa
                                            > 0))
         out["max_cross_track_error_settled"] = float(np.max(ec[~busy])) if np.any(~busy) \
             else float("nan")
-    if arrival is not None and goal is not None and t[0] <= arrival <= t[-1]:
+    if arrival is not None and goal is not None and not t[0] <= arrival <= t[-1]:
+        out["endpoint_error"] = float("nan")  # the run ended before the arrival
+    elif arrival is not None and goal is not None:
         g = np.asarray(goal, float)
         px, py = np.interp(arrival, t, x), np.interp(arrival, t, y)
         out["t_arrival"] = float(arrival)

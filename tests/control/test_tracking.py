@@ -49,6 +49,8 @@ def test_metrics_settled_window_and_endpoint():
     assert m["max_cross_track_error_settled"] == pytest.approx(0.01)
     assert m["endpoint_error"] == pytest.approx(0.01, abs=1e-12)
     assert m["curvature_changes"] == 1
+    late = tracking_metrics(t, xr, y, 0 * t, xr, yr, 0 * t, arrival=12.0, goal=[24, 0, 0])
+    assert np.isnan(late["endpoint_error"])  # not arrived: no endpoint error
 
 
 def test_ahead_of_the_last_reference_point_is_along_track_not_cross_track():
