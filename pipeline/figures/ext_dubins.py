@@ -157,6 +157,7 @@ def fig_ext_dubins_simplified3d(results: Path, out: Path) -> Outcome:
             f"{lab}: β recovery", "— (issue 19 target: |β − β̄| < 0.01 rad within 6 s)",
             f"{fmt(rec, 3)} s; max cross-track {fmt(m['max_cross_track_error'], 3)} m, "
             f"endpoint {fmt(m['endpoint_error'], 3)} m"))
-    return Outcome([f], rows, verdict="new result" if ok else "target missed",
-                   reason="beyond the thesis: its conclusion proposes, but never runs, a "
-                   "Dubins path under LQR", assumptions=ASSUMED)
+    reason = ("beyond the thesis: its conclusion proposes, but never runs, a Dubins path "
+              "under LQR" + ("" if ok else "; an issue-19 target is missed (see above)"))
+    return Outcome([f], rows, verdict="new result" if ok else "differs", reason=reason,
+                   assumptions=ASSUMED)

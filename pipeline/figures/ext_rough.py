@@ -168,6 +168,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
                    f" m / {fmt(mf['open loop, disk centred (thesis law)']['heading_change'], 3)}"
                    " rad"),
     ]
-    return Outcome([f], rows, verdict="new result" if ok else "target missed",
-                   reason="beyond the thesis: Section 5.2 applies open-loop schedules only",
+    reason = ("beyond the thesis: Section 5.2 applies open-loop schedules only"
+              + ("" if ok else "; an issue-19 target is missed (see above)"))
+    return Outcome([f], rows, verdict="new result" if ok else "differs", reason=reason,
                    assumptions=ASSUMED)
