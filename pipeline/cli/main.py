@@ -52,12 +52,16 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
 def run(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
     overrides: Overrides = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>)")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
+                                             "or results/<name>+<hash> with -s)")] = None,
     no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
     force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
+
+    With overrides (-s key=value) the run goes to results/<name>+<short spec_hash>/:
+    the canonical results/<name>/ is never written over.
 
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
@@ -74,11 +78,15 @@ def run(
     try:
         built = build(load_spec(spec, overrides or []))
         t_end = built.experiment.t_end
-        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],
+        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+                 *(["--out", str(out)] if out is not None else []),
+                 *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
+                 *(["-q"] if quiet else [])]  # in-process: the command it stands for
+        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else asked,
                       "spec": str(spec), "overrides": list(overrides or [])}
         if quiet:
             res = run_built(built, out, force, False if no_rerun else None,
-                            invocation=invocation)
+                            invocation=invocation, variant=bool(overrides))
         else:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -88,7 +96,7 @@ def run(
                 task = bar.add_task(built.spec.name, total=t_end)
                 res = run_built(built, out, force, False if no_rerun else None,
                                 progress=lambda t: bar.update(task, completed=t),
-                                invocation=invocation)
+                                invocation=invocation, variant=bool(overrides))
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None

@@ -131,8 +131,9 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
     """Run one spec as ``dde run`` does and return its :class:`Result`.
 
     ``overrides`` are dotted keys (``{"model.params.k": 500}``); ``out`` is the result
-    folder (default ``<results>/<name>``); an unchanged spec is not rerun unless
-    ``force``; ``recording=False`` skips the rerun recording. Raises
+    folder (default ``<results>/<name>``, or ``<results>/<name>+<short spec_hash>`` when
+    there are overrides: the canonical result is never written over); an unchanged spec
+    is not rerun unless ``force``; ``recording=False`` skips the rerun recording. Raises
     :class:`~pipeline.errors.SpecError` for bad input and
     :class:`~pipeline.errors.SimulationFailure` for a numerical failure.
     """
@@ -145,7 +146,8 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
         res = run_built(built, out, force, recording, None, Path(results),
                         invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
                             spec, (str, Path)) else "<in memory>",
-                            "overrides": _override_items(overrides)})
+                            "overrides": _override_items(overrides)},
+                        variant=bool(_override_items(overrides)))
     summary = res.summary if res.summary is not None else _summary(res.folder)
     return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
                   res.trajectory)

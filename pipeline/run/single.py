@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import signal
+import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -61,8 +62,22 @@ def git_commit() -> str:
     return str(git_state()["commit"])
 
 
-def output_folder(name: str, out: str | Path | None, root: Path) -> Path:
-    """The destination folder: ``out`` as given, else ``<root>/<name>``.
+VARIANT_SEP = "+"
+"""``results/<name>+<short spec_hash>/`` is the folder of a run with overrides."""
+SHORT_HASH = 8
+
+
+def variant_name(name: str, spec_hash: str) -> str:
+    """The folder name of a run of spec ``name`` with overrides: ``<name>+<first 8 hex
+    digits of its spec_hash>`` (docs/output-format.md, "Run identity")."""
+    return f"{name}{VARIANT_SEP}{spec_hash[:SHORT_HASH]}"
+
+
+def output_folder(name: str, out: str | Path | None, root: Path,
+                  variant_hash: str | None = None) -> Path:
+    """The destination folder: ``out`` as given, else ``<root>/<name>`` (the canonical
+    result of the spec), or ``<root>/<name>+<hash>`` for a run with overrides
+    (``variant_hash``: its spec_hash), which never writes over the canonical one.
 
     ``name`` must be a single path component (no separator, not ``.`` or ``..``);
     the results root itself may be a symbolic link (the user's choice), but the
@@ -74,7 +89,7 @@ def output_folder(name: str, out: str | Path | None, root: Path) -> Path:
     if (not isinstance(name, str) or name in ("", ".", "..")
             or any(c in name for c in ("/", "\\", "\x00"))):
         raise SpecError("name", "would write outside the results folder", name)
-    return root.resolve() / name
+    return root.resolve() / (name if variant_hash is None else variant_name(name, variant_hash))
 
 
 def run_spec(
@@ -88,7 +103,10 @@ def run_spec(
 ) -> RunResult:
     raw = load_spec(spec_path, overrides)
     built = build(raw)
-    return run_built(built, out, force, rerun, progress, results_root)
+    invocation = {"api": "pipeline.run.single.run_spec", "spec": str(spec_path),
+                  "overrides": list(overrides or [])}
+    return run_built(built, out, force, rerun, progress, results_root, invocation,
+                     variant=bool(overrides))
 
 
 def run_built(
@@ -99,11 +117,18 @@ def run_built(
     progress: Callable[[float], None] | None = None,
     results_root: Path = RESULTS_ROOT,
     invocation: dict | None = None,
+    variant: bool = False,
 ) -> RunResult:
     """Run ``built`` into its folder (skipped if up to date unless ``force``);
-    ``invocation`` (the command line, the overrides) is recorded as provenance."""
+    ``invocation`` (the command line, the overrides) is recorded as provenance.
+
+    ``variant``: the spec was changed by overrides, so without ``out`` the run goes to
+    ``<results>/<name>+<short spec_hash>/`` and the canonical ``<results>/<name>/``
+    (what ``dde reproduce`` and the figures read) is never touched."""
     spec = built.spec  # built.experiment is assembled only if the run is not up to date
-    folder = output_folder(spec.name, out, results_root)
+    folder = output_folder(spec.name, out, results_root,
+                           built.spec_hash if variant and out is None else None)
+    canonical = out is None and not variant
     field = "name" if out is None else "out"
     check_destination(folder, field, name=spec.name if out is None else None)
     with destination_lock(folder, field):
@@ -120,7 +145,7 @@ def run_built(
             try:
                 check_destination(failed, field, name=spec.name, failed=True)
                 with destination_lock(failed, field), _interrupts_win(stop_after=False):
-                    write_outputs(built, traj, failed, False)
+                    write_outputs(built, traj, failed, False, invocation, False)
             except SpecError as exc:
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
@@ -129,7 +154,7 @@ def run_built(
                 diagnostics, partial=failed,
             )
         with _interrupts_win(stop_after=False):
-            row = write_outputs(built, traj, folder, write_rerun, invocation)
+            row = write_outputs(built, traj, folder, write_rerun, invocation, canonical)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
 
 
@@ -195,14 +220,18 @@ def _initial_failure(exp, exc: SimulationFailure) -> Trajectory | None:
 
 
 def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: bool,
-                  invocation: dict | None = None) -> dict:
-    """Write everything into a temporary folder, then swap it into place."""
+                  invocation: dict | None = None, canonical: bool = True) -> dict:
+    """Write everything into a temporary folder, then swap it into place.
+
+    ``canonical``: the folder is the spec's own ``results/<name>/`` (recorded in
+    run.json and the HDF5 with the overrides, ``[]`` for a canonical run)."""
     import yaml
 
     from pipeline.io.hdf5 import write_trajectory
     from pipeline.io.provenance import provenance
 
     spec, exp = built.spec, built.experiment
+    overrides = [str(o) for o in (invocation or {}).get("overrides", [])]
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = folder.parent / f".{folder.name}.tmp-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()
@@ -227,6 +256,8 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             "metrics": json.dumps(extra, sort_keys=True),
             "figure": spec.figure or "",
             "provenance": json.dumps(provenance(invocation), sort_keys=True),
+            "canonical": bool(canonical),
+            "overrides": overrides,  # a list: stored as JSON, read back as a list
         }
         timings = run_timings(exp, traj)
         clock = time.perf_counter()
@@ -252,6 +283,8 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         (tmp / "run.json").write_text(json.dumps(
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
              "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings,
+             "canonical": bool(canonical), "overrides": overrides,
+             "command_line": _command_line(invocation),
              "provenance": provenance(invocation), "files": file_checksums(tmp)},
             indent=2, default=str))
         _fsync_tree(tmp)
@@ -260,6 +293,19 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return row
+
+
+def _command_line(invocation: dict | None) -> str:
+    """The command as a shell would take it (``dde run spec.yaml -s k=v``), or the API
+    call that made the run."""
+    import shlex
+
+    invocation = invocation or {"argv": list(sys.argv)}
+    if invocation.get("argv"):
+        return shlex.join(str(a) for a in invocation["argv"])
+    args = [repr(invocation.get("spec", "")), *(f"{o!r}" for o in invocation.get(
+        "overrides", []))]
+    return f"{invocation.get('api', 'python')}({', '.join(args)})"
 
 
 def process_age() -> float:

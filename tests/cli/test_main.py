@@ -37,19 +37,29 @@ def flat_dict() -> dict:
     return yaml.safe_load(Path(FLAT).read_text())
 
 
+def run_folder(workdir: Path, overrides: tuple[str, ...] = ("horizon.t_end=0.5",)) -> Path:
+    """Where ``dde run FLAT -s ...`` writes: results/<name>+<short spec_hash> (a run with
+    overrides never writes the canonical results/<name>)."""
+    from pipeline.run.single import variant_name
+
+    return workdir / "results" / variant_name(NAME, build(load_spec(FLAT, list(overrides)))
+                                              .spec_hash)
+
+
 # --------------------------------------------------------------------------- end to end
 
 
 def test_run_writes_every_output(dde, workdir):
     res = dde(*RUN)
     assert res.exit_code == 0, res.output
-    folder = workdir / "results" / NAME
+    folder = run_folder(workdir)
     files = {p.name for p in folder.iterdir()}
     assert files == {"trajectory.h5", "summary.csv", "summary.md", "run.json", "spec.yaml"}
     # nothing but the result folder (no temporary or backup folders) in results/
-    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]
+    assert [p.name for p in (workdir / "results").iterdir()] == [folder.name]
 
     expected_hash = build(load_spec(FLAT, ["horizon.t_end=0.5"])).spec_hash
+    assert folder.name == f"{NAME}+{expected_hash[:8]}"
     run = json.loads((folder / "run.json").read_text())
     assert {k: run[k] for k in ("spec_hash", "complete", "name", "failure")} == {
         "spec_hash": expected_hash, "complete": True, "name": NAME, "failure": None}
@@ -105,7 +115,7 @@ def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
     overrides = ["horizon.t_end=0.5", "model.params.k=130"]
     res = dde("run", FLAT, "-s", overrides[0], "-s", overrides[1], "--no-rerun", "-q")
     assert res.exit_code == 0, res.output
-    traj, attrs = read_trajectory(workdir / "results" / NAME / "trajectory.h5")
+    traj, attrs = read_trajectory(run_folder(workdir, tuple(overrides)) / "trajectory.h5")
     direct = simulate(build(load_spec(workdir / FLAT, overrides)).experiment)
     assert traj.state_names == direct.state_names == STATES
     assert traj.input_names == direct.input_names
@@ -119,8 +129,8 @@ def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
 def test_run_without_quiet_reports_what_it_wrote(dde, workdir):
     res = dde("run", FLAT, *SHORT, "--no-rerun")
     assert res.exit_code == 0, res.output
-    h = json.loads((workdir / "results" / NAME / "run.json").read_text())["spec_hash"]
-    assert f"{NAME}: wrote" in res.stdout
+    h = json.loads((run_folder(workdir) / "run.json").read_text())["spec_hash"]
+    assert f"{NAME}: wrote {run_folder(workdir).resolve()}" in res.stdout
     assert h in res.stdout and "RHS evaluations" in res.stdout
 
 
@@ -290,7 +300,7 @@ def test_validate_hash_matches_the_run(dde, workdir):
     res = dde("validate", FLAT, *SHORT)
     assert res.exit_code == 0
     assert dde(*RUN).exit_code == 0
-    h = json.loads((workdir / "results" / NAME / "run.json").read_text())["spec_hash"]
+    h = json.loads((run_folder(workdir) / "run.json").read_text())["spec_hash"]
     assert h in res.stdout
 
 
@@ -407,7 +417,7 @@ def test_equations_unknown_model_exits_2(dde):
 
 def test_show_summarises_a_result(dde, workdir):
     assert dde(*RUN).exit_code == 0
-    path = workdir / "results" / NAME / "trajectory.h5"
+    path = run_folder(workdir) / "trajectory.h5"
     traj, attrs = read_trajectory(path)
     res = dde("show", path)
     assert res.exit_code == 0, res.output
