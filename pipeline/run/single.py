@@ -137,6 +137,9 @@ def run_built(
         with _interrupts_win():
             traj = _simulate(built.experiment, progress)
         write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
+        if write_rerun and recording_disabled():
+            _warn_recording_disabled()
+            write_rerun = False
         if not traj.complete:
             # a failed run never replaces earlier results: its partial trajectory
             # (complete = false) goes beside them, in <name>-failed/
@@ -156,6 +159,25 @@ def run_built(
         with _interrupts_win(stop_after=False):
             row = write_outputs(built, traj, folder, write_rerun, invocation, canonical)
     return RunResult(spec.name, folder, built.spec_hash, False, traj, row)
+
+
+_RERUN_OFF = ("0", "false", "off", "no")  # rerun's own values of RERUN that disable it
+_WARNED: list[bool] = []
+
+
+def recording_disabled() -> bool:
+    """``RERUN=off`` (or 0, false, no) in the environment: rerun's switch that disables
+    logging in the process. Runs then write no recording.rrd (one warning per process)
+    instead of failing; checked without importing rerun."""
+    return os.environ.get("RERUN", "").strip().lower() in _RERUN_OFF
+
+
+def _warn_recording_disabled() -> None:
+    if not _WARNED:
+        _WARNED.append(True)
+        sys.stderr.write(f"warning: RERUN={os.environ.get('RERUN', '')} in the environment "
+                         "disables rerun: runs write no recording.rrd (unset RERUN to "
+                         "write them)\n")
 
 
 # errors of numerical linear algebra and floating point inside the simulation are
@@ -284,6 +306,9 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             {"spec_hash": built.spec_hash, "complete": traj.complete, "name": spec.name,
              "failure": traj.failure, "rhs_tier": attrs["rhs_tier"], "timings": timings,
              "canonical": bool(canonical), "overrides": overrides,
+             "recording": "recording.rrd" if write_rerun else (
+                 f"skipped: RERUN={os.environ.get('RERUN')} in the environment"
+                 if spec.outputs.rerun and recording_disabled() else "not asked for"),
              "command_line": _command_line(invocation),
              "provenance": provenance(invocation), "files": file_checksums(tmp)},
             indent=2, default=str))

@@ -342,3 +342,27 @@ def test_override_run_before_any_canonical_run_leaves_no_canonical_folder(workdi
     res = run_spec("short.yaml", ["model.params.k=150"], rerun=False)
     assert res.folder.name.startswith("short-flat+")
     assert not (workdir / "results" / "short-flat").exists()
+
+
+# --------------------------------------------------------------------------- RERUN=off
+
+
+def test_rerun_off_skips_recordings_with_one_warning(dde, workdir, monkeypatch):
+    from pipeline.run import single
+
+    monkeypatch.setenv("RERUN", "off")
+    monkeypatch.setattr(single, "_WARNED", [])
+    res = dde("run", FLAT, *SHORT)  # a recording is asked for (no --no-rerun)
+    assert res.exit_code == 0, res.output
+    assert res.stderr.count("warning: RERUN=off") == 1
+    folder = folder_of(workdir)
+    assert (folder / "trajectory.h5").is_file() and not (folder / "recording.rrd").exists()
+    assert run_json(workdir)["recording"] == "skipped: RERUN=off in the environment"
+    res = dde("run", FLAT, *SHORT, "-s", "model.params.k=150", "-q")
+    assert res.exit_code == 0 and "warning" not in res.stderr  # once per process
+    monkeypatch.delenv("RERUN")
+    assert dde("run", FLAT, *SHORT, "-s", "model.params.k=120", "-q").exit_code == 0
+    k120 = folder_of(workdir, ("horizon.t_end=0.5", "model.params.k=120"))
+    assert (k120 / "recording.rrd").is_file()
+    assert run_json(workdir, ("horizon.t_end=0.5", "model.params.k=120"))["recording"] \
+        == "recording.rrd"
