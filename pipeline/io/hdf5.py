@@ -1,21 +1,27 @@
 """The HDF5 result file: writer, reader and a pandas view.
 
-Layout version 1.0 (the public contract is ``docs/output-format.md``)::
+Layout version 1.1 (the public contract is ``docs/output-format.md``)::
 
     /                         root attributes: the runner's ``attrs`` + format_version,
                               complete, failure, stats, metadata, json_attrs
     /time                     (n,)       float64, dimension scale, units="s"
-    /state                    (n, nx)    float64, names, units
-    /input                    (n, nu)    float64, names
-    /multipliers              (n, nm)    float64, names                (optional)
-    /residuals/holonomic      (n, nh)    float64, names                (optional)
-    /residuals/nonholonomic   (n, nn)    float64, names                (optional)
-    /energy                   (n,)       float64, units="J"            (optional)
-    /work/input, /work/dissipated (n,)   float64, units="J"            (optional)
-    /reference/<name>         (n, ...)   as given                      (optional)
+    /state                    (n, nx)    float64, names, units      dims (time, state_name)
+    /input                    (n, nu)    float64, names, units      dims (time, input_name)
+    /multipliers              (n, nm)    float64, names, units      (optional)
+    /residuals/holonomic      (n, nh)    float64, names, units      (optional)
+    /residuals/nonholonomic   (n, nn)    float64, names, units      (optional)
+    /energy                   (n,)       float64, units="J"         (optional)
+    /work/input, /work/dissipated (n,)   float64, units="J"         (optional)
+    /reference/<name>         (n, ...)   as given, units            (optional)
+    /state_name, /input_name, /multiplier_name, /residuals/<kind>_name
+                              column labels (UTF-8 strings), dimension scales
 
 Every dataset whose first axis has length n has ``/time`` attached as the
-dimension scale of axis 0. Non-empty datasets are chunked along time and
+dimension scale of axis 0, and every other axis has a scale too (the column labels
+of a table, ``<name>_dim<i>`` indices otherwise), so netCDF tools and
+``xarray.open_dataset(path, engine="h5netcdf")`` read the file as it is (1.1; layout
+1.0 had no column scales and no units on inputs, multipliers, residuals). Non-empty
+datasets are chunked along time and
 gzip-compressed (level 4, byte shuffle). Objects are written with
 ``track_times=False`` so that the same inputs give bit-identical datasets; the
 only time-dependent content is whatever the caller puts in ``attrs``
@@ -43,12 +49,14 @@ __all__ = [
     "FORMAT_VERSION",
     "RESERVED_ATTRS",
     "read_trajectory",
+    "dataset_of",
     "frame_of",
+    "trajectory_dataset",
     "trajectory_frame",
     "write_trajectory",
 ]
 
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "1.1"
 """Version of the layout written by :func:`write_trajectory` (major.minor)."""
 
 RESERVED_ATTRS = ("format_version", "complete", "failure", "stats", "metadata", "json_attrs")
@@ -123,47 +131,86 @@ def _write_body(f: h5py.File, traj: Trajectory) -> None:
     time = _dataset(f, "time", np.asarray(traj.t, dtype=np.float64))
     time.make_scale("time")
     time.attrs["units"] = "s"
+    time.attrs["long_name"] = "simulated time"
 
-    def series(group: h5py.Group, name: str, data: Any, dtype: Any = np.float64) -> h5py.Dataset:
+    def series(group: h5py.Group, name: str, data: Any, dtype: Any = np.float64,
+               columns: tuple[str, list[str]] | None = None) -> h5py.Dataset:
+        """A dataset with /time on axis 0 and a dimension scale on every other axis:
+        ``columns`` (scale name, labels) for a table, else ``<name>_dim<i>`` indices."""
         arr = np.asarray(data) if dtype is None else np.asarray(data, dtype=dtype)
         ds = _dataset(group, name, arr)
-        if arr.ndim >= 1 and arr.shape[0] == n:
+        timed = arr.ndim >= 1 and arr.shape[0] == n
+        if timed:
             ds.dims[0].attach_scale(time)
+        for axis in range(1 if timed else 0, arr.ndim):
+            if columns is not None and axis == 1:
+                scale = _label_scale(group, columns[0], columns[1])
+            else:
+                scale = _index_scale(group, f"{name}_dim{axis}", arr.shape[axis])
+            ds.dims[axis].attach_scale(scale)
         return ds
 
-    ds = series(f, "state", traj.state)
-    ds.attrs["names"] = _str_array(traj.state_names)
-    ds.attrs["units"] = _str_array(traj.state_units)
+    def table(group: h5py.Group, name: str, data: Any, scale: str, names: list[str],
+              units: list[str]) -> h5py.Dataset:
+        ds = series(group, name, data, columns=(scale, names))
+        ds.attrs["names"] = _str_array(names)
+        ds.attrs["units"] = _str_array(units if units else [""] * len(names))
+        return ds
 
-    ds = series(f, "input", traj.inputs)
-    ds.attrs["names"] = _str_array(traj.input_names)
+    table(f, "state", traj.state, "state_name", traj.state_names, traj.state_units)
+    table(f, "input", traj.inputs, "input_name", traj.input_names, traj.input_units)
 
     if traj.multipliers is not None:
-        ds = series(f, "multipliers", traj.multipliers)
-        ds.attrs["names"] = _str_array(traj.multiplier_names)
+        table(f, "multipliers", traj.multipliers, "multiplier_name", traj.multiplier_names,
+              traj.multiplier_units)
 
     if traj.residuals_holonomic is not None or traj.residuals_nonholonomic is not None:
         group = _group(f, "residuals")
         if traj.residuals_holonomic is not None:
-            ds = series(group, "holonomic", traj.residuals_holonomic)
-            ds.attrs["names"] = _str_array(traj.holonomic_names)
+            table(group, "holonomic", traj.residuals_holonomic, "holonomic_name",
+                  traj.holonomic_names, traj.holonomic_units)
         if traj.residuals_nonholonomic is not None:
-            ds = series(group, "nonholonomic", traj.residuals_nonholonomic)
-            ds.attrs["names"] = _str_array(traj.nonholonomic_names)
+            table(group, "nonholonomic", traj.residuals_nonholonomic, "nonholonomic_name",
+                  traj.nonholonomic_names, traj.nonholonomic_units)
 
     if traj.energy is not None:
         ds = series(f, "energy", traj.energy)
         ds.attrs["units"] = "J"
+        ds.attrs["long_name"] = "total energy T + U"
 
     if traj.work_input is not None and traj.work_dissipated is not None:
         group = _group(f, "work")
-        series(group, "input", traj.work_input).attrs["units"] = "J"
-        series(group, "dissipated", traj.work_dissipated).attrs["units"] = "J"
+        ds = series(group, "input", traj.work_input)
+        ds.attrs["units"] = "J"
+        ds.attrs["long_name"] = "work of the generalized inputs"
+        ds = series(group, "dissipated", traj.work_dissipated)
+        ds.attrs["units"] = "J"
+        ds.attrs["long_name"] = "energy dissipated"
 
     if traj.reference:
         group = _group(f, "reference")
         for name, value in traj.reference.items():
-            series(group, name, value, dtype=None)
+            ds = series(group, name, value, dtype=None)
+            ds.attrs["units"] = str(traj.reference_units.get(name, ""))
+
+
+def _label_scale(group: h5py.Group, name: str, labels: list[str]) -> h5py.Dataset:
+    """A dimension scale of column names (variable-length UTF-8): the coordinate that
+    xarray and netCDF tools show for the column axis of a table."""
+    ds = group.create_dataset(name, data=_str_array(labels), track_times=False)
+    ds.make_scale(name)
+    ds.attrs["long_name"] = f"{name.replace('_', ' ')}s"
+    return ds
+
+
+def _index_scale(group: h5py.Group, name: str, size: int) -> h5py.Dataset:
+    """A dimension scale 0 .. size-1 for an axis without names (a 2-D reference)."""
+    while name in group:
+        name += "_"
+    ds = group.create_dataset(name, data=np.arange(size, dtype=np.int64), track_times=False)
+    ds.make_scale(name)
+    ds.attrs["units"] = "1"
+    return ds
 
 
 def _write_root_attrs(f: h5py.File, traj: Trajectory, attrs: Mapping[str, Any]) -> None:
@@ -281,6 +328,13 @@ def _validate(traj: Trajectory) -> None:
             f"{len(traj.state_names)} states"
         )
     table("inputs", traj.inputs, "input_names")
+    for units, names in (("input_units", "input_names"), ("multiplier_units", "multiplier_names"),
+                         ("holonomic_units", "holonomic_names"),
+                         ("nonholonomic_units", "nonholonomic_names")):
+        given = getattr(traj, units)
+        if given and len(given) != len(getattr(traj, names)):
+            raise ValueError(f"Trajectory.{units} has {len(given)} entries for "
+                             f"{len(getattr(traj, names))} {names.removesuffix('_names')}s")
     if traj.multipliers is not None:
         table("multipliers", traj.multipliers, "multiplier_names")
     if traj.residuals_holonomic is not None:
@@ -364,10 +418,15 @@ def _read_body(f: h5py.File) -> Trajectory:
     energy = optional("energy")
     work_in, work_diss = optional("work/input"), optional("work/dissipated")
     reference: dict[str, np.ndarray] = {}
+    reference_units: dict[str, str] = {}
     if isinstance(f.get("reference"), h5py.Group):
         for name, obj in f["reference"].items():
-            if isinstance(obj, h5py.Dataset):
+            if isinstance(obj, h5py.Dataset) and not h5py.h5ds.is_scale(obj.id):
                 reference[name] = obj[()]
+                reference_units[name] = str(_decode(obj.attrs.get("units", "")))
+
+    def units(ds: h5py.Dataset | None) -> list[str]:  # absent in layout 1.0 files
+        return [] if ds is None or "units" not in ds.attrs else names(ds, "units")
 
     return Trajectory(
         t=f["time"][()],
@@ -386,6 +445,11 @@ def _read_body(f: h5py.File) -> Trajectory:
         work_input=None if work_in is None else work_in[()],
         work_dissipated=None if work_diss is None else work_diss[()],
         reference=reference,
+        input_units=units(inputs),
+        multiplier_units=units(multipliers),
+        holonomic_units=units(holonomic),
+        nonholonomic_units=units(nonholonomic),
+        reference_units=reference_units,
     )
 
 
@@ -476,3 +540,69 @@ def frame_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
     frame.attrs.update(attrs)
     frame.attrs["complete"] = traj.complete
     return frame
+
+
+# --------------------------------------------------------------------------- xarray
+
+
+XARRAY_HINT = "pip install 'dde[xarray]' (or pip install xarray h5netcdf)"
+
+
+def trajectory_dataset(path: str | os.PathLike[str]):
+    """The result file as one ``xarray.Dataset`` (needs the ``xarray`` extra): the
+    root tables and the groups' series merged (:func:`dataset_of`)."""
+    return dataset_of(*read_trajectory(path))
+
+
+def dataset_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
+    """One ``xarray.Dataset`` of a trajectory, laid out as the HDF5 file is: tables
+    ``state`` (time, state_name), ``input``, ``multipliers``, ``residual_holonomic``,
+    ``residual_nonholonomic`` with their column labels and per-column units as
+    coordinates (``state_unit`` on ``state_name``, ...), the series ``energy``,
+    ``work_input``, ``work_dissipated`` and ``reference_<name>``, each with ``units``;
+    the root attributes (JSON values as JSON text) and ``complete`` in ``Dataset.attrs``.
+    """
+    try:
+        import xarray as xr
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError(f"Result.to_xarray needs xarray: {XARRAY_HINT}") from None
+
+    n = len(traj.t)
+    time_attrs = {"units": "s", "long_name": "simulated time"}
+    coords: dict[str, Any] = {"time": ("time", np.asarray(traj.t), time_attrs)}
+    data: dict[str, Any] = {}
+
+    def table(var: str, dim: str, values: np.ndarray | None, names: list[str],
+              units: list[str]) -> None:
+        if values is None:
+            return
+        coords[dim] = (dim, np.array(names, dtype=object))
+        coords[f"{dim.removesuffix('_name')}_unit"] = (
+            dim, np.array(units if units else [""] * len(names), dtype=object))
+        data[var] = (("time", dim), np.asarray(values, dtype=np.float64),
+                     {"units": list(units) if units else [""] * len(names)})
+
+    table("state", "state_name", traj.state, traj.state_names, traj.state_units)
+    table("input", "input_name", traj.inputs, traj.input_names, traj.input_units)
+    table("multipliers", "multiplier_name", traj.multipliers, traj.multiplier_names,
+          traj.multiplier_units)
+    table("residual_holonomic", "holonomic_name", traj.residuals_holonomic,
+          traj.holonomic_names, traj.holonomic_units)
+    table("residual_nonholonomic", "nonholonomic_name", traj.residuals_nonholonomic,
+          traj.nonholonomic_names, traj.nonholonomic_units)
+    for var, values in (("energy", traj.energy), ("work_input", traj.work_input),
+                        ("work_dissipated", traj.work_dissipated)):
+        if values is not None:
+            data[var] = ("time", np.asarray(values, dtype=np.float64), {"units": "J"})
+    for name, value in traj.reference.items():
+        arr = np.asarray(value)
+        dims = [f"reference_{name}_dim{i}" for i in range(arr.ndim)]
+        if arr.ndim >= 1 and arr.shape[0] == n:
+            dims[0] = "time"
+        data[f"reference_{name}"] = (dims, arr, {"units": traj.reference_units.get(name, "")})
+
+    out = {}
+    for key, value in dict(attrs or {}).items():
+        out[key] = value if _native_attr(value) is not None else _to_json(value)
+    out["complete"] = int(bool(traj.complete))
+    return xr.Dataset(data, coords=coords, attrs=out)

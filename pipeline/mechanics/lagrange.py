@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pipeline.mechanics.system import MechanicalSystem
+from pipeline.mechanics.system import MechanicalSystem, multiplier_unit
 
 
 @dataclass
@@ -49,6 +49,12 @@ class EquationsOfMotion:
 
     def multiplier_names(self) -> list[str]:
         return [f"lambda_{i + 1}" for i in range(self.n_multipliers)]
+
+    def multiplier_units(self) -> list[str]:
+        """Units of λ_1..λ_m, in the order of A's rows: holonomic, then nonholonomic."""
+        s = self.system
+        return ([multiplier_unit("holonomic", c.unit or "m") for c in s.holonomic]
+                + [multiplier_unit("nonholonomic", c.unit or "m/s") for c in s.nonholonomic])
 
     def christoffel_C(self) -> ca.SX:
         """Coriolis matrix C_ij = Σ_k Γ_ijk q̇_k with Γ of 2.30."""

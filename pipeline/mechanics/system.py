@@ -42,9 +42,29 @@ class Coordinate:
 
 @dataclass(frozen=True)
 class Constraint:
+    """A holonomic H(q) = 0 or nonholonomic N(q, q̇) = 0 constraint; ``unit`` is the
+    unit of its residual (default m for holonomic, m/s for nonholonomic ones)."""
+
     name: str
     expression: ca.SX
     description: str = ""
+    unit: str = ""
+
+
+# The multiplier λ_k of a constraint makes the generalized force Aᵀλ (2.29), A = ∂H/∂q
+# or ∂N/∂q̇, so [λ] = J / [H] (holonomic) or J / ([N]·s) (nonholonomic).
+_LAMBDA_UNITS = {("holonomic", "m"): "N", ("holonomic", "m²"): "N/m",
+                 ("holonomic", "rad"): "N·m", ("nonholonomic", "m/s"): "N",
+                 ("nonholonomic", "rad/s"): "N·m", ("nonholonomic", "m²/s"): "N/m"}
+
+
+def multiplier_unit(kind: str, residual_unit: str) -> str:
+    """The unit of the multiplier of a ``kind`` constraint whose residual is in
+    ``residual_unit`` (thesis 2.29: Aᵀλ is a generalized force)."""
+    known = _LAMBDA_UNITS.get((kind, residual_unit))
+    if known is not None:
+        return known
+    return f"J/({residual_unit})" if kind == "holonomic" else f"J/({residual_unit}·s)"
 
 
 @dataclass
@@ -195,11 +215,14 @@ class SystemBuilder:
         self._points[label] = position
 
     # --- constraints and inputs -------------------------------------------
-    def holonomic(self, name: str, expr: ca.SX, description: str = "") -> None:
-        self._H.append(Constraint(name, ca.SX(expr), description))
+    def holonomic(self, name: str, expr: ca.SX, description: str = "", unit: str = "m") -> None:
+        """H(q) = 0; ``unit``: the residual's unit (m, m², rad, ...)."""
+        self._H.append(Constraint(name, ca.SX(expr), description, unit))
 
-    def nonholonomic(self, name: str, expr: ca.SX, description: str = "") -> None:
-        self._N.append(Constraint(name, ca.SX(expr), description))
+    def nonholonomic(self, name: str, expr: ca.SX, description: str = "",
+                     unit: str = "m/s") -> None:
+        """N(q, q̇) = 0, linear in q̇; ``unit``: the residual's unit (m/s, rad/s, ...)."""
+        self._N.append(Constraint(name, ca.SX(expr), description, unit))
 
     def input(self, coordinate: str) -> None:
         if coordinate not in [c.name for c in self._coords]:

@@ -28,7 +28,7 @@ def build(terrain=None) -> MechanicalSystem:
     b.point_mass(m, pos, label="bob")
     b.potential(m * g * y)
     b.dissipation(0.5 * c * (b.velocity("x") ** 2 + b.velocity("y") ** 2))
-    b.holonomic("rod", x**2 + y**2 - length**2, "rod length (2.23)")
+    b.holonomic("rod", x**2 + y**2 - length**2, "rod length (2.23)", unit="m²")
     b.input("x")
     b.input("y")
     return b.build()

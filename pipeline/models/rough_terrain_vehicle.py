@@ -185,7 +185,8 @@ def build(terrain=None) -> MechanicalSystem:
     for i, (xi, yi, di) in enumerate((("x1", "y1", "delta1"), ("x2", "y2", "delta2")), start=1):
         delta = _contact_angle(terrain, q[xi], q[yi], q["theta"], q["beta"], tp)
         b.holonomic(f"contact_angle_{i}", q[di] - delta,
-                    f"δ_{i} = atan2(∇f·e_f, cos β − sin β ∇f·e_n) (5.33, erratum)")
+                    f"δ_{i} = atan2(∇f·e_f, cos β − sin β ∇f·e_n) (5.33, erratum)",
+                    unit="rad")
     b.input("d")
     b.input("alpha")
     return b.build()

@@ -149,7 +149,8 @@ def build(terrain=None) -> MechanicalSystem:
     b.nonholonomic("roll", (c1 + c2) / 2, "mean no forward slip (5.12, row 1)")
     b.nonholonomic("no_skid", c3, "averaged no lateral skid (5.12, row 2)")
     b.nonholonomic("yaw", (c1 - c2) / (2 * L) * ca.cos(q[3]),
-                   "differential rolling, θ̇ cos²β − φ̇ sin β (5.12 row 3, sign erratum)")
+                   "differential rolling, θ̇ cos²β − φ̇ sin β (5.12 row 3, sign erratum)",
+                   unit="rad/s")
     b.input("d")
     b.input("alpha")
     return b.build()

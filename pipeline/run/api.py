@@ -93,6 +93,18 @@ class Result:
 
         return frame_of(self.trajectory())
 
+    def to_xarray(self):
+        """An ``xarray.Dataset`` (needs the ``xarray`` extra) laid out as the HDF5 file:
+        ``state`` (time, state_name), ``input``, ``multipliers``, ``residual_holonomic``,
+        ``residual_nonholonomic`` with their labels and per-column units as coordinates
+        (``state_unit``, ...), ``energy``, ``work_input``, ``work_dissipated`` and
+        ``reference_<name>``, each with ``units``; the root attributes in ``.attrs``
+        (:func:`pipeline.io.hdf5.dataset_of`). ``ds.state.sel(state_name="x")``."""
+        from pipeline.io.hdf5 import dataset_of, read_trajectory
+
+        traj, attrs = read_trajectory(self.path / "trajectory.h5")
+        return dataset_of(traj, attrs)
+
 
 def _summary(folder: Path) -> dict:
     import math

@@ -13,6 +13,7 @@ from pipeline.simulate import compiled
 from pipeline.simulate.initial import initial_state, project_initial
 from pipeline.simulate.integrators import _merge_stats, integrate_segment
 from pipeline.simulate.trajectory import Trajectory
+from pipeline.simulate.units import output_units
 
 if TYPE_CHECKING:
     from pipeline.simulate.experiment import Experiment
@@ -330,6 +331,7 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         ref = {k: np.array(v).ravel() for k, v in zip(loop.reference, vals, strict=True)}
     eom = fos.eom
     nx = fos.nx
+    units = output_units(fos, list(ref))
     return Trajectory(
         t=t,
         state=X[:, :nx],
@@ -348,4 +350,9 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         work_dissipated=X[:, nx + 1],
         reference=ref,
         metadata={"model": exp.model.name, "formulation": fos.formulation},
+        input_units=units["input"],
+        multiplier_units=units["multipliers"] if eom.n_multipliers else [],
+        holonomic_units=units["holonomic"],
+        nonholonomic_units=units["nonholonomic"],
+        reference_units=units["reference"],
     )

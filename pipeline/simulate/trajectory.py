@@ -38,6 +38,13 @@ class Trajectory:
     complete: bool = True
     failure: dict[str, Any] | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    # units of the other series (state_units is required); empty: not known (files of
+    # layout 1.0). input: N or N·m; multipliers: see mechanics.system.multiplier_unit
+    input_units: list[str] = field(default_factory=list)
+    multiplier_units: list[str] = field(default_factory=list)
+    holonomic_units: list[str] = field(default_factory=list)
+    nonholonomic_units: list[str] = field(default_factory=list)
+    reference_units: dict[str, str] = field(default_factory=dict)
 
     def column(self, name: str) -> np.ndarray:
         """One state, input, multiplier or reference series by name."""

@@ -62,16 +62,21 @@ def _make_trajectory(n: int = 41, *, full: bool = True, seed: int = 0) -> Trajec
         state_units=["m", "rad", "m/s", "rad/s"],
         inputs=rng.standard_normal((n, 2)),
         input_names=["tau", "u_r"],
+        input_units=["N·m", "N"],
     )
     if full:
         traj.multipliers = rng.standard_normal((n, 2))
         traj.multiplier_names = ["lambda_1", "lambda_2"]
+        traj.multiplier_units = ["N", "N/m"]
         traj.residuals_holonomic = 1e-12 * rng.standard_normal((n, 1))
         traj.holonomic_names = ["contact_z"]
+        traj.holonomic_units = ["m²"]
         traj.residuals_nonholonomic = 1e-9 * rng.standard_normal((n, 2))
         traj.nonholonomic_names = ["roll_x", "roll_y"]
+        traj.nonholonomic_units = ["m/s", "rad/s"]
         traj.energy = 3.0 + 1e-6 * rng.standard_normal(n)
         traj.reference = {"x_ref": t / 3.0, "path_ref": np.c_[np.cos(t), np.sin(t)]}
+        traj.reference_units = {"x_ref": "m", "path_ref": "m"}
         traj.stats = {"nfev": 1234, "njev": 12, "steps": n, "order_hist": [0, 3, 5]}
         traj.complete = False
         traj.failure = {"t": 1.95, "reason": "step size collapse", "state": [1.0, 2.0]}

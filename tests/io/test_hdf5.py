@@ -34,6 +34,10 @@ NAME_FIELDS = (
     "multiplier_names",
     "holonomic_names",
     "nonholonomic_names",
+    "input_units",
+    "multiplier_units",
+    "holonomic_units",
+    "nonholonomic_units",
 )
 
 
@@ -55,6 +59,8 @@ def assert_same_trajectory(back, original) -> None:
         assert getattr(back, name) == getattr(original, name), name
         assert all(type(s) is str for s in getattr(back, name)), name
     assert list(back.reference) == list(original.reference)
+    assert back.reference_units == {k: original.reference_units.get(k, "")
+                                    for k in original.reference}
     for key, value in original.reference.items():
         assert_bit_identical(back.reference[key], value, f"reference/{key}")
     assert back.stats == original.stats
@@ -77,7 +83,8 @@ def test_round_trip_is_exact(tmp_path, make_trajectory, make_attrs, full):
 def test_absent_parts_are_absent_from_the_file(tmp_path, make_trajectory, make_attrs):
     path = write_trajectory(tmp_path / "t.h5", make_trajectory(full=False), make_attrs())
     with h5py.File(path) as f:
-        assert sorted(f) == ["input", "state", "time"]
+        # the tables and their column labels (dimension scales), nothing else
+        assert sorted(f) == ["input", "input_name", "state", "state_name", "time"]
         assert f.attrs["failure"] == ""
         assert bool(f.attrs["complete"]) is True
 
@@ -86,6 +93,7 @@ def test_round_trip_without_inputs_and_with_one_step(tmp_path, make_trajectory, 
     traj = make_trajectory(n=1)
     traj.inputs = np.zeros((1, 0))
     traj.input_names = []
+    traj.input_units = []
     back, _ = read_trajectory(write_trajectory(tmp_path / "t.h5", traj, make_attrs()))
     assert_same_trajectory(back, traj)
     assert back.inputs.shape == (1, 0)
@@ -107,14 +115,20 @@ def test_layout_names_units_and_root_attributes(tmp_path, make_trajectory, make_
         assert sorted(f) == [
             "energy",
             "input",
+            "input_name",
+            "multiplier_name",
             "multipliers",
             "reference",
             "residuals",
             "state",
+            "state_name",
             "time",
         ]
-        assert sorted(f["residuals"]) == ["holonomic", "nonholonomic"]
-        assert list(f["reference"]) == ["x_ref", "path_ref"]  # written order kept
+        assert sorted(f["residuals"]) == ["holonomic", "holonomic_name", "nonholonomic",
+                                          "nonholonomic_name"]
+        # written order kept; the 2-D reference's column axis has an index scale
+        assert list(f["reference"]) == ["x_ref", "path_ref", "path_ref_dim1"]
+        assert list(f["reference/path_ref_dim1"][()]) == [0, 1]
         assert f["time"].dtype == np.float64
         assert f["time"].attrs["units"] == "s"
         assert list(f["state"].attrs["names"]) == traj.state_names
@@ -127,7 +141,7 @@ def test_layout_names_units_and_root_attributes(tmp_path, make_trajectory, make_
         assert f["state"].attrs["names"].dtype.kind == "O"  # variable-length strings
 
         root = f.attrs
-        assert root["format_version"] == FORMAT_VERSION == "1.0"
+        assert root["format_version"] == FORMAT_VERSION == "1.1"
         assert isinstance(root["complete"], np.bool_) and not root["complete"]
         assert json.loads(root["failure"]) == traj.failure
         assert json.loads(root["stats"]) == traj.stats
@@ -168,6 +182,19 @@ def test_time_is_a_dimension_scale_attached_to_every_series(tmp_path, make_traje
             assert len(ds.dims[0]) == 1, name
             assert ds.dims[0][0] == time, name
             assert ds.dims[0].keys() == ["time"], name
+        # every other axis has its scale: column labels for the tables (netCDF/xarray
+        # refuse a dataset that mixes labelled and unlabelled axes)
+        labels = {"state": "state_name", "input": "input_name",
+                  "multipliers": "multiplier_name", "residuals/holonomic": "holonomic_name",
+                  "residuals/nonholonomic": "nonholonomic_name",
+                  "reference/path_ref": "path_ref_dim1"}
+        for name, scale in labels.items():
+            ds = f[name]
+            assert ds.dims[1].keys() == [scale], name
+            assert ds.dims[1][0].is_scale and len(ds.dims[1][0]) == ds.shape[1], name
+        traj = make_trajectory()
+        assert [s.decode() if isinstance(s, bytes) else s
+                for s in f["state_name"][()]] == traj.state_names
 
 
 def test_datasets_are_chunked_and_compressed(tmp_path, make_trajectory, make_attrs):
@@ -177,8 +204,11 @@ def test_datasets_are_chunked_and_compressed(tmp_path, make_trajectory, make_att
         f.visititems(
             lambda name, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None
         )
-        assert len(datasets) == 9
-        for ds in datasets:
+        scales = [ds for ds in datasets if ds.is_scale and ds.name != "/time"]
+        assert len(datasets) == 9 + 6 and len(scales) == 6  # 5 column labels, 1 index
+        for ds in scales:  # labels are small: contiguous
+            assert ds.chunks is None and ds.compression is None, ds.name
+        for ds in (ds for ds in datasets if ds not in scales):
             assert ds.chunks is not None, ds.name
             assert ds.compression == "gzip" and ds.compression_opts == 4, ds.name
             assert ds.shuffle, ds.name
@@ -204,11 +234,13 @@ def _dataset_fingerprints(path) -> dict[str, tuple]:
             if not isinstance(obj, h5py.Dataset):
                 return
             chunks = []
-            for i in range(obj.id.get_num_chunks()):
+            for i in range(obj.id.get_num_chunks() if obj.chunks else 0):
                 info = obj.id.get_chunk_info(i)
                 chunks.append(obj.id.read_direct_chunk(info.chunk_offset))
             attrs = {key: attr_value(obj.attrs[key]) for key in sorted(obj.attrs)}
-            out[name] = (obj.dtype.str, obj.shape, obj[()].tobytes(), chunks, attrs)
+            data = obj[()]  # strings (the column labels) by value, numbers by their bytes
+            raw = repr(data.tolist()).encode() if data.dtype.kind == "O" else data.tobytes()
+            out[name] = (obj.dtype.str, obj.shape, raw, chunks, attrs)
 
         f.visititems(visit)
     return out

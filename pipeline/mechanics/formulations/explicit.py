@@ -38,7 +38,7 @@ def _ode(
         x = ca.vertcat(x, lam_states)
         rhs = ca.vertcat(rhs, lam)
         names = names + eom.multiplier_names()
-        units = units + ["N·s"] * eom.n_multipliers
+        units = units + [f"{u}·s" for u in eom.multiplier_units()]  # ∫ λ dt
     p = ca.vertcat(s.p, *[g[k] for k in gains]) if gains else s.p
     return FirstOrderSystem(
         formulation=name,
