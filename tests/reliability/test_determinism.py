@@ -74,7 +74,9 @@ def describe(path: Path) -> dict:
                 "kind": "dataset", "dtype": str(obj.dtype), "shape": obj.shape,
                 "chunks": obj.chunks, "compression": obj.compression,
                 "compression_opts": obj.compression_opts, "shuffle": obj.shuffle,
-                "bytes": hashlib.sha256(np.ascontiguousarray(data).tobytes()).hexdigest(),
+                "bytes": hashlib.sha256(  # strings (column labels) by value
+                    repr(data.tolist()).encode() if data.dtype.kind == "O"
+                    else np.ascontiguousarray(data).tobytes()).hexdigest(),
                 "attrs": {k: v for k, v in attrs(obj).items() if k != "DIMENSION_LIST"},
                 "dims": [[d.label, [s.name for s in d.values()]] for d in obj.dims],
             }
