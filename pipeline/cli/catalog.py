@@ -46,11 +46,18 @@ def _flat_terrain():
 def _terrains() -> str:
     from pipeline.terrain import describe_types
 
-    out = []
+    out = ["  (spec section terrain: {type: NAME, KEY: value}; every numeric parameter is a "
+           "symbolic input of the compiled model)"]
     for t in describe_types():
-        out.append(f"{t['name']}: {t.get('description', '')} (thesis {t.get('equation', '-')})")
+        origin = f"thesis {t.get('equation', '-')}" if t.get("equation", "-") != "-" \
+            else "not in the thesis"
+        out.append(f"{t['name']}: {t.get('description', '')} ({origin})")
+        if t.get("formula"):
+            out.append(f"    {t['formula']}")
         for p in t.get("parameters", []):
-            out.append(f"    {p.get('name')}: default {p.get('default')} {p.get('unit', '')}")
+            default = f"= {p.get('default')!r}"
+            out.append(f"    {p.get('name'):>18} {default:<24} {p.get('unit') or '-':<10} "
+                       f"{p.get('description', '')}")
     return "\n".join(out)
 
 
@@ -69,22 +76,54 @@ def _controllers() -> str:
     return "\n".join(out)
 
 
+GAIN_DOCS = {  # the stabilization gains of the formulations (all rates, 1/s)
+    "alpha": ("1/s", "holonomic damping: Ḧ + 2αḢ + β²H = 0 (3.11)"),
+    "beta": ("1/s", "holonomic stiffness: Ḧ + 2αḢ + β²H = 0 (3.11)"),
+    "gamma": ("1/s", "nonholonomic: Ṅ + γN = 0 (3.12)"),
+    "sigma": ("1/s", "holonomic at velocity level: Ċ + σC = 0 (3.17)"),
+}
+
+
 def _formulations() -> str:
     from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 
-    out = []
+    out = ["  (spec section formulation: {method: NAME, GAIN: value}; default: the model's "
+           "formulation; a model may set its own default gains, see dde list models)"]
     for name, fn in FORMULATIONS.items():
         d = FORMULATION_DOCS[name]
-        gains = ", ".join(f"{k}={v}" for k, v in d["gains"].items()) or "none"
         first = (fn.build.__doc__ or "").strip().splitlines()[0]
-        out.append(f"{name}: {first} [thesis {d['equations']}; gains {gains}]")
+        solvers = "idas only (an implicit DAE)" if name == "gear" else "any (an ODE)"
+        out.append(f"{name}: {first} [thesis {d['equations']}; solvers: {solvers}]")
+        if not d["gains"]:
+            out.append(f"    {'(no gains)':>18}")
+        for gain, default in d["gains"].items():
+            unit, what = GAIN_DOCS.get(gain, ("", ""))
+            out.append(f"    {gain:>18} {'= ' + repr(default):<24} {unit:<10} {what}")
     return "\n".join(out)
+
+
+SOLVER_KEYS = {  # solver: section keys -> (unit, meaning); defaults from the schema
+    "method": ("-", "the integrator, one of the methods below"),
+    "rtol": ("-", "relative tolerance, 0 < rtol < 1"),
+    "atol": ("-", "absolute tolerance (state units), 0 < atol < 1"),
+    "max_step": ("s", "largest step; 0 = no cap, else at least 1e-9 s"),
+    "max_residual": ("-", "largest constraint residual |H|, |N| (their units) before "
+                     "the run stops as failed (exit 3)"),
+    "compile": ("-", "gcc-compiled right-hand side: auto (cached library, else the VM), "
+                "always, never"),
+}
 
 
 def _solvers() -> str:
     from pipeline.simulate.integrators import SOLVER_DOCS
+    from pipeline.spec.schema import SolverSection
 
-    return "\n".join(f"{k}: {v}" for k, v in SOLVER_DOCS.items())
+    out = [f"{k}: {v}" for k, v in SOLVER_DOCS.items()]
+    out.append("  (spec section solver: {KEY: value}, every key optional)")
+    for key, field in SolverSection.model_fields.items():
+        unit, what = SOLVER_KEYS.get(key, ("", field.description or ""))
+        out.append(f"    {key:>18} {'= ' + repr(field.default):<24} {unit:<10} {what}")
+    return "\n".join(out)
 
 
 def equations(model: str, latex: bool = False) -> str:

@@ -347,6 +347,58 @@ def test_list_prints_every_registered_name(kind, dde):
     assert set(MUST_LIST[kind]) <= set(entries)
 
 
+def _block(text: str, entry: str) -> str:
+    """The lines of ``entry`` in a ``dde list`` output (its line and the indented ones)."""
+    lines = text.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith(f"{entry}:"))
+    end = next((i for i in range(start + 1, len(lines)) if not lines[i].startswith(" ")),
+               len(lines))
+    return "\n".join(lines[start:end])
+
+
+def _param_line(block: str, name: str) -> str:
+    return next(ln for ln in block.splitlines() if ln.split() and ln.split()[0] == name)
+
+
+def test_list_terrains_shows_every_parameter_with_default_and_unit(dde):
+    from pipeline.terrain import describe_types
+
+    out = dde("list", "terrains").stdout
+    for t in describe_types():
+        block = _block(out, t["name"])
+        assert t["formula"] in block
+        for p in t["parameters"]:
+            line = _param_line(block, p["name"])
+            assert f"= {p['default']!r}" in line, line
+            assert line.split(f"= {p['default']!r}", 1)[1].split()[0] == (p["unit"] or "-")
+            assert p["description"] in line
+    gaussian = _param_line(_block(out, "gaussian"), "amplitude").split()
+    assert gaussian[:4] == ["amplitude", "=", "1.0", "m"]
+
+
+def test_list_formulations_shows_gains_with_defaults_units_and_solvers(dde):
+    from pipeline.mechanics.formulations import FORMULATION_DOCS
+
+    out = dde("list", "formulations").stdout
+    for name, doc in FORMULATION_DOCS.items():
+        block = _block(out, name)
+        for gain, default in doc["gains"].items():
+            assert _param_line(block, gain).split()[:4] == [gain, "=", repr(default), "1/s"]
+    assert "idas only" in _block(out, "gear")
+    assert "(3.17)" in _param_line(_block(out, "yun_sarkar"), "sigma")
+
+
+def test_list_solvers_shows_the_solver_section_keys(dde):
+    from pipeline.spec.schema import SolverSection
+
+    out = dde("list", "solvers").stdout
+    for key, field in SolverSection.model_fields.items():
+        line = _param_line(out, key)
+        assert f"= {field.default!r}" in line, line
+    assert _param_line(out, "max_step").split()[3] == "s"
+    assert "BDF" in _block(out, "cvodes_bdf")
+
+
 def test_list_defaults_to_models_and_shows_parameters(dde):
     res = dde("list")
     assert res.exit_code == 0

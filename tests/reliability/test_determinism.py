@@ -111,6 +111,9 @@ def compare_folders(a: Path, b: Path) -> None:
     ja, jb = (json.loads((f / "run.json").read_text()) for f in (a, b))
     assert ja.pop("timings") is not None and jb.pop("timings") is not None
     assert ja.pop("provenance")["versions"] == jb.pop("provenance")["versions"]
+    # how the run was asked for (as provenance): the --out folders differ, nothing else
+    ca, cb = ja.pop("command_line"), jb.pop("command_line")
+    assert ca.replace(a.name, "") == cb.replace(b.name, "") or a.name not in ca
     assert set(ja.pop("files")) == set(jb.pop("files"))  # the HDF5 holds its creation time
     assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()
