@@ -175,9 +175,18 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
                f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
+    wall = attrs.get("wall_s")
     typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
                f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
-               f"wall {attrs.get('wall_s')} s")
+               f"simulate {wall:.3f} s" if isinstance(wall, float) else f"wall {wall} s")
+    timings = attrs.get("timings")
+    timings = json.loads(timings) if isinstance(timings, str) else timings
+    if isinstance(timings, dict):  # where the run's time went (run.json adds the writing)
+        typer.echo("time: " + ", ".join(
+            f"{k.removesuffix('_s')} {v:.3f} s" for k, v in timings.items()
+            if isinstance(v, int | float) and k != "simulate_s"))
+    if "canonical" in attrs:
+        typer.echo(f"canonical {attrs['canonical']}  overrides {attrs.get('overrides') or []}")
     typer.echo("final state:")
     for k, v in traj.final_state().items():
         typer.echo(f"  {k:>16} = {v: .6g}")

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from pipeline.version import __version__
 
-PACKAGES = ("numpy", "scipy", "casadi", "h5py", "rerun-sdk", "pandas", "pydantic")
+PACKAGES = ("numpy", "scipy", "casadi", "scikit-sundae", "h5py", "rerun-sdk", "pandas",
+            "pydantic")
 
 
 @functools.cache
@@ -46,8 +47,22 @@ def versions() -> dict[str, str]:
     """dde, Python and the numerical stack, with SUNDIALS as CasADi ships it."""
     out = {"dde": __version__, "python": platform.python_version()}
     out.update({name: _version(name) for name in PACKAGES})
-    out["sundials"] = f"bundled with casadi {out['casadi']} (cvodes, idas plugins)"
+    # CVODES runs inside CasADi, whose bundled SUNDIALS reports no version; the gear
+    # formulation's IDAS runs through scikit-sundae, which does
+    out["sundials"] = (f"bundled with casadi {out['casadi']} (cvodes, idas plugins; casadi "
+                       "reports no SUNDIALS version)")
+    out["sundials_scikit_sundae"] = _sksundae_sundials()
     return out
+
+
+def _sksundae_sundials() -> str:
+    """The SUNDIALS version that scikit-sundae (the gear formulation's IDAS) was built on."""
+    try:
+        import sksundae
+
+        return str(sksundae.SUNDIALS_VERSION)
+    except (ImportError, AttributeError):
+        return "not installed"
 
 
 def provenance(invocation: dict | None = None) -> dict[str, object]:

@@ -299,6 +299,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
             write_summary(tmp, [{**row, **{f"time_{k}": v for k, v in timings.items()}}],
                           dict(zip(traj.state_names, traj.state_units, strict=True)))
         timings["write_table_s"] = time.perf_counter() - clock
+        timings["write_s"] = sum(v for k, v in timings.items() if k.startswith("write_"))
         row.update({f"time_{k}": v for k, v in timings.items()})
         (tmp / "spec.yaml").write_text(attrs["spec"])
         # run.json last: a folder with a complete run.json has every other file
