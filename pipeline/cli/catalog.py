@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-LISTS = ("models", "terrains", "controllers", "formulations", "solvers")
+LISTS = ("models", "terrains", "controllers", "formulations", "solvers", "experiments")
 
 
 def describe(what: str) -> str:
@@ -123,6 +123,26 @@ def _solvers() -> str:
     for key, field in SolverSection.model_fields.items():
         unit, what = SOLVER_KEYS.get(key, ("", field.description or ""))
         out.append(f"    {key:>18} {'= ' + repr(field.default):<24} {unit:<10} {what}")
+    return "\n".join(out)
+
+
+def _experiments() -> str:
+    """The shipped thesis experiments, runnable from any folder as ``thesis:<name>``."""
+    from pipeline.spec import load_spec
+    from pipeline.spec.thesis import experiments, experiments_root
+
+    root = experiments_root()
+    out = []
+    for name, path in experiments():
+        data = load_spec(path)  # extends merged: the description may be the base's
+        figure = str(data.get("figure") or "")
+        where = ("no thesis figure" if not figure else f"thesis Fig. {figure}"
+                 if figure[:1].isdigit() else f"thesis {figure}"
+                 if figure.startswith("Table") else f"figure {figure}")
+        out.append(f"{name}: {data.get('description', '')} ({where})")
+        out.append(f"    thesis:{name}  ({path.relative_to(root).as_posix()})")
+    out.append(f"  ({len(out) // 2} experiments in {root}; run one from any folder with "
+               "dde run thesis:NAME, print it whole with dde show --resolved thesis:NAME)")
     return "\n".join(out)
 
 

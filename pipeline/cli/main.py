@@ -145,12 +145,13 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
         raise typer.Exit(2)
 
 
-LIST_HELP = "models|terrains|controllers|formulations|solvers"
+LIST_HELP = "models|terrains|controllers|formulations|solvers|experiments"
 
 
 @app.command("list")
 def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> None:
-    """List registered models, terrains, controllers, formulations or solvers."""
+    """List registered models, terrains, controllers, formulations, solvers, or the
+    shipped thesis experiments (run them from anywhere: dde run thesis:NAME)."""
     from pipeline.cli import catalog
 
     try:
@@ -161,10 +162,19 @@ def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> No
 
 
 @app.command()
-def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5")]) -> None:
-    """Summary, spec and solver statistics of a trajectory file."""
+def show(path: Annotated[Path, typer.Argument(
+             help="results/<name>/trajectory.h5, or with --resolved a spec (thesis:NAME)")],
+         resolved: Annotated[bool, typer.Option(
+             "--resolved", help="print the spec PATH self-contained: every extends merged, "
+             "overrides applied")] = False,
+         overrides: Overrides = None) -> None:
+    """Summary, spec and solver statistics of a trajectory file; with --resolved, a spec
+    with every `extends` merged (save it and it runs on its own, same spec_hash)."""
     from pipeline.io.hdf5 import read_trajectory
 
+    if resolved:
+        _show_resolved(path, overrides or [])
+        return
     if not path.is_file():
         _err(f"error: no such file {path}")
         raise typer.Exit(2)
@@ -195,6 +205,24 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         typer.echo(f"metrics: {metrics if isinstance(metrics, str) else json.dumps(metrics)}")
     typer.echo("spec:")
     typer.echo(attrs.get("spec", ""))
+
+
+def _show_resolved(spec: Path, overrides: list[str]) -> None:
+    """``dde show --resolved``: the merged spec as YAML, headed by its spec_hash."""
+    import yaml
+
+    from pipeline.run.assemble import resolve
+    from pipeline.spec import load_spec
+
+    try:
+        raw = load_spec(spec, overrides)
+        built = resolve(raw)
+    except SpecError as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(2) from None
+    typer.echo(f"# {spec}{''.join(f' -s {o}' for o in overrides)}: every extends merged "
+               f"(dde show --resolved)\n# spec_hash {built.spec_hash}")
+    typer.echo(yaml.safe_dump(raw, sort_keys=False, allow_unicode=True, width=100).rstrip())
 
 
 @app.command()

@@ -8,6 +8,7 @@ from pathlib import Path
 import yaml
 
 from pipeline.errors import SpecError
+from pipeline.spec import thesis
 from pipeline.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
 from pipeline.spec.schema import Spec
 
@@ -33,7 +34,7 @@ def resolve_extends(data: dict, origin: Path | None, depth: int = 0) -> dict:
     if not isinstance(parent, str):
         raise SpecError("extends", "must be a path to another spec", parent)
     base_dir = origin.parent if origin else Path.cwd()
-    ppath = (base_dir / parent).resolve()
+    ppath = (base_dir / thesis.resolve(parent)).resolve()  # extends: thesis:<name> too
     if not ppath.is_file():
         raise SpecError("extends", f"spec to extend not found: {ppath}", parent)
     base = resolve_extends(load_yaml(ppath), ppath, depth + 1)
@@ -85,7 +86,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
     """Raw spec dict after ``extends`` and overrides (validate with the runner)."""
-    path = Path(path)
+    path = thesis.resolve(path)  # thesis:<name>: a spec shipped with dde
     data = load_yaml(path)
     data = resolve_extends(data, path.resolve())
     return apply_overrides(data, overrides or [])
