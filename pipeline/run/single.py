@@ -128,7 +128,9 @@ def run_built(
     spec = built.spec  # built.experiment is assembled only if the run is not up to date
     folder = output_folder(spec.name, out, results_root,
                            built.spec_hash if variant and out is None else None)
-    canonical = out is None and not variant
+    # the spec's own <results>/<name>/ (dde run without -s, dde reproduce): what figures read
+    canonical = not variant and (folder.parent.resolve() / folder.name
+                                 == output_folder(spec.name, None, results_root))
     field = "name" if out is None else "out"
     check_destination(folder, field, name=spec.name if out is None else None)
     with destination_lock(folder, field):

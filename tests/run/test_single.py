@@ -337,6 +337,15 @@ def test_override_run_never_writes_over_the_canonical_result(dde, workdir):
     assert snapshot(canonical) == before
 
 
+def test_only_the_specs_own_folder_is_canonical(workdir):
+    (workdir / "short.yaml").write_text(SHORT_SPEC)
+    assert run_spec("short.yaml", rerun=False, out="results/short-flat").folder.name \
+        == "short-flat"  # --out naming the canonical folder: as dde reproduce does
+    assert json.loads((workdir / "results/short-flat/run.json").read_text())["canonical"]
+    other = run_spec("short.yaml", rerun=False, out="elsewhere")
+    assert json.loads((other.folder / "run.json").read_text())["canonical"] is False
+
+
 def test_override_run_before_any_canonical_run_leaves_no_canonical_folder(workdir):
     (workdir / "short.yaml").write_text(SHORT_SPEC)
     res = run_spec("short.yaml", ["model.params.k=150"], rerun=False)
