@@ -104,7 +104,11 @@ def _attr(value):
 
 
 def compare_folders(a: Path, b: Path) -> None:
+    """Same numbers and metadata; only how the run was asked for may differ (the folder:
+    ``canonical`` is true for results/<name> only, and the command line)."""
     da, db = describe(a / "trajectory.h5"), describe(b / "trajectory.h5")
+    for d, folder in ((da, a), (db, b)):
+        assert d["/"].pop("canonical") == _attr(np.bool_(folder.parent.name == "results"))
     assert da.keys() == db.keys()
     for key in da:
         assert da[key] == db[key], key
@@ -112,8 +116,11 @@ def compare_folders(a: Path, b: Path) -> None:
     assert ja.pop("timings") is not None and jb.pop("timings") is not None
     assert ja.pop("provenance")["versions"] == jb.pop("provenance")["versions"]
     # how the run was asked for (as provenance): the --out folders differ, nothing else
-    ca, cb = ja.pop("command_line"), jb.pop("command_line")
-    assert ca.replace(a.name, "") == cb.replace(b.name, "") or a.name not in ca
+    ca, cb = ja.pop("command_line").split(), jb.pop("command_line").split()
+    same = {t for t in ca if t not in ("--out", a.name, "--force")}
+    assert same == {t for t in cb if t not in ("--out", b.name, "--force")}
+    assert ja.pop("canonical") is (a.parent.name == "results")
+    assert jb.pop("canonical") is (b.parent.name == "results")
     assert set(ja.pop("files")) == set(jb.pop("files"))  # the HDF5 holds its creation time
     assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()

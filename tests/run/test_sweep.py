@@ -251,8 +251,9 @@ def h5_datasets(path: Path) -> dict[str, tuple]:
     with h5py.File(path, "r") as f:
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
-                a = obj[()]
-                out[name] = (obj.dtype.str, obj.shape, np.asarray(a).tobytes())
+                a = np.asarray(obj[()])  # strings (column labels) by value
+                out[name] = (obj.dtype.str, obj.shape,
+                             repr(a.tolist()) if a.dtype.kind == "O" else a.tobytes())
         f.visititems(visit)
     return out
 
