@@ -525,9 +525,12 @@ def check_cli(text: str | bytes, extra: list[str], parent: Path, guard_s: float 
         assert len(names) <= 1, made
         for top in tops:
             meta = json.loads((work / "results" / top / "run.json").read_text())
-            assert top in (meta["name"], meta["name"] + "-failed"), (top, meta)
-            assert meta["complete"] is (top == meta["name"]), (top, meta)
-            assert (res.exit_code == 3) is (top != meta["name"]), (top, res.exit_code)
+            # with overrides a run goes to results/<name>+<short spec_hash>, never <name>
+            own = f"{meta['name']}+{meta['spec_hash'][:8]}" if extra else meta["name"]
+            assert top in (own, own + "-failed"), (top, meta)
+            assert meta["complete"] is (top == own), (top, meta)
+            assert meta["canonical"] is (top == own and not extra), (top, meta)
+            assert (res.exit_code == 3) is (top != own), (top, res.exit_code)
             with h5py.File(work / "results" / top / "trajectory.h5", "r") as f:
                 assert bool(f.attrs["complete"]) == meta["complete"]
     return res.exit_code
