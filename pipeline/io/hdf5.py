@@ -601,8 +601,10 @@ def dataset_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
             dims[0] = "time"
         data[f"reference_{name}"] = (dims, arr, {"units": traj.reference_units.get(name, "")})
 
-    out = {}
+    out = {}  # netCDF attribute types: booleans as 0/1, dicts and lists as JSON text
     for key, value in dict(attrs or {}).items():
-        out[key] = value if _native_attr(value) is not None else _to_json(value)
+        native = _native_attr(value)
+        out[key] = (_to_json(value) if native is None else
+                    int(native) if isinstance(native, np.bool_) else native)
     out["complete"] = int(bool(traj.complete))
     return xr.Dataset(data, coords=coords, attrs=out)

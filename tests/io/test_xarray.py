@@ -113,6 +113,11 @@ def test_to_xarray_holds_the_files_numbers_and_units(model, results):
     x = ds["state"].sel(state_name=traj.state_names[0])
     assert x.coords["state_unit"].item() == traj.state_units[0]
     np.testing.assert_array_equal(ds["energy"].values, traj.energy)
+    assert ds.attrs["canonical"] == 0 and ds.attrs["complete"] == 1
+    ds.to_netcdf(res.path / "copy.nc", engine="h5netcdf")  # netCDF-clean: writes back
+    with xr.open_dataset(res.path / "copy.nc", engine="h5netcdf") as back:
+        np.testing.assert_array_equal(back["state"].values, traj.state)
+        assert list(back["state_unit"].values) == traj.state_units
 
 
 def test_constraint_units_follow_the_model():
