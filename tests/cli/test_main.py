@@ -37,19 +37,29 @@ def flat_dict() -> dict:
     return yaml.safe_load(Path(FLAT).read_text())
 
 
+def run_folder(workdir: Path, overrides: tuple[str, ...] = ("horizon.t_end=0.5",)) -> Path:
+    """Where ``dde run FLAT -s ...`` writes: results/<name>+<short spec_hash> (a run with
+    overrides never writes the canonical results/<name>)."""
+    from pipeline.run.single import variant_name
+
+    return workdir / "results" / variant_name(NAME, build(load_spec(FLAT, list(overrides)))
+                                              .spec_hash)
+
+
 # --------------------------------------------------------------------------- end to end
 
 
 def test_run_writes_every_output(dde, workdir):
     res = dde(*RUN)
     assert res.exit_code == 0, res.output
-    folder = workdir / "results" / NAME
+    folder = run_folder(workdir)
     files = {p.name for p in folder.iterdir()}
     assert files == {"trajectory.h5", "summary.csv", "summary.md", "run.json", "spec.yaml"}
     # nothing but the result folder (no temporary or backup folders) in results/
-    assert [p.name for p in (workdir / "results").iterdir()] == [NAME]
+    assert [p.name for p in (workdir / "results").iterdir()] == [folder.name]
 
     expected_hash = build(load_spec(FLAT, ["horizon.t_end=0.5"])).spec_hash
+    assert folder.name == f"{NAME}+{expected_hash[:8]}"
     run = json.loads((folder / "run.json").read_text())
     assert {k: run[k] for k in ("spec_hash", "complete", "name", "failure")} == {
         "spec_hash": expected_hash, "complete": True, "name": NAME, "failure": None}
@@ -105,7 +115,7 @@ def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
     overrides = ["horizon.t_end=0.5", "model.params.k=130"]
     res = dde("run", FLAT, "-s", overrides[0], "-s", overrides[1], "--no-rerun", "-q")
     assert res.exit_code == 0, res.output
-    traj, attrs = read_trajectory(workdir / "results" / NAME / "trajectory.h5")
+    traj, attrs = read_trajectory(run_folder(workdir, tuple(overrides)) / "trajectory.h5")
     direct = simulate(build(load_spec(workdir / FLAT, overrides)).experiment)
     assert traj.state_names == direct.state_names == STATES
     assert traj.input_names == direct.input_names
@@ -119,8 +129,8 @@ def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
 def test_run_without_quiet_reports_what_it_wrote(dde, workdir):
     res = dde("run", FLAT, *SHORT, "--no-rerun")
     assert res.exit_code == 0, res.output
-    h = json.loads((workdir / "results" / NAME / "run.json").read_text())["spec_hash"]
-    assert f"{NAME}: wrote" in res.stdout
+    h = json.loads((run_folder(workdir) / "run.json").read_text())["spec_hash"]
+    assert f"{NAME}: wrote {run_folder(workdir).resolve()}" in res.stdout
     assert h in res.stdout and "RHS evaluations" in res.stdout
 
 
@@ -290,7 +300,7 @@ def test_validate_hash_matches_the_run(dde, workdir):
     res = dde("validate", FLAT, *SHORT)
     assert res.exit_code == 0
     assert dde(*RUN).exit_code == 0
-    h = json.loads((workdir / "results" / NAME / "run.json").read_text())["spec_hash"]
+    h = json.loads((run_folder(workdir) / "run.json").read_text())["spec_hash"]
     assert h in res.stdout
 
 
@@ -335,6 +345,58 @@ def test_list_prints_every_registered_name(kind, dde):
     entries = [ln.split(":", 1)[0] for ln in res.stdout.splitlines() if not ln.startswith(" ")]
     assert sorted(entries) == sorted(LISTED[kind]())
     assert set(MUST_LIST[kind]) <= set(entries)
+
+
+def _block(text: str, entry: str) -> str:
+    """The lines of ``entry`` in a ``dde list`` output (its line and the indented ones)."""
+    lines = text.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith(f"{entry}:"))
+    end = next((i for i in range(start + 1, len(lines)) if not lines[i].startswith(" ")),
+               len(lines))
+    return "\n".join(lines[start:end])
+
+
+def _param_line(block: str, name: str) -> str:
+    return next(ln for ln in block.splitlines() if ln.split() and ln.split()[0] == name)
+
+
+def test_list_terrains_shows_every_parameter_with_default_and_unit(dde):
+    from pipeline.terrain import describe_types
+
+    out = dde("list", "terrains").stdout
+    for t in describe_types():
+        block = _block(out, t["name"])
+        assert t["formula"] in block
+        for p in t["parameters"]:
+            line = _param_line(block, p["name"])
+            assert f"= {p['default']!r}" in line, line
+            assert line.split(f"= {p['default']!r}", 1)[1].split()[0] == (p["unit"] or "-")
+            assert p["description"] in line
+    gaussian = _param_line(_block(out, "gaussian"), "amplitude").split()
+    assert gaussian[:4] == ["amplitude", "=", "1.0", "m"]
+
+
+def test_list_formulations_shows_gains_with_defaults_units_and_solvers(dde):
+    from pipeline.mechanics.formulations import FORMULATION_DOCS
+
+    out = dde("list", "formulations").stdout
+    for name, doc in FORMULATION_DOCS.items():
+        block = _block(out, name)
+        for gain, default in doc["gains"].items():
+            assert _param_line(block, gain).split()[:4] == [gain, "=", repr(default), "1/s"]
+    assert "idas only" in _block(out, "gear")
+    assert "(3.17)" in _param_line(_block(out, "yun_sarkar"), "sigma")
+
+
+def test_list_solvers_shows_the_solver_section_keys(dde):
+    from pipeline.spec.schema import SolverSection
+
+    out = dde("list", "solvers").stdout
+    for key, field in SolverSection.model_fields.items():
+        line = _param_line(out, key)
+        assert f"= {field.default!r}" in line, line
+    assert _param_line(out, "max_step").split()[3] == "s"
+    assert "BDF" in _block(out, "cvodes_bdf")
 
 
 def test_list_defaults_to_models_and_shows_parameters(dde):
@@ -407,7 +469,7 @@ def test_equations_unknown_model_exits_2(dde):
 
 def test_show_summarises_a_result(dde, workdir):
     assert dde(*RUN).exit_code == 0
-    path = workdir / "results" / NAME / "trajectory.h5"
+    path = run_folder(workdir) / "trajectory.h5"
     traj, attrs = read_trajectory(path)
     res = dde("show", path)
     assert res.exit_code == 0, res.output
