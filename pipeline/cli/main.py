@@ -52,12 +52,16 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
 def run(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
     overrides: Overrides = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>)")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
+                                             "or results/<name>+<hash> with -s)")] = None,
     no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
     force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
+
+    With overrides (-s key=value) the run goes to results/<name>+<short spec_hash>/:
+    the canonical results/<name>/ is never written over.
 
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
@@ -74,11 +78,15 @@ def run(
     try:
         built = build(load_spec(spec, overrides or []))
         t_end = built.experiment.t_end
-        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],
+        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+                 *(["--out", str(out)] if out is not None else []),
+                 *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
+                 *(["-q"] if quiet else [])]  # in-process: the command it stands for
+        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else asked,
                       "spec": str(spec), "overrides": list(overrides or [])}
         if quiet:
             res = run_built(built, out, force, False if no_rerun else None,
-                            invocation=invocation)
+                            invocation=invocation, variant=bool(overrides))
         else:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -88,7 +96,7 @@ def run(
                 task = bar.add_task(built.spec.name, total=t_end)
                 res = run_built(built, out, force, False if no_rerun else None,
                                 progress=lambda t: bar.update(task, completed=t),
-                                invocation=invocation)
+                                invocation=invocation, variant=bool(overrides))
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None
@@ -137,12 +145,13 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
         raise typer.Exit(2)
 
 
-LIST_HELP = "models|terrains|controllers|formulations|solvers"
+LIST_HELP = "models|terrains|controllers|formulations|solvers|experiments"
 
 
 @app.command("list")
 def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> None:
-    """List registered models, terrains, controllers, formulations or solvers."""
+    """List registered models, terrains, controllers, formulations, solvers, or the
+    shipped thesis experiments (run them from anywhere: dde run thesis:NAME)."""
     from pipeline.cli import catalog
 
     try:
@@ -153,10 +162,19 @@ def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> No
 
 
 @app.command()
-def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5")]) -> None:
-    """Summary, spec and solver statistics of a trajectory file."""
+def show(path: Annotated[Path, typer.Argument(
+             help="results/<name>/trajectory.h5, or with --resolved a spec (thesis:NAME)")],
+         resolved: Annotated[bool, typer.Option(
+             "--resolved", help="print the spec PATH self-contained: every extends merged, "
+             "overrides applied")] = False,
+         overrides: Overrides = None) -> None:
+    """Summary, spec and solver statistics of a trajectory file; with --resolved, a spec
+    with every `extends` merged (save it and it runs on its own, same spec_hash)."""
     from pipeline.io.hdf5 import read_trajectory
 
+    if resolved:
+        _show_resolved(path, overrides or [])
+        return
     if not path.is_file():
         _err(f"error: no such file {path}")
         raise typer.Exit(2)
@@ -167,9 +185,18 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
                f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
+    wall = attrs.get("wall_s")
     typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
                f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
-               f"wall {attrs.get('wall_s')} s")
+               f"simulate {wall:.3f} s" if isinstance(wall, float) else f"wall {wall} s")
+    timings = attrs.get("timings")
+    timings = json.loads(timings) if isinstance(timings, str) else timings
+    if isinstance(timings, dict):  # where the run's time went (run.json adds the writing)
+        typer.echo("time: " + ", ".join(
+            f"{k.removesuffix('_s')} {v:.3f} s" for k, v in timings.items()
+            if isinstance(v, int | float) and k != "simulate_s"))
+    if "canonical" in attrs:
+        typer.echo(f"canonical {attrs['canonical']}  overrides {attrs.get('overrides') or []}")
     typer.echo("final state:")
     for k, v in traj.final_state().items():
         typer.echo(f"  {k:>16} = {v: .6g}")
@@ -178,6 +205,24 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         typer.echo(f"metrics: {metrics if isinstance(metrics, str) else json.dumps(metrics)}")
     typer.echo("spec:")
     typer.echo(attrs.get("spec", ""))
+
+
+def _show_resolved(spec: Path, overrides: list[str]) -> None:
+    """``dde show --resolved``: the merged spec as YAML, headed by its spec_hash."""
+    import yaml
+
+    from pipeline.run.assemble import resolve
+    from pipeline.spec import load_spec
+
+    try:
+        raw = load_spec(spec, overrides)
+        built = resolve(raw)
+    except SpecError as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(2) from None
+    typer.echo(f"# {spec}{''.join(f' -s {o}' for o in overrides)}: every extends merged "
+               f"(dde show --resolved)\n# spec_hash {built.spec_hash}")
+    typer.echo(yaml.safe_dump(raw, sort_keys=False, allow_unicode=True, width=100).rstrip())
 
 
 @app.command()

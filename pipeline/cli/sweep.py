@@ -33,7 +33,8 @@ def sweep(
                                              help="local worker processes (default: cores)")]
     = None,
     scheduler: Annotated[str | None, typer.Option(
-        help="run on a Dask cluster, e.g. tcp://host:8786 (shared results folder)")] = None,
+        help="run on a Dask cluster, e.g. tcp://host:8786 (workers return the outputs; "
+             "no shared file system needed)")] = None,
     dask_local: Annotated[int | None, typer.Option(
         "--dask-local", help="run on a Dask LocalCluster of N workers on 127.0.0.1")] = None,
     method: Annotated[str | None, typer.Option(help="grid|random|lhs|monte_carlo")] = None,
@@ -41,31 +42,38 @@ def sweep(
     seed: Annotated[int | None, typer.Option(help="seed of the random/LHS draws")] = None,
     name: Annotated[str | None, typer.Option(help="sweep name (default sweep.name, else "
                                                   "<spec name>-sweep): results/<name>/")] = None,
-    results: Annotated[Path, typer.Option(help="results root folder")] = Path("results"),
+    results: Annotated[str, typer.Option(
+        help="results root: a folder, or an fsspec URL (s3://bucket/prefix, file:///...)")]
+    = "results",
     rerun: Annotated[bool, typer.Option("--rerun", help="also write recording.rrd per run")]
     = False,
     force: Annotated[bool, typer.Option(help="rerun finished runs too")] = False,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points, run nothing")]
     = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    shared_results: Annotated[bool, typer.Option(
+        "--shared-results", help="Dask workers write into the results folder themselves "
+                                 "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import SweepBusy, plan_sweep, run_sweep
+    from pipeline.run.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
+        check_backend_options(jobs, scheduler, dask_local, shared_results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
-                       f"runs ({plan.definition.method}) -> {results / plan.name}")
+                       f"runs ({plan.definition.method}) -> {results}/{plan.name}")
             for r in plan.runs:
                 shown = "  ".join(f"{k}={v!r}" for k, v in r.values.items())
                 typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
             return
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                        rerun=rerun, force=force, progress=not quiet)
+                        rerun=rerun, force=force, progress=not quiet,
+                        shared_results=shared_results)
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None
@@ -78,7 +86,7 @@ def sweep(
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
                f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "
-               f"[{res.backend}]{recompiled} -> {res.folder / 'sweep.parquet'}")
+               f"[{res.backend}]{recompiled} -> {res.folder}/sweep.parquet")
     if not res.ok:
         bad = res.table[res.table["status"].isin(["failed", "error"])]
         for _, row in bad.head(10).iterrows():
