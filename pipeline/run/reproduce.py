@@ -25,7 +25,7 @@ QUICK_FRACTION = 0.25
 def discover(root: Path = EXPERIMENTS) -> list[Path]:
     """Every single-run spec (files whose name starts with '_' are bases; sweeps apart)."""
     return sorted(p for p in root.rglob("*.yaml")
-                  if not p.name.startswith("_") and SWEEPS not in p.parents)
+                  if not p.name.startswith("_") and "sweeps" not in p.relative_to(root).parts[:-1])
 
 
 SWEEPS = EXPERIMENTS / "sweeps"

@@ -398,6 +398,7 @@ def test_an_early_interrupt_exits_130(monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "app", interrupted)
+    monkeypatch.setattr(cli, "_CONSOLE", [False])  # main() marks the process as the command
     try:
         cli.main()
     except SystemExit as exc:

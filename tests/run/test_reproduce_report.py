@@ -239,9 +239,10 @@ def test_quick_thins_every_grid_axis_to_first_middle_last(tmp_path):
     assert raw["sweep"]["parameters"]["model.params.l"] == "linspace(1, 2, 2)"  # 2 values: kept
 
 
-def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path):
+def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path, monkeypatch):
     """The thesis' one quantitative claim for Fig. 4.2 (0.5 rad/s in 0.2 s, no overshoot)
     does not hold with the printed gains (docs/errata.md, 4.16): the verdict says so."""
+    monkeypatch.chdir(tmp_path)  # never run the CLI inside the repository
     spec = ROOT / "experiments" / "fig-4.2-wheel2d-flat.yaml"
     results = tmp_path / "results"
     res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-rerun",

@@ -29,11 +29,10 @@ def test_the_runnable_experiments_are_what_reproduce_runs():
     from pipeline.run import reproduce
 
     listed = {path.resolve() for _, path in experiments()}
-    # (discover's own sweeps filter is relative to the CWD: applied here by hand)
-    assert listed == {p.resolve() for p in reproduce.discover(REPO / "experiments")
-                      if "sweeps" not in p.relative_to(REPO / "experiments").parts}
+    assert listed == {p.resolve() for p in reproduce.discover(REPO / "experiments")}
     names = [name for name, _ in experiments()]
-    assert len(names) == len(set(names)) == 66
+    assert len(names) == len(set(names)) == len(listed)
+    assert sum(not n.startswith("ext-") for n in names) == 66  # the thesis' own experiments
     for name, path in experiments():
         assert load_spec(path)["name"] == name
 
