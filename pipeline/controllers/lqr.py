@@ -19,6 +19,7 @@ Spec::
       type: lqr
       flavour: frozen            # constant | frozen | riccati
       reference: {type: dubins, start: [0, 0, 0], goal: [10, 10, 0], radius: 3, speed: 1}
+      # beyond the thesis: blend: 1.0 (C² curvature at the joins), point: contact_midpoint
       Q: {x1: 100, y1: 100, default: 1}   # diagonal by state name (default for the rest)
       R: {default: 1}                      # or full matrices as lists of lists
       exclude: [lambda_1, lambda_2]        # states left out of the design (zero gain)
@@ -92,7 +93,8 @@ class LQRTracking(Controller):
 
     class Config(ComponentConfig):
         reference: typed(mapping) = param(..., "-", "planar reference: {type: line | circle | "
-                                          "dubins, ...} (speed in m/s)")
+                                          "dubins, ...} (speed in m/s; dubins blend [m] and "
+                                          "point: com | contact_midpoint, docs/extensions.md)")
         flavour: typed(choice, list(FLAVOURS)) = param(
             "frozen", "-", "constant (one gain at t = 0), frozen (the thesis' 5.3.2: ARE at "
             "every grid time) or riccati (the Riccati differential equation 3.47)")
@@ -209,6 +211,16 @@ class LQRTracking(Controller):
         ubar = self._interp("ubar_ref", self.nominal.U)(t)
         for j, u in enumerate(fos.input_names):
             out[f"{u}_nominal"] = ubar[j]
+        if self.ref.smooth:  # the path itself, for the tracking metrics (control/tracking.py)
+            for name, arr in (("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi),
+                              ("kappa", self.ref.kappa)):
+                out[f"path_{name}"] = self._interp(f"path_ref_{name}", arr)(t)
+            out["path_contact_midpoint"] = ca.SX(float(self.ref.point == "contact_midpoint"))
+            if self.ref.arrival is not None:
+                out["path_arrival"] = ca.SX(self.ref.arrival)
+                for i, name in enumerate(("x", "y", "theta")):
+                    out[f"path_goal_{name}"] = ca.SX(float(self.ref.goal[i]))
+                out["path_goal_miss"] = ca.SX(self.ref.goal_miss)
         if self.linear is not None:
             for i, c in enumerate(fos.state_names[: 2 * len(coords)]):
                 out[f"linear_{c}"] = self._interp(f"lin_{i}", self.linear[:, i])(t)

@@ -79,7 +79,7 @@ def optimal_table(results: Path, out: Path) -> Outcome:
          Comparison("IPOPT", "—", f"{stats.get('status', '?')}, {stats.get('iterations', '?')} "
                     f"iterations, {fmt(stats.get('solve_s', float('nan')), 3)} s; replay vs "
                     f"optimizer endpoint {fmt(match, 3)} m")],
-        verdict="beyond the thesis: met" if ok else "beyond the thesis: not met",
+        verdict="target met" if ok else "target missed",
         reason="" if ok else "the replayed optimum misses 0.01 m or exceeds the bound on d",
         assumptions=ASSUMED,
         table_md=md,
@@ -112,5 +112,5 @@ def optimal_figure(results: Path, out: Path) -> Outcome:
     err = _row("optimal", tr, float(tr.t[-1]))["endpoint_error_m"]
     return Outcome([f], [Comparison("optimal endpoint error (replayed)", "≤ 0.01 m (issue)",
                                     f"{fmt(err, 3)} m")],
-                   verdict="beyond the thesis: met" if err <= 0.01 else
-                   "beyond the thesis: not met", assumptions=ASSUMED)
+                   verdict="target met" if err <= 0.01 else
+                   "target missed", assumptions=ASSUMED)

@@ -93,6 +93,18 @@ class Result:
 
         return frame_of(self.trajectory())
 
+    def to_xarray(self):
+        """An ``xarray.Dataset`` (needs the ``xarray`` extra) laid out as the HDF5 file:
+        ``state`` (time, state_name), ``input``, ``multipliers``, ``residual_holonomic``,
+        ``residual_nonholonomic`` with their labels and per-column units as coordinates
+        (``state_unit``, ...), ``energy``, ``work_input``, ``work_dissipated`` and
+        ``reference_<name>``, each with ``units``; the root attributes in ``.attrs``
+        (:func:`pipeline.io.hdf5.dataset_of`). ``ds.state.sel(state_name="x")``."""
+        from pipeline.io.hdf5 import dataset_of, read_trajectory
+
+        traj, attrs = read_trajectory(self.path / "trajectory.h5")
+        return dataset_of(traj, attrs)
+
 
 def _summary(folder: Path) -> dict:
     import math
@@ -131,8 +143,9 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
     """Run one spec as ``dde run`` does and return its :class:`Result`.
 
     ``overrides`` are dotted keys (``{"model.params.k": 500}``); ``out`` is the result
-    folder (default ``<results>/<name>``); an unchanged spec is not rerun unless
-    ``force``; ``recording=False`` skips the rerun recording. Raises
+    folder (default ``<results>/<name>``, or ``<results>/<name>+<short spec_hash>`` when
+    there are overrides: the canonical result is never written over); an unchanged spec
+    is not rerun unless ``force``; ``recording=False`` skips the rerun recording. Raises
     :class:`~pipeline.errors.SpecError` for bad input and
     :class:`~pipeline.errors.SimulationFailure` for a numerical failure.
     """
@@ -145,7 +158,8 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
         res = run_built(built, out, force, recording, None, Path(results),
                         invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
                             spec, (str, Path)) else "<in memory>",
-                            "overrides": _override_items(overrides)})
+                            "overrides": _override_items(overrides)},
+                        variant=bool(_override_items(overrides)))
     summary = res.summary if res.summary is not None else _summary(res.folder)
     return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
                   res.trajectory)
@@ -154,14 +168,17 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
 def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
           axes: Mapping[str, list] | None = None, results: str | Path = "results",
           jobs: int | None = None, scheduler: str | None = None,
-          dask_local: int | None = None, force: bool = False, progress: bool = False):
+          dask_local: int | None = None, force: bool = False, progress: bool = False,
+          shared_results: bool = False):
     """Run the sweep of a spec (its ``sweep:`` section, and/or ``axes``: dotted key →
     values) as ``dde sweep`` does; returns the
-    :class:`~pipeline.run.sweep.SweepResult` (``.table`` is the sweep table)."""
+    :class:`~pipeline.run.sweep.SweepResult` (``.table`` is the sweep table).
+    ``scheduler``: a Dask scheduler's address (e.g. ``LocalCluster().scheduler_address``);
+    its workers return the outputs unless ``shared_results``."""
     from pipeline.run.sweep import plan_from_raw, run_sweep
     from pipeline.threads import blas_threads
 
     with blas_threads(1):
         plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
     return run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                     force=force, progress=progress)
+                     force=force, progress=progress, shared_results=shared_results)
