@@ -226,15 +226,27 @@ def _constant(value: float):
 
 def _guess(built, cfg: OptimizeConfig):
     """(state guess, signal guesses) from a run of the spec's own controller, or None."""
-    if cfg.guess != "controller":
+    if cfg.guess == "initial":
         return None, {n: _constant(s.initial) for n, s in cfg.inputs.items()
                       if s.initial is not None}
-    from pipeline.simulate.run import simulate
+    if isinstance(cfg.guess, dict):  # a finished run (e.g. the replay of another optimum)
+        from pipeline.io.hdf5 import read_trajectory
 
-    traj = simulate(built.experiment)
-    if not traj.complete:
-        raise SimulationFailure(f"the guess run of {built.spec.name} failed",
-                                dict(traj.failure or {}))
+        file = Path(cfg.guess["run"]) / "trajectory.h5"
+        if not file.is_file():
+            raise SpecError("optimize.guess.run", "no trajectory.h5 there (run or optimize "
+                            "that spec first)", cfg.guess["run"])
+        traj, _ = read_trajectory(file)
+        if traj.state_names != list(built.experiment.fos.state_names):
+            raise SpecError("optimize.guess.run", "the run's states are not this model's",
+                            cfg.guess["run"], list(built.experiment.fos.state_names))
+    else:
+        from pipeline.simulate.run import simulate
+
+        traj = simulate(built.experiment)
+        if not traj.complete:
+            raise SimulationFailure(f"the guess run of {built.spec.name} failed",
+                                    dict(traj.failure or {}))
     tt = traj.t
 
     def gx(t):

@@ -21,7 +21,8 @@
       final_time: {free: false, lower: 1.0, upper: 500.0}   # fixed: horizon.t_end
       bounds: {d: [-0.5, 0.5]} # state bounds at every collocation point
       residual_bound: null     # |H|, |N| ≤ bound at every collocation point
-      guess: controller        # the spec's controller run, or initial (x0 held, inputs 0)
+      guess: controller        # the spec's controller run, initial (x0 held, inputs 0), or
+                               # {run: results/<name>/replay}: a finished run's states
       ipopt: {max_iter: 500, tol: 1.0e-8}
 """
 
@@ -114,6 +115,16 @@ def _mesh(v: Any, path: str) -> list[tuple[float, int]]:
     return out
 
 
+def _guess(v: Any, path: str) -> Any:
+    """``controller``, ``initial`` or ``{run: <result folder>}`` (a finished run's states)."""
+    if v in GUESSES:
+        return v
+    if isinstance(v, dict) and set(v) == {"run"} and isinstance(v["run"], str) and v["run"]:
+        return {"run": v["run"]}
+    raise SpecError(path, "must be controller, initial or {run: <result folder with a "
+                    "trajectory.h5>}", v, [*GUESSES, "{run: ...}"])
+
+
 def _nonneg(v: Any, path: str) -> float:
     f = number(v, path)
     if f < 0:
@@ -192,7 +203,8 @@ class OptimizeConfig(ComponentConfig):
     bounds: typed(_bounds) = param({}, "state unit", "state name -> [lower, upper]")
     residual_bound: typed(_bound_or_none) = param(None, "constraint unit",
                                                   "|H|, |N| ≤ bound at collocation points")
-    guess: typed(choice, GUESSES) = param("controller", "-", "initial guess")
+    guess: typed(_guess) = param("controller", "-", "initial guess: controller (a run of "
+                                 "the spec's controller), initial, or {run: <result folder>}")
     ipopt: typed(_ipopt) = param({}, "-", "IPOPT options (max_iter, tol, ...)")
     quick: typed(mapping) = param({}, "-", "keys replaced in QUICK mode (make reproduce "
                                   "QUICK=1), e.g. {intervals: 40}")

@@ -177,3 +177,21 @@ def test_a_set_point_decision_keeps_the_feedback(double_integrator, tmp_path, mo
     assert res.info["replay_terminal_error_max"] < 1e-4
     replay = yaml.safe_load((tmp_path / "sp" / "replay.yaml").read_text())
     assert replay["controller"]["base"]["laws"]["tau_x"]["kp"] == 100.0
+
+
+def test_guess_from_a_finished_run(double_integrator, tmp_path, monkeypatch):
+    """The replay of one optimum seeds a minimum-time problem (free T, |τ| ≤ 2): the
+    guess is feasible at the fixed T, and the optimum is bang-bang, T* = √2 s."""
+    monkeypatch.chdir(tmp_path)
+    optimize_spec(_spec(), out=tmp_path / "first")
+    spec = _spec(intervals=10, inputs={"tau_x": {"shape": "constant", "lower": -2.0,
+                                                 "upper": 2.0}},
+                 objective={"time": 1.0}, final_time={"free": True, "lower": 0.5, "upper": T},
+                 guess={"run": str(tmp_path / "first" / "replay")})
+    res = optimize_spec(spec, out=tmp_path / "second")
+    assert res.info["t_final"] == pytest.approx(np.sqrt(2.0), abs=1e-6)
+    assert res.info["replay_terminal_error_max"] < 1e-6
+    missing = _spec(guess={"run": str(tmp_path / "nowhere")})
+    with pytest.raises(SpecError) as err:
+        optimize_spec(missing, out=tmp_path / "third")
+    assert err.value.path == "optimize.guess.run"
