@@ -115,35 +115,3 @@ def optimal_figure(results: Path, out: Path) -> Outcome:
                    verdict="target met" if err <= 0.01 else
                    "target missed", assumptions=ASSUMED)
 
-
-MIN_TIME = "ext-optimal-sfeir-time"
-
-
-@register("fig-ext-optimal-time", "Beyond the thesis: minimum-time d_d(t) for the Table 5.2 "
-          "Dubins problem against the fixed-time optimum (both replayed by dde run)",
-          [REPLAY, f"{MIN_TIME}/replay"])
-def min_time_figure(results: Path, out: Path) -> Outcome:
-    fixed, _ = load(results, REPLAY)
-    fast, _ = load(results, f"{MIN_TIME}/replay")
-    fig, (a, b) = panels(2, "Beyond the thesis — minimum-time disk offset (Table 5.2 problem)",
-                         size=(5.6, 4.6))
-    for name, tr in ((f"fixed T = {fixed.t[-1]:.1f} s", fixed),
-                     (f"minimum time T = {fast.t[-1]:.1f} s", fast)):
-        a.plot(tr.column("x"), tr.column("y"), label=name)
-        b.plot(tr.t, tr.column("d"), label=name)
-    a.plot(GOAL[0], GOAL[1], "k*", ms=10, label="goal (10, 10)")
-    a.set_aspect("equal")
-    for v in (D_BOUND, -D_BOUND):
-        b.axhline(v, color="k", ls=":", lw=0.8)
-    label(a, "a", "replayed paths", "x [m]", "y [m]")
-    label(b, "b", "disk offset d (dotted: bound)", "t [s]", "d [m]")
-    f = save(fig, out / "fig-ext-optimal-time.png")
-    row = _row("minimum time", fast, float(fast.t[-1]))
-    ok = row["endpoint_error_m"] <= 0.01 and row["max_abs_d_m"] <= D_BOUND + 1e-9
-    return Outcome(
-        [f], [Comparison("final time", f"{fixed.t[-1]:.2f} s (fixed-T optimum; the corrected "
-                         "schedule arrives then)", f"{fast.t[-1]:.2f} s"),
-              Comparison("endpoint error (replayed)", "≤ 0.01 m (issue)",
-                         f"{fmt(row['endpoint_error_m'], 3)} m"),
-              Comparison("max |d|", f"≤ {D_BOUND} m", f"{fmt(row['max_abs_d_m'], 4)} m")],
-        verdict="target met" if ok else "target missed", assumptions=ASSUMED)
