@@ -62,7 +62,9 @@ def optimal_table(results: Path, out: Path) -> Outcome:
     rows.append(_row("optimal", tr, float(tr.t[-1])))
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out / "ext-optimal-table-5.2.csv", index=False)
+    # the csv has exactly the columns; the markdown adds heading error and T
+    df[["schedule", "endpoint_error_m", "effort", "max_abs_d_m"]].to_csv(
+        out / "ext-optimal-table-5.2.csv", index=False)
     md = to_markdown(df)
     (out / "ext-optimal-table-5.2.md").write_text(md + "\n")
     opt, corr = rows[2], rows[1]
