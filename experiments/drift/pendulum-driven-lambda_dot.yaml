@@ -1,4 +1,4 @@
 # Constraint drift study: the pendulum pushed by a small constant horizontal force tau_x = 0.05 N, formulation lambda_dot.
 extends: _pendulum-driven.yaml
 name: drift-pendulum-driven-lambda_dot
-formulation: {method: lambda_dot, alpha: 5.0, beta: 5.0, gamma: 5.0}
+formulation: {method: lambda_dot, alpha: 5.0, beta: 5.0}  # gamma unused: no velocity constraint

@@ -161,18 +161,20 @@ def show(path: Annotated[Path, typer.Argument(help="results/<name>/trajectory.h5
         _err(f"error: no such file {path}")
         raise typer.Exit(2)
     try:
-        traj, attrs = read_trajectory(path)
-    except (OSError, ValueError, KeyError) as exc:
-        _err(f"error: {path} is not a dde trajectory file ({exc})")
+        traj, attrs = read_trajectory(path)  # checked first: pipeline/io/h5check.py
+    except (OSError, ValueError, KeyError, TypeError, IndexError, RecursionError) as exc:
+        _err(f"error: {path} is not a dde trajectory file ({' '.join(str(exc).split())[:300]})")
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
                f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
-    typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
+    span = f"t = {traj.t[0]:g} .. {traj.t[-1]:g} s" if len(traj.t) else "no samples"
+    typer.echo(f"samples {len(traj.t)}  {span}  "
                f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
                f"wall {attrs.get('wall_s')} s")
-    typer.echo("final state:")
-    for k, v in traj.final_state().items():
-        typer.echo(f"  {k:>16} = {v: .6g}")
+    if len(traj.t):
+        typer.echo("final state:")
+        for k, v in traj.final_state().items():
+            typer.echo(f"  {k:>16} = {v: .6g}")
     metrics = attrs.get("metrics")
     if metrics:
         typer.echo(f"metrics: {metrics if isinstance(metrics, str) else json.dumps(metrics)}")

@@ -37,6 +37,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from pipeline.io.h5check import check_trajectory_file
 from pipeline.simulate.trajectory import Trajectory
 
 __all__ = [
@@ -328,6 +329,7 @@ def read_trajectory(path: str | os.PathLike[str]) -> tuple[Trajectory, dict[str,
     ValueError
         If the file's ``format_version`` has a different major version.
     """
+    check_trajectory_file(path)  # layout, sizes, links: before anything is read
     with h5py.File(path, "r") as f:
         _check_version(f, path)
         trajectory = _read_body(f)

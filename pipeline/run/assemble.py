@@ -30,7 +30,7 @@ from pipeline.simulate import compiled
 from pipeline.simulate.closed_loop import ClosedLoop, close_loop
 from pipeline.simulate.experiment import Disturbance, Experiment
 from pipeline.simulate.integrators import SolverOptions
-from pipeline.spec import Spec, default_gains, spec_hash, validate_structure
+from pipeline.spec import Spec, default_gains, limits, spec_hash, validate_structure
 from pipeline.spec.hashing import engine_version, source_hash
 from pipeline.terrain import terrain_from_spec
 
@@ -81,6 +81,8 @@ def resolve(raw: dict) -> Built:
     """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap."""
     t_start = time.perf_counter()
     spec = validate_structure(raw)
+    limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
+    limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
     try:
         entry = get_model(spec.model.name)
     except KeyError:
@@ -117,11 +119,17 @@ def resolve(raw: dict) -> Built:
     method = spec.formulation.method or entry.default_formulation
     gains_default = default_gains(method)
     gains = {k: float(entry.default_gains.get(k, v)) for k, v in gains_default.items()}
+    used = used_gains(method, bool(system.holonomic), bool(system.nonholonomic))
     for k in ("alpha", "beta", "gamma", "sigma"):
         val = getattr(spec.formulation, k)
         if val is not None:
             if k not in gains:
-                raise SpecError(f"formulation.{k}", f"not a gain of {method}", k, sorted(gains))
+                raise SpecError(f"formulation.{k}", f"not a gain of {method}", k,
+                                sorted(gains) or "none (it has no gains)")
+            if k not in used:
+                raise SpecError(f"formulation.{k}", f"{method} does not use {k} for "
+                                f"{entry.name} ({_GAIN_ROLE[k]}); remove it", val,
+                                sorted(used) or "no gains")
             gains[k] = float(val)
     if method == "gear" and spec.solver.method != "idas":
         raise SpecError("solver.method", "the gear formulation is an implicit DAE: use idas",
@@ -158,8 +166,10 @@ def resolve(raw: dict) -> Built:
         disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
     if spec.horizon.dt > spec.horizon.t_end:
         raise SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt)
-    if spec.horizon.t_end / spec.horizon.dt > 5_000_000:
-        raise SpecError("horizon.dt", "output grid longer than 5e6 points", spec.horizon.dt)
+    has_constraints = bool(system.holonomic or system.nonholonomic)
+    rates = {k: v for k, v in gains.items() if v > 0} if has_constraints else {}
+    top = max(rates, key=rates.get) if rates else ""
+    limits.check_run(spec, rates.get(top, 0.0), f"formulation.{top}")
 
     resolved = spec.model_dump(by_alias=True, exclude_none=False)
     resolved["model"]["params"] = {k: params[k] for k in own_names}
@@ -174,6 +184,25 @@ def resolve(raw: dict) -> Built:
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+_GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",
+              "beta": "it stabilizes holonomic constraints",
+              "sigma": "it stabilizes holonomic constraints",
+              "gamma": "it stabilizes the velocity constraints"}
+
+
+def used_gains(method: str, holonomic: bool, nonholonomic: bool) -> set[str]:
+    """The stabilization gains ``method`` uses on a system with these constraints
+    (3.11-3.12: alpha, beta act on holonomic H, gamma on nonholonomic N; 3.17: sigma
+    and gamma on H, gamma also on N)."""
+    if method in ("baumgarte", "lambda_dot"):
+        return ({"alpha", "beta"} if holonomic else set()) | ({"gamma"} if nonholonomic
+                                                               else set())
+    if method == "yun_sarkar":
+        return ({"sigma"} if holonomic else set()) | ({"gamma"} if holonomic or nonholonomic
+                                                      else set())
+    return set(default_gains(method))
 
 
 def _controller_code(kind: str) -> str:
@@ -269,7 +298,8 @@ def _assemble(b: Built) -> Experiment:
         dt=spec.horizon.dt,
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
                              _max_step(spec.solver.max_step, controller.max_step(params)),
-                             compile=getattr(spec.solver, "compile", "auto")),
+                             compile=getattr(spec.solver, "compile", "auto"),
+                             max_total_steps=limits.step_budget(spec.limits)),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,

@@ -42,6 +42,7 @@ class SolverOptions:
     atol: float = 1e-10
     max_step: float = 0.0  # 0: unbounded
     max_num_steps: int = 1_000_000
+    max_total_steps: int = 0  # the run's step budget left (limits.steps); 0: none
     compile: str = "auto"  # auto | always | never: gcc-compiled RHS and Jacobian (cached)
 
 
@@ -210,7 +211,11 @@ def _integrate_scipy(loop, x0, grid, p, opts):
                 if j > i_out:
                     ys.append(solver.dense_output()(grid[i_out:j]).T)
                     i_out, since = j, 0
-                elif since > opts.max_num_steps:
+                if opts.max_total_steps and steps > opts.max_total_steps:
+                    why, extra = step_budget_diagnosis(opts, steps, t_ok - float(grid[0]),
+                                                       solver.step_size)
+                    break
+                if since > opts.max_num_steps:
                     why = (f"more than max_num_steps = {opts.max_num_steps} steps before "
                            f"the next output time {grid[i_out]:g}")
                     extra = {"step_size": float(abs(solver.step_size or 0.0))}
@@ -233,6 +238,42 @@ def _integrate_scipy(loop, x0, grid, p, opts):
     X = np.vstack(ys)
     return X, {"nsteps": steps, "nfev": int(solver.nfev), "njev": int(solver.njev),
                "wall_s": wall}
+
+
+IDA_EVALS_PER_STEP = 10
+EXPLICIT = ("rk45", "dop853", "cvodes_adams")
+
+
+class _OverBudget(Exception):
+    """The run's step budget (limits.steps) is spent: ends the solve."""
+
+    def __init__(self, t: float):
+        self.t = float(t)
+        super().__init__(f"step budget spent at t = {t:g}")
+
+
+def step_budget_diagnosis(opts: SolverOptions, steps: int, span: float,
+                          step_size: float | None) -> tuple[str, dict]:
+    """Why a run spent its step budget, and what to try: the mean (and last) step size,
+    a stiffness hint and a method that suits it."""
+    mean = span / steps if steps else 0.0
+    if opts.method in EXPLICIT:
+        hint = (f"{opts.method} is an explicit method: steps this small over a smooth "
+                "motion mean a stiff system (a large stiffness or stabilization gain)")
+        suggest = "cvodes_bdf (or radau / bdf)"
+    else:
+        hint = ("an implicit method that cannot advance: a very stiff or discontinuous "
+                "system (stiffness or gains orders of magnitude above the motion's rates)")
+        suggest = ("smaller stiffness or gains, looser rtol/atol, or cvodes_bdf with "
+                   "lambda_dot" if opts.method == "idas" else "smaller stiffness or gains, "
+                   "or looser rtol/atol")
+    why = (f"step budget spent: {steps} steps (limits.steps) for {span:.3g} s, a mean "
+           f"step of {mean:.3g} s; {hint}; try {suggest}, or raise limits.steps")
+    extra = {"steps": steps, "mean_step_size": mean, "stiffness_hint": hint,
+             "suggested_method": suggest}
+    if step_size is not None:
+        extra["step_size"] = float(abs(step_size or 0.0))
+    return why, extra
 
 
 class _NonFinite(Exception):
@@ -319,11 +360,16 @@ def _integrate_ida(loop, x0, grid, p, opts):
     pv = ca.DM(p)
     counter = {"nfev": 0}
     raised: list[BaseException] = []
+    # IDAS steps inside one call: its work is counted in residual evaluations, at most
+    # IDA_EVALS_PER_STEP per step of the budget left
+    budget = opts.max_total_steps * IDA_EVALS_PER_STEP
 
     def resfn(t, y, yp, res):
         if raised:
             raise raised[0]
         counter["nfev"] += 1
+        if budget and counter["nfev"] > budget:
+            raise _OverBudget(t)
         res[:] = np.asarray(F(t, y, yp, pv)).ravel()
 
     def jacfn(t, y, yp, res, cj, JJ):
@@ -347,9 +393,25 @@ def _integrate_ida(loop, x0, grid, p, opts):
     with _signal_exceptions(raised):
         try:
             sol = solver.solve(np.asarray(grid, float), x0, yp0)
+        except _OverBudget as over:
+            why, extra = step_budget_diagnosis(opts, counter["nfev"] // IDA_EVALS_PER_STEP,
+                                               over.t - float(grid[0]), None)
+            raise SimulationFailure(f"idas failed: {why}",
+                                    {"t": over.t, "t_start": float(grid[0]),
+                                     "t_end": float(grid[-1]), **extra},
+                                    partial=x0[None, :]) from None
         except Exception as exc:
             if raised:
                 raise raised[0] from exc
+            if isinstance(exc.__context__, _OverBudget) or isinstance(
+                    exc.__cause__, _OverBudget):
+                over = exc.__cause__ or exc.__context__
+                why, extra = step_budget_diagnosis(
+                    opts, counter["nfev"] // IDA_EVALS_PER_STEP, over.t - float(grid[0]), None)
+                raise SimulationFailure(f"idas failed: {why}",
+                                        {"t": over.t, "t_start": float(grid[0]),
+                                         "t_end": float(grid[-1]), **extra},
+                                        partial=x0[None, :]) from None
             raise
     wall = time.perf_counter() - t0
     if not sol.success or sol.y.shape[0] != len(grid):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -11,7 +12,11 @@ import numpy as np
 from pipeline.errors import SimulationFailure
 from pipeline.simulate import compiled
 from pipeline.simulate.initial import initial_state, project_initial
-from pipeline.simulate.integrators import _merge_stats, integrate_segment
+from pipeline.simulate.integrators import (
+    _merge_stats,
+    integrate_segment,
+    step_budget_diagnosis,
+)
 from pipeline.simulate.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -133,16 +138,28 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     pieces = _segments(grid, cuts) if failure is None else []
     size = loop.function("rhs").n_instructions()
     monitor = monitor_step(exp)
+    budget = exp.solver.max_total_steps  # limits.steps of the spec (0: none)
     while pieces:
         seg, cut = pieces.pop(0)
         fine, is_out = _refine(seg, monitor)
+        opts = exp.solver
+        if budget:  # the step budget left for this chunk (scipy and IDAS stop inside it)
+            opts = dataclasses.replace(opts, max_total_steps=max(budget - stats.get(
+                "nsteps", 0), 1))
         try:
-            X, st = _integrate_locating_failure(loop, x, fine, p, exp.solver)
+            X, st = _integrate_locating_failure(loop, x, fine, p, opts)
         except SimulationFailure as exc:
             failure = {"message": str(exc), **exc.diagnostics}
             _keep_partial(exp, fine, is_out, exc.partial, p, times, states)
             break
         _merge_stats(stats, st)
+        if budget and stats.get("nsteps", 0) > budget:  # CVODES: checked after each chunk
+            why, extra = step_budget_diagnosis(exp.solver, stats["nsteps"],
+                                               float(fine[-1]), None)
+            failure = {"message": f"{exp.solver.method} failed: {why}", "t": float(fine[-1]),
+                       **extra}
+            _append(times, states, fine, is_out, X, None)
+            break
         pieces = _merge_if_cheap(pieces, st.get("nfev", 0) / max(len(seg) - 1, 1), size)
         bad = _check(exp, fine, X, p)
         _append(times, states, fine, is_out, X, bad)

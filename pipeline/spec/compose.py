@@ -24,19 +24,55 @@ def deep_merge(base: dict, top: dict) -> dict:
     return out
 
 
-def resolve_extends(data: dict, origin: Path | None, depth: int = 0) -> dict:
+SHIPPED_SPECS = Path(__file__).resolve().parents[2] / "experiments"  # the thesis specs
+
+
+def allowed_roots(origin: Path | None) -> list[Path]:
+    """Where ``extends`` may point: the folder tree of the spec being loaded (the top of
+    the chain), the working directory's tree (the project one runs from; not when it is
+    the filesystem root or the home folder) and the shipped experiments folder."""
+    top = (origin.parent if origin else Path.cwd()).resolve()
+    roots = [top]
+    cwd = Path.cwd().resolve()
+    if cwd != Path(cwd.anchor) and cwd != Path.home().resolve() and cwd not in roots:
+        roots.append(cwd)
+    return [*roots, SHIPPED_SPECS]
+
+
+def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
+                    roots: list[Path] | None = None) -> dict:
+    """``data`` merged over the spec it ``extends`` (recursively).
+
+    The spec to extend must lie inside :func:`allowed_roots` of the first spec (symlinks
+    resolved): a path out of the tree (``../../etc/passwd``, an absolute path elsewhere)
+    is refused before it is opened, and nothing of such a file is ever quoted.
+    """
     parent = data.get("extends")
     if parent is None:
         return data
+    roots = roots if roots is not None else allowed_roots(origin)
     if depth >= MAX_EXTENDS_DEPTH:
         raise SpecError("extends", f"chain longer than {MAX_EXTENDS_DEPTH} (a cycle?)", parent)
-    if not isinstance(parent, str):
-        raise SpecError("extends", "must be a path to another spec", parent)
+    if not isinstance(parent, str) or not parent.strip():
+        raise SpecError("extends", "must be a path to another spec", short(parent))
     base_dir = origin.parent if origin else Path.cwd()
-    ppath = (base_dir / parent).resolve()
+    try:
+        ppath = (base_dir / parent).resolve()
+    except (OSError, RuntimeError, ValueError):
+        raise SpecError("extends", "cannot resolve the path", short(parent)) from None
+    if not any(ppath == r or ppath.is_relative_to(r) for r in roots):
+        raise SpecError("extends", "must name a spec inside the folder of the spec being "
+                        "run (or a shipped experiment); it points outside", short(parent),
+                        [str(r) for r in roots])
+    if ppath.suffix.lower() not in (".yaml", ".yml"):
+        raise SpecError("extends", "must name a .yaml spec", short(parent))
     if not ppath.is_file():
-        raise SpecError("extends", f"spec to extend not found: {ppath}", parent)
-    base = resolve_extends(load_yaml(ppath), ppath, depth + 1)
+        raise SpecError("extends", f"spec to extend not found: {ppath}", short(parent))
+    try:
+        base = load_yaml(ppath)
+    except SpecError as exc:
+        raise SpecError("extends", f"{ppath.name}: {exc}") from None
+    base = resolve_extends(base, ppath, depth + 1, roots)
     child = {k: v for k, v in data.items() if k != "extends"}
     merged = deep_merge(base, child)
     merged.pop("extends", None)

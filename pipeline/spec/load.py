@@ -4,7 +4,9 @@ nesting limits, and the plain-data check every spec passes before validation."""
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import sys
 from pathlib import Path
 from typing import Any
@@ -72,16 +74,52 @@ def load_value(text: str):
     return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
 
 
-def load_yaml(path: str | Path) -> dict:
+def read_spec_bytes(path: str | Path, what: str = "spec file",
+                    field: str = "") -> bytes:
+    """The bytes of a spec file: a regular file (no directory, device, FIFO or socket:
+    checked on the open descriptor, which is opened non-blocking so that a FIFO never
+    blocks), at most ``MAX_SPEC_BYTES`` (checked before reading, and while reading)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise SpecError("", f"spec file not found: {path}") from None
+        raise SpecError(field, f"{what} not found: {path}") from None
     except IsADirectoryError:
-        raise SpecError("", f"spec path is a directory: {path}") from None
-    if len(raw) > MAX_SPEC_BYTES:
-        raise SpecError("", f"spec file larger than {MAX_SPEC_BYTES} bytes")
+        raise SpecError(field, f"{what} is a directory: {path}") from None
+    except OSError as exc:
+        raise SpecError(field, f"cannot open the {what} {path}: "
+                        f"{exc.strerror or type(exc).__name__}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise SpecError(field, f"{what} is a directory: {path}")
+        if not stat.S_ISREG(st.st_mode):
+            raise SpecError(field, f"{what} must be a regular file, not a "
+                            f"{_file_kind(st.st_mode)}: {path}")
+        if st.st_size > MAX_SPEC_BYTES:
+            raise SpecError(field, f"{what} larger than {MAX_SPEC_BYTES} bytes: {path}")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=True) as fh:
+            fd = -1
+            raw = fh.read(MAX_SPEC_BYTES + 1)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(raw) > MAX_SPEC_BYTES:  # it grew while being read
+        raise SpecError(field, f"{what} larger than {MAX_SPEC_BYTES} bytes: {path}")
+    return raw
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISFIFO, "FIFO"), (stat.S_ISCHR, "character device"),
+                       (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket")):
+        if test(mode):
+            return name
+    return "special file"
+
+
+def load_yaml(path: str | Path) -> dict:
+    raw = read_spec_bytes(path)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

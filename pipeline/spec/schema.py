@@ -21,6 +21,7 @@ from pydantic import (
 from pipeline.errors import SpecError
 from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 from pipeline.simulate.integrators import SOLVERS
+from pipeline.spec.limits import LimitsSection
 from pipeline.spec.load import check_values, short
 from pipeline.spec.sweep import SweepSection, check_section
 
@@ -117,6 +118,8 @@ class Spec(_Section):
     outputs: OutputsSection = Field(default_factory=OutputsSection)
     figure: str | None = None  # thesis figure/table this spec reproduces, e.g. "4.4"
     sweep: SweepSection | None = None
+    # resource budgets (pipeline.spec.limits): not part of the run, so not of its dump
+    limits: LimitsSection = Field(default_factory=LimitsSection, exclude=True)
 
     @field_serializer("sweep")
     def _sweep_is_not_part_of_the_run(self, value: SweepSection | None) -> None:

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import os
+import re
+import stat
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -18,21 +21,78 @@ from pipeline.terrain.base import Terrain, register_terrain
 SUFFIXES = (".npy", ".csv", ".txt")
 
 
-def _load_grid(file: str, path: str, base_dir: Any) -> tuple[np.ndarray, Path]:
-    p = Path(os.path.expanduser(file))
+MAX_CELLS = 100_000_000  # the loader's own ceiling; a spec's budget is limits.heightmap_cells
+CSV_BYTES_PER_CELL = 2  # a CSV cell takes at least a digit and a separator
+
+
+def _resolve(file: Any, path: str, base_dir: Any) -> Path:
+    p = Path(os.path.expanduser(os.fspath(file)))
     if not p.is_absolute() and base_dir is not None:
         p = Path(base_dir) / p
     if p.suffix.lower() not in SUFFIXES:
-        raise SpecError(path, "unsupported heightmap file type", value=file, valid=list(SUFFIXES))
-    if not p.is_file():
-        raise SpecError(path, "heightmap file not found", value=str(p))
+        raise SpecError(path, "unsupported heightmap file type", value=str(file),
+                        valid=list(SUFFIXES))
+    try:
+        st = p.stat()
+    except OSError:
+        raise SpecError(path, "heightmap file not found", value=str(p)) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise SpecError(path, "heightmap must be a regular file (not a directory, device "
+                        "or FIFO)", value=str(p))
+    return p
+
+
+def _npy_header(p: Path, path: str) -> tuple[tuple[int, ...], np.dtype, bool]:
+    """Shape, dtype and Fortran order of a ``.npy`` file, read from its header only."""
+    from numpy.lib import format as npf
+
+    try:
+        with open(p, "rb") as fh:
+            version = npf.read_magic(fh)
+            if version == (1, 0):
+                shape, fortran, dtype = npf.read_array_header_1_0(fh)
+            else:
+                shape, fortran, dtype = npf.read_array_header_2_0(fh)
+    except (OSError, ValueError, SyntaxError, TypeError) as exc:
+        raise SpecError(path, f"not a readable .npy file ({type(exc).__name__})",
+                        value=str(p)) from None
+    return tuple(shape), np.dtype(dtype), bool(fortran)
+
+
+def grid_cells(file: Any, path: str, base_dir: Any = None) -> int:
+    """Cells of a heightmap file, from the ``.npy`` header or (``.csv``/``.txt``) an upper
+    bound from the file size; nothing else is read. The dtype and rank are checked."""
+    p = _resolve(file, path, base_dir)
+    if p.suffix.lower() != ".npy":
+        return p.stat().st_size // CSV_BYTES_PER_CELL + 1
+    shape, dtype, _ = _npy_header(p, path)
+    if dtype.kind not in "fiu" or dtype.fields is not None or dtype.subdtype is not None:
+        raise SpecError(path, "heightmap values must be real numbers (a float or integer "
+                        f".npy array), not dtype {dtype.str}", value=str(p),
+                        valid=["float64", "float32", "int64", "..."])
+    if len(shape) != 2:
+        raise SpecError(path, "must be a 2D grid", value=f"array of shape {shape}")
+    return int(math.prod(shape))
+
+
+def _load_grid(file: str, path: str, base_dir: Any) -> tuple[np.ndarray, Path]:
+    """The grid of a heightmap file: header checked first (dtype, rank, cells within
+    ``MAX_CELLS``), a ``.npy`` memory-mapped (never unpickled); the file's content is
+    never quoted in an error (the path may point at any file)."""
+    cells = grid_cells(file, path, base_dir)
+    p = _resolve(file, path, base_dir)
+    if cells > MAX_CELLS:
+        raise SpecError(path, f"heightmap larger than {MAX_CELLS} cells", value=str(p))
     try:
         if p.suffix.lower() == ".npy":
-            arr = np.load(p, allow_pickle=False)
+            arr = np.load(p, allow_pickle=False, mmap_mode="r")
         else:
             arr = np.loadtxt(p, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise SpecError(path, f"cannot read heightmap file: {exc}", value=str(p)) from exc
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        where = re.search(r"(?:at )?row \d+, column \d+|line \d+", str(exc))
+        detail = f" at {where.group(0).removeprefix('at ')}" if where else ""
+        raise SpecError(path, "cannot read heightmap file: not a grid of comma-separated "
+                        f"numbers{detail}", value=str(p)) from None
     return arr, p
 
 

@@ -1,0 +1,149 @@
+"""Resource budgets: the ``limits:`` section of a spec, checked from the spec alone before
+anything is allocated or computed (docs/reliability.md, "Resource budgets").
+
+Every run is sized before it starts: output samples (``horizon.t_end / horizon.dt``),
+constraint-monitor samples (the residual-check grid, ``1 / (4 max gain)`` apart, see
+``pipeline.simulate.run.monitor_step``), gain-schedule points (``controller.gain_dt``),
+heightmap cells (read from the file's header, never from its data) and the expected
+memory. A spec over a budget is exit 2 naming the field that sized it and the budget
+(``limits.samples`` ...), e.g.::
+
+    controller.gain_dt: 2.5e+08 gain-schedule points exceed the budget
+    limits.schedule_points = 1e+06 (got 1e-07); raise limits.schedule_points to allow it
+
+The defaults fit a laptop; a spec (or ``-s limits.memory_mb=8000`` on the command line)
+raises them. ``steps`` is the integrator's step budget: a run that needs more steps
+(a stiff system under an explicit method) fails with exit 3 and a diagnosis.
+
+Limits are resources, not physics: they are left out of the resolved spec and the
+``spec_hash`` (raising a limit never reruns a result).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from pipeline.errors import SpecError
+
+# measured (docs/reliability.md): a run holds ~300 MB (casadi, numpy, rerun, h5py) plus
+# ~1 KB per output sample (states, every recorded quantity, HDF5 and recording buffers)
+# and ~0.8 KB per monitor sample (the integrator's output grid and its states)
+BASE_BYTES = 300e6
+BYTES_PER_SAMPLE = 1000.0
+BYTES_PER_MONITOR_SAMPLE = 800.0
+MB = 1e6
+
+
+class LimitsSection(BaseModel):
+    """Budgets of one run; every field > 0 (numbers such as ``1e8`` are fine)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+    memory_mb: float = Field(default=2000.0, gt=0, description="expected memory [MB]")
+    samples: float = Field(default=1e7, gt=0, description="output samples t_end/dt")
+    monitor_samples: float = Field(default=1e7, gt=0,
+                                   description="residual-check samples of the run")
+    schedule_points: float = Field(default=1e6, gt=0,
+                                   description="gain-schedule points t_end/gain_dt")
+    heightmap_cells: float = Field(default=1e6, gt=0,
+                                   description="cells of every heightmap grid")
+    sweep_points: float = Field(default=1e5, gt=0, description="runs of one sweep")
+    steps: float = Field(default=2e5, gt=0, description="integrator steps of one run")
+
+
+def _over(field: str, what: str, amount: float, budget_key: str, budget: float,
+          value: Any) -> SpecError:
+    return SpecError(field, f"{amount:.3g} {what} exceed the budget limits.{budget_key} = "
+                     f"{budget:g}; raise limits.{budget_key} (in the spec or with "
+                     f"-s limits.{budget_key}=...) to allow it", value)
+
+
+def check_horizon(spec: Any) -> None:
+    """Output samples and the gain schedule, from the spec alone (before any design)."""
+    lim: LimitsSection = spec.limits
+    n = spec.horizon.t_end / spec.horizon.dt + 1
+    if n > lim.samples:
+        raise _over("horizon.dt", "output samples", n, "samples", lim.samples,
+                    spec.horizon.dt)
+    ctrl = spec.controller or {}
+    gain_dt = ctrl.get("gain_dt") if isinstance(ctrl, Mapping) else None
+    if isinstance(gain_dt, (int, float)) and not isinstance(gain_dt, bool) and gain_dt > 0:
+        points = spec.horizon.t_end / gain_dt + 1
+        if points > lim.schedule_points:
+            raise _over("controller.gain_dt", "gain-schedule points", points,
+                        "schedule_points", lim.schedule_points, gain_dt)
+
+
+def monitor_samples(t_end: float, dt: float, rate: float) -> float:
+    """Samples of the residual-check grid: outputs ``dt`` apart, none more than
+    ``1 / (4 rate)`` apart (``rate`` the largest stabilization gain; 0: outputs only)."""
+    if rate <= 0:
+        return t_end / dt + 1
+    return t_end / min(dt, 1.0 / (4.0 * rate)) + 1
+
+
+def check_run(spec: Any, rate: float, gain_field: str) -> None:
+    """Monitor samples and the expected memory, once the formulation's gains are known.
+
+    ``rate`` is the largest stabilization gain (0 without constraints), ``gain_field``
+    the spec field it came from (``formulation.beta``), named when it sizes the grid.
+    """
+    lim: LimitsSection = spec.limits
+    t_end, dt = spec.horizon.t_end, spec.horizon.dt
+    n_out = t_end / dt + 1
+    n_mon = monitor_samples(t_end, dt, rate)
+    field = gain_field if n_mon > n_out * 1.0001 else "horizon.dt"
+    value = rate if field == gain_field else dt
+    if n_mon > lim.monitor_samples:
+        raise _over(field, "residual-check (monitor) samples", n_mon, "monitor_samples",
+                    lim.monitor_samples, value)
+    need = BASE_BYTES + BYTES_PER_SAMPLE * n_out + BYTES_PER_MONITOR_SAMPLE * (n_mon - n_out)
+    if need > lim.memory_mb * MB:
+        big = field if n_mon - n_out > n_out else "horizon.dt"
+        raise SpecError(big, f"the run would need about {need / MB:.0f} MB "
+                        f"({n_out:.3g} output and {max(n_mon - n_out, 0):.3g} monitor "
+                        f"samples), over the budget limits.memory_mb = {lim.memory_mb:g}; "
+                        "raise limits.memory_mb (in the spec or with "
+                        "-s limits.memory_mb=...) to allow it",
+                        value if big == field else dt)
+
+
+def heightmap_files(terrain: Any, path: str = "terrain") -> Iterator[tuple[str, Any]]:
+    """``(field path, file value)`` of every heightmap ``file:`` in a terrain spec tree."""
+    if isinstance(terrain, Mapping):
+        if terrain.get("type") == "heightmap" and terrain.get("file") is not None:
+            yield f"{path}.file", terrain["file"]
+        for k, v in terrain.items():
+            if isinstance(v, (Mapping, list)):
+                yield from heightmap_files(v, f"{path}.{k}")
+    elif isinstance(terrain, list):
+        for i, v in enumerate(terrain):
+            yield from heightmap_files(v, f"{path}[{i}]")
+
+
+def check_heightmaps(spec: Any, base_dir: Path | None = None) -> None:
+    """Every heightmap file of the terrain: its cells (from the ``.npy`` header, or the
+    ``.csv`` file's size) within ``limits.heightmap_cells``, before anything is read."""
+    from pipeline.terrain.heightmap import grid_cells
+
+    budget = spec.limits.heightmap_cells
+    for field, file in heightmap_files(spec.terrain):
+        if not isinstance(file, (str, os.PathLike)):
+            continue  # the terrain's own validation words this
+        cells = grid_cells(file, field, base_dir)
+        if cells > budget:
+            raise _over(field, "heightmap cells", cells, "heightmap_cells", budget, file)
+
+
+def check_sweep_points(n: int, limits: LimitsSection) -> None:
+    if n > limits.sweep_points:
+        raise _over("sweep", "sweep points", n, "sweep_points", limits.sweep_points, n)
+
+
+def step_budget(limits: LimitsSection) -> int:
+    return int(min(limits.steps, 2**62)) if math.isfinite(limits.steps) else 2**62
