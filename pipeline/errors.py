@@ -60,3 +60,32 @@ class SimulationFailure(RuntimeError):
         self.diagnostics = diagnostics or {}
         self.partial = partial
         super().__init__(message)
+
+
+class SpecErrors(SpecError):
+    """Several errors of one spec, found in one pass, in the order of the spec file.
+
+    A :class:`SpecError` itself (exit 2, ``path`` and ``message`` of the first), so every
+    handler of one error handles many; ``errors`` holds each, and the message has one
+    line per error.
+    """
+
+    def __init__(self, errors: list[SpecError]):
+        self.errors = list(errors)
+        first = self.errors[0]
+        super().__init__(first.path, first.message, first.value, first.valid)
+        self.args = ("\n".join(str(e) for e in self.errors),)
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+def raise_all(errors: list[SpecError]) -> None:
+    """Raise nothing (no errors), the one error, or a :class:`SpecErrors`."""
+    flat: list[SpecError] = []
+    for e in errors:
+        flat += e.errors if isinstance(e, SpecErrors) else [e]
+    if len(flat) == 1:
+        raise flat[0]
+    if flat:
+        raise SpecErrors(flat)

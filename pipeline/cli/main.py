@@ -44,6 +44,12 @@ def _err(msg: str) -> None:
     typer.echo(msg, err=True)
 
 
+def _spec_err(prefix: str, exc: Exception) -> None:
+    """One line per error (a SpecErrors holds every error of a spec, in file order)."""
+    for line in str(exc).splitlines() or [""]:
+        _err(f"{prefix}{line}")
+
+
 def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
@@ -90,7 +96,7 @@ def run(
                                 progress=lambda t: bar.update(task, completed=t),
                                 invocation=invocation)
     except SpecError as exc:
-        _err(f"error: {exc}")
+        _spec_err("error: ", exc)
         raise typer.Exit(2) from None
     except SimulationFailure as exc:
         _err(f"simulation failed: {exc}")
@@ -132,7 +138,7 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
             typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
         except SpecError as exc:
             bad += 1
-            _err(f"error {path}: {exc}")
+            _spec_err(f"error {path}: ", exc)
     if bad:
         raise typer.Exit(2)
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pipeline.controllers.base import CONTROLLERS, controller_type
-from pipeline.errors import SpecError
+from pipeline.errors import SpecError, raise_all
 from pipeline.mechanics import derive, formulate
 from pipeline.models import MODELS, get_model, model_names
 from pipeline.planners import PLANNERS, design_controller
@@ -32,6 +32,7 @@ from pipeline.simulate.experiment import Disturbance, Experiment
 from pipeline.simulate.integrators import SolverOptions
 from pipeline.spec import Spec, default_gains, limits, spec_hash, validate_structure
 from pipeline.spec.hashing import engine_version, source_hash
+from pipeline.spec.schema import sort_errors
 from pipeline.terrain import terrain_from_spec
 
 _SYSTEMS: dict[str, Any] = {}
@@ -99,18 +100,19 @@ def resolve(raw: dict) -> Built:
         _SYSTEMS[sys_key] = entry.build(terrain)
     system = _SYSTEMS[sys_key]
 
+    errors: list[SpecError] = []  # every error of the sections below, in one pass
     # parameters
     own = [p for p in system.parameters if not p.name.startswith("terrain_")]
     own_names = [p.name for p in own]
     params: dict[str, float] = system.parameter_defaults()
     for k, v in spec.model.params.items():
         if k not in own_names:
-            raise SpecError(f"model.params.{k}", f"unknown parameter of {entry.name}", k,
-                            own_names)
+            errors.append(SpecError(f"model.params.{k}", f"unknown parameter of {entry.name}"
+                                    f"{_suggest(k, own_names)}", k, own_names))
         params[k] = float(v)
     for p in own:
         if p.positive and params[p.name] <= 0:
-            raise SpecError(f"model.params.{p.name}", "must be > 0", params[p.name])
+            errors.append(SpecError(f"model.params.{p.name}", "must be > 0", params[p.name]))
     if terrain is not None:
         for k, v in terrain.parameters().items():
             params[f"terrain_{k}"] = float(v)
@@ -124,48 +126,60 @@ def resolve(raw: dict) -> Built:
         val = getattr(spec.formulation, k)
         if val is not None:
             if k not in gains:
-                raise SpecError(f"formulation.{k}", f"not a gain of {method}", k,
-                                sorted(gains) or "none (it has no gains)")
-            if k not in used:
-                raise SpecError(f"formulation.{k}", f"{method} does not use {k} for "
-                                f"{entry.name} ({_GAIN_ROLE[k]}); remove it", val,
-                                sorted(used) or "no gains")
+                errors.append(SpecError(f"formulation.{k}", f"not a gain of {method}", k,
+                                        sorted(gains) or "none (it has no gains)"))
+            elif k not in used:
+                errors.append(SpecError(f"formulation.{k}", f"{method} does not use {k} for "
+                                        f"{entry.name} ({_GAIN_ROLE[k]}); remove it", val,
+                                        sorted(used) or "no gains"))
             gains[k] = float(val)
     if method == "gear" and spec.solver.method != "idas":
-        raise SpecError("solver.method", "the gear formulation is an implicit DAE: use idas",
-                        spec.solver.method, ["idas"])
+        errors.append(SpecError("solver.method", "the gear formulation is an implicit DAE: "
+                                "use idas", spec.solver.method, ["idas"]))
     params.update(gains)
 
     # controller type (its design happens in phase 2)
     ctrl_spec = spec.controller or {"type": "constant"}
-    kind = controller_type(ctrl_spec, "controller")
+    try:
+        kind = controller_type(ctrl_spec, "controller")
+    except SpecError as exc:
+        errors.append(exc)
 
     # initial state and disturbances
     coords = system.coordinate_names
-    q0 = dict(entry.initial(params)) if entry.initial else {}
+    try:
+        q0 = dict(entry.initial(params)) if entry.initial else {}
+    except Exception:  # noqa: BLE001 - only with the parameter errors above, reported
+        if not errors:
+            raise
+        q0 = {}
     for section, values in (("q", spec.initial.q), ("qdot", spec.initial.qdot)):
         for k in values:
             if k not in coords:
-                raise SpecError(f"initial.{section}.{k}", "unknown coordinate", k, coords)
+                errors.append(SpecError(f"initial.{section}.{k}",
+                                        f"unknown coordinate{_suggest(k, coords)}", k, coords))
     q0.update(spec.initial.q)
     lam0 = spec.initial.lambda_
     names = _state_names(system, method)
     n_extra = len(names) - 2 * len(coords)
     if lam0 is not None:
         if method != "lambda_dot":
-            raise SpecError("initial.lambda",
-                            f"only lambda_dot has multiplier states, not {method}")
-        if len(lam0) != n_extra:
-            raise SpecError("initial.lambda", f"needs {n_extra} values", lam0)
+            errors.append(SpecError("initial.lambda",
+                                    f"only lambda_dot has multiplier states, not {method}"))
+        elif len(lam0) != n_extra:
+            errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
     disturbances = []
     for i, d in enumerate(spec.disturbances):
         if d.state not in names:
-            raise SpecError(f"disturbances[{i}].state", "unknown state", d.state, names)
+            errors.append(SpecError(f"disturbances[{i}].state",
+                                    f"unknown state{_suggest(d.state, names)}", d.state, names))
         if d.t > spec.horizon.t_end:
-            raise SpecError(f"disturbances[{i}].t", "after the end of the horizon", d.t)
+            errors.append(SpecError(f"disturbances[{i}].t", "after the end of the horizon",
+                                    d.t))
         disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
     if spec.horizon.dt > spec.horizon.t_end:
-        raise SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt)
+        errors.append(SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt))
+    raise_all(sort_errors(errors, raw))
     has_constraints = bool(system.holonomic or system.nonholonomic)
     rates = {k: v for k, v in gains.items() if v > 0} if has_constraints else {}
     top = max(rates, key=rates.get) if rates else ""
@@ -190,6 +204,13 @@ _GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",
               "beta": "it stabilizes holonomic constraints",
               "sigma": "it stabilizes holonomic constraints",
               "gamma": "it stabilizes the velocity constraints"}
+
+
+def _suggest(name: str, valid: list[str]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def used_gains(method: str, holonomic: bool, nonholonomic: bool) -> set[str]:

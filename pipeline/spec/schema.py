@@ -18,7 +18,7 @@ from pydantic import (
     field_validator,
 )
 
-from pipeline.errors import SpecError
+from pipeline.errors import SpecError, raise_all
 from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 from pipeline.simulate.integrators import SOLVERS
 from pipeline.spec.limits import LimitsSection
@@ -147,7 +147,9 @@ def _loc(loc: tuple) -> str:
 
 
 def validate_structure(data: dict) -> Spec:
-    """Section-level validation (types, ranges, unknown keys; the sweep section's own checks)."""
+    """Section-level validation (types, ranges, unknown keys; the sweep section's own
+    checks). Every error is reported in one pass, in the order of the spec file
+    (:class:`~pipeline.errors.SpecErrors` when there are several)."""
     if not isinstance(data, dict):
         raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
     check_values(data)
@@ -155,29 +157,78 @@ def validate_structure(data: dict) -> Spec:
     try:
         spec = Spec.model_validate(data)
     except ValidationError as exc:
-        error = _spec_error(exc, data)
+        errors = _spec_errors(exc, data)
     else:
         if spec.sweep is not None:
             check_section(spec.sweep)  # what a schema cannot check (count without sampling, ...)
         return spec
-    raise error from None
+    raise_all(errors)
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _spec_error(exc: ValidationError, data: dict) -> SpecError:
-    """The first error of ``exc`` as a SpecError naming the field and what is valid; a
-    misspelt key (``horizn``) comes before the required key it misses (``horizon``)."""
+def file_order(data: Any, path: str) -> tuple:
+    """A sort key placing ``path`` (``solver.method``, ``disturbances[1].t``) where it
+    stands in the spec ``data`` (keys in the order written; unknown ones last)."""
+    import re
+
+    key: list[int] = []
+    node = data
+    for name, index in re.findall(r"\.?([^.\[\]]+)|\[(\d+)\]", path):
+        if index:
+            i = int(index)
+            key.append(i)
+            node = node[i] if isinstance(node, list) and i < len(node) else None
+        elif isinstance(node, dict):
+            keys = list(node)
+            key.append(keys.index(name) if name in keys else len(keys))
+            node = node.get(name)
+        else:
+            key.append(10**9)
+            node = None
+    return tuple(key)
+
+
+def sort_errors(errors: list[SpecError], data: Any) -> list[SpecError]:
+    """``errors`` in the order of the spec file (stable for ties)."""
+    return sorted(errors, key=lambda e: file_order(data, e.path or ""))
+
+
+def _spec_errors(exc: ValidationError, data: dict) -> list[SpecError]:
+    """Every error of ``exc`` as a SpecError naming the field and what is valid, in file
+    order; a required key (``horizon``) that a misspelt key (``horizn``) was meant to
+    be is reported once, as the misspelling ("did you mean 'horizon'?")."""
     errors = exc.errors()
-    err = errors[0]
-    if err["type"] == "missing":
-        extra = [e for e in errors if e["type"] == "extra_forbidden"
-                 and e["loc"][:-1] == err["loc"][:-1]]
-        err = extra[0] if extra else err
-    path = _loc(err["loc"])
-    if path == "sweep" or path.startswith(("sweep.", "sweep[")):
-        try:
-            check_section(data["sweep"])  # the sweep schema words its own errors
-        except SpecError as sweep_error:
-            return sweep_error
+    out: list[SpecError] = []
+    sweep_done = False
+    for err in errors:
+        path = _loc(err["loc"])
+        if path == "sweep" or path.startswith(("sweep.", "sweep[")):
+            if sweep_done:
+                continue
+            sweep_done = True
+            try:
+                check_section(data["sweep"])  # the sweep schema words its own errors
+            except SpecError as sweep_error:
+                out.append(sweep_error)
+                continue
+        if err["type"] == "missing" and _misspelt(err, errors):
+            continue
+        out.append(_spec_error(err, path))
+    return sort_errors(out, data)
+
+
+def _misspelt(missing: dict, errors: list[dict]) -> bool:
+    import difflib
+
+    name = str(missing["loc"][-1])
+    for e in errors:
+        if e["type"] == "extra_forbidden" and e["loc"][:-1] == missing["loc"][:-1] \
+                and difflib.get_close_matches(str(e["loc"][-1]), [name], n=1, cutoff=0.6):
+            return True
+    return False
+
+
+def _spec_error(err: dict, path: str) -> SpecError:
     msg = err["msg"].removeprefix("Value error, ")
     valid = None
     if err["type"] == "extra_forbidden":

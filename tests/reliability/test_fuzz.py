@@ -84,7 +84,7 @@ BASES: dict[str, dict] = {
     "pendulum": {
         "name": "fuzz-pendulum",
         "model": {"name": "pendulum", "params": {"m": 1.0, "l": 1.0}},
-        "formulation": {"method": "lambda_dot", "alpha": 5.0, "beta": 5.0, "gamma": 5.0},
+        "formulation": {"method": "lambda_dot", "alpha": 5.0, "beta": 5.0},  # no gamma: unused
         "initial": {"q": {"x": 0.3, "y": -0.95}, "qdot": {"x": 0.0}},
         "controller": {"type": "constant", "inputs": {"tau_x": 0.05}},
         "horizon": {"t_end": 0.05, "dt": 0.01},
