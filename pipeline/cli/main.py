@@ -68,6 +68,7 @@ def run(
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
     """
+    from pipeline.cli.options import check_folder
     from pipeline.run import single
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
@@ -78,6 +79,7 @@ def run(
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
+        check_folder(out, "--out")  # before anything is created on disk
         built = build(load_spec(spec, overrides or []))
         t_end = built.experiment.t_end
         invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],

@@ -25,6 +25,22 @@ def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, ke
     raise KeyboardInterrupt
 
 
+def _check_options(jobs, count, seed, dask_local, method, scheduler, results) -> None:
+    """Every option checked before anything is created on disk (exit 2 naming it)."""
+    from pipeline.cli import options
+    from pipeline.errors import SpecError
+    from pipeline.spec.sweep import METHODS
+
+    options.check_positive_int(jobs, "--jobs")
+    options.check_positive_int(count, "--count")
+    options.check_positive_int(seed, "--seed", 0)
+    options.check_positive_int(dask_local, "--dask-local")
+    if method is not None and method not in METHODS:
+        raise SpecError("--method", "not one of the valid choices", method, list(METHODS))
+    options.check_scheduler(scheduler)
+    options.check_folder(results, "--results", last_is_destination=False)
+
+
 def sweep(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML), with or without sweep:")],
     overrides: Annotated[list[str] | None,
@@ -55,6 +71,7 @@ def sweep(
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
+        _check_options(jobs, count, seed, dask_local, method, scheduler, results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
         if dry_run:

@@ -48,7 +48,7 @@ class LimitsSection(BaseModel):
     samples: float = Field(default=1e7, gt=0, description="output samples t_end/dt")
     monitor_samples: float = Field(default=1e7, gt=0,
                                    description="residual-check samples of the run")
-    schedule_points: float = Field(default=1e6, gt=0,
+    schedule_points: float = Field(default=1e5, gt=0,
                                    description="gain-schedule points t_end/gain_dt")
     heightmap_cells: float = Field(default=1e6, gt=0,
                                    description="cells of every heightmap grid")

@@ -1,0 +1,80 @@
+"""Command-line options checked before anything is created on disk (docs/reliability.md).
+
+Each check raises :class:`~pipeline.errors.SpecError` naming the option (``--out``,
+``--results``, ``--jobs``), which the commands turn into exit 2.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+from pipeline.errors import SpecError
+
+# the store writes ".<name>.tmp-<random>" and ".<name>.lock" beside a destination, and a
+# failed run "<name>-failed": a destination's last component leaves room for them
+SIBLING_ROOM = 24
+PATH_MAX = 4096
+
+
+def _name_max(path: Path) -> int:
+    probe = path
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        return int(os.pathconf(probe if probe.exists() else ".", "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
+
+
+def check_folder(path: Path | None, option: str, last_is_destination: bool = True) -> None:
+    """``path`` can be a folder dde writes: no component too long for the filesystem (the
+    last one with room for the temporary and lock siblings), no component that exists
+    as something other than a folder, not longer than ``PATH_MAX``."""
+    if path is None:
+        return
+    text = os.fspath(path)
+    if not text.strip():
+        raise SpecError(option, "must not be empty", text)
+    if "\x00" in text:
+        raise SpecError(option, "contains a NUL character")
+    if len(os.fsencode(text)) > PATH_MAX - 64:
+        raise SpecError(option, f"path longer than {PATH_MAX - 64} bytes", text[:80] + "…")
+    limit = _name_max(Path(text).absolute())
+    parts = Path(text).parts
+    for i, part in enumerate(parts):
+        room = SIBLING_ROOM if last_is_destination and i == len(parts) - 1 else 0
+        if len(os.fsencode(part)) > limit - room:
+            raise SpecError(option, f"a path component is longer than {limit - room} bytes "
+                            f"(the filesystem allows {limit}"
+                            + (f", less {room} for dde's temporary and lock files" if room
+                               else "") + ")", part[:80] + ("…" if len(part) > 80 else ""))
+    probe = Path(text)
+    for ancestor in [probe, *probe.parents]:
+        if ancestor.is_symlink() or ancestor.exists():
+            if not ancestor.is_dir():
+                raise SpecError(option, "is a file (or inside one), not a folder",
+                                str(ancestor))
+            break
+
+
+def check_positive_int(value: int | None, option: str, minimum: int = 1) -> None:
+    if value is not None and value < minimum:
+        raise SpecError(option, f"must be an integer >= {minimum}", value)
+
+
+_ADDRESS = re.compile(r"^((tcp|tls|inproc|ucx|ws|wss)://)?[^\s/:]+(:\d{1,6})?/?$")
+
+
+def check_scheduler(address: str | None, option: str = "--scheduler") -> None:
+    """A Dask scheduler address of the form ``[tcp://]host[:port]`` (syntax only; the
+    connection itself is checked by the executor)."""
+    if address is None:
+        return
+    if not _ADDRESS.match(address):
+        raise SpecError(option, "not a scheduler address", address,
+                        "tcp://host:port (or tls://, ws://, wss://, inproc://, ucx://)")
+    port = address.split("://", 1)[-1].rpartition(":")[2].rstrip("/")
+    if ":" in address.split("://", 1)[-1] and port.isdigit() and not 0 < int(port) < 65536:
+        raise SpecError(option, "port out of range 1..65535", address)
