@@ -68,7 +68,7 @@ def run(
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
     """
-    from pipeline.cli.options import check_folder
+    from pipeline.cli.options import check_folder, report_interrupt
     from pipeline.run import single
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
@@ -109,7 +109,7 @@ def run(
             _err(f"  partial trajectory kept (complete = false) in {exc.partial}")
         raise typer.Exit(3) from None
     except KeyboardInterrupt:
-        _err("interrupted: no results written")
+        report_interrupt()
         raise typer.Exit(130) from None
     if res.skipped:
         typer.echo(f"{res.name}: up to date (spec_hash {res.spec_hash}) in {res.folder}; "
@@ -237,13 +237,17 @@ def main() -> None:  # pragma: no cover
 
     _CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
+    from pipeline.cli.options import report_interrupt
+
     try:
         app()
     except SystemExit as done:
+        if done.code == 130:  # typer/click exit 130 silently on an interrupt while parsing
+            report_interrupt()
         _exit_now(done.code)
         raise
     except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
-        _err("interrupted: no results written")
+        report_interrupt()
         raise SystemExit(130) from None
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):

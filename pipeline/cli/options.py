@@ -78,3 +78,19 @@ def check_scheduler(address: str | None, option: str = "--scheduler") -> None:
     port = address.split("://", 1)[-1].rpartition(":")[2].rstrip("/")
     if ":" in address.split("://", 1)[-1] and port.isdigit() and not 0 < int(port) < 65536:
         raise SpecError(option, "port out of range 1..65535", address)
+
+
+_INTERRUPT_REPORTED = [False]
+
+
+def report_interrupt(message: str = "interrupted: no results written") -> None:
+    """Print the interrupt message once (a command's own, else the generic one)."""
+    import sys
+
+    if not _INTERRUPT_REPORTED[0]:
+        _INTERRUPT_REPORTED[0] = True
+        try:
+            sys.stderr.write(message + "\n")
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass

@@ -90,7 +90,10 @@ def sweep(
         _err(f"error: {exc}")
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
-        _err("interrupted: finished runs are kept; run the same command again to resume")
+        from pipeline.cli.options import report_interrupt
+
+        report_interrupt("interrupted: finished runs are kept; run the same command again "
+                         "to resume")
         raise typer.Exit(130) from None
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
