@@ -66,7 +66,7 @@ def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
                         [str(r) for r in roots])
     if ppath.suffix.lower() not in (".yaml", ".yml"):
         raise SpecError("extends", "must name a .yaml spec", short(parent))
-    if not ppath.is_file():
+    if not (ppath.exists() or ppath.is_symlink()):
         raise SpecError("extends", f"spec to extend not found: {ppath}", short(parent))
     try:
         base = load_yaml(ppath)
