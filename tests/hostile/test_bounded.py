@@ -1,0 +1,52 @@
+"""The memory-hungry cases of the corpus through the real ``dde`` command, in a subprocess
+with resource limits set by the test: address space (RLIMIT_AS) and CPU seconds
+(RLIMIT_CPU), never wall clock. Each must exit 2 naming the field, with a peak resident
+set (the child's own ru_maxrss) within 500 MB: refused before anything is allocated."""
+
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+
+import pytest
+
+from tests.hostile.corpus import CASES, materialize
+
+BOUNDED = ["spec-dev-zero", "spec-dev-urandom", "spec-fifo", "spec-huge-sparse",
+           "heightmap-header-1e10", "budget-gain-dt-1e-12", "budget-baumgarte-1e6",
+           "budget-output-samples"]
+ADDRESS_SPACE = 1_500_000_000  # bytes: casadi, numpy and h5py mapped, no big array
+CPU_SECONDS = 60  # a hang becomes SIGXCPU, counted in CPU time
+MAX_RSS_KB = 500_000
+CMD = [sys.executable, "-c", "from pipeline.cli import main; main()"]
+
+
+def _limits() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE, ADDRESS_SPACE))
+    resource.setrlimit(resource.RLIMIT_CPU, (CPU_SECONDS, CPU_SECONDS))
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c.id in BOUNDED],
+                         ids=lambda c: c.id)
+def test_refused_in_bounded_memory(case, tmp_path):
+    materialize(case, tmp_path)
+    cwd = tmp_path / case.cwd
+    env = {**os.environ, "DDE_DEBUG": ""}
+    log = tmp_path / "output.txt"
+    with open(log, "wb") as sink:
+        proc = subprocess.Popen(CMD + case.argv, cwd=cwd, stdout=sink, stderr=sink, env=env,
+                                preexec_fn=_limits)
+        _, status, usage = os.wait4(proc.pid, 0)  # bounded by RLIMIT_CPU, not a clock
+    proc.returncode = code = os.waitstatus_to_exitcode(status)
+    out, err = log.read_bytes(), b""
+    text = (out + err).decode(errors="replace")
+    assert code == case.exit, f"{case.id}: {code} {text[-600:]}"
+    assert "internal error" not in text
+    for word in case.keywords:
+        assert word in text, (case.id, text[-600:])
+    assert not (cwd / "results").exists()
+    assert usage.ru_maxrss < MAX_RSS_KB, (case.id, usage.ru_maxrss)
+
+
