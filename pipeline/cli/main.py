@@ -237,17 +237,17 @@ def main() -> None:  # pragma: no cover
 
     _CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
-    from pipeline.cli.options import report_interrupt
+    from pipeline.cli.options import report_interrupt_once
 
     try:
         app()
     except SystemExit as done:
         if done.code == 130:  # typer/click exit 130 silently on an interrupt while parsing
-            report_interrupt()
+            report_interrupt_once()
         _exit_now(done.code)
         raise
     except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
-        report_interrupt()
+        report_interrupt_once()
         raise SystemExit(130) from None
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):

@@ -84,13 +84,17 @@ _INTERRUPT_REPORTED = [False]
 
 
 def report_interrupt(message: str = "interrupted: no results written") -> None:
-    """Print the interrupt message once (a command's own, else the generic one)."""
-    import sys
+    """Print a command's interrupt message (and remember that one was printed)."""
+    import typer
 
+    _INTERRUPT_REPORTED[0] = True
+    try:
+        typer.echo(message, err=True)
+    except (OSError, ValueError):
+        pass
+
+
+def report_interrupt_once(message: str = "interrupted: no results written") -> None:
+    """The generic message, unless the command printed its own."""
     if not _INTERRUPT_REPORTED[0]:
-        _INTERRUPT_REPORTED[0] = True
-        try:
-            sys.stderr.write(message + "\n")
-            sys.stderr.flush()
-        except (OSError, ValueError):
-            pass
+        report_interrupt(message)
