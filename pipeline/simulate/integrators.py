@@ -88,13 +88,22 @@ def _integrate_casadi(loop, x0, grid, p, opts):
         integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)
         loop._cache[key] = integrator
     t0 = time.perf_counter()
+    raised: list[BaseException] = []
     try:
-        res = integrator(x0=x0, p=np.concatenate([p, [grid[0], h]]))
+        # CasADi checks for signals while it integrates: the Python handler's
+        # KeyboardInterrupt becomes "rhs failed: KeyboardInterrupt", a RuntimeError (or
+        # nothing at all); either way the interrupt is raised here, never retried
+        with _signal_exceptions(raised):
+            res = integrator(x0=x0, p=np.concatenate([p, [grid[0], h]]))
     except RuntimeError as exc:
+        if raised or "KeyboardInterrupt" in str(exc):
+            raise (raised[0] if raised else KeyboardInterrupt()) from None
         raise SimulationFailure(
             f"{opts.method} failed: {_first_line(exc)}",
             {"t_start": float(grid[0]), "t_end": float(grid[-1]), "x_start": list(map(float, x0))},
         ) from None
+    if raised:
+        raise raised[0]
     wall = time.perf_counter() - t0
     X = np.array(res["xf"]).T
     st = integrator.stats()
