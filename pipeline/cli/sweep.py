@@ -41,6 +41,21 @@ def _check_options(jobs, count, seed, dask_local, method, scheduler, results) ->
     options.check_folder(results, "--results", last_is_destination=False)
 
 
+def _check_points(spec: Path, overrides: list[str], n: int) -> None:
+    """The sweep's points (command-line axes included) within the spec's budget."""
+    from pipeline.errors import SpecError
+    from pipeline.spec import load_spec
+    from pipeline.spec.limits import LimitsSection, check_sweep_points
+    from pipeline.spec.sweep import split_overrides
+
+    raw = load_spec(spec, split_overrides(overrides)[0])
+    try:
+        limits = LimitsSection.model_validate(raw.get("limits") or {})
+    except ValueError:
+        raise SpecError("limits", "invalid (dde validate names the field)") from None
+    check_sweep_points(n, limits)
+
+
 def sweep(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML), with or without sweep:")],
     overrides: Annotated[list[str] | None,
@@ -74,6 +89,7 @@ def sweep(
         _check_options(jobs, count, seed, dask_local, method, scheduler, results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
+        _check_points(spec, overrides or [], len(plan.runs))  # limits.sweep_points
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
                        f"runs ({plan.definition.method}) -> {results / plan.name}")

@@ -21,9 +21,9 @@ from pydantic import (
 from pipeline.errors import SpecError, raise_all
 from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 from pipeline.simulate.integrators import SOLVERS
-from pipeline.spec.limits import LimitsSection
+from pipeline.spec.limits import LimitsSection, check_sweep_points
 from pipeline.spec.load import check_values, short
-from pipeline.spec.sweep import SweepSection, check_section
+from pipeline.spec.sweep import SweepSection, check_section, section_size
 
 MIN_STEP = 1e-9  # s: the smallest solver.max_step; the integrators normalize time by
 #                  the chunk length and round to 12 digits, so a smaller cap would read 0
@@ -161,6 +161,7 @@ def validate_structure(data: dict) -> Spec:
     else:
         if spec.sweep is not None:
             check_section(spec.sweep)  # what a schema cannot check (count without sampling, ...)
+            check_sweep_points(section_size(spec.sweep), spec.limits)
         return spec
     raise_all(errors)
     raise AssertionError("unreachable")  # pragma: no cover

@@ -497,11 +497,16 @@ def check_section(section) -> SweepSection:
     when the sweep is expanded. Values of the swept keys are checked there too, as
     each point is validated as a spec."""
     sec = _validate_section(section)
-    axes, dists, _ = _section_axes(sec)
-    size = SweepDef(sec.method, axes, dists, sec.count).size()
+    size = section_size(sec)
     if size > MAX_RUNS:
         raise SpecError("sweep", f"more than {MAX_RUNS} runs", size)
     return sec
+
+
+def section_size(sec: SweepSection) -> int:
+    """Runs of a validated section as written (without command-line axes)."""
+    axes, dists, _ = _section_axes(sec)
+    return SweepDef(sec.method, axes, dists, sec.count).size()
 
 
 def define(section: dict | SweepSection | None, cli_axes: dict[str, list] | None = None,
