@@ -100,7 +100,8 @@ def sweep(
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
                         rerun=rerun, force=force, progress=not quiet)
     except SpecError as exc:
-        _err(f"error: {exc}")
+        for line in str(exc).splitlines():  # every error of a spec, one line each
+            _err(f"error: {line}")
         raise typer.Exit(2) from None
     except SweepBusy as exc:
         _err(f"error: {exc}")
