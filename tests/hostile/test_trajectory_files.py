@@ -120,3 +120,15 @@ def test_a_truncated_file_is_refused(good, tmp_path):
 def test_the_good_file_still_shows(good):
     res = CliRunner().invoke(app, ["show", str(good)])
     assert res.exit_code == 0 and "samples 11" in res.stdout
+
+
+def test_attributes_that_are_not_json_are_shown_as_text(good, tmp_path):
+    path = tmp_path / "trajectory.h5"
+    shutil.copy(good, path)
+    with h5py.File(path, "r+") as f:
+        f.attrs["metrics"] = "{not json"
+        f.attrs["parameters"] = "[1, 2"
+        f.attrs["timings"] = b"\xff\xfe{"
+    res = CliRunner().invoke(app, ["show", str(path)])
+    assert res.exit_code == 0, res.output
+    assert "samples 11" in res.stdout
