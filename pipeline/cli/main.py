@@ -79,7 +79,7 @@ def run(
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
-        check_folder(out, "--out")  # before anything is created on disk
+        check_folder(out, "out")  # before anything is created on disk
         built = build(load_spec(spec, overrides or []))
         t_end = built.experiment.t_end
         invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else ["dde", "run", str(spec)],

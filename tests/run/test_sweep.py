@@ -437,7 +437,8 @@ def test_a_run_that_raises_is_reported_not_raised(tmp_path):
     from pipeline.run.executors import execute_run
 
     out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, False, False)
-    assert out["status"] == "error" and "SpecError: model: Field required" in out["error"]
+    assert out["status"] == "error" and "SpecError" in out["error"]
+    assert "model: Field required" in out["error"]  # with every other error of the spec
     assert out["row"] is None and out["folder"] == ""
     h = build(BASE).spec_hash
     out = execute_run(BASE, str(tmp_path / "b"), "f" * 16, False, False)  # other code version
