@@ -83,7 +83,7 @@ def resolve(raw: dict) -> Built:
     t_start = time.perf_counter()
     spec = validate_structure(raw)
     limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
-    limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
+    cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
     try:
         entry = get_model(spec.model.name)
     except KeyError:
@@ -183,7 +183,7 @@ def resolve(raw: dict) -> Built:
     has_constraints = bool(system.holonomic or system.nonholonomic)
     rates = {k: v for k, v in gains.items() if v > 0} if has_constraints else {}
     top = max(rates, key=rates.get) if rates else ""
-    limits.check_run(spec, rates.get(top, 0.0), f"formulation.{top}")
+    limits.check_run(spec, rates.get(top, 0.0), f"formulation.{top}", cells)
 
     resolved = spec.model_dump(by_alias=True, exclude_none=False)
     resolved["model"]["params"] = {k: params[k] for k in own_names}

@@ -34,9 +34,12 @@ from pipeline.errors import SpecError
 # measured (docs/reliability.md): a run holds ~300 MB (casadi, numpy, rerun, h5py) plus
 # ~1 KB per output sample (states, every recorded quantity, HDF5 and recording buffers)
 # and ~0.8 KB per monitor sample (the integrator's output grid and its states)
+# and ~2.2 KB per heightmap cell (the splines and CasADi's interpolants with their
+# derivatives: 200 x 200 cells 261 MB, 500 x 500 cells 789 MB peak RSS)
 BASE_BYTES = 300e6
 BYTES_PER_SAMPLE = 1000.0
 BYTES_PER_MONITOR_SAMPLE = 800.0
+BYTES_PER_CELL = 2200.0
 MB = 1e6
 
 
@@ -50,7 +53,7 @@ class LimitsSection(BaseModel):
                                    description="residual-check samples of the run")
     schedule_points: float = Field(default=1e5, gt=0,
                                    description="gain-schedule points t_end/gain_dt")
-    heightmap_cells: float = Field(default=1e6, gt=0,
+    heightmap_cells: float = Field(default=2.5e5, gt=0,
                                    description="cells of every heightmap grid")
     sweep_points: float = Field(default=1e5, gt=0, description="runs of one sweep")
     steps: float = Field(default=2e5, gt=0, description="integrator steps of one run")
@@ -70,6 +73,7 @@ def check_horizon(spec: Any) -> None:
     if n > lim.samples:
         raise _over("horizon.dt", "output samples", n, "samples", lim.samples,
                     spec.horizon.dt)
+    check_memory(spec)  # the output samples alone
     ctrl = spec.controller or {}
     gain_dt = ctrl.get("gain_dt") if isinstance(ctrl, Mapping) else None
     if isinstance(gain_dt, (int, float)) and not isinstance(gain_dt, bool) and gain_dt > 0:
@@ -87,11 +91,13 @@ def monitor_samples(t_end: float, dt: float, rate: float) -> float:
     return t_end / min(dt, 1.0 / (4.0 * rate)) + 1
 
 
-def check_run(spec: Any, rate: float, gain_field: str) -> None:
+def check_run(spec: Any, rate: float, gain_field: str, cells: float = 0.0,
+              cells_field: str = "terrain.file") -> None:
     """Monitor samples and the expected memory, once the formulation's gains are known.
 
     ``rate`` is the largest stabilization gain (0 without constraints), ``gain_field``
-    the spec field it came from (``formulation.beta``), named when it sizes the grid.
+    the spec field it came from (``formulation.beta``), named when it sizes the grid;
+    ``cells`` the heightmap cells of the terrain (:func:`check_heightmaps`).
     """
     lim: LimitsSection = spec.limits
     t_end, dt = spec.horizon.t_end, spec.horizon.dt
@@ -102,15 +108,34 @@ def check_run(spec: Any, rate: float, gain_field: str) -> None:
     if n_mon > lim.monitor_samples:
         raise _over(field, "residual-check (monitor) samples", n_mon, "monitor_samples",
                     lim.monitor_samples, value)
-    need = BASE_BYTES + BYTES_PER_SAMPLE * n_out + BYTES_PER_MONITOR_SAMPLE * (n_mon - n_out)
+    check_memory(spec, max(n_mon - n_out, 0), field, value, cells, cells_field)
+
+
+def check_memory(spec: Any, n_monitor: float = 0.0, monitor_field: str = "horizon.dt",
+                 monitor_value: Any = None, cells: float = 0.0,
+                 cells_field: str = "terrain.file") -> None:
+    """The expected memory (output samples, extra monitor samples, heightmap cells; the
+    model is in the module docstring) within ``limits.memory_mb``, naming the largest
+    contributor's field."""
+    lim: LimitsSection = spec.limits
+    dt = spec.horizon.dt
+    n_out = spec.horizon.t_end / dt + 1
+    parts: dict[str, float] = {}
+    shown: dict[str, Any] = {}
+    for key, amount, value in (("horizon.dt", BYTES_PER_SAMPLE * n_out, dt),
+                               (monitor_field, BYTES_PER_MONITOR_SAMPLE * n_monitor,
+                                monitor_value),
+                               (cells_field, BYTES_PER_CELL * cells, f"{cells:.3g} cells")):
+        parts[key] = parts.get(key, 0.0) + amount
+        shown.setdefault(key, value)
+    need = BASE_BYTES + sum(parts.values())
     if need > lim.memory_mb * MB:
-        big = field if n_mon - n_out > n_out else "horizon.dt"
+        big = max(parts, key=parts.get)
         raise SpecError(big, f"the run would need about {need / MB:.0f} MB "
-                        f"({n_out:.3g} output and {max(n_mon - n_out, 0):.3g} monitor "
-                        f"samples), over the budget limits.memory_mb = {lim.memory_mb:g}; "
-                        "raise limits.memory_mb (in the spec or with "
-                        "-s limits.memory_mb=...) to allow it",
-                        value if big == field else dt)
+                        f"({n_out:.3g} output samples, {n_monitor:.3g} monitor samples, "
+                        f"{cells:.3g} heightmap cells), over the budget limits.memory_mb = "
+                        f"{lim.memory_mb:g}; raise limits.memory_mb (in the spec or with "
+                        "-s limits.memory_mb=...) to allow it", shown[big])
 
 
 def heightmap_files(terrain: Any, path: str = "terrain") -> Iterator[tuple[str, Any]]:
@@ -126,18 +151,24 @@ def heightmap_files(terrain: Any, path: str = "terrain") -> Iterator[tuple[str, 
             yield from heightmap_files(v, f"{path}[{i}]")
 
 
-def check_heightmaps(spec: Any, base_dir: Path | None = None) -> None:
+def check_heightmaps(spec: Any, base_dir: Path | None = None) -> int:
     """Every heightmap file of the terrain: its cells (from the ``.npy`` header, or the
-    ``.csv`` file's size) within ``limits.heightmap_cells``, before anything is read."""
+    ``.csv`` file's size) within ``limits.heightmap_cells``, before anything is read.
+    Returns the cells of all of them."""
     from pipeline.terrain.heightmap import grid_cells
 
     budget = spec.limits.heightmap_cells
+    total = 0
     for field, file in heightmap_files(spec.terrain):
         if not isinstance(file, (str, os.PathLike)):
             continue  # the terrain's own validation words this
         cells = grid_cells(file, field, base_dir)
         if cells > budget:
             raise _over(field, "heightmap cells", cells, "heightmap_cells", budget, file)
+        total += cells
+    if total:
+        check_memory(spec, cells=total, cells_field=field if total == cells else "terrain")
+    return total
 
 
 def check_sweep_points(n: int, limits: LimitsSection) -> None:
