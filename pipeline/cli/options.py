@@ -64,7 +64,8 @@ def check_positive_int(value: int | None, option: str, minimum: int = 1) -> None
         raise SpecError(option, f"must be an integer >= {minimum}", value)
 
 
-_ADDRESS = re.compile(r"^((tcp|tls|inproc|ucx|ws|wss)://)?[^\s/:]+(:\d{1,6})?/?$")
+_ADDRESS = re.compile(r"^((tcp|tls|inproc|ucx|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+)"
+                      r"(:\d{1,6})?/?$")
 
 
 def check_scheduler(address: str | None, option: str = "--scheduler") -> None:

@@ -25,20 +25,20 @@ def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, ke
     raise KeyboardInterrupt
 
 
-def _check_options(jobs, count, seed, dask_local, method, scheduler, results) -> None:
-    """Every option checked before anything is created on disk (exit 2 naming it)."""
+def _check_options(count, seed, method, scheduler, results: str) -> None:
+    """The options the backend check leaves (pipeline.run.sweep.check_backend_options),
+    checked before anything is created on disk (exit 2 naming the option)."""
     from pipeline.cli import options
     from pipeline.errors import SpecError
     from pipeline.spec.sweep import METHODS
 
-    options.check_positive_int(jobs, "--jobs")
     options.check_positive_int(count, "--count")
     options.check_positive_int(seed, "--seed", 0)
-    options.check_positive_int(dask_local, "--dask-local")
     if method is not None and method not in METHODS:
         raise SpecError("--method", "not one of the valid choices", method, list(METHODS))
     options.check_scheduler(scheduler)
-    options.check_folder(results, "--results", last_is_destination=False)
+    if "://" not in str(results):  # a local folder (a URL is the store's to check)
+        options.check_folder(Path(results), "--results", last_is_destination=False)
 
 
 def _check_points(spec: Path, overrides: list[str], n: int) -> None:
@@ -64,7 +64,8 @@ def sweep(
                                              help="local worker processes (default: cores)")]
     = None,
     scheduler: Annotated[str | None, typer.Option(
-        help="run on a Dask cluster, e.g. tcp://host:8786 (shared results folder)")] = None,
+        help="run on a Dask cluster, e.g. tcp://host:8786 (workers return the outputs; "
+             "no shared file system needed)")] = None,
     dask_local: Annotated[int | None, typer.Option(
         "--dask-local", help="run on a Dask LocalCluster of N workers on 127.0.0.1")] = None,
     method: Annotated[str | None, typer.Option(help="grid|random|lhs|monte_carlo")] = None,
@@ -72,33 +73,40 @@ def sweep(
     seed: Annotated[int | None, typer.Option(help="seed of the random/LHS draws")] = None,
     name: Annotated[str | None, typer.Option(help="sweep name (default sweep.name, else "
                                                   "<spec name>-sweep): results/<name>/")] = None,
-    results: Annotated[Path, typer.Option(help="results root folder")] = Path("results"),
+    results: Annotated[str, typer.Option(
+        help="results root: a folder, or an fsspec URL (s3://bucket/prefix, file:///...)")]
+    = "results",
     rerun: Annotated[bool, typer.Option("--rerun", help="also write recording.rrd per run")]
     = False,
     force: Annotated[bool, typer.Option(help="rerun finished runs too")] = False,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points, run nothing")]
     = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    shared_results: Annotated[bool, typer.Option(
+        "--shared-results", help="Dask workers write into the results folder themselves "
+                                 "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import SweepBusy, plan_sweep, run_sweep
+    from pipeline.run.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
-        _check_options(jobs, count, seed, dask_local, method, scheduler, results)
+        check_backend_options(jobs, scheduler, dask_local, shared_results)
+        _check_options(count, seed, method, scheduler, results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
         _check_points(spec, overrides or [], len(plan.runs))  # limits.sweep_points
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
-                       f"runs ({plan.definition.method}) -> {results / plan.name}")
+                       f"runs ({plan.definition.method}) -> {results}/{plan.name}")
             for r in plan.runs:
                 shown = "  ".join(f"{k}={v!r}" for k, v in r.values.items())
                 typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
             return
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                        rerun=rerun, force=force, progress=not quiet)
+                        rerun=rerun, force=force, progress=not quiet,
+                        shared_results=shared_results)
     except SpecError as exc:
         for line in str(exc).splitlines():  # every error of a spec, one line each
             _err(f"error: {line}")
@@ -115,7 +123,7 @@ def sweep(
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
                f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "
-               f"[{res.backend}]{recompiled} -> {res.folder / 'sweep.parquet'}")
+               f"[{res.backend}]{recompiled} -> {res.folder}/sweep.parquet")
     if not res.ok:
         bad = res.table[res.table["status"].isin(["failed", "error"])]
         for _, row in bad.head(10).iterrows():

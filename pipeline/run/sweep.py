@@ -39,6 +39,18 @@ anything else, with the traceback, including a run that kills its worker process
 three times, which is pinned on that run alone: :class:`pipeline.run.executors.PoolBackend`)
 are recorded and do not stop the others; they are retried by the next invocation.
 
+Where the outputs are written: the local pool's workers write the run folders
+themselves (this machine's disk). Dask workers run each point into a private folder on
+their own disk and return the outputs; this process publishes them into
+``runs/<spec_hash>/`` (:mod:`pipeline.run.transfer`: checksums of run.json verified,
+atomic swap), so a cluster needs no shared file system. ``--shared-results`` lets Dask
+workers write into the results folder themselves (an NFS cluster). Whatever the
+backend, a run counts as done only once its outputs are complete in this process'
+results folder; a run reported done whose files are not there is an ``error`` naming
+the worker and the missing files. Workers that run other code than this process
+(dde version, engine source hash, numerical libraries, or a representative point's
+spec_hash) are refused before any run (exit 2).
+
 Compilation: each worker compiles every model structure of the sweep once, before
 its first run (:func:`pipeline.run.executors.warm_up`: derivation, closed loop, and
 the gcc-compiled functions of each solver used); runs then reuse them
@@ -71,7 +83,8 @@ from typing import Any
 import yaml
 
 from pipeline.errors import SpecError
-from pipeline.io.store import FolderBusy, FolderLock, atomic_write, clean_stale, is_up_to_date
+from pipeline.io.store import FolderBusy
+from pipeline.run.sweep_store import FolderStore, is_url, open_store
 from pipeline.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
 
 TABLE_EVERY_S = 2.0  # partial sweep tables are rewritten at most this often
@@ -110,18 +123,25 @@ class SweepPlan:
             out.setdefault(r.spec_hash, r)
         return out
 
+    def _representative_runs(self) -> list[SweepRun]:
+        seen: dict[tuple, SweepRun] = {}
+        for r in self.runs:
+            seen.setdefault(r.structure, r)
+        return list(seen.values())
+
     def representatives(self) -> list[dict]:
         """One raw spec per compiled structure and solver (what each worker warms up with)."""
-        seen: dict[tuple, dict] = {}
-        for r in self.runs:
-            seen.setdefault(r.structure, r.raw)
-        return list(seen.values())
+        return [r.raw for r in self._representative_runs()]
+
+    def representative_hashes(self) -> list[str]:
+        """The spec_hashes of :meth:`representatives` (a worker must compute the same)."""
+        return [r.spec_hash for r in self._representative_runs()]
 
 
 @dataclass
 class SweepResult:
     name: str
-    folder: Path
+    folder: Path | str  # a folder, or the sweep's fsspec URL
     table: Any  # pandas.DataFrame
     total: int
     unique: int
@@ -135,6 +155,7 @@ class SweepResult:
     t_first_start: float = math.nan
     t_last_end: float = math.nan
     driver_cpu_s: float = math.nan  # CPU time of the driver process (planning excluded)
+    returned_bytes: int = 0  # outputs the Dask workers sent back (0: written in place)
 
     @property
     def recompiled(self) -> bool:
@@ -210,12 +231,6 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
 # --------------------------------------------------------------------------- folders
 
 
-def _finished(folder: Path, h: str) -> bool:
-    """A point's run is done: its outputs are there with their recorded checksums (a
-    sweep with ``outputs: {table: false}`` resumes too; its table then lacks the row)."""
-    return is_up_to_date(folder, h)
-
-
 # --------------------------------------------------------------------------- the table
 
 
@@ -225,18 +240,21 @@ def _cell(v):
     return v
 
 
-def _relative(path: str | None, folder: Path | None) -> str | None:
+def _relative(path: str | None, folder) -> str | None:
     if not path or folder is None:
         return None
+    if hasattr(folder, "relative"):  # a sweep store (folder or URL)
+        return folder.relative(path)
     p = Path(path)
     return str(p.relative_to(folder)) if p.is_relative_to(folder) else str(p)
 
 
-def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder: Path | None = None):
+def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder=None):
     """One row per point: run, status, swept values, summary metrics, hash, folder, error.
 
     ``folder`` is where the run folder of each point is, relative to the sweep
-    folder: ``runs/<spec_hash>`` (``runs/<spec_hash>-failed`` for a failed run)."""
+    folder (a path or a :mod:`pipeline.run.sweep_store` store): ``runs/<spec_hash>``
+    (``runs/<spec_hash>-failed`` for a failed run)."""
     import pandas as pd
 
     rows = []
@@ -263,49 +281,59 @@ def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder: Path | None 
     return df
 
 
-def write_table(df, folder: Path) -> None:
-    atomic_write(folder / "sweep.parquet", lambda p: df.to_parquet(p, index=False))
-    atomic_write(folder / "sweep.csv", lambda p: df.to_csv(p, index=False))
+def write_table(df, store) -> None:
+    """``sweep.parquet`` and ``sweep.csv`` into a store (or a folder), each atomically."""
+    import io
+
+    if not hasattr(store, "write"):
+        store = FolderStore(Path(store).parent, Path(store).name)
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    store.write("sweep.parquet", buf.getvalue())
+    store.write("sweep.csv", df.to_csv(index=False).encode())
 
 
 def read_table(folder: str | Path):
-    """The sweep table of ``results/<sweep-name>`` (parquet, else CSV)."""
+    """The sweep table of ``results/<sweep-name>`` or of a sweep URL (parquet, else CSV)."""
     import pandas as pd
 
+    if is_url(folder):
+        base = str(folder).rstrip("/")
+        try:
+            return pd.read_parquet(f"{base}/sweep.parquet")
+        except FileNotFoundError:
+            return pd.read_csv(f"{base}/sweep.csv")
     folder = Path(folder)
     if (folder / "sweep.parquet").is_file():
         return pd.read_parquet(folder / "sweep.parquet")
     return pd.read_csv(folder / "sweep.csv")
 
 
-def _write_definition(plan: SweepPlan, folder: Path) -> None:
+def _write_definition(plan: SweepPlan, store) -> None:
     doc = {"sweep": plan.definition.describe(), "spec_name": plan.spec_name,
            "keys": plan.keys, "points": len(plan.runs), "distinct_runs": len(plan.unique()),
            "base_spec": plan.base}
-    text = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
-    atomic_write(folder / "sweep.yaml", lambda p: p.write_text(text))
+    store.write("sweep.yaml", yaml.safe_dump(doc, sort_keys=False, allow_unicode=True).encode())
 
 
 # --------------------------------------------------------------------------- running
 
 
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
-             libraries: frozenset[str] | None = None):
+             libraries: frozenset[str] | None = None, shared_results: bool = False,
+             in_place: bool = True):
     from pipeline.run.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives()
-    if scheduler and dask_local is not None:
-        raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
+    dask = {"libraries": libraries, "shared_results": shared_results,
+            "expected_hashes": plan.representative_hashes()}
     if scheduler:
-        return DaskBackend(warm, scheduler=scheduler, libraries=libraries)
+        return DaskBackend(warm, scheduler=scheduler, **dask)
     if dask_local is not None:
-        if dask_local < 1:
-            raise SpecError("--dask-local", "needs at least one worker", dask_local)
-        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, libraries=libraries)
-    if jobs is not None and jobs < 1:
-        raise SpecError("--jobs", "needs at least one worker", jobs)
+        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, **dask)
     jobs = jobs or os.cpu_count() or 1
-    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries)
+    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries,
+                       returning=not in_place)
 
 
 def _progress_bar(enabled: bool, total: int, name: str, note: str):
@@ -330,52 +358,100 @@ def _progress_bar(enabled: bool, total: int, name: str, note: str):
     return bar
 
 
+def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = False) -> None:
+    """The backend options, checked before anything is created on disk (exit 2)."""
+    if scheduler and dask_local is not None:
+        raise SpecError("--scheduler", "give either --scheduler or --dask-local, not both")
+    if scheduler is not None and not str(scheduler).strip():
+        raise SpecError("--scheduler", "expected tcp://host:port", scheduler)
+    if dask_local is not None and dask_local < 1:
+        raise SpecError("--dask-local", "needs at least one worker", dask_local)
+    if jobs is not None and jobs < 1:
+        raise SpecError("--jobs", "needs at least one worker", jobs)
+    if shared_results and not (scheduler or dask_local is not None):
+        raise SpecError("--shared-results", "applies to Dask only (--scheduler or "
+                        "--dask-local); the local pool always shares this machine's disk")
+
+
+def _settle(oc: dict, h: str, store) -> None:
+    """Make the outcome of a point true in the client's results folder: publish the
+    outputs a worker returned (:mod:`pipeline.run.transfer`), then check that a run
+    reported done is complete there; otherwise the run is an error naming the worker
+    and the missing files."""
+    from pipeline.run.transfer import TransferError
+
+    worker = f"{oc.get('host', '?')}:{oc.get('pid', '?')}"
+    for bundle in oc.pop("bundles", None) or []:
+        try:
+            oc["folder"] = store.publish(bundle)
+        except (TransferError, OSError, SpecError) as exc:
+            oc.update(status="error", folder="", row=None,
+                      error=f"the outputs returned by worker {worker} could not be written "
+                            f"into {store.location}/runs/{bundle.folder_name}: {exc}")
+            return
+    if oc["status"] != "ok":
+        return
+    folder = store.run_location(h)
+    missing = store.missing(h)
+    if missing:
+        oc.update(status="error", row=None,
+                  error=f"worker {worker} reported the run done, but the client's results "
+                        f"folder {folder} lacks {', '.join(missing)} (does the worker see this "
+                        "folder? without a shared file system, leave --shared-results off)")
+    else:
+        oc["folder"] = folder
+
+
 def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: int | None = None,
               scheduler: str | None = None, dask_local: int | None = None, rerun: bool = False,
               force: bool = False, progress: bool = False,
-              worker_logs: bool = True) -> SweepResult:
+              worker_logs: bool = True, shared_results: bool = False) -> SweepResult:
     """Run every point of ``plan`` not already finished; write the sweep table.
 
     ``jobs`` local worker processes (default: one per core), or a Dask cluster:
     ``scheduler="tcp://host:port"`` or ``dask_local=N`` (a LocalCluster on
-    127.0.0.1). ``rerun`` also writes recording.rrd per run; ``force`` reruns
-    finished points. Raises :class:`SweepBusy` when another sweep holds the folder.
+    127.0.0.1). On Dask the workers return each run's outputs and this process writes
+    them (workers need no view of ``results_root``), unless ``shared_results``: then the
+    workers write into ``results_root`` themselves (a shared file system). Either way a
+    run counts as done only once its outputs are complete in ``results_root``.
+    ``rerun`` also writes recording.rrd per run; ``force`` reruns finished points.
+    Raises :class:`SweepBusy` when another sweep holds the folder.
     """
+    check_backend_options(jobs, scheduler, dask_local, shared_results)
+    if shared_results and is_url(results_root):
+        raise SpecError("--shared-results", "workers cannot write into a URL themselves: "
+                        "leave --shared-results off (they return the outputs)")
     # pandas writes the table, also in the ``finally`` below after an interrupt: import it
     # before any run, so that a SIGINT/SIGTERM never lands inside its (0.3 s) import and
     # leaves it half initialized for that last write
     import pandas  # noqa: F401
 
     t0, cpu0 = time.perf_counter(), time.process_time()
-    folder = (Path(results_root) / plan.name).resolve()
-    if (folder / "run.json").exists():
-        raise SpecError("sweep.name", f"{folder} holds an ordinary run (dde run): give the "
-                        "sweep another name (sweep.name or --name)", plan.name)
-    runs_dir = folder / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
+    store = open_store(results_root, plan.name)
+    store.prepare()
     unique = plan.unique()
     outcomes: dict[str, dict] = {}
     workers: dict[str, dict] = {}
-    ran = 0
+    ran = returned = 0
     first, last = math.inf, -math.inf
     backend_label = "none (all runs up to date)"
-    from pipeline.run.executors import read_summary
     from pipeline.simulate import compiled
 
     # every point on the tiers present now, whatever is built meanwhile (bit-identical
     # points, pool or Dask, resumed or not)
     libraries = compiled.snapshot()
-    with FolderLock(folder):
-        clean_stale(runs_dir)
-        _write_definition(plan, folder)
+    with store.lock():
+        _write_definition(plan, store)
         todo = []
         for h, r in unique.items():
-            out = runs_dir / h
-            if not force and _finished(out, h):
-                outcomes[h] = {"status": "ok", "error": "", "row": read_summary(out),
-                               "folder": str(out), "cached": True}
+            # done = its outputs are there with their recorded checksums (a sweep with
+            # ``outputs: {table: false}`` resumes too; its table then lacks the row)
+            if not force and not store.missing(h):
+                outcomes[h] = {"status": "ok", "error": "", "row": store.summary(h),
+                               "folder": store.run_location(h), "cached": True}
             else:
-                todo.append((r.raw, str(out), h, bool(rerun), bool(force), libraries))
+                todo.append((r.raw, store.run_location(h), h, bool(rerun), bool(force),
+                             libraries))
         done_points = sum(1 for r in plan.runs if r.spec_hash in outcomes)
         bar = None
         backend = None
@@ -384,7 +460,8 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
         try:
             if todo:
                 backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
-                                   str(folder / "logs") if worker_logs else None, libraries)
+                                   store.logs() if worker_logs else None, libraries,
+                                   shared_results, store.in_place)
                 backend_label = backend.label
                 bar = _progress_bar(progress, len(plan.runs), plan.name,
                                     f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "
@@ -397,6 +474,8 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 for task, oc in backend.run(todo):
                     h = task[2]
                     oc["cached"] = False
+                    returned += int(oc.get("transfer_bytes", 0))
+                    _settle(oc, h, store)
                     outcomes[h] = oc
                     ran += 1
                     if "pid" in oc:
@@ -414,7 +493,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                     if bar:
                         bar.update(bar.task_ids[0], advance=per_hash[h], failed=n_bad)
                     if time.perf_counter() - last_write > every:
-                        write_table(sweep_table(plan, outcomes, folder), folder)
+                        write_table(sweep_table(plan, outcomes, store), store)
                         last_write = time.perf_counter()
             interrupted = False
         finally:
@@ -422,14 +501,14 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 bar.stop()
             if backend is not None:
                 backend.close(kill=interrupted)
-            table = sweep_table(plan, outcomes, folder)
-            write_table(table, folder)
+            table = sweep_table(plan, outcomes, store)
+            write_table(table, store)
     counts = table["status"].value_counts().to_dict()
     return SweepResult(
-        plan.name, folder, table, len(plan.runs), len(unique), ran,
+        plan.name, store.location, table, len(plan.runs), len(unique), ran,
         sum(1 for oc in outcomes.values() if oc.get("cached")),
         int(counts.get("failed", 0)), int(counts.get("error", 0)),
         time.perf_counter() - t0, backend_label, workers,
         first if ran else math.nan, last if ran else math.nan,
-        time.process_time() - cpu0,
+        time.process_time() - cpu0, returned,
     )

@@ -18,6 +18,7 @@ from pipeline.simulate.integrators import (
     step_budget_diagnosis,
 )
 from pipeline.simulate.trajectory import Trajectory
+from pipeline.simulate.units import output_units
 
 if TYPE_CHECKING:
     from pipeline.simulate.experiment import Experiment
@@ -347,6 +348,7 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         ref = {k: np.array(v).ravel() for k, v in zip(loop.reference, vals, strict=True)}
     eom = fos.eom
     nx = fos.nx
+    units = output_units(fos, list(ref))
     return Trajectory(
         t=t,
         state=X[:, :nx],
@@ -365,4 +367,9 @@ def evaluate_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray, p: np.ndarra
         work_dissipated=X[:, nx + 1],
         reference=ref,
         metadata={"model": exp.model.name, "formulation": fos.formulation},
+        input_units=units["input"],
+        multiplier_units=units["multipliers"] if eom.n_multipliers else [],
+        holonomic_units=units["holonomic"],
+        nonholonomic_units=units["nonholonomic"],
+        reference_units=units["reference"],
     )

@@ -8,6 +8,7 @@ from pathlib import Path
 import yaml
 
 from pipeline.errors import SpecError
+from pipeline.spec import thesis
 from pipeline.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
 from pipeline.spec.schema import Spec
 
@@ -24,7 +25,7 @@ def deep_merge(base: dict, top: dict) -> dict:
     return out
 
 
-SHIPPED_SPECS = Path(__file__).resolve().parents[2] / "experiments"  # the thesis specs
+SHIPPED_SPECS = (thesis.CHECKOUT, thesis.PACKAGED)  # the thesis specs (checkout, wheel)
 
 
 def allowed_roots(origin: Path | None) -> list[Path]:
@@ -36,7 +37,7 @@ def allowed_roots(origin: Path | None) -> list[Path]:
     cwd = Path.cwd().resolve()
     if cwd != Path(cwd.anchor) and cwd != Path.home().resolve() and cwd not in roots:
         roots.append(cwd)
-    return [*roots, SHIPPED_SPECS]
+    return [*roots, *(r.resolve() for r in SHIPPED_SPECS)]
 
 
 def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
@@ -57,7 +58,7 @@ def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
         raise SpecError("extends", "must be a path to another spec", short(parent))
     base_dir = origin.parent if origin else Path.cwd()
     try:
-        ppath = (base_dir / parent).resolve()
+        ppath = (base_dir / thesis.resolve(parent)).resolve()  # extends: thesis:<name> too
     except (OSError, RuntimeError, ValueError):
         raise SpecError("extends", "cannot resolve the path", short(parent)) from None
     if not any(ppath == r or ppath.is_relative_to(r) for r in roots):
@@ -121,7 +122,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
     """Raw spec dict after ``extends`` and overrides (validate with the runner)."""
-    path = Path(path)
+    path = thesis.resolve(path)  # thesis:<name>: a spec shipped with dde
     data = load_yaml(path)
     data = resolve_extends(data, path.resolve())
     return apply_overrides(data, overrides or [])

@@ -74,7 +74,9 @@ def describe(path: Path) -> dict:
                 "kind": "dataset", "dtype": str(obj.dtype), "shape": obj.shape,
                 "chunks": obj.chunks, "compression": obj.compression,
                 "compression_opts": obj.compression_opts, "shuffle": obj.shuffle,
-                "bytes": hashlib.sha256(np.ascontiguousarray(data).tobytes()).hexdigest(),
+                "bytes": hashlib.sha256(  # strings (column labels) by value
+                    repr(data.tolist()).encode() if data.dtype.kind == "O"
+                    else np.ascontiguousarray(data).tobytes()).hexdigest(),
                 "attrs": {k: v for k, v in attrs(obj).items() if k != "DIMENSION_LIST"},
                 "dims": [[d.label, [s.name for s in d.values()]] for d in obj.dims],
             }
@@ -102,13 +104,23 @@ def _attr(value):
 
 
 def compare_folders(a: Path, b: Path) -> None:
+    """Same numbers and metadata; only how the run was asked for may differ (the folder:
+    ``canonical`` is true for results/<name> only, and the command line)."""
     da, db = describe(a / "trajectory.h5"), describe(b / "trajectory.h5")
+    for d, folder in ((da, a), (db, b)):
+        assert d["/"].pop("canonical") == _attr(np.bool_(folder.parent.name == "results"))
     assert da.keys() == db.keys()
     for key in da:
         assert da[key] == db[key], key
     ja, jb = (json.loads((f / "run.json").read_text()) for f in (a, b))
     assert ja.pop("timings") is not None and jb.pop("timings") is not None
     assert ja.pop("provenance")["versions"] == jb.pop("provenance")["versions"]
+    # how the run was asked for (as provenance): the --out folders differ, nothing else
+    ca, cb = ja.pop("command_line").split(), jb.pop("command_line").split()
+    same = {t for t in ca if t not in ("--out", a.name, "--force")}
+    assert same == {t for t in cb if t not in ("--out", b.name, "--force")}
+    assert ja.pop("canonical") is (a.parent.name == "results")
+    assert jb.pop("canonical") is (b.parent.name == "results")
     assert set(ja.pop("files")) == set(jb.pop("files"))  # the HDF5 holds its creation time
     assert ja == jb
     assert (a / "spec.yaml").read_bytes() == (b / "spec.yaml").read_bytes()
