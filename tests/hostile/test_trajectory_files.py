@@ -132,3 +132,24 @@ def test_attributes_that_are_not_json_are_shown_as_text(good, tmp_path):
     res = CliRunner().invoke(app, ["show", str(path)])
     assert res.exit_code == 0, res.output
     assert "samples 11" in res.stdout
+
+
+def test_a_file_with_no_samples_shows_as_such(good, tmp_path):
+    """A run that failed at its first sample writes a valid file with empty series."""
+    path = tmp_path / "trajectory.h5"
+    shutil.copy(good, path)
+    with h5py.File(path, "r+") as f:
+        for name, ds in list(f.items()):
+            if isinstance(ds, h5py.Dataset):
+                shape, attrs = (0, *ds.shape[1:]), dict(ds.attrs)
+                del f[name]
+                new = f.create_dataset(name, shape=shape, dtype=ds.dtype)
+                for k, v in attrs.items():
+                    if k not in ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME"):
+                        new.attrs[k] = v
+        for group in ("residuals", "work", "reference"):
+            if group in f:
+                del f[group]
+    res = CliRunner().invoke(app, ["show", str(path)])
+    assert res.exit_code == 0, res.output
+    assert "samples 0  no samples" in res.stdout and "final state" not in res.stdout
