@@ -285,8 +285,10 @@ def main() -> None:  # pragma: no cover
 
     _CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
-    from pipeline.cli.options import report_interrupt_once
+    from pipeline.cli import options
 
+    options._INTERRUPT_REPORTED[0] = False  # this invocation's own message, once
+    report_interrupt_once = options.report_interrupt_once
     try:
         app()
     except SystemExit as done:
