@@ -25,6 +25,37 @@ def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, ke
     raise KeyboardInterrupt
 
 
+def _check_options(count, seed, method, scheduler, results: str) -> None:
+    """The options the backend check leaves (pipeline.run.sweep.check_backend_options),
+    checked before anything is created on disk (exit 2 naming the option)."""
+    from pipeline.cli import options
+    from pipeline.errors import SpecError
+    from pipeline.spec.sweep import METHODS
+
+    options.check_positive_int(count, "--count")
+    options.check_positive_int(seed, "--seed", 0)
+    if method is not None and method not in METHODS:
+        raise SpecError("--method", "not one of the valid choices", method, list(METHODS))
+    options.check_scheduler(scheduler)
+    if "://" not in str(results):  # a local folder (a URL is the store's to check)
+        options.check_folder(Path(results), "--results", last_is_destination=False)
+
+
+def _check_points(spec: Path, overrides: list[str], n: int) -> None:
+    """The sweep's points (command-line axes included) within the spec's budget."""
+    from pipeline.errors import SpecError
+    from pipeline.spec import load_spec
+    from pipeline.spec.limits import LimitsSection, check_sweep_points
+    from pipeline.spec.sweep import split_overrides
+
+    raw = load_spec(spec, split_overrides(overrides)[0])
+    try:
+        limits = LimitsSection.model_validate(raw.get("limits") or {})
+    except ValueError:
+        raise SpecError("limits", "invalid (dde validate names the field)") from None
+    check_sweep_points(n, limits)
+
+
 def sweep(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML), with or without sweep:")],
     overrides: Annotated[list[str] | None,
@@ -62,8 +93,10 @@ def sweep(
     signal.signal(signal.SIGTERM, _on_signal)
     try:
         check_backend_options(jobs, scheduler, dask_local, shared_results)
+        _check_options(count, seed, method, scheduler, results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
+        _check_points(spec, overrides or [], len(plan.runs))  # limits.sweep_points
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
                        f"runs ({plan.definition.method}) -> {results}/{plan.name}")
@@ -75,13 +108,17 @@ def sweep(
                         rerun=rerun, force=force, progress=not quiet,
                         shared_results=shared_results)
     except SpecError as exc:
-        _err(f"error: {exc}")
+        for line in str(exc).splitlines():  # every error of a spec, one line each
+            _err(f"error: {line}")
         raise typer.Exit(2) from None
     except SweepBusy as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
-        _err("interrupted: finished runs are kept; run the same command again to resume")
+        from pipeline.cli.options import report_interrupt
+
+        report_interrupt("interrupted: finished runs are kept; run the same command again "
+                         "to resume")
         raise typer.Exit(130) from None
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
