@@ -44,6 +44,12 @@ def _err(msg: str) -> None:
     typer.echo(msg, err=True)
 
 
+def _spec_err(prefix: str, exc: Exception) -> None:
+    """One line per error (a SpecErrors holds every error of a spec, in file order)."""
+    for line in str(exc).splitlines() or [""]:
+        _err(f"{prefix}{line}")
+
+
 def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
@@ -66,6 +72,7 @@ def run(
     A spec with a `sweep:` section runs its base point (the spec as written); use
     `dde sweep` to run the sweep.
     """
+    from pipeline.cli.options import check_folder, report_interrupt
     from pipeline.run import single
     from pipeline.run.assemble import build
     from pipeline.run.single import run_built
@@ -76,6 +83,7 @@ def run(
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:
+        check_folder(out, "out")  # before anything is created on disk
         raw = load_spec(spec, overrides or [])
         if "optimize" in raw:
             raise SpecError("optimize", "this spec is an optimal-control problem: solve it with "
@@ -103,7 +111,7 @@ def run(
                                 progress=lambda t: bar.update(task, completed=t),
                                 invocation=invocation, variant=bool(overrides))
     except SpecError as exc:
-        _err(f"error: {exc}")
+        _spec_err("error: ", exc)
         raise typer.Exit(2) from None
     except SimulationFailure as exc:
         _err(f"simulation failed: {exc}")
@@ -114,7 +122,7 @@ def run(
             _err(f"  partial trajectory kept (complete = false) in {exc.partial}")
         raise typer.Exit(3) from None
     except KeyboardInterrupt:
-        _err("interrupted: no results written")
+        report_interrupt()
         raise typer.Exit(130) from None
     if res.skipped:
         typer.echo(f"{res.name}: up to date (spec_hash {res.spec_hash}) in {res.folder}; "
@@ -150,7 +158,7 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
             typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
         except SpecError as exc:
             bad += 1
-            _err(f"error {path}: {exc}")
+            _spec_err(f"error {path}: ", exc)
     if bad:
         raise typer.Exit(2)
 
@@ -189,27 +197,32 @@ def show(path: Annotated[Path, typer.Argument(
         _err(f"error: no such file {path}")
         raise typer.Exit(2)
     try:
-        traj, attrs = read_trajectory(path)
-    except (OSError, ValueError, KeyError) as exc:
-        _err(f"error: {path} is not a dde trajectory file ({exc})")
+        traj, attrs = read_trajectory(path)  # checked first: pipeline/io/h5check.py
+    except (OSError, ValueError, KeyError, TypeError, IndexError, RecursionError) as exc:
+        _err(f"error: {path} is not a dde trajectory file ({' '.join(str(exc).split())[:300]})")
         raise typer.Exit(2) from None
     typer.echo(f"model {attrs.get('model')}  formulation {attrs.get('formulation')}  "
                f"spec_hash {attrs.get('spec_hash')}  complete {traj.complete}")
     wall = attrs.get("wall_s")
-    typer.echo(f"samples {len(traj.t)}  t = {traj.t[0]:g} .. {traj.t[-1]:g} s  "
+    span = f"t = {traj.t[0]:g} .. {traj.t[-1]:g} s" if len(traj.t) else "no samples"
+    typer.echo(f"samples {len(traj.t)}  {span}  "
                f"nsteps {attrs.get('nsteps')}  nfev {attrs.get('nfev')}  "
-               f"simulate {wall:.3f} s" if isinstance(wall, float) else f"wall {wall} s")
+               + (f"simulate {wall:.3f} s" if isinstance(wall, float) else f"wall {wall} s"))
     timings = attrs.get("timings")
-    timings = json.loads(timings) if isinstance(timings, str) else timings
+    try:
+        timings = json.loads(timings) if isinstance(timings, str) else timings
+    except ValueError:  # a hand-edited file: shown as it is below, never an internal error
+        timings = None
     if isinstance(timings, dict):  # where the run's time went (run.json adds the writing)
         typer.echo("time: " + ", ".join(
             f"{k.removesuffix('_s')} {v:.3f} s" for k, v in timings.items()
             if isinstance(v, int | float) and k != "simulate_s"))
     if "canonical" in attrs:
         typer.echo(f"canonical {attrs['canonical']}  overrides {attrs.get('overrides') or []}")
-    typer.echo("final state:")
-    for k, v in traj.final_state().items():
-        typer.echo(f"  {k:>16} = {v: .6g}")
+    if len(traj.t):
+        typer.echo("final state:")
+        for k, v in traj.final_state().items():
+            typer.echo(f"  {k:>16} = {v: .6g}")
     metrics = attrs.get("metrics")
     if metrics:
         typer.echo(f"metrics: {metrics if isinstance(metrics, str) else json.dumps(metrics)}")
@@ -305,13 +318,19 @@ def main() -> None:  # pragma: no cover
 
     _CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
+    from pipeline.cli import options
+
+    options._INTERRUPT_REPORTED[0] = False  # this invocation's own message, once
+    report_interrupt_once = options.report_interrupt_once
     try:
         app()
     except SystemExit as done:
+        if done.code == 130:  # typer/click exit 130 silently on an interrupt while parsing
+            report_interrupt_once()
         _exit_now(done.code)
         raise
     except KeyboardInterrupt:  # Ctrl-C before a command reached its own handler
-        _err("interrupted: no results written")
+        report_interrupt_once()
         raise SystemExit(130) from None
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):
