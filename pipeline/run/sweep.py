@@ -101,7 +101,7 @@ class SweepRun:
     values: dict[str, Any]
     raw: dict
     spec_hash: str
-    structure: tuple  # (id of its compiled closed loop on the driver, solver, compile mode)
+    structure: tuple  # structure_key: model + terrain structure, formulation, controller, solver
 
 
 @dataclass
@@ -187,11 +187,27 @@ def _reraise_in_sweep(exc: SpecError, run: int, values: dict, d: SweepDef) -> Sp
     return SpecError(exc.path, msg + where)
 
 
+def structure_key(built) -> tuple:
+    """What a point compiles, from its resolved spec alone (no derivation, no design):
+    the model with its terrain's structure (not the terrain's numbers: a random field's
+    seed is a parameter value), the formulation, the controller type and the solver.
+
+    Points with one key share the workers' warm-up (:func:`pipeline.run.executors.warm_up`
+    builds one representative per key). A controller that embeds data in its compiled
+    law (an LQR's gain and nominal tables along a random Dubins path) still compiles that
+    law at its first run on a worker; only the speed depends on the grouping, never a
+    result (the tiers are pinned by ``run_sweep``)."""
+    spec = built.spec
+    ctrl = (spec.controller or {}).get("type")
+    return (built._parts["sys_key"], built._parts["method"], str(ctrl), spec.solver.method,
+            spec.solver.compile)
+
+
 def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | None = None, *,
                   method: str | None = None, count: int | None = None,
                   seed: int | None = None, name: str | None = None) -> SweepPlan:
     """Expand and validate a sweep of the raw spec dict (after extends/overrides)."""
-    from pipeline.run.assemble import build
+    from pipeline.run.assemble import build, resolve
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -208,12 +224,15 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
         for key, value in values.items():
             set_key(run_raw, key, value, d.origin.get(key, key))
         try:
-            built = build(run_raw)
+            built = resolve(run_raw)
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
-        solver = built.spec.solver  # the compiled functions depend on the solver too
-        structure = (id(built.experiment.loop), solver.method, solver.compile)
-        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure))
+        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure_key(built)))
+    for r in SweepPlan(name or "", str(spec_name), d, base, runs)._representative_runs():
+        try:  # the design-time checks (controller, planner) once per structure
+            build(r.raw)
+        except SpecError as exc:
+            raise _reraise_in_sweep(exc, r.index, r.values, d) from None
     return SweepPlan(name, str(spec_name), d, base, runs)
 
 
