@@ -283,12 +283,16 @@ def _blended_dubins(dp, t: np.ndarray, v: float, hold: float, b: float, point: s
     edges = s_min + np.cumsum([m[0] for m in merged])
     joins = edges[:-1]
     jumps = np.diff([m[1] for m in merged])
-    shortest = min(m[0] for m in merged[1:-1]) if len(merged) > 2 else np.inf
-    first_last = min(merged[0][0], merged[-1][0]) if len(merged) > 1 else np.inf
-    if b > shortest or b / 2 > first_last:
-        raise SpecError(f"{path}.blend", f"must not exceed the shortest segment between two "
-                        f"joins ({shortest:.4g} m) nor twice the first or last one "
-                        f"({2 * first_last:.4g} m)", b)
+    # the blend cannot begin before the reference does: b/2 <= the first segment. Inner
+    # segments shorter than b (random Dubins problems have nearly empty ones) and a last
+    # segment shorter than b/2 (it goes on for ever) make neighbouring transitions
+    # overlap: κ stays C², the heading is still exact (closed form), every segment keeps
+    # its heading change; only the goal miss grows (reported as reference_goal_miss)
+    first = merged[0][0] if len(merged) > 1 else np.inf
+    if b / 2 > first:
+        raise SpecError(f"{path}.blend", f"must not exceed twice the first segment "
+                        f"({2 * first:.4g} m: the hold straight, else the first Dubins "
+                        "segment)", b)
     blend = CurvatureBlend(s_min, h0, merged[0][1], np.asarray(joins, float),
                            np.asarray(jumps, float), b)
     s = s_min + v * np.asarray(t, float)
