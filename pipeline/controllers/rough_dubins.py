@@ -58,6 +58,9 @@ def _laws(gains: dict, alpha_rate: float, d_desired: dict) -> dict:
     }}
 
 
+PROBE_GROUNDS = ("terrain", "flat")
+
+
 class RoughDubinsController(SfeirDubinsController):
     """5.43 with a Dubins disk-offset schedule planned on the model (5.2.3, Figs. 5.11–5.12)."""
 
@@ -76,6 +79,9 @@ class RoughDubinsController(SfeirDubinsController):
         word: typed(dubins_word) = param(None, "-", "force a Dubins word (default: shortest)")
         probe: mapping_config("RoughProbe", PROBE, "s", "build-time probe run") = param(
             PROBE, "s", "t_straight, t_turn, dt of the build-time probe run")
+        probe_ground: str = param("terrain", "-", "ground of the probe run: terrain (the "
+                                  "experiment's) or flat (its relief levelled: calibrate on "
+                                  "flat ground, run on the relief)")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, design: dict | None = None):
@@ -109,6 +115,10 @@ class RoughDubinsController(SfeirDubinsController):
         for k, v in out["probe"].items():
             if v <= 0:
                 raise SpecError(f"{path}.probe.{k}", "must be > 0", v)
+        out["probe_ground"] = spec.get("probe_ground", "terrain")
+        if out["probe_ground"] not in PROBE_GROUNDS:
+            raise SpecError(f"{path}.probe_ground", "invalid choice", out["probe_ground"],
+                            list(PROBE_GROUNDS))
         out["correction"] = "measured"
         return out
 

@@ -63,6 +63,14 @@ def probe(context: dict, options: dict, path: str, fos) -> dict:
     and right turns are mirror images (the model is symmetric under swapping the wheels).
     """
     o, params = options, context["params"]
+    if o.get("probe_ground", "terrain") == "flat":  # calibrate on the relief levelled
+        terrain = context.get("terrain")
+        level = terrain.level_parameters() if terrain is not None else {}
+        if level is None:
+            raise SpecError(f"{path}.probe_ground", f"terrain type {terrain.type_name!r} "
+                            "cannot be levelled for the probe", "flat", ["terrain"])
+        params = {**params, **{f"terrain_{k}": float(v) for k, v in level.items()}}
+        context = {**context, "params": params}
     key = ("probe", id(fos), json.dumps(params, sort_keys=True),
            json.dumps({k: o[k] for k in ("alpha_rate", "d_turn", "gains", "transition", "probe")},
                       sort_keys=True))

@@ -52,24 +52,35 @@ def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
 
 
 QUICK_AXIS = 3  # values per grid axis in QUICK mode: first, middle, last
+QUICK_DRAWS = 1  # draws of a random / lhs / Monte-Carlo sweep in QUICK mode
+
+
+def _thin(axes: dict, where: str) -> None:
+    from pipeline.spec.sweep import parse_axis
+
+    for key, value in axes.items():
+        values = parse_axis(value, f"{where}.{key}")
+        if len(values) > QUICK_AXIS:
+            axes[key] = [values[0], values[len(values) // 2], values[-1]]
 
 
 def quick_sweep(path: Path) -> dict:
-    """The raw sweep spec of a QUICK run: horizon shortened to QUICK_FRACTION and every
-    grid axis thinned to its first, middle and last value (a smoke test of the sweep and
-    its figure, not its numbers)."""
+    """The raw sweep spec of a QUICK run (a smoke test of the sweep and its figure, not
+    its numbers): horizon shortened to QUICK_FRACTION, every grid axis thinned to its
+    first, middle and last value, and a sampled sweep (random, lhs, monte_carlo) cut to
+    QUICK_DRAWS draws (of the same distributions and seed) per grid point."""
     from pipeline.spec import load_spec
-    from pipeline.spec.sweep import parse_axis
+    from pipeline.spec.sweep import SAMPLING
 
     raw = load_spec(path)
     raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
     section = raw.get("sweep") or {}
-    if section.get("method", "grid") == "grid":
-        axes = section.get("parameters") or {}
-        for key, value in axes.items():
-            values = parse_axis(value, f"sweep.parameters.{key}")
-            if len(values) > QUICK_AXIS:
-                axes[key] = [values[0], values[len(values) // 2], values[-1]]
+    if section.get("method", "grid") in SAMPLING:
+        _thin(section.get("grid") or {}, "sweep.grid")
+        if section.get("count") is not None:
+            section["count"] = min(int(section["count"]), QUICK_DRAWS)
+    else:
+        _thin(section.get("parameters") or {}, "sweep.parameters")
     return raw
 
 

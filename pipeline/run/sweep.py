@@ -205,8 +205,14 @@ def structure_key(built) -> tuple:
 
 def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | None = None, *,
                   method: str | None = None, count: int | None = None,
-                  seed: int | None = None, name: str | None = None) -> SweepPlan:
-    """Expand and validate a sweep of the raw spec dict (after extends/overrides)."""
+                  seed: int | None = None, name: str | None = None,
+                  design: bool = True) -> SweepPlan:
+    """Expand and validate a sweep of the raw spec dict (after extends/overrides).
+
+    Every point is resolved (validated and hashed: cheap); with ``design`` the first point
+    of each compiled structure is also built (derivation, controller design, planner
+    probes), so that a design-time error stops the sweep before anything runs. Without it
+    such an error is the ``error`` row of each point that meets it."""
     from pipeline.run.assemble import build, resolve
 
     base = copy.deepcopy(raw)
@@ -228,23 +234,26 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
         runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure_key(built)))
-    for r in SweepPlan(name or "", str(spec_name), d, base, runs)._representative_runs():
+    plan = SweepPlan(name, str(spec_name), d, base, runs)
+    for r in plan._representative_runs() if design else []:
         try:  # the design-time checks (controller, planner) once per structure
             build(r.raw)
         except SpecError as exc:
             raise _reraise_in_sweep(exc, r.index, r.values, d) from None
-    return SweepPlan(name, str(spec_name), d, base, runs)
+    return plan
 
 
 def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
                method: str | None = None, count: int | None = None, seed: int | None = None,
-               name: str | None = None) -> SweepPlan:
-    """Load ``spec_path``, apply plain overrides, expand the sweep and validate every point."""
+               name: str | None = None, design: bool = True) -> SweepPlan:
+    """Load ``spec_path``, apply plain overrides, expand the sweep and validate every point
+    (``design``: see :func:`plan_from_raw`)."""
     from pipeline.spec import load_spec
 
     plain, axes, dists = split_overrides(list(overrides or []))
     raw = load_spec(spec_path, plain)
-    return plan_from_raw(raw, axes, dists, method=method, count=count, seed=seed, name=name)
+    return plan_from_raw(raw, axes, dists, method=method, count=count, seed=seed, name=name,
+                         design=design)
 
 
 # --------------------------------------------------------------------------- folders

@@ -72,6 +72,9 @@ class FlatTerrain(Terrain):
     def parameters(self) -> dict[str, float]:
         return {"z0": self.z0}
 
+    def level_parameters(self) -> dict[str, float]:
+        return self.parameters()
+
     def _height(self, x, y, p, m):
         return p["z0"] + 0.0 * x + 0.0 * y
 
@@ -123,6 +126,9 @@ class GaussianTerrain(Terrain):
             "sigma_x": self.sigma[0],
             "sigma_y": self.sigma[1],
         }
+
+    def level_parameters(self) -> dict[str, float]:
+        return {**self.parameters(), "amplitude": 0.0}
 
     def _height(self, x, y, p, m):
         u = x - p["center_x"]

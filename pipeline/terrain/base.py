@@ -110,6 +110,12 @@ class Terrain(ABC):
     def _hess_np(self, x: Any, y: Any, p: dict[str, Any]) -> tuple[Any, Any, Any]:
         """Closed-form (f_xx, f_xy, f_yy) for numpy inputs and numeric ``p``."""
 
+    def level_parameters(self) -> dict[str, float] | None:
+        """Parameter values that level this terrain to flat ground of the same structure
+        (a bump field with every height 0), or None if the type cannot be levelled.
+        Planners use it to calibrate on flat ground with the experiment's compiled model."""
+        return None
+
     # -- identity ----------------------------------------------------------------------
     def structure(self) -> dict:
         """The type tree without numeric values (a compile-cache key)."""

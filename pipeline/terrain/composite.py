@@ -64,6 +64,15 @@ class SumTerrain(Terrain):
                 out[f"{self.prefix(i)}{k}"] = v
         return out
 
+    def level_parameters(self) -> dict[str, float] | None:
+        out: dict[str, float] = {}
+        for i, c in enumerate(self.terms):
+            level = c.level_parameters()
+            if level is None:
+                return None
+            out.update({f"{self.prefix(i)}{k}": v for k, v in level.items()})
+        return out
+
     def _child_p(self, i: int, p: dict[str, Any]) -> dict[str, Any]:
         pre = self.prefix(i)
         return {k: p[pre + k] for k in self._names[i]}

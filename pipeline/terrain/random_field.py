@@ -92,6 +92,9 @@ class RandomBumpsTerrain(Terrain):
     def parameters(self) -> dict[str, float]:
         return self._sum.parameters()
 
+    def level_parameters(self) -> dict[str, float] | None:
+        return self._sum.level_parameters()
+
     def _height(self, x, y, p, m):
         return self._sum._height(x, y, p, m)
 

@@ -527,7 +527,9 @@ def test_shipped_sweep_specs_are_valid():
     shipped = sorted((Path(__file__).parents[2] / "experiments" / "sweeps").glob("*.yaml"))
     assert shipped
     for path in shipped:
-        plan = plan_sweep(path)
+        # resolve every point; no design (the Monte-Carlo sweeps' LQR design along a 115 s
+        # random Dubins path takes ~30 s; sweeps design their representatives when they run)
+        plan = plan_sweep(path, design=False)
         assert len(plan.runs) >= 4 and plan.name != plan.spec_name, path
         assert len(plan.representatives()) == 1
 

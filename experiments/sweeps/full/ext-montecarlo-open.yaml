@@ -32,6 +32,7 @@ controller:   # as ext-dubins-rough-field-open
   gains: {kp_alpha: 100.0, kd_alpha: 10.0, ff_alpha: 1.0, kp_d: 10000.0, kd_d: 100.0, ff_d: 1.0}  # Table 5.3, 5.43
   transition: 1.0
   probe: {t_straight: 10.0, t_turn: 20.0, dt: 0.05}
+  probe_ground: flat          # assumed: calibrate the speeds and radius on the relief levelled (the thesis probes flat ground; on a random field the turn speed never settles)
 solver: {method: cvodes_bdf, rtol: 1.0e-8, atol: 1.0e-10}
 horizon: {t_end: 130.0, dt: 0.05}
 outputs: {rerun: false}
