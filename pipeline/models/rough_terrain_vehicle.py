@@ -334,6 +334,9 @@ def initial(params: dict) -> dict:
     return {"x1": 0.0, "y1": 0.0, "x2": 0.0, "y2": _p(params, "l"), "r1": r1, "r2": r2}
 
 
+PLAN_WINDOW = 10.0  # s: search window of the projection onto a planned Dubins path
+
+
 def metrics(traj, params) -> dict:
     r1s, r2s = static_radii(params)
     x, y = trajectory_centre(traj, params)
@@ -371,6 +374,17 @@ def metrics(traj, params) -> dict:
                     "arrival_y": float(pose[1]), "arrival_theta": float(pose[2]),
                     "position_error": float(np.hypot(*(pose[:2] - goal[:2]))),
                     "orientation_error": abs(dth)})
+        upto = traj.t <= t_arr
+        if "plan_x" in ref and np.count_nonzero(upto) >= 2:
+            # off the planned Dubins path up to the planned arrival (the schedule lags
+            # along the path by its spin-up: the projection searches ±PLAN_WINDOW s)
+            from pipeline.control.tracking import tracking_metrics
+
+            cut = {k: np.asarray(ref[k])[upto] for k in ("plan_x", "plan_y", "plan_theta")}
+            tm = tracking_metrics(traj.t[upto], x[upto], y[upto],
+                                  traj.column("theta")[upto], cut["plan_x"], cut["plan_y"],
+                                  cut["plan_theta"], window=PLAN_WINDOW)
+            out.update({k: tm[k] for k in ("max_cross_track_error", "max_heading_error")})
     return out
 
 

@@ -52,7 +52,7 @@ class RandomBumpsTerrain(Terrain):
     (bumps, default 20), x and y ([lo, hi] m: the region of the bump centres, default
     [-30, 30]), amplitude ([lo, hi] m, default [0.05, 0.2]; negative values are dips),
     sigma ([lo, hi] m, default [0.8, 1.5], drawn for x and y separately).
-    z = Σ_i A_i exp(-(x-cx_i)²/(2 sx_i²) - (y-cy_i)²/(2 sy_i²)) (each term the bump 4.33)
+    z = Σ_i A_i exp(-(x-cx_i)²/(2 sx_i²) - (y-cy_i)²/(2 sy_i²)) (each term the bump of thesis 4.33)
     with (cx, cy, A, sx, sy)_i drawn uniformly by numpy's PCG64 generator from ``seed``
     (in that order, bump after bump), so a seed is the same field on every machine.
     """

@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import pipeline.figures as figures
@@ -237,6 +238,49 @@ def test_quick_thins_every_grid_axis_to_first_middle_last(tmp_path):
     assert raw["horizon"]["t_end"] == 2.0 * reproduce.QUICK_FRACTION
     assert raw["sweep"]["parameters"]["model.params.m"] == [1.0, 3.0, 5.0]
     assert raw["sweep"]["parameters"]["model.params.l"] == "linspace(1, 2, 2)"  # 2 values: kept
+
+
+def test_quick_cuts_a_sampled_sweep_to_a_handful_of_draws(tmp_path):
+    """QUICK mode: a Monte-Carlo sweep keeps its distributions and seed, its count drops
+    to QUICK_DRAWS, its grid axes are thinned like a grid sweep's."""
+    import yaml
+
+    from pipeline.run.sweep import plan_from_raw
+
+    spec = {"name": "mc-point", "model": {"name": "pendulum"},
+            "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 2.0, "dt": 0.01},
+            "outputs": {"rerun": False},
+            "sweep": {"name": "mc", "method": "monte_carlo", "count": 100, "seed": 3,
+                      "parameters": {"model.params.m": [1.0, 2.0]},
+                      "grid": {"model.params.l": [1.0, 1.5, 2.0, 2.5, 3.0]}}}
+    path = tmp_path / "mc.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    raw = reproduce.quick_sweep(path)
+    assert raw["horizon"]["t_end"] == 2.0 * reproduce.QUICK_FRACTION
+    sec = raw["sweep"]
+    assert sec["count"] == reproduce.QUICK_DRAWS and sec["seed"] == 3
+    assert sec["grid"]["model.params.l"] == [1.0, 2.0, 3.0]
+    assert sec["parameters"] == {"model.params.m": [1.0, 2.0]}
+    plan = plan_from_raw(raw, design=False)
+    assert len(plan.runs) == 3 * reproduce.QUICK_DRAWS
+    assert all(1.0 <= r.values["model.params.m"] < 2.0 for r in plan.runs)
+
+
+def test_the_shipped_monte_carlo_sweeps_draw_the_same_goals_for_both_loops():
+    """Closed and open loop meet the same random problems: the goal draws are the same
+    columns of the same seeded generator (docs/extensions.md, Monte Carlo)."""
+    from pipeline.run.sweep import plan_sweep
+
+    closed, opened = (plan_sweep(ROOT / "experiments" / "sweeps" / f"ext-montecarlo-{n}.yaml",
+                                 design=False) for n in ("lqr", "open"))
+    assert len(closed.runs) == len(opened.runs) >= 6
+    for c, o in zip(closed.runs, opened.runs, strict=True):
+        assert c.raw["controller"]["reference"]["goal"] == o.raw["controller"]["goal"]
+        assert c.raw["terrain"] == o.raw["terrain"]
+        g = c.raw["controller"]["reference"]["goal"]
+        assert np.hypot(g[0], g[1]) <= 30.0 and 15.0 <= c.raw["controller"]["reference"][
+            "radius"] <= 20.0
+    assert {r.raw["terrain"]["seed"] for r in closed.runs} == {1, 2, 3}
 
 
 def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path, monkeypatch):

@@ -567,3 +567,30 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
     res = run_sweep(plan, tmp_path, jobs=2)
     assert res.table["status"].tolist() == ["error", "error"] + ["ok"] * 6, \
         res.table["error"].tolist()
+
+
+def test_monte_carlo_over_random_fields_is_one_structure_and_identical_on_dask(tmp_path):
+    """Random rough fields (terrain.seed on a grid) crossed with seeded draws: one compiled
+    structure for every seed (the bumps are parameter values), no worker recompiles, the
+    fields reach the runs, and the local pool and Dask give bit-identical trajectories."""
+    field = {"type": "random_bumps", "seed": 0, "count": 4, "x": [0.0, 1.5], "y": [-0.5, 0.5],
+             "amplitude": [0.05, 0.2], "sigma": [0.3, 0.6]}
+    raw = {**BASE, "terrain": field, "horizon": {"t_end": 0.4, "dt": 0.01},
+           "sweep": {"name": "fields", "method": "monte_carlo", "count": 1, "seed": 5,
+                     "parameters": {"model.params.k": [100.0, 200.0]},
+                     "grid": {"terrain.seed": [1, 2, 3]}}}
+    plan = plan_from_raw(raw)
+    assert len(plan.unique()) == 3 and len(plan.representatives()) == 1
+    assert len({r.values["model.params.k"] for r in plan.runs}) == 1  # same draw per field
+    local = run_sweep(plan, tmp_path / "local", jobs=2)
+    dask = run_sweep(plan, tmp_path / "dask", dask_local=1)
+    for res in (local, dask):
+        assert res.ok and res.ran == 3 and not res.recompiled
+    r_max = []
+    for r in plan.runs:
+        a = h5_datasets(local.folder / "runs" / r.spec_hash / "trajectory.h5")
+        b = h5_datasets(dask.folder / "runs" / r.spec_hash / "trajectory.h5")
+        assert a.keys() == b.keys() and all(a[n] == b[n] for n in a), r.index
+    ta = read_table(local.folder)
+    r_max = ta["r_max"].tolist()
+    assert len(set(r_max)) == 3  # three different grounds under the same wheel

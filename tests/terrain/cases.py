@@ -62,6 +62,8 @@ SAMPLE_SPECS = {
     "sinusoid": SINE,
     "sum": {"type": "sum", "terms": [GAUSS, STEP, SINE]},
     "heightmap": heightmap_spec(),
+    "random_bumps": {"type": "random_bumps", "seed": 4, "count": 6, "x": [-2.0, 12.0],
+                     "y": [-3.0, 3.0], "amplitude": [-0.3, 0.5], "sigma": [0.5, 1.5]},
 }
 
 

@@ -92,7 +92,8 @@ def test_unknown_key_lists_valid_keys():
 def test_unknown_type_lists_valid_types():
     with pytest.raises(SpecError) as info:
         terrain_from_spec({"type": "Gaussian"})
-    assert info.value.valid == sorted(["flat", "gaussian", "step", "sinusoid", "sum", "heightmap"])
+    assert info.value.valid == sorted(["flat", "gaussian", "step", "sinusoid", "sum", "heightmap",
+                                       "random_bumps"])
     assert info.value.value == "Gaussian"
 
 

@@ -180,7 +180,8 @@ def test_to_spec_round_trip(name):
 
 
 def test_registry_and_catalogue():
-    assert set(TERRAINS) == {"flat", "gaussian", "step", "sinusoid", "sum", "heightmap"}
+    assert set(TERRAINS) == {"flat", "gaussian", "step", "sinusoid", "sum", "heightmap",
+                             "random_bumps"}
     cat = {d["name"]: d for d in describe_types()}
     assert set(cat) == set(TERRAINS)
     for name, cls in TERRAINS.items():

@@ -1,0 +1,69 @@
+"""The Monte-Carlo study's table and figure (pipeline/figures/ext_montecarlo.py): the
+success criterion of issue 19 (finished, residuals within max_residual, endpoint ≤ 0.2 m)
+counted from sweep tables, per field and overall, and the verdict."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import yaml
+
+from pipeline.figures import ext_montecarlo as mc
+
+
+def _closed(endpoints, statuses=None, residual=1e-8):
+    n = len(endpoints)
+    return pd.DataFrame({"run": range(n), "status": statuses or ["ok"] * n,
+                         "terrain.seed": [1 + i % 2 for i in range(n)],
+                         "endpoint_error": endpoints, "max_cross_track_error": [0.1] * n,
+                         "max_heading_error": [0.05] * n, "max_abs_H": [residual] * n,
+                         "max_abs_N": [residual] * n})
+
+
+def test_success_needs_a_finished_run_small_residuals_and_the_endpoint_within_0_2_m():
+    df = _closed([0.05, 0.2, 0.2000001, math.nan, 0.01, 0.01],
+                 ["ok", "ok", "ok", "ok", "failed", "ok"])
+    df.loc[5, "max_abs_N"] = 0.02  # above the default max_residual 0.01
+    assert mc.success(df).tolist() == [True, True, False, False, False, False]
+    assert mc.success(df, max_residual=0.05).tolist()[5] is True
+    opened = df.rename(columns={"endpoint_error": "position_error"})  # the open loop's name
+    assert mc.success(opened).tolist() == mc.success(df).tolist()
+
+
+def test_rows_per_field_and_overall():
+    rows = mc.summary_rows("closed", _closed([0.05, 0.3, 0.1, 0.1]), 1e-2)
+    by = {r["field"]: r for r in rows}
+    assert set(by) == {"1", "2", "all"}
+    assert (by["1"]["successes"], by["1"]["runs"]) == (2, 2)  # runs 0, 2
+    assert (by["2"]["successes"], by["2"]["runs"]) == (1, 2)  # run 1 misses
+    assert by["all"]["success_rate"] == 0.75 and by["all"]["endpoint_error_max_m"] == 0.3
+    assert by["all"]["endpoint_error_median_m"] == 0.1
+
+
+def _write(results, name, df, max_residual=1e-2):
+    folder = results / name
+    folder.mkdir(parents=True)
+    df.to_csv(folder / "sweep.csv", index=False)
+    (folder / "sweep.yaml").write_text(yaml.safe_dump(
+        {"base_spec": {"solver": {"max_residual": max_residual}}}))
+
+
+def test_table_and_figure_judge_the_closed_loop_rate_against_95_percent(tmp_path):
+    results = tmp_path / "results"
+    _write(results, mc.CLOSED, _closed([0.02] * 19 + [0.5]))  # 95 %: met
+    _write(results, mc.OPEN, _closed([2.0] * 20).rename(
+        columns={"endpoint_error": "position_error"}))
+    oc = mc.montecarlo_table(results, tmp_path / "tables")
+    assert oc.verdict == "target met"
+    table = pd.read_csv(tmp_path / "tables" / "ext-montecarlo.csv")
+    assert list(table.columns) == mc.COLUMNS
+    overall = table[table["field"] == "all"].set_index("loop")["success_rate"]
+    assert overall.tolist() == [0.95, 0.0]
+    fig = mc.montecarlo_figure(results, tmp_path / "figures")
+    assert fig.verdict == "target met" and fig.files[0].read_bytes()[:4] == b"\x89PNG"
+    # one more miss: 90 % < 95 %
+    (results / mc.CLOSED / "sweep.csv").unlink()
+    _write_again = _closed([0.02] * 18 + [0.5, 0.5])
+    _write_again.to_csv(results / mc.CLOSED / "sweep.csv", index=False)
+    assert mc.montecarlo_table(results, tmp_path / "tables").verdict == "target missed"
