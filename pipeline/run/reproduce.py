@@ -39,7 +39,10 @@ def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     out = []
     for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
         try:
-            plan = plan_from_raw(quick_sweep(path)) if quick else plan_sweep(path)
+            # design=False: the workers design each structure's representative anyway
+            # (warm-up); a design error is then that point's error row, reported below
+            plan = (plan_from_raw(quick_sweep(path), design=False) if quick
+                    else plan_sweep(path, design=False))
             res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
             status = "failed" if res.failed or res.errors else "ran" if res.ran else "skipped"
             out.append((str(path), status, f"{res.name}: {res.ran} runs made, {res.cached} "

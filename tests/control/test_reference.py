@@ -74,3 +74,29 @@ def test_bad_blend_and_point_name_the_field(over, field):
     with pytest.raises(SpecError) as err:
         _ref(np.linspace(0, 1, 11), **over)
     assert err.value.path == f"controller.reference.{field}"
+
+
+def test_blend_longer_than_a_short_segment_overlaps_and_keeps_every_heading_change():
+    """A random Dubins problem (the Monte-Carlo study's first) with a last arc of 0.72 m,
+    blended over 2 m: the transitions overlap, κ stays continuous and within its jumps'
+    range, and past the last transition the heading is the Dubins one continued along
+    the last arc (the sum of every segment's heading change is kept)."""
+    spec = {"type": "dubins", "start": [0.0, 0.0, 0.0], "goal": [-3.344, -18.478, 1.765],
+            "radius": 19.58, "speed": 1.3, "hold": 2.0, "blend": 2.0}
+    dp = dubins_path((0, 0, 0), spec["goal"], spec["radius"])
+    assert min(dp.segment_lengths) < 1.0  # shorter than b/2: refused before
+    t = np.linspace(0.0, 2.0 + dp.length / 1.3 + 10.0, 20001)
+    r = reference_from_spec(spec, t, "controller.reference")
+    assert np.max(np.abs(np.diff(r.kappa))) < 1e-3 and np.max(np.abs(r.kappa)) <= 1 / 19.58
+    s_end = 1.3 * (t[-1] - 2.0)  # arc length past the goal, after every transition
+    k_last = dp.segment_curvatures[-1] if dp.segment_lengths[-1] > 0 else \
+        dp.segment_curvatures[1]
+    expected = dp.goal[2] + k_last * (s_end - dp.length)
+    assert np.angle(np.exp(1j * (r.psi[-1] - expected))) == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 < r.goal_miss < 0.05
+
+
+def test_blend_still_needs_the_first_segment():
+    with pytest.raises(SpecError) as err:  # b/2 = 3 m > the 2 m hold straight (1 s at 2 m/s)
+        _ref(np.linspace(0, 1, 11), hold=1.0, blend=6.0)
+    assert err.value.path == "controller.reference.blend" and "first segment" in str(err.value)
