@@ -210,7 +210,7 @@ def montecarlo_figure(results: Path, out: Path) -> Outcome:
     d.axhline(SUCCESS_TARGET, color="k", ls=":", label=f"target {SUCCESS_TARGET:.0%} (closed)")
     d.set_xticks(x, [f"field {f}" if f != "all" else "all" for f in fields])
     d.set_ylim(0, 1.05)
-    label(d, "d", "success rate (endpoint ≤ 0.2 m, residuals ≤ max_residual)", "rough field",
+    label(d, "d", "success rate (endpoint ≤ 0.2 m, no residual breach)", "rough field",
           "success rate [-]")
     f = save(fig, Path(out) / "fig-ext-montecarlo.png")
     ok, comps = _verdict(rows)

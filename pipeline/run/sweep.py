@@ -16,7 +16,9 @@ random / Latin-hypercube / Monte Carlo draws) is documented in
 the plain ``-s key=value`` overrides) with the swept keys set and the ``sweep:``
 section removed; it is validated and hashed in the driver before anything runs,
 so an invalid value stops the sweep with a :class:`~pipeline.errors.SpecError`
-naming the field (exit code 2).
+naming the field (exit code 2). Only the first point of each structure is built
+(derivation, controller design) on the driver: designing every point there would cost
+a random LQR problem's whole design per point.
 
 The sweep name is ``--name``, else ``sweep.name``, else ``<spec name>-sweep`` (never
 the spec's own ``results/<spec name>/``, which ``dde run`` and ``make reproduce``
@@ -51,7 +53,9 @@ the worker and the missing files. Workers that run other code than this process
 (dde version, engine source hash, numerical libraries, or a representative point's
 spec_hash) are refused before any run (exit 2).
 
-Compilation: each worker compiles every model structure of the sweep once, before
+Compilation: each worker compiles every model structure of the sweep once (one
+representative per :func:`structure_key`: model and terrain structure, formulation,
+controller type, solver; a random field's seed is a parameter value, not a structure), before
 its first run (:func:`pipeline.run.executors.warm_up`: derivation, closed loop, and
 the gcc-compiled functions of each solver used); runs then reuse them
 (:mod:`pipeline.run.assemble` and :mod:`pipeline.simulate.compiled` cache per process).
