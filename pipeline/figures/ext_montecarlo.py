@@ -34,7 +34,7 @@ SUCCESS_TARGET = 0.95  # closed loop, issue 19
 DEFAULT_MAX_RESIDUAL = 1e-2  # pipeline.spec.schema: solver.max_residual
 FIELD = "terrain.seed"
 COLUMNS = ["loop", "field", "runs", "finished", "successes", "success_rate",
-           "endpoint_error_median_m", "endpoint_error_max_m", "max_cross_track_median_m",
+           "success_rate_ci95_low", "success_rate_ci95_high", "endpoint_error_median_m", "endpoint_error_max_m", "max_cross_track_median_m",
            "max_cross_track_max_m", "max_heading_error_median_rad",
            "max_heading_error_max_rad"]
 ASSUMED = ["start pose (0, 0, 0); goal uniform in [-21, 21] m × [-21, 21] m (within 30 m), "
@@ -77,6 +77,18 @@ def max_residual_of(results: Path, name: str) -> float:
         return DEFAULT_MAX_RESIDUAL
 
 
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper–Pearson) confidence interval of a success rate k/n."""
+    from scipy.stats import beta
+
+    if n == 0:
+        return float("nan"), float("nan")
+    a = (1 - level) / 2
+    lo = 0.0 if k == 0 else float(beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1 - a, k + 1, n - k))
+    return lo, hi
+
+
 def _stat(s, f) -> float:
     s = s.astype(float).dropna()
     return float(f(s)) if len(s) else float("nan")
@@ -96,6 +108,8 @@ def summary_rows(loop: str, df, max_residual: float) -> list[dict]:
                      "finished": int((part["status"] == "ok").sum()),
                      "successes": int(good.sum()),
                      "success_rate": float(good.mean()) if len(part) else float("nan"),
+                     **dict(zip(("success_rate_ci95_low", "success_rate_ci95_high"),
+                                clopper_pearson(int(good.sum()), len(part)), strict=True)),
                      "endpoint_error_median_m": _stat(end, np.median),
                      "endpoint_error_max_m": _stat(end, np.max),
                      "max_cross_track_median_m": _stat(cross, np.median),
@@ -121,8 +135,12 @@ def _verdict(rows: list[dict]) -> tuple[bool, list[Comparison]]:
         Comparison("success rate (endpoint ≤ 0.2 m, no residual above max_residual)",
                    f"issue 19: ≥ {SUCCESS_TARGET:.0%} closed loop",
                    f"closed loop {closed['successes']}/{closed['runs']} = "
-                   f"{closed['success_rate']:.0%}; open loop {opened['successes']}/"
-                   f"{opened['runs']} = {opened['success_rate']:.0%}"),
+                   f"{closed['success_rate']:.0%} (95 % interval "
+                   f"{closed['success_rate_ci95_low']:.0%}–"
+                   f"{closed['success_rate_ci95_high']:.0%}); open loop "
+                   f"{opened['successes']}/{opened['runs']} = {opened['success_rate']:.0%} "
+                   f"({opened['success_rate_ci95_low']:.0%}–"
+                   f"{opened['success_rate_ci95_high']:.0%})"),
         Comparison("endpoint error, median / max", "—",
                    f"closed {fmt(closed['endpoint_error_median_m'], 3)} / "
                    f"{fmt(closed['endpoint_error_max_m'], 3)} m; open "

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import pandas as pd
+import pytest
 import yaml
 
 from pipeline.figures import ext_montecarlo as mc
@@ -39,6 +40,11 @@ def test_rows_per_field_and_overall():
     assert (by["2"]["successes"], by["2"]["runs"]) == (1, 2)  # run 1 misses
     assert by["all"]["success_rate"] == 0.75 and by["all"]["endpoint_error_max_m"] == 0.3
     assert by["all"]["endpoint_error_median_m"] == 0.1
+    # exact binomial interval: 3 of 4 (known values), and the ends for 0/n and n/n
+    assert (by["all"]["success_rate_ci95_low"], by["all"]["success_rate_ci95_high"]) == \
+        pytest.approx((0.19412, 0.99369), abs=1e-5)
+    assert mc.clopper_pearson(0, 9)[0] == 0.0 and mc.clopper_pearson(9, 9)[1] == 1.0
+    assert mc.clopper_pearson(9, 9)[0] == pytest.approx(0.025 ** (1 / 9))
 
 
 def _write(results, name, df, max_residual=1e-2):
