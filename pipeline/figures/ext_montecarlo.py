@@ -34,9 +34,9 @@ SUCCESS_TARGET = 0.95  # closed loop, issue 19
 DEFAULT_MAX_RESIDUAL = 1e-2  # pipeline.spec.schema: solver.max_residual
 FIELD = "terrain.seed"
 COLUMNS = ["loop", "field", "runs", "finished", "successes", "success_rate",
-           "success_rate_ci95_low", "success_rate_ci95_high", "endpoint_error_median_m", "endpoint_error_max_m", "max_cross_track_median_m",
-           "max_cross_track_max_m", "max_heading_error_median_rad",
-           "max_heading_error_max_rad"]
+           "success_rate_ci95_low", "success_rate_ci95_high", "endpoint_error_median_m",
+           "endpoint_error_max_m", "max_cross_track_median_m", "max_cross_track_max_m",
+           "max_heading_error_median_rad", "max_heading_error_max_rad"]
 ASSUMED = ["start pose (0, 0, 0); goal uniform in [-21, 21] m × [-21, 21] m (within 30 m), "
            "heading uniform in (-π, π); closed loop: turning radius uniform in [15, 20] m "
            "(steady-turn disk offset 0.84-0.63 m of the 1.25 m half axle at 1.3 m/s); open "
