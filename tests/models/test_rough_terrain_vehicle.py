@@ -348,6 +348,12 @@ def test_flat_dubins_run_ends_near_goal():
     m = rv.metrics(tr, b.experiment.system_parameters())
     assert WORDS[int(plan["plan_word"])] == "LSR"  # circle–line–circle, left first
     assert m["position_error"] < 1.5 and m["orientation_error"] < 0.05
+    # off its own planned path (up to the planned arrival, metrics for the Monte-Carlo
+    # study): cross-track to the plan stays within the distance to the plan's pose scale
+    at_arrival = np.interp(plan["plan_arrival"], tr.t, np.hypot(
+        *(np.array(rv.trajectory_centre(tr, b.experiment.system_parameters()))
+          - np.array([tr.reference["plan_x"], tr.reference["plan_y"]]))))
+    assert 0.0 < m["max_cross_track_error"] < 1.5 and at_arrival < 1.5
     d = tr.column("d")
     assert d.min() < -0.9 and d.max() > 0.9  # disk to wheel 2 (left arc), then to wheel 1
     assert plan["plan_v_turn"] > plan["plan_v_straight"]  # faster in the turns (thesis 5.2.3)
