@@ -163,7 +163,10 @@ def _verdict(rows: list[dict]) -> tuple[bool, list[Comparison]]:
 def _reason(ok: bool, rows: list[dict]) -> str:
     closed = _overall(rows, next(iter(LOOPS)))
     if ok:
-        return "beyond the thesis: Section 5.2 applies open-loop schedules only"
+        return ("beyond the thesis: Section 5.2 applies open-loop schedules only; measured on "
+                f"{closed['runs']} runs (95 % interval of the rate "
+                f"{closed['success_rate_ci95_low']:.0%}–{closed['success_rate_ci95_high']:.0%};"
+                " the 300-run study is experiments/sweeps/full/)")
     return (f"closed-loop success {closed['successes']}/{closed['runs']} is below "
             f"{SUCCESS_TARGET:.0%} (runs that end before their arrival, as with QUICK "
             "horizons, have no endpoint and count as failures)")
@@ -223,8 +226,12 @@ def montecarlo_figure(results: Path, out: Path) -> Outcome:
     fields = [r["field"] for r in rows if r["loop"] == next(iter(LOOPS))]
     x = np.arange(len(fields))
     for k, lab in enumerate(LOOPS):
-        rate = [r["success_rate"] for r in rows if r["loop"] == lab]
-        d.bar(x + (k - 0.5) * 0.38, rate, 0.38, color=colors[lab], label=lab)
+        mine = [r for r in rows if r["loop"] == lab]
+        rate = np.array([r["success_rate"] for r in mine])
+        err = np.array([[r["success_rate"] - r["success_rate_ci95_low"] for r in mine],
+                        [r["success_rate_ci95_high"] - r["success_rate"] for r in mine]])
+        d.bar(x + (k - 0.5) * 0.38, rate, 0.38, yerr=np.nan_to_num(err), capsize=3,
+              color=colors[lab], label=f"{lab} (95 % interval)")
     d.axhline(SUCCESS_TARGET, color="k", ls=":", label=f"target {SUCCESS_TARGET:.0%} (closed)")
     d.set_xticks(x, [f"field {f}" if f != "all" else "all" for f in fields])
     d.set_ylim(0, 1.05)
