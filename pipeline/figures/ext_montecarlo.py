@@ -13,7 +13,9 @@ cross-track error, max heading error and success rate. A run succeeds when it fi
 ``solver.max_residual``, and the table's ``max_abs_H``, ``max_abs_N`` are checked against
 it too) and its endpoint error is at most :data:`ENDPOINT_OK` (issue 19). The closed
 loop's errors are those of ``pipeline.control.tracking`` against its reference path; the
-open loop's against its planned Dubins path up to the planned arrival.
+open loop's against its planned Dubins path up to the planned arrival. Once the full
+study has run (``dde sweep experiments/sweeps/full/ext-montecarlo-{lqr,open}.yaml``, tables
+``results/ext-montecarlo-{lqr,open}-full/``), both entries draw it instead.
 """
 
 from __future__ import annotations
@@ -119,9 +121,21 @@ def summary_rows(loop: str, df, max_residual: float) -> list[dict]:
     return rows
 
 
+FULL_SUFFIX = "-full"  # the full study's sweeps (experiments/sweeps/full/)
+
+
+def study_names(results: Path) -> dict[str, str]:
+    """The sweeps drawn: the full study's (``<name>-full``) once both of its tables
+    exist (``dde sweep experiments/sweeps/full/...``), else the reproduce sweeps'."""
+    full = {lab: name + FULL_SUFFIX for lab, name in LOOPS.items()}
+    have = all(any((Path(results) / n / f).is_file() for f in ("sweep.parquet", "sweep.csv"))
+               for n in full.values())
+    return full if have else dict(LOOPS)
+
+
 def _tables(results: Path):
     return {lab: (load_sweep(results, name), max_residual_of(results, name))
-            for lab, name in LOOPS.items()}
+            for lab, name in study_names(results).items()}
 
 
 def _overall(rows: list[dict], loop: str) -> dict:

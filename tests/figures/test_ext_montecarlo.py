@@ -73,3 +73,15 @@ def test_table_and_figure_judge_the_closed_loop_rate_against_95_percent(tmp_path
     _write_again = _closed([0.02] * 18 + [0.5, 0.5])
     _write_again.to_csv(results / mc.CLOSED / "sweep.csv", index=False)
     assert mc.montecarlo_table(results, tmp_path / "tables").verdict == "target missed"
+
+
+def test_the_full_study_is_drawn_once_both_of_its_tables_exist(tmp_path):
+    results = tmp_path / "results"
+    _write(results, mc.CLOSED, _closed([0.5] * 4))
+    _write(results, mc.OPEN, _closed([0.5] * 4))
+    assert mc.study_names(results) == mc.LOOPS
+    _write(results, mc.CLOSED + mc.FULL_SUFFIX, _closed([0.01] * 20))
+    assert mc.study_names(results) == mc.LOOPS  # one table of the two: not yet
+    _write(results, mc.OPEN + mc.FULL_SUFFIX, _closed([1.0] * 20))
+    oc = mc.montecarlo_table(results, tmp_path / "tables")
+    assert oc.verdict == "target met" and "20 runs" in oc.reason
