@@ -34,8 +34,9 @@ Each plots entity holds one scalar per series in every row (rr.Scalars with seve
 instances), named with their units by a static SeriesLines.
 
 One timeline, ``sim_time`` (a duration in seconds). Time series are sent in bulk with
-:meth:`rerun.RecordingStream.send_columns`, subsampled to at most ``max_samples`` steps
-(the HDF5 file holds every step); the bodies' poses on at most ``max_frames`` frames.
+:meth:`rerun.RecordingStream.send_columns`, decimated to at most ``max_samples`` rows by
+min/max buckets (:func:`envelope`: oscillations keep their envelope; the HDF5 file holds
+every step); the bodies' poses on at most ``max_frames`` frames.
 A blueprint (the 3D view beside one time-series view per group) is sent with the data.
 No viewer is ever spawned; open the file with ``dde view`` or ``rerun <file>.rrd``.
 """
@@ -111,9 +112,10 @@ def write_recording(
         At most this many points (plus the current one) in each key frame of the
         ``world/path/actual`` trail.
     max_samples:
-        The scalar series are evenly subsampled to at most this many steps (first and
-        last kept; None: every step). A scalar sample costs about 20-40 bytes in the
-        file; the HDF5 file holds every step.
+        The scalar series are decimated to at most this many rows (first and last step
+        exact, each bucket's minimum and maximum in between: :func:`envelope`; None:
+        every step). A scalar sample costs about 20-40 bytes in the file; the HDF5 file
+        holds every step.
 
     Returns
     -------
@@ -196,7 +198,6 @@ def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | Non
     plotted: set[str] = set()
     if n == 0:
         return plotted
-    keep = _frames(n, max_samples) if max_samples is not None else slice(None)
     groups: dict[str, list[tuple[np.ndarray, str]]] = {}
 
     def series(group: str, name: str, values: np.ndarray, label: str) -> None:
@@ -256,9 +257,8 @@ def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | Non
                 series("references", f"{name}[{j}]", flat[:, j], f"{name}[{j}]")
     # one entity per group, one scalar per series in each row: the row overhead (id and
     # time) is shared by the group's series, which the view draws as separate lines
-    times = t[keep]
     for group, cols in groups.items():
-        values = np.stack([v[keep] for v, _ in cols], axis=1)  # (samples, series)
+        times, values = envelope(t, np.stack([v for v, _ in cols], axis=1), max_samples)
         rec.send_columns(
             f"plots/{group}",
             indexes=[rr.TimeColumn(TIMELINE, duration=times)],
@@ -269,6 +269,36 @@ def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | Non
                 strict=True)
         plotted.add(group)
     return plotted
+
+
+def envelope(t: np.ndarray, values: np.ndarray,
+             at_most: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``at_most`` rows of the series ``values`` (n, k) on ``t``, keeping what a
+    plot of every step shows: the first and the last sample exactly, and in between,
+    for each of ``(at_most - 2) // 2`` equal buckets of steps, each series' minimum and
+    maximum in the order they occur, on the bucket's first and last time (min/max
+    decimation: an oscillation faster than the sampling keeps its envelope instead of
+    aliasing into a slow wave). Fewer steps than ``at_most``: every step."""
+    n = len(t)
+    if at_most is None or n <= at_most:
+        return t, values
+    buckets = (at_most - 2) // 2
+    edges = np.linspace(1, n - 1, buckets + 1).round().astype(np.int64)
+    rows_t = [t[:1]]
+    rows_v = [values[:1]]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if b <= a:
+            continue
+        seg = values[a:b]
+        lo, hi = seg.argmin(axis=0), seg.argmax(axis=0)
+        cols = np.arange(values.shape[1])
+        first = np.where(lo <= hi, seg[lo, cols], seg[hi, cols])
+        second = np.where(lo <= hi, seg[hi, cols], seg[lo, cols])
+        rows_t.append(np.array([t[a], t[b - 1]]))
+        rows_v.append(np.stack([first, second]))
+    rows_t.append(t[-1:])
+    rows_v.append(values[-1:])
+    return np.concatenate(rows_t), np.concatenate(rows_v)
 
 
 # --------------------------------------------------------------------------- scene

@@ -15,6 +15,7 @@ from pipeline.io.recording import (
     _Frames,
     _frames,
     _ring_geometry,
+    envelope,
     read_recording_entities,
     read_recording_timelines,
     write_recording,
@@ -157,12 +158,15 @@ def test_recording_carries_a_blueprint_and_one_recording(recording):
     assert len(reader.blueprints()) == 1
 
 
-def test_scalars_are_subsampled_on_a_duration_timeline(recording):
+def test_scalars_are_decimated_on_a_duration_timeline(recording):
     path, traj = recording
     t, theta = _scalars(path, "plots/angles")
-    keep = _frames(len(traj.t), 200)  # the default max_samples
-    np.testing.assert_allclose(t, traj.t[keep], atol=1e-9)  # nanosecond ticks
-    np.testing.assert_array_equal(theta, traj.state[keep, 1])
+    t_env, v_env = envelope(traj.t, traj.state[:, [1]], 200)  # the default max_samples
+    assert len(t) == len(t_env) <= 200
+    np.testing.assert_allclose(t, t_env, atol=1e-9)  # nanosecond ticks
+    np.testing.assert_array_equal(theta, v_env[:, 0])
+    assert theta[0] == traj.state[0, 1] and theta[-1] == traj.state[-1, 1]
+    assert theta.max() == traj.state[:, 1].max() and theta.min() == traj.state[:, 1].min()
     chunk = next(
         c
         for c in RrdReader(path).stream()
@@ -247,6 +251,28 @@ def test_two_recordings_in_one_process_are_distinct(tmp_path, make_trajectory):
     b = write_recording(tmp_path / "b.rrd", make_trajectory(n=5), None)
     ids = {RrdReader(p).recordings()[0].recording_id for p in (a, b)}
     assert len(ids) == 2
+
+
+def test_envelope_keeps_an_oscillation_that_subsampling_aliases():
+    """An oscillation over 100 s (10,001 steps) whose period equals the spacing of an
+    even subsampling to 200 points (100/199 s): subsampling draws an almost flat line;
+    the envelope keeps every bucket's true minimum and maximum."""
+    t = np.linspace(0.0, 100.0, 10_001)
+    w = 2 * np.pi * 199 / 100
+    v = np.column_stack([np.sin(w * t), 0.5 * np.cos(w * t + 0.3)])
+    te, ve = envelope(t, v, 200)
+    assert len(te) <= 200 and te[0] == t[0] and te[-1] == t[-1]
+    assert np.all(np.diff(te) >= 0) and np.array_equal(ve[[0, -1]], v[[0, -1]])
+    edges = np.linspace(1, len(t) - 1, (200 - 2) // 2 + 1).round().astype(int)
+    for k, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        pair = ve[1 + 2 * k: 3 + 2 * k]
+        np.testing.assert_array_equal(pair.min(axis=0), v[a:b].min(axis=0))
+        np.testing.assert_array_equal(pair.max(axis=0), v[a:b].max(axis=0))
+    assert ve[:, 0].max() == v[:, 0].max() and ve[:, 0].min() == v[:, 0].min()
+    sub = v[_frames(len(t), 200), 0]
+    assert np.abs(sub).max() < 0.1  # what the even subsampling showed: aliased flat
+    te_all, ve_all = envelope(t[:150], v[:150], 200)  # fewer steps than rows: every step
+    assert np.array_equal(te_all, t[:150]) and np.array_equal(ve_all, v[:150])
 
 
 # --------------------------------------------------------------------------- geometry
