@@ -107,9 +107,34 @@ def register(key: str, caption: str, experiments: list[str]):
     return deco
 
 
+class NotCanonical(ValueError):
+    """A figure's input is not the canonical result of its spec."""
+
+
+def is_canonical(folder: Path) -> bool:
+    """``folder/run.json`` says ``canonical: true``: the spec as written, in its own
+    ``results/<name>/`` (docs/output-format.md, "Run identity")."""
+    import json
+
+    try:
+        info = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(info, dict) and info.get("canonical") is True
+
+
 def load(results: Path, name: str):
-    """Trajectory and attributes of one experiment (figures read HDF5 only)."""
-    return read_trajectory(results / name / "trajectory.h5")
+    """Trajectory and attributes of one experiment (figures read HDF5 only).
+
+    Only a canonical result is read (run.json ``canonical: true``): a run with
+    overrides that ``--out`` put at ``results/<name>/`` raises :class:`NotCanonical`.
+    A nested name (an optimization's ``<name>/replay``) is its parent's to check."""
+    folder = results / name
+    if "/" not in name and not is_canonical(folder):
+        raise NotCanonical(f"{folder} is not the canonical result of spec {name} "
+                           "(canonical: false or no run.json: a run with overrides?); "
+                           "rerun the spec as written")
+    return read_trajectory(folder / "trajectory.h5")
 
 
 def not_reached(files: list[Path], x_end: float, needed: float, what: str) -> Outcome:

@@ -65,10 +65,16 @@ def file_checksums(folder: Path, names: list[str] | None = None) -> dict[str, st
     return out
 
 
-def is_up_to_date(folder: Path, h: str) -> bool:
+def is_up_to_date(folder: Path, h: str, need: tuple[str, ...] = (),
+                  canonical: bool = False) -> bool:
     """The result in ``folder`` has spec_hash ``h``, is complete, and every file its
     run.json lists is there with its recorded checksum (a deleted or edited
-    trajectory.h5 makes it stale)."""
+    trajectory.h5 makes it stale).
+
+    ``need``: files the request wants that the run must have written (``recording.rrd``
+    when recordings are wanted: a result written under ``RERUN=off`` is not up to date
+    for a run that wants its recording). ``canonical``: the result must be the spec's
+    canonical one (run.json ``canonical: true``), as ``dde reproduce`` asks."""
     meta = folder / "run.json"
     if folder.is_symlink() or not meta.is_file():
         return False
@@ -78,6 +84,10 @@ def is_up_to_date(folder: Path, h: str) -> bool:
         return False
     if not (isinstance(info, dict) and info.get("spec_hash") == h
             and info.get("complete") is True and isinstance(info.get("files"), dict)):
+        return False
+    if any(f not in info["files"] for f in need):
+        return False
+    if canonical and info.get("canonical") is not True:
         return False
     try:  # the recorded outputs (a file a user put beside them does not matter)
         return file_checksums(folder, sorted(info["files"])) == info["files"]

@@ -13,6 +13,7 @@ verdicts.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -79,6 +80,7 @@ def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str,
     from pipeline.errors import SpecError
     from pipeline.io.store import is_up_to_date
     from pipeline.run.assemble import resolve
+    from pipeline.run.single import recording_disabled
     from pipeline.spec import load_spec
 
     try:
@@ -92,9 +94,18 @@ def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str,
     except SpecError as exc:
         return str(path), f"failed: {exc}", None
     folder = RESULTS / built.spec.name
-    if is_up_to_date(folder, built.spec_hash):
+    need = ("recording.rrd",) if built.spec.outputs.rerun and not recording_disabled() else ()
+    if is_up_to_date(folder, built.spec_hash, need=need, canonical=True):
         return str(path), "skipped", None
-    return str(path), "", (raw, str(folder), built.spec_hash, True, False, libraries)
+    # a result there that is not this request's (a run with overrides put there by --out,
+    # canonical: false; or written without its recording) is rerun over, forced: its
+    # spec_hash may be this one
+    force = (folder / "run.json").is_file()
+    if force and not is_up_to_date(folder, built.spec_hash, canonical=True) \
+            and is_up_to_date(folder, built.spec_hash):
+        print(f"rerunning {folder}: not the canonical result of {path} (canonical: false "
+              "in its run.json, a run with overrides)", file=sys.stderr)
+    return str(path), "", (raw, str(folder), built.spec_hash, True, force, libraries)
 
 
 def _running(order: list[str], done: set[str], jobs: int) -> str:
@@ -167,7 +178,8 @@ def _input_key(entry, results: Path) -> str | None:
             info = json.loads((results / name / "run.json").read_text())
         except (OSError, ValueError):
             return None
-        h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode())
+        h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode()
+                 + str(info.get("canonical")).encode())
     return h.hexdigest()[:20]
 
 
@@ -182,6 +194,18 @@ def missing_inputs(entry, results: Path) -> list[str]:
         elif not (results / name / "trajectory.h5").is_file():
             missing.append(str(results / name / "trajectory.h5"))
     return missing
+
+
+def non_canonical_inputs(entry, results: Path) -> list[str]:
+    """The input runs of a figure that are not canonical results (run.json
+    ``canonical`` not true: a run with overrides put at ``results/<name>`` by ``--out``);
+    a figure is never drawn from them. Sweeps and nested folders (an optimization's
+    replay) belong to their parent's runner."""
+    from pipeline.figures.base import is_canonical
+
+    return [str(results / name) for name in entry.experiments
+            if "/" not in name and (results / name / "run.json").is_file()
+            and not is_canonical(results / name)]
 
 
 def _restore(old: dict):
@@ -216,6 +240,10 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
     if missing:
         return Failure(key, f"input not available (its run failed or was not run): "
                             f"{', '.join(missing)}")
+    foreign = non_canonical_inputs(entry, results)
+    if foreign:
+        return Failure(key, "input not canonical (a run with overrides, canonical: false in "
+                            f"its run.json; rerun the spec as written): {', '.join(foreign)}")
     folder = results / ("figures" if key.startswith("fig") else "tables")
     try:
         oc = entry.draw(results, folder)
@@ -311,13 +339,21 @@ def check_recordings(results: Path = RESULTS) -> list[str]:
     """Every experiment's recording holds its bodies (Transform3D, static geometry), a
     ground, the blueprint's views and the HDF5's poses (pipeline.io.recording)."""
     from pipeline.io.recording import check_result_recording
+    from pipeline.run.single import recording_disabled
     from pipeline.spec import load_spec
 
+    if recording_disabled():  # rerun is off in this process: nothing to read them with
+        print(f"warning: RERUN={os.environ.get('RERUN', '')} in the environment disables "
+              "rerun: the recording checks are skipped", file=sys.stderr)
+        return []
     bad = []
     for path in discover():
         folder = results / str(load_spec(path).get("name", path.stem))
         if (folder / "run.json").is_file() and (folder / "recording.rrd").is_file():
-            bad += [f"recording: {p}" for p in check_result_recording(folder)]
+            try:
+                bad += [f"recording: {p}" for p in check_result_recording(folder)]
+            except Exception as exc:  # noqa: BLE001 - an unreadable file is one line
+                bad.append(f"recording: {folder}: {_one_line(exc)}")
     return bad
 
 

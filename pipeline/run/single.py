@@ -133,15 +133,18 @@ def run_built(
                                  == output_folder(spec.name, None, results_root))
     field = "name" if out is None else "out"
     check_destination(folder, field, name=spec.name if out is None else None)
+    write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
+    if write_rerun and recording_disabled():
+        _warn_recording_disabled()
+        write_rerun = False
     with destination_lock(folder, field):
-        if not force and is_up_to_date(folder, built.spec_hash):
+        # a result without its recording is not up to date for a request that wants one
+        # (written under RERUN=off, or with --no-rerun): the recording is part of the ask
+        if not force and is_up_to_date(folder, built.spec_hash,
+                                       need=("recording.rrd",) if write_rerun else ()):
             return RunResult(spec.name, folder, built.spec_hash, True, None, None)
         with _interrupts_win():
             traj = _simulate(built.experiment, progress)
-        write_rerun = spec.outputs.rerun if rerun is None else (rerun and spec.outputs.rerun)
-        if write_rerun and recording_disabled():
-            _warn_recording_disabled()
-            write_rerun = False
         if not traj.complete:
             # a failed run never replaces earlier results: its partial trajectory
             # (complete = false) goes beside them, in <name>-failed/
