@@ -25,7 +25,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
 from pydantic import Field as _Field
 from pydantic_core import PydanticCustomError
 
-from pipeline.errors import SpecError
+from pipeline.errors import SpecError, SpecErrors
 
 _PATH = "\x00"  # the sentinel path given to a wrapped validator
 
@@ -78,8 +78,9 @@ def _loc(loc: tuple) -> str:
 
 def validate_config(model: type[ComponentConfig], data: Mapping[str, Any], path: str,
                     kind: str = "") -> ComponentConfig:
-    """``data`` validated by ``model``; the first error as a SpecError under ``path``
-    (in the order of the model's fields, so that it follows the spec file's order)."""
+    """``data`` validated by ``model``; every error as a SpecError under ``path`` (a
+    :class:`~pipeline.errors.SpecErrors` when there are several), in the order of the
+    spec section (then of the model's fields)."""
     if not isinstance(data, Mapping):
         raise SpecError(path, "must be a mapping", data)
     try:
@@ -90,10 +91,24 @@ def validate_config(model: type[ComponentConfig], data: Mapping[str, Any], path:
 
 def config_error(model: type[ComponentConfig], exc: ValidationError, data: Mapping,
                  path: str, kind: str = "") -> SpecError:
+    """The errors of ``exc`` as one SpecError, or a SpecErrors holding each in the order
+    of ``data`` (one pass). A required key that a misspelt key was meant to be is
+    reported once, as the misspelling ("did you mean ...")."""
     errors = exc.errors()
     order = {k: i for i, k in enumerate(data)}
-    errors.sort(key=lambda e: order.get(e["loc"][0] if e["loc"] else "", len(order)))
-    err = errors[0]
+    fields = list(model.model_fields)
+    errors.sort(key=lambda e: order.get(e["loc"][0] if e["loc"] else "",
+                                        len(order) + (fields.index(e["loc"][0])
+                                                      if e["loc"] and e["loc"][0] in fields
+                                                      else len(fields))))
+    out = [_config_error(model, err, path, kind) for err in errors]
+    meant = {e.hint for e in out if getattr(e, "hint", None)}
+    out = [e for e, err in zip(out, errors, strict=True)
+           if not (err["type"] == "missing" and _loc(err["loc"]) in meant)]
+    return out[0] if len(out) == 1 else SpecErrors(out)
+
+
+def _config_error(model: type[ComponentConfig], err: dict, path: str, kind: str) -> SpecError:
     where = _loc(err["loc"])
     full = f"{path}.{where}" if where else path
     if err["type"] == "extra_forbidden":
@@ -104,7 +119,10 @@ def config_error(model: type[ComponentConfig], exc: ValidationError, data: Mappi
         hint = f"; did you mean {close[0]!r}?" if close else ""
         top = owner is model and kind
         what = f"unknown key for {kind}" if top else "unknown key"
-        return SpecError(full, what + hint, valid=sorted(["type", *valid]) if top else valid)
+        error = SpecError(full, what + hint, valid=sorted(["type", *valid]) if top else valid)
+        if close:  # the required key it stands for is not reported again
+            error.hint = _loc((*err["loc"][:-1], close[0]))
+        return error
     if err["type"] == "dde":
         ctx = err.get("ctx") or {}
         return SpecError(full + ctx.get("suffix", ""), err["msg"], ctx.get("value"),

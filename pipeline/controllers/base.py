@@ -14,6 +14,7 @@ the model (Dubins timing, bump-correction design) is built by its planner in
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import casadi as ca
 
@@ -58,6 +59,13 @@ class Controller(ABC):
     def expression(self, t: ca.SX, fos, p) -> ca.SX:
         """Inputs as an expression of t and the state ``fos.x``; ``p(name)`` gives a parameter."""
 
+    @classmethod
+    def check_section(cls, spec: dict, path: str, names: ModelNames) -> list[SpecError]:
+        """Every error of the section that the model's names reveal (inputs, states,
+        coordinates), cheaply: nothing derived, formulated or designed (``dde validate``
+        without ``--deep``). The constructor checks the same again."""
+        return []
+
     def reference(self, t: ca.SX, fos, p) -> dict[str, ca.SX]:
         """Desired signals to store under /reference (name → expression of t)."""
         return {}
@@ -83,6 +91,15 @@ class Controller(ABC):
         The experiment caps the solver's step at this value.
         """
         return 0.0
+
+
+@dataclass(frozen=True)
+class ModelNames:
+    """The names a controller section refers to, known before formulating."""
+
+    states: list[str]
+    inputs: list[str]
+    coordinates: list[str]
 
 
 def _discover() -> None:

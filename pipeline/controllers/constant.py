@@ -19,6 +19,15 @@ class ConstantController(Controller):
         inputs: typed(mapping) = param(
             {}, "N or N·m", "generalized input values by input name (missing inputs: 0)")
 
+    @classmethod
+    def check_section(cls, spec: dict, path: str, names) -> list[SpecError]:
+        """Every input name against the model's inputs."""
+        inputs = spec.get("inputs", {}) or {}
+        if not isinstance(inputs, dict):
+            return []  # the Config words it
+        return [SpecError(f"{path}.inputs.{name}", "unknown input", name, names.inputs)
+                for name in inputs if name not in names.inputs]
+
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
         inputs = spec.get("inputs", {}) or {}
         if not isinstance(inputs, dict):

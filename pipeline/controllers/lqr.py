@@ -81,6 +81,11 @@ def weight_matrix(spec, names: list[str], path: str) -> np.ndarray:
     return np.diag(d)
 
 
+def _positive_definite(R: np.ndarray, value, path: str) -> None:
+    if np.any(np.linalg.eigvalsh(R) <= 0):
+        raise SpecError(path, "must be positive definite", value)
+
+
 def _optional_positive(v, path: str):
     return None if v is None else positive(v, path)
 
@@ -111,6 +116,32 @@ class LQRTracking(Controller):
             None, "-", "rank tolerance of the Kalman decomposition (default: robust choice)")
         interpolation: typed(choice, ["linear", "bspline"]) = param(
             "linear", "-", "interpolation of the gain and nominal tables")
+
+    @classmethod
+    def check_section(cls, spec: dict, path: str, names) -> list[SpecError]:
+        """Q, R, exclude against the state and input names, and the reference section,
+        every error; nothing linearized or designed."""
+        errors = []
+        checks = [lambda: weight_matrix(spec.get("Q", {"default": 1.0}), names.states,
+                                        f"{path}.Q"),
+                  lambda: _positive_definite(weight_matrix(spec.get("R", {"default": 1.0}),
+                                                           names.inputs, f"{path}.R"),
+                                             spec.get("R"), f"{path}.R")]
+        if isinstance(spec.get("reference"), dict):
+            checks.append(lambda: reference_from_spec(spec["reference"], np.array([0.0, 1.0]),
+                                                      f"{path}.reference"))
+        for check in checks:
+            try:
+                check()
+            except SpecError as exc:
+                errors.append(exc)
+            except (ValueError, TypeError, ArithmeticError):
+                pass  # the constructor words what only the design can
+        exclude = spec.get("exclude", []) or []
+        errors += [SpecError(f"{path}.exclude", "unknown state", e, names.states)
+                   for e in (exclude if isinstance(exclude, list) else [])
+                   if e not in names.states]
+        return errors
 
     def __init__(self, spec: dict, fos, path: str, context: dict):
         self.fos = fos

@@ -39,6 +39,28 @@ class PDController(Controller):
 
     law_keys = ("coordinate", "kp", "kd", "feedforward", "offset", "desired")
 
+    @classmethod
+    def check_section(cls, spec: dict, path: str, names) -> list[SpecError]:
+        """Each law's input, keys and coordinate against the model's names, every error."""
+        laws = spec.get("laws")
+        if not isinstance(laws, dict) or not laws:
+            return [SpecError(f"{path}.laws", "must map input names to PD laws", laws)]
+        errors = []
+        for name, law in laws.items():
+            lp = f"{path}.laws.{name}"
+            if name not in names.inputs:
+                errors.append(SpecError(lp, "unknown input", name, names.inputs))
+            if not isinstance(law, dict):
+                errors.append(SpecError(lp, "must be a mapping", law))
+                continue
+            errors += [SpecError(f"{lp}.{key}", "unknown key", key, cls.law_keys)
+                       for key in law if key not in cls.law_keys]
+            coord = law.get("coordinate", str(name).removeprefix("tau_"))
+            if coord not in names.coordinates:
+                errors.append(SpecError(f"{lp}.coordinate", "unknown coordinate", coord,
+                                        names.coordinates))
+        return errors
+
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
         laws = spec.get("laws")
         if not isinstance(laws, dict) or not laws:

@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.controllers.base import CONTROLLERS, controller_type
+from pipeline.controllers.base import CONTROLLERS, ModelNames, controller_type
 from pipeline.errors import SpecError, raise_all
 from pipeline.mechanics import derive, formulate
 from pipeline.models import MODELS, get_model, model_names
@@ -84,6 +84,7 @@ def resolve(raw: dict) -> Built:
     spec = validate_structure(raw)
     limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
     cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
+    errors: list[SpecError] = []  # every error of the sections below, in one pass
     try:
         entry = get_model(spec.model.name)
     except KeyError:
@@ -91,16 +92,28 @@ def resolve(raw: dict) -> Built:
         if why:
             raise SpecError("model.name", f"the plugin providing this model failed to load: "
                             f"{why}", spec.model.name) from None
-        raise SpecError("model.name", f"unknown model{MODELS.suggest(spec.model.name)}",
-                        spec.model.name, model_names()) from None
-    terrain = _terrain(entry, spec)
+        errors.append(SpecError("model.name", f"unknown model"
+                                f"{MODELS.suggest(spec.model.name)}", spec.model.name,
+                                model_names()))
+        # the sections that need no model: their errors in the same pass
+        for check in (lambda: terrain_from_spec(spec.terrain, "terrain"),
+                      lambda: controller_type(spec.controller or {"type": "constant"})):
+            try:
+                check()
+            except SpecError as exc:
+                errors.append(exc)
+        raise_all(sort_errors(errors, raw))
+    try:
+        terrain = _terrain(entry, spec)
+    except SpecError as exc:  # reported with the others; flat ground to check them on
+        errors.append(exc)
+        terrain = terrain_from_spec({"type": "flat"}) if entry.uses_terrain else None
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
     if sys_key not in _SYSTEMS:
         _SYSTEMS[sys_key] = entry.build(terrain)
     system = _SYSTEMS[sys_key]
 
-    errors: list[SpecError] = []  # every error of the sections below, in one pass
     # parameters
     own = [p for p in system.parameters if not p.name.startswith("terrain_")]
     own_names = [p.name for p in own]
@@ -168,6 +181,10 @@ def resolve(raw: dict) -> Built:
                                     f"only lambda_dot has multiplier states, not {method}"))
         elif len(lam0) != n_extra:
             errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
+    if not any(e.path == "controller" or (e.path or "").startswith(("controller.", "controller["))
+               for e in errors):  # the section's names, cheaply (nothing designed)
+        errors += CONTROLLERS.get(kind).check_section(
+            ctrl_spec, "controller", ModelNames(names, system.input_names, coords))
     disturbances = []
     for i, d in enumerate(spec.disturbances):
         if d.state not in names:

@@ -9,6 +9,12 @@ import yaml
 
 from pipeline.errors import SpecError
 from pipeline.spec import thesis
+from pipeline.spec.confine import (
+    allowed_roots,
+    check_heightmap_paths,
+    inside,
+    remember_spec_folder,
+)
 from pipeline.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
 from pipeline.spec.schema import Spec
 
@@ -23,21 +29,6 @@ def deep_merge(base: dict, top: dict) -> dict:
         else:
             out[k] = copy.deepcopy(v)
     return out
-
-
-SHIPPED_SPECS = (thesis.CHECKOUT, thesis.PACKAGED)  # the thesis specs (checkout, wheel)
-
-
-def allowed_roots(origin: Path | None) -> list[Path]:
-    """Where ``extends`` may point: the folder tree of the spec being loaded (the top of
-    the chain), the working directory's tree (the project one runs from; not when it is
-    the filesystem root or the home folder) and the shipped experiments folder."""
-    top = (origin.parent if origin else Path.cwd()).resolve()
-    roots = [top]
-    cwd = Path.cwd().resolve()
-    if cwd != Path(cwd.anchor) and cwd != Path.home().resolve() and cwd not in roots:
-        roots.append(cwd)
-    return [*roots, *(r.resolve() for r in SHIPPED_SPECS)]
 
 
 def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
@@ -61,7 +52,7 @@ def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
         ppath = (base_dir / thesis.resolve(parent)).resolve()  # extends: thesis:<name> too
     except (OSError, RuntimeError, ValueError):
         raise SpecError("extends", "cannot resolve the path", short(parent)) from None
-    if not any(ppath == r or ppath.is_relative_to(r) for r in roots):
+    if not inside(ppath, roots):
         raise SpecError("extends", "must name a spec inside the folder of the spec being "
                         "run (or a shipped experiment); it points outside", short(parent),
                         [str(r) for r in roots])
@@ -124,6 +115,11 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
     """Raw spec dict after ``extends`` and overrides (validate with the runner)."""
     path = thesis.resolve(path)  # thesis:<name>: a spec shipped with dde
     data = load_yaml(path)
-    data = resolve_extends(data, path.resolve())
-    return apply_overrides(data, overrides or [])
+    origin = Path(path).resolve()
+    data = resolve_extends(data, origin)
+    data = apply_overrides(data, overrides or [])
+    # heightmap files confined like extends, before any of them is opened
+    check_heightmap_paths(data.get("terrain"), allowed_roots(origin))
+    remember_spec_folder(origin.parent)
+    return data
 

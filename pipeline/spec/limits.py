@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -138,25 +138,16 @@ def check_memory(spec: Any, n_monitor: float = 0.0, monitor_field: str = "horizo
                         "-s limits.memory_mb=...) to allow it", shown[big])
 
 
-def heightmap_files(terrain: Any, path: str = "terrain") -> Iterator[tuple[str, Any]]:
-    """``(field path, file value)`` of every heightmap ``file:`` in a terrain spec tree."""
-    if isinstance(terrain, Mapping):
-        if terrain.get("type") == "heightmap" and terrain.get("file") is not None:
-            yield f"{path}.file", terrain["file"]
-        for k, v in terrain.items():
-            if isinstance(v, (Mapping, list)):
-                yield from heightmap_files(v, f"{path}.{k}")
-    elif isinstance(terrain, list):
-        for i, v in enumerate(terrain):
-            yield from heightmap_files(v, f"{path}[{i}]")
-
-
 def check_heightmaps(spec: Any, base_dir: Path | None = None) -> int:
     """Every heightmap file of the terrain: its cells (from the ``.npy`` header, or the
     ``.csv`` file's size) within ``limits.heightmap_cells``, before anything is read.
     Returns the cells of all of them."""
+    from pipeline.spec.confine import check_heightmap_paths, heightmap_files, known_roots
     from pipeline.terrain.heightmap import grid_cells
 
+    # confined before any header is read (a spec built from its raw dict: a sweep point,
+    # the Python API; load_spec has checked against the spec's own folder already)
+    check_heightmap_paths(spec.terrain, known_roots(), base_dir)
     budget = spec.limits.heightmap_cells
     total = 0
     for field, file in heightmap_files(spec.terrain):

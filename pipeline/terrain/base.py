@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from pipeline.config import ComponentConfig, describe_config, validate_config
-from pipeline.errors import SpecError
+from pipeline.errors import SpecError, SpecErrors, raise_all
 from pipeline.registry import Registry, import_package_modules
 from pipeline.terrain._math import namespace
 
@@ -176,6 +176,8 @@ def terrain_from_spec(
                         value=kind, valid=valid_types)
     cls = TERRAINS.get(kind)
     allowed = cls.spec_keys()
+    errors: list[SpecError] = []  # every error of the section, in its order (one pass)
+    meant: set[str] = set()  # the keys misspelt ones stand for: not reported again
     for key in spec:
         if key == "type":
             continue
@@ -184,12 +186,28 @@ def terrain_from_spec(
 
             close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise SpecError(f"{path}.{key}", f"unknown key for terrain type {kind!r}{hint}",
-                            valid=["type", *allowed])
-    kwargs = {k: v for k, v in spec.items() if k != "type"}
-    if cls.needs_base_dir:
-        return cls(**kwargs, spec_path=path, base_dir=base_dir)
-    return cls(**kwargs, spec_path=path)
+            meant.update(f"{path}.{c}" for c in close)
+            errors.append(SpecError(f"{path}.{key}", f"unknown key for terrain type "
+                                    f"{kind!r}{hint}", valid=["type", *allowed]))
+    kwargs = {k: v for k, v in spec.items() if k != "type" and k in allowed}
+    try:
+        if cls.needs_base_dir:
+            terrain = cls(**kwargs, spec_path=path, base_dir=base_dir)
+        else:
+            terrain = cls(**kwargs, spec_path=path)
+    except SpecError as exc:
+        found = exc.errors if isinstance(exc, SpecErrors) else [exc]
+        errors += [e for e in found if not (errors and e.path in meant)]
+        if not errors:
+            raise
+    if errors:
+        order = {f"{path}.{k}": i for i, k in enumerate(spec)}
+        errors.sort(key=lambda e: min((i for k, i in order.items()
+                                       if (e.path or "") == k
+                                       or (e.path or "").startswith((k + ".", k + "["))),
+                                      default=len(order)))
+        raise_all(errors)
+    return terrain
 
 
 def describe_types() -> list[dict]:
