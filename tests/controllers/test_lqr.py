@@ -1,5 +1,7 @@
 """LQR tracking controller on the diff drive (thesis 3.2, Figs. 3.3–3.5)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,8 @@ from pipeline.run.assemble import build
 from pipeline.simulate import simulate
 from pipeline.spec import load_spec
 
-SPEC = "experiments/fig-3.3-diffdrive-lqr.yaml"
+# the repository's spec, whatever the working folder
+SPEC = Path(__file__).resolve().parents[2] / "experiments" / "fig-3.3-diffdrive-lqr.yaml"
 
 
 def _run(**over):
