@@ -43,8 +43,8 @@ class PDController(Controller):
     def check_section(cls, spec: dict, path: str, names) -> list[SpecError]:
         """Each law's input, keys and coordinate against the model's names, every error."""
         laws = spec.get("laws")
-        if not isinstance(laws, dict) or not laws:
-            return [SpecError(f"{path}.laws", "must map input names to PD laws", laws)]
+        if not isinstance(laws, dict):
+            return []  # a planner may fill them in (sfeir_dubins); the constructor checks
         errors = []
         for name, law in laws.items():
             lp = f"{path}.laws.{name}"

@@ -181,10 +181,8 @@ def resolve(raw: dict) -> Built:
                                     f"only lambda_dot has multiplier states, not {method}"))
         elif len(lam0) != n_extra:
             errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
-    if not any(e.path == "controller" or (e.path or "").startswith(("controller.", "controller["))
-               for e in errors):  # the section's names, cheaply (nothing designed)
-        errors += CONTROLLERS.get(kind).check_section(
-            ctrl_spec, "controller", ModelNames(names, system.input_names, coords))
+    errors += _controller_names(ctrl_spec, ModelNames(names, system.input_names, coords),
+                                {e.path for e in errors})
     disturbances = []
     for i, d in enumerate(spec.disturbances):
         if d.state not in names:
@@ -215,6 +213,20 @@ def resolve(raw: dict) -> Built:
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _controller_names(ctrl_spec, names: ModelNames, seen: set) -> list[SpecError]:
+    """The errors of a controller section that the model's names reveal (Q/R/exclude of
+    an LQR, a PD law's input and coordinate, ...), cheaply: nothing designed. Fields
+    already reported by the section's schema are not reported twice."""
+    kind = ctrl_spec.get("type", "constant") if isinstance(ctrl_spec, dict) else None
+    if not isinstance(kind, str) or kind not in CONTROLLERS:
+        return []
+    try:
+        found = CONTROLLERS.get(kind).check_section(ctrl_spec, "controller", names)
+    except Exception:  # noqa: BLE001 - a value the schema refused; the constructor words it
+        return []
+    return [e for e in found if e.path not in seen]
 
 
 _GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",

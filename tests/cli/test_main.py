@@ -332,7 +332,7 @@ LISTED = {
 MUST_LIST = {
     "models": ["pendulum", "rolling_disk", "flexible_wheel_2d"],
     "terrains": ["flat", "gaussian", "step", "sinusoid", "sum", "heightmap"],
-    "controllers": ["constant", "pd"],
+    "controllers": ["constant", "pd", "lqr", "sfeir_dubins", "rough_dubins", "bump_correction"],
     "formulations": ["lambda_dot", "gear", "baumgarte", "differentiated", "yun_sarkar"],
     "solvers": ["cvodes_bdf", "cvodes_adams", "idas", "rk45", "radau"],
 }

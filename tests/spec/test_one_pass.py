@@ -71,3 +71,51 @@ def test_a_single_error_stays_a_plain_spec_error():
     with pytest.raises(SpecError) as info:
         resolve({"name": "one", "model": {"name": "pendulum"}, "horizon": {"t_end": -1}})
     assert not isinstance(info.value, SpecErrors) and info.value.path == "horizon.t_end"
+
+
+FIVE_COMPONENT_ERRORS = """\
+name: five-components
+model: {name: flexible_wheel_2d}
+terrain: {type: gaussian, amplitud: 0.1, sigma: -1, center: [0, 0, 0]}
+controller: {type: constant, inputs: {tau_x: 1}, bogus: 2}
+horizon: {t_end: 1.0}
+"""
+
+
+def test_terrain_and_controller_sections_report_every_error_in_one_pass(tmp_path):
+    """The component sections (issue 22 e): each error of the terrain and the controller
+    section, without --deep (nothing derived beyond the model, nothing designed)."""
+    lines = _validate(tmp_path, FIVE_COMPONENT_ERRORS)
+    assert [line.split(":")[0] for line in lines] == [
+        "terrain.amplitud", "terrain.sigma", "terrain.center", "controller.inputs.tau_x",
+        "controller.bogus"]
+    assert "did you mean 'amplitude'?" in lines[0]
+    assert "valid: tau_theta" in lines[3]
+
+
+LQR_NAMES = """\
+name: lqr-names
+extends: {spec}
+controller:
+  Q: {{x1: 1.0, xx: 2.0}}
+  R: {{tau_zz: 1.0}}
+  exclude: [nope]
+"""
+
+
+def test_lqr_names_are_checked_without_designing(tmp_path, monkeypatch):
+    """Q, R and exclude name states and inputs: `dde validate` (no --deep) reports each,
+    and never linearizes or designs (the LQR design is not reached)."""
+    from pathlib import Path
+
+    import pipeline.controllers.lqr as lqr
+
+    def no_design(*a, **k):
+        raise AssertionError("designed the controller")
+
+    monkeypatch.setattr(lqr.LQRTracking, "__init__", no_design)
+    spec = Path(__file__).resolve().parents[2] / "experiments" / "fig-3.3-diffdrive-lqr.yaml"
+    lines = _validate(tmp_path, LQR_NAMES.format(spec=spec))
+    assert [line.split(":")[0] for line in lines] == [
+        "controller.Q.xx", "controller.R.tau_zz", "controller.exclude"]
+    assert "(got 'nope')" in lines[2]
