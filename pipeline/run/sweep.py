@@ -371,6 +371,13 @@ def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = Fa
     if shared_results and not (scheduler or dask_local is not None):
         raise SpecError("--shared-results", "applies to Dask only (--scheduler or "
                         "--dask-local); the local pool always shares this machine's disk")
+    if scheduler or dask_local is not None:  # the optional extra, before any folder exists
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise SpecError("--scheduler" if scheduler else "--dask-local",
+                            "needs Dask, an optional extra: pip install 'dde[dask]' (or "
+                            "pip install 'dask[distributed]')") from None
 
 
 def _settle(oc: dict, h: str, store) -> None:

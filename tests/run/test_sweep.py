@@ -565,3 +565,20 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
     res = run_sweep(plan, tmp_path, jobs=2)
     assert res.table["status"].tolist() == ["error", "error"] + ["ok"] * 6, \
         res.table["error"].tolist()
+
+
+def test_a_missing_dask_extra_is_exit_2_with_the_install_command(tmp_path, monkeypatch):
+    """``pip install .`` without the ``dask`` extra: ``--dask-local`` is exit 2 naming the
+    option and the install command, never "internal error", and no run is written."""
+    from typer.testing import CliRunner
+
+    from pipeline.cli.main import app
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    path = write_spec(tmp_path)
+    res = CliRunner().invoke(app, ["sweep", str(path), "--results", str(tmp_path / "r"), "-q",
+                                   "-s", "model.params.k=1,2", "--dask-local", "2"])
+    assert res.exit_code == 2, res.output
+    assert "--dask-local" in res.output and "pip install 'dde[dask]'" in res.output
+    assert "internal error" not in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "r").exists()  # checked before anything is created on disk
