@@ -332,7 +332,33 @@ def check_figures(results: Path = RESULTS) -> list[str]:
             bad.append(str(results / "tables" / f"{key}.csv"))
     if not any((results / "tables").glob("table-5.3*.csv")):
         bad.append(str(results / "tables" / "table-5.3*.csv"))
-    return bad + check_recordings(results)
+    return bad + check_recordings(results) + check_trajectories(results)
+
+
+def check_trajectories(results: Path = RESULTS) -> list[str]:
+    """Every experiment's trajectory.h5 opens with ``xarray.open_dataset(path,
+    engine="h5netcdf")`` with ``time`` as a dimension (docs/output-format.md; the
+    ``xarray`` extra, else skipped with one warning)."""
+    from pipeline.spec import load_spec
+
+    try:
+        import xarray as xr
+    except ImportError:
+        print("warning: xarray is not installed (pip install 'dde[xarray]'): the xarray "
+              "check of the trajectories is skipped", file=sys.stderr)
+        return []
+    bad = []
+    for path in discover():
+        file = results / str(load_spec(path).get("name", path.stem)) / "trajectory.h5"
+        if not file.is_file():
+            continue
+        try:
+            with xr.open_dataset(file, engine="h5netcdf") as ds:
+                if "time" not in ds.dims or "state" not in ds.data_vars:
+                    bad.append(f"xarray: {file}: no time dimension or no state variable")
+        except Exception as exc:  # noqa: BLE001 - one line per file that does not open
+            bad.append(f"xarray: {file}: {_one_line(exc)}")
+    return bad
 
 
 def check_recordings(results: Path = RESULTS) -> list[str]:
@@ -369,10 +395,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.check_figures:
         bad = check_figures()
         for b in bad:
-            print(b if b.startswith("recording: ") else f"missing or invalid PNG: {b}",
-                  file=sys.stderr)
-        print(f"{len(bad)} failed, figure and recording check" if bad
-              else "figure check: all PNG valid; every recording holds its bodies")
+            print(b if b.startswith(("recording: ", "xarray: "))
+                  else f"missing or invalid PNG: {b}", file=sys.stderr)
+        print(f"{len(bad)} failed, figure, recording and trajectory check" if bad
+              else "figure check: all PNG valid; every recording holds its bodies; every "
+                   "trajectory opens in xarray")
         return 1 if bad else 0
     from pipeline.run.report import Failure, tally_line
 

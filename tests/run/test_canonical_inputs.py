@@ -110,3 +110,20 @@ def test_check_figures_under_rerun_off_skips_the_recording_checks_with_one_warni
     monkeypatch.setenv("RERUN", "off")
     assert reproduce.check_recordings(workdir / "results") == []
     assert capsys.readouterr().err.count("recording checks are skipped") == 1
+
+
+def test_check_figures_opens_every_trajectory_with_xarray(workdir, monkeypatch):
+    """``--check-figures`` opens each experiment's trajectory.h5 with xarray (h5netcdf):
+    a thesis run passes, a file xarray cannot open is one line naming it."""
+    pytest.importorskip("h5netcdf")
+    (workdir / "short.yaml").write_text(SHORT_SPEC)
+    monkeypatch.setattr(reproduce, "discover", lambda root=None: [Path("short.yaml")])
+    folder = single.run_spec("short.yaml", rerun=False).folder
+    assert reproduce.check_trajectories(workdir / "results") == []
+    import h5py
+
+    with h5py.File(folder / "trajectory.h5", "a") as f:  # layout 1.0: unlabelled columns
+        for name in ("state_name",):
+            f["state"].dims[1].detach_scale(f[name])
+    bad = reproduce.check_trajectories(workdir / "results")
+    assert len(bad) == 1 and bad[0].startswith(f"xarray: {folder / 'trajectory.h5'}")
