@@ -26,9 +26,22 @@ spec built later from its raw dict (a sweep point, ``resolve``) may still read f
 from its own folder tree."""
 
 
+FOLDERS_VARIABLE = "DDE_SPEC_FOLDERS"
+"""The same folders in the environment, for the worker processes this one spawns (a
+sweep's local pool): they build each point from its raw dict."""
+
+
 def remember_spec_folder(folder: Path) -> None:
-    """Record the folder of a spec this process loaded (see :data:`SPEC_FOLDERS`)."""
+    """Record the folder of a spec this process loaded (see :data:`SPEC_FOLDERS`), also
+    in the environment its worker processes inherit."""
     SPEC_FOLDERS.add(Path(folder).resolve())
+    os.environ[FOLDERS_VARIABLE] = os.pathsep.join(str(f) for f in sorted(SPEC_FOLDERS))
+
+
+def _inherited() -> list[Path]:
+    """The spec folders of the parent process (:data:`FOLDERS_VARIABLE`), absolute only."""
+    return [Path(f) for f in os.environ.get(FOLDERS_VARIABLE, "").split(os.pathsep)
+            if f and Path(f).is_absolute()]
 
 
 def _cwd_root() -> list[Path]:
@@ -51,7 +64,7 @@ def known_roots() -> list[Path]:
     """The roots for a spec whose file is not known here: the working directory's tree,
     the folders of the specs this process loaded, the shipped experiments."""
     roots = _cwd_root()
-    roots += [f for f in sorted(SPEC_FOLDERS) if f not in roots]
+    roots += [f for f in sorted({*SPEC_FOLDERS, *_inherited()}) if f not in roots]
     return [*roots, *(r.resolve() for r in SHIPPED_SPECS)]
 
 

@@ -31,6 +31,7 @@ def tree(tmp_path, monkeypatch):
     (tmp_path / "outside" / "secret.csv").write_text("SECRET-1,1\n1,2\n")
     monkeypatch.chdir(tmp_path / "elsewhere")
     monkeypatch.setattr("pipeline.spec.confine.SPEC_FOLDERS", set())
+    monkeypatch.delenv("DDE_SPEC_FOLDERS", raising=False)
     return tmp_path
 
 
@@ -78,3 +79,20 @@ def test_confine_resolves_symlinks_and_home(tree, monkeypatch):
     assert confine("g.npy", "terrain.file", tree / "project", roots, "x") \
         == (tree / "project" / "g.npy").resolve()
     assert SPEC_FOLDERS is not None
+
+
+def test_a_worker_process_inherits_the_spec_folders(tree, monkeypatch):
+    """A sweep's local pool is spawned: each worker builds its points from raw dicts and
+    knows the driver's spec folders from the environment it inherits."""
+    import pipeline.spec.confine as confine_module
+
+    spec = tree / "project" / "s.yaml"
+    spec.write_text(yaml.safe_dump(heightmap(str(tree / "project" / "g.npy"))))
+    raw = load_spec(spec)
+    inherited = dict(__import__("os").environ)["DDE_SPEC_FOLDERS"]
+    monkeypatch.setattr(confine_module, "SPEC_FOLDERS", set())  # a fresh worker
+    monkeypatch.setenv("DDE_SPEC_FOLDERS", inherited)
+    assert resolve(raw).spec.terrain["type"] == "heightmap"
+    monkeypatch.setenv("DDE_SPEC_FOLDERS", "relative/ignored")
+    with pytest.raises(SpecError, match="outside"):
+        resolve(raw)
