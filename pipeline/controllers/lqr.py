@@ -81,6 +81,18 @@ def weight_matrix(spec, names: list[str], path: str) -> np.ndarray:
     return np.diag(d)
 
 
+def _weight_errors(spec, names: list[str], path: str) -> list[SpecError]:
+    """Every unknown name and bad weight of a by-name weight section (a matrix is left
+    to :func:`weight_matrix`)."""
+    if not isinstance(spec, dict):
+        return []
+    return [SpecError(f"{path}.{k}", "unknown name", k, names) if k not in names
+            else SpecError(f"{path}.{k}", "must be a number ≥ 0", v)
+            for k, v in spec.items() if k != "default" and (
+                k not in names or isinstance(v, bool) or not isinstance(v, (int, float))
+                or v < 0)]
+
+
 def _positive_definite(R: np.ndarray, value, path: str) -> None:
     if np.any(np.linalg.eigvalsh(R) <= 0):
         raise SpecError(path, "must be positive definite", value)
@@ -121,12 +133,15 @@ class LQRTracking(Controller):
     def check_section(cls, spec: dict, path: str, names) -> list[SpecError]:
         """Q, R, exclude against the state and input names, and the reference section,
         every error; nothing linearized or designed."""
-        errors = []
-        checks = [lambda: weight_matrix(spec.get("Q", {"default": 1.0}), names.states,
-                                        f"{path}.Q"),
-                  lambda: _positive_definite(weight_matrix(spec.get("R", {"default": 1.0}),
-                                                           names.inputs, f"{path}.R"),
-                                             spec.get("R"), f"{path}.R")]
+        errors = [*_weight_errors(spec.get("Q"), names.states, f"{path}.Q"),
+                  *_weight_errors(spec.get("R"), names.inputs, f"{path}.R")]
+        checks = []
+        if not errors:
+            checks.append(lambda: weight_matrix(spec.get("Q", {"default": 1.0}), names.states,
+                                                f"{path}.Q"))
+            checks.append(lambda: _positive_definite(weight_matrix(
+                spec.get("R", {"default": 1.0}), names.inputs, f"{path}.R"), spec.get("R"),
+                f"{path}.R"))
         if isinstance(spec.get("reference"), dict):
             checks.append(lambda: reference_from_spec(spec["reference"], np.array([0.0, 1.0]),
                                                       f"{path}.reference"))

@@ -97,7 +97,7 @@ LQR_NAMES = """\
 name: lqr-names
 extends: {spec}
 controller:
-  Q: {{x1: 1.0, xx: 2.0}}
+  Q: {{x1: 1.0, xx: 2.0, y1: -1.0}}
   R: {{tau_zz: 1.0}}
   exclude: [nope]
 """
@@ -117,5 +117,5 @@ def test_lqr_names_are_checked_without_designing(tmp_path, monkeypatch):
     spec = Path(__file__).resolve().parents[2] / "experiments" / "fig-3.3-diffdrive-lqr.yaml"
     lines = _validate(tmp_path, LQR_NAMES.format(spec=spec))
     assert [line.split(":")[0] for line in lines] == [
-        "controller.Q.xx", "controller.R.tau_zz", "controller.exclude"]
-    assert "(got 'nope')" in lines[2]
+        "controller.Q.y1", "controller.Q.xx", "controller.R.tau_zz", "controller.exclude"]
+    assert "(got 'nope')" in lines[3] and "≥ 0 (got -1.0)" in lines[0]
