@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.controllers.base import CONTROLLERS, controller_type
+from pipeline.controllers.base import CONTROLLERS, ModelNames, controller_type
 from pipeline.errors import SpecError, raise_all
 from pipeline.mechanics import derive, formulate
 from pipeline.models import MODELS, get_model, model_names
@@ -84,6 +84,7 @@ def resolve(raw: dict) -> Built:
     spec = validate_structure(raw)
     limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
     cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
+    errors: list[SpecError] = []  # every error of the sections below, in one pass
     try:
         entry = get_model(spec.model.name)
     except KeyError:
@@ -91,16 +92,28 @@ def resolve(raw: dict) -> Built:
         if why:
             raise SpecError("model.name", f"the plugin providing this model failed to load: "
                             f"{why}", spec.model.name) from None
-        raise SpecError("model.name", f"unknown model{MODELS.suggest(spec.model.name)}",
-                        spec.model.name, model_names()) from None
-    terrain = _terrain(entry, spec)
+        errors.append(SpecError("model.name", f"unknown model"
+                                f"{MODELS.suggest(spec.model.name)}", spec.model.name,
+                                model_names()))
+        # the sections that need no model: their errors in the same pass
+        for check in (lambda: terrain_from_spec(spec.terrain, "terrain"),
+                      lambda: controller_type(spec.controller or {"type": "constant"})):
+            try:
+                check()
+            except SpecError as exc:
+                errors.append(exc)
+        raise_all(sort_errors(errors, raw))
+    try:
+        terrain = _terrain(entry, spec)
+    except SpecError as exc:  # reported with the others; flat ground to check them on
+        errors.append(exc)
+        terrain = terrain_from_spec({"type": "flat"}) if entry.uses_terrain else None
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
     if sys_key not in _SYSTEMS:
         _SYSTEMS[sys_key] = entry.build(terrain)
     system = _SYSTEMS[sys_key]
 
-    errors: list[SpecError] = []  # every error of the sections below, in one pass
     # parameters
     own = [p for p in system.parameters if not p.name.startswith("terrain_")]
     own_names = [p.name for p in own]
@@ -168,6 +181,8 @@ def resolve(raw: dict) -> Built:
                                     f"only lambda_dot has multiplier states, not {method}"))
         elif len(lam0) != n_extra:
             errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
+    errors += _controller_names(ctrl_spec, ModelNames(names, system.input_names, coords),
+                                {e.path for e in errors})
     disturbances = []
     for i, d in enumerate(spec.disturbances):
         if d.state not in names:
@@ -198,6 +213,20 @@ def resolve(raw: dict) -> Built:
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _controller_names(ctrl_spec, names: ModelNames, seen: set) -> list[SpecError]:
+    """The errors of a controller section that the model's names reveal (Q/R/exclude of
+    an LQR, a PD law's input and coordinate, ...), cheaply: nothing designed. Fields
+    already reported by the section's schema are not reported twice."""
+    kind = ctrl_spec.get("type", "constant") if isinstance(ctrl_spec, dict) else None
+    if not isinstance(kind, str) or kind not in CONTROLLERS:
+        return []
+    try:
+        found = CONTROLLERS.get(kind).check_section(ctrl_spec, "controller", names)
+    except Exception:  # noqa: BLE001 - a value the schema refused; the constructor words it
+        return []
+    return [e for e in found if e.path not in seen]
 
 
 _GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",

@@ -569,6 +569,23 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
         res.table["error"].tolist()
 
 
+def test_a_missing_dask_extra_is_exit_2_with_the_install_command(tmp_path, monkeypatch):
+    """``pip install .`` without the ``dask`` extra: ``--dask-local`` is exit 2 naming the
+    option and the install command, never "internal error", and no run is written."""
+    from typer.testing import CliRunner
+
+    from pipeline.cli.main import app
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    path = write_spec(tmp_path)
+    res = CliRunner().invoke(app, ["sweep", str(path), "--results", str(tmp_path / "r"), "-q",
+                                   "-s", "model.params.k=1,2", "--dask-local", "2"])
+    assert res.exit_code == 2, res.output
+    assert "--dask-local" in res.output and "pip install 'dde[dask]'" in res.output
+    assert "internal error" not in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "r").exists()  # checked before anything is created on disk
+
+
 def test_monte_carlo_over_random_fields_is_one_structure_and_identical_on_dask(tmp_path):
     """Random rough fields (terrain.seed on a grid) crossed with seeded draws: one compiled
     structure for every seed (the bumps are parameter values), no worker recompiles, the
@@ -586,7 +603,6 @@ def test_monte_carlo_over_random_fields_is_one_structure_and_identical_on_dask(t
     dask = run_sweep(plan, tmp_path / "dask", dask_local=1)
     for res in (local, dask):
         assert res.ok and res.ran == 3 and not res.recompiled
-    r_max = []
     for r in plan.runs:
         a = h5_datasets(local.folder / "runs" / r.spec_hash / "trajectory.h5")
         b = h5_datasets(dask.folder / "runs" / r.spec_hash / "trajectory.h5")
