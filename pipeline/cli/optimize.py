@@ -22,7 +22,8 @@ def optimize(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML) with an optimize: section")],
     overrides: Annotated[list[str] | None, typer.Option("--set", "-s", help="key.sub=value")]
     = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>)")]
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
+                                           "results/<name>+<hash> with -s overrides)")]
     = None,
     force: Annotated[bool, typer.Option(help="solve again even if up to date")] = False,
     quick: Annotated[bool, typer.Option(help="the optimize.quick settings (coarser mesh)")]
@@ -39,7 +40,7 @@ def optimize(
 
     try:
         res = optimize_spec(load_spec(spec, overrides or []), out, force, quick,
-                            replay=not no_replay)
+                            replay=not no_replay, variant=bool(overrides))
     except SpecError as exc:
         _err(f"error: {exc}")
         raise typer.Exit(2) from None

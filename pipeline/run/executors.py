@@ -140,6 +140,7 @@ def warm_up(raws: list[dict], log_dir: str | None = None,
     identity and the representatives' spec_hashes, for the client to compare."""
     _redirect_output(log_dir)
     from pipeline.run.assemble import build
+    from pipeline.run.optimize_point import is_optimization_raw, point_build
     from pipeline.simulate import compiled
 
     if libraries is not None:
@@ -148,8 +149,12 @@ def warm_up(raws: list[dict], log_dir: str | None = None,
     hashes = []
     with _BUILD_LOCK:
         for raw in raws:
-            built = build(raw)
-            hashes.append(built.spec_hash)
+            if is_optimization_raw(raw):  # an optimize: point: its key (optimize_point)
+                built, key = point_build(raw)
+                hashes.append(key)
+            else:
+                built = build(raw)
+                hashes.append(built.spec_hash)
             _warm_simulation(built.experiment)
     return {"pid": os.getpid(), "host": socket.gethostname(), "identity": code_identity(),
             "hashes": hashes, **cache_sizes()}
@@ -187,6 +192,7 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     on the same tier whatever is built meanwhile; a missing one is built here."""
     from pipeline.errors import SimulationFailure
     from pipeline.run.assemble import build
+    from pipeline.run.optimize_point import execute_point, is_optimization_raw
     from pipeline.run.single import run_built
     from pipeline.simulate import compiled
 
@@ -197,13 +203,16 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     before = cache_sizes()
     status, error, written = "ok", "", Path(folder)
     try:
-        with _BUILD_LOCK:
-            built = build(raw)
-        if built.spec_hash != expected_hash:
-            raise RuntimeError(
-                f"spec_hash {built.spec_hash} on the worker differs from {expected_hash} on "
-                "the driver: the worker runs another version of the code")
-        run_built(built, out=folder, force=force, rerun=rerun)
+        if is_optimization_raw(raw):  # a sweep of an optimize: spec (optimize_point)
+            execute_point(raw, folder, expected_hash, force)
+        else:
+            with _BUILD_LOCK:
+                built = build(raw)
+            if built.spec_hash != expected_hash:
+                raise RuntimeError(
+                    f"spec_hash {built.spec_hash} on the worker differs from {expected_hash} "
+                    "on the driver: the worker runs another version of the code")
+            run_built(built, out=folder, force=force, rerun=rerun)
     except SimulationFailure as exc:
         # the runner keeps a failed run's partial trajectory beside, in <folder>-failed/
         status, error = "failed", str(exc)

@@ -347,19 +347,32 @@ def _verify(sol, problem, cfg, traj) -> dict:
     return out
 
 
+def problem_key(spec_hash: str, section: Any, quick: bool = False) -> str:
+    """The identity of an optimization: the spec_hash of the experiment (without the
+    ``optimize:`` section), the section as written, QUICK mode and this code's version.
+    It names ``results/<name>+<key[:8]>/`` for ``dde optimize -s ...`` and the
+    ``runs/<key>/`` folder of a sweep point (docs/output-format.md, "Run identity")."""
+    return hashlib.sha256(json.dumps([spec_hash, section, bool(quick), code_version()],
+                                     sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
 def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                   quick: bool = False, results_root: Path = RESULTS_ROOT,
-                  replay: bool = True) -> OptimizeResult:
-    """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring."""
-    from pipeline.run.single import run_built
+                  replay: bool = True, variant: bool = False) -> OptimizeResult:
+    """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring.
+
+    ``variant``: the spec was changed by ``-s`` overrides, so without ``out`` the result
+    goes to ``<results>/<name>+<first 8 hex digits of its key>/`` (as ``dde run`` does,
+    :func:`pipeline.run.single.output_folder`) and the canonical ``<results>/<name>/``
+    that the figures read is never touched."""
+    from pipeline.run.single import output_folder, run_built
 
     t_start = time.perf_counter()
     built, cfg, problem, base, base_spec, helpers = build_problem(raw, quick)
     name = built.spec.name
-    folder = Path(out) if out is not None else results_root / name
-    key = hashlib.sha256(json.dumps([built.spec_hash, raw.get("optimize"), quick,
-                                     code_version()], sort_keys=True, default=str).encode()
-                         ).hexdigest()[:16]
+    key = problem_key(built.spec_hash, raw.get("optimize"), quick)
+    folder = output_folder(name, out, Path(results_root),
+                           key if variant and out is None else None)
     marker = folder / "optimize.json"
     if not force and marker.is_file():
         try:

@@ -62,7 +62,12 @@ def quick_sweep(path: Path) -> dict:
     from pipeline.spec.sweep import parse_axis
 
     raw = load_spec(path)
-    raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
+    if raw.get("optimize") is not None:  # a sweep of optimizations: their optimize.quick
+        from pipeline.run.optimize_point import quick_raw
+
+        raw = quick_raw(raw)
+    else:
+        raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
     section = raw.get("sweep") or {}
     if section.get("method", "grid") == "grid":
         axes = section.get("parameters") or {}

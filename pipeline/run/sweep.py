@@ -192,6 +192,7 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
                   seed: int | None = None, name: str | None = None) -> SweepPlan:
     """Expand and validate a sweep of the raw spec dict (after extends/overrides)."""
     from pipeline.run.assemble import build
+    from pipeline.run.optimize_point import is_optimization_raw, point_build
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -208,12 +209,16 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
         for key, value in values.items():
             set_key(run_raw, key, value, d.origin.get(key, key))
         try:
-            built = build(run_raw)
+            if is_optimization_raw(run_raw):  # a point dde optimize solves (optimize_point)
+                built, point_hash = point_build(run_raw)
+            else:
+                built = build(run_raw)
+                point_hash = built.spec_hash
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
         solver = built.spec.solver  # the compiled functions depend on the solver too
         structure = (id(built.experiment.loop), solver.method, solver.compile)
-        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure))
+        runs.append(SweepRun(i, values, run_raw, point_hash, structure))
     return SweepPlan(name, str(spec_name), d, base, runs)
 
 

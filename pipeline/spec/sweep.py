@@ -68,9 +68,10 @@ MAX_RUNS = 100_000
 RANGE_TOL = 1e-9
 SIG_DIGITS = 12
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$"
-# top-level spec sections a sweep may change (not name/extends/sweep itself)
+# top-level spec sections a sweep may change (not name/extends/sweep itself); optimize:
+# a sweep of optimizations, each point solved by dde optimize (pipeline/run/optimize_point.py)
 SWEEPABLE = ("model", "formulation", "terrain", "initial", "controller", "disturbances",
-             "horizon", "solver", "outputs", "description")
+             "horizon", "solver", "outputs", "description", "optimize")
 GRID_FUNCS = ("range", "linspace")
 DIST_FUNCS = ("uniform", "loguniform", "normal", "choice")
 _FUNC_RE = re.compile(r"^\s*([a-z_]+)\s*\((.*)\)\s*$", re.S)

@@ -1,0 +1,28 @@
+# Sweep of an optimization (issue 20, beyond the thesis): the Table 5.2 Dubins problem of
+# ext-optimal-sfeir-table-5.2.yaml solved by `dde optimize` for several bounds on the
+# disk offset, |d| <= d_max. Each point is an optimization (collocation + IPOPT) and its
+# replay by `dde run` (CVODES); the sweep table (results/ext-optimal-sfeir-d-bound/
+# sweep.csv) has, per bound, IPOPT's statistics (ipopt_status, ipopt_iterations,
+# objective = 1e-6 * integral tau_d^2 dt, constraint_violation, solve_s) and the
+# replayed endpoint error (replay_position_error). A smaller d_max means a wider
+# turning radius: the optimizer re-times the turns, at a higher effort.
+#
+#   dde sweep experiments/sweeps/ext-optimal-sfeir-d-bound.yaml   # -> results/ext-optimal-sfeir-d-bound/
+#
+# ASSUMED (the thesis poses no optimization): as in ext-optimal-sfeir-table-5.2.yaml,
+# except that the set-point d_d is bounded at +-1 m only, so that the swept bound on the
+# state d is the active one; d_max from 0.35 m to the thesis' 0.525552 m (d_turn).
+# make reproduce QUICK=1 solves the first, middle and last bound on the section's
+# quick mesh (about 12 s each).
+name: ext-optimal-sfeir-d-bound-point
+figure: null
+description: one point of the optimal-d_d sweep over the bound on d (Table 5.2 Dubins problem)
+extends: ../ext-optimal-sfeir-table-5.2.yaml
+optimize:
+  inputs:
+    d_desired: {lower: -1.0, upper: 1.0}
+sweep:
+  name: ext-optimal-sfeir-d-bound
+  method: grid
+  parameters:
+    optimize.bounds.d: [[-0.35, 0.35], [-0.4, 0.4], [-0.45, 0.45], [-0.525552, 0.525552]]   # m
