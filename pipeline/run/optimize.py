@@ -344,6 +344,14 @@ def _verify(sol, problem, cfg, traj) -> dict:
     if obj is not None and obj.effort:
         effort = sum(w * np.trapezoid(traj.column(n) ** 2, traj.t) for n, w in obj.effort.items())
         out["replay_effort"] = float(effort)
+    tr = obj.tracking if obj is not None else None
+    if tr is not None and tr.weight > 0 and all(k in traj.reference for k in (tr.x, tr.y,
+                                                                            tr.theta)):
+        # the reference the replay recorded (the table's base law: pd set-points)
+        th = traj.column(tr.theta)
+        e = (-(traj.column(tr.state_x) - traj.column(tr.x)) * np.sin(th)
+             + (traj.column(tr.state_y) - traj.column(tr.y)) * np.cos(th))
+        out["replay_tracking"] = float(tr.weight * np.trapezoid(e**2, traj.t))
     return out
 
 
