@@ -204,7 +204,7 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     status, error, written = "ok", "", Path(folder)
     try:
         if is_optimization_raw(raw):  # a sweep of an optimize: spec (optimize_point)
-            execute_point(raw, folder, expected_hash, force)
+            execute_point(raw, folder, expected_hash, force, rerun)
         else:
             with _BUILD_LOCK:
                 built = build(raw)

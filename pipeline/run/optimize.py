@@ -366,13 +366,15 @@ def problem_key(spec_hash: str, section: Any, quick: bool = False) -> str:
 
 def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                   quick: bool = False, results_root: Path = RESULTS_ROOT,
-                  replay: bool = True, variant: bool = False) -> OptimizeResult:
+                  replay: bool = True, variant: bool = False,
+                  rerun: bool | None = None) -> OptimizeResult:
     """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring.
 
     ``variant``: the spec was changed by ``-s`` overrides, so without ``out`` the result
     goes to ``<results>/<name>+<first 8 hex digits of its key>/`` (as ``dde run`` does,
     :func:`pipeline.run.single.output_folder`) and the canonical ``<results>/<name>/``
-    that the figures read is never touched."""
+    that the figures read is never touched. ``rerun``: whether the replay writes
+    recording.rrd (default: the spec's ``outputs.rerun``)."""
     from pipeline.run.single import output_folder, run_built
 
     t_start = time.perf_counter()
@@ -426,7 +428,7 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
              "objective": sol.objective, "constraint_violation": sol.constraint_violation},
             partial=folder)
     if replay:
-        res = run_built(build(replay_raw), folder / "replay", force=True)
+        res = run_built(build(replay_raw), folder / "replay", force=True, rerun=rerun)
         info.update(_verify(sol, problem, cfg, res.trajectory))
         import h5py
 

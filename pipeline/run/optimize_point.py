@@ -127,11 +127,13 @@ def _write_folder(src: Path, dest: Path, key: str, info: dict, complete: bool) -
     return dest
 
 
-def execute_point(raw: dict, folder: str | Path, expected_key: str, force: bool = False) -> Path:
+def execute_point(raw: dict, folder: str | Path, expected_key: str, force: bool = False,
+                  rerun: bool = False) -> Path:
     """Solve and replay the optimization ``raw`` into the flat point folder ``folder``
     (see the module docstring). Raises SimulationFailure (``partial``: the
     ``<folder>-failed`` folder) when IPOPT or the replay fails, SpecError when the
-    point's key is not ``expected_key`` (another code version)."""
+    point's key is not ``expected_key`` (another code version). ``rerun``: the replay
+    also writes recording.rrd (``dde sweep --rerun``), if the spec's outputs allow it."""
     from pipeline.io.store import is_up_to_date
     from pipeline.run.optimize import optimize_spec
 
@@ -148,7 +150,7 @@ def execute_point(raw: dict, folder: str | Path, expected_key: str, force: bool 
     out = work / "opt"
     try:
         try:
-            res = optimize_spec(raw, out=out, force=True)
+            res = optimize_spec(raw, out=out, force=True, rerun=rerun)
         except SimulationFailure as exc:
             info = {"name": built.spec.name, "complete": False, **exc.diagnostics}
             marker = out / "optimize.json"
