@@ -60,6 +60,10 @@ def optimize(
         return
     line = (f"{res.name}: {i['status']} in {i['iterations']} IPOPT iterations "
             f"({i['solve_s']:.2f} s), objective {i['objective']:.6g}, T = {i['t_final']:.6g} s")
+    if "bisection" in i:
+        lo, hi = i["bisection_bracket"]
+        line += (f"; minimum time by bisection: {len(i['bisection'])} fixed-T problems, "
+                 f"T* in ({lo:.6g}, {hi:.6g}] s")
     if "replay_position_error" in i:
         line += (f"; replay position error {i['replay_position_error']:.3g} m "
                  f"(optimizer {i['optimizer_position_error']:.3g} m)")

@@ -220,6 +220,52 @@ def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:
     return np.array(out)
 
 
+def bisect_final_time(problem: collocation.Problem, mesh: np.ndarray, cfg: OptimizeConfig,
+                      gx, gw, ipopt: dict) -> tuple[collocation.Solution, list[dict]]:
+    """Minimum time as a sequence of fixed-T problems (``final_time.search: bisection``).
+
+    T_hi = ``horizon.t_end`` is solved first (from the spec's guess; it must succeed),
+    T_lo = ``final_time.lower``; each probe T = (T_lo + T_hi)/2 is the fixed-T problem
+    (terminal constraints, bounds, the other objective terms) warm-started from the last
+    optimum compressed in time to [0, T]. A probe that IPOPT solves becomes T_hi, any
+    other status (infeasible, iteration limit) T_lo, until T_hi − T_lo ≤ ``tolerance``.
+    Returns the optimum at the final T_hi (the shortest T solved) and every probe."""
+    import dataclasses
+
+    fixed = dataclasses.replace(problem, free_time=False)
+    ft = cfg.final_time
+
+    def at(t_final, guess_x, guess_w):
+        return collocation.solve(dataclasses.replace(fixed, t_final=float(t_final)), mesh,
+                                 cfg.degree, cfg.scheme, guess_x, guess_w, ipopt)
+
+    def probe(s: collocation.Solution) -> dict:
+        return {"t_final": s.t_final, "status": s.status, "success": s.success,
+                "iterations": s.iterations, "objective": s.objective,
+                "constraint_violation": s.constraint_violation}
+
+    best = at(problem.t_final, gx, gw)
+    probes = [probe(best)]
+    lo, hi = ft.lower, problem.t_final
+    while best.success and hi - lo > ft.tolerance:
+        mid = 0.5 * (lo + hi)
+        scale, last = best.t_final / mid, best
+
+        def wx(t, scale=scale, last=last):
+            return last.state(np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final))
+
+        ww = {n: (lambda t, n=n, scale=scale, last=last:
+                  last.signal(n, np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final)))
+              for n in last.coefficients}
+        s = at(mid, wx, ww)
+        probes.append(probe(s))
+        if s.success:
+            hi, best = mid, s
+        else:
+            lo = mid
+    return best, probes
+
+
 def _constant(value: float):
     return lambda t: np.full(len(np.atleast_1d(t)), float(value))
 
@@ -285,6 +331,8 @@ def _write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, buil
         for k, v in info.items():
             if isinstance(v, (int, float, str, bool)):
                 f.attrs[k] = v
+            elif isinstance(v, list):  # the bisection's probes and bracket
+                f.attrs[k] = json.dumps(v)
         m = f.create_group("mesh")
         m["t"] = sol.breaks
         m["state"] = sol.states
@@ -398,7 +446,15 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
     mesh = mesh_breaks(cfg)
     ipopt = {"max_iter": 500, "tol": 1e-8, **cfg.ipopt}
     t_solve = time.perf_counter()
-    sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
+    search: list[dict] = []
+    ft = cfg.final_time
+    if ft is not None and ft.free and ft.search == "bisection":
+        if not ft.lower < problem.t_final:
+            raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
+                            "first, feasible, time of the bisection)", ft.lower)
+        sol, search = bisect_final_time(problem, mesh, cfg, gx, gw, ipopt)
+    else:
+        sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
     solve_s = time.perf_counter() - t_solve
     tmp = folder.parent / f".{folder.name}.optimizing"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -409,6 +465,11 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                             "constraint_violation": sol.constraint_violation,
                             "t_final": sol.t_final, "solve_s": solve_s,
                             "n_variables": sol.stats["n_variables"]}
+    if search:
+        info["bisection"] = search
+        info["bisection_bracket"] = [max([p["t_final"] for p in search if not p["success"]],
+                                         default=cfg.final_time.lower), sol.t_final]
+        info["iterations_total"] = sum(p["iterations"] for p in search)
     table = folder / "inputs.csv"
     digest = write_table(tmp / "inputs.csv", sol.breaks, sol.coefficients)
     replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final)

@@ -181,9 +181,17 @@ class Objective(ComponentConfig):
 
 
 class FinalTime(ComponentConfig):
+    """Fixed (``horizon.t_end``) or free T. A free T is a decision of one NLP
+    (``search: direct``), or found by bisection (``search: bisection``): fixed-T problems
+    from ``horizon.t_end`` (which must be feasible) down towards ``lower``, each
+    warm-started from the last optimum, until the bracket is below ``tolerance``."""
+
     free: typed(boolean) = param(False, "-", "the final time T is a decision")
     lower: typed(positive) = param(1e-3, "s", "lower bound of a free T")
     upper: typed(positive) = param(1e6, "s", "upper bound of a free T")
+    search: typed(choice, ["direct", "bisection"]) = param(
+        "direct", "-", "free T: one NLP with T a decision, or bisection on fixed-T problems")
+    tolerance: typed(positive) = param(1.0, "s", "bisection: width of the final bracket")
 
 
 class OptimizeConfig(ComponentConfig):
@@ -221,6 +229,9 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
     ft = cfg.final_time
     if ft is not None and ft.lower > ft.upper:
         raise SpecError(f"{path}.final_time.lower", "above final_time.upper", ft.lower)
+    if ft is not None and ft.search == "bisection" and not ft.free:
+        raise SpecError(f"{path}.final_time.search", "bisection searches a free final time: "
+                        "set final_time.free: true", ft.search)
     if cfg.quick:
         for k in cfg.quick:
             if k not in ("intervals", "mesh", "degree", "ipopt"):

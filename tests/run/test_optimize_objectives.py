@@ -87,6 +87,15 @@ def test_tracking_weight_zero_leaves_the_mass_alone(point_mass_2d, tmp_path, mon
     assert res.info["objective"] == pytest.approx(0.0, abs=1e-12)
 
 
+def _double_integrator(terrain=None):
+    b = SystemBuilder("double_integrator_t", "a point mass on a line: m ẍ = τ_x", "-")
+    x = b.coordinate("x", "m", "position")
+    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
+    b.point_mass(m, ca.vertcat(x), label="mass")
+    b.input("x")
+    return b.build()
+
+
 BETA = 5.0  # Baumgarte gains α = β (critically damped constraint dynamics)
 H0 = 1.1**2 - 1.0  # the bob starts 0.1 m outside the unit rod, at rest: H(0) = 0.21 m²
 
@@ -130,3 +139,40 @@ def test_residual_bound_holds_the_baumgarte_decay_and_fails_below_it(tmp_path, m
     assert err.value.diagnostics["constraint_violation"] > 1e-3
     with h5py.File(tmp_path / "tight" / "optimization.h5") as f:
         assert not f.attrs["complete"] and not f.attrs["success"]
+
+
+def test_minimum_time_by_bisection_brackets_the_bang_bang_time(tmp_path, monkeypatch):
+    """|τ| ≤ 1, x: 0 → 1 at rest: T* = 2 s (bang-bang, switch at T/2, a mesh point of an
+    even uniform mesh, so every T ≥ 2 is feasible and none below). Bisection from
+    horizon.t_end = 3 s down to 1 s ends with T within the tolerance above T*, every probe
+    below T* failed and every one above solved, and the replay arrives."""
+    monkeypatch.chdir(tmp_path)
+    register(ModelEntry(name="double_integrator_t", build=_double_integrator,
+                        description="test model", equations="-",
+                        default_formulation="differentiated", module=sys.modules[__name__]))
+    spec = {"name": "di-min-time", "model": {"name": "double_integrator_t"},
+            "formulation": {"method": "differentiated"}, "horizon": {"t_end": 3.0, "dt": 0.01},
+            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
+            "outputs": {"rerun": False},
+            "optimize": {"scheme": "legendre", "degree": 3, "intervals": 10,
+                         "inputs": {"tau_x": {"shape": "constant", "lower": -1.0,
+                                              "upper": 1.0}},
+                         "objective": {"effort": {"tau_x": 1.0}, "time": 1.0},
+                         "terminal": {"x": 1.0, "x_dot": 0.0},
+                         "final_time": {"free": True, "search": "bisection", "lower": 1.0,
+                                        "tolerance": 1e-3},
+                         "guess": "initial", "ipopt": {"max_iter": 60}}}
+    try:
+        res = optimize_spec(spec, out=tmp_path / "bisect")
+    finally:
+        MODELS._entries.pop("double_integrator_t", None)
+    assert 2.0 - 1e-9 <= res.info["t_final"] <= 2.0 + 1e-3
+    probes = res.info["bisection"]
+    assert len(probes) == 1 + int(np.ceil(np.log2(2.0 / 1e-3)))
+    for p in probes:
+        assert p["success"] == (p["t_final"] >= 2.0 - 1e-9), p
+    lo, hi = res.info["bisection_bracket"]
+    assert lo < 2.0 <= hi and hi - lo <= 1e-3
+    assert res.info["replay_terminal_error_max"] < 1e-6
+    with h5py.File(tmp_path / "bisect" / "optimization.h5") as f:
+        assert len(json.loads(f.attrs["bisection"])) == len(probes)
