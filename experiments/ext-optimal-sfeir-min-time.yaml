@@ -22,4 +22,8 @@ optimize:
     effort: {tau_d: 1.0e-6}
     time: 1.0
   final_time: {free: true, search: bisection, lower: 150.0, tolerance: 2.0}
-  ipopt: {max_iter: 200}
+  ipopt: {max_iter: 200, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
+          hessian_approximation: limited-memory}
+  # make reproduce QUICK=1: the coarse mesh and a 16 s bracket (3 fixed-T problems)
+  quick: {mesh: [[0.0186863, 4], [1.0, 24]],
+          final_time: {free: true, search: bisection, lower: 150.0, tolerance: 16.0}}

@@ -117,3 +117,50 @@ def optimal_figure(results: Path, out: Path) -> Outcome:
                    verdict="target met" if err <= 0.01 else
                    "target missed", assumptions=ASSUMED)
 
+
+
+MIN_TIME = "ext-optimal-sfeir-min-time"
+CRITERION_M = 1e-3  # issue 20: the replay reaches the optimizer's terminal pose within 1e-3 m
+
+
+@register("ext-optimal-min-time", "Beyond the thesis: the minimum-time variant of the Table 5.2 "
+          "problem (bisection on T over fixed-T collocation problems, dde optimize), against "
+          "the fixed-T optimum; endpoint errors from the replays by dde run",
+          [REPLAY, f"{MIN_TIME}/replay"])
+def min_time_table(results: Path, out: Path) -> Outcome:
+    rows = []
+    for name, folder in (("fixed T (214.06 s)", OPTIMAL), ("minimum time", MIN_TIME)):
+        tr, _ = load(results, f"{folder}/replay")
+        row = _row(name, tr, float(tr.t[-1]))
+        try:
+            info = json.loads((results / folder / "optimize.json").read_text())
+        except (OSError, ValueError):
+            info = {}
+        row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
+        lo, hi = info.get("bisection_bracket", [np.nan, np.nan])
+        row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "ext-optimal-min-time.csv", index=False)
+    md = to_markdown(df)
+    (out / "ext-optimal-min-time.md").write_text(md + "\n")
+    fixed, fast = rows
+    ok = (fast["endpoint_error_m"] <= CRITERION_M and fast["max_abs_d_m"] <= D_BOUND + 1e-9
+          and fast["t_end_s"] < fixed["t_end_s"])
+    return Outcome(
+        [out / "ext-optimal-min-time.csv", out / "ext-optimal-min-time.md"],
+        [Comparison("arrival time", f"< {fmt(fixed['t_end_s'], 5)} s (the fixed-T problem)",
+                    f"{fmt(fast['t_end_s'], 5)} s (infeasible at {fmt(fast['bracket_low_s'], 5)}"
+                    " s)"),
+         Comparison("endpoint error, minimum time (replayed by dde run)",
+                    f"≤ {CRITERION_M:g} m (issue)", f"{fmt(fast['endpoint_error_m'], 3)} m"),
+         Comparison("max |d|, minimum time", f"≤ {D_BOUND} m", f"{fmt(fast['max_abs_d_m'], 4)} m")],
+        verdict="target met" if ok else "target missed",
+        reason="" if ok else "the replayed minimum-time optimum misses 1e-3 m, exceeds the "
+               "bound on d, or is not faster than the fixed-T optimum",
+        assumptions=ASSUMED + ["minimum time: the shortest T of the bisection that IPOPT "
+                               "solved; the bracket's lower end failed (infeasible or "
+                               "iteration limit)"],
+        table_md=md,
+    )

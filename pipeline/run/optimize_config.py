@@ -46,6 +46,7 @@ from pipeline.errors import SpecError
 
 SCHEMES = ["radau", "legendre"]
 GUESSES = ["controller", "initial"]
+QUICK_KEYS = ("intervals", "mesh", "degree", "ipopt", "final_time")  # optimize.quick may set
 
 
 def _count(v: Any, path: str, low: int, high: int) -> int:
@@ -234,10 +235,9 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
                         "set final_time.free: true", ft.search)
     if cfg.quick:
         for k in cfg.quick:
-            if k not in ("intervals", "mesh", "degree", "ipopt"):
-                raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree and ipopt may "
-                                "be replaced in QUICK mode", k,
-                                ["intervals", "mesh", "degree", "ipopt"])
+            if k not in QUICK_KEYS:
+                raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree, ipopt and "
+                                "final_time may be replaced in QUICK mode", k, list(QUICK_KEYS))
         validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
                         "the optimize section")
     return cfg
