@@ -226,7 +226,9 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
         "status": status, "error": error, "spec_hash": expected_hash, "row": row,
         "folder": str(written) if written is not None else "",
         "host": socket.gethostname(), "pid": os.getpid(),
-        "compiled": _grew(before, after),
+        # an optimization's replay is a new closed loop (its own table) by construction:
+        # compiling it is not a cache miss of the sweep's shared structure
+        "compiled": _grew(before, after) and not is_optimization_raw(raw),
         **after, "t_start": t_start, "t_end": time.time(),
         "cpu_s": time.process_time() - cpu_start,
     }

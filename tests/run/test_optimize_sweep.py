@@ -162,6 +162,7 @@ def test_pool_and_dask_sweeps_of_a_pendulum_transfer(tmp_path, backend):
     plan = plan_from_raw(PENDULUM)
     res = run_sweep(plan, tmp_path, **backend)
     assert res.ok and res.ran == 2
+    assert not res.recompiled  # each replay's own table loop is not a cache miss
     table = read_table(res.folder).sort_values("optimize.terminal.x")
     assert (table["ipopt_status"] == "Solve_Succeeded").all()
     j = table["objective"].to_numpy()
