@@ -14,7 +14,7 @@
 #   speed of about 0.07 m/s takes longer than 150 s... the bound is only the bracket's
 #   lower end); bracket width 2 s.
 name: ext-optimal-sfeir-min-time
-figure: null
+figure: "ext-min-time"
 description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, bisection on T)
 extends: ext-optimal-sfeir-table-5.2.yaml
 optimize:

@@ -139,6 +139,8 @@ def min_time_table(results: Path, out: Path) -> Outcome:
         row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
         lo, hi = info.get("bisection_bracket", [np.nan, np.nan])
         row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
+        row["bracket_low_status"] = next((p["status"] for p in info.get("bisection", [])
+                                          if p["t_final"] == lo), "")
         rows.append(row)
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
@@ -151,8 +153,8 @@ def min_time_table(results: Path, out: Path) -> Outcome:
     return Outcome(
         [out / "ext-optimal-min-time.csv", out / "ext-optimal-min-time.md"],
         [Comparison("arrival time", f"< {fmt(fixed['t_end_s'], 5)} s (the fixed-T problem)",
-                    f"{fmt(fast['t_end_s'], 5)} s (infeasible at {fmt(fast['bracket_low_s'], 5)}"
-                    " s)"),
+                    f"{fmt(fast['t_end_s'], 5)} s (not solved at {fmt(fast['bracket_low_s'], 5)}"
+                    f" s: {fast['bracket_low_status'] or 'the lower bound'})"),
          Comparison("endpoint error, minimum time (replayed by dde run)",
                     f"≤ {CRITERION_M:g} m (issue)", f"{fmt(fast['endpoint_error_m'], 3)} m"),
          Comparison("max |d|, minimum time", f"≤ {D_BOUND} m", f"{fmt(fast['max_abs_d_m'], 4)} m")],
