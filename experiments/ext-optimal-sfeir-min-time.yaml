@@ -10,9 +10,12 @@
 # Verified by replaying the optimum at the final T with `dde run` (CVODES) in
 # results/ext-optimal-sfeir-min-time/replay/.
 # ASSUMED (the thesis poses no optimization): as ext-optimal-sfeir-table-5.2.yaml;
-#   search down to 150 s (the straight-line distance 14.1 m at the vehicle's cruise
-#   speed of about 0.07 m/s takes longer than 150 s... the bound is only the bracket's
-#   lower end); bracket width 2 s.
+#   the search's lower end 150 s (only the bracket's start; no probe there is solved),
+#   bracket width 2 s; 200 IPOPT iterations per probe (a probe that reaches them counts
+#   as not solved, so the result is an upper bound of the minimum time on this mesh).
+# Measured (docs/optimize.md, "Shipped problems"): T = 191.04 s after 7 fixed-T problems
+# (182.03 s and 190.04 s stopped at the iteration limit), replayed endpoint error
+# 2.5e-3 m: the issue's 1e-3 m is missed on this mesh.
 name: ext-optimal-sfeir-min-time
 figure: "ext-min-time"
 description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, bisection on T)
