@@ -176,3 +176,21 @@ def test_minimum_time_by_bisection_brackets_the_bang_bang_time(tmp_path, monkeyp
     assert res.info["replay_terminal_error_max"] < 1e-6
     with h5py.File(tmp_path / "bisect" / "optimization.h5") as f:
         assert len(json.loads(f.attrs["bisection"])) == len(probes)
+
+
+@pytest.mark.parametrize(("final_time", "field"), [
+    ({"search": "bisection"}, "optimize.final_time.search"),      # not free
+    ({"free": True, "search": "golden"}, "optimize.final_time.search"),
+    ({"free": True, "search": "bisection", "lower": 5.0}, "optimize.final_time.lower"),
+    ({"free": True, "search": "bisection", "tolerance": 0.0}, "optimize.final_time.tolerance"),
+])
+def test_bad_bisection_sections_name_the_field(point_mass_2d, tmp_path, final_time, field):
+    """horizon.t_end = 4 s is the bisection's first time: a lower end above it is refused."""
+    from pipeline.errors import SpecError
+
+    spec = _tracking_spec(1.0, 0.5, 4.0)
+    spec["optimize"]["final_time"] = final_time
+    with pytest.raises(SpecError) as err:
+        optimize_spec(spec, out=tmp_path / "bad")
+    assert err.value.path == field
+    assert not (tmp_path / "bad").exists()
