@@ -11,10 +11,10 @@
 #
 # ASSUMED (the thesis poses no optimization): as in ext-optimal-sfeir-table-5.2.yaml,
 # except that the set-point d_d is bounded at +-1 m only, so that the swept bound on the
-# state d is the active one; d_max = 0.2 and 0.22 m (the unbounded optimum reaches
+# state d is the active one; d_max = 0.2, 0.21 and 0.22 m (the unbounded optimum reaches
 # |d| = 0.230 m; on the quick mesh 0.175 m and below are infeasible: the goal cannot be
 # reached in T with so wide a turning radius) and the thesis' 0.525552 m (d_turn,
-# inactive). make reproduce QUICK=1 solves the same three points on the section's quick
+# inactive). make reproduce QUICK=1 solves 0.2, 0.22 and 0.525552 m on the section's quick
 # mesh (about 10 s each).
 name: ext-optimal-sfeir-d-bound-point
 figure: null
@@ -27,4 +27,4 @@ sweep:
   name: ext-optimal-sfeir-d-bound
   method: grid
   parameters:
-    optimize.bounds.d: [[-0.2, 0.2], [-0.22, 0.22], [-0.525552, 0.525552]]   # m
+    optimize.bounds.d: [[-0.2, 0.2], [-0.21, 0.21], [-0.22, 0.22], [-0.525552, 0.525552]]   # m
