@@ -166,3 +166,49 @@ def min_time_table(results: Path, out: Path) -> Outcome:
                                "iteration limit)"],
         table_md=md,
     )
+
+
+D_SWEEP = "ext-optimal-sfeir-d-bound"
+D_KEY = "optimize.bounds.d"
+
+
+def _d_max(cell) -> float:
+    """The swept bound [−d_max, d_max] of a table cell (a list, or its JSON text)."""
+    pair = json.loads(cell) if isinstance(cell, str) else list(cell)
+    return float(max(abs(float(pair[0])), abs(float(pair[1]))))
+
+
+@register("fig-ext-optimal-d-bound", "Beyond the thesis: the optimal d_d(t) of the Table 5.2 "
+          "problem against the bound on d (a sweep of dde optimize): effort and the replayed "
+          "endpoint error", [f"sweeps/{D_SWEEP}"])
+def d_bound_figure(results: Path, out: Path) -> Outcome:
+    from pipeline.figures.sweeps import load_sweep
+
+    df = load_sweep(results, D_SWEEP)
+    df = df.assign(d_max=[_d_max(c) for c in df[D_KEY]]).sort_values("d_max")
+    ok = df[df["status"] == "ok"]
+    fig, (a, b) = panels(2, "Beyond the thesis — optimal d_d(t) for the Table 5.2 problem "
+                         "against the bound |d| ≤ d_max", size=(5.4, 3.8))
+    a.plot(ok["d_max"], ok["objective"], "o-", label="optimizer: 1e-6 ∫τ_d² dt")
+    if "replay_effort" in ok:
+        a.plot(ok["d_max"], ok["replay_effort"], "s", mfc="none",
+               label="replay (dde run, CVODES)")
+    b.semilogy(ok["d_max"], ok["replay_position_error"], "o-",
+               label="replayed endpoint error")
+    b.axhline(CRITERION_M, color="k", ls=":", label="1e-3 m (issue 20)")
+    bad = df[df["status"] != "ok"]
+    for _, row in bad.iterrows():
+        a.axvline(row["d_max"], color="C3", ls="--", lw=0.8, label=f"no optimum ({row['status']})")
+    label(a, "a", "effort of the optimum", "d_max [m]", "effort (weighted) [N²·s]")
+    label(b, "b", "replayed distance from the goal", "d_max [m]", "error [m]")
+    f = save(fig, Path(out) / "fig-ext-optimal-d-bound.png")
+    comps = [Comparison(f"optimum at d_max = {r['d_max']:g} m", "—",
+                        f"effort {fmt(r['objective'], 4)}, {int(r['ipopt_iterations'])} IPOPT "
+                        f"iterations, replayed endpoint error "
+                        f"{fmt(r['replay_position_error'], 3)} m")
+                 for _, r in ok.iterrows()]
+    comps.append(Comparison("points solved", "—", f"{len(ok)} of {len(df)}"))
+    return Outcome([f], comps, verdict="new result",
+                   reason="the thesis poses no optimization: how much effort the bound on "
+                          "d costs (a tighter bound means a wider turning radius)",
+                   assumptions=ASSUMED[:1] + ["|d_d| ≤ 1 m; |d| ≤ d_max swept"])

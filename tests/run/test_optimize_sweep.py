@@ -201,3 +201,26 @@ def test_dde_optimize_with_overrides_writes_its_own_folder(double_integrator, tm
     res = optimize_spec(_spec(), results_root=tmp_path / "elsewhere", variant=True)
     assert res.folder.name == f"di-sweep+{res.info['hash'][:8]}"
     assert np.isclose(res.info["objective"], 12 / T**3)
+
+
+def test_d_bound_figure_draws_from_the_sweep_table_only(tmp_path):
+    import pandas as pd
+
+    from pipeline.figures import REGISTRY
+
+    rows = [{"run": i, "status": "ok", "optimize.bounds.d": json.dumps([-d, d]),
+             "objective": 0.005 / d, "replay_effort": 0.005 / d, "ipopt_iterations": 50,
+             "replay_position_error": 1e-3 * d}
+            for i, d in enumerate((0.22, 0.2, 0.525552))]
+    rows.append({"run": 3, "status": "failed", "optimize.bounds.d": json.dumps([-0.1, 0.1]),
+                 "objective": 0.02, "replay_effort": np.nan, "ipopt_iterations": 300,
+                 "replay_position_error": np.nan})
+    folder = tmp_path / "ext-optimal-sfeir-d-bound"
+    folder.mkdir()
+    pd.DataFrame(rows).to_csv(folder / "sweep.csv", index=False)
+    oc = REGISTRY["fig-ext-optimal-d-bound"].draw(tmp_path, tmp_path / "figures")
+    png = tmp_path / "figures" / "fig-ext-optimal-d-bound.png"
+    assert oc.files == [png] and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    texts = [c.quantity for c in oc.comparisons]
+    assert texts[:3] == [f"optimum at d_max = {d:g} m" for d in (0.2, 0.22, 0.525552)]
+    assert oc.comparisons[-1].reproduced == "3 of 4"
