@@ -199,7 +199,7 @@ def d_bound_figure(results: Path, out: Path) -> Outcome:
     bad = df[df["status"] != "ok"]
     for _, row in bad.iterrows():
         a.axvline(row["d_max"], color="C3", ls="--", lw=0.8, label=f"no optimum ({row['status']})")
-    label(a, "a", "effort of the optimum", "d_max [m]", "effort (weighted) [N²·s]")
+    label(a, "a", "effort of the optimum", "d_max [m]", "1e-6 ∫τ_d² dt [N²·s]")
     label(b, "b", "replayed distance from the goal", "d_max [m]", "error [m]")
     f = save(fig, Path(out) / "fig-ext-optimal-d-bound.png")
     comps = [Comparison(f"optimum at d_max = {r['d_max']:g} m", "—",
