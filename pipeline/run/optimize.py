@@ -442,16 +442,17 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
     if folder.exists() and not (folder / "optimize.json").is_file() \
             and not (folder / "optimization.h5").is_file() and any(folder.iterdir()):
         raise SpecError("out", "is a folder that dde optimize did not write", str(folder))
+    ft = cfg.final_time
+    bisection = ft is not None and ft.free and ft.search == "bisection"
+    if bisection and not ft.lower < problem.t_final:
+        raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
+                        "first, feasible, time of the bisection)", ft.lower)
     gx, gw = _guess(built, cfg)
     mesh = mesh_breaks(cfg)
     ipopt = {"max_iter": 500, "tol": 1e-8, **cfg.ipopt}
     t_solve = time.perf_counter()
     search: list[dict] = []
-    ft = cfg.final_time
-    if ft is not None and ft.free and ft.search == "bisection":
-        if not ft.lower < problem.t_final:
-            raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
-                            "first, feasible, time of the bisection)", ft.lower)
+    if bisection:
         sol, search = bisect_final_time(problem, mesh, cfg, gx, gw, ipopt)
     else:
         sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
