@@ -117,3 +117,98 @@ def optimal_figure(results: Path, out: Path) -> Outcome:
                    verdict="target met" if err <= 0.01 else
                    "target missed", assumptions=ASSUMED)
 
+
+
+MIN_TIME = "ext-optimal-sfeir-min-time"
+CRITERION_M = 1e-3  # issue 20: the replay reaches the optimizer's terminal pose within 1e-3 m
+
+
+@register("ext-optimal-min-time", "Beyond the thesis: the minimum-time variant of the Table 5.2 "
+          "problem (bisection on T over fixed-T collocation problems, dde optimize), against "
+          "the fixed-T optimum; endpoint errors from the replays by dde run",
+          [REPLAY, f"{MIN_TIME}/replay"])
+def min_time_table(results: Path, out: Path) -> Outcome:
+    rows = []
+    for name, folder in (("fixed T (214.06 s)", OPTIMAL), ("minimum time", MIN_TIME)):
+        tr, _ = load(results, f"{folder}/replay")
+        row = _row(name, tr, float(tr.t[-1]))
+        try:
+            info = json.loads((results / folder / "optimize.json").read_text())
+        except (OSError, ValueError):
+            info = {}
+        row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
+        lo, hi = info.get("bisection_bracket", [np.nan, np.nan])
+        row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
+        row["bracket_low_status"] = next((p["status"] for p in info.get("bisection", [])
+                                          if p["t_final"] == lo), "")
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "ext-optimal-min-time.csv", index=False)
+    md = to_markdown(df)
+    (out / "ext-optimal-min-time.md").write_text(md + "\n")
+    fixed, fast = rows
+    ok = (fast["endpoint_error_m"] <= CRITERION_M and fast["max_abs_d_m"] <= D_BOUND + 1e-9
+          and fast["t_end_s"] < fixed["t_end_s"])
+    return Outcome(
+        [out / "ext-optimal-min-time.csv", out / "ext-optimal-min-time.md"],
+        [Comparison("arrival time", f"< {fmt(fixed['t_end_s'], 5)} s (the fixed-T problem)",
+                    f"{fmt(fast['t_end_s'], 5)} s (not solved at {fmt(fast['bracket_low_s'], 5)}"
+                    f" s: {fast['bracket_low_status'] or 'the lower bound'})"),
+         Comparison("endpoint error, minimum time (replayed by dde run)",
+                    f"≤ {CRITERION_M:g} m (issue)", f"{fmt(fast['endpoint_error_m'], 3)} m"),
+         Comparison("max |d|, minimum time", f"≤ {D_BOUND} m", f"{fmt(fast['max_abs_d_m'], 4)} m")],
+        verdict="target met" if ok else "target missed",
+        reason="" if ok else "the replayed minimum-time optimum misses 1e-3 m, exceeds the "
+               "bound on d, or is not faster than the fixed-T optimum",
+        assumptions=ASSUMED + ["minimum time: the shortest T of the bisection that IPOPT "
+                               "solved; the bracket's lower end failed (infeasible or "
+                               "iteration limit)"],
+        table_md=md,
+    )
+
+
+D_SWEEP = "ext-optimal-sfeir-d-bound"
+D_KEY = "optimize.bounds.d"
+
+
+def _d_max(cell) -> float:
+    """The swept bound [−d_max, d_max] of a table cell (a list, or its JSON text)."""
+    pair = json.loads(cell) if isinstance(cell, str) else list(cell)
+    return float(max(abs(float(pair[0])), abs(float(pair[1]))))
+
+
+@register("fig-ext-optimal-d-bound", "Beyond the thesis: the optimal d_d(t) of the Table 5.2 "
+          "problem against the bound on d (a sweep of dde optimize): effort and the replayed "
+          "endpoint error", [f"sweeps/{D_SWEEP}"])
+def d_bound_figure(results: Path, out: Path) -> Outcome:
+    from pipeline.figures.sweeps import load_sweep
+
+    df = load_sweep(results, D_SWEEP)
+    df = df.assign(d_max=[_d_max(c) for c in df[D_KEY]]).sort_values("d_max")
+    ok = df[df["status"] == "ok"]
+    fig, (a, b) = panels(2, "Beyond the thesis — optimal d_d(t) for the Table 5.2 problem "
+                         "against the bound |d| ≤ d_max", size=(5.4, 3.8))
+    a.plot(ok["d_max"], ok["objective"], "o-", label="optimizer: 1e-6 ∫τ_d² dt")
+    if "replay_effort" in ok:
+        a.plot(ok["d_max"], ok["replay_effort"], "s", mfc="none",
+               label="replay (dde run, CVODES)")
+    b.semilogy(ok["d_max"], ok["replay_position_error"], "o-",
+               label="replayed endpoint error")
+    b.axhline(CRITERION_M, color="k", ls=":", label="1e-3 m (issue 20)")
+    bad = df[df["status"] != "ok"]
+    for _, row in bad.iterrows():
+        a.axvline(row["d_max"], color="C3", ls="--", lw=0.8, label=f"no optimum ({row['status']})")
+    label(a, "a", "effort of the optimum", "d_max [m]", "1e-6 ∫τ_d² dt [N²·s]")
+    label(b, "b", "replayed distance from the goal", "d_max [m]", "error [m]")
+    f = save(fig, Path(out) / "fig-ext-optimal-d-bound.png")
+    comps = [Comparison(f"optimum at d_max = {r['d_max']:g} m", "—",
+                        f"effort {fmt(r['objective'], 4)}, {int(r['ipopt_iterations'])} IPOPT "
+                        f"iterations, replayed endpoint error "
+                        f"{fmt(r['replay_position_error'], 3)} m")
+                 for _, r in ok.iterrows()]
+    comps.append(Comparison("points solved", "—", f"{len(ok)} of {len(df)}"))
+    return Outcome([f], comps, verdict="new result",
+                   reason="the thesis poses no optimization: how much effort the bound on "
+                          "d costs (a tighter bound means a wider turning radius)",
+                   assumptions=ASSUMED[:1] + ["|d_d| ≤ 1 m; |d| ≤ d_max swept"])

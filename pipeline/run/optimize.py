@@ -220,6 +220,52 @@ def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:
     return np.array(out)
 
 
+def bisect_final_time(problem: collocation.Problem, mesh: np.ndarray, cfg: OptimizeConfig,
+                      gx, gw, ipopt: dict) -> tuple[collocation.Solution, list[dict]]:
+    """Minimum time as a sequence of fixed-T problems (``final_time.search: bisection``).
+
+    T_hi = ``horizon.t_end`` is solved first (from the spec's guess; it must succeed),
+    T_lo = ``final_time.lower``; each probe T = (T_lo + T_hi)/2 is the fixed-T problem
+    (terminal constraints, bounds, the other objective terms) warm-started from the last
+    optimum compressed in time to [0, T]. A probe that IPOPT solves becomes T_hi, any
+    other status (infeasible, iteration limit) T_lo, until T_hi − T_lo ≤ ``tolerance``.
+    Returns the optimum at the final T_hi (the shortest T solved) and every probe."""
+    import dataclasses
+
+    fixed = dataclasses.replace(problem, free_time=False)
+    ft = cfg.final_time
+
+    def at(t_final, guess_x, guess_w):
+        return collocation.solve(dataclasses.replace(fixed, t_final=float(t_final)), mesh,
+                                 cfg.degree, cfg.scheme, guess_x, guess_w, ipopt)
+
+    def probe(s: collocation.Solution) -> dict:
+        return {"t_final": s.t_final, "status": s.status, "success": s.success,
+                "iterations": s.iterations, "objective": s.objective,
+                "constraint_violation": s.constraint_violation}
+
+    best = at(problem.t_final, gx, gw)
+    probes = [probe(best)]
+    lo, hi = ft.lower, problem.t_final
+    while best.success and hi - lo > ft.tolerance:
+        mid = 0.5 * (lo + hi)
+        scale, last = best.t_final / mid, best
+
+        def wx(t, scale=scale, last=last):
+            return last.state(np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final))
+
+        ww = {n: (lambda t, n=n, scale=scale, last=last:
+                  last.signal(n, np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final)))
+              for n in last.coefficients}
+        s = at(mid, wx, ww)
+        probes.append(probe(s))
+        if s.success:
+            hi, best = mid, s
+        else:
+            lo = mid
+    return best, probes
+
+
 def _constant(value: float):
     return lambda t: np.full(len(np.atleast_1d(t)), float(value))
 
@@ -285,6 +331,8 @@ def _write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, buil
         for k, v in info.items():
             if isinstance(v, (int, float, str, bool)):
                 f.attrs[k] = v
+            elif isinstance(v, list):  # the bisection's probes and bracket
+                f.attrs[k] = json.dumps(v)
         m = f.create_group("mesh")
         m["t"] = sol.breaks
         m["state"] = sol.states
@@ -344,22 +392,45 @@ def _verify(sol, problem, cfg, traj) -> dict:
     if obj is not None and obj.effort:
         effort = sum(w * np.trapezoid(traj.column(n) ** 2, traj.t) for n, w in obj.effort.items())
         out["replay_effort"] = float(effort)
+    tr = obj.tracking if obj is not None else None
+    if tr is not None and tr.weight > 0 and all(k in traj.reference for k in (tr.x, tr.y,
+                                                                            tr.theta)):
+        # the reference the replay recorded (the table's base law: pd set-points)
+        th = traj.column(tr.theta)
+        e = (-(traj.column(tr.state_x) - traj.column(tr.x)) * np.sin(th)
+             + (traj.column(tr.state_y) - traj.column(tr.y)) * np.cos(th))
+        out["replay_tracking"] = float(tr.weight * np.trapezoid(e**2, traj.t))
     return out
+
+
+def problem_key(spec_hash: str, section: Any, quick: bool = False) -> str:
+    """The identity of an optimization: the spec_hash of the experiment (without the
+    ``optimize:`` section), the section as written, QUICK mode and this code's version.
+    It names ``results/<name>+<key[:8]>/`` for ``dde optimize -s ...`` and the
+    ``runs/<key>/`` folder of a sweep point (docs/output-format.md, "Run identity")."""
+    return hashlib.sha256(json.dumps([spec_hash, section, bool(quick), code_version()],
+                                     sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                   quick: bool = False, results_root: Path = RESULTS_ROOT,
-                  replay: bool = True) -> OptimizeResult:
-    """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring."""
-    from pipeline.run.single import run_built
+                  replay: bool = True, variant: bool = False,
+                  rerun: bool | None = None) -> OptimizeResult:
+    """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring.
+
+    ``variant``: the spec was changed by ``-s`` overrides, so without ``out`` the result
+    goes to ``<results>/<name>+<first 8 hex digits of its key>/`` (as ``dde run`` does,
+    :func:`pipeline.run.single.output_folder`) and the canonical ``<results>/<name>/``
+    that the figures read is never touched. ``rerun``: whether the replay writes
+    recording.rrd (default: the spec's ``outputs.rerun``)."""
+    from pipeline.run.single import output_folder, run_built
 
     t_start = time.perf_counter()
     built, cfg, problem, base, base_spec, helpers = build_problem(raw, quick)
     name = built.spec.name
-    folder = Path(out) if out is not None else results_root / name
-    key = hashlib.sha256(json.dumps([built.spec_hash, raw.get("optimize"), quick,
-                                     code_version()], sort_keys=True, default=str).encode()
-                         ).hexdigest()[:16]
+    key = problem_key(built.spec_hash, raw.get("optimize"), quick)
+    folder = output_folder(name, out, Path(results_root),
+                           key if variant and out is None else None)
     marker = folder / "optimize.json"
     if not force and marker.is_file():
         try:
@@ -371,11 +442,20 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
     if folder.exists() and not (folder / "optimize.json").is_file() \
             and not (folder / "optimization.h5").is_file() and any(folder.iterdir()):
         raise SpecError("out", "is a folder that dde optimize did not write", str(folder))
+    ft = cfg.final_time
+    bisection = ft is not None and ft.free and ft.search == "bisection"
+    if bisection and not ft.lower < problem.t_final:
+        raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
+                        "first, feasible, time of the bisection)", ft.lower)
     gx, gw = _guess(built, cfg)
     mesh = mesh_breaks(cfg)
     ipopt = {"max_iter": 500, "tol": 1e-8, **cfg.ipopt}
     t_solve = time.perf_counter()
-    sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
+    search: list[dict] = []
+    if bisection:
+        sol, search = bisect_final_time(problem, mesh, cfg, gx, gw, ipopt)
+    else:
+        sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
     solve_s = time.perf_counter() - t_solve
     tmp = folder.parent / f".{folder.name}.optimizing"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -386,6 +466,11 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                             "constraint_violation": sol.constraint_violation,
                             "t_final": sol.t_final, "solve_s": solve_s,
                             "n_variables": sol.stats["n_variables"]}
+    if search:
+        info["bisection"] = search
+        info["bisection_bracket"] = [max([p["t_final"] for p in search if not p["success"]],
+                                         default=cfg.final_time.lower), sol.t_final]
+        info["iterations_total"] = sum(p["iterations"] for p in search)
     table = folder / "inputs.csv"
     digest = write_table(tmp / "inputs.csv", sol.breaks, sol.coefficients)
     replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final)
@@ -405,7 +490,7 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
              "objective": sol.objective, "constraint_violation": sol.constraint_violation},
             partial=folder)
     if replay:
-        res = run_built(build(replay_raw), folder / "replay", force=True)
+        res = run_built(build(replay_raw), folder / "replay", force=True, rerun=rerun)
         info.update(_verify(sol, problem, cfg, res.trajectory))
         import h5py
 

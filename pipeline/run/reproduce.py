@@ -77,7 +77,12 @@ def quick_sweep(path: Path) -> dict:
     from pipeline.spec.sweep import SAMPLING
 
     raw = load_spec(path)
-    raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
+    if raw.get("optimize") is not None:  # a sweep of optimizations: their optimize.quick
+        from pipeline.run.optimize_point import quick_raw
+
+        raw = quick_raw(raw)
+    else:
+        raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
     section = raw.get("sweep") or {}
     if section.get("method", "grid") in SAMPLING:
         _thin(section.get("grid") or {}, "sweep.grid")

@@ -216,8 +216,11 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     Every point is resolved (validated and hashed: cheap); with ``design`` the first point
     of each compiled structure is also built (derivation, controller design, planner
     probes), so that a design-time error stops the sweep before anything runs. Without it
-    such an error is the ``error`` row of each point that meets it."""
+    such an error is the ``error`` row of each point that meets it. A point with an
+    ``optimize:`` section (:mod:`pipeline.run.optimize_point`) is keyed by its problem
+    (section included) and built to validate it."""
     from pipeline.run.assemble import build, resolve
+    from pipeline.run.optimize_point import is_optimization_raw, point_build
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -229,17 +232,25 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     if not isinstance(name, str) or not re.match(NAME_PATTERN, name) or set(name) <= {"."}:
         raise SpecError("sweep.name", "must be a file-name-safe name", name)
     runs = []
+    optimized: set[int] = set()  # indices of optimize points (built while planning)
     for i, values in enumerate(d.points()):
         run_raw = copy.deepcopy(base)
         for key, value in values.items():
             set_key(run_raw, key, value, d.origin.get(key, key))
         try:
-            built = resolve(run_raw)
+            if is_optimization_raw(run_raw):  # a point dde optimize solves (optimize_point)
+                built, point_hash = point_build(run_raw)
+                optimized.add(i)
+            else:
+                built = resolve(run_raw)
+                point_hash = built.spec_hash
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
-        runs.append(SweepRun(i, values, run_raw, built.spec_hash, structure_key(built)))
+        runs.append(SweepRun(i, values, run_raw, point_hash, structure_key(built)))
     plan = SweepPlan(name, str(spec_name), d, base, runs)
     for r in plan._representative_runs() if design else []:
+        if r.index in optimized:
+            continue  # built above
         try:  # the design-time checks (controller, planner) once per structure
             build(r.raw)
         except SpecError as exc:
