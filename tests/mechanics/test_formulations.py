@@ -7,7 +7,7 @@ from tests.helpers import run, spec
 
 THETA0 = 0.3
 PEND_Q = {"x": float(np.sin(THETA0)), "y": float(-np.cos(THETA0))}
-GAINS = {"alpha": 5.0, "beta": 5.0, "gamma": 5.0}
+GAINS = {"alpha": 5.0, "beta": 5.0}  # the pendulum has no nonholonomic constraint: no gamma
 
 
 def pendulum(method, t_end, rtol, **kw):
