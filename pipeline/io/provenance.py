@@ -56,13 +56,25 @@ def versions() -> dict[str, str]:
 
 
 def _sksundae_sundials() -> str:
-    """The SUNDIALS version that scikit-sundae (the gear formulation's IDAS) was built on."""
-    try:
-        import sksundae
+    """The SUNDIALS version that scikit-sundae (the gear formulation's IDAS) was built on,
+    read from the build configuration it installs (``sksundae/py_config.pxi``) without
+    importing it: the import costs 0.55 s (it loads scipy.optimize), every run, and the
+    answer must not depend on what this process imported before."""
+    import importlib.util
+    import re
 
-        return str(sksundae.SUNDIALS_VERSION)
-    except (ImportError, AttributeError):
+    try:
+        spec = importlib.util.find_spec("sksundae")
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None or not spec.submodule_search_locations:
         return "not installed"
+    config = Path(next(iter(spec.submodule_search_locations))) / "py_config.pxi"
+    try:
+        found = re.search(r'SUNDIALS_VERSION\s*=\s*"([^"]+)"', config.read_text())
+    except OSError:
+        found = None
+    return found.group(1) if found else "unknown"
 
 
 def provenance(invocation: dict | None = None) -> dict[str, object]:
