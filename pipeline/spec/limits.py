@@ -88,7 +88,9 @@ def monitor_samples(t_end: float, dt: float, rate: float) -> float:
     ``1 / (4 rate)`` apart (``rate`` the largest stabilization gain; 0: outputs only)."""
     if rate <= 0:
         return t_end / dt + 1
-    return t_end / min(dt, 1.0 / (4.0 * rate)) + 1
+    # as a rate, not a spacing: a gain near the float maximum gives inf samples (over
+    # any budget), never a zero spacing to divide by
+    return t_end * max(1.0 / dt, 4.0 * rate) + 1
 
 
 def check_run(spec: Any, rate: float, gain_field: str, cells: float = 0.0,
