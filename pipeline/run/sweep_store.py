@@ -17,17 +17,15 @@ offer no lock: two clients must not run the same sweep into one URL at once.
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 from collections.abc import Iterator
 from pathlib import Path
 
 from pipeline.errors import SpecError
 from pipeline.io.store import FolderLock, atomic_write, clean_stale
 from pipeline.run.transfer import (
-    FILE_NAME,
     RunBundle,
     check_bundle,
+    missing_in,
     missing_outputs,
     publish,
 )
@@ -144,31 +142,8 @@ class UrlStore:
             return None
 
     def missing(self, h: str) -> list[str]:
-        """As :func:`pipeline.run.transfer.missing_outputs`, read through fsspec."""
-        raw = self._read("runs", h, "run.json")
-        if raw is None:
-            return ["run.json"]
-        try:
-            info = json.loads(raw)
-        except ValueError:
-            return ["run.json"]
-        if not isinstance(info, dict) or not isinstance(info.get("files"), dict):
-            return ["run.json (no file checksums)"]
-        if info.get("spec_hash") != h:
-            return [f"run.json (spec_hash {info.get('spec_hash')}, expected {h})"]
-        out = []
-        for name, digest in sorted(info["files"].items()):
-            if not isinstance(name, str) or not FILE_NAME.match(name):
-                out.append(f"{name!r} (not a result file name)")
-                continue
-            data = self._read("runs", h, name)
-            if data is None:
-                out.append(name)
-            elif hashlib.sha256(data).hexdigest() != digest:
-                out.append(f"{name} (checksum differs)")
-        if not out and info.get("complete") is not True:
-            out.append("run.json (complete is not true)")
-        return out
+        """:func:`pipeline.run.transfer.missing_in`, read through fsspec."""
+        return missing_in(lambda name: self._read("runs", h, name), h)
 
     def summary(self, h: str) -> dict | None:
         import io

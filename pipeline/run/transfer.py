@@ -132,12 +132,28 @@ def missing_outputs(folder: Path, spec_hash: str) -> list[str]:
     """What keeps ``folder`` from being the complete result ``spec_hash``: [] when it is
     (:func:`pipeline.io.store.is_up_to_date`), else the missing or altered files."""
     folder = Path(folder)
-    meta = folder / "run.json"
     if folder.is_symlink() or not folder.is_dir():
         return ["the run folder itself"]
+
+    def read(name: str) -> bytes | None:
+        try:
+            return (folder / name).read_bytes()
+        except OSError:
+            return None
+
+    return missing_in(read, spec_hash)
+
+
+def missing_in(read, spec_hash: str) -> list[str]:
+    """The manifest check of a result wherever it is stored: ``read(name)`` returns a
+    file's bytes or None. [] when run.json says complete with ``spec_hash`` and every file
+    it lists (plain result file names only) has the recorded SHA-256."""
+    raw = read("run.json")
     try:
-        info = json.loads(meta.read_text())
-    except (OSError, ValueError):
+        info = json.loads(raw) if raw is not None else None
+    except ValueError:
+        info = None
+    if info is None:
         return ["run.json"]
     if not isinstance(info, dict) or not isinstance(info.get("files"), dict):
         return ["run.json (no file checksums)"]
@@ -145,14 +161,13 @@ def missing_outputs(folder: Path, spec_hash: str) -> list[str]:
         return [f"run.json (spec_hash {info.get('spec_hash')}, expected {spec_hash})"]
     out = []
     for name, digest in sorted(info["files"].items()):
-        p = folder / name
-        try:
-            with open(p, "rb") as f:
-                ok = hashlib.file_digest(f, "sha256").hexdigest() == digest
-        except OSError:
-            out.append(name)
+        if not isinstance(name, str) or not FILE_NAME.match(name):
+            out.append(f"{name!r} (not a result file name)")
             continue
-        if not ok:
+        data = read(name)
+        if data is None:
+            out.append(name)
+        elif hashlib.sha256(data).hexdigest() != digest:
             out.append(f"{name} (checksum differs)")
     if not out and info.get("complete") is not True:
         out.append("run.json (complete is not true)")

@@ -4,9 +4,7 @@ double integrator, the replay by ``dde run``, bad sections (exit 2), infeasible 
 from __future__ import annotations
 
 import json
-import sys
 
-import casadi as ca
 import h5py
 import numpy as np
 import pytest
@@ -16,31 +14,17 @@ from typer.testing import CliRunner
 from pipeline.cli.main import app
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
-from pipeline.mechanics.system import SystemBuilder
-from pipeline.models import MODELS
-from pipeline.models.registry import ModelEntry, register
 from pipeline.run.collocation import evaluate_table
 from pipeline.run.optimize import optimize_spec
+from tests.run.point_masses import point_mass_model
 
 T = 2.0
 
 
-def _build(terrain=None):
-    b = SystemBuilder("double_integrator", "a point mass on a line: m ẍ = τ_x", "-")
-    x = b.coordinate("x", "m", "position")
-    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
-    b.point_mass(m, ca.vertcat(x), label="mass")
-    b.input("x")
-    return b.build()
-
-
 @pytest.fixture
 def double_integrator():
-    register(ModelEntry(name="double_integrator", build=_build, description="test model",
-                        equations="-", default_formulation="differentiated",
-                        module=sys.modules[__name__]))
-    yield
-    MODELS._entries.pop("double_integrator", None)
+    with point_mass_model("double_integrator"):
+        yield
 
 
 def _spec(**optimize) -> dict:

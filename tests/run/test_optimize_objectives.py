@@ -4,37 +4,20 @@
 from __future__ import annotations
 
 import json
-import sys
 
-import casadi as ca
 import h5py
 import numpy as np
 import pytest
 
 from pipeline.errors import SimulationFailure
-from pipeline.mechanics.system import SystemBuilder
-from pipeline.models import MODELS
-from pipeline.models.registry import ModelEntry, register
 from pipeline.run.optimize import optimize_spec
-
-
-def _point_mass_2d(terrain=None):
-    b = SystemBuilder("point_mass_2d", "a unit point mass in a plane: ẍ = τ_x, ÿ = τ_y", "-")
-    x, y = b.coordinate("x", "m", "position x"), b.coordinate("y", "m", "position y")
-    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
-    b.point_mass(m, ca.vertcat(x, y), label="mass")
-    b.input("x")
-    b.input("y")
-    return b.build()
+from tests.run.point_masses import point_mass_model
 
 
 @pytest.fixture
 def point_mass_2d():
-    register(ModelEntry(name="point_mass_2d", build=_point_mass_2d, description="test model",
-                        equations="-", default_formulation="differentiated",
-                        module=sys.modules[__name__]))
-    yield
-    MODELS._entries.pop("point_mass_2d", None)
+    with point_mass_model("point_mass_2d", ("x", "y")):
+        yield
 
 
 def _tracking_spec(weight: float, y0: float, t_end: float) -> dict:
@@ -85,15 +68,6 @@ def test_tracking_weight_zero_leaves_the_mass_alone(point_mass_2d, tmp_path, mon
     monkeypatch.chdir(tmp_path)
     res = optimize_spec(_tracking_spec(0.0, 0.5, 4.0), out=tmp_path / "zero")
     assert res.info["objective"] == pytest.approx(0.0, abs=1e-12)
-
-
-def _double_integrator(terrain=None):
-    b = SystemBuilder("double_integrator_t", "a point mass on a line: m ẍ = τ_x", "-")
-    x = b.coordinate("x", "m", "position")
-    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
-    b.point_mass(m, ca.vertcat(x), label="mass")
-    b.input("x")
-    return b.build()
 
 
 BETA = 5.0  # Baumgarte gains α = β (critically damped constraint dynamics)
@@ -147,9 +121,6 @@ def test_minimum_time_by_bisection_brackets_the_bang_bang_time(tmp_path, monkeyp
     horizon.t_end = 3 s down to 1 s ends with T within the tolerance above T*, every probe
     below T* failed and every one above solved, and the replay arrives."""
     monkeypatch.chdir(tmp_path)
-    register(ModelEntry(name="double_integrator_t", build=_double_integrator,
-                        description="test model", equations="-",
-                        default_formulation="differentiated", module=sys.modules[__name__]))
     spec = {"name": "di-min-time", "model": {"name": "double_integrator_t"},
             "formulation": {"method": "differentiated"}, "horizon": {"t_end": 3.0, "dt": 0.01},
             "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
@@ -162,10 +133,8 @@ def test_minimum_time_by_bisection_brackets_the_bang_bang_time(tmp_path, monkeyp
                          "final_time": {"free": True, "search": "bisection", "lower": 1.0,
                                         "tolerance": 1e-3},
                          "guess": "initial", "ipopt": {"max_iter": 60}}}
-    try:
+    with point_mass_model("double_integrator_t"):
         res = optimize_spec(spec, out=tmp_path / "bisect")
-    finally:
-        MODELS._entries.pop("double_integrator_t", None)
     assert 2.0 - 1e-9 <= res.info["t_final"] <= 2.0 + 1e-3
     probes = res.info["bisection"]
     assert len(probes) == 1 + int(np.ceil(np.log2(2.0 / 1e-3)))

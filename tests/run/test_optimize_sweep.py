@@ -5,44 +5,28 @@ sweep table, failures recorded, resuming; and the run identity of ``dde optimize
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 import pytest
 import yaml
 from typer.testing import CliRunner
 
 from pipeline.cli.main import app
-from pipeline.mechanics.system import SystemBuilder
-from pipeline.models import MODELS
-from pipeline.models.registry import ModelEntry, register
 from pipeline.run.executors import execute_run
 from pipeline.run.optimize import optimize_spec
 from pipeline.run.optimize_point import quick_raw
 from pipeline.run.sweep import plan_from_raw, read_table, run_sweep, sweep_table
 from pipeline.run.sweep_store import open_store
+from tests.run.point_masses import point_mass_model
 
 T = 2.0
 
 
-def _build(terrain=None):
-    b = SystemBuilder("double_integrator_sweep", "a point mass on a line: m ẍ = τ_x", "-")
-    x = b.coordinate("x", "m", "position")
-    m = b.parameter("m", 1.0, "kg", "mass", "test model", positive=True)
-    b.point_mass(m, ca.vertcat(x), label="mass")
-    b.input("x")
-    return b.build()
-
-
 @pytest.fixture
 def double_integrator():
-    register(ModelEntry(name="double_integrator_sweep", build=_build, description="test model",
-                        equations="-", default_formulation="differentiated",
-                        module=sys.modules[__name__]))
-    yield
-    MODELS._entries.pop("double_integrator_sweep", None)
+    with point_mass_model("double_integrator_sweep"):
+        yield
 
 
 def _spec(**optimize) -> dict:
