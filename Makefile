@@ -5,6 +5,8 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 QUICK   ?=
 JOBS    ?= 2
+# pytest-xdist workers of `make test` (2: the 2-core CI machine; 0: serial, in-process)
+TEST_JOBS ?= 2
 export MPLCONFIGDIR := $(CURDIR)/.mplconfig
 export MPLBACKEND := Agg
 
@@ -20,9 +22,12 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# the suite on TEST_JOBS pytest-xdist workers: single tests are dealt out one by one,
+# an xdist_group (a module whose fixture installs a package, the tests that start
+# process pools or clusters) stays on one worker (docs/testing.md)
 test: $(STAMP)
 	$(BIN)/ruff check pipeline tests
-	$(BIN)/pytest -p no:cacheprovider tests
+	$(BIN)/pytest -p no:cacheprovider -n $(TEST_JOBS) --dist loadgroup tests
 
 lint: $(STAMP)
 	$(BIN)/ruff check pipeline tests

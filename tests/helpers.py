@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import fcntl
+import os
 import signal
+from collections.abc import Iterator
+
+import pytest
 
 from pipeline.run.assemble import build
 from pipeline.simulate import simulate
@@ -27,6 +32,32 @@ def wheel_pd_controller() -> dict:
 def run(raw: dict):
     b = build(raw)
     return simulate(b.experiment), b
+
+
+# `make test` runs the suite on 2 pytest-xdist workers (--dist loadgroup): the tests that
+# keep several processes busy at once (process pools, Dask clusters, concurrent dde
+# runs) share this group, so they run one after another on one worker, beside the
+# single-process tests of the other, and never two of them together (docs/testing.md)
+MANY_PROCESSES = pytest.mark.xdist_group("many-processes")
+
+
+
+@contextlib.contextmanager
+def once_per_run(factory: pytest.TempPathFactory, name: str) -> Iterator[bool]:
+    """``with once_per_run(tmp_path_factory, name) as first:`` yields True to exactly one
+    process of a test run, and lets no other in until it is done: a lock and a marker
+    in the temporary folder the pytest-xdist workers of one run share (the parent of
+    each worker's basetemp; a serial run's own basetemp)."""
+    base = factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            done = root / f"{name}.done"
+            yield not done.exists()
+            done.touch()
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 CPU_MARGIN = 4.0  # budgets are CPU seconds, times this margin (never wall-clock)

@@ -19,6 +19,10 @@ from pathlib import Path
 import h5py
 import pytest
 
+# under pytest-xdist one worker runs the whole module: its fixture pip-installs dde
+# (~9 s) once
+pytestmark = pytest.mark.xdist_group("pip-install-dde")
+
 REPO = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-c", "from pipeline.cli import main; main()"]
 GUARD = 600  # s: a hang guard for each subprocess, not a timing assertion

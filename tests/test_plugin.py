@@ -20,6 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# under pytest-xdist one worker runs the whole module: its fixture pip-installs the
+# plugin (~8 s) once
+pytestmark = pytest.mark.xdist_group("pip-install-plugin")
+
 REPO = Path(__file__).resolve().parents[1]
 PLUGIN = REPO / "examples" / "plugin"
 SPEC = PLUGIN / "cart_pole.yaml"

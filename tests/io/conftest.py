@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from pipeline.simulate.trajectory import Trajectory
+from tests.helpers import once_per_run
 
 
 def _rerun_cli() -> str | None:
@@ -27,12 +28,18 @@ def _rerun_cli() -> str | None:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def rerun_analytics_disabled() -> None:
+def rerun_analytics_disabled(tmp_path_factory: pytest.TempPathFactory) -> None:
     # Rerun also stays silent when CI is set; FORCE_RERUN_ANALYTICS would override it.
     os.environ.pop("FORCE_RERUN_ANALYTICS", None)
     cli = _rerun_cli()
-    if cli is not None:
-        subprocess.run([cli, "analytics", "disable"], check=False, capture_output=True, timeout=120)
+    if cli is None:
+        return
+    # once per test run: the pytest-xdist workers (make test) would otherwise rewrite
+    # rerun's one config file in the home folder at the same moment
+    with once_per_run(tmp_path_factory, "rerun-analytics-disabled") as first:
+        if first:
+            subprocess.run([cli, "analytics", "disable"], check=False, capture_output=True,
+                           timeout=120)
 
 
 @pytest.fixture(scope="session")

@@ -39,7 +39,7 @@ from pipeline.io.store import clean_debris, destination_lock
 from pipeline.run.assemble import build
 from pipeline.run.single import run_spec
 from pipeline.spec import load_spec
-from tests.helpers import wheel_pd_controller
+from tests.helpers import MANY_PROCESSES, wheel_pd_controller
 
 NAME = "kill-wheel"
 SPEC = {
@@ -163,6 +163,7 @@ def lane(work: Path, plan: list[tuple[int, str, float, bool]], spec_hash: str,
         errors.append(exc)
 
 
+@MANY_PROCESSES
 def test_random_kills_never_leave_a_partial_or_corrupt_result(tmp_path):
     """At least 20 real ``dde run`` processes killed at seeded random moments."""
     assert KILLS >= 20 or "DDE_KILLS" in os.environ

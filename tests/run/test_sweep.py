@@ -27,6 +27,7 @@ from pipeline.spec.sweep import (
     set_key,
     split_overrides,
 )
+from tests.helpers import MANY_PROCESSES
 
 BASE = {
     "name": "sweep-test",
@@ -261,6 +262,7 @@ def h5_datasets(path: Path) -> dict[str, tuple]:
 METRIC_SKIP = {"wall_s", "cached"}
 
 
+@MANY_PROCESSES
 def test_dask_local_cluster_gives_bit_identical_results_to_the_local_pool(tmp_path):
     raw = {**BASE, "sweep": {"name": "same", "parameters": {
         "model.params.k": [100, 180, 350, 600, 1000], "terrain.amplitude": [0.1, 0.3]}}}
@@ -333,6 +335,7 @@ def _dead(pid: int) -> bool:
     return bool(re.search(r"^State:\s+Z", state, re.M))
 
 
+@MANY_PROCESSES
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
     from pipeline.io.hdf5 import read_trajectory
@@ -414,6 +417,7 @@ class _KillsItsWorker:
         return (os._exit, (7,))
 
 
+@MANY_PROCESSES
 def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, monkeypatch):
     from pipeline.run import executors as sweep_exec
 
@@ -452,8 +456,8 @@ def test_warm_up_leaves_nothing_to_compile_for_a_run(tmp_path):
     compiling (closed loops, systems, loaded gcc libraries); without warm-up it does."""
     code = f"""
 import copy, json, sys
-sys.path.insert(0, {str(Path(__file__).parent)!r})
-from test_sweep import BASE
+sys.path.insert(0, {str(Path(__file__).parents[2])!r})
+from tests.run.test_sweep import BASE
 from pipeline.run.assemble import build
 from pipeline.run.executors import cache_sizes, execute_run, warm_up
 raw = copy.deepcopy(BASE); raw["model"]["params"]["k"] = 321.0
@@ -550,6 +554,7 @@ def test_local_pool_workers_use_one_blas_thread(monkeypatch):
     assert seen == "1"
 
 
+@MANY_PROCESSES
 def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path, monkeypatch):
     """Runs 0 and 1 kill their workers before any run has finished: only they are
     errors (pools broken while pinning a crash on its run do not mean that no worker
@@ -586,6 +591,7 @@ def test_a_missing_dask_extra_is_exit_2_with_the_install_command(tmp_path, monke
     assert not (tmp_path / "r").exists()  # checked before anything is created on disk
 
 
+@MANY_PROCESSES
 def test_monte_carlo_over_random_fields_is_one_structure_and_identical_on_dask(tmp_path):
     """Random rough fields (terrain.seed on a grid) crossed with seeded draws: one compiled
     structure for every seed (the bumps are parameter values), no worker recompiles, the

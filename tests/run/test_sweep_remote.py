@@ -26,6 +26,7 @@ import yaml
 
 from pipeline.run.sweep import plan_from_raw, read_table, run_sweep
 from pipeline.run.transfer import missing_outputs
+from tests.helpers import MANY_PROCESSES
 from tests.run.test_sweep import BASE
 
 pytest.importorskip("distributed")
@@ -39,8 +40,9 @@ def _namespaces_work() -> bool:
     return probe.returncode == 0
 
 
-pytestmark = pytest.mark.skipif(not _namespaces_work(),
-                                reason="needs mount namespaces (unshare -m as root)")
+pytestmark = [pytest.mark.skipif(not _namespaces_work(),
+                                 reason="needs mount namespaces (unshare -m as root)"),
+              MANY_PROCESSES]  # a scheduler, two workers and the client
 
 
 class Cluster:

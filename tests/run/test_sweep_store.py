@@ -16,6 +16,7 @@ from pipeline.errors import SpecError
 from pipeline.run.sweep import plan_from_raw, read_table, run_sweep
 from pipeline.run.sweep_store import UrlStore, open_store
 from pipeline.run.transfer import RunBundle, TransferError, pack
+from tests.helpers import MANY_PROCESSES
 from tests.run.test_sweep import BASE
 
 pytest.importorskip("fsspec")
@@ -33,6 +34,7 @@ def _state(path) -> bytes:
         return np.asarray(f["state"]).tobytes()
 
 
+@MANY_PROCESSES
 def test_a_sweep_into_a_url_matches_the_folder_sweep_and_resumes(tmp_path):
     plan = _plan("url")
     url = f"file://{tmp_path}/bucket/prefix"
