@@ -17,6 +17,10 @@ from pipeline.run.executors import check_workers, code_identity, probe_scheduler
 from pipeline.run.transfer import RunBundle, TransferError, missing_outputs, pack, publish
 
 H = "0123456789abcdef"
+# a scheduler's HTTP server (health, metrics) listens on 8787 unless told otherwise, and
+# falls back with a warning when another scheduler has it (two pytest-xdist workers):
+# any free port on the loopback, and no dashboard
+NO_FIXED_PORT = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
 
 
 def _result(folder: Path, h: str = H, complete: bool = True) -> Path:
@@ -156,8 +160,7 @@ def test_a_real_scheduler_passes_the_probe():
     import asyncio
 
     async def main():
-        async with distributed.Scheduler(host="127.0.0.1", port=0, dashboard_address=None) \
-                as s:
+        async with distributed.Scheduler(host="127.0.0.1", port=0, **NO_FIXED_PORT) as s:
             await asyncio.get_running_loop().run_in_executor(None, probe_scheduler, s.address,
                                                              5.0)
 
@@ -184,7 +187,8 @@ def test_the_python_api_sweeps_on_a_notebook_local_cluster(tmp_path):
     raw = {**BASE, "horizon": {"t_end": 0.2, "dt": 0.01},
            "sweep": {"name": "notebook", "parameters": {"model.params.k": [100.0, 400.0]}}}
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                                  host="127.0.0.1", dashboard_address=None,
+                                  scheduler_kwargs=NO_FIXED_PORT) as cluster:
         res = dde.sweep(raw, results=tmp_path, scheduler=cluster.scheduler_address)
     assert res.ok and res.ran == 2 and res.returned_bytes > 0
     assert "returned to the client" in res.backend
