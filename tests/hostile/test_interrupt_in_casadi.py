@@ -16,17 +16,12 @@ import numpy as np
 import pytest
 import yaml
 
+from tests.helpers import cpu_seconds
 from tests.hostile.corpus import WHEEL
 
 CMD = [sys.executable, "-c", "from pipeline.cli import main; main()"]
 SIGNAL_AT_CPU_S = 6.0  # past start-up, derivation and compilation: integrating
 CPU_LIMIT_S = 40  # the full run needs ~100 s of CPU: a run that goes on is killed
-
-
-def _cpu_seconds(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as fh:
-        fields = fh.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc")
@@ -53,7 +48,7 @@ def test_sigint_inside_casadi_stops_a_long_heightmap_run(tmp_path):
         proc = subprocess.Popen(CMD + ["run", "hm.yaml", "-q"], cwd=tmp_path, stdout=sink,
                                 stderr=sink, preexec_fn=limits,
                                 env={**os.environ, "DDE_DEBUG": ""})
-        while proc.poll() is None and _cpu_seconds(proc.pid) < SIGNAL_AT_CPU_S:
+        while proc.poll() is None and cpu_seconds(proc.pid) < SIGNAL_AT_CPU_S:
             time.sleep(0.05)  # polling only; what decides is the child's CPU time
         assert proc.poll() is None, log.read_text()
         proc.send_signal(signal.SIGINT)

@@ -22,6 +22,7 @@ import json
 import os
 import random
 import re
+import resource
 import signal
 import subprocess
 import sys
@@ -39,7 +40,7 @@ from pipeline.io.store import clean_debris, destination_lock
 from pipeline.run.assemble import build
 from pipeline.run.single import run_spec
 from pipeline.spec import load_spec
-from tests.helpers import MANY_PROCESSES, wheel_pd_controller
+from tests.helpers import MANY_PROCESSES, cpu_seconds, wheel_pd_controller
 
 NAME = "kill-wheel"
 SPEC = {
@@ -55,6 +56,7 @@ N_SAMPLES = 10_001
 KILLS = int(os.environ.get("DDE_KILLS", "24"))
 SEED = int(os.environ.get("DDE_KILL_SEED", "20241213"))
 LANES = 2
+SOLVE_CPU_LIMIT_S = 60  # RLIMIT_CPU of a run meant to be stopped by a signal (minutes of CPU)
 DEBRIS = re.compile(rf"\.{re.escape(NAME)}(?:\.(?:tmp|old)-[0-9a-f]{{8}}|\.lock)")
 CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
 
@@ -342,15 +344,29 @@ def test_sigterm_during_a_scipy_solve_exits_130(method, tmp_path):
             "outputs": {"rerun": False}}
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec))
-    proc = dde_proc(tmp_path, "run", str(path), "-q")
-    assert wait_for(rf"\.{name}\.lock", tmp_path / "results", proc, 60), "never started"
-    time.sleep(2.0)  # the solve starts right after the lock is taken
-    assert proc.poll() is None
-    t0 = time.monotonic()
-    proc.send_signal(signal.SIGTERM)
-    rc, _, err = finish(proc, 20)
+
+    def limits():  # a run that goes on is killed (SIGXCPU): counts, never wall clock
+        resource.setrlimit(resource.RLIMIT_CPU, (SOLVE_CPU_LIMIT_S, SOLVE_CPU_LIMIT_S))
+
+    log = tmp_path / "log.txt"
+    with open(log, "wb") as sink:
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        env.pop("DDE_DEBUG", None)
+        proc = subprocess.Popen([*CMD, "run", str(path), "-q"], cwd=tmp_path, stdout=sink,
+                                stderr=sink, env=env, preexec_fn=limits)
+        assert wait_for(rf"\.{name}\.lock", tmp_path / "results", proc, 600), log.read_text()
+        # the solve starts right after the lock is taken: let it run 2 s of CPU time
+        locked = cpu_seconds(proc.pid)
+        while proc.poll() is None and cpu_seconds(proc.pid) < locked + 2.0:
+            time.sleep(0.01)  # polling only; what decides is the child's CPU time
+        assert proc.poll() is None, log.read_text()
+        at_signal = cpu_seconds(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        _, status, usage = os.wait4(proc.pid, 0)
+    rc, err = os.waitstatus_to_exitcode(status), log.read_text()
     assert rc == 130 and "interrupted" in err, (rc, err[-2000:])
-    assert time.monotonic() - t0 < 5
+    # stopped at once, not solving on: CPU seconds after the signal (was < 5 s wall)
+    assert usage.ru_utime + usage.ru_stime - at_signal < 5.0
     assert listing(tmp_path) == set()
 
 

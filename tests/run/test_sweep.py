@@ -363,7 +363,7 @@ def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
         assert proc.returncode == 130, proc.communicate()
     workers = [int(p.stem.rsplit("-", 1)[1]) for p in (tmp_path / "killed" / "logs").glob("*.log")]
     assert workers
-    t_end = time.monotonic() + 10
+    t_end = time.monotonic() + 60  # a guard for a loaded machine: they go at once
     while not all(_dead(p) for p in workers) and time.monotonic() < t_end:
         time.sleep(0.05)
     assert all(_dead(p) for p in workers), "worker processes outlived the killed driver"
