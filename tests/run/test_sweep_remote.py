@@ -59,13 +59,19 @@ class Cluster:
         sched_dir.mkdir()
         self.procs.append(subprocess.Popen(
             [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-             "--port", "0", "--no-dashboard", "--scheduler-file", str(self.file)],
+             "--port", "0", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+             "--scheduler-file", str(self.file)],  # its HTTP server: not on 8787
             cwd=sched_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))
-        for _ in range(600):
+        for _ in range(6000):  # a hang guard (5 min), generous for a loaded machine
             if self.file.is_file() and self.file.stat().st_size:
                 break
+            if self.procs[0].poll() is not None:
+                break
             time.sleep(0.05)
+        if not (self.file.is_file() and self.file.stat().st_size):
+            self.close()
+            raise AssertionError("the Dask scheduler never wrote its scheduler file")
         self.address = json.loads(self.file.read_text())["address"]
         for i in range(n):
             wdir, wtmp = root / f"worker{i}", root / f"worker{i}-tmp"
@@ -74,6 +80,7 @@ class Cluster:
             script = (f'mount -t tmpfs tmpfs "{hidden}" && cd "{wdir}" && exec env '
                       f'TMPDIR="{wtmp}" "{sys.executable}" -m distributed.cli.dask_worker '
                       f'"{self.address}" --nworkers 1 --nthreads 1 --no-dashboard '
+                      f'--dashboard-address 127.0.0.1:0 '
                       f'--local-directory "{wtmp}" --name w{i}')
             self.procs.append(subprocess.Popen(
                 ["unshare", "-m", "sh", "-c", script], env=env, stdout=subprocess.DEVNULL,
