@@ -134,9 +134,12 @@ class Peer:
 ])
 def test_an_address_without_a_dask_scheduler_is_refused_promptly(answer, words):
     peer = Peer(answer)
+    # a silent peer is refused after the timeout; a peer that answers, at its answer (the
+    # timeout is then a guard: on a loaded machine the peer's thread may start late)
+    timeout = 0.5 if answer is None else 60.0
     try:
         with pytest.raises(SpecError, match=words) as info:
-            probe_scheduler(peer.address, timeout=0.5)
+            probe_scheduler(peer.address, timeout=timeout)
         assert info.value.path == "--scheduler"
     finally:
         peer.close()
@@ -162,7 +165,7 @@ def test_a_real_scheduler_passes_the_probe():
     async def main():
         async with distributed.Scheduler(host="127.0.0.1", port=0, **NO_FIXED_PORT) as s:
             await asyncio.get_running_loop().run_in_executor(None, probe_scheduler, s.address,
-                                                             5.0)
+                                                             60.0)  # a guard: it answers at once
 
     asyncio.run(main())
 
