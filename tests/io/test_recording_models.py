@@ -11,6 +11,10 @@ import pytest
 from pipeline.io.recording import check_result_recording, read_recording_entities
 from pipeline.models import MODELS
 
+# under pytest-xdist one worker runs the whole module: its fixture runs and records
+# one experiment per model, once
+pytestmark = pytest.mark.xdist_group("recorded-runs")
+
 REPO = Path(__file__).resolve().parents[2]
 SPECS = {  # one shipped experiment per model, shortened
     "pendulum": "drift/pendulum-free-lambda_dot.yaml",

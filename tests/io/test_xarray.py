@@ -15,6 +15,10 @@ from pipeline.io.hdf5 import dataset_of, read_trajectory, write_trajectory
 xr = pytest.importorskip("xarray")
 pytest.importorskip("h5netcdf")
 
+# under pytest-xdist one worker runs the whole module: its fixture runs one
+# experiment per model, once
+pytestmark = pytest.mark.xdist_group("xarray-runs")
+
 REPO = Path(__file__).resolve().parents[2]
 SPECS = {  # one shipped experiment per model (and formulation kind), shortened
     "pendulum": "drift/pendulum-free-lambda_dot.yaml",
