@@ -36,6 +36,11 @@ controller:
   R: {default: 0.01}                                                                  # assumed
   exclude: [lambda_1, lambda_2, lambda_3, lambda_4, lambda_5, lambda_6, lambda_7, lambda_8,
             phi, alpha, alpha_dot]
-  gain_dt: 0.1            # assumed
+  # assumed: gains and nominal every 0.25 s, interpolated by cubic B-splines. Linear
+  # tables put a kink into u(t) at every knot, which CVODES resolves with ~40 small steps
+  # each (measured on this file: 19,606 steps, 28 s with linear tables every 0.1 s;
+  # 3,018 steps, 1.5 s with these; endpoint error 0.02466 -> 0.02473 m)
+  gain_dt: 0.25
+  interpolation: bspline
 horizon: {t_end: 41.0, dt: 0.05}   # assumed: 2.75 s past the arrival
 solver: {method: cvodes_bdf, rtol: 1.0e-8, atol: 1.0e-10}
