@@ -399,9 +399,14 @@ def _integrate_ida(loop, x0, grid, p, opts):
         kw["max_step"] = opts.max_step
     solver = ida.IDA(resfn, **kw)
     t0 = time.perf_counter()
+    grid = np.asarray(grid, float)
+    # scikit-sundae reads a two-point tspan as "save every internal step" (and ends on
+    # "Reached specified tstop"): a one-interval chunk is solved with its midpoint as an
+    # extra output, dropped below (IDA interpolates outputs, its steps are the same)
+    span = grid if len(grid) > 2 else np.array([grid[0], 0.5 * (grid[0] + grid[1]), grid[1]])
     with _signal_exceptions(raised):
         try:
-            sol = solver.solve(np.asarray(grid, float), x0, yp0)
+            sol = solver.solve(span, x0, yp0)
         except _OverBudget as over:
             why, extra = step_budget_diagnosis(opts, counter["nfev"] // IDA_EVALS_PER_STEP,
                                                over.t - float(grid[0]), None)
@@ -423,6 +428,8 @@ def _integrate_ida(loop, x0, grid, p, opts):
                                         partial=x0[None, :]) from None
             raise
     wall = time.perf_counter() - t0
+    if len(span) != len(grid) and sol.success and sol.y.shape[0] == len(span):
+        sol.y, sol.t = sol.y[[0, 2]], sol.t[[0, 2]]
     if not sol.success or sol.y.shape[0] != len(grid):
         reached = len(sol.t) > 0
         raise SimulationFailure(
