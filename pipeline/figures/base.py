@@ -148,6 +148,17 @@ def not_reached(files: list[Path], x_end: float, needed: float, what: str) -> Ou
                f"{needed:g} m): nothing to judge (a shortened horizon, QUICK mode?)")
 
 
+def ended_before(files: list[Path], t_end: float, needed: float, what: str) -> Outcome:
+    """:func:`not_reached` in time: the run ends at ``t_end``, before ``needed`` s, the
+    end of the window its figure's numbers are measured in."""
+    return Outcome(
+        files, [Comparison("time simulated", f"past t = {needed:.4g} s", f"ends at t = "
+                           f"{t_end:.4g} s")],
+        verdict="differs",
+        reason=f"the run ends at t = {t_end:.4g} s, before {what} (t = {needed:.4g} s): "
+               "nothing to judge (a shortened horizon, QUICK mode?)")
+
+
 def fmt(v: float, digits: int = 4) -> str:
     """A number for the report; NaN (not applicable, not reached) shows as —."""
     return "—" if v != v else f"{v:.{digits}g}"

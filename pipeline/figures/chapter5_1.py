@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, ended_before, fmt, load, register
 from pipeline.figures.style import label, panels, save
 from pipeline.io.summary import to_markdown
 
@@ -83,6 +83,8 @@ def fig_5_4(results: Path, out: Path) -> Outcome:
     ea = float(np.max(np.abs(a - ad)[after]))
     p = _params(attrs)
     win = _steady(_phases(p))
+    if t[-1] < win["left"][1]:
+        return ended_before([f], float(t[-1]), win["left"][1], "the end of the left arc")
     d_turn = float(np.max(np.abs(dd)))
     ed = float(np.mean(np.abs(d - dd)[(t > win["left"][0]) & (t < win["left"][1])]))
     ok = ea < 1e-2 and ed < 0.01 * d_turn
@@ -121,6 +123,9 @@ def fig_5_5(results: Path, out: Path) -> Outcome:
     label(pb, "b", "φ̇ against d", "d [m]", "φ̇ [rad/s]")
     f = save(fig, out / "fig-5.5.png")
     win = _steady(_phases(_params(attrs)))
+    needed = max(b for _, b in win.values())
+    if t[-1] < needed:
+        return ended_before([f], float(t[-1]), needed, "the end of the second arc")
     mean = {k: _window_mean(t, phd, *w) for k, w in win.items()}
     g_l, g_r = mean["left"] / mean["straight"], mean["right"] / mean["straight"]
     ok = g_l > 1.01 and g_r > 1.01

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, ended_before, fmt, load, register
 from pipeline.figures.style import label, panels, save
 from pipeline.io.summary import to_markdown
 
@@ -82,6 +82,8 @@ def fig_5_11(results: Path, out: Path) -> Outcome:
         m = (t >= a) & (t <= b)
         return float(np.mean(phd[m]))
 
+    if t[-1] < t3 - 1.0:
+        return ended_before([f], float(t[-1]), t3 - 1.0, "the end of the second arc")
     straight = mean(t0 - 1.0, t0 - 0.5)
     left = mean(t0 + 0.5 * (t1 - t0), t1 - 1.0)
     right = mean(t2 + 0.5 * (t3 - t2), t3 - 1.0)
