@@ -8,7 +8,7 @@ JOBS    ?= 2
 export MPLCONFIGDIR := $(CURDIR)/.mplconfig
 export MPLBACKEND := Agg
 
-.PHONY: install test lint bench reproduce clean
+.PHONY: install test lint bench reproduce montecarlo clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -35,6 +35,14 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)
+
+# the full Monte-Carlo study of issue 19 (docs/extensions.md): 300 closed-loop + 300
+# open-loop runs, about an hour of CPU; afterwards reproduce draws table ext-montecarlo
+# and fig-ext-montecarlo from it instead of from the 3 x 3 reproduce sweeps
+montecarlo: $(STAMP)
+	$(BIN)/dde sweep experiments/sweeps/full/ext-montecarlo-lqr.yaml --jobs $(JOBS)
+	$(BIN)/dde sweep experiments/sweeps/full/ext-montecarlo-open.yaml --jobs $(JOBS)
+	$(BIN)/dde reproduce --jobs $(JOBS)
 
 clean:
 	rm -rf results/*/ results/figures results/tables results/REPRODUCTION.md .mplconfig
