@@ -10,8 +10,12 @@ table does not name follow the ``base`` controller (default: 0).
 
 The expression is the one :mod:`pipeline.run.optimize` collocates, with the
 coefficients picked by ``casadi.pw_const``: the replay by CVODES integrates exactly
-the input the optimizer chose. After the last row the last polynomial is held at its
-end value.
+the input the optimizer chose. Outside the table's span [t0 of the first row, t1 of the
+last] ``outside: hold`` (default) holds the first polynomial's start value before it
+and the last polynomial's end value after it; ``outside: base`` hands the tabulated
+signals back to the ``base`` controller there (its own set-point, or its law for an
+input): the replay of an optimization over a window of the horizon
+(``optimize.window``, docs/optimize.md).
 
 Spec::
 
@@ -20,6 +24,7 @@ Spec::
       file: results/ext-optimal-sfeir/inputs.csv
       digest: 3f2a…          # optional sha256 of the file (checked; part of spec_hash)
       base: {type: pd, laws: {tau_alpha: {...}, tau_d: {kp: 10000.0, ...}}}
+      outside: hold          # or base: the base controller before and after the table
 """
 
 from __future__ import annotations
@@ -33,13 +38,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from pipeline.config import ComponentConfig, mapping, param, typed
+from pipeline.config import ComponentConfig, choice, mapping, param, typed
 from pipeline.controllers.base import Controller, controller_from_spec, register_controller
 from pipeline.controllers.pd import PDController
 from pipeline.errors import SpecError
 
 _COEF = re.compile(r"^(?P<name>.+)_c(?P<j>\d+)$")
 MAX_ROWS = 200_000
+OUTSIDE = ["hold", "base"]
 
 
 def _file(v, path: str) -> str:
@@ -152,9 +158,31 @@ def _setpoints(base, overrides: dict):
         del base._desired
 
 
-def combined_inputs(base, fos, t, p, signals: dict) -> ca.SX:
+def base_signals(base, fos, t, p) -> dict:
+    """What the ``base`` controller itself gives every signal a table may set: its
+    inputs (0 without a base) and its pd set-points ``<coord>_desired``."""
+    u = base.expression(t, fos, p) if base is not None else ca.SX.zeros(fos.nu)
+    out = {n: u[i] for i, n in enumerate(fos.input_names)}
+    if isinstance(base, PDController):
+        for name, law in base.laws.items():
+            out[f"{law['coordinate']}_desired"] = PDController._desired(base, name, t, p)
+    return out
+
+
+def _within(signals: dict, inside, base, fos, t, p) -> dict:
+    """``signals`` where ``inside`` (an SX condition) holds, the base's values elsewhere."""
+    if inside is None:
+        return signals
+    own = base_signals(base, fos, t, p)
+    return {n: ca.if_else(inside, e, own[n]) for n, e in signals.items()}
+
+
+def combined_inputs(base, fos, t, p, signals: dict, inside=None) -> ca.SX:
     """The input vector: ``signals`` (name → expression of t) where they name an input
-    or a base set-point, the ``base`` law elsewhere (0 without a base)."""
+    or a base set-point, the ``base`` law elsewhere (0 without a base). With ``inside``
+    (an SX condition on t), the signals act only where it holds, the base everywhere
+    else."""
+    signals = _within(signals, inside, base, fos, t, p)
     overrides = {}
     if isinstance(base, PDController):
         for name, law in base.laws.items():
@@ -182,6 +210,9 @@ class TableController(Controller):
         base: typed(mapping) = param(None, "-", "controller for the inputs the table does not "
                                      "set; its pd set-points may be tabulated "
                                      "(<coord>_desired)")
+        outside: typed(choice, OUTSIDE) = param(
+            "hold", "-", "outside the table's span: hold its first/last value, or hand the "
+            "signals back to the base controller")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
         file = spec["file"]
@@ -190,6 +221,9 @@ class TableController(Controller):
                             "changed since the spec was written)", spec["digest"])
         self.breaks, self.coef = read_table(file, f"{path}.file")
         self.digest = file_digest(file)
+        self.outside = spec.get("outside") or "hold"
+        if self.outside not in OUTSIDE:
+            raise SpecError(f"{path}.outside", "unknown choice", self.outside, OUTSIDE)
         base_spec = spec.get("base")
         self.base = controller_from_spec(base_spec, fos, f"{path}.base", context) \
             if base_spec else None
@@ -201,7 +235,8 @@ class TableController(Controller):
 
     def _shape(self) -> str:
         base = self.base.structure() if self.base is not None else "none"
-        return f"{self.digest}:{base}"
+        out = f"{self.digest}:{base}"
+        return out if self.outside == "hold" else f"{out}:outside={self.outside}"
 
     def parameters(self) -> dict[str, float]:
         return self.base.parameters() if self.base is not None else {}
@@ -223,13 +258,20 @@ class TableController(Controller):
             out[name] = polynomial(t, coef, t0, h)
         return out
 
+    def _inside(self, t):
+        """Where the table acts (``outside: base``): t0 of the first row ≤ t ≤ t1 of the
+        last; None (everywhere) with ``outside: hold``."""
+        if self.outside == "hold":
+            return None
+        return ca.logic_and(t >= float(self.breaks[0]), t <= float(self.breaks[-1]))
+
     def expression(self, t, fos, p):
-        return combined_inputs(self.base, fos, t, p, self._signals(t))
+        return combined_inputs(self.base, fos, t, p, self._signals(t), self._inside(t))
 
     def reference(self, t, fos, p):
         if self.base is None:
             return {}
-        signals = self._signals(t)
+        signals = _within(self._signals(t), self._inside(t), self.base, fos, t, p)
         overrides = {n: signals[f"{law['coordinate']}_desired"]
                      for n, law in getattr(self.base, "laws", {}).items()
                      if f"{law['coordinate']}_desired" in signals}

@@ -49,6 +49,11 @@ class Problem:
     constraints (bounds ``path_lower``/``path_upper``) at every collocation and mesh
     point; ``terminal_cost(x, T)`` a scalar; ``terminal(x, T)`` the terminal equality
     constraints (= ``terminal_target``, within ± ``terminal_tol``).
+
+    The horizon is [``t_start``, T] (``x0`` the state at ``t_start``; 0 by default).
+    ``start_join`` and ``end_join``, in the common signature, are equalities (= 0) at the
+    horizon's start (first interval, state ``x0``) and end (last interval, s = 1, the
+    final state): e.g. a decision signal joining the law that acts outside a window.
     """
 
     ode: ca.Function
@@ -70,6 +75,9 @@ class Problem:
     terminal_tol: float = 0.0
     x_lower: np.ndarray | None = None
     x_upper: np.ndarray | None = None
+    t_start: float = 0.0
+    start_join: ca.Function | None = None
+    end_join: ca.Function | None = None
 
     @property
     def ncoef(self) -> int:
@@ -188,6 +196,9 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     tau = coefficients(degree, scheme)[0]
     slices = _coef_slices(pb.signals)
     T_guess = pb.t_final
+    ts = float(pb.t_start)
+    if not ts < T_guess:
+        raise ValueError(f"t_start {ts} must be below t_final {T_guess}")
     xl = np.full(nx, -np.inf) if pb.x_lower is None else pb.x_lower
     xu = np.full(nx, np.inf) if pb.x_upper is None else pb.x_upper
     gx = guess_x or (lambda t: np.tile(pb.x0, (len(np.atleast_1d(t)), 1)))
@@ -216,7 +227,8 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     ubw.append(pb.x0)
     Xk_list, Xc_list, C_list = [X0], [], []
     for k in range(N):
-        g0, g1 = T_guess * mesh[k], T_guess * mesh[k + 1]
+        g0 = ts + (T_guess - ts) * mesh[k]
+        g1 = ts + (T_guess - ts) * mesh[k + 1]
         ck = ca.MX.sym(f"c_{k}", nc)
         Xc = ca.MX.sym(f"Xc_{k}", nx * degree)
         Xn = ca.MX.sym(f"X_{k + 1}", nx)
@@ -237,8 +249,8 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     Xn_m = ca.horzcat(*Xk_list[1:])
     Xc_m = ca.horzcat(*Xc_list)
     C_m = ca.horzcat(*C_list) if nc else ca.MX(0, N)
-    t0s = T * ca.DM(mesh[:-1]).T
-    hs = T * ca.DM(np.diff(mesh)).T
+    t0s = ts + (T - ts) * ca.DM(mesh[:-1]).T
+    hs = (T - ts) * ca.DM(np.diff(mesh)).T
     P = ca.repmat(ca.DM(pb.p), 1, N)
     pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
     ode, run = pb.ode.map(N), pb.running.map(N) if pb.running is not None else None
@@ -289,6 +301,14 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
         ubg.append(pb.terminal_target + pb.terminal_tol)
     if pb.terminal_cost is not None:
         J = J + pb.terminal_cost(Xk, T)
+    p_dm = ca.DM(pb.p)
+    for join, args in ((pb.start_join, (ts, X0, C_list[0], t0s[0], hs[0], p_dm)),
+                       (pb.end_join, (T, Xk, C_list[-1], t0s[N - 1], hs[N - 1], p_dm))):
+        if join is not None:
+            jv = join(*args)
+            g.append(jv)
+            lbg.append(np.zeros(jv.numel()))
+            ubg.append(np.zeros(jv.numel()))
 
     wv = ca.vertcat(*w)
     gv = ca.vertcat(*g)
@@ -314,7 +334,7 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     x_bounds = np.maximum(flat(lbw) - np.array(sol["x"]).ravel(),
                           np.array(sol["x"]).ravel() - flat(ubw))
     viol = max(viol, float(np.max(x_bounds, initial=0.0)))
-    breaks = Tv * mesh
+    breaks = ts + (Tv - ts) * mesh
     Cm = Cm.reshape(N, nc) if nc else np.zeros((N, 0))
     coef = {s.name: Cm[:, sl] for s, sl in zip(pb.signals, slices, strict=True)}
     iters = stats.get("iterations", {})

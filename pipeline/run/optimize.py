@@ -40,7 +40,13 @@ import numpy as np
 
 from pipeline.controllers.base import controller_from_spec
 from pipeline.controllers.pd import PDController
-from pipeline.controllers.table import combined_inputs, polynomial, signal_names, write_table
+from pipeline.controllers.table import (
+    base_signals,
+    combined_inputs,
+    polynomial,
+    signal_names,
+    write_table,
+)
 from pipeline.errors import SimulationFailure, SpecError
 from pipeline.run import collocation
 from pipeline.run.assemble import build
@@ -123,8 +129,9 @@ def build_problem(raw: dict, quick: bool = False):
                             inputs + setpoints)
     obj = cfg.objective
     for name in (obj.effort if obj else {}):
-        if name not in inputs:
-            raise SpecError(f"optimize.objective.effort.{name}", "unknown input", name, inputs)
+        if name not in inputs and name not in cfg.inputs:
+            raise SpecError(f"optimize.objective.effort.{name}", "neither a model input nor a "
+                            "decision signal", name, inputs + list(cfg.inputs))
     for key, where in (("terminal", cfg.terminal), ("bounds", cfg.bounds)):
         for name in where:
             if name not in states:
@@ -157,8 +164,9 @@ def build_problem(raw: dict, quick: bool = False):
 
     running = 0 * t
     if obj is not None:
-        for name, w in obj.effort.items():
-            running = running + w * u[fos.input_names.index(name)] ** 2
+        for name, w in obj.effort.items():  # a model input (feedback included) or a
+            sig = u[fos.input_names.index(name)] if name in fos.input_names else exprs[name]
+            running = running + w * sig**2  # decision signal (a set-point) squared
         tr = obj.tracking
         if tr is not None and tr.weight > 0:
             ref = exp.controller.reference(t, fos, lambda n: exp.params[n])
@@ -194,19 +202,63 @@ def build_problem(raw: dict, quick: bool = False):
     for name, (lo, hi) in cfg.bounds.items():
         xl[states.index(name)], xu[states.index(name)] = lo, hi
 
-    from pipeline.simulate.run import initial_vector
-
-    x0 = initial_vector(exp)[: fos.nx]
+    t_start, t_stop = window(cfg, exp.t_end)
+    x0 = start_state(exp, t_start)
+    start_join = end_join = None
+    joined = [s for s in signals if s.continuous]
+    if joined and (t_start > 0 or t_stop < exp.t_end):
+        # continuous signals join the base law where the window hands over to it
+        own = base_signals(base, fos, t, lambda n: base_values[n])
+        gap = ca.vertcat(*[exprs[s.name] - own[s.name] for s in joined])
+        if t_start > 0:
+            start_join = ca.Function("start_join", args, [gap])
+        if t_stop < exp.t_end:
+            end_join = ca.Function("end_join", args, [gap])
     p_num = np.array([exp.params[n] for n in fos.parameter_names], float)
     ft = cfg.final_time
     problem = collocation.Problem(
-        ode=ode, nx=fos.nx, signals=signals, x0=x0, p=p_num, t_final=exp.t_end,
+        ode=ode, nx=fos.nx, signals=signals, x0=x0, p=p_num, t_final=t_stop,
         free_time=bool(ft and ft.free), t_bounds=(ft.lower, ft.upper) if ft else (0, np.inf),
         time_weight=obj.time if obj else 0.0, running=running_fun, path=path_fun,
         path_lower=lower, path_upper=upper, terminal=terminal, terminal_target=target,
-        terminal_tol=cfg.terminal_tolerance, x_lower=xl, x_upper=xu)
-    helpers = {"u": u_fun, "running": running_fun, "states": states}
+        terminal_tol=cfg.terminal_tolerance, x_lower=xl, x_upper=xu, t_start=t_start,
+        start_join=start_join, end_join=end_join)
+    helpers = {"u": u_fun, "running": running_fun, "states": states,
+               "window": (t_start, t_stop), "windowed": t_start > 0 or t_stop < exp.t_end,
+               "t_end": exp.t_end}
     return built, cfg, problem, base, base_spec, helpers
+
+
+def window(cfg: OptimizeConfig, t_end: float) -> tuple[float, float]:
+    """The optimized part [start, end] of the horizon [0, ``t_end``] (``optimize.window``;
+    the whole horizon without it)."""
+    w = cfg.window
+    if w is None:
+        return 0.0, float(t_end)
+    stop = float(t_end) if w.end is None else float(w.end)
+    if stop > t_end * (1 + 1e-12):
+        raise SpecError("optimize.window.end", f"must be ≤ horizon.t_end ({t_end:g} s)", w.end)
+    if not w.start < stop:
+        raise SpecError("optimize.window.start", f"must be below the window's end ({stop:g} s)",
+                        w.start)
+    return float(w.start), stop
+
+
+def start_state(exp, t_start: float) -> np.ndarray:
+    """The state at ``t_start``: the initial state, or (t_start > 0) the end of a run of
+    the spec's own controller over [0, t_start] (the law the replay applies there)."""
+    import dataclasses
+
+    from pipeline.simulate.run import initial_vector, simulate
+
+    if t_start <= 0:
+        return initial_vector(exp)[: exp.fos.nx]
+    traj = simulate(dataclasses.replace(exp, t_end=float(t_start), disturbances=[
+        d for d in exp.disturbances if d.t < t_start]))
+    if not traj.complete:
+        raise SimulationFailure(f"the run to the window start t = {t_start:g} s failed",
+                                dict(traj.failure or {}))
+    return np.asarray(traj.state[-1, : exp.fos.nx], float)
 
 
 def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:
@@ -354,7 +406,9 @@ def _write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, buil
 
 
 def _replay_spec(raw: dict, name: str, table: Path, digest: str, base_spec: dict,
-                 t_final: float) -> dict:
+                 t_final: float, windowed: bool = False) -> dict:
+    """The spec ``dde run`` replays: the table of the optimum over the base law; up to
+    T, or (an optimization over a window) the whole horizon, the base law outside it."""
     spec = copy.deepcopy(raw)
     spec.pop("optimize", None)
     spec.pop("extends", None)
@@ -363,16 +417,32 @@ def _replay_spec(raw: dict, name: str, table: Path, digest: str, base_spec: dict
     spec["description"] = f"replay of the optimum of {name} (dde optimize) by dde run"
     spec["controller"] = {"type": "table", "file": str(table), "digest": digest,
                           "base": base_spec}
-    spec.setdefault("horizon", {})["t_end"] = float(t_final)
+    if windowed:
+        spec["controller"]["outside"] = "base"
+    else:
+        spec.setdefault("horizon", {})["t_end"] = float(t_final)
     return spec
 
 
-def _verify(sol, problem, cfg, traj) -> dict:
-    """The replay (CVODES) against the optimizer: terminal states, objective."""
+def _at(traj, t: float) -> np.ndarray:
+    """The replay's state at ``t``: its sample there (a window end on the output grid),
+    else linear interpolation between samples."""
+    k = int(np.argmin(np.abs(traj.t - t)))
+    if abs(traj.t[k] - t) <= 1e-9 * max(1.0, abs(t)):
+        return traj.state[k]
+    return np.array([np.interp(t, traj.t, traj.state[:, j]) for j in range(traj.state.shape[1])])
+
+
+def _verify(sol, problem, cfg, traj, windowed: bool = False) -> dict:
+    """The replay (CVODES) against the optimizer: terminal states, objective. With a
+    window, at the window's end (and the terminal targets once more at the horizon's
+    end: ``replay_horizon_terminal_error_max``), the effort over the window."""
     out: dict[str, Any] = {}
     names = traj.state_names
+    t_stop = float(sol.breaks[-1])
+    end_state = _at(traj, t_stop) if windowed else traj.state[-1]
     if cfg.terminal:
-        rep = np.array([traj.state[-1, names.index(n)] for n in cfg.terminal])
+        rep = np.array([end_state[names.index(n)] for n in cfg.terminal])
         opt = np.array([sol.states[-1, names.index(n)] for n in cfg.terminal])
         tgt = np.array(list(cfg.terminal.values()))
         out["replay_terminal_error_max"] = float(np.max(np.abs(rep - tgt)))
@@ -385,12 +455,20 @@ def _verify(sol, problem, cfg, traj) -> dict:
             out["replay_position_error"] = float(np.hypot(rep[ix] - tgt[ix], rep[iy] - tgt[iy]))
             out["optimizer_position_error"] = float(np.hypot(opt[ix] - tgt[ix],
                                                              opt[iy] - tgt[iy]))
+        if windowed:
+            last = np.array([traj.state[-1, names.index(n)] for n in cfg.terminal])
+            out["replay_horizon_terminal_error_max"] = float(np.max(np.abs(last - tgt)))
     final = sol.states[-1]
-    out["replay_vs_optimizer_state_max"] = float(np.max(np.abs(traj.state[-1] - final)))
-    # the objective recomputed along the replay (trapezoid on the output grid)
+    out["replay_vs_optimizer_state_max"] = float(np.max(np.abs(end_state[:len(final)] - final)))
+    # the objective recomputed along the replay (Simpson's rule on the output grid; over
+    # the window with one)
+    from scipy.integrate import simpson
+
     obj = cfg.objective
+    m = (traj.t >= sol.breaks[0] - 1e-9) & (traj.t <= t_stop + 1e-9)
     if obj is not None and obj.effort:
-        effort = sum(w * np.trapezoid(traj.column(n) ** 2, traj.t) for n, w in obj.effort.items())
+        effort = sum(w * simpson(traj.column(n)[m] ** 2, x=traj.t[m])
+                     for n, w in obj.effort.items())
         out["replay_effort"] = float(effort)
     tr = obj.tracking if obj is not None else None
     if tr is not None and tr.weight > 0 and all(k in traj.reference for k in (tr.x, tr.y,
@@ -399,7 +477,7 @@ def _verify(sol, problem, cfg, traj) -> dict:
         th = traj.column(tr.theta)
         e = (-(traj.column(tr.state_x) - traj.column(tr.x)) * np.sin(th)
              + (traj.column(tr.state_y) - traj.column(tr.y)) * np.cos(th))
-        out["replay_tracking"] = float(tr.weight * np.trapezoid(e**2, traj.t))
+        out["replay_tracking"] = float(tr.weight * simpson(e[m] ** 2, x=traj.t[m]))
     return out
 
 
@@ -466,6 +544,8 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                             "constraint_violation": sol.constraint_violation,
                             "t_final": sol.t_final, "solve_s": solve_s,
                             "n_variables": sol.stats["n_variables"]}
+    if helpers["windowed"]:
+        info["window_start"], info["window_end"] = helpers["window"]
     if search:
         info["bisection"] = search
         info["bisection_bracket"] = [max([p["t_final"] for p in search if not p["success"]],
@@ -473,7 +553,8 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
         info["iterations_total"] = sum(p["iterations"] for p in search)
     table = folder / "inputs.csv"
     digest = write_table(tmp / "inputs.csv", sol.breaks, sol.coefficients)
-    replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final)
+    replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final,
+                              helpers["windowed"])
     import yaml
 
     (tmp / "replay.yaml").write_text(yaml.safe_dump(replay_raw, sort_keys=False))
@@ -491,7 +572,7 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
             partial=folder)
     if replay:
         res = run_built(build(replay_raw), folder / "replay", force=True, rerun=rerun)
-        info.update(_verify(sol, problem, cfg, res.trajectory))
+        info.update(_verify(sol, problem, cfg, res.trajectory, helpers["windowed"]))
         import h5py
 
         with h5py.File(folder / "optimization.h5", "a") as f:

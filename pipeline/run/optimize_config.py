@@ -13,7 +13,7 @@
           lower: -0.5
           upper: 0.5
       objective:
-        effort: {tau_d: 1.0}   # ∫ w τ² dt per model input
+        effort: {tau_d: 1.0}   # ∫ w τ² dt per model input (or decision signal: d_desired)
         time: 0.0              # weight of T (minimum time with a free final time)
         tracking: {weight: 0.0, x: plan_x, y: plan_y, theta: plan_theta}
       terminal: {x: 10.0, y: 10.0, theta: 0.0}   # state name -> target at T
@@ -23,6 +23,7 @@
       residual_bound: null     # |H|, |N| ≤ bound at every collocation point
       guess: controller        # the spec's controller run, initial (x0 held, inputs 0), or
                                # {run: results/<name>/replay}: a finished run's states
+      window: {start: 3.0, end: 14.0}   # optimize over [start, end] of the horizon only
       ipopt: {max_iter: 500, tol: 1.0e-8}
 """
 
@@ -176,7 +177,8 @@ class Tracking(ComponentConfig):
 
 
 class Objective(ComponentConfig):
-    effort: typed(_weights) = param({}, "1/(input unit²·s)", "∫ w τ² dt per model input")
+    effort: typed(_weights) = param({}, "1/(input unit²·s)", "∫ w τ² dt per model input, or "
+                                    "∫ w r² dt per decision signal (a set-point r)")
     time: typed(_nonneg) = param(0.0, "1/s", "weight of the final time T")
     tracking: Tracking = param(None, "-", "cross-track error to a reference path")
 
@@ -193,6 +195,17 @@ class FinalTime(ComponentConfig):
     search: typed(choice, ["direct", "bisection"]) = param(
         "direct", "-", "free T: one NLP with T a decision, or bisection on fixed-T problems")
     tolerance: typed(positive) = param(1.0, "s", "bisection: width of the final bracket")
+
+
+class Window(ComponentConfig):
+    """Optimize over [start, end] of the horizon only: the state at ``start`` is that of
+    a run of the spec's controller (which acts before it), the mesh covers [start, end],
+    terminal conditions hold at ``end``; the replay runs the whole horizon with the
+    spec's controller outside the window (``table`` with ``outside: base``)."""
+
+    start: typed(_nonneg) = param(0.0, "s", "window start (the spec's controller before)")
+    end: typed(positive) = param(None, "s", "window end, terminal conditions here (default: "
+                                 "horizon.t_end)")
 
 
 class OptimizeConfig(ComponentConfig):
@@ -214,6 +227,7 @@ class OptimizeConfig(ComponentConfig):
                                                   "|H|, |N| ≤ bound at collocation points")
     guess: typed(_guess) = param("controller", "-", "initial guess: controller (a run of "
                                  "the spec's controller), initial, or {run: <result folder>}")
+    window: Window = param(None, "-", "optimize over [start, end] of the horizon only")
     ipopt: typed(_ipopt) = param({}, "-", "IPOPT options (max_iter, tol, ...)")
     quick: typed(mapping) = param({}, "-", "keys replaced in QUICK mode (make reproduce "
                                   "QUICK=1), e.g. {intervals: 40}")
@@ -233,6 +247,13 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
     if ft is not None and ft.search == "bisection" and not ft.free:
         raise SpecError(f"{path}.final_time.search", "bisection searches a free final time: "
                         "set final_time.free: true", ft.search)
+    w = cfg.window
+    if w is not None and w.end is not None and not w.start < w.end:
+        raise SpecError(f"{path}.window.end", f"must be above window.start ({w.start:g} s)",
+                        w.end)
+    if w is not None and ft is not None and ft.free:
+        raise SpecError(f"{path}.window", "a window needs a fixed final time (final_time.free: "
+                        "false)", section.get("window"))
     if cfg.quick:
         for k in cfg.quick:
             if k not in QUICK_KEYS:
