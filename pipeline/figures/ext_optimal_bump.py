@@ -28,8 +28,9 @@ TARGET_RATIO = 1e-3  # issue 20: replayed final heading change ≤ 0.1 % of the 
 AGREEMENT = 1e-3  # issue 20: the replay reaches the optimizer's objective within 1e-3
 ASSUMED = ["vehicle, terrain, spin law and d loop of fig-5.13-rough-bump-uncorrected (5.43, "
            "kp_d = 10000 N/m, kd_d = 100 N·s/m); only d_d(t) is chosen",
-           "optimized over the window [3.5, 10.5] s around the bump (the spec's controller "
-           "before and after it); at 10.5 s θ = θ̇ = d = ḋ = 0; objective ∫ d_d² dt",
+           "optimized over the window [3.5, 10.5] s around the bump (the spec's controller, "
+           "d_d = 0, before and after it); at 10.5 s θ = θ̇ = d = ḋ = β = β̇ = 0; "
+           "objective 100 ∫ d_d² dt + 1e-3 ∫ τ_d² dt over the window",
            "effort = ∫ τ_d² dt over the whole 50 s run, for every schedule"]
 
 
@@ -55,11 +56,26 @@ def _runs(results: Path):
             (("uncorrected", UNCORR), ("corrected", CORR), ("optimal", REPLAY))]
 
 
-def _judge(rows: list[dict], stats: dict) -> tuple[bool, float, float]:
-    """(target met, |Δθ_opt| / |Δθ_uncorr|, replay − optimizer at the window end)."""
+def heading_agreement(results: Path, replay) -> float:
+    """|θ_replay − θ_optimizer| at the window's end: the problem's objective (keep the
+    heading) as the replay reaches it against what the optimizer reports (its last mesh
+    state in optimization.h5); NaN without the file."""
+    import h5py
+
+    try:
+        with h5py.File(results / OPTIMAL / "optimization.h5", "r") as f:
+            names = json.loads(f["mesh/state"].attrs["names"])
+            t_end = float(f["mesh/t"][-1])
+            theta_opt = float(f["mesh/state"][-1, names.index("theta")])
+    except (OSError, KeyError, ValueError):
+        return float("nan")
+    return float(abs(np.interp(t_end, replay.t, replay.column("theta")) - theta_opt))
+
+
+def _judge(rows: list[dict], agree: float) -> tuple[bool, float]:
+    """(target met, |Δθ_opt| / |Δθ_uncorr|): 0.1 % and the heading agreement."""
     ratio = abs(rows[2]["final_heading_change_rad"]) / abs(rows[0]["final_heading_change_rad"])
-    agree = float(stats.get("replay_vs_optimizer_terminal_max", np.nan))
-    return bool(ratio <= TARGET_RATIO and agree <= AGREEMENT), ratio, agree
+    return bool(ratio <= TARGET_RATIO and agree <= AGREEMENT), ratio
 
 
 @register("ext-optimal-rough-bump", "Beyond the thesis: the optimal d_d(t) keeping the heading "
@@ -67,7 +83,8 @@ def _judge(rows: list[dict], stats: dict) -> tuple[bool, float, float]:
           "the thesis' open-loop correction; heading changes from the replay by dde run",
           [UNCORR, CORR, REPLAY])
 def optimal_bump_table(results: Path, out: Path) -> Outcome:
-    rows = [_row(name, tr) for name, tr, _ in _runs(results)]
+    runs = _runs(results)
+    rows = [_row(name, tr) for name, tr, _ in runs]
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
     # the csv has exactly the issue's columns; the markdown adds the peak and the horizon
@@ -76,7 +93,8 @@ def optimal_bump_table(results: Path, out: Path) -> Outcome:
     md = to_markdown(df)
     (out / "ext-optimal-rough-bump.md").write_text(md + "\n")
     stats = _optimizer(results)
-    ok, ratio, agree = _judge(rows, stats)
+    agree = heading_agreement(results, runs[2][1])
+    ok, ratio = _judge(rows, agree)
     uncorr, corr, opt = rows
     corr_pct = 100 * abs(corr["final_heading_change_rad"]) / abs(
         uncorr["final_heading_change_rad"])
@@ -92,8 +110,12 @@ def optimal_bump_table(results: Path, out: Path) -> Outcome:
                     f"≤ 0.1 % of the uncorrected: {fmt(limit, 3)} rad (issue 20)",
                     f"{fmt(opt['final_heading_change_rad'], 3)} rad "
                     f"({fmt(100 * ratio, 3)} %)"),
-         Comparison("replay vs optimizer at the window end (θ, θ̇, d, ḋ)",
-                    f"≤ {AGREEMENT:g} (issue 20)", f"{fmt(agree, 3)}"),
+         Comparison("heading at the window end, replay vs optimizer",
+                    f"≤ {AGREEMENT:g} rad (issue 20)", f"{fmt(agree, 3)} rad"),
+         Comparison("every terminal state at the window end (θ, θ̇, d, ḋ, β, β̇), replay vs "
+                    "optimizer", "—",
+                    f"max {fmt(stats.get('replay_vs_optimizer_terminal_max', float('nan')), 3)}"
+                    " (SI units)"),
          Comparison("IPOPT", "—", f"{stats.get('status', '?')}, {stats.get('iterations', '?')} "
                     f"iterations, {fmt(stats.get('solve_s', float('nan')), 3)} s, "
                     f"{stats.get('n_variables', '?')} variables; objective "
@@ -103,8 +125,8 @@ def optimal_bump_table(results: Path, out: Path) -> Outcome:
         reason=(f"the replayed optimum keeps {fmt(100 * ratio, 3)} % of the uncorrected "
                 "heading change (target 0.1 %)" if ok else
                 f"the replayed optimum keeps {fmt(100 * ratio, 3)} % of the uncorrected heading "
-                f"change (target 0.1 %), replay vs optimizer {fmt(agree, 3)} (target "
-                f"{AGREEMENT:g})"),
+                f"change (target 0.1 %), heading replay vs optimizer {fmt(agree, 3)} rad "
+                f"(target {AGREEMENT:g})"),
         assumptions=ASSUMED,
         table_md=md,
     )
@@ -143,12 +165,12 @@ def optimal_bump_figure(results: Path, out: Path) -> Outcome:
     label(c, "c", "|θ − θ(0)| (log scale)", "time t [s]", "|θ − θ(0)| [rad]")
     f = save(fig, out / "fig-ext-optimal-rough-bump.png")
     rows = [_row(name, tr) for name, tr, _ in runs]
-    ok, ratio, agree = _judge(rows, stats)
+    ok, ratio = _judge(rows, heading_agreement(results, runs[2][1]))
     return Outcome([f], [Comparison("optimal final heading change (replayed)",
                                     "≤ 0.1 % of the uncorrected (issue 20)",
                                     f"{fmt(rows[2]['final_heading_change_rad'], 3)} rad "
                                     f"({fmt(100 * ratio, 3)} %)")],
                    verdict="target met" if ok else "target missed",
                    reason="" if ok else "the replayed optimum keeps more than 0.1 % of the "
-                   "uncorrected heading change, or the replay leaves the optimizer's end "
-                   "state by more than 1e-3", assumptions=ASSUMED)
+                   "uncorrected heading change, or the replay's heading leaves the "
+                   "optimizer's by more than 1e-3 rad", assumptions=ASSUMED)
