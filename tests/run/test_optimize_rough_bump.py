@@ -2,9 +2,9 @@
 short window: the optimizer's heading and the replay's (dde run, CVODES) agree within
 the issue's 1e-3, and the optimal d_d(t) cancels the heading the bump causes.
 
-The window is cut to [3.5, 6.0] s (the climb of wheel 1 onto the bump, where the
-uncorrected run turns by about −0.1 rad) with a 0.25 s mesh and the horizon to 6 s, so
-that the whole test is one small NLP and two short runs. The full problem is
+The window is cut to [3.5, 5.5] s (the climb of wheel 1 onto the bump, at whose end
+the uncorrected run has turned by −0.15 rad) with a 0.25 s mesh and the horizon to
+5.5 s, so that the whole test is one small NLP and two short runs. The full problem is
 ``make reproduce``'s (docs/optimize.md)."""
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ from pipeline.run.optimize import optimize_spec
 from pipeline.spec import load_spec
 
 SPEC = Path(__file__).resolve().parents[2] / "experiments" / "ext-optimal-rough-bump.yaml"
-END = 6.0
+END = 5.5
 
 
 @pytest.fixture(scope="module")
 def short_window(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bump")
     raw = load_spec(SPEC, [f"horizon.t_end={END}", f"optimize.window={{start: 3.5, end: {END}}}",
-                           "optimize.mesh=null", "optimize.intervals=10",
+                           "optimize.mesh=null", "optimize.intervals=8",
                            "optimize.terminal={theta: 0.0}", "optimize.ipopt.max_iter=100"])
     res = optimize_spec(raw, out=tmp / "opt", rerun=False)
     base = dict(raw)
@@ -42,7 +42,7 @@ def short_window(tmp_path_factory):
 def test_replayed_heading_agrees_with_the_optimizer(short_window):
     res, tmp, _ = short_window
     assert res.info["success"]
-    assert res.info["optimizer_terminal_error_max"] < 1e-8  # θ(6 s) = 0 in the NLP
+    assert res.info["optimizer_terminal_error_max"] < 1e-8  # θ(5.5 s) = 0 in the NLP
     assert res.info["replay_vs_optimizer_terminal_max"] < 1e-3  # issue 20's tolerance
     tr, _ = read_trajectory(tmp / "opt" / "replay" / "trajectory.h5")
     assert tr.t[-1] == pytest.approx(END)
@@ -55,7 +55,7 @@ def test_the_optimum_cancels_the_bump_heading(short_window):
     res, tmp, uncorrected = short_window
     tr, _ = read_trajectory(tmp / "opt" / "replay" / "trajectory.h5")
     turned = uncorrected.column("theta")[-1]
-    assert turned < -0.05  # the bump under wheel 1 turns the vehicle right
+    assert turned < -0.1  # the bump under wheel 1 turns the vehicle right
     assert abs(tr.column("theta")[-1]) < 0.01 * abs(turned)
     # the correction moves the disk towards wheel 2 (d < 0), the wheel on even ground
     on = (tr.t > 3.5) & (tr.t < END)
