@@ -9,6 +9,7 @@ the uncorrected run has turned by −0.15 rad) with a 0.25 s mesh and the horizo
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -60,3 +61,41 @@ def test_the_optimum_cancels_the_bump_heading(short_window):
     # the correction moves the disk towards wheel 2 (d < 0), the wheel on even ground
     on = (tr.t > 3.5) & (tr.t < END)
     assert np.trapezoid(tr.reference["d_desired"][on], tr.t[on]) < 0
+
+
+def test_table_and_figure_read_the_replay(short_window, tmp_path):
+    """The registered table and figure (pipeline/figures/ext_optimal_bump.py) from the
+    short-window results laid out as make reproduce does: the csv has the issue's rows
+    and columns, the optimal row is the replay's heading change (not the optimizer's 0),
+    and the verdict is honest: 0.3 % of the uncorrected turn misses the 0.1 % target."""
+    import shutil
+
+    import pandas as pd
+
+    from pipeline.figures import REGISTRY
+
+    res, tmp, _ = short_window
+    results = tmp_path / "results"
+    results.mkdir()
+    shutil.copytree(tmp / "opt", results / "ext-optimal-rough-bump")
+    for name in ("fig-5.13-rough-bump-uncorrected", "fig-5.13-rough-bump-corrected"):
+        shutil.copytree(tmp / "uncorrected", results / name)  # the table does not care
+        run = json.loads((results / name / "run.json").read_text())
+        run["canonical"] = True  # as if run from the spec as written
+        (results / name / "run.json").write_text(json.dumps(run))
+    outcome = REGISTRY["ext-optimal-rough-bump"].draw(results, results / "tables")
+    df = pd.read_csv(results / "tables" / "ext-optimal-rough-bump.csv")
+    assert list(df.columns) == ["schedule", "final_heading_change_rad", "effort", "max_abs_d_m"]
+    assert list(df["schedule"]) == ["uncorrected", "corrected", "optimal"]
+    tr, _ = read_trajectory(tmp / "opt" / "replay" / "trajectory.h5")
+    opt = df.set_index("schedule").loc["optimal"]
+    assert opt["final_heading_change_rad"] == pytest.approx(tr.column("theta")[-1], abs=1e-15)
+    assert opt["final_heading_change_rad"] != 0.0
+    assert opt["max_abs_d_m"] == pytest.approx(np.max(np.abs(tr.column("d"))))
+    ratio = abs(opt["final_heading_change_rad"]) / abs(
+        df.set_index("schedule").loc["uncorrected", "final_heading_change_rad"])
+    assert 1e-3 < ratio < 1e-2
+    assert outcome.verdict == "target missed"
+    fig = REGISTRY["fig-ext-optimal-rough-bump"].draw(results, results / "figures")
+    png = results / "figures" / "fig-ext-optimal-rough-bump.png"
+    assert fig.files == [png] and png.read_bytes()[:4] == b"\x89PNG"
