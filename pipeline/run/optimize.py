@@ -253,8 +253,9 @@ def start_state(exp, t_start: float) -> np.ndarray:
 
     if t_start <= 0:
         return initial_vector(exp)[: exp.fos.nx]
+    # a disturbance at t_start acts on the last sample, as on the replay's state there
     traj = simulate(dataclasses.replace(exp, t_end=float(t_start), disturbances=[
-        d for d in exp.disturbances if d.t < t_start]))
+        d for d in exp.disturbances if d.t <= t_start]))
     if not traj.complete:
         raise SimulationFailure(f"the run to the window start t = {t_start:g} s failed",
                                 dict(traj.failure or {}))

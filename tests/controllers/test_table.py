@@ -83,3 +83,36 @@ def test_replay_of_a_setpoint_table_through_a_pd_base(tmp_path, monkeypatch):
     with pytest.raises(SpecError) as err:
         build(wrong)
     assert err.value.path == "controller.digest"
+
+
+def test_outside_base_hands_the_set_point_back(tmp_path, monkeypatch):
+    """``outside: base``: the tabulated d_d on [1, 2] s only, the base law's own set-point
+    (a 0.2 m constant) before and after; ``hold`` keeps the table's end values."""
+    monkeypatch.chdir(tmp_path)
+    write_table(tmp_path / "d.csv", np.array([1.0, 1.5, 2.0]),
+                {"d_desired": np.array([[0.0, 0.1], [0.1, -0.1]])})
+    base = {"type": "pd", "laws": {"tau_d": {"kp": 10000.0, "kd": 800.0, "feedforward": 0.0,
+                                             "desired": 0.2}}}
+
+    def d_desired(outside):
+        raw = {"name": "sfeir-table", "model": {"name": "sfeir_flat"},
+               "horizon": {"t_end": 3.0, "dt": 0.1},
+               "controller": {"type": "table", "file": "d.csv", "base": base,
+                              **({"outside": outside} if outside else {})}}
+        exp = build(raw).experiment
+        ref, names = exp.loop.function("reference"), list(exp.loop.reference)
+        out = []
+        for t in (0.5, 1.25, 1.75, 2.5):
+            v = ref(t, exp.param_vector())
+            v = [v] if len(names) == 1 else v
+            out.append(float(v[names.index("d_desired")]))
+        return out
+
+    assert d_desired("base") == pytest.approx([0.2, 0.05, 0.05, 0.2])
+    assert d_desired("hold") == pytest.approx([0.0, 0.05, 0.05, 0.0])
+    assert d_desired(None) == d_desired("hold")
+    with pytest.raises(SpecError) as err:
+        build({"name": "x", "model": {"name": "sfeir_flat"}, "horizon": {"t_end": 1.0},
+               "controller": {"type": "table", "file": "d.csv", "base": base,
+                              "outside": "zero"}})
+    assert err.value.path == "controller.outside"
