@@ -19,6 +19,9 @@ from pipeline.io.hdf5 import read_trajectory
 from pipeline.run.optimize import optimize_spec
 from pipeline.spec import load_spec
 
+# under pytest-xdist one worker runs the whole module: its fixture solves the NLP once
+pytestmark = pytest.mark.xdist_group("rough-bump-nlp")
+
 SPEC = Path(__file__).resolve().parents[2] / "experiments" / "ext-optimal-rough-bump.yaml"
 END = 5.5
 
