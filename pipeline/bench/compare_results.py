@@ -26,12 +26,15 @@ def _key(h5: Path, root: Path) -> str:
     if len(rel.parts) >= 4 and rel.parts[1] == "runs":
         with h5py.File(h5, "r") as f:
             spec = f.attrs.get("spec", "")
+        import hashlib
+
         import yaml
 
+        # the whole resolved spec (not the spec_hash folder name: it changes with the
+        # code): points that differ in any key (a controller's goal, a bound) stay apart
         doc = yaml.safe_load(spec) if spec else {}
-        values = {k: doc.get("model", {}).get("params", {}) for k in ("params",)}
-        values["terrain"] = doc.get("terrain")
-        return f"{rel.parts[0]}/{json.dumps(values, sort_keys=True)}"
+        digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:12]
+        return f"{rel.parts[0]}/{digest}"
     return str(rel.parent)
 
 
