@@ -143,13 +143,14 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     from pipeline.run.executors import PoolBackend
     from pipeline.simulate import compiled
 
-    out, tasks, paths = [], [], {}
+    out, tasks, paths, optimizations = [], [], {}, []
     libraries = compiled.snapshot()  # every run on the tiers present at the start
-    from pipeline.run.optimize import is_optimization, run_optimization
+    from pipeline.run.optimize import is_optimization
+    from pipeline.run.reproduce_optimizations import SideOptimizations
 
     for path in discover():
         if is_optimization(path):  # an optimize: spec (dde optimize, then its replay)
-            out.append(run_optimization(path, quick, RESULTS))
+            optimizations.append(path)
             continue
         name, msg, task = _task(path, quick, libraries)
         if task is None:
@@ -159,8 +160,11 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
         else:
             tasks.append(task)
             paths[task[2]] = name
+    # the optimizations (IPOPT, one core each) in a process beside the experiment pool
+    side = SideOptimizations(optimizations, quick, RESULTS, libraries) if optimizations \
+        else None
     if not tasks:
-        return sorted(out)
+        return sorted(out + (side.results() if side else []))
     workers = max(1, min(jobs, len(tasks)))
     backend = PoolBackend(workers, [], None, libraries)
     order, done = [paths[t[2]] for t in tasks], set()
@@ -179,9 +183,13 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
                 bar.update(job, advance=1, description=(
                     f"experiments: {Path(name).stem} {status}"
                     + (f"; running {now}" if now else "")))
+        if side is not None:
+            out += side.results()
         interrupted = False
     finally:
         backend.close(kill=interrupted)
+        if side is not None and interrupted:
+            side.kill()
     return sorted(out)
 
 
