@@ -143,14 +143,13 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     from pipeline.run.executors import PoolBackend
     from pipeline.simulate import compiled
 
-    out, tasks, paths, optimizations = [], [], {}, []
+    out, tasks, paths = [], [], {}
     libraries = compiled.snapshot()  # every run on the tiers present at the start
-    from pipeline.run.optimize import is_optimization
-    from pipeline.run.reproduce_optimizations import SideOptimizations
+    from pipeline.run.optimize import is_optimization, run_optimization
 
     for path in discover():
         if is_optimization(path):  # an optimize: spec (dde optimize, then its replay)
-            optimizations.append(path)
+            out.append(run_optimization(path, quick, RESULTS))
             continue
         name, msg, task = _task(path, quick, libraries)
         if task is None:
@@ -160,11 +159,8 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
         else:
             tasks.append(task)
             paths[task[2]] = name
-    # the optimizations (IPOPT, one core each) in a process beside the experiment pool
-    side = SideOptimizations(optimizations, quick, RESULTS, libraries) if optimizations \
-        else None
     if not tasks:
-        return sorted(out + (side.results() if side else []))
+        return sorted(out)
     workers = max(1, min(jobs, len(tasks)))
     backend = PoolBackend(workers, [], None, libraries)
     order, done = [paths[t[2]] for t in tasks], set()
@@ -183,13 +179,9 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
                 bar.update(job, advance=1, description=(
                     f"experiments: {Path(name).stem} {status}"
                     + (f"; running {now}" if now else "")))
-        if side is not None:
-            out += side.results()
         interrupted = False
     finally:
         backend.close(kill=interrupted)
-        if side is not None and interrupted:
-            side.kill()
     return sorted(out)
 
 
