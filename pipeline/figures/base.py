@@ -137,6 +137,17 @@ def load(results: Path, name: str):
     return read_trajectory(folder / "trajectory.h5")
 
 
+def optimize_record(results: Path, name: str) -> dict:
+    """``results/<name>/optimize.json`` (the optimizer's statistics and the replay's
+    checks, written by ``dde optimize``), or {} where there is none."""
+    import json
+
+    try:
+        return json.loads((results / name / "optimize.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def not_reached(files: list[Path], x_end: float, needed: float, what: str) -> Outcome:
     """The outcome of a run that stops before the feature its figure is about: the claim
     cannot be seen in the data (a horizon shortened by ``make reproduce QUICK=1``)."""

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
 from pipeline.figures.style import label, panels, save
 from pipeline.io.summary import to_markdown
 
@@ -43,13 +43,6 @@ def _row(name: str, tr, t_end: float) -> dict:
             "t_end_s": float(t_end)}
 
 
-def _optimizer_stats(results: Path) -> dict:
-    try:
-        return json.loads((results / OPTIMAL / "optimize.json").read_text())
-    except (OSError, ValueError):
-        return {}
-
-
 @register("ext-optimal-table-5.2", "Beyond the thesis: the optimal d_d(t) (direct collocation, "
           "dde optimize) against the uncorrected and corrected schedules of Table 5.2; "
           "endpoint errors from the replay by dde run", [UNCORR, CORR, REPLAY])
@@ -68,7 +61,7 @@ def optimal_table(results: Path, out: Path) -> Outcome:
     md = to_markdown(df)
     (out / "ext-optimal-table-5.2.md").write_text(md + "\n")
     opt, corr = rows[2], rows[1]
-    stats = _optimizer_stats(results)
+    stats = optimize_record(results, OPTIMAL)
     ok = opt["endpoint_error_m"] <= 0.01 and opt["max_abs_d_m"] <= D_BOUND + 1e-9
     match = stats.get("replay_position_error", float("nan"))
     return Outcome(
@@ -132,10 +125,7 @@ def min_time_table(results: Path, out: Path) -> Outcome:
     for name, folder in (("fixed T (214.06 s)", OPTIMAL), ("minimum time", MIN_TIME)):
         tr, _ = load(results, f"{folder}/replay")
         row = _row(name, tr, float(tr.t[-1]))
-        try:
-            info = json.loads((results / folder / "optimize.json").read_text())
-        except (OSError, ValueError):
-            info = {}
+        info = optimize_record(results, folder)
         row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
         lo, hi = info.get("bisection_bracket", [np.nan, np.nan])
         row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
+from pipeline.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
 from pipeline.figures.style import label, panels, save
 from pipeline.io.summary import to_markdown
 
@@ -42,13 +42,6 @@ def _row(name: str, tr) -> dict:
             "max_abs_d_m": float(np.max(np.abs(d))),
             "heading_peak_rad": float(np.max(np.abs(theta - theta[0]))),
             "t_end_s": float(tr.t[-1])}
-
-
-def _optimizer(results: Path) -> dict:
-    try:
-        return json.loads((results / OPTIMAL / "optimize.json").read_text())
-    except (OSError, ValueError):
-        return {}
 
 
 def _runs(results: Path):
@@ -92,7 +85,7 @@ def optimal_bump_table(results: Path, out: Path) -> Outcome:
         out / "ext-optimal-rough-bump.csv", index=False)
     md = to_markdown(df)
     (out / "ext-optimal-rough-bump.md").write_text(md + "\n")
-    stats = _optimizer(results)
+    stats = optimize_record(results, OPTIMAL)
     agree = heading_agreement(results, runs[2][1])
     ok, ratio = _judge(rows, agree)
     uncorr, corr, opt = rows
@@ -137,7 +130,7 @@ def optimal_bump_table(results: Path, out: Path) -> Outcome:
           "d_d(t) (replayed by dde run)", [UNCORR, CORR, REPLAY])
 def optimal_bump_figure(results: Path, out: Path) -> Outcome:
     runs = _runs(results)
-    stats = _optimizer(results)
+    stats = optimize_record(results, OPTIMAL)
     names = {"uncorrected": "uncorrected (d_d = 0)", "corrected": "thesis' open-loop correction",
              "optimal": "optimal d_d(t) (replayed)"}
     fig, (a, b, c) = panels(3, "Beyond the thesis — thesis Fig. 5.13 bump: the optimal disk "
