@@ -51,6 +51,7 @@ from pipeline.errors import SimulationFailure, SpecError
 from pipeline.run import collocation
 from pipeline.run.assemble import build
 from pipeline.run.optimize_config import OptimizeConfig, validate_optimize
+from pipeline.run.optimize_correction import correct_terminal
 
 RESULTS_ROOT = Path("results")
 
@@ -425,6 +426,26 @@ def _replay_spec(raw: dict, name: str, table: Path, digest: str, base_spec: dict
     return spec
 
 
+def _replay_terminal(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
+                     windowed: bool, scratch: Path):
+    """A function: optimum → the terminal states of its replay (CVODES, as ``dde run``
+    integrates it, nothing written but a scratch table), for the correction."""
+    from pipeline.simulate.run import simulate
+
+    def end(sol: collocation.Solution) -> np.ndarray:
+        table = scratch / "correction-inputs.csv"
+        digest = write_table(table, sol.breaks, sol.coefficients)
+        spec = _replay_spec(raw, name, table, digest, base_spec, sol.t_final, windowed)
+        traj = simulate(build(spec).experiment)
+        if not traj.complete:
+            raise SimulationFailure(f"the replay of {name}'s optimum failed during the "
+                                    "terminal correction", dict(traj.failure or {}))
+        state = _at(traj, float(sol.breaks[-1])) if windowed else traj.state[-1]
+        return np.array([state[traj.state_names.index(n)] for n in cfg.terminal])
+
+    return end
+
+
 def _at(traj, t: float) -> np.ndarray:
     """The replay's state at ``t``: its sample there (a window end on the output grid),
     else linear interpolation between samples."""
@@ -535,10 +556,17 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
         sol, search = bisect_final_time(problem, mesh, cfg, gx, gw, ipopt)
     else:
         sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
-    solve_s = time.perf_counter() - t_solve
     tmp = folder.parent / f".{folder.name}.optimizing"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
+    correction: list[dict] = []
+    if cfg.correction is not None and sol.success and replay:
+        end = _replay_terminal(raw, name, base_spec, cfg, helpers["windowed"], tmp)
+        sol, correction = correct_terminal(problem, mesh, cfg.degree, cfg.scheme, sol, end,
+                                           cfg.correction.tolerance, cfg.correction.rounds,
+                                           ipopt)
+        (tmp / "correction-inputs.csv").unlink(missing_ok=True)
+    solve_s = time.perf_counter() - t_solve
     info: dict[str, Any] = {"hash": key, "name": name, "status": sol.status,
                             "success": sol.success, "complete": bool(sol.success),
                             "iterations": sol.iterations, "objective": sol.objective,
@@ -552,6 +580,11 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
         info["bisection_bracket"] = [max([p["t_final"] for p in search if not p["success"]],
                                          default=cfg.final_time.lower), sol.t_final]
         info["iterations_total"] = sum(p["iterations"] for p in search)
+    if correction:
+        info["correction"] = correction
+        info["correction_target"] = next(r["target"] for r in correction if r["chosen"])
+        info["iterations_total"] = info.get("iterations_total", correction[0]["iterations"]) \
+            + sum(r["iterations"] for r in correction[1:])
     table = folder / "inputs.csv"
     digest = write_table(tmp / "inputs.csv", sol.breaks, sol.coefficients)
     replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final,

@@ -24,6 +24,7 @@
       guess: controller        # the spec's controller run, initial (x0 held, inputs 0), or
                                # {run: results/<name>/replay}: a finished run's states
       window: {start: 3.0, end: 14.0}   # optimize over [start, end] of the horizon only
+      correction: {tolerance: 1.0e-4, rounds: 4}   # shift the targets by the replay's miss
       ipopt: {max_iter: 500, tol: 1.0e-8}
 """
 
@@ -47,7 +48,8 @@ from pipeline.errors import SpecError
 
 SCHEMES = ["radau", "legendre"]
 GUESSES = ["controller", "initial"]
-QUICK_KEYS = ("intervals", "mesh", "degree", "ipopt", "final_time")  # optimize.quick may set
+# optimize.quick may set
+QUICK_KEYS = ("intervals", "mesh", "degree", "ipopt", "final_time", "correction")
 
 
 def _count(v: Any, path: str, low: int, high: int) -> int:
@@ -66,6 +68,10 @@ def _intervals(v: Any, path: str) -> int:
 
 def _signal_degree(v: Any, path: str) -> int:
     return _count(v, path, 0, 9)
+
+
+def _rounds(v: Any, path: str) -> int:
+    return _count(v, path, 1, 20)
 
 
 def _weights(v: Any, path: str) -> dict[str, float]:
@@ -208,6 +214,16 @@ class Window(ComponentConfig):
                                  "horizon.t_end)")
 
 
+class Correction(ComponentConfig):
+    """Terminal targets corrected by the replay (pipeline.run.optimize_correction): the
+    NLP is solved again with its targets shifted by the replay's miss until the replay
+    ends within ``tolerance`` of every terminal target."""
+
+    tolerance: typed(positive) = param(1e-3, "state unit", "largest |replay end − target| "
+                                       "accepted")
+    rounds: typed(_rounds) = param(4, "-", "most NLPs solved again")
+
+
 class OptimizeConfig(ComponentConfig):
     """The ``optimize:`` section."""
 
@@ -228,6 +244,8 @@ class OptimizeConfig(ComponentConfig):
     guess: typed(_guess) = param("controller", "-", "initial guess: controller (a run of "
                                  "the spec's controller), initial, or {run: <result folder>}")
     window: Window = param(None, "-", "optimize over [start, end] of the horizon only")
+    correction: Correction = param(None, "-", "shift the terminal targets by the replay's "
+                                   "miss and solve again (needs terminal)")
     ipopt: typed(_ipopt) = param({}, "-", "IPOPT options (max_iter, tol, ...)")
     quick: typed(mapping) = param({}, "-", "keys replaced in QUICK mode (make reproduce "
                                   "QUICK=1), e.g. {intervals: 40}")
@@ -254,11 +272,15 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
     if w is not None and ft is not None and ft.free:
         raise SpecError(f"{path}.window", "a window needs a fixed final time (final_time.free: "
                         "false)", section.get("window"))
+    if cfg.correction is not None and not cfg.terminal:
+        raise SpecError(f"{path}.correction", "corrects terminal targets: set terminal too",
+                        section.get("correction"))
     if cfg.quick:
         for k in cfg.quick:
             if k not in QUICK_KEYS:
-                raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree, ipopt and "
-                                "final_time may be replaced in QUICK mode", k, list(QUICK_KEYS))
+                raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree, ipopt, "
+                                "final_time and correction may be replaced in QUICK mode",
+                                k, list(QUICK_KEYS))
         validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
                         "the optimize section")
     return cfg

@@ -1,0 +1,113 @@
+"""Terminal targets corrected by the replay (pipeline/run/optimize_correction.py): a
+known bias is removed in one round, a ringing loop that the mesh cannot resolve reaches
+its goal within Broyden's 2n rounds, and bad sections name the field."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from pipeline.errors import SpecError
+from pipeline.run import collocation
+from pipeline.run.optimize import build_problem, mesh_breaks, optimize_spec
+from pipeline.run.optimize_correction import correct_terminal
+from tests.run.point_masses import point_mass_model
+
+T = 2.0
+
+
+@pytest.fixture
+def double_integrator():
+    with point_mass_model("double_integrator"):
+        yield
+
+
+def _spec(controller: dict | None = None, **optimize) -> dict:
+    opt = {"scheme": "radau", "degree": 3, "intervals": 4,
+           "inputs": {"tau_x": {"shape": "polynomial", "degree": 1}},
+           "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
+           "guess": "initial"}
+    opt.update(optimize)
+    spec = {"name": "di-correction", "model": {"name": "double_integrator"},
+            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
+            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
+            "outputs": {"rerun": False}, "optimize": opt}
+    if controller is not None:
+        spec["controller"] = controller
+    return spec
+
+
+def test_a_constant_bias_is_removed_in_one_round(double_integrator):
+    """A replay that always ends b away from the optimizer's end state: the first
+    shifted NLP is given the targets goal − b, and its 'replay' meets the goal."""
+    _, cfg, problem, *_ = build_problem(_spec())
+    mesh = mesh_breaks(cfg)
+    sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, ipopt={"print_level": 0})
+    bias = np.array([2e-3, -5e-4])
+
+    def biased_replay(s):
+        return s.states[-1, :2] + bias
+
+    best, history = correct_terminal(problem, mesh, cfg.degree, cfg.scheme, sol,
+                                     biased_replay, 1e-9, 4, {"print_level": 0})
+    assert len(history) == 2
+    assert history[0]["replay_miss"] == pytest.approx(bias.tolist(), abs=1e-12)
+    assert history[1]["target"] == pytest.approx((np.array([1.0, 0.0]) - bias).tolist(),
+                                                 abs=1e-15)
+    assert history[1]["replay_miss_max"] < 1e-9 and history[1]["chosen"]
+    assert best.states[-1, :2] == pytest.approx([1.0 - 2e-3, 5e-4], abs=1e-9)
+
+
+def test_a_ringing_loop_reaches_its_goal_in_the_replay(double_integrator, tmp_path,
+                                                       monkeypatch):
+    """x_desired of a lightly damped pd loop (ω = 20 rad/s, ζ = 0.1) decided on four
+    0.5 s intervals: the mesh cannot follow the ringing, and the plain optimum's replay
+    misses the rest state by more than 1 m/s. The replay end is affine in the targets
+    (linear dynamics, quadratic cost), so Broyden's method needs at most 2n = 4 rounds."""
+    monkeypatch.chdir(tmp_path)
+    loop = {"type": "pd", "laws": {"tau_x": {"kp": 400.0, "kd": 4.0, "feedforward": 0.0}}}
+    inputs = {"x_desired": {"shape": "polynomial", "degree": 1, "continuous": True}}
+    plain = optimize_spec(_spec(loop, inputs=inputs, objective={"effort": {"x_desired": 1.0}}),
+                          out=tmp_path / "plain")
+    assert plain.info["replay_terminal_error_max"] > 1.0
+    res = optimize_spec(_spec(loop, inputs=inputs, objective={"effort": {"x_desired": 1.0}},
+                              correction={"tolerance": 1e-8, "rounds": 6}),
+                        out=tmp_path / "corrected")
+    rounds = res.info["correction"]
+    assert rounds[0]["replay_miss_max"] == pytest.approx(
+        plain.info["replay_terminal_error_max"], rel=1e-9)
+    assert len(rounds) <= 1 + 4
+    assert res.info["replay_terminal_error_max"] <= 1e-8
+    # the replay written to disk is the corrected one: at rest at 1 m
+    with h5py.File(tmp_path / "corrected" / "replay" / "trajectory.h5") as f:
+        names = [n.decode() if isinstance(n, bytes) else n for n in f["state_name"][:]]
+        end = f["state"][-1]
+    assert end[names.index("x")] == pytest.approx(1.0, abs=1e-8)
+    assert end[names.index("x_dot")] == pytest.approx(0.0, abs=1e-8)
+    # the optimizer ends where its shifted targets are, not at the goal
+    assert res.info["optimizer_terminal_error_max"] > 0.1
+    assert res.info["correction_target"] == pytest.approx(
+        next(r["target"] for r in rounds if r["chosen"]))
+
+
+def test_no_round_where_the_replay_already_meets_the_tolerance(double_integrator, tmp_path,
+                                                               monkeypatch):
+    """The double integrator's optimum is exact on any mesh (cubic x, linear τ): one
+    replay, no second NLP."""
+    monkeypatch.chdir(tmp_path)
+    res = optimize_spec(_spec(correction={"tolerance": 1e-6}), out=tmp_path / "exact")
+    assert len(res.info["correction"]) == 1
+    assert res.info["correction_target"] == [1.0, 0.0]
+
+
+@pytest.mark.parametrize(("section", "field"), [
+    ({"correction": {"tolerance": 1e-3}, "terminal": {}}, "optimize.correction"),
+    ({"correction": {"rounds": 0}}, "optimize.correction.rounds"),
+    ({"correction": {"tolerance": -1.0}}, "optimize.correction.tolerance"),
+])
+def test_bad_correction_sections_name_the_field(double_integrator, tmp_path, section, field):
+    with pytest.raises(SpecError) as err:
+        optimize_spec(_spec(**section), out=tmp_path / "bad")
+    assert err.value.path == field
+    assert not (tmp_path / "bad").exists()
