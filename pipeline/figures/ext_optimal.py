@@ -131,6 +131,10 @@ def min_time_table(results: Path, out: Path) -> Outcome:
         row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
         row["bracket_low_status"] = next((p["status"] for p in info.get("bisection", [])
                                           if p["t_final"] == lo), "")
+        # NLPs solved again by the terminal correction (optimize.correction)
+        row["correction_rounds"] = sum(1 for r in info.get("correction", [])[1:]
+                                       if r.get("replay_miss") is not None)
+        row["ipopt_solves"] += row["correction_rounds"]
         rows.append(row)
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
@@ -153,7 +157,8 @@ def min_time_table(results: Path, out: Path) -> Outcome:
                "bound on d, or is not faster than the fixed-T optimum",
         assumptions=ASSUMED + ["minimum time: the shortest T of the bisection that IPOPT "
                                "solved; the bracket's lower end failed (infeasible or "
-                               "iteration limit)"],
+                               "iteration limit); its optimum solved again with the terminal "
+                               "targets shifted by the replay's miss (optimize.correction)"],
         table_md=md,
     )
 

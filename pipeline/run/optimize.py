@@ -51,7 +51,7 @@ from pipeline.errors import SimulationFailure, SpecError
 from pipeline.run import collocation
 from pipeline.run.assemble import build
 from pipeline.run.optimize_config import OptimizeConfig, validate_optimize
-from pipeline.run.optimize_correction import correct_terminal
+from pipeline.run.optimize_correction import ReplayCheck, correct_by_replay
 
 RESULTS_ROOT = Path("results")
 
@@ -426,24 +426,27 @@ def _replay_spec(raw: dict, name: str, table: Path, digest: str, base_spec: dict
     return spec
 
 
-def _replay_terminal(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
-                     windowed: bool, scratch: Path):
-    """A function: optimum → the terminal states of its replay (CVODES, as ``dde run``
-    integrates it, nothing written but a scratch table), for the correction."""
+def _replay_check(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
+                  windowed: bool, scratch: Path):
+    """A function: optimum → its replay's :class:`ReplayCheck` (CVODES, as ``dde run``
+    integrates it; nothing written but a scratch table), for the correction."""
     from pipeline.simulate.run import simulate
 
-    def end(sol: collocation.Solution) -> np.ndarray:
+    def check(sol: collocation.Solution) -> ReplayCheck:
         table = scratch / "correction-inputs.csv"
         digest = write_table(table, sol.breaks, sol.coefficients)
         spec = _replay_spec(raw, name, table, digest, base_spec, sol.t_final, windowed)
         traj = simulate(build(spec).experiment)
         if not traj.complete:
             raise SimulationFailure(f"the replay of {name}'s optimum failed during the "
-                                    "terminal correction", dict(traj.failure or {}))
-        state = _at(traj, float(sol.breaks[-1])) if windowed else traj.state[-1]
-        return np.array([state[traj.state_names.index(n)] for n in cfg.terminal])
+                                    "correction", dict(traj.failure or {}))
+        t0, t1 = float(sol.breaks[0]), float(sol.breaks[-1])
+        end = _at(traj, t1) if windowed else traj.state[-1]
+        span = traj.state[(traj.t >= t0 - 1e-9) & (traj.t <= t1 + 1e-9), :len(sol.states[0])]
+        return ReplayCheck(np.array([end[traj.state_names.index(n)] for n in cfg.terminal]),
+                           span.min(axis=0), span.max(axis=0))
 
-    return end
+    return check
 
 
 def _at(traj, t: float) -> np.ndarray:
@@ -561,10 +564,10 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
     tmp.mkdir(parents=True)
     correction: list[dict] = []
     if cfg.correction is not None and sol.success and replay:
-        end = _replay_terminal(raw, name, base_spec, cfg, helpers["windowed"], tmp)
-        sol, correction = correct_terminal(problem, mesh, cfg.degree, cfg.scheme, sol, end,
-                                           cfg.correction.tolerance, cfg.correction.rounds,
-                                           ipopt)
+        check = _replay_check(raw, name, base_spec, cfg, helpers["windowed"], tmp)
+        sol, correction = correct_by_replay(problem, mesh, cfg.degree, cfg.scheme, sol, check,
+                                            cfg.correction.tolerance, cfg.correction.rounds,
+                                            ipopt)
         (tmp / "correction-inputs.csv").unlink(missing_ok=True)
     solve_s = time.perf_counter() - t_solve
     info: dict[str, Any] = {"hash": key, "name": name, "status": sol.status,

@@ -1,4 +1,4 @@
-"""Terminal targets corrected by the replay (``optimize.correction``).
+"""Terminal targets and state bounds corrected by the replay (``optimize.correction``).
 
 The collocation model and the replay (CVODES at the spec's tolerances) differ by the
 transcription's error. Where the mesh cannot resolve a mode of the model that the
@@ -17,8 +17,11 @@ every terminal state of the replay is within ``tolerance`` of the goal. Where th
 transcription's error changes little with the optimum, A ≈ I and the first round
 already removes the miss (the minimum-time replay: 2.46e-3 m to 7e-6 m); where the
 replay end depends linearly on the targets, Broyden's method finds them in at most 2n
-rounds for n targets (D. M. Gay, SIAM J. Numer. Anal. 16, 1979). A round whose NLP
-fails ends it with the best optimum. The answer stays
+rounds for n targets (D. M. Gay, SIAM J. Numer. Anal. 16, 1979). State bounds hold at
+the collocation points only, and the replay may pass them in between (the minimum-time
+replay's |d| by 0.8 mm): each round also tightens a bound by the replay's excursion
+beyond it (a back-off), until the replay stays inside. A round whose NLP fails ends
+the correction with the best optimum. The answer stays
 an optimum of the collocation problem, for targets within the transcription's error of
 the goal (optimal for the transcription, not exactly for the integrated model: the
 replay's own effort is reported beside the optimizer's objective), and the replay that
@@ -46,52 +49,100 @@ def warm_guess(sol: collocation.Solution):
     return gx, gw
 
 
-def correct_terminal(problem: collocation.Problem, mesh: np.ndarray, degree: int,
-                     scheme: str, sol: collocation.Solution,
-                     replay_end: Callable[[collocation.Solution], np.ndarray],
-                     tolerance: float, rounds: int, ipopt: dict
-                     ) -> tuple[collocation.Solution, list[dict]]:
-    """Shift ``problem``'s terminal targets by the replay's miss until the replay of the
-    optimum ends within ``tolerance`` of the goal (at most ``rounds`` NLPs).
+@dataclasses.dataclass(frozen=True)
+class ReplayCheck:
+    """What the correction reads from one replay: the terminal states (the order of the
+    problem's targets) and the lowest and highest value of every state, (nx,) each, over
+    the optimized span."""
 
-    ``replay_end(sol)`` integrates the optimum as ``dde run`` does and returns its
-    terminal states (the order of ``problem.terminal_target``). Returns the optimum
-    whose replay missed least and one record per replay: the targets the NLP was given,
-    the replay's miss, the NLP's status and iterations (``chosen``: the one returned)."""
+    end: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+def _excursion(check: ReplayCheck, lower: np.ndarray, upper: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """How far the replay goes below ``lower`` and above ``upper`` (≥ 0; 0 where it
+    stays inside or the state is unbounded)."""
+    with np.errstate(invalid="ignore"):
+        below = np.where(np.isfinite(lower), np.maximum(lower - check.low, 0.0), 0.0)
+        above = np.where(np.isfinite(upper), np.maximum(check.high - upper, 0.0), 0.0)
+    return below, above
+
+
+def correct_by_replay(problem: collocation.Problem, mesh: np.ndarray, degree: int,
+                      scheme: str, sol: collocation.Solution,
+                      replay: Callable[[collocation.Solution], ReplayCheck],
+                      tolerance: float, rounds: int, ipopt: dict
+                      ) -> tuple[collocation.Solution, list[dict]]:
+    """Shift ``problem``'s terminal targets by the replay's miss (Broyden) and tighten its
+    state bounds by the replay's excursion beyond them, until the replay of the optimum
+    ends within ``tolerance`` of the goal and stays within the bounds (at most
+    ``rounds`` NLPs).
+
+    ``replay(sol)`` integrates the optimum as ``dde run`` does. A bound is tightened by
+    1.1 × the excursion (so that the next replay lands inside rather than on it). Returns
+    the optimum whose replay was best (accepted, else the smallest of miss and excursion)
+    and one record per replay: the targets and bounds the NLP was given, the replay's miss
+    and excursion, the NLP's status and iterations (``chosen``: the one returned)."""
     goal = np.asarray(problem.terminal_target, float)
+    nx = problem.nx
+    lower0 = np.full(nx, -np.inf) if problem.x_lower is None else np.asarray(problem.x_lower)
+    upper0 = np.full(nx, np.inf) if problem.x_upper is None else np.asarray(problem.x_upper)
     fixed = dataclasses.replace(problem, free_time=False, t_final=float(sol.t_final))
-    target = goal.copy()
-    best, best_miss, best_round, history = sol, np.inf, 0, []
+    target, lower, upper = goal.copy(), lower0.copy(), upper0.copy()
+    best, best_score, best_round, history = sol, (True, np.inf), 0, []
     current = sol
     jac = np.eye(len(goal))  # Broyden's estimate of d miss / d target
     last = None
     for k in range(rounds + 1):
-        miss = np.asarray(replay_end(current), float) - goal
-        if last is not None:
+        check = replay(current)
+        miss = np.asarray(check.end, float) - goal
+        below, above = _excursion(check, lower0, upper0)
+        if last is not None and np.any(target != last[0]):
             d_target, d_miss = target - last[0], miss - last[1]
             jac = jac + np.outer(d_miss - jac @ d_target, d_target) / (d_target @ d_target)
         last = (target.copy(), miss)
-        worst = float(np.max(np.abs(miss)))
-        history.append({"round": k, "target": target.tolist(), "replay_miss": miss.tolist(),
-                        "replay_miss_max": worst, "status": current.status,
-                        "iterations": current.iterations})
-        if worst < best_miss:
-            best, best_miss, best_round = current, worst, len(history) - 1
-        if worst <= tolerance or k == rounds:
+        worst, excursion = float(np.max(np.abs(miss))), float(max(below.max(), above.max()))
+        accepted = worst <= tolerance and excursion <= 0.0
+        history.append({"round": k, "target": target.tolist(),
+                        "bounds_tightened": _tightened(lower, upper, lower0, upper0),
+                        "replay_miss": miss.tolist(), "replay_miss_max": worst,
+                        "replay_excursion_max": excursion, "accepted": accepted,
+                        "status": current.status, "iterations": current.iterations})
+        score = (not accepted, max(worst, excursion))
+        if score < best_score:
+            best, best_score, best_round = current, score, len(history) - 1
+        if accepted or k == rounds:
             break
-        try:
-            target = target - np.linalg.solve(jac, miss)
-        except np.linalg.LinAlgError:
-            target = target - miss
+        if worst > tolerance:
+            try:
+                target = target - np.linalg.solve(jac, miss)
+            except np.linalg.LinAlgError:
+                target = target - miss
+        lower, upper = lower + 1.1 * below, upper - 1.1 * above
         gx, gw = warm_guess(current)
-        nxt = collocation.solve(dataclasses.replace(fixed, terminal_target=target), mesh,
-                                degree, scheme, gx, gw, ipopt)
+        nxt = collocation.solve(dataclasses.replace(fixed, terminal_target=target,
+                                                    x_lower=lower, x_upper=upper),
+                                mesh, degree, scheme, gx, gw, ipopt)
         if not nxt.success:
-            history.append({"round": k + 1, "target": target.tolist(), "replay_miss": None,
-                            "replay_miss_max": None, "status": nxt.status,
-                            "iterations": nxt.iterations})
+            history.append({"round": k + 1, "target": target.tolist(),
+                            "bounds_tightened": _tightened(lower, upper, lower0, upper0),
+                            "replay_miss": None, "replay_miss_max": None,
+                            "replay_excursion_max": None, "accepted": False,
+                            "status": nxt.status, "iterations": nxt.iterations})
             break
         current = nxt
     for i, rec in enumerate(history):
         rec["chosen"] = i == best_round
     return best, history
+
+
+def _tightened(lower, upper, lower0, upper0) -> dict[int, list[float | None]]:
+    """The state bounds that differ from the spec's: state index → [lower, upper]
+    (None: unbounded)."""
+    def num(v):
+        return float(v) if np.isfinite(v) else None
+
+    return {int(i): [num(lower[i]), num(upper[i])]
+            for i in np.flatnonzero((lower != lower0) | (upper != upper0))}

@@ -11,7 +11,7 @@ import pytest
 from pipeline.errors import SpecError
 from pipeline.run import collocation
 from pipeline.run.optimize import build_problem, mesh_breaks, optimize_spec
-from pipeline.run.optimize_correction import correct_terminal
+from pipeline.run.optimize_correction import ReplayCheck, correct_by_replay
 from tests.run.point_masses import point_mass_model
 
 T = 2.0
@@ -47,16 +47,42 @@ def test_a_constant_bias_is_removed_in_one_round(double_integrator):
     bias = np.array([2e-3, -5e-4])
 
     def biased_replay(s):
-        return s.states[-1, :2] + bias
+        return ReplayCheck(s.states[-1, :2] + bias, s.states.min(0), s.states.max(0))
 
-    best, history = correct_terminal(problem, mesh, cfg.degree, cfg.scheme, sol,
-                                     biased_replay, 1e-9, 4, {"print_level": 0})
+    best, history = correct_by_replay(problem, mesh, cfg.degree, cfg.scheme, sol,
+                                      biased_replay, 1e-9, 4, {"print_level": 0})
     assert len(history) == 2
     assert history[0]["replay_miss"] == pytest.approx(bias.tolist(), abs=1e-12)
     assert history[1]["target"] == pytest.approx((np.array([1.0, 0.0]) - bias).tolist(),
                                                  abs=1e-15)
     assert history[1]["replay_miss_max"] < 1e-9 and history[1]["chosen"]
     assert best.states[-1, :2] == pytest.approx([1.0 - 2e-3, 5e-4], abs=1e-9)
+
+
+def test_a_bound_the_replay_passes_is_tightened_by_its_excursion(double_integrator):
+    """|ẋ| ≤ 0.7 m/s is active on the rest-to-rest transfer (its free peak: 0.75 m/s); a
+    'replay' that peaks 0.01 m/s above the optimizer's states passes it, so the NLP is
+    given 0.7 − 1.1·0.01 and the next replay stays inside."""
+    _, cfg, problem, *_ = build_problem(_spec(bounds={"x_dot": [-0.7, 0.7]}))
+    mesh = mesh_breaks(cfg)
+    sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, ipopt={"print_level": 0})
+    def peak(s):  # the bound holds at the collocation points
+        return s.coll_states.reshape(-1, 2).max(axis=0)
+
+    assert peak(sol)[1] == pytest.approx(0.7, abs=1e-7)
+    delta = np.array([0.0, 0.01])
+
+    def overshooting_replay(s):
+        return ReplayCheck(s.states[-1, :2], s.states.min(0), peak(s) + delta)
+
+    best, history = correct_by_replay(problem, mesh, cfg.degree, cfg.scheme, sol,
+                                      overshooting_replay, 1e-6, 4, {"print_level": 0})
+    assert history[0]["replay_excursion_max"] == pytest.approx(0.01, abs=1e-7)
+    assert not history[0]["accepted"]
+    assert history[1]["bounds_tightened"] == {1: [-0.7, pytest.approx(0.7 - 0.011, abs=1e-7)]}
+    assert history[1]["accepted"] and history[1]["chosen"]
+    assert peak(best)[1] == pytest.approx(0.689, abs=1e-6)
+    assert np.abs(best.states[-1, :2] - [1.0, 0.0]).max() < 1e-9  # targets untouched
 
 
 def test_a_ringing_loop_reaches_its_goal_in_the_replay(double_integrator, tmp_path,
