@@ -30,15 +30,19 @@ Entity tree (``<name>`` escaped with :func:`rerun.escape_entity_path_part`)::
     plots/tracking              state − desired, where the trajectory has a reference
     plots/references            the reference series
 
-Each plots entity holds one scalar per series in every row (rr.Scalars with several
+Each plots entity holds one scalar per series in every row (Scalars with several
 instances), named with their units by a static SeriesLines.
 
-One timeline, ``sim_time`` (a duration in seconds). Time series are sent in bulk with
-:meth:`rerun.RecordingStream.send_columns`, decimated to at most ``max_samples`` rows by
+One timeline, ``sim_time`` (a duration in seconds). Time series are sent in bulk, one
+columnar chunk per entity (rerun's ``send_columns``), decimated to at most ``max_samples`` rows by
 min/max buckets (:func:`envelope`: oscillations keep their envelope; the HDF5 file holds
 every step); the bodies' poses on at most ``max_frames`` frames.
 A blueprint (the 3D view beside one time-series view per group) is sent with the data.
 No viewer is ever spawned; open the file with ``dde view`` or ``rerun <file>.rrd``.
+
+Written through :mod:`pipeline.io.recording_arrow` (rerun's compiled core and pyarrow,
+without importing the ``rerun`` package or pandas: docs/recording.md, "Size and
+speed"); read back with rerun's own reader.
 """
 
 from __future__ import annotations
@@ -48,9 +52,8 @@ import uuid
 from pathlib import Path
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
+from pipeline.io import recording_arrow as ra
 from pipeline.models.scene import Body, Scene
 from pipeline.simulate.trajectory import Trajectory
 
@@ -59,7 +62,7 @@ __all__ = ["read_recording_entities", "read_recording_timelines", "write_recordi
 TIMELINE = "sim_time"
 
 _RIM_SEGMENTS = 48
-_LINE_WIDTH = rr.components.Radius.ui_points(1.5)  # negative radius: UI points, scale-free
+_LINE_WIDTH = -1.5  # a negative radius is in UI points (scale-free): 1.5 points
 _COLORS = {
     "terrain_low": (84, 110, 70),
     "terrain_high": (196, 178, 140),
@@ -135,24 +138,16 @@ def write_recording(
 
     # An explicit stream (never the global one) with a fresh id: two recordings
     # written by one process are distinct recordings.
-    rec = rr.RecordingStream(app_id, recording_id=uuid.uuid4())
-    if not rec.is_enabled():
-        raise RuntimeError(
-            f"cannot write {path}: rerun logging is disabled in this process "
-            f"(RERUN={os.environ.get('RERUN', '')!r}); unset RERUN to write recordings"
-        )
+    rec = ra.RrdStream(tmp, app_id, str(uuid.uuid4()), recording_name, TIMELINE)
     try:
-        rec.save(tmp)
-        rec.send_recording_name(recording_name)
         plotted = _log_plots(rec, traj, max_samples)
         if scene is not None:
             _log_scene(rec, scene, max_frames=max_frames, trail_points=trail_points)
-        rec.send_blueprint(_blueprint(plotted, with_world=scene is not None))
-        rec.flush()
-        rec.disconnect()
+        rec.blueprint(_blueprint(plotted, with_world=scene is not None))
+        rec.close()
         os.replace(tmp, path)
     except BaseException:
-        rec.disconnect()
+        rec.close()
         tmp.unlink(missing_ok=True)
         raise
     return path
@@ -191,7 +186,7 @@ def input_unit(name: str, state_units: dict[str, str]) -> str:
     return {"m": "N", "rad": "N·m"}.get(unit, "")
 
 
-def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | None) -> set[str]:
+def _log_plots(rec: ra.RrdStream, traj: Trajectory, max_samples: int | None) -> set[str]:
     """Scalar series under ``plots/<group>/``; returns the groups that got data."""
     t = np.asarray(traj.t, dtype=np.float64)
     n = len(t)
@@ -259,14 +254,10 @@ def _log_plots(rec: rr.RecordingStream, traj: Trajectory, max_samples: int | Non
     # time) is shared by the group's series, which the view draws as separate lines
     for group, cols in groups.items():
         times, values = envelope(t, np.stack([v for v, _ in cols], axis=1), max_samples)
-        rec.send_columns(
-            f"plots/{group}",
-            indexes=[rr.TimeColumn(TIMELINE, duration=times)],
-            columns=rr.Scalars.columns(scalars=values.ravel()).partition([len(cols)] * len(times)),
-            strict=True,
-        )
-        rec.log(f"plots/{group}", rr.SeriesLines(names=[lab for _, lab in cols]), static=True,
-                strict=True)
+        rec.columns(f"plots/{group}", times, {"Scalars:scalars": ra.rows(
+            ra.values(values, np.float64), [len(cols)] * len(times))})
+        rec.static(f"plots/{group}",
+                   {"SeriesLines:names": ra.strings([lab for _, lab in cols])})
         plotted.add(group)
     return plotted
 
@@ -308,55 +299,59 @@ def _frames(n: int, at_most: int) -> np.ndarray:
     """At most ``at_most`` evenly spread indices into range(n), first and last kept."""
     if n <= at_most:
         return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, at_most).round().astype(np.int64))
+    grid = np.linspace(0, n - 1, at_most).round().astype(np.int64)  # non-decreasing
+    return grid[np.r_[True, np.diff(grid) > 0]]  # np.unique without its numpy.ma import
 
 
 PATH_KEYS = 20  # key frames of the travelled path (a growing strip, logged sparsely)
 
 
-def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_points: int):
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
-    rec.log("world/ground", _ground(scene), static=True, strict=True)
+def _strips_style(color: tuple[int, int, int], n: int = 1) -> dict:
+    return {"LineStrips3D:colors": ra.values(ra.color([color] * n), np.uint32),
+            "LineStrips3D:radii": ra.values([_LINE_WIDTH] * n, np.float32)}
+
+
+def _log_scene(rec: ra.RrdStream, scene: Scene, *, max_frames: int, trail_points: int):
+    rec.static("world", {"ViewCoordinates:xyz": ra.fixed(ra.RIGHT_HAND_Z_UP, np.uint8, 3)})
+    rec.static("world/ground", _ground(scene))
 
     if scene.reference_path is not None and len(scene.reference_path) >= 2:
-        rec.log(
-            "world/path/reference",
-            rr.LineStrips3D(
-                [scene.reference_path], colors=[_COLORS["reference"]], radii=[_LINE_WIDTH]
-            ),
-            static=True,
-            strict=True,
-        )
+        rec.static("world/path/reference", {
+            "LineStrips3D:strips": ra.line_strips([scene.reference_path]),
+            **_strips_style(_COLORS["reference"])})
     if scene.markers:
-        rec.log("world/path/markers", rr.Points3D(
-            [m[1] for m in scene.markers], labels=[m[0] for m in scene.markers],
-            colors=[_COLORS["reference"]], radii=[rr.components.Radius.ui_points(5.0)],
-            show_labels=True), static=True, strict=True)
+        rec.static("world/path/markers", {
+            "Points3D:positions": ra.fixed([m[1] for m in scene.markers], np.float32, 3),
+            "Points3D:labels": ra.strings([m[0] for m in scene.markers]),
+            "Points3D:colors": ra.values(ra.color(_COLORS["reference"]), np.uint32),
+            "Points3D:radii": ra.values([-5.0], np.float32),  # 5 UI points
+            "Points3D:show_labels": ra.booleans([True])})
 
     n = len(scene.t)
     if n == 0:
         return
     idx = _frames(n, max_frames)
     nf = len(idx)
-    index = [rr.TimeColumn(TIMELINE, duration=scene.t[idx])]
+    times = scene.t[idx]
     frames = _Frames(scene.bodies, idx)
     scale = _scene_scale(scene)
 
+    def transforms(path: str, translation: np.ndarray, matrix: np.ndarray) -> None:
+        """Per frame: translation and rotation × scale (stored column-major, as rerun's
+        TransformMat3x3) relative to the enclosing body."""
+        rec.columns(_entity(path), times, {
+            "Transform3D:translation": ra.rows(ra.fixed(translation, np.float32, 3), [1] * nf),
+            "Transform3D:mat3x3": ra.rows(ra.fixed(
+                np.swapaxes(np.asarray(matrix), 1, 2), np.float32, 9), [1] * nf)})
+
     def pose(path: str, translation: np.ndarray, matrix: np.ndarray) -> None:
         """A leaf body's world pose (translation, rotation × scale) relative to its parent."""
-        translation, matrix = frames.leaf_pose(path, translation, matrix)
-        rec.send_columns(_entity(path), indexes=index, strict=True, columns=rr.Transform3D.columns(
-            translation=translation, mat3x3=np.ascontiguousarray(matrix)))
+        transforms(path, *frames.leaf_pose(path, translation, matrix))
 
     for body in scene.bodies:
-        translation, rotation = frames.relative_pose(body)
-        rec.send_columns(
-            _entity(body.path),
-            indexes=index,
-            columns=rr.Transform3D.columns(translation=translation, mat3x3=rotation),
-            strict=True,
-        )
-        rec.log(_entity(body.path), rr.TransformAxes3D(axis_length=scale), static=True, strict=True)
+        transforms(body.path, *frames.relative_pose(body))
+        rec.static(_entity(body.path),
+                   {"TransformAxes3D:axis_length": ra.values([scale], np.float32)})
 
     theta = np.linspace(0.0, 2.0 * np.pi, _RIM_SEGMENTS + 1)
     unit_rim = np.c_[np.cos(theta), np.sin(theta), np.zeros_like(theta)]
@@ -370,60 +365,50 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
         if ring.spoke_angle is not None:
             strips.append(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))
             colors.append(_COLORS["spoke"])
-        rec.log(_entity(ring.path), rr.LineStrips3D(strips, colors=colors,
-                                                    radii=[_LINE_WIDTH] * len(strips)),
-                static=True, strict=True)
+        rec.static(_entity(ring.path), {
+            "LineStrips3D:strips": ra.line_strips(strips),
+            "LineStrips3D:colors": ra.values(ra.color(colors), np.uint32),
+            "LineStrips3D:radii": ra.values([_LINE_WIDTH] * len(strips), np.float32)})
         if ring.rim_points:
             ang = 2.0 * np.pi * np.arange(ring.rim_points) / ring.rim_points
-            rec.log(_entity(ring.path) + "/rim_points", rr.Points3D(
-                np.c_[np.cos(ang), np.sin(ang), np.zeros_like(ang)], colors=[_COLORS["points"]],
-                radii=[rr.components.Radius.ui_points(4.0)]), static=True, strict=True)
+            rec.static(_entity(ring.path) + "/rim_points", {
+                "Points3D:positions": ra.fixed(np.c_[np.cos(ang), np.sin(ang), np.zeros_like(ang)],
+                                               np.float32, 3),
+                "Points3D:colors": ra.values(ra.color(_COLORS["points"]), np.uint32),
+                "Points3D:radii": ra.values([-4.0], np.float32)})  # 4 UI points
 
     for seg in scene.segments:
         if seg.points.shape[1] == 1:  # one segment: a body along its local x, scaled
             a, b = seg.points[idx, 0, 0], seg.points[idx, 0, 1]
             pose(seg.path, 0.5 * (a + b), segment_frames(a, b))
-            rec.log(_entity(seg.path), rr.LineStrips3D(
-                [[[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]], colors=[_COLORS["segments"]],
-                radii=[_LINE_WIDTH]), static=True, strict=True)
+            rec.static(_entity(seg.path), {
+                "LineStrips3D:strips": ra.line_strips([np.array([[-0.5, 0.0, 0.0],
+                                                                 [0.5, 0.0, 0.0]])]),
+                **_strips_style(_COLORS["segments"])})
             continue
         points = frames.to_local(seg.path, seg.points[idx])  # (nf, k, 2, 3)
         k = points.shape[1]
-        rec.send_columns(
-            _entity(seg.path),
-            indexes=index,
-            columns=rr.LineStrips3D.columns(strips=list(points.reshape(nf * k, 2, 3))).partition(
-                [k] * nf
-            ),
-            strict=True,
-        )
-        rec.log(
-            _entity(seg.path),
-            rr.LineStrips3D.from_fields(colors=[_COLORS["segments"]], radii=[_LINE_WIDTH]),
-            static=True,
-            strict=True,
-        )
+        rec.columns(_entity(seg.path), times, {
+            "LineStrips3D:strips": ra.rows(ra.line_strips(list(points.reshape(nf * k, 2, 3))),
+                                           [k] * nf),
+            **{c: ra.rows(a, [1] * nf)
+               for c, a in _strips_style(_COLORS["segments"], nf).items()}})
 
     for pts in scene.points:
+        style = {"Points3D:colors": ra.values(ra.color(_COLORS["points"]), np.uint32),
+                 "Points3D:radii": ra.values([pts.radii], np.float32)}
         if pts.positions.shape[1] == 1:  # one point (a bob): a body with a ball at its origin
             pose(pts.path, pts.positions[idx, 0], np.broadcast_to(np.eye(3), (nf, 3, 3)))
-            rec.log(_entity(pts.path), rr.Points3D([[0.0, 0.0, 0.0]], colors=[_COLORS["points"]],
-                                                   radii=[pts.radii]), static=True, strict=True)
+            rec.static(_entity(pts.path), {
+                "Points3D:positions": ra.fixed([0.0, 0.0, 0.0], np.float32, 3), **style})
             continue
         positions = frames.to_local(pts.path, pts.positions[idx])  # (nf, k, 3)
         k = positions.shape[1]
-        rec.send_columns(
-            _entity(pts.path),
-            indexes=index,
-            columns=rr.Points3D.columns(positions=positions.reshape(nf * k, 3)).partition([k] * nf),
-            strict=True,
-        )
-        rec.log(
-            _entity(pts.path),
-            rr.Points3D.from_fields(colors=[_COLORS["points"]], radii=[pts.radii]),
-            static=True,
-            strict=True,
-        )
+        rec.columns(_entity(pts.path), times, {
+            "Points3D:positions": ra.rows(ra.fixed(positions, np.float32, 3), [k] * nf),
+            "Points3D:colors": ra.rows(ra.values(ra.color([_COLORS["points"]] * nf),
+                                                 np.uint32), [1] * nf),
+            "Points3D:radii": ra.rows(ra.values([pts.radii] * nf, np.float32), [1] * nf)})
 
     for arr in scene.arrows:
         # contact normals: every other frame is plenty (all frames under a moving body)
@@ -434,28 +419,21 @@ def _log_scene(rec: rr.RecordingStream, scene: Scene, *, max_frames: int, trail_
             else arr.origins[grid] + arr.vectors[grid]
         vectors = tips - origins
         k, ng = origins.shape[1], len(grid)
-        rec.send_columns(
-            _entity(arr.path), indexes=[rr.TimeColumn(TIMELINE, duration=scene.t[grid])],
-            strict=True,
-            columns=rr.Arrows3D.columns(origins=origins.reshape(ng * k, 3),
-                                        vectors=vectors.reshape(ng * k, 3)).partition([k] * ng))
-        rec.log(_entity(arr.path), rr.Arrows3D.from_fields(colors=[_COLORS["arrows"]]),
-                static=True, strict=True)
+        rec.columns(_entity(arr.path), scene.t[grid], {
+            "Arrows3D:origins": ra.rows(ra.fixed(origins, np.float32, 3), [k] * ng),
+            "Arrows3D:vectors": ra.rows(ra.fixed(vectors, np.float32, 3), [k] * ng),
+            # the colour in every row rather than a static row of its own: a chunk (and
+            # its footer entry) costs ~1.7 KB, a repeated colour a few bytes a row
+            "Arrows3D:colors": ra.rows(ra.values(ra.color([_COLORS["arrows"]] * ng),
+                                                 np.uint32), [1] * ng)})
 
     if scene.actual_path is not None:
         keys = idx[_frames(nf, PATH_KEYS)]
-        rec.send_columns(
-            "world/path/actual",
-            indexes=[rr.TimeColumn(TIMELINE, duration=scene.t[keys])],
-            columns=rr.LineStrips3D.columns(strips=_trail(scene.actual_path, keys, trail_points)),
-            strict=True,
-        )
-        rec.log(
-            "world/path/actual",
-            rr.LineStrips3D.from_fields(colors=[_COLORS["actual"]], radii=[_LINE_WIDTH]),
-            static=True,
-            strict=True,
-        )
+        trail = _trail(scene.actual_path, keys, trail_points)
+        nk = len(keys)
+        rec.columns("world/path/actual", scene.t[keys], {
+            "LineStrips3D:strips": ra.rows(ra.line_strips(trail), [1] * nk),
+            **{c: ra.rows(a, [1] * nk) for c, a in _strips_style(_COLORS["actual"], nk).items()}})
 
 
 def ring_frames(center, axis, radius, spoke_angle=None) -> tuple[np.ndarray, np.ndarray]:
@@ -520,7 +498,7 @@ def _planar_quad(v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return quad, np.array([[0, 1, 2], [0, 2, 3]])
 
 
-def _ground(scene: Scene) -> rr.Mesh3D:
+def _ground(scene: Scene) -> dict:
     """The terrain mesh, or on flat ground a patch at z = 0 under everything drawn."""
     if scene.terrain_mesh is not None:
         vertices, triangles = scene.terrain_mesh
@@ -626,7 +604,9 @@ def _trail(path: np.ndarray, keys: np.ndarray, at_most: int) -> list[np.ndarray]
     return strips
 
 
-def _terrain(vertices: np.ndarray, triangles: np.ndarray) -> rr.Mesh3D:
+def _terrain(vertices: np.ndarray, triangles: np.ndarray) -> dict:
+    """A static Mesh3D: the height field with area-weighted upward normals, coloured
+    by height."""
     normals = np.zeros_like(vertices)
     if len(triangles):
         p0, p1, p2 = (vertices[triangles[:, i]] for i in range(3))
@@ -641,12 +621,10 @@ def _terrain(vertices: np.ndarray, triangles: np.ndarray) -> rr.Mesh3D:
     s = (z - z.min()) / span if span > 0 else np.zeros_like(z)
     low, high = np.array(_COLORS["terrain_low"]), np.array(_COLORS["terrain_high"])
     colors = (low + s[:, None] * (high - low)).round().astype(np.uint8)
-    return rr.Mesh3D(
-        vertex_positions=vertices,
-        triangle_indices=triangles,
-        vertex_normals=normals,
-        vertex_colors=colors,
-    )
+    return {"Mesh3D:vertex_positions": ra.fixed(vertices, np.float32, 3),
+            "Mesh3D:triangle_indices": ra.fixed(triangles, np.uint32, 3),
+            "Mesh3D:vertex_normals": ra.fixed(normals, np.float32, 3),
+            "Mesh3D:vertex_colors": ra.values(ra.color(colors), np.uint32)}
 
 
 def _scene_scale(scene: Scene) -> float:
@@ -664,23 +642,57 @@ def _scene_scale(scene: Scene) -> float:
 # --------------------------------------------------------------------------- blueprint
 
 
-def _blueprint(plotted: set[str], *, with_world: bool) -> rrb.Blueprint:
+def _blueprint(plotted: set[str], *, with_world: bool) -> list[tuple[str, dict]]:
     """The 3D view of ``world`` on the left; on the right one time-series view per group
     of quantities sharing a unit and a meaning (positions, angles, velocities, inputs,
-    tracking errors, multipliers, residuals, energy, references), in tabs."""
-    views = [rrb.TimeSeriesView(origin=f"plots/{group}", name=title)
-             for group, title in GROUPS if group in plotted]
-    parts: list[rrb.Container | rrb.View] = []
+    tracking errors, multipliers, residuals, energy, references): the first two stacked
+    above tabs of the others. The rows rerun's blueprint API (``rerun.blueprint``) logs
+    for ``Blueprint(Horizontal(Spatial3DView, Vertical(view, view, Tabs(...)),
+    column_shares=[3, 2]), collapse_panels=False)``. (No TimePanel: sim_time is the only
+    timeline, which the viewer selects by itself; a row costs ~1.7 KB of file.)"""
+    rows: list[tuple[str, dict]] = []
+
+    def view(kind: str, origin: str, name: str) -> str:
+        path = f"view/{uuid.uuid4()}"
+        rows.append((path + "/ViewContents", {"ViewContents:query": ra.strings(["$origin/**"])}))
+        rows.append((path, {"ViewBlueprint:class_identifier": ra.strings([kind]),
+                            "ViewBlueprint:display_name": ra.strings([name]),
+                            "ViewBlueprint:space_origin": ra.strings([origin])}))
+        return path
+
+    def container(kind: str, contents: list[str], **extra) -> str:
+        path = f"container/{uuid.uuid4()}"
+        row = {"ContainerBlueprint:container_kind": ra.values([ra.CONTAINER_KIND[kind]],
+                                                              np.uint8),
+               "ContainerBlueprint:contents": ra.strings(contents)}
+        if "col_shares" in extra:
+            row["ContainerBlueprint:col_shares"] = ra.values(extra["col_shares"], np.float32)
+        if "active_tab" in extra:
+            row["ContainerBlueprint:active_tab"] = ra.strings([extra["active_tab"]])
+        rows.append((path, row))
+        return path
+
+    parts = []
     if with_world:
-        parts.append(rrb.Spatial3DView(origin="world", name="world"))
+        parts.append(view("3D", "world", "world"))
+    views = [view("TimeSeries", f"plots/{group}", title)
+             for group, title in GROUPS if group in plotted]
     if views:
         first, rest = views[:2], views[2:]
-        parts.append(rrb.Vertical(*first, rrb.Tabs(*rest, active_tab=0)) if rest
-                     else rrb.Vertical(*first))
+        if rest:
+            first.append(container("tabs", rest, active_tab=rest[0]))
+        parts.append(container("vertical", first))
     if not parts:
-        parts.append(rrb.TimeSeriesView(origin="plots", name="plots"))
-    layout = rrb.Horizontal(*parts, column_shares=[3, 2]) if len(parts) == 2 else parts[0]
-    return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
+        parts.append(view("TimeSeries", "plots", "plots"))
+    if len(parts) == 2:
+        root = container("horizontal", parts, col_shares=[3.0, 2.0])
+    elif parts[0].startswith("container/"):
+        root = parts[0]
+    else:  # a lone view: rerun puts it in tabs
+        root = container("tabs", parts)
+    rows.append(("viewport", {"ViewportBlueprint:root_container": ra.fixed(
+        np.frombuffer(uuid.UUID(root.split("/")[1]).bytes, np.uint8), np.uint8, 16)}))
+    return rows
 
 
 # --------------------------------------------------------------------------- read
