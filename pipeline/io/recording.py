@@ -41,8 +41,8 @@ A blueprint (the 3D view beside one time-series view per group) is sent with the
 No viewer is ever spawned; open the file with ``dde view`` or ``rerun <file>.rrd``.
 
 Written through :mod:`pipeline.io.recording_arrow` (rerun's compiled core and pyarrow,
-without importing the ``rerun`` package or pandas: docs/recording.md, "Size and
-speed"); read back with rerun's own reader.
+without importing the ``rerun`` package or pandas: docs/output-format.md, "Size
+and speed"); read back with rerun's own reader.
 """
 
 from __future__ import annotations

@@ -6,9 +6,9 @@ Why: ``import rerun`` costs 0.5-1 s of Python (it builds every archetype, compon
 blueprint class of the SDK at import), and the SDK converts its inputs with
 ``pyarrow.array``, whose first call imports pandas (0.35 s) only to ask whether the
 input is a pandas object. For a run of 2-3 s that was a third of its whole process
-spent writing the recording (docs/recording.md). The native module loads in ~10 ms,
-pyarrow in ~80 ms, and arrays built from numpy buffers (:func:`values`,
-:func:`fixed`, :func:`strings`, :func:`rows`) never ask for pandas.
+spent writing the recording (docs/output-format.md, "Size and speed"). The native
+module loads in ~10 ms, pyarrow in ~80 ms, and arrays built from numpy buffers
+(:func:`values`, :func:`fixed`, :func:`strings`, :func:`rows`) never ask for pandas.
 
 What it relies on: the native module's stream functions (``new_recording``, ``save``,
 ``send_arrow_chunk``, ``log_arrow_msg``, ``new_blueprint``, ``send_blueprint``) and
@@ -80,8 +80,9 @@ COMPONENTS: dict[str, tuple[str, str]] = {
 }
 
 PROPERTIES = "__properties"  # the recording's own entity: its RecordingInfo
-# rerun.components.ViewCoordinates RIGHT_HAND_Z_UP: x forward, y left, z up
-RIGHT_HAND_Z_UP = (5, 4, 1)
+# rerun.components.ViewCoordinates RIGHT_HAND_Z_UP (rerun's RFU: x right, y forward, z up;
+# axis codes Up 1, Down 2, Right 3, Left 4, Forward 5, Back 6)
+RIGHT_HAND_Z_UP = (3, 5, 1)
 # rerun.blueprint.components.ContainerKind
 CONTAINER_KIND = {"tabs": 1, "horizontal": 2, "vertical": 3, "grid": 4}
 
