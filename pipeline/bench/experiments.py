@@ -11,7 +11,9 @@ cache (libraries built in the background by the cold run, if the cost model star
 any, are waited for first: that is the steady state a user reaches). The split comes
 from the run's own ``run.json`` (``timings``). Verdicts: cold ≤ 1.3 × warm for every
 experiment; fig-5.14 without recording ≤ 2.5 s; fig-5.13 with recording ≤ 2.5 s warm
-and ≤ 3 s cold.
+and ≤ 3 s cold; each recording ≤ 1.5 × its HDF5 and its writing ≤ 25 % of the whole
+process (issue 18), and the first also over every result already in ``results/`` (a full
+``make reproduce``: every thesis experiment, sizes only, nothing rerun).
 """
 
 from __future__ import annotations
@@ -80,6 +82,18 @@ def bench_experiment(spec: Path, extra: list[str] | None = None) -> dict:
     return row
 
 
+def recordings_on_disk(results: Path = Path("results")) -> tuple[int, str, float]:
+    """(number of results, the worst one, its recording.rrd / trajectory.h5 size ratio)
+    over every ``results/<name>/`` holding both files; (0, "", nan) without any."""
+    ratios = {d.name: (d / "recording.rrd").stat().st_size / (d / "trajectory.h5").stat().st_size
+              for d in sorted(results.iterdir()) if (d / "recording.rrd").is_file()
+              and (d / "trajectory.h5").is_file()} if results.is_dir() else {}
+    if not ratios:
+        return 0, "", float("nan")
+    worst = max(ratios, key=ratios.__getitem__)
+    return len(ratios), worst, ratios[worst]
+
+
 def main(argv: list[str] | None = None) -> int:
     import pandas as pd
 
@@ -97,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(bench_experiment(root / "fig-5.14-simplified3d-line.yaml", ["--no-rerun"]))
     df = pd.DataFrame(rows)
     by = {r["experiment"]: r for r in rows}
+    on_disk = recordings_on_disk()
     checks = [
         ("cold ≤ 1.3 × warm for every experiment", bool((df["cold/warm"] <= 1.3).all()),
          f"worst {df['cold/warm'].max():.2f} ({df.loc[df['cold/warm'].idxmax(), 'experiment']})"),
@@ -110,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
          f"{by['fig-5.13-rough-bump-uncorrected']['cold_s']:.2f} s cold"),
         ("recording ≤ 1.5 × its HDF5", bool((df["rrd/h5"].dropna() <= 1.5).all()),
          f"worst {df['rrd/h5'].max():.2f} ({df.loc[df['rrd/h5'].idxmax(), 'experiment']})"),
+        ("every recording in results/ ≤ 1.5 × its HDF5", on_disk[0] > 0 and on_disk[2] <= 1.5,
+         f"worst {on_disk[2]:.2f} ({on_disk[1]}) of {on_disk[0]} results" if on_disk[0]
+         else "no results/ here (make reproduce first)"),
         ("writing the recording ≤ 25 % of the whole process",
          bool((df["recording share"].dropna() <= 0.25).all()),
          f"worst {df['recording share'].max():.0%} "
