@@ -21,6 +21,7 @@ fails there, not in the viewer.
 
 from __future__ import annotations
 
+import atexit
 import os
 import time
 from collections.abc import Sequence
@@ -30,6 +31,12 @@ import pyarrow as pa
 import rerun_bindings as bindings
 
 __all__ = ["COMPONENTS", "RrdStream", "color", "fixed", "rows", "strings", "values"]
+
+# what `import rerun` installs for the process, installed here instead: a clean shutdown
+# at exit (flushes a stream left open) and, in a forked child, the parent's streams dropped
+atexit.register(bindings.shutdown)
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=bindings.cleanup_if_forked_child)
 
 _ARROW = {
     np.dtype(np.float64): pa.float64(),
