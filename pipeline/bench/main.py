@@ -24,14 +24,14 @@ from pipeline.simulate import simulate
 CASES = {
     "pendulum": (
         {"name": "bench-pendulum", "model": {"name": "pendulum"},
-         "formulation": {"method": "baumgarte", "alpha": 5.0, "beta": 5.0, "gamma": 5.0},
+         "formulation": {"method": "baumgarte", "alpha": 5.0, "beta": 5.0},
          "initial": {"q": {"x": float(np.sin(0.3)), "y": float(-np.cos(0.3))}},
          "horizon": {"t_end": 100.0, "dt": 0.01}},
         base.pendulum_rhs(), [np.sin(0.3), -np.cos(0.3), 0.0, 0.0],
     ),
     "rolling_disk": (
         {"name": "bench-disk", "model": {"name": "rolling_disk"},
-         "formulation": {"method": "baumgarte", "alpha": 5.0, "beta": 5.0, "gamma": 5.0},
+         "formulation": {"method": "baumgarte", "gamma": 5.0},
          "initial": {"qdot": {"x": 2.0, "theta": 0.4, "phi": 2.0}},
          "horizon": {"t_end": 100.0, "dt": 0.01}},
         base.rolling_disk_rhs(), [0, 0, 0, 0, 2.0, 0, 0.4, 2.0],
