@@ -7,15 +7,21 @@
 # optimum compressed in time; a probe IPOPT solves is an upper bound of the minimum
 # time, any other is taken as infeasible. Each probe minimizes the same effort. A
 # single NLP with T free did not converge (docs/optimize.md).
+# The optimum at the final T is then corrected by its replay (optimize.correction): the
+# 2 s mesh does not resolve the wheel-radius mode (0.58 s period), so the plain optimum's
+# replay ends 2.46e-3 m from the goal and passes |d| <= 0.525552 m by 0.8 mm; the NLP is
+# solved again with its targets shifted by the replay's miss (Broyden) and the d bound
+# tightened by the replay's excursion, until the replay meets both.
 # Verified by replaying the optimum at the final T with `dde run` (CVODES) in
 # results/ext-optimal-sfeir-min-time/replay/.
 # ASSUMED (the thesis poses no optimization): as ext-optimal-sfeir-table-5.2.yaml;
 #   the search's lower end 150 s (only the bracket's start; no probe there is solved),
 #   bracket width 2 s; 200 IPOPT iterations per probe (a probe that reaches them counts
-#   as not solved, so the result is an upper bound of the minimum time on this mesh).
+#   as not solved, so the result is an upper bound of the minimum time on this mesh);
+#   correction tolerance 1e-4 (a tenth of the issue's 1e-3 m), at most 4 more NLPs.
 # Measured (docs/optimize.md, "Shipped problems"): T = 191.04 s after 7 fixed-T problems
-# (182.03 s and 190.04 s stopped at the iteration limit), replayed endpoint error
-# 2.5e-3 m: the issue's 1e-3 m is missed on this mesh.
+# (182.03 s and 190.04 s stopped at the iteration limit); 2 correction rounds (38 + 74
+# IPOPT iterations); replayed endpoint error 2.7e-5 m, replayed max |d| 0.525527 m.
 name: ext-optimal-sfeir-min-time
 figure: "ext-min-time"
 description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, bisection on T)
@@ -27,6 +33,9 @@ optimize:
   final_time: {free: true, search: bisection, lower: 150.0, tolerance: 2.0}
   ipopt: {max_iter: 200, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
           hessian_approximation: limited-memory}
+  # the shortest T's optimum solved again with its targets shifted by its replay's miss
+  # (pipeline/run/optimize_correction.py), until the replay ends within 0.1 mm / 1e-4 rad
+  correction: {tolerance: 1.0e-4, rounds: 4}
   # make reproduce QUICK=1: the coarse mesh and a 16 s bracket (3 fixed-T problems)
   quick: {mesh: [[0.0186863, 4], [1.0, 24]],
           final_time: {free: true, search: bisection, lower: 150.0, tolerance: 16.0}}

@@ -15,7 +15,7 @@ Optimization and Nonlinear Equations, 8.1):
 each round one fixed-T NLP warm-started from the last optimum and one replay, until
 every terminal state of the replay is within ``tolerance`` of the goal. Where the
 transcription's error changes little with the optimum, A ≈ I and the first round
-already removes the miss (the minimum-time replay: 2.46e-3 m to 7e-6 m); where the
+already removes the miss (the minimum-time replay: 2.46e-3 m to 1.5e-5 m); where the
 replay end depends linearly on the targets, Broyden's method finds them in at most 2n
 rounds for n targets (D. M. Gay, SIAM J. Numer. Anal. 16, 1979). State bounds hold at
 the collocation points only, and the replay may pass them in between (the minimum-time
