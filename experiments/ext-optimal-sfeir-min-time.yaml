@@ -36,6 +36,9 @@ optimize:
   # the shortest T's optimum solved again with its targets shifted by its replay's miss
   # (pipeline/run/optimize_correction.py), until the replay ends within 0.1 mm / 1e-4 rad
   correction: {tolerance: 1.0e-4, rounds: 4}
-  # make reproduce QUICK=1: the coarse mesh and a 16 s bracket (3 fixed-T problems)
-  quick: {mesh: [[0.0186863, 4], [1.0, 24]],
+  # make reproduce QUICK=1: the coarse mesh and a 16 s bracket (4 fixed-T problems), the
+  # replay only checked (the coarse mesh's replay misses by 0.9 m, beyond what a shift
+  # can mend: the first corrected NLP stopped at its iteration limit, 50 s of CI for
+  # nothing)
+  quick: {mesh: [[0.0186863, 4], [1.0, 24]], correction: {rounds: 0},
           final_time: {free: true, search: bisection, lower: 150.0, tolerance: 16.0}}

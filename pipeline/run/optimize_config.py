@@ -71,7 +71,7 @@ def _signal_degree(v: Any, path: str) -> int:
 
 
 def _rounds(v: Any, path: str) -> int:
-    return _count(v, path, 1, 20)
+    return _count(v, path, 0, 20)
 
 
 def _weights(v: Any, path: str) -> dict[str, float]:
@@ -221,7 +221,8 @@ class Correction(ComponentConfig):
 
     tolerance: typed(positive) = param(1e-3, "state unit", "largest |replay end − target| "
                                        "accepted")
-    rounds: typed(_rounds) = param(4, "-", "most NLPs solved again")
+    rounds: typed(_rounds) = param(4, "-", "most NLPs solved again (0: the replay is only "
+                                   "checked)")
 
 
 class OptimizeConfig(ComponentConfig):

@@ -115,6 +115,14 @@ def test_a_ringing_loop_reaches_its_goal_in_the_replay(double_integrator, tmp_pa
     assert res.info["optimizer_terminal_error_max"] > 0.1
     assert res.info["correction_target"] == pytest.approx(
         next(r["target"] for r in rounds if r["chosen"]))
+    # rounds: 0 only checks the replay: the plain optimum, its miss recorded
+    checked = optimize_spec(_spec(loop, inputs=inputs,
+                                  objective={"effort": {"x_desired": 1.0}},
+                                  correction={"rounds": 0}), out=tmp_path / "checked")
+    assert len(checked.info["correction"]) == 1
+    assert not checked.info["correction"][0]["accepted"]
+    assert checked.info["replay_terminal_error_max"] == pytest.approx(
+        plain.info["replay_terminal_error_max"], rel=1e-12)
 
 
 def test_no_round_where_the_replay_already_meets_the_tolerance(double_integrator, tmp_path,
@@ -129,7 +137,8 @@ def test_no_round_where_the_replay_already_meets_the_tolerance(double_integrator
 
 @pytest.mark.parametrize(("section", "field"), [
     ({"correction": {"tolerance": 1e-3}, "terminal": {}}, "optimize.correction"),
-    ({"correction": {"rounds": 0}}, "optimize.correction.rounds"),
+    ({"correction": {"rounds": -1}}, "optimize.correction.rounds"),
+    ({"correction": {"rounds": 1.5}}, "optimize.correction.rounds"),
     ({"correction": {"tolerance": -1.0}}, "optimize.correction.tolerance"),
 ])
 def test_bad_correction_sections_name_the_field(double_integrator, tmp_path, section, field):
