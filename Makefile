@@ -10,7 +10,7 @@ TEST_JOBS ?= 2
 export MPLCONFIGDIR := $(CURDIR)/.mplconfig
 export MPLBACKEND := Agg
 
-.PHONY: install test lint bench reproduce montecarlo clean
+.PHONY: install test lint bench reproduce reproduce-thesis montecarlo clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -40,6 +40,10 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)
+
+# the thesis' own figures and tables only, without the ext-* studies beyond it
+reproduce-thesis: $(STAMP)
+	$(BIN)/dde reproduce --jobs $(JOBS) --thesis-only $(if $(QUICK),--quick,)
 
 # the full Monte-Carlo study of issue 19 (docs/extensions.md): 300 closed-loop + 300
 # open-loop runs, about an hour of CPU; afterwards reproduce draws table ext-montecarlo

@@ -11,6 +11,9 @@ import typer
 def reproduce(
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes")] = 2,
     quick: Annotated[bool, typer.Option(help="shortened horizons (a smoke test)")] = False,
+    thesis_only: Annotated[bool, typer.Option(
+        "--thesis-only", help="leave out the studies beyond the thesis (ext-* specs, "
+        "sweeps and entries)")] = False,
     check_figures: Annotated[bool, typer.Option(
         "--check-figures", help="only check that every figure and table exists")] = False,
     debug: Annotated[bool, typer.Option(
@@ -23,5 +26,6 @@ def reproduce(
     from pipeline.run.reproduce import main
 
     argv = ["--jobs", str(jobs), *(["--quick"] if quick else []),
+            *(["--thesis-only"] if thesis_only else []),
             *(["--check-figures"] if check_figures else []), *(["--debug"] if debug else [])]
     raise typer.Exit(main(argv))

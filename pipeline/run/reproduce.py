@@ -2,7 +2,11 @@
 up-to-date ones) on the crash-tolerant local pool, every shipped sweep, then draw every
 thesis figure and table and write results/REPRODUCTION.md (:mod:`pipeline.run.report`).
 
-    dde reproduce [--jobs N] [--quick] [--check-figures] [--debug]
+    dde reproduce [--jobs N] [--quick] [--thesis-only] [--check-figures] [--debug]
+
+``--thesis-only`` leaves out the studies beyond the thesis (specs and sweeps named
+``ext-*``, registry entries whose key holds ``ext-``: the optimizations, the Monte-Carlo
+sweeps, closed-loop Dubins following), which take most of a cold run's time.
 
 Exit 1 if any run, sweep, figure or table failed; each failure is one line on stderr
 and in REPRODUCTION.md (``--debug`` prints the tracebacks too). The progress bars name
@@ -32,13 +36,22 @@ def discover(root: Path = EXPERIMENTS) -> list[Path]:
 SWEEPS = EXPERIMENTS / "sweeps"
 
 
-def run_sweeps(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
-    """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped."""
+def is_beyond_spec(path: Path) -> bool:
+    """A spec or sweep of a study beyond the thesis (``experiments/ext-*.yaml``,
+    ``experiments/sweeps/ext-*.yaml``)."""
+    return Path(path).stem.startswith("ext-")
+
+
+def run_sweeps(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str, str, str]]:
+    """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped
+    (``thesis_only``: not the ``ext-*`` ones)."""
     from pipeline.errors import SpecError
     from pipeline.run.sweep import plan_from_raw, plan_sweep, run_sweep
 
     out = []
     for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
+        if thesis_only and is_beyond_spec(path):
+            continue
         try:
             # design=False: the workers design each structure's representative anyway
             # (warm-up); a design error is then that point's error row, reported below
@@ -134,10 +147,10 @@ def _running(order: list[str], done: set[str], jobs: int) -> str:
     return ", ".join(names)
 
 
-def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
+def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str, str, str]]:
     """Every spec not up to date, on the crash-tolerant pool that sweeps use (a run that
     kills its worker is pinned on itself and the others finish). The progress bar names
-    the experiments running."""
+    the experiments running. ``thesis_only``: not the ``ext-*`` specs."""
     from rich.progress import Progress
 
     from pipeline.run.executors import PoolBackend
@@ -148,6 +161,8 @@ def run_all(jobs: int, quick: bool) -> list[tuple[str, str, str]]:
     from pipeline.run.optimize import is_optimization, run_optimization
 
     for path in discover():
+        if thesis_only and is_beyond_spec(path):
+            continue
         if is_optimization(path):  # an optimize: spec (dde optimize, then its replay)
             out.append(run_optimization(path, quick, RESULTS))
             continue
@@ -278,9 +293,11 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
     return oc
 
 
-def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True):
+def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True,
+             thesis_only: bool = False):
     """Draw every figure/table whose inputs changed; reuse the others' outcomes.
-    Returns [(key, Outcome | Failure)] in registry order."""
+    Returns [(key, Outcome | Failure)] in registry order (``thesis_only``: without the
+    entries beyond the thesis)."""
     import dataclasses
     import json
 
@@ -295,7 +312,9 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     except (OSError, ValueError):
         stamps = {}
     outcomes = []
-    entries = list(REGISTRY.items())
+    from pipeline.figures import is_beyond
+
+    entries = [(k, e) for k, e in REGISTRY.items() if not (thesis_only and is_beyond(k))]
     with Progress(transient=False, disable=not progress) as bar:
         job = bar.add_task("figures and tables", total=len(entries))
         for key, entry in entries:
@@ -322,11 +341,13 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     return outcomes
 
 
-def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS) -> Path:
+def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS,
+                 thesis_only: bool = False) -> Path:
     """results/REPRODUCTION.md (:mod:`pipeline.run.report`)."""
     from pipeline.run import report
 
-    return report.write_report(outcomes, runs, wall, quick, results, QUICK_FRACTION)
+    return report.write_report(outcomes, runs, wall, quick, results, QUICK_FRACTION,
+                               thesis_only)
 
 
 THESIS_FIGURES = ["3.3", "3.4", "3.5", "4.2", "4.3", "4.4", "4.6", "4.7", "4.8", "4.9",
@@ -408,6 +429,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--thesis-only", action="store_true",
+                    help="leave out the studies beyond the thesis (ext-*)")
     ap.add_argument("--check-figures", action="store_true")
     ap.add_argument("--debug", action="store_true", help="print tracebacks of failures")
     args = ap.parse_args(argv)
@@ -423,17 +446,18 @@ def main(argv: list[str] | None = None) -> int:
     from pipeline.run.report import Failure, tally_line
 
     t0 = time.perf_counter()
-    runs = run_all(args.jobs, args.quick)
-    runs += run_sweeps(args.jobs, args.quick)
+    runs = run_all(args.jobs, args.quick, args.thesis_only)
+    runs += run_sweeps(args.jobs, args.quick, args.thesis_only)
     for path, status, msg in runs:
         if status == "failed":
             text = msg.strip() if args.debug else (msg.strip().splitlines() or [""])[0]
             print(f"FAILED {path}: {text}", file=sys.stderr)
-    outcomes = draw_all(debug=args.debug)
+    outcomes = draw_all(debug=args.debug, thesis_only=args.thesis_only)
     failed = [(k, oc) for k, oc in outcomes if isinstance(oc, Failure)]
     for key, oc in failed:
         print(f"FAILED {key}: {oc.message}", file=sys.stderr)
-    report = write_report(outcomes, runs, time.perf_counter() - t0, args.quick)
+    report = write_report(outcomes, runs, time.perf_counter() - t0, args.quick,
+                          thesis_only=args.thesis_only)
     n_runs_failed = sum(s == "failed" for _, s, _ in runs)
     print(f"wrote {report} ({len(outcomes)} figures/tables) in {time.perf_counter() - t0:.1f} s")
     print(f"verdicts: {tally_line(outcomes)}"
