@@ -37,8 +37,9 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         row["max_abs_H"] = float(np.max(np.abs(traj.residuals_holonomic)))
     if traj.residuals_nonholonomic is not None:
         row["max_abs_N"] = float(np.max(np.abs(traj.residuals_nonholonomic)))
-    if traj.energy is not None:
-        row["energy_drift"] = float(np.max(np.abs(traj.energy - traj.energy[0])))
+    if traj.energy is not None:  # NaN (written empty) for a failed run's infinite energy
+        with np.errstate(invalid="ignore"):
+            row["energy_drift"] = float(np.max(np.abs(traj.energy - traj.energy[0])))
     balance = traj.energy_balance()
     if balance is not None:
         row["energy_balance_error"] = float(np.max(np.abs(balance)))

@@ -183,6 +183,12 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     stats["wall_s"] = time.perf_counter() - wall0  # whole simulate() call
     stats["solver"] = exp.solver.method
     traj = evaluate_outputs(exp, t, X, p)
+    non_finite = traj.first_non_finite()
+    if non_finite is not None:  # a finite state whose energy etc. overflow: no result
+        failure, keep = _non_finite_outputs(exp, t, X, non_finite, failure)
+        if keep < len(t):
+            t, X = t[:keep], X[:keep]
+            traj = evaluate_outputs(exp, t, X, p)
     dae = loop._cache.get(("dae_function", exp.solver.compile))
     stats["rhs_tier"] = compiled.tier(dae) if dae is not None else "vm"
     stats["compile_s"] = compiled.gcc_waited() - gcc0  # waited for gcc inside simulate()
@@ -192,6 +198,33 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
         traj.complete = False
         traj.failure = failure
     return traj
+
+
+def _non_finite_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray,
+                        found: tuple[int, dict[str, float]],
+                        failure: dict | None) -> tuple[dict, int]:
+    """The failure of a run with a non-finite output at sample ``k`` (``found``), and
+    how many samples it keeps: those before ``k`` (at least the initial one, as a
+    failure at t = 0 keeps).
+
+    Where the integrator failed at that very sample (its last), its failure stays the
+    message (it says more: which derivative, which step) and the outputs are added
+    as ``non_finite_outputs``; else the outputs are the first cause, and the
+    integrator failure that came later, if any, is kept as ``then``."""
+    k, values = found
+    if failure is not None and k == len(t) - 1:
+        return {**failure, "non_finite_outputs": {"t": float(t[k]), **values},
+                "parameters": exp.system_parameters()}, max(k, 1)
+    names = ", ".join(values)
+    message = (f"non-finite output at t = {t[k]:g} ({names}) with a finite state: the "
+               "model cannot be evaluated there (an overflow at these parameters, a "
+               "singular mass matrix)")
+    out = {"message": message, "t": float(t[k]), "stage": "outputs",
+           "non_finite": values, "parameters": exp.system_parameters(),
+           "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False))}
+    if failure is not None:
+        out["then"] = failure.get("message", "")
+    return out, max(k, 1)
 
 
 LOCATE_DEPTH = 2  # a failed chunk is integrated again in CHUNKS pieces, this many levels

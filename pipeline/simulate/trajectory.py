@@ -61,10 +61,39 @@ class Trajectory:
         )
 
     def energy_balance(self) -> np.ndarray | None:
-        """E(t) − E(0) − W_in(t) + W_diss(t): zero up to integration error (ideal constraints)."""
+        """E(t) − E(0) − W_in(t) + W_diss(t): zero up to integration error (ideal constraints).
+
+        NaN where the energy is not finite: only a failed run keeps such a sample (the
+        initial one; ``simulate`` stops at the first non-finite output), and its
+        ``failure`` says why."""
         if self.energy is None or self.work_input is None or self.work_dissipated is None:
             return None
-        return self.energy - self.energy[0] - self.work_input + self.work_dissipated
+        with np.errstate(invalid="ignore"):  # inf − inf: NaN, said by the failure
+            return self.energy - self.energy[0] - self.work_input + self.work_dissipated
+
+    def first_non_finite(self) -> tuple[int, dict[str, float]] | None:
+        """The first sample at which a recorded output (energy, inputs, multipliers,
+        constraint residuals) is not finite, and the non-finite values there by name;
+        None if every output is finite. The state is checked during the integration;
+        these are functions of it (and of the parameters) that can overflow on their
+        own, e.g. E = m g y with m = 1.8e308 kg."""
+        series = [(["energy"], None if self.energy is None else self.energy[:, None]),
+                  (self.input_names, self.inputs),
+                  (self.multiplier_names, self.multipliers),
+                  (self.holonomic_names, self.residuals_holonomic),
+                  (self.nonholonomic_names, self.residuals_nonholonomic)]
+        series = [(names, np.asarray(a, float)) for names, a in series
+                  if a is not None and np.size(a)]
+        if all(np.all(np.isfinite(a)) for _, a in series):
+            return None
+        k = min(int(np.argmin(np.all(np.isfinite(a), axis=1))) for _, a in series
+                if not np.all(np.isfinite(a)))
+        values = {}
+        for names, a in series:
+            for j, v in enumerate(a[k]):
+                if not np.isfinite(v):
+                    values[names[j] if j < len(names) else f"column {j}"] = float(v)
+        return k, values
 
     def final_state(self) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.state_names, self.state[-1], strict=True)}

@@ -544,3 +544,34 @@ def test_a_casadi_failure_late_in_a_merged_chunk_keeps_the_samples_before_it(wor
     # two levels of 8 pieces: the failing piece is at most 8 s / 64 long
     assert T_FAIL - 8.0 / 64 - 0.011 <= traj.t[-1] < T_FAIL
     assert np.all(np.isfinite(traj.state)) and np.all(np.diff(traj.t) > 0)
+
+
+def test_bug_fuzz_infinite_energy_is_a_numerical_failure_without_nan_arithmetic(dde,
+                                                                                workdir):
+    """tests/reliability/test_fuzz.py::test_fuzz_numbers_run_or_fail_cleanly drew
+    m = 1.7976931348623157e308 kg (the largest double, one of its EVIL_FLOATS) for the
+    pendulum: a finite state, but E = m g y overflows to -inf (and λ̇ to NaN) at t = 0.
+    The run failed (exit 3, the right-hand side is NaN at its first call), yet its
+    partial trajectory carried E = -inf and the summary took inf − inf ("invalid value
+    encountered in subtract", energy_drift NaN). Now the non-finite outputs are named
+    in the diagnostics with the parameters, and nothing computes with them."""
+    import warnings
+
+    spec = pendulum(model={"params": {"m": 1.7976931348623157e308}},
+                    initial={"q": {"x": 0.6, "y": -0.8}})
+    path = write(workdir, spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the module filter ignores them
+        res = dde("run", path, "-q")
+    assert res.exit_code == 3, (res.output, res.exception)
+    err = res.stderr[res.stderr.index("simulation failed: "):]
+    assert "  non_finite_outputs: {'t': 0.0, 'energy': -inf" in err, err
+    assert "  parameters: {'m': 1.7976931348623157e+308" in err, err
+    failed = workdir / "results" / "num-pendulum-failed"
+    meta = json.loads((failed / "run.json").read_text())
+    assert meta["complete"] is False
+    assert meta["failure"]["non_finite_outputs"]["energy"] == -np.inf
+    traj, _ = read_trajectory(failed / "trajectory.h5")
+    assert traj.t.tolist() == [0.0] and np.all(np.isfinite(traj.state))
+    row = (failed / "summary.csv").read_text().splitlines()
+    assert dict(zip(row[0].split(","), row[1].split(","), strict=True))["energy_drift"] == ""

@@ -88,3 +88,30 @@ def test_monitor_samples_are_not_outputs():
     traj = simulate(build(spec).experiment)
     assert traj.complete and traj.t.tolist() == [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0,
                                                  40.0]
+
+
+def test_a_non_finite_output_with_a_finite_state_stops_the_run_before_it(monkeypatch):
+    """The state is checked as it is integrated; outputs that overflow on their own
+    (E = m g y at m = 1.8e308 kg: test_numerics.py::test_bug_fuzz_infinite_energy_*)
+    end the run at the first such sample: a failure naming them, the samples before it
+    kept unchanged (an energy of inf from sample 3 on, injected here)."""
+    import pipeline.simulate.run as run_mod
+
+    clean = simulate(build(_disk()).experiment)
+    real = run_mod.evaluate_outputs
+
+    def overflowing(exp, t, X, p):
+        traj = real(exp, t, X, p)
+        traj.energy[3:] = np.inf
+        return traj
+
+    monkeypatch.setattr(run_mod, "evaluate_outputs", overflowing)
+    traj = simulate(build(_disk()).experiment)
+    assert clean.complete and clean.first_non_finite() is None
+    assert not traj.complete and traj.failure["stage"] == "outputs"
+    assert traj.failure["t"] == clean.t[3] and traj.failure["non_finite"] == {"energy": np.inf}
+    assert "non-finite output at t = 0.03 (energy)" in traj.failure["message"]
+    assert "then" not in traj.failure  # the integrator itself succeeded
+    np.testing.assert_array_equal(traj.t, clean.t[:3])
+    np.testing.assert_array_equal(traj.state, clean.state[:3])  # bit-identical before it
+    assert traj.first_non_finite() is None
