@@ -35,10 +35,14 @@ def run(raw: dict):
 
 
 # `make test` runs the suite on 2 pytest-xdist workers (--dist loadgroup): the tests that
-# keep several processes busy at once (process pools, Dask clusters, concurrent dde
-# runs) share this group, so they run one after another on one worker, beside the
-# single-process tests of the other, and never two of them together (docs/testing.md)
+# keep several processes busy at once share one of two groups, so that within a group
+# they run one after another, and the two groups run side by side on the two workers
+# from the start, the single-process tests filling in around them (docs/testing.md):
+# MANY_PROCESSES: local process pools and Dask LocalClusters (test_sweep, test_sweep_store);
+# MANY_RUNS: real `dde` processes killed or run at once, and the external Dask cluster
+# (test_signals, test_concurrency, test_sweep_remote)
 MANY_PROCESSES = pytest.mark.xdist_group("many-processes")
+MANY_RUNS = pytest.mark.xdist_group("many-runs")
 
 
 

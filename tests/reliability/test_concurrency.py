@@ -29,9 +29,9 @@ from pipeline.io.hdf5 import read_trajectory
 from pipeline.io.store import _swap_into_place, destination_lock
 from pipeline.run.assemble import build
 from pipeline.spec import load_spec
-from tests.helpers import MANY_PROCESSES, wheel_pd_controller
+from tests.helpers import MANY_RUNS, wheel_pd_controller
 
-pytestmark = MANY_PROCESSES  # several dde runs or publishers at once
+pytestmark = MANY_RUNS  # several dde runs or publishers at once
 
 NAME = "conc-wheel"
 SPEC = {

@@ -40,7 +40,7 @@ from pipeline.io.store import clean_debris, destination_lock
 from pipeline.run.assemble import build
 from pipeline.run.single import run_spec
 from pipeline.spec import load_spec
-from tests.helpers import MANY_PROCESSES, cpu_seconds, wheel_pd_controller
+from tests.helpers import MANY_RUNS, cpu_seconds, wheel_pd_controller
 
 NAME = "kill-wheel"
 SPEC = {
@@ -53,7 +53,7 @@ SPEC = {
     "solver": {"method": "cvodes_bdf", "rtol": 1.0e-9, "atol": 1.0e-11},
 }
 N_SAMPLES = 10_001
-KILLS = int(os.environ.get("DDE_KILLS", "24"))
+KILLS = int(os.environ.get("DDE_KILLS", "20"))  # the guarantee is for at least 20
 SEED = int(os.environ.get("DDE_KILL_SEED", "20241213"))
 LANES = 2
 SOLVE_CPU_LIMIT_S = 60  # RLIMIT_CPU of a run meant to be stopped by a signal (minutes of CPU)
@@ -165,7 +165,7 @@ def lane(work: Path, plan: list[tuple[int, str, float, bool]], spec_hash: str,
         errors.append(exc)
 
 
-@MANY_PROCESSES
+@MANY_RUNS
 def test_random_kills_never_leave_a_partial_or_corrupt_result(tmp_path):
     """At least 20 real ``dde run`` processes killed at seeded random moments."""
     assert KILLS >= 20 or "DDE_KILLS" in os.environ

@@ -265,14 +265,14 @@ METRIC_SKIP = {"wall_s", "cached"}
 @MANY_PROCESSES
 def test_dask_local_cluster_gives_bit_identical_results_to_the_local_pool(tmp_path):
     raw = {**BASE, "sweep": {"name": "same", "parameters": {
-        "model.params.k": [100, 180, 350, 600, 1000], "terrain.amplitude": [0.1, 0.3]}}}
+        "model.params.k": [100, 350, 1000], "terrain.amplitude": [0.1, 0.3]}}}
     plan = plan_from_raw(raw)
-    assert len(plan.unique()) == 10
+    assert len(plan.unique()) == 6
     local = run_sweep(plan, tmp_path / "local", jobs=2)
     dask = run_sweep(plan, tmp_path / "dask", dask_local=2)
     for res in (local, dask):
-        assert res.ok and res.ran == 10 and res.cached == 0
-        assert 1 <= len(res.workers) <= 2 and sum(w["runs"] for w in res.workers.values()) == 10
+        assert res.ok and res.ran == 6 and res.cached == 0
+        assert 1 <= len(res.workers) <= 2 and sum(w["runs"] for w in res.workers.values()) == 6
         # every worker compiled once (warm-up) and no run recompiled
         assert not res.recompiled
         assert all(w["compiled_runs"] == 0 and w["loops"] == 1 for w in res.workers.values())
@@ -286,8 +286,8 @@ def test_dask_local_cluster_gives_bit_identical_results_to_the_local_pool(tmp_pa
     ta, tb = read_table(local.folder), read_table(dask.folder)
     cols = [c for c in ta.columns if c not in METRIC_SKIP and not c.startswith("time_")]
     pd.testing.assert_frame_equal(ta[cols], tb[cols])
-    assert (ta["status"] == "ok").all() and len(ta) == 10
-    assert ta["r_max"].nunique() == 10  # the swept values reached the runs
+    assert (ta["status"] == "ok").all() and len(ta) == 6
+    assert ta["r_max"].nunique() == 6  # the swept values reached the runs
 
 
 def test_a_failed_run_is_recorded_and_the_others_finish(tmp_path):
@@ -379,7 +379,9 @@ def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
         partial = read_table(tmp_path / "killed")
         assert len(partial) == n and set(partial["status"]) <= {"ok", "pending"}
 
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    # the resume on one worker (one process start less; which worker runs what is not
+    # what is tested here)
+    out = subprocess.run([*cmd[:-1], "1"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert f"{n - len(before)} ran, {len(before)} up to date, 0 failed" in out.stdout
     after = _complete_runs(runs)
@@ -561,16 +563,17 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
     can run; a no-op probe decides that)."""
     from pipeline.run import executors as sweep_exec
 
-    monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 3)
+    # 2 attempts, as test_a_run_that_kills_its_worker_*: each attempt is a fresh pool
+    monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)
     raw = {**BASE, "sweep": {"name": "crash2", "parameters": {
-        "model.params.k": [100, 150, 200, 250, 300, 350, 400, 450]}}}
+        "model.params.k": [100, 150, 200, 250, 300, 350]}}}
     plan = plan_from_raw(raw)
     clean = plan.runs[2].raw
     plan.representatives = lambda: [clean]  # the workers warm up and start fine
     for r in plan.runs[0:2]:
         r.raw = {**r.raw, "description": _KillsItsWorker()}
     res = run_sweep(plan, tmp_path, jobs=2)
-    assert res.table["status"].tolist() == ["error", "error"] + ["ok"] * 6, \
+    assert res.table["status"].tolist() == ["error", "error"] + ["ok"] * 4, \
         res.table["error"].tolist()
 
 

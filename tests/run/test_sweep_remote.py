@@ -26,7 +26,7 @@ import yaml
 
 from pipeline.run.sweep import plan_from_raw, read_table, run_sweep
 from pipeline.run.transfer import missing_outputs
-from tests.helpers import MANY_PROCESSES
+from tests.helpers import MANY_RUNS
 from tests.run.test_sweep import BASE
 
 pytest.importorskip("distributed")
@@ -42,7 +42,7 @@ def _namespaces_work() -> bool:
 
 pytestmark = [pytest.mark.skipif(not _namespaces_work(),
                                  reason="needs mount namespaces (unshare -m as root)"),
-              MANY_PROCESSES]  # a scheduler, two workers and the client
+              MANY_RUNS]  # a scheduler, two workers and the client
 
 
 class Cluster:
@@ -99,15 +99,27 @@ class Cluster:
             p.wait()
 
 
-@pytest.fixture
-def blind_cluster(tmp_path):
-    client = tmp_path / "client"
+def _blind_cluster(root: Path):
+    client = root / "client"
     client.mkdir()
-    cluster = Cluster(tmp_path / "cluster", hidden=client)
+    cluster = Cluster(root / "cluster", hidden=client)
     try:
         yield cluster, client
     finally:
         cluster.close()
+
+
+@pytest.fixture(scope="module")
+def shared_cluster(tmp_path_factory):
+    """One cluster for the tests that leave it as they found it (each sweep has a name
+    of its own): a scheduler and two workers started once instead of per test."""
+    yield from _blind_cluster(tmp_path_factory.mktemp("shared-cluster"))
+
+
+@pytest.fixture
+def blind_cluster(tmp_path):
+    """A cluster of the test's own (it kills a worker)."""
+    yield from _blind_cluster(tmp_path)
 
 
 def _state(path: Path) -> bytes:
@@ -122,9 +134,9 @@ def _plan(n: int, name: str, t_end: float = 0.5):
     return plan_from_raw(raw)
 
 
-def test_workers_that_cannot_see_the_results_folder_return_the_outputs(blind_cluster,
+def test_workers_that_cannot_see_the_results_folder_return_the_outputs(shared_cluster,
                                                                        tmp_path):
-    cluster, client = blind_cluster
+    cluster, client = shared_cluster
     plan = _plan(6, "blind")
     local = run_sweep(plan, tmp_path / "local", jobs=2)
     remote = run_sweep(plan, client / "results", scheduler=cluster.address)
@@ -150,9 +162,9 @@ def test_workers_that_cannot_see_the_results_folder_return_the_outputs(blind_clu
     assert again.ok and again.ran == 6
 
 
-def test_a_run_reported_done_without_its_files_is_an_error_naming_the_worker(blind_cluster):
+def test_a_run_reported_done_without_its_files_is_an_error_naming_the_worker(shared_cluster):
     """--shared-results on workers without the shared folder: the old silent loss."""
-    cluster, client = blind_cluster
+    cluster, client = shared_cluster
     plan = _plan(3, "lost")
     res = run_sweep(plan, client / "results", scheduler=cluster.address, shared_results=True)
     table = read_table(res.folder)

@@ -38,7 +38,7 @@ def _state(path) -> bytes:
 def test_a_sweep_into_a_url_matches_the_folder_sweep_and_resumes(tmp_path):
     plan = _plan("url")
     url = f"file://{tmp_path}/bucket/prefix"
-    local = run_sweep(plan, tmp_path / "local", jobs=2)
+    local = run_sweep(plan, tmp_path / "local", jobs=1)  # one worker: one spawn less
     remote = run_sweep(plan, url, jobs=2)
     assert local.ok and remote.ok and remote.ran == 4
     assert remote.folder == f"{url}/url"
