@@ -387,7 +387,12 @@ overrides = st.lists(
 # test_bug_*_type_list_is_a_spec_error), scipy's failures as internal errors
 # (pipeline/simulate/integrators.py: test_reliability_numerics.py::test_bug_scipy_*
 # and test_bug_radau_nan_jacobian) and SpecError messages of tens of kilobytes
-# (pipeline/errors.py: test_bug_spec_error_messages_stay_short).
+# (pipeline/errors.py: test_bug_spec_error_messages_stay_short). Issue 16: a mass of
+# 1.7976931348623157e308 kg (EVIL_FLOATS) in test_fuzz_numbers_run_or_fail_cleanly gave
+# a finite state with E = m g y = -inf; the failed run's summary computed inf - inf
+# (NaN, a RuntimeWarning). The first non-finite output now ends a run and is named in
+# its diagnostics (pipeline/simulate/run.py:
+# test_numerics.py::test_bug_fuzz_infinite_energy_is_a_numerical_failure_*).
 KNOWN_BUGS: dict[str, tuple[type, str, str]] = {}
 
 
