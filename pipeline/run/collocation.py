@@ -78,6 +78,7 @@ class Problem:
     t_start: float = 0.0
     start_join: ca.Function | None = None
     end_join: ca.Function | None = None
+    threads: int = 1  # threads evaluating the mapped functions; the answer is the same
 
     @property
     def ncoef(self) -> int:
@@ -186,7 +187,8 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     guess (default: the initial state held, signals 0). ``ipopt``: IPOPT options.
     The best iterate is returned whatever IPOPT's status (``success`` says).
     The interval function is built once in SX and mapped over the mesh, so IPOPT's
-    derivatives (exact Hessian) are those of one interval, evaluated N times.
+    derivatives (exact Hessian) are those of one interval, evaluated N times (on
+    ``problem.threads`` threads).
     """
     if scheme not in SCHEMES:
         raise ValueError(f"scheme {scheme!r}; valid: {SCHEMES}")
@@ -253,8 +255,13 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     hs = (T - ts) * ca.DM(np.diff(mesh)).T
     P = ca.repmat(ca.DM(pb.p), 1, N)
     pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
-    ode, run = pb.ode.map(N), pb.running.map(N) if pb.running is not None else None
-    path_f = pb.path.map(N) if pb.path is not None else None
+    # with threads > 1 CasADi's thread map evaluates the columns (and their derivatives)
+    # side by side: each column is the same computation, so the NLP is the same bit for
+    # bit (tests/run/test_collocation_threads.py); 1.35 x on the Table 5.2 problem
+    par = ("thread", int(pb.threads)) if pb.threads > 1 else ()
+    ode = pb.ode.map(N, *par)
+    run = pb.running.map(N, *par) if pb.running is not None else None
+    path_f = pb.path.map(N, *par) if pb.path is not None else None
     g, lbg, ubg = [], [], []
     costs = ca.MX.zeros(1, N)
     path = []

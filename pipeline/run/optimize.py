@@ -223,11 +223,26 @@ def build_problem(raw: dict, quick: bool = False):
         time_weight=obj.time if obj else 0.0, running=running_fun, path=path_fun,
         path_lower=lower, path_upper=upper, terminal=terminal, terminal_target=target,
         terminal_tol=cfg.terminal_tolerance, x_lower=xl, x_upper=xu, t_start=t_start,
-        start_join=start_join, end_join=end_join)
+        start_join=start_join, end_join=end_join, threads=evaluation_threads())
     helpers = {"u": u_fun, "running": running_fun, "states": states,
                "window": (t_start, t_stop), "windowed": t_start > 0 or t_stop < exp.t_end,
                "t_end": exp.t_end}
     return built, cfg, problem, base, base_spec, helpers
+
+
+def evaluation_threads() -> int:
+    """Threads for the NLP's function evaluations: the cores this process may use, or 1
+    in a worker process (a sweep's pool or a Dask worker already keeps every core busy
+    with one point each)."""
+    import multiprocessing
+    import os
+
+    if multiprocessing.parent_process() is not None:
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def window(cfg: OptimizeConfig, t_end: float) -> tuple[float, float]:
@@ -575,6 +590,7 @@ def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
                             "iterations": sol.iterations, "objective": sol.objective,
                             "constraint_violation": sol.constraint_violation,
                             "t_final": sol.t_final, "solve_s": solve_s,
+                            "threads": problem.threads,
                             "n_variables": sol.stats["n_variables"]}
     if helpers["windowed"]:
         info["window_start"], info["window_end"] = helpers["window"]

@@ -61,3 +61,25 @@ def test_table_evaluates_monomials_in_local_time():
     breaks = np.array([0.0, 1.0, 3.0])
     coef = np.array([[1.0, 2.0], [5.0, -1.0]])
     assert evaluate_table(breaks, coef, [0.5, 1.0, 2.0, 3.0]).tolist() == [2.0, 5.0, 4.5, 4.0]
+
+
+def test_threads_give_the_same_answer_bit_for_bit():
+    """``Problem.threads`` only spreads the mapped functions' columns over threads: a
+    nonlinear problem (ẋ = sin x + u, min ∫ x² + u², x(0) = 1) solved on 1 and on 2
+    threads takes the same iterations to the same numbers, exactly."""
+    import dataclasses
+
+    args = _args(1, 3)
+    u = _signal(args)
+    x = args[1]
+    base = Problem(ode=ca.Function("f", args, [ca.sin(x) + u]), nx=1,
+                   signals=[Signal("u", 2)], x0=np.ones(1), p=np.zeros(0), t_final=2.0,
+                   running=ca.Function("L", args, [x**2 + u**2]))
+    mesh = np.linspace(0, 1, 41)
+    one = solve(base, mesh, 3, "radau", ipopt={"print_level": 0})
+    two = solve(dataclasses.replace(base, threads=2), mesh, 3, "radau",
+                ipopt={"print_level": 0})
+    assert one.success and two.success and one.iterations == two.iterations
+    assert one.objective == two.objective
+    assert np.array_equal(one.coll_states, two.coll_states)
+    assert np.array_equal(one.coefficients["u"], two.coefficients["u"])
