@@ -201,13 +201,22 @@ def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str
 
 
 def _input_key(entry, results: Path) -> str | None:
-    """Hash of what a figure depends on: its code and the spec_hash of every input run."""
+    """Hash of what a figure depends on: its code, the spec_hash of every input run and
+    the table of every input sweep (``sweeps/<name>``: its sweep.csv, else .parquet)."""
     import hashlib
     import inspect
     import json
 
     h = hashlib.sha256(inspect.getsource(inspect.getmodule(entry.draw)).encode())
     for name in entry.experiments:
+        if name.startswith("sweeps/"):
+            folder = results / name.removeprefix("sweeps/")
+            table = next((folder / f for f in ("sweep.csv", "sweep.parquet")
+                          if (folder / f).is_file()), None)
+            if table is None:
+                return None
+            h.update(hashlib.sha256(table.read_bytes()).digest())
+            continue
         try:
             info = json.loads((results / name / "run.json").read_text())
         except (OSError, ValueError):

@@ -228,6 +228,28 @@ def test_thesis_only_leaves_out_every_ext_spec_sweep_and_entry(tmp_path, monkeyp
     assert (results / "ext-demo-sweep" / "sweep.csv").is_file()
 
 
+def test_a_sweep_figure_is_redrawn_only_when_its_table_changes(tmp_path, monkeypatch):
+    """A figure drawn from a sweep (input ``sweeps/<name>``) is keyed on the sweep's
+    table: a second reproduce with nothing changed reuses it, a changed table redraws."""
+    calls = []
+
+    def from_sweep(results, out):
+        calls.append(1)
+        return _good(results, out)
+
+    reg = _fake_registry(monkeypatch, {})
+    reg.register("fig-sweepy", Entry("fig-sweepy", "c", ["sweeps/demo"], from_sweep))
+    results = tmp_path / "results"
+    (results / "demo").mkdir(parents=True)
+    (results / "demo" / "sweep.csv").write_text("k,x\n1,2\n")
+    reproduce.draw_all(results, progress=False)
+    reproduce.draw_all(results, progress=False)
+    assert len(calls) == 1
+    (results / "demo" / "sweep.csv").write_text("k,x\n1,3\n")
+    reproduce.draw_all(results, progress=False)
+    assert len(calls) == 2
+
+
 def test_beyond_the_thesis_renders_with_none_present(tmp_path, monkeypatch):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good})
