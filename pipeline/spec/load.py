@@ -127,7 +127,28 @@ def load_yaml(path: str | Path) -> dict:
     return parse_yaml(text)
 
 
+PARSE_MEMO_ENTRIES = 256  # specs parsed once per process (dde reproduce reads each
+PARSE_MEMO_TEXT = 64_000  # spec and base 2-3 times); larger texts are parsed every time
+_PARSED: dict[str, dict] = {}
+
+
 def parse_yaml(text: str) -> dict:
+    """The spec mapping of ``text`` (SpecError naming the line for malformed YAML). The
+    same text is parsed once per process (the memo holds at most ``PARSE_MEMO_ENTRIES``
+    texts of at most ``PARSE_MEMO_TEXT`` characters); each call gets its own copy."""
+    import copy
+
+    if text in _PARSED:
+        return copy.deepcopy(_PARSED[text])
+    data = _parse_yaml(text)
+    if len(text) <= PARSE_MEMO_TEXT:
+        if len(_PARSED) >= PARSE_MEMO_ENTRIES:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[text] = copy.deepcopy(data)
+    return data
+
+
+def _parse_yaml(text: str) -> dict:
     try:
         data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
     except SpecError:
