@@ -131,9 +131,9 @@ def min_time_table(results: Path, out: Path) -> Outcome:
         row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
         row["bracket_low_status"] = next((p["status"] for p in info.get("bisection", [])
                                           if p["t_final"] == lo), "")
-        # NLPs solved again by the terminal correction (optimize.correction)
-        row["correction_rounds"] = sum(1 for r in info.get("correction", [])[1:]
-                                       if r.get("replay_miss") is not None)
+        # NLPs solved again by the terminal correction (optimize.correction): every
+        # record after the first is one, solved or not
+        row["correction_rounds"] = len(info.get("correction", [])[1:])
         row["ipopt_solves"] += row["correction_rounds"]
         rows.append(row)
     df = pd.DataFrame(rows)

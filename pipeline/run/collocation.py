@@ -153,6 +153,20 @@ def coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.n
     return tau, C, D, B
 
 
+def warm_start(sol: Solution, scale: float = 1.0):
+    """(state guess, signal guesses) for :func:`solve` from a previous optimum: its
+    trajectory at t · ``scale`` (``scale`` = T_old / T_new compresses it onto a shorter
+    horizon), held at its ends."""
+    lo, hi = sol.breaks[0], sol.breaks[-1]
+
+    def gx(t):
+        return sol.state(np.clip(np.atleast_1d(t) * scale, lo, hi))
+
+    gw = {n: (lambda t, n=n: sol.signal(n, np.clip(np.atleast_1d(t) * scale, lo, hi)))
+          for n in sol.coefficients}
+    return gx, gw
+
+
 def _coef_slices(signals: list[Signal]) -> list[slice]:
     out, i = [], 0
     for s in signals:
@@ -257,7 +271,7 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
     # with threads > 1 CasADi's thread map evaluates the columns (and their derivatives)
     # side by side: each column is the same computation, so the NLP is the same bit for
-    # bit (tests/run/test_collocation_threads.py); 1.35 x on the Table 5.2 problem
+    # bit (tests/run/test_collocation.py); 1.35 x on the Table 5.2 problem
     par = ("thread", int(pb.threads)) if pb.threads > 1 else ()
     ode = pb.ode.map(N, *par)
     run = pb.running.map(N, *par) if pb.running is not None else None

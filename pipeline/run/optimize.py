@@ -318,15 +318,7 @@ def bisect_final_time(problem: collocation.Problem, mesh: np.ndarray, cfg: Optim
     lo, hi = ft.lower, problem.t_final
     while best.success and hi - lo > ft.tolerance:
         mid = 0.5 * (lo + hi)
-        scale, last = best.t_final / mid, best
-
-        def wx(t, scale=scale, last=last):
-            return last.state(np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final))
-
-        ww = {n: (lambda t, n=n, scale=scale, last=last:
-                  last.signal(n, np.clip(np.atleast_1d(t) * scale, 0.0, last.t_final)))
-              for n in last.coefficients}
-        s = at(mid, wx, ww)
+        s = at(mid, *collocation.warm_start(best, best.t_final / mid))
         probes.append(probe(s))
         if s.success:
             hi, best = mid, s
@@ -456,12 +448,18 @@ def _replay_check(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
             raise SimulationFailure(f"the replay of {name}'s optimum failed during the "
                                     "correction", dict(traj.failure or {}))
         t0, t1 = float(sol.breaks[0]), float(sol.breaks[-1])
-        end = _at(traj, t1) if windowed else traj.state[-1]
+        end = _replay_end(traj, sol, windowed)
         span = traj.state[(traj.t >= t0 - 1e-9) & (traj.t <= t1 + 1e-9), :len(sol.states[0])]
         return ReplayCheck(np.array([end[traj.state_names.index(n)] for n in cfg.terminal]),
                            span.min(axis=0), span.max(axis=0))
 
     return check
+
+
+def _replay_end(traj, sol: collocation.Solution, windowed: bool) -> np.ndarray:
+    """The replay's state where the optimized span ends: the window's end, else its last
+    sample."""
+    return _at(traj, float(sol.breaks[-1])) if windowed else traj.state[-1]
 
 
 def _at(traj, t: float) -> np.ndarray:
@@ -480,7 +478,7 @@ def _verify(sol, problem, cfg, traj, windowed: bool = False) -> dict:
     out: dict[str, Any] = {}
     names = traj.state_names
     t_stop = float(sol.breaks[-1])
-    end_state = _at(traj, t_stop) if windowed else traj.state[-1]
+    end_state = _replay_end(traj, sol, windowed)
     if cfg.terminal:
         rep = np.array([end_state[names.index(n)] for n in cfg.terminal])
         opt = np.array([sol.states[-1, names.index(n)] for n in cfg.terminal])

@@ -38,17 +38,6 @@ import numpy as np
 from pipeline.run import collocation
 
 
-def warm_guess(sol: collocation.Solution):
-    """(state guess, signal guesses) continuing ``sol`` on the same [t_start, T]."""
-    def gx(t):
-        return sol.state(np.clip(np.atleast_1d(t), sol.breaks[0], sol.breaks[-1]))
-
-    gw = {n: (lambda t, n=n: sol.signal(n, np.clip(np.atleast_1d(t), sol.breaks[0],
-                                                  sol.breaks[-1])))
-          for n in sol.coefficients}
-    return gx, gw
-
-
 @dataclasses.dataclass(frozen=True)
 class ReplayCheck:
     """What the correction reads from one replay: the terminal states (the order of the
@@ -121,7 +110,7 @@ def correct_by_replay(problem: collocation.Problem, mesh: np.ndarray, degree: in
             except np.linalg.LinAlgError:
                 target = target - miss
         lower, upper = lower + 1.1 * below, upper - 1.1 * above
-        gx, gw = warm_guess(current)
+        gx, gw = collocation.warm_start(current)
         nxt = collocation.solve(dataclasses.replace(fixed, terminal_target=target,
                                                     x_lower=lower, x_upper=upper),
                                 mesh, degree, scheme, gx, gw, ipopt)
