@@ -23,7 +23,7 @@ from pipeline.version import __version__
 _PACKAGES = {"run": "pipeline.run", "simulate": "pipeline.simulate"}
 _EXPORTS = {
     "load_spec": "pipeline.run.api",
-    "sweep": "pipeline.run.api",
+    "sweep": "pipeline.batch.api",
     "load_result": "pipeline.run.api",
     "Result": "pipeline.run.api",
     "Spec": "pipeline.spec.schema",

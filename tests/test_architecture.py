@@ -25,7 +25,10 @@ FLOORS: list[set[str]] = [
     {"analysis", "spec"},
     {"io"},  # pipeline
     {"figures"},
-    {"run"},
+    {"run"},  # one run of any kind
+    {"optimize"},  # the optimization kind
+    {"batch"},  # many runs of any kind
+    {"reproduce"},  # the thesis build
     {"cli", "bench"},  # faces
     {"<face>"},  # pipeline/__init__.py: the public API
 ]

@@ -19,7 +19,7 @@ TARGET_S = 30.0
 
 
 def bench(spec: Path = SPEC, quick: bool = False) -> dict:
-    from pipeline.run.optimize import optimize_spec
+    from pipeline.optimize.problem import optimize_spec
     from pipeline.spec import load_spec
 
     raw = load_spec(spec)

@@ -150,8 +150,8 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
     for path in specs:
         try:
             raw = load_spec(path, overrides or [])
-            if "optimize" in raw:  # dde optimize's section (pipeline/run/optimize_config.py)
-                from pipeline.run.optimize_config import validate_optimize
+            if "optimize" in raw:  # dde optimize's section (pipeline/spec/optimize.py)
+                from pipeline.spec.optimize import validate_optimize
 
                 validate_optimize(raw.pop("optimize"))
             b = (build if deep else resolve)(raw)

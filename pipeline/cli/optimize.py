@@ -1,5 +1,5 @@
 """``dde optimize SPEC``: optimal open-loop inputs by direct collocation (registered on the
-typer app in :mod:`pipeline.cli.main`; the work is :mod:`pipeline.run.optimize`).
+typer app in :mod:`pipeline.cli.main`; the work is :mod:`pipeline.optimize.problem`).
 
 Exit codes: 0 solved and replayed, 2 invalid spec or ``optimize:`` section (the field
 is named), 3 IPOPT failed (status printed; the best iterate kept with complete = false)
@@ -35,7 +35,7 @@ def optimize(
     optimization.h5, inputs.csv, replay.yaml, and verify the optimum by replaying it with
     dde run (CVODES) into replay/."""
     from pipeline.errors import SimulationFailure, SpecError
-    from pipeline.run.optimize import optimize_spec
+    from pipeline.optimize.problem import optimize_spec
     from pipeline.spec import load_spec
 
     try:

@@ -23,7 +23,7 @@ def reproduce(
     and table into results/, write results/REPRODUCTION.md. Exits 1 if anything failed
     (one line per failure; tracebacks only with --debug) and ends with the tally of
     verdicts."""
-    from pipeline.run.reproduce import main
+    from pipeline.reproduce.build import main
 
     argv = ["--jobs", str(jobs), *(["--quick"] if quick else []),
             *(["--thesis-only"] if thesis_only else []),

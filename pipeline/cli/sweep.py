@@ -26,7 +26,7 @@ def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, ke
 
 
 def _check_options(count, seed, method, scheduler, results: str) -> None:
-    """The options the backend check leaves (pipeline.run.sweep.check_backend_options),
+    """The options the backend check leaves (pipeline.batch.sweep.check_backend_options),
     checked before anything is created on disk (exit 2 naming the option)."""
     from pipeline.cli import options
     from pipeline.errors import SpecError
@@ -87,8 +87,8 @@ def sweep(
                                  "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
+    from pipeline.batch.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
 
     signal.signal(signal.SIGTERM, _on_signal)
     try:

@@ -8,7 +8,7 @@ model input (``tau_d``: the generalized input itself, open loop) or a set-point
 around the tabulated set-point, as 5.18 is around the thesis' schedule). Inputs the
 table does not name follow the ``base`` controller (default: 0).
 
-The expression is the one :mod:`pipeline.run.optimize` collocates, with the
+The expression is the one :mod:`pipeline.optimize.problem` collocates, with the
 coefficients picked by ``casadi.pw_const``: the replay by CVODES integrates exactly
 the input the optimizer chose. Outside the table's span [t0 of the first row, t1 of the
 last] ``outside: hold`` (default) holds the first polynomial's start value before it

@@ -163,22 +163,3 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
     summary = res.summary if res.summary is not None else _summary(res.folder)
     return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
                   res.trajectory)
-
-
-def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
-          axes: Mapping[str, list] | None = None, results: str | Path = "results",
-          jobs: int | None = None, scheduler: str | None = None,
-          dask_local: int | None = None, force: bool = False, progress: bool = False,
-          shared_results: bool = False):
-    """Run the sweep of a spec (its ``sweep:`` section, and/or ``axes``: dotted key →
-    values) as ``dde sweep`` does; returns the
-    :class:`~pipeline.run.sweep.SweepResult` (``.table`` is the sweep table).
-    ``scheduler``: a Dask scheduler's address (e.g. ``LocalCluster().scheduler_address``);
-    its workers return the outputs unless ``shared_results``."""
-    from pipeline.run.sweep import plan_from_raw, run_sweep
-    from pipeline.threads import blas_threads
-
-    with blas_threads(1):
-        plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
-    return run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                     force=force, progress=progress, shared_results=shared_results)

@@ -69,7 +69,7 @@ RANGE_TOL = 1e-9
 SIG_DIGITS = 12
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$"
 # top-level spec sections a sweep may change (not name/extends/sweep itself); optimize:
-# a sweep of optimizations, each point solved by dde optimize (pipeline/run/optimize_point.py)
+# a sweep of optimizations, each point solved by dde optimize (pipeline/optimize/point.py)
 SWEEPABLE = ("model", "formulation", "terrain", "initial", "controller", "disturbances",
              "horizon", "solver", "outputs", "description", "optimize")
 GRID_FUNCS = ("range", "linspace")

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import (
     TableController,
     file_digest,
@@ -16,7 +17,6 @@ from pipeline.controllers.table import (
 )
 from pipeline.errors import SpecError
 from pipeline.run.assemble import build
-from pipeline.run.collocation import evaluate_table
 
 BREAKS = np.array([0.0, 0.5, 1.25, 2.0])
 COEF = {"tau_x": np.array([[1.0, 2.0], [3.0, -1.0], [0.5, 0.25]])}

@@ -12,10 +12,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from pipeline.batch.sweep import plan_sweep
 from pipeline.cli.main import app
 from pipeline.errors import SpecError
 from pipeline.run.assemble import resolve
-from pipeline.run.sweep import plan_sweep
 from pipeline.spec import load_spec, validate_structure
 
 BASE = {

@@ -26,7 +26,7 @@ def test_names_and_relative_paths_resolve_to_the_shipped_spec():
 
 
 def test_the_runnable_experiments_are_what_reproduce_runs():
-    from pipeline.run import reproduce
+    from pipeline.reproduce import build as reproduce
 
     listed = {path.resolve() for _, path in experiments()}
     assert listed == {p.resolve() for p in reproduce.discover(REPO / "experiments")}

@@ -1,4 +1,4 @@
-"""``optimize.window`` (pipeline/run/optimize.py) and the ``table`` controller's
+"""``optimize.window`` (pipeline/optimize/problem.py) and the ``table`` controller's
 ``outside: base``: an optimization over part of the horizon, replayed over all of it.
 
 Oracle: a double integrator (m = 1) coasting at 1 m/s from x = 0 (no force: the
@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 import yaml
 
+from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
 from pipeline.io.hdf5 import read_trajectory
-from pipeline.run.collocation import evaluate_table
-from pipeline.run.optimize import optimize_spec
-from tests.run.point_masses import point_mass_model
+from pipeline.optimize.problem import optimize_spec
+from tests.optimize.point_masses import point_mass_model
 
 T, START, END, X_END = 4.0, 1.0, 3.0, 1.5
 

@@ -23,11 +23,11 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from tests.batch.test_sweep import BASE
 
-from pipeline.run.sweep import plan_from_raw, read_table, run_sweep
-from pipeline.run.transfer import missing_outputs
+from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep
+from pipeline.batch.transfer import missing_outputs
 from tests.helpers import MANY_RUNS
-from tests.run.test_sweep import BASE
 
 pytest.importorskip("distributed")
 

@@ -14,7 +14,7 @@ Accuracy: at the mesh points Legendre collocation converges as h^(2·degree) and
 as h^(2·degree − 1) for smooth solutions (Hairer & Wanner, Solving ODEs II, IV.5);
 tests/control/test_collocation.py measures both orders.
 
-Nothing here is model-specific: :mod:`pipeline.run.optimize` builds the functions
+Nothing here is model-specific: :mod:`pipeline.optimize.problem` builds the functions
 from a spec and the formulated first-order system of the model.
 """
 
@@ -271,7 +271,7 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
     # with threads > 1 CasADi's thread map evaluates the columns (and their derivatives)
     # side by side: each column is the same computation, so the NLP is the same bit for
-    # bit (tests/run/test_collocation.py); 1.35 x on the Table 5.2 problem
+    # bit (tests/control/test_collocation.py); 1.35 x on the Table 5.2 problem
     par = ("thread", int(pb.threads)) if pb.threads > 1 else ()
     ode = pb.ode.map(N, *par)
     run = pb.running.map(N, *par) if pb.running is not None else None

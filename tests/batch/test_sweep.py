@@ -17,8 +17,8 @@ import pandas as pd
 import pytest
 import yaml
 
+from pipeline.batch.sweep import plan_from_raw, plan_sweep, read_table, run_sweep
 from pipeline.errors import SpecError
-from pipeline.run.sweep import plan_from_raw, plan_sweep, read_table, run_sweep
 from pipeline.spec.sweep import (
     define,
     frange,
@@ -421,7 +421,7 @@ class _KillsItsWorker:
 
 @MANY_PROCESSES
 def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, monkeypatch):
-    from pipeline.run import executors as sweep_exec
+    from pipeline.batch import executors as sweep_exec
 
     monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)  # driver side: fewer pool restarts
     raw = {**BASE, "sweep": {"name": "crash", "parameters": {
@@ -440,8 +440,8 @@ def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, m
 
 
 def test_a_run_that_raises_is_reported_not_raised(tmp_path):
+    from pipeline.batch.executors import execute_run
     from pipeline.run.assemble import build
-    from pipeline.run.executors import execute_run
 
     out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, False, False)
     assert out["status"] == "error" and "SpecError" in out["error"]
@@ -459,9 +459,9 @@ def test_warm_up_leaves_nothing_to_compile_for_a_run(tmp_path):
     code = f"""
 import copy, json, sys
 sys.path.insert(0, {str(Path(__file__).parents[2])!r})
-from tests.run.test_sweep import BASE
+from tests.batch.test_sweep import BASE
 from pipeline.run.assemble import build
-from pipeline.run.executors import cache_sizes, execute_run, warm_up
+from pipeline.batch.executors import cache_sizes, execute_run, warm_up
 raw = copy.deepcopy(BASE); raw["model"]["params"]["k"] = 321.0
 h = build(raw).spec_hash  # the driver's planning: builds, but integrates nothing
 cold = execute_run(raw, {str(tmp_path / "cold")!r}, h, False, False)
@@ -544,7 +544,7 @@ def test_local_pool_workers_use_one_blas_thread(monkeypatch):
     """As Dask's nanny does: one BLAS thread per worker (the workers are the parallelism)."""
     import os
 
-    from pipeline.run.executors import BLAS_THREAD_VARIABLES, PoolBackend
+    from pipeline.batch.executors import BLAS_THREAD_VARIABLES, PoolBackend
 
     for var in BLAS_THREAD_VARIABLES:
         monkeypatch.delenv(var, raising=False)
@@ -561,7 +561,7 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
     """Runs 0 and 1 kill their workers before any run has finished: only they are
     errors (pools broken while pinning a crash on its run do not mean that no worker
     can run; a no-op probe decides that)."""
-    from pipeline.run import executors as sweep_exec
+    from pipeline.batch import executors as sweep_exec
 
     # 2 attempts, as test_a_run_that_kills_its_worker_*: each attempt is a fresh pool
     monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)

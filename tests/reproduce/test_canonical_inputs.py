@@ -13,9 +13,10 @@ import pytest
 import pipeline.figures as figures
 from pipeline.figures.base import NotCanonical, load
 from pipeline.io.store import is_up_to_date
-from pipeline.run import reproduce, single
+from pipeline.reproduce import build as reproduce
+from pipeline.reproduce.report import Failure
+from pipeline.run import single
 from pipeline.run.assemble import build
-from pipeline.run.report import Failure
 from pipeline.spec import load_spec
 
 pytestmark = pytest.mark.usefixtures("workdir")

@@ -10,7 +10,7 @@ SHA-256 of every file), last; an earlier manifest is deleted before its files ar
 replaced. A run counts as present only when its manifest is there and every file it
 lists has the recorded checksum, so a client killed mid-publish leaves a run that the
 next invocation reruns, never one it trusts. Every worker returns its outputs to the
-client (:mod:`pipeline.run.transfer`), which alone writes to the URL. Object stores
+client (:mod:`pipeline.batch.transfer`), which alone writes to the URL. Object stores
 offer no lock: two clients must not run the same sweep into one URL at once.
 """
 
@@ -20,15 +20,15 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
-from pipeline.errors import SpecError
-from pipeline.io.store import FolderLock, atomic_write, clean_stale
-from pipeline.run.transfer import (
+from pipeline.batch.transfer import (
     RunBundle,
     check_bundle,
     missing_in,
     missing_outputs,
     publish,
 )
+from pipeline.errors import SpecError
+from pipeline.io.store import FolderLock, atomic_write, clean_stale
 
 
 def is_url(root: str | Path) -> bool:
@@ -67,7 +67,7 @@ class FolderStore:
         return missing_outputs(self.runs / h, h)
 
     def summary(self, h: str) -> dict | None:
-        from pipeline.run.executors import read_summary
+        from pipeline.batch.executors import read_summary
 
         return read_summary(self.runs / h)
 
@@ -142,7 +142,7 @@ class UrlStore:
             return None
 
     def missing(self, h: str) -> list[str]:
-        """:func:`pipeline.run.transfer.missing_in`, read through fsspec."""
+        """:func:`pipeline.batch.transfer.missing_in`, read through fsspec."""
         return missing_in(lambda name: self._read("runs", h, name), h)
 
     def summary(self, h: str) -> dict | None:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from pipeline.io.hdf5 import read_trajectory
-from pipeline.run.optimize import optimize_spec
+from pipeline.optimize.problem import optimize_spec
 from pipeline.spec import load_spec
 
 # under pytest-xdist one worker runs the whole module: its fixture solves the NLP once

@@ -38,13 +38,13 @@ folders are swapped into place atomically by the runner, so a kill leaves at
 worst a hidden ``.<hash>.tmp-*`` folder, removed at the next start. Failed runs
 (``status`` ``failed``: numerical failure, partial trajectory kept; ``error``:
 anything else, with the traceback, including a run that kills its worker process
-three times, which is pinned on that run alone: :class:`pipeline.run.executors.PoolBackend`)
+three times, which is pinned on that run alone: :class:`pipeline.batch.executors.PoolBackend`)
 are recorded and do not stop the others; they are retried by the next invocation.
 
 Where the outputs are written: the local pool's workers write the run folders
 themselves (this machine's disk). Dask workers run each point into a private folder on
 their own disk and return the outputs; this process publishes them into
-``runs/<spec_hash>/`` (:mod:`pipeline.run.transfer`: checksums of run.json verified,
+``runs/<spec_hash>/`` (:mod:`pipeline.batch.transfer`: checksums of run.json verified,
 atomic swap), so a cluster needs no shared file system. ``--shared-results`` lets Dask
 workers write into the results folder themselves (an NFS cluster). Whatever the
 backend, a run counts as done only once its outputs are complete in this process'
@@ -56,7 +56,7 @@ spec_hash) are refused before any run (exit 2).
 Compilation: each worker compiles every model structure of the sweep once (one
 representative per :func:`structure_key`: model and terrain structure, formulation,
 controller type, solver; a random field's seed is a parameter value, not a structure), before
-its first run (:func:`pipeline.run.executors.warm_up`: derivation, closed loop, and
+its first run (:func:`pipeline.batch.executors.warm_up`: derivation, closed loop, and
 the gcc-compiled functions of each solver used); runs then reuse them
 (:mod:`pipeline.run.assemble` and :mod:`pipeline.simulate.compiled` cache per process).
 ``SweepResult.workers`` counts, per worker, the runs that still grew those caches
@@ -86,9 +86,9 @@ from typing import Any
 
 import yaml
 
+from pipeline.batch.store import FolderStore, is_url, open_store
 from pipeline.errors import SpecError
 from pipeline.io.store import FolderBusy
-from pipeline.run.sweep_store import FolderStore, is_url, open_store
 from pipeline.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
 
 TABLE_EVERY_S = 2.0  # partial sweep tables are rewritten at most this often
@@ -196,7 +196,7 @@ def structure_key(built) -> tuple:
     the model with its terrain's structure (not the terrain's numbers: a random field's
     seed is a parameter value), the formulation, the controller type and the solver.
 
-    Points with one key share the workers' warm-up (:func:`pipeline.run.executors.warm_up`
+    Points with one key share the workers' warm-up (:func:`pipeline.batch.executors.warm_up`
     builds one representative per key). A controller that embeds data in its compiled
     law (an LQR's gain and nominal tables along a random Dubins path) still compiles that
     law at its first run on a worker; only the speed depends on the grouping, never a
@@ -217,10 +217,10 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     of each compiled structure is also built (derivation, controller design, planner
     probes), so that a design-time error stops the sweep before anything runs. Without it
     such an error is the ``error`` row of each point that meets it. A point with an
-    ``optimize:`` section (:mod:`pipeline.run.optimize_point`) is keyed by its problem
+    ``optimize:`` section (:mod:`pipeline.optimize.point`) is keyed by its problem
     (section included) and built to validate it."""
+    from pipeline.optimize.point import is_optimization_raw, point_build
     from pipeline.run.assemble import build, resolve
-    from pipeline.run.optimize_point import is_optimization_raw, point_build
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -296,7 +296,7 @@ def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder=None):
     """One row per point: run, status, swept values, summary metrics, hash, folder, error.
 
     ``folder`` is where the run folder of each point is, relative to the sweep
-    folder (a path or a :mod:`pipeline.run.sweep_store` store): ``runs/<spec_hash>``
+    folder (a path or a :mod:`pipeline.batch.store` store): ``runs/<spec_hash>``
     (``runs/<spec_hash>-failed`` for a failed run)."""
     import pandas as pd
 
@@ -365,7 +365,7 @@ def _write_definition(plan: SweepPlan, store) -> None:
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
              libraries: frozenset[str] | None = None, shared_results: bool = False,
              in_place: bool = True):
-    from pipeline.run.executors import DaskBackend, PoolBackend
+    from pipeline.batch.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives()
     dask = {"libraries": libraries, "shared_results": shared_results,
@@ -425,10 +425,10 @@ def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = Fa
 
 def _settle(oc: dict, h: str, store) -> None:
     """Make the outcome of a point true in the client's results folder: publish the
-    outputs a worker returned (:mod:`pipeline.run.transfer`), then check that a run
+    outputs a worker returned (:mod:`pipeline.batch.transfer`), then check that a run
     reported done is complete there; otherwise the run is an error naming the worker
     and the missing files."""
-    from pipeline.run.transfer import TransferError
+    from pipeline.batch.transfer import TransferError
 
     worker = f"{oc.get('host', '?')}:{oc.get('pid', '?')}"
     for bundle in oc.pop("bundles", None) or []:

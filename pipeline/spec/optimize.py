@@ -215,7 +215,7 @@ class Window(ComponentConfig):
 
 
 class Correction(ComponentConfig):
-    """Terminal targets corrected by the replay (pipeline.run.optimize_correction): the
+    """Terminal targets corrected by the replay (pipeline.optimize.correction): the
     NLP is solved again with its targets shifted by the replay's miss until the replay
     ends within ``tolerance`` of every terminal target."""
 

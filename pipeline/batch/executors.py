@@ -139,8 +139,8 @@ def warm_up(raws: list[dict], log_dir: str | None = None,
     from this host's cache is built here, never shipped. Returns this process' code
     identity and the representatives' spec_hashes, for the client to compare."""
     _redirect_output(log_dir)
+    from pipeline.optimize.point import is_optimization_raw, point_build
     from pipeline.run.assemble import build
-    from pipeline.run.optimize_point import is_optimization_raw, point_build
     from pipeline.simulate import compiled
 
     if libraries is not None:
@@ -191,8 +191,8 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     when it started, :func:`pipeline.simulate.compiled.pin`), so that every point runs
     on the same tier whatever is built meanwhile; a missing one is built here."""
     from pipeline.errors import SimulationFailure
+    from pipeline.optimize.point import execute_point, is_optimization_raw
     from pipeline.run.assemble import build
-    from pipeline.run.optimize_point import execute_point, is_optimization_raw
     from pipeline.run.single import run_built
     from pipeline.simulate import compiled
 
@@ -237,10 +237,10 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
 def execute_run_returning(raw: dict, expected_hash: str, rerun: bool, force: bool,
                           libraries: frozenset[str] | None = None) -> dict:
     """:func:`execute_run` into a private folder on this host's own disk; the outputs
-    come back in the outcome as ``bundles`` (:class:`pipeline.run.transfer.RunBundle`:
+    come back in the outcome as ``bundles`` (:class:`pipeline.batch.transfer.RunBundle`:
     the run folder, or the failed run's partial one) for the client to publish in its
     own results folder. Nothing is written where the client's results are."""
-    from pipeline.run.transfer import pack, private_folder
+    from pipeline.batch.transfer import pack, private_folder
 
     with private_folder() as tmp:
         oc = execute_run(raw, str(tmp / expected_hash), expected_hash, rerun, force, libraries)
@@ -500,7 +500,7 @@ class DaskBackend:
 
     By default a worker runs each point into a private folder on its own disk and returns
     the outputs (:func:`execute_run_returning`); the client publishes them into its results
-    folder (:mod:`pipeline.run.transfer`), so workers need no view of it. With
+    folder (:mod:`pipeline.batch.transfer`), so workers need no view of it. With
     ``shared_results`` the workers write the run folders themselves, which needs the
     results folder at the same absolute path on every worker (a shared file system);
     the client then checks every reported run is really in its folder. Workers must run

@@ -14,8 +14,8 @@ import pipeline.figures as figures
 from pipeline.figures import BEYOND_VERDICTS, VERDICTS, Outcome
 from pipeline.figures.base import Entry
 from pipeline.registry import Registry
-from pipeline.run import reproduce
-from pipeline.run.report import Failure, anchor, tally
+from pipeline.reproduce import build as reproduce
+from pipeline.reproduce.report import Failure, anchor, tally
 
 ROOT = Path(__file__).resolve().parents[2]
 ERRATA = ROOT / "docs" / "errata.md"
@@ -314,7 +314,7 @@ def test_quick_cuts_a_sampled_sweep_to_a_handful_of_draws(tmp_path):
     to QUICK_DRAWS, its grid axes are thinned like a grid sweep's."""
     import yaml
 
-    from pipeline.run.sweep import plan_from_raw
+    from pipeline.batch.sweep import plan_from_raw
 
     spec = {"name": "mc-point", "model": {"name": "pendulum"},
             "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 2.0, "dt": 0.01},
@@ -338,7 +338,7 @@ def test_quick_cuts_a_sampled_sweep_to_a_handful_of_draws(tmp_path):
 def test_the_shipped_monte_carlo_sweeps_draw_the_same_goals_for_both_loops():
     """Closed and open loop meet the same random problems: the goal draws are the same
     columns of the same seeded generator (docs/extensions.md, Monte Carlo)."""
-    from pipeline.run.sweep import plan_sweep
+    from pipeline.batch.sweep import plan_sweep
 
     closed, opened = (plan_sweep(ROOT / "experiments" / "sweeps" / f"ext-montecarlo-{n}.yaml",
                                  design=False) for n in ("lqr", "open"))

@@ -1,4 +1,4 @@
-"""Sweeps over ``optimize:`` specs (pipeline/run/optimize_point.py): one optimization per
+"""Sweeps over ``optimize:`` specs (pipeline/optimize/point.py): one optimization per
 point, flat point folders, the optimizer's statistics and the replay's numbers in the
 sweep table, failures recorded, resuming; and the run identity of ``dde optimize -s``."""
 
@@ -12,13 +12,13 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from pipeline.batch.executors import execute_run
+from pipeline.batch.store import open_store
+from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep, sweep_table
 from pipeline.cli.main import app
-from pipeline.run.executors import execute_run
-from pipeline.run.optimize import optimize_spec
-from pipeline.run.optimize_point import quick_raw
-from pipeline.run.sweep import plan_from_raw, read_table, run_sweep, sweep_table
-from pipeline.run.sweep_store import open_store
-from tests.run.point_masses import point_mass_model
+from pipeline.optimize.point import quick_raw
+from pipeline.optimize.problem import optimize_spec
+from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
 

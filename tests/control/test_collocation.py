@@ -1,4 +1,4 @@
-"""Direct collocation (pipeline/run/collocation.py) against analytic optima and the
+"""Direct collocation (pipeline/control/collocation.py) against analytic optima and the
 known convergence orders of Gauss–Legendre (2d) and Radau IIA (2d − 1) collocation."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.run.collocation import Problem, Signal, coefficients, evaluate_table, solve
+from pipeline.control.collocation import Problem, Signal, coefficients, evaluate_table, solve
 
 
 def _args(nx: int, nc: int):

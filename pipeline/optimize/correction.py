@@ -35,7 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipeline.run import collocation
+from pipeline.control import collocation
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""``dde optimize`` (pipeline/run/optimize.py): the analytic minimum-effort transfer of a
+"""``dde optimize`` (pipeline/optimize/problem.py): the analytic minimum-effort transfer of a
 double integrator, the replay by ``dde run``, bad sections (exit 2), infeasible (exit 3)."""
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import yaml
 from typer.testing import CliRunner
 
 from pipeline.cli.main import app
+from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
-from pipeline.run.collocation import evaluate_table
-from pipeline.run.optimize import optimize_spec
-from tests.run.point_masses import point_mass_model
+from pipeline.optimize.problem import optimize_spec
+from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
 
@@ -128,7 +128,7 @@ def test_cli_exit_codes(double_integrator, tmp_path, monkeypatch):
 
 def test_reproduce_hook_runs_then_skips_and_run_validate_know_the_section(
         double_integrator, tmp_path, monkeypatch):
-    from pipeline.run.optimize import is_optimization, run_optimization
+    from pipeline.optimize.problem import is_optimization, run_optimization
 
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "di.yaml"

@@ -1,7 +1,7 @@
 """One point of a sweep over an ``optimize:`` spec (``dde sweep``, docs/optimize.md).
 
 A sweep point whose spec has an ``optimize:`` section is an optimization, not a run:
-the worker solves it (:func:`pipeline.run.optimize.optimize_spec`, the replay by
+the worker solves it (:func:`pipeline.optimize.problem.optimize_spec`, the replay by
 ``dde run`` included) and writes one *flat* folder ``runs/<key>/`` (flat, so that the
 Dask transfer, which ships a folder's files, carries it whole):
 
@@ -14,7 +14,7 @@ Dask transfer, which ships a folder's files, carries it whole):
   ``constraint_violation``, ``t_final``, ``solve_s``, ``n_variables``) and the
   verification numbers (``replay_position_error``, ``optimizer_position_error``,
   ``replay_terminal_error_max``, ``replay_effort``, ...): the sweep table's row;
-- ``run.json`` last: the point's key (:func:`pipeline.run.optimize.problem_key`) as
+- ``run.json`` last: the point's key (:func:`pipeline.optimize.problem.problem_key`) as
   its ``spec_hash``, ``complete``, and the SHA-256 of every file (what a sweep checks
   to resume).
 
@@ -51,9 +51,9 @@ def is_optimization_raw(raw: Any) -> bool:
 def point_build(raw: dict):
     """(built experiment without the section, the point's key): the section validated
     (SpecError naming ``optimize.<field>``), the experiment assembled as dde run does."""
+    from pipeline.optimize.problem import problem_key
     from pipeline.run.assemble import build
-    from pipeline.run.optimize import problem_key
-    from pipeline.run.optimize_config import validate_optimize
+    from pipeline.spec.optimize import validate_optimize
 
     base = copy.deepcopy(raw)
     section = base.pop("optimize")
@@ -135,7 +135,7 @@ def execute_point(raw: dict, folder: str | Path, expected_key: str, force: bool 
     point's key is not ``expected_key`` (another code version). ``rerun``: the replay
     also writes recording.rrd (``dde sweep --rerun``), if the spec's outputs allow it."""
     from pipeline.io.store import is_up_to_date
-    from pipeline.run.optimize import optimize_spec
+    from pipeline.optimize.problem import optimize_spec
 
     folder = Path(folder)
     built, key = point_build(raw)

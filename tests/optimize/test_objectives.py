@@ -1,5 +1,5 @@
 """The ``tracking`` objective and the ``residual_bound`` path constraint of ``dde optimize``
-(pipeline/run/optimize.py), each against an analytic oracle."""
+(pipeline/optimize/problem.py), each against an analytic oracle."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from pipeline.errors import SimulationFailure
-from pipeline.run.optimize import optimize_spec
-from tests.run.point_masses import point_mass_model
+from pipeline.optimize.problem import optimize_spec
+from tests.optimize.point_masses import point_mass_model
 
 
 @pytest.fixture

@@ -1,7 +1,7 @@
 """``dde optimize SPEC``: optimal open-loop inputs by direct collocation, verified by replay.
 
 The spec is an ordinary experiment spec plus an ``optimize:`` section
-(:mod:`pipeline.run.optimize_config`). The experiment is assembled as ``dde run`` does
+(:mod:`pipeline.spec.optimize`). The experiment is assembled as ``dde run`` does
 (derive, formulate, plan the controller); the optimal-control problem is the formulated
 first-order system of the model (λ states included for ``lambda_dot``) with the
 spec's controller as *base*: decision signals replace model inputs (``tau_d``, open
@@ -38,6 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pipeline.control import collocation
 from pipeline.controllers.base import controller_from_spec
 from pipeline.controllers.pd import PDController
 from pipeline.controllers.table import (
@@ -48,10 +49,9 @@ from pipeline.controllers.table import (
     write_table,
 )
 from pipeline.errors import SimulationFailure, SpecError
-from pipeline.run import collocation
+from pipeline.optimize.correction import ReplayCheck, correct_by_replay
 from pipeline.run.assemble import build
-from pipeline.run.optimize_config import OptimizeConfig, validate_optimize
-from pipeline.run.optimize_correction import ReplayCheck, correct_by_replay
+from pipeline.spec.optimize import OptimizeConfig, validate_optimize
 
 RESULTS_ROOT = Path("results")
 

@@ -1,4 +1,4 @@
-"""Terminal targets corrected by the replay (pipeline/run/optimize_correction.py): a
+"""Terminal targets corrected by the replay (pipeline/optimize/correction.py): a
 known bias is removed in one round, a ringing loop that the mesh cannot resolve reaches
 its goal within Broyden's 2n rounds, and bad sections name the field."""
 
@@ -8,11 +8,11 @@ import h5py
 import numpy as np
 import pytest
 
+from pipeline.control import collocation
 from pipeline.errors import SpecError
-from pipeline.run import collocation
-from pipeline.run.optimize import build_problem, mesh_breaks, optimize_spec
-from pipeline.run.optimize_correction import ReplayCheck, correct_by_replay
-from tests.run.point_masses import point_mass_model
+from pipeline.optimize.correction import ReplayCheck, correct_by_replay
+from pipeline.optimize.problem import build_problem, mesh_breaks, optimize_spec
+from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
 

@@ -1,6 +1,6 @@
 """``dde reproduce`` (``make reproduce``): run every spec in experiments/ (skipping
 up-to-date ones) on the crash-tolerant local pool, every shipped sweep, then draw every
-thesis figure and table and write results/REPRODUCTION.md (:mod:`pipeline.run.report`).
+thesis figure and table and write results/REPRODUCTION.md (:mod:`pipeline.reproduce.report`).
 
     dde reproduce [--jobs N] [--quick] [--thesis-only] [--check-figures] [--debug]
 
@@ -45,8 +45,8 @@ def is_beyond_spec(path: Path) -> bool:
 def run_sweeps(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str, str, str]]:
     """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped
     (``thesis_only``: not the ``ext-*`` ones)."""
+    from pipeline.batch.sweep import plan_from_raw, plan_sweep, run_sweep
     from pipeline.errors import SpecError
-    from pipeline.run.sweep import plan_from_raw, plan_sweep, run_sweep
 
     out = []
     for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
@@ -91,7 +91,7 @@ def quick_sweep(path: Path) -> dict:
 
     raw = load_spec(path)
     if raw.get("optimize") is not None:  # a sweep of optimizations: their optimize.quick
-        from pipeline.run.optimize_point import quick_raw
+        from pipeline.optimize.point import quick_raw
 
         raw = quick_raw(raw)
     else:
@@ -153,12 +153,12 @@ def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str
     the experiments running. ``thesis_only``: not the ``ext-*`` specs."""
     from rich.progress import Progress
 
-    from pipeline.run.executors import PoolBackend
+    from pipeline.batch.executors import PoolBackend
     from pipeline.simulate import compiled
 
     out, tasks, paths = [], [], {}
     libraries = compiled.snapshot()  # every run on the tiers present at the start
-    from pipeline.run.optimize import is_optimization, run_optimization
+    from pipeline.optimize.problem import is_optimization, run_optimization
 
     for path in discover():
         if thesis_only and is_beyond_spec(path):
@@ -272,12 +272,12 @@ def _one_line(exc: BaseException) -> str:
 
 
 def draw_one(key: str, entry, results: Path, debug: bool = False):
-    """Draw one entry: its Outcome, or a :class:`~pipeline.run.report.Failure` with one
+    """Draw one entry: its Outcome, or a :class:`~pipeline.reproduce.report.Failure` with one
     clean line (the traceback is printed only with ``debug``)."""
     import traceback
 
     from pipeline.figures import BEYOND_VERDICTS, Outcome, is_beyond
-    from pipeline.run.report import Failure
+    from pipeline.reproduce.report import Failure
 
     missing = missing_inputs(entry, results)
     if missing:
@@ -313,7 +313,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     from rich.progress import Progress
 
     from pipeline.figures import REGISTRY
-    from pipeline.run.report import Failure
+    from pipeline.reproduce.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
     try:
@@ -352,8 +352,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
 
 def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS,
                  thesis_only: bool = False) -> Path:
-    """results/REPRODUCTION.md (:mod:`pipeline.run.report`)."""
-    from pipeline.run import report
+    """results/REPRODUCTION.md (:mod:`pipeline.reproduce.report`)."""
+    from pipeline.reproduce import report
 
     return report.write_report(outcomes, runs, wall, quick, results, QUICK_FRACTION,
                                thesis_only)
@@ -452,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
               else "figure check: all PNG valid; every recording holds its bodies; every "
                    "trajectory opens in xarray")
         return 1 if bad else 0
-    from pipeline.run.report import Failure, tally_line
+    from pipeline.reproduce.report import Failure, tally_line
 
     t0 = time.perf_counter()
     runs = run_all(args.jobs, args.quick, args.thesis_only)
