@@ -19,8 +19,9 @@ from typing import Any
 
 from pipeline.version import __version__
 
-# ``run`` and ``simulate`` are the callable packages pipeline.run and pipeline.simulate
-_PACKAGES = {"run": "pipeline.run", "simulate": "pipeline.simulate"}
+# ``run``, ``simulate`` and ``optimize`` are the callable packages of those names
+_PACKAGES = {"run": "pipeline.run", "simulate": "pipeline.simulate",
+             "optimize": "pipeline.optimize"}
 _EXPORTS = {
     "load_spec": "pipeline.run.api",
     "sweep": "pipeline.batch.api",

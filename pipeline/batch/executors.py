@@ -100,64 +100,59 @@ def _redirect_output(log_dir: str | None) -> None:
     os.close(fd)
 
 
-def _warm_simulation(exp) -> None:
-    """Integrate ``exp`` over its first two output steps, without disturbances: builds
-    (gcc, cached on disk) and loads the compiled functions its runs use. Best effort:
-    a failure here is the run's to report."""
-    import dataclasses
-
-    from pipeline.simulate.run import simulate
-
-    short = dataclasses.replace(exp, t_end=min(exp.t_end, 2 * exp.dt), disturbances=[])
-    try:
-        simulate(short)
-    except Exception:  # noqa: BLE001, S110 - the real run reports whatever this hits
-        pass
-
-
 def code_identity() -> dict[str, str]:
     """What a worker must share with the client for its results to be the client's: the
-    dde version, the engine's source hash (which joins every spec_hash) and the versions
-    of the numerical libraries."""
+    dde version, the code of every run kind (:func:`pipeline.identity.code_key` of their
+    modules: what joins every job's key) and the versions of the numerical libraries."""
     import casadi
     import numpy
     import scipy
 
-    from pipeline.spec.hashing import engine_version
+    from pipeline.identity import code_key
+    from pipeline.spec.kinds import kinds
     from pipeline.version import __version__
 
-    return {"dde": __version__, "engine": engine_version(), "python": platform.python_version(),
-            "numpy": numpy.__version__, "scipy": scipy.__version__,
-            "casadi": casadi.__version__}
+    return {"dde": __version__, "code": code_key(type(k).__module__ for k in kinds()),
+            "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "casadi": casadi.__version__}
 
 
-def warm_up(raws: list[dict], log_dir: str | None = None,
+def job_options(options: dict):
+    """The :class:`pipeline.run.job.JobOptions` of a task's options (plain data: it
+    travels to spawned and remote workers)."""
+    from pipeline.run.job import JobOptions
+
+    base = options.get("base_dir")
+    return JobOptions(options.get("recording"), Path(base) if base else None,
+                      dict(options.get("extra") or {}))
+
+
+def warm_up(tasks: list[tuple[dict, dict]], log_dir: str | None = None,
             libraries: frozenset[str] | None = None) -> dict:
-    """Build each representative spec once in this process (derive, formulate, close
-    the loop) and integrate it briefly (compiled functions): runs then compile nothing.
+    """Prepare each representative job (``(raw, options)``, one per compiled structure)
+    in this process and let its kind warm it up (derive, formulate, close the loop,
+    integrate briefly: the compiled functions): runs then compile nothing.
     ``libraries`` pins the compiled tiers (see :func:`execute_run`); a library missing
     from this host's cache is built here, never shipped. Returns this process' code
-    identity and the representatives' spec_hashes, for the client to compare."""
+    identity and the representatives' keys, for the client to compare."""
     _redirect_output(log_dir)
-    from pipeline.optimize.point import is_optimization_raw, point_build
-    from pipeline.run.assemble import build
+    from pipeline.run.job import prepare
     from pipeline.simulate import compiled
 
     if libraries is not None:
         compiled.pin(libraries)
 
-    hashes = []
+    keys = []
     with _BUILD_LOCK:
-        for raw in raws:
-            if is_optimization_raw(raw):  # an optimize: point: its key (optimize_point)
-                built, key = point_build(raw)
-                hashes.append(key)
-            else:
-                built = build(raw)
-                hashes.append(built.spec_hash)
-            _warm_simulation(built.experiment)
+        for raw, options in tasks:
+            job = prepare(raw, job_options(options))
+            keys.append(job.key)
+            try:
+                job.kind.warm(job)
+            except Exception:  # noqa: BLE001, S110 - the runs report what this hits
+                pass
     return {"pid": os.getpid(), "host": socket.gethostname(), "identity": code_identity(),
-            "hashes": hashes, **cache_sizes()}
+            "hashes": keys, **cache_sizes()}
 
 
 def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int,
@@ -170,30 +165,19 @@ def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int,
         pass  # pool; the runs meet the same error themselves and each records it
 
 
-def read_summary(folder: Path) -> dict | None:
-    """The one row of ``folder/summary.csv`` (floats round-trip exactly)."""
-    import pandas as pd
-
-    path = Path(folder) / "summary.csv"
-    if not path.is_file():
-        return None
-    df = pd.read_csv(path)  # pandas 3 parses floats round-trip exactly
-    if df.empty:
-        return None
-    return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
-
-
-def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: bool,
+def execute_run(raw: dict, folder: str, expected_key: str, options: dict, force: bool,
                 libraries: frozenset[str] | None = None) -> dict:
-    """Build and run one point of a sweep into ``folder``; never raises.
+    """Prepare and run one job into ``folder`` (:func:`pipeline.run.job.run_one`, whatever
+    its kind); never raises. ``options``: the job's options as plain data (``recording``,
+    ``base_dir``, ``extra``) and ``canonical_only`` (a result there counts only if it is
+    the canonical one: ``dde reproduce``).
 
-    ``libraries``: the compiled right-hand sides the sweep may use (the cache's content
-    when it started, :func:`pipeline.simulate.compiled.pin`), so that every point runs
-    on the same tier whatever is built meanwhile; a missing one is built here."""
+    ``libraries``: the compiled right-hand sides the runs may use (the cache's content
+    when the batch started, :func:`pipeline.simulate.compiled.pin`), so that every run
+    runs on the same tier whatever is built meanwhile; a missing one is built here."""
     from pipeline.errors import SimulationFailure
-    from pipeline.optimize.point import execute_point, is_optimization_raw
-    from pipeline.run.assemble import build
-    from pipeline.run.single import run_built
+    from pipeline.io.summary import read_summary
+    from pipeline.run.job import prepare, run_one
     from pipeline.simulate import compiled
 
     if libraries is not None:
@@ -202,19 +186,19 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     t_start, cpu_start = time.time(), time.process_time()
     before = cache_sizes()
     status, error, written = "ok", "", Path(folder)
+    recompiles = False
     try:
-        if is_optimization_raw(raw):  # a sweep of an optimize: spec (optimize_point)
-            execute_point(raw, folder, expected_hash, force, rerun)
-        else:
-            with _BUILD_LOCK:
-                built = build(raw)
-            if built.spec_hash != expected_hash:
-                raise RuntimeError(
-                    f"spec_hash {built.spec_hash} on the worker differs from {expected_hash} "
-                    "on the driver: the worker runs another version of the code")
-            run_built(built, out=folder, force=force, rerun=rerun)
+        with _BUILD_LOCK:
+            job = prepare(raw, job_options(options))
+        recompiles = job.recompiles
+        if job.key != expected_key:
+            raise RuntimeError(
+                f"the key {job.key} on the worker differs from {expected_key} on the driver: "
+                "the worker runs another version of the code")
+        run_one(job, out=folder, force=force,
+                canonical_only=bool(options.get("canonical_only")))
     except SimulationFailure as exc:
-        # the runner keeps a failed run's partial trajectory beside, in <folder>-failed/
+        # the lifecycle keeps a failed run's partial result beside, in <folder>-failed/
         status, error = "failed", str(exc)
         written = Path(exc.partial) if exc.partial else None
     except Exception as exc:  # noqa: BLE001 - a worker reports, it does not die
@@ -223,18 +207,18 @@ def execute_run(raw: dict, folder: str, expected_hash: str, rerun: bool, force: 
     after = cache_sizes()
     row = read_summary(written) if written is not None else None
     return {
-        "status": status, "error": error, "spec_hash": expected_hash, "row": row,
+        "status": status, "error": error, "spec_hash": expected_key, "row": row,
         "folder": str(written) if written is not None else "",
         "host": socket.gethostname(), "pid": os.getpid(),
-        # an optimization's replay is a new closed loop (its own table) by construction:
-        # compiling it is not a cache miss of the sweep's shared structure
-        "compiled": _grew(before, after) and not is_optimization_raw(raw),
+        # a job whose runs compile their own functions by construction (an optimization's
+        # replay of its own table) is not a cache miss of the batch's shared structure
+        "compiled": _grew(before, after) and not recompiles,
         **after, "t_start": t_start, "t_end": time.time(),
         "cpu_s": time.process_time() - cpu_start,
     }
 
 
-def execute_run_returning(raw: dict, expected_hash: str, rerun: bool, force: bool,
+def execute_run_returning(raw: dict, expected_hash: str, options: dict, force: bool,
                           libraries: frozenset[str] | None = None) -> dict:
     """:func:`execute_run` into a private folder on this host's own disk; the outputs
     come back in the outcome as ``bundles`` (:class:`pipeline.batch.transfer.RunBundle`:
@@ -243,7 +227,8 @@ def execute_run_returning(raw: dict, expected_hash: str, rerun: bool, force: boo
     from pipeline.batch.transfer import pack, private_folder
 
     with private_folder() as tmp:
-        oc = execute_run(raw, str(tmp / expected_hash), expected_hash, rerun, force, libraries)
+        oc = execute_run(raw, str(tmp / expected_hash), expected_hash, options, force,
+                         libraries)
         written = Path(oc["folder"]) if oc["folder"] else None
         bundles = [pack(written, written.name)] if written is not None and written.is_dir() \
             else []

@@ -67,7 +67,7 @@ class FolderStore:
         return missing_outputs(self.runs / h, h)
 
     def summary(self, h: str) -> dict | None:
-        from pipeline.batch.executors import read_summary
+        from pipeline.io.summary import read_summary
 
         return read_summary(self.runs / h)
 
@@ -148,16 +148,13 @@ class UrlStore:
     def summary(self, h: str) -> dict | None:
         import io
 
-        import pandas as pd
 
         raw = self._read("runs", h, "summary.csv")
         if raw is None:
             return None
-        df = pd.read_csv(io.BytesIO(raw))
-        if df.empty:
-            return None
-        return {k: (v.item() if hasattr(v, "item") else v)
-                for k, v in df.iloc[0].to_dict().items()}
+        from pipeline.io.summary import summary_from_csv
+
+        return summary_from_csv(io.BytesIO(raw))
 
     def publish(self, bundle: RunBundle) -> str:
         """Data files first, the manifest (run.json) last; an earlier manifest is removed
@@ -169,6 +166,9 @@ class UrlStore:
         self._call("create the run folder", self.fs.makedirs, self._path(*folder), True)
         for name, data in sorted(bundle.files.items()):
             if name != "run.json":
+                if "/" in name:  # a sub-folder of the result (an optimization's replay/)
+                    self._call("create the run folder", self.fs.makedirs,
+                               self._path(*folder, name.rpartition("/")[0]), True)
                 self._call(f"write {name}", self.fs.pipe_file, self._path(*folder, name), data)
         self._call("write run.json", self.fs.pipe_file, self._path(*folder, "run.json"),
                    bundle.files["run.json"])

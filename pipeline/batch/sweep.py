@@ -104,8 +104,8 @@ class SweepRun:
     index: int
     values: dict[str, Any]
     raw: dict
-    spec_hash: str
-    structure: tuple  # structure_key: model + terrain structure, formulation, controller, solver
+    spec_hash: str  # the job's key (pipeline.run.job.Job.key)
+    structure: tuple  # what the job compiles (Job.structure): one warm-up per structure
 
 
 @dataclass
@@ -115,6 +115,12 @@ class SweepPlan:
     definition: SweepDef
     base: dict
     runs: list[SweepRun]
+    base_dir: str | None = None  # the sweep spec's folder: its relative file names
+
+    def options(self, recording: bool = False) -> dict:
+        """The job options of every point as plain data (they travel to the workers):
+        ``recording`` (``dde sweep --rerun``), the spec's folder."""
+        return {"recording": bool(recording), "base_dir": self.base_dir}
 
     @property
     def keys(self) -> list[str]:
@@ -133,9 +139,9 @@ class SweepPlan:
             seen.setdefault(r.structure, r)
         return list(seen.values())
 
-    def representatives(self) -> list[dict]:
-        """One raw spec per compiled structure and solver (what each worker warms up with)."""
-        return [r.raw for r in self._representative_runs()]
+    def representatives(self, recording: bool = False) -> list[tuple[dict, dict]]:
+        """One (raw spec, options) per compiled structure (what each worker warms up with)."""
+        return [(r.raw, self.options(recording)) for r in self._representative_runs()]
 
     def representative_hashes(self) -> list[str]:
         """The spec_hashes of :meth:`representatives` (a worker must compute the same)."""
@@ -191,36 +197,19 @@ def _reraise_in_sweep(exc: SpecError, run: int, values: dict, d: SweepDef) -> Sp
     return SpecError(exc.path, msg + where)
 
 
-def structure_key(built) -> tuple:
-    """What a point compiles, from its resolved spec alone (no derivation, no design):
-    the model with its terrain's structure (not the terrain's numbers: a random field's
-    seed is a parameter value), the formulation, the controller type and the solver.
-
-    Points with one key share the workers' warm-up (:func:`pipeline.batch.executors.warm_up`
-    builds one representative per key). A controller that embeds data in its compiled
-    law (an LQR's gain and nominal tables along a random Dubins path) still compiles that
-    law at its first run on a worker; only the speed depends on the grouping, never a
-    result (the tiers are pinned by ``run_sweep``)."""
-    spec = built.spec
-    ctrl = (spec.controller or {}).get("type")
-    return (built._parts["sys_key"], built._parts["method"], str(ctrl), spec.solver.method,
-            spec.solver.compile)
-
-
 def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | None = None, *,
                   method: str | None = None, count: int | None = None,
                   seed: int | None = None, name: str | None = None,
-                  design: bool = True) -> SweepPlan:
+                  design: bool = True, base_dir: str | Path | None = None) -> SweepPlan:
     """Expand and validate a sweep of the raw spec dict (after extends/overrides).
 
-    Every point is resolved (validated and hashed: cheap); with ``design`` the first point
-    of each compiled structure is also built (derivation, controller design, planner
-    probes), so that a design-time error stops the sweep before anything runs. Without it
-    such an error is the ``error`` row of each point that meets it. A point with an
-    ``optimize:`` section (:mod:`pipeline.optimize.point`) is keyed by its problem
-    (section included) and built to validate it."""
-    from pipeline.optimize.point import is_optimization_raw, point_build
-    from pipeline.run.assemble import build, resolve
+    Every point is prepared into its job by the kind that claims it (validated and keyed:
+    cheap); with ``design`` the first point of each compiled structure is also checked
+    deeply by its kind (derivation, controller design, planner probes; an optimization's
+    problem), so that such an error stops the sweep before anything runs. Without it such
+    an error is the ``error`` row of each point that meets it. ``base_dir``: the sweep
+    spec's folder (relative file names)."""
+    from pipeline.run.job import JobOptions, prepare
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -231,28 +220,24 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     name = name or d.name
     if not isinstance(name, str) or not re.match(NAME_PATTERN, name) or set(name) <= {"."}:
         raise SpecError("sweep.name", "must be a file-name-safe name", name)
-    runs = []
-    optimized: set[int] = set()  # indices of optimize points (built while planning)
+    folder = str(Path(base_dir).resolve()) if base_dir is not None else None
+    options = JobOptions(False, Path(folder) if folder else None)
+    runs, jobs = [], {}
     for i, values in enumerate(d.points()):
         run_raw = copy.deepcopy(base)
         for key, value in values.items():
             set_key(run_raw, key, value, d.origin.get(key, key))
         try:
-            if is_optimization_raw(run_raw):  # a point dde optimize solves (optimize_point)
-                built, point_hash = point_build(run_raw)
-                optimized.add(i)
-            else:
-                built = resolve(run_raw)
-                point_hash = built.spec_hash
+            job = prepare(run_raw, options)
         except SpecError as exc:
             raise _reraise_in_sweep(exc, i, values, d) from None
-        runs.append(SweepRun(i, values, run_raw, point_hash, structure_key(built)))
-    plan = SweepPlan(name, str(spec_name), d, base, runs)
+        jobs[i] = job
+        runs.append(SweepRun(i, values, run_raw, job.key, job.structure))
+    plan = SweepPlan(name, str(spec_name), d, base, runs, folder)
     for r in plan._representative_runs() if design else []:
-        if r.index in optimized:
-            continue  # built above
-        try:  # the design-time checks (controller, planner) once per structure
-            build(r.raw)
+        job = jobs[r.index]
+        try:  # the deep checks (controller design, planner, a problem) once per structure
+            job.kind.check(job)
         except SpecError as exc:
             raise _reraise_in_sweep(exc, r.index, r.values, d) from None
     return plan
@@ -263,12 +248,12 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
                name: str | None = None, design: bool = True) -> SweepPlan:
     """Load ``spec_path``, apply plain overrides, expand the sweep and validate every point
     (``design``: see :func:`plan_from_raw`)."""
-    from pipeline.spec import load_spec
+    from pipeline.spec import load_spec, thesis
 
     plain, axes, dists = split_overrides(list(overrides or []))
     raw = load_spec(spec_path, plain)
     return plan_from_raw(raw, axes, dists, method=method, count=count, seed=seed, name=name,
-                         design=design)
+                         design=design, base_dir=thesis.resolve(spec_path).parent)
 
 
 # --------------------------------------------------------------------------- folders
@@ -364,10 +349,10 @@ def _write_definition(plan: SweepPlan, store) -> None:
 
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
              libraries: frozenset[str] | None = None, shared_results: bool = False,
-             in_place: bool = True):
+             in_place: bool = True, recording: bool = False):
     from pipeline.batch.executors import DaskBackend, PoolBackend
 
-    warm = plan.representatives()
+    warm = plan.representatives(bool(recording))
     dask = {"libraries": libraries, "shared_results": shared_results,
             "expected_hashes": plan.representative_hashes()}
     if scheduler:
@@ -500,8 +485,8 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
                 outcomes[h] = {"status": "ok", "error": "", "row": store.summary(h),
                                "folder": store.run_location(h), "cached": True}
             else:
-                todo.append((r.raw, store.run_location(h), h, bool(rerun), bool(force),
-                             libraries))
+                todo.append((r.raw, store.run_location(h), h, plan.options(bool(rerun)),
+                             bool(force), libraries))
         done_points = sum(1 for r in plan.runs if r.spec_hash in outcomes)
         bar = None
         backend = None
@@ -511,7 +496,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
             if todo:
                 backend = _backend(plan, len(todo), jobs, scheduler, dask_local,
                                    store.logs() if worker_logs else None, libraries,
-                                   shared_results, store.in_place)
+                                   shared_results, store.in_place, bool(rerun))
                 backend_label = backend.label
                 bar = _progress_bar(progress, len(plan.runs), plan.name,
                                     f"{plan.name}: {len(plan.runs)} points, {len(todo)} runs to "

@@ -10,10 +10,13 @@ swapped into place atomically (:mod:`pipeline.io.store`), exactly as a local run
 publishes. The client never counts a run as done before :func:`missing_outputs` finds
 nothing missing in its own folder.
 
-A result folder is flat (docs/output-format.md): ``trajectory.h5``, ``summary.csv``,
-``summary.md``, ``recording.rrd``, ``spec.yaml``, ``run.json``. Large files are sent as
-Dask frames, which Dask's comm splits itself (``distributed.comm.shard``); the client
-gathers them straight from the worker when it can reach it, else through the scheduler.
+A result folder holds plain files and at most one level of sub-folders
+(docs/output-format.md): ``trajectory.h5``, ``summary.csv``, ``summary.md``,
+``recording.rrd``, ``spec.yaml``, ``run.json``; an optimization's adds its own files and
+its replay's folder ``replay/``. A bundle names each file by its path in the folder.
+Large files are sent as Dask frames, which Dask's comm splits itself
+(``distributed.comm.shard``); the client gathers them straight from the worker when it
+can reach it, else through the scheduler.
 """
 
 from __future__ import annotations
@@ -29,11 +32,13 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.io.store import _fsync_tree, _swap_into_place
+from pipeline.io.store import _fsync_tree, _swap_into_place, result_files
 
-# a result folder's file names: one path component, no hidden files (a worker's bundle
-# is input to the client: "../x" or ".lock" is refused, never written)
-FILE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,127}$")
+# a result folder's file names: a plain file name, or one sub-folder and a plain file name,
+# no hidden entries (a worker's bundle is input to the client: "../x" or ".lock" is
+# refused, never written)
+_PART = r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,127}"
+FILE_NAME = re.compile(rf"^(?:{_PART}/)?{_PART}$")
 FOLDER_NAME = re.compile(r"^[0-9a-f]{16}(-failed)?$")  # runs/<spec_hash>[-failed]
 
 
@@ -54,12 +59,11 @@ class RunBundle:
 
 
 def pack(folder: Path, folder_name: str) -> RunBundle:
-    """The regular files of ``folder`` (a finished result folder) as a bundle."""
-    files = {}
-    for p in sorted(Path(folder).iterdir()):
-        if p.is_file() and not p.is_symlink():
-            files[p.name] = p.read_bytes()
-    return RunBundle(folder_name, files)
+    """The files of ``folder`` (a finished result folder, its run.json and sub-folders
+    included) as a bundle."""
+    names = [*result_files(folder), *(["run.json"] if (Path(folder) / "run.json").is_file()
+                                      else [])]
+    return RunBundle(folder_name, {n: (Path(folder) / n).read_bytes() for n in sorted(names)})
 
 
 @contextmanager
@@ -117,6 +121,8 @@ def publish(bundle: RunBundle, runs_dir: Path) -> Path:
     tmp.mkdir()
     try:
         for name, data in bundle.files.items():
+            if "/" in name:
+                (tmp / name).parent.mkdir(exist_ok=True)
             fd = os.open(tmp / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
             with os.fdopen(fd, "wb") as f:
                 f.write(data)

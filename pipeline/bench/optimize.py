@@ -19,7 +19,7 @@ TARGET_S = 30.0
 
 
 def bench(spec: Path = SPEC, quick: bool = False) -> dict:
-    from pipeline.optimize.problem import optimize_spec
+    from pipeline.optimize.api import optimize
     from pipeline.spec import load_spec
 
     raw = load_spec(spec)
@@ -28,7 +28,7 @@ def bench(spec: Path = SPEC, quick: bool = False) -> dict:
         os.chdir(tmp)
         try:
             t0 = time.perf_counter()
-            res = optimize_spec(raw, out=Path(tmp) / "opt", force=True, quick=quick)
+            res = optimize(raw, out=Path(tmp) / "opt", force=True, quick=quick)
             wall = time.perf_counter() - t0
         finally:
             os.chdir(cwd)

@@ -7,14 +7,13 @@ failure (diagnostics printed, partial trajectory kept with complete = false).
 from __future__ import annotations
 
 import json
-import signal
 import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from pipeline.errors import SimulationFailure, SpecError
+from pipeline.errors import SpecError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="dde: declarative experiments on constrained Lagrangian robots.")
@@ -70,68 +69,21 @@ def run(
     the canonical results/<name>/ is never written over.
 
     A spec with a `sweep:` section runs its base point (the spec as written); use
-    `dde sweep` to run the sweep.
+    `dde sweep` to run the sweep. A spec with an `optimize:` section is solved as
+    `dde optimize` solves it.
     """
-    from pipeline.cli.options import check_folder, report_interrupt
+    from pipeline.cli.launch import launch
+    from pipeline.cli.options import exit_codes
     from pipeline.run import single
-    from pipeline.run.assemble import build
-    from pipeline.run.single import run_built
-    from pipeline.spec import load_spec
 
     if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
         single.STARTUP_S = single.process_age()  # interpreter start-up and imports
-
-    signal.signal(signal.SIGTERM, _on_signal)
-    try:
-        check_folder(out, "out")  # before anything is created on disk
-        raw = load_spec(spec, overrides or [])
-        if "optimize" in raw:
-            raise SpecError("optimize", "this spec is an optimal-control problem: solve it with "
-                            "`dde optimize`, which replays the optimum with dde run "
-                            "(results/<name>/replay.yaml)")
-        built = build(raw)
-        t_end = built.experiment.t_end
-        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
-                 *(["--out", str(out)] if out is not None else []),
-                 *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
-                 *(["-q"] if quiet else [])]  # in-process: the command it stands for
-        invocation = {"argv": ["dde", *sys.argv[1:]] if _CONSOLE[0] else asked,
-                      "spec": str(spec), "overrides": list(overrides or [])}
-        if quiet:
-            res = run_built(built, out, force, False if no_rerun else None,
-                            invocation=invocation, variant=bool(overrides))
-        else:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                          TextColumn("{task.completed:.1f}/{task.total:.1f} s simulated"),
-                          TimeElapsedColumn(), transient=True) as bar:
-                task = bar.add_task(built.spec.name, total=t_end)
-                res = run_built(built, out, force, False if no_rerun else None,
-                                progress=lambda t: bar.update(task, completed=t),
-                                invocation=invocation, variant=bool(overrides))
-    except SpecError as exc:
-        _spec_err("error: ", exc)
-        raise typer.Exit(2) from None
-    except SimulationFailure as exc:
-        _err(f"simulation failed: {exc}")
-        for k, v in exc.diagnostics.items():
-            if k != "message":
-                _err(f"  {k}: {v}")
-        if exc.partial:
-            _err(f"  partial trajectory kept (complete = false) in {exc.partial}")
-        raise typer.Exit(3) from None
-    except KeyboardInterrupt:
-        report_interrupt()
-        raise typer.Exit(130) from None
-    if res.skipped:
-        typer.echo(f"{res.name}: up to date (spec_hash {res.spec_hash}) in {res.folder}; "
-                   "use --force to rerun")
-        return
-    if not quiet:
-        s = res.summary
-        typer.echo(f"{res.name}: wrote {res.folder} (spec_hash {res.spec_hash}, "
-                   f"{s['nfev']} RHS evaluations, {s['wall_s']:.3f} s)")
+    asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+             *(["--out", str(out)] if out is not None else []),
+             *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
+             *(["-q"] if quiet else [])]  # in-process: the command it stands for
+    with exit_codes("simulation failed", partial="partial trajectory"):
+        launch(spec, overrides or [], out, force, False if no_rerun else None, quiet, asked)
 
 
 @app.command()
@@ -143,19 +95,18 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
              ) -> None:
     """Check specs without running them: every section, model parameter, terrain and
     controller key (--deep: also the controller design)."""
-    from pipeline.run.assemble import build, resolve
+    from pipeline.cli.launch import spec_folder
+    from pipeline.run.job import JobOptions, prepare
     from pipeline.spec import load_spec
 
     bad = 0
     for path in specs:
         try:
-            raw = load_spec(path, overrides or [])
-            if "optimize" in raw:  # dde optimize's section (pipeline/spec/optimize.py)
-                from pipeline.spec.optimize import validate_optimize
-
-                validate_optimize(raw.pop("optimize"))
-            b = (build if deep else resolve)(raw)
-            typer.echo(f"ok    {path} ({b.spec.name}, spec_hash {b.spec_hash})")
+            job = prepare(load_spec(path, overrides or []), JobOptions(
+                base_dir=spec_folder(path)))
+            if deep:
+                job.kind.check(job)
+            typer.echo(f"ok    {path} ({job.name}, spec_hash {job.key})")
         except SpecError as exc:
             bad += 1
             _spec_err(f"error {path}: ", exc)
@@ -317,6 +268,9 @@ def main() -> None:  # pragma: no cover
     from pipeline.threads import single_threaded_blas
 
     _CONSOLE[0] = True
+    from pipeline.cli import launch
+
+    launch.CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
     from pipeline.cli import options
 

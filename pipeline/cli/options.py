@@ -6,8 +6,12 @@ Each check raises :class:`~pipeline.errors.SpecError` naming the option (``--out
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import signal
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 from pipeline.errors import SpecError
@@ -99,3 +103,49 @@ def report_interrupt_once(message: str = "interrupted: no results written") -> N
     """The generic message, unless the command printed its own."""
     if not _INTERRUPT_REPORTED[0]:
         report_interrupt(message)
+
+
+@contextlib.contextmanager
+def exit_codes(failed: str = "failed",
+               interrupted: str = "interrupted: no results written",
+               partial: str = "partial result") -> Iterator[None]:
+    """The one mapping of outcomes to exit codes, for every command (docs/reliability.md):
+    :class:`~pipeline.errors.SpecError` (invalid input, a destination that is not ours,
+    a busy folder) → 2, one line per error; :class:`~pipeline.errors.SimulationFailure`
+    (numerics, a solver that failed) → 3 with its diagnostics and where the partial
+    result was kept; an interrupt (SIGINT, or SIGTERM turned into one) → 130."""
+    import typer
+
+    from pipeline.errors import SimulationFailure
+    from pipeline.io.store import FolderBusy
+
+    previous = signal.getsignal(signal.SIGTERM)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _sigterm_interrupts)
+    try:
+        yield
+    except SpecError as exc:
+        for line in str(exc).splitlines() or [""]:
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(2) from None
+    except FolderBusy as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    except SimulationFailure as exc:
+        typer.echo(f"{failed}: {exc}", err=True)
+        for k, v in exc.diagnostics.items():
+            if k != "message":
+                typer.echo(f"  {k}: {v}", err=True)
+        if exc.partial:
+            typer.echo(f"  {partial} kept (complete = false) in {exc.partial}", err=True)
+        raise typer.Exit(3) from None
+    except KeyboardInterrupt:
+        report_interrupt(interrupted)
+        raise typer.Exit(130) from None
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _sigterm_interrupts(signum, frame):  # SIGTERM ends a command as Ctrl-C does
+    raise KeyboardInterrupt

@@ -23,9 +23,8 @@ def reproduce(
     and table into results/, write results/REPRODUCTION.md. Exits 1 if anything failed
     (one line per failure; tracebacks only with --debug) and ends with the tally of
     verdicts."""
-    from pipeline.reproduce.build import main
+    from pipeline.reproduce.build import report_figure_check
+    from pipeline.reproduce.build import reproduce as build
 
-    argv = ["--jobs", str(jobs), *(["--quick"] if quick else []),
-            *(["--thesis-only"] if thesis_only else []),
-            *(["--check-figures"] if check_figures else []), *(["--debug"] if debug else [])]
-    raise typer.Exit(main(argv))
+    raise typer.Exit(report_figure_check() if check_figures
+                     else build(jobs, quick, thesis_only, debug))

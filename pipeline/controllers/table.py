@@ -21,7 +21,7 @@ Spec::
 
     controller:
       type: table
-      file: results/ext-optimal-sfeir/inputs.csv
+      file: inputs.csv        # relative: to the folder of the spec that names it
       digest: 3f2a…          # optional sha256 of the file (checked; part of spec_hash)
       base: {type: pd, laws: {tau_alpha: {...}, tau_d: {kp: 10000.0, ...}}}
       outside: hold          # or base: the base controller before and after the table
@@ -58,6 +58,14 @@ def _digest(v, path: str) -> str | None:
     if v is not None and (not isinstance(v, str) or not re.fullmatch(r"[0-9a-f]{64}", v)):
         raise SpecError(path, "must be a sha256 hex digest (64 characters 0-9a-f)", v)
     return v
+
+
+def table_path(file: str | Path, base_dir: str | Path | None) -> Path:
+    """Where a table ``file`` is read: as given when absolute, else relative to
+    ``base_dir`` (the folder of the spec that names it: ``replay.yaml`` beside its
+    ``inputs.csv``), or to the working directory when the spec has no file."""
+    p = Path(file)
+    return p if p.is_absolute() or base_dir is None else Path(base_dir) / p
 
 
 def file_digest(path: str | Path) -> str:
@@ -215,7 +223,7 @@ class TableController(Controller):
             "signals back to the base controller")
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):
-        file = spec["file"]
+        file = table_path(spec["file"], (context or {}).get("base_dir"))
         if spec.get("digest") and Path(file).is_file() and file_digest(file) != spec["digest"]:
             raise SpecError(f"{path}.digest", "does not match the file's sha256 (the table "
                             "changed since the spec was written)", spec["digest"])

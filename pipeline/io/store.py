@@ -47,18 +47,38 @@ class FolderBusy(RuntimeError):
     """Another process holds the folder's lock."""
 
 
+def result_files(folder: Path) -> list[str]:
+    """The files of a result folder, as paths relative to it (``replay/trajectory.h5``):
+    every regular file of the folder and of its sub-folders but the folder's own run.json
+    (which records them). Symbolic links and hidden entries (a lock, debris) are not
+    result files."""
+    out: list[str] = []
+
+    def walk(path: Path, prefix: str) -> None:
+        for entry in sorted(os.scandir(path), key=lambda e: e.name):
+            if entry.name.startswith(".") or entry.is_symlink():
+                continue
+            rel = f"{prefix}{entry.name}"
+            if entry.is_dir(follow_symlinks=False):
+                walk(Path(entry.path), rel + "/")
+            elif entry.is_file(follow_symlinks=False) and rel != "run.json":
+                out.append(rel)
+
+    walk(Path(folder), "")
+    return out
+
+
 def file_checksums(folder: Path, names: list[str] | None = None) -> dict[str, str]:
-    """SHA-256 of the files ``names`` of a result folder (default: every file but
-    run.json, which records them)."""
+    """SHA-256 of the files ``names`` of a result folder (default: :func:`result_files`,
+    every file but run.json, which records them; sub-folders included)."""
     import hashlib
 
     if names is None:
-        names = [p.name for p in sorted(folder.iterdir())
-                 if p.is_file() and p.name != "run.json"]
+        names = result_files(folder)
     out = {}
     for name in names:
         h = hashlib.sha256()
-        with open(folder / name, "rb") as f:
+        with open(Path(folder) / name, "rb") as f:
             for block in iter(lambda: f.read(1 << 20), b""):
                 h.update(block)
         out[name] = h.hexdigest()
@@ -239,15 +259,59 @@ def _signals_deferred() -> Iterator[None]:
 
 
 def _fsync_tree(folder: Path) -> None:
-    """Flush the new files before they are published (a power cut after the rename
-    must not expose empty files under a result name)."""
-    for p in folder.iterdir():
+    """Flush the new files (sub-folders included) and the folders themselves before they
+    are published (a power cut after the rename must not expose empty files under a
+    result name)."""
+    for p in [*Path(folder).rglob("*"), Path(folder)]:
+        if p.is_symlink():
+            continue
         with contextlib.suppress(OSError):
             fd = os.open(p, os.O_RDONLY)
             try:
                 os.fsync(fd)
             finally:
                 os.close(fd)
+
+
+@contextlib.contextmanager
+def staging(folder: Path) -> Iterator[Path]:
+    """A new, empty temporary folder beside ``folder`` (``.<name>.tmp-<8 hex>``: a name
+    :func:`clean_debris` knows) for a result to be written into; removed on the way out
+    unless :func:`publish` moved it into place. Call under the destination's lock."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = folder.parent / f".{folder.name}.tmp-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    try:
+        yield tmp
+    finally:
+        if tmp.is_dir() and not tmp.is_symlink():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+RECORD = "run.json"  # every result folder's record, written last
+
+
+def publish(tmp: Path, folder: Path, record: dict) -> dict:
+    """The one way a result folder comes into being: ``record`` with the SHA-256 of every
+    file in ``tmp`` (``files``) written as ``tmp/run.json`` — last, so that a folder
+    with a complete run.json has every other file —, the tree fsynced, then ``tmp``
+    swapped into place as ``folder`` atomically (:func:`_swap_into_place`). Returns
+    the record written."""
+    record = {**record, "files": file_checksums(tmp)}
+    (tmp / RECORD).write_text(json.dumps(record, indent=2, default=str))
+    _fsync_tree(tmp)
+    _swap_into_place(tmp, folder)
+    return record
+
+
+def read_record(folder: Path) -> dict | None:
+    """The run.json of a result folder as a dict, or None (missing, unreadable, not an
+    object)."""
+    try:
+        info = json.loads((Path(folder) / RECORD).read_text())
+    except (OSError, ValueError):
+        return None
+    return info if isinstance(info, dict) else None
 
 
 _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2

@@ -53,6 +53,25 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
     return row
 
 
+def read_summary(folder: Path) -> dict | None:
+    """The one row of ``folder/summary.csv`` as a dict of Python scalars (floats
+    round-trip exactly; an empty cell is NaN), or None where there is none: the one
+    reader of a result's summary (the Python API, sweeps, the optimization kind)."""
+    path = Path(folder) / "summary.csv"
+    return summary_from_csv(path) if path.is_file() else None
+
+
+def summary_from_csv(source) -> dict | None:
+    """The first row of a summary.csv (a path or a file object) as a dict of Python
+    scalars, or None for an empty table."""
+    import pandas as pd
+
+    df = pd.read_csv(source)  # pandas 3 parses floats round-trip exactly
+    if df.empty:
+        return None
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
+
+
 def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None) -> None:
     """summary.csv (one wide row per run, for machines) and summary.md (for people).
 

@@ -1,36 +1,15 @@
-"""``dde optimize SPEC``: optimal open-loop inputs by direct collocation, verified by replay.
+"""The optimal-control problem of a spec (the optimization kind, docs/optimize.md).
 
-The spec is an ordinary experiment spec plus an ``optimize:`` section
-(:mod:`pipeline.spec.optimize`). The experiment is assembled as ``dde run`` does
-(derive, formulate, plan the controller); the optimal-control problem is the formulated
-first-order system of the model (λ states included for ``lambda_dot``) with the
-spec's controller as *base*: decision signals replace model inputs (``tau_d``, open
-loop) or set-points of its PD laws (``d_desired``: 5.18 around an optimized d_d(t)).
-A planned PD controller (``sfeir_dubins``) is replayed as the ``pd`` law it planned.
-
-Outputs in ``results/<name>/`` (or ``--out``):
-
-- ``optimization.h5``: IPOPT's statistics as root attributes (``status``,
-  ``success``, ``iterations``, ``objective``, ``constraint_violation``, ``complete``),
-  the mesh and collocation states, the decision coefficients, the replay's check;
-- ``inputs.csv``: the optimal signals as a ``table`` controller file;
-- ``replay.yaml``: the spec with ``controller: {type: table, ...}`` and no
-  ``optimize:``, run at once by the ordinary path (CVODES) into ``replay/``;
-- ``optimize.json``: hash, status, and the verification numbers (last: a folder
-  without it is not a finished optimization).
-
-An IPOPT failure (infeasible, iteration limit) keeps the best iterate (``complete =
-false``) and raises :class:`~pipeline.errors.SimulationFailure` (exit 3).
+The experiment is assembled as ``dde run`` does (derive, formulate, plan the
+controller); the optimal-control problem is the formulated first-order system of the
+model (λ states included for ``lambda_dot``) with the spec's controller as *base*:
+decision signals replace model inputs (``tau_d``, open loop) or set-points of its PD laws
+(``d_desired``: 5.18 around an optimized d_d(t)). A planned PD controller
+(``sfeir_dubins``) is replayed as the ``pd`` law it planned.
 """
 
 from __future__ import annotations
 
-import copy
-import hashlib
-import inspect
-import json
-import shutil
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,27 +20,10 @@ import numpy as np
 from pipeline.control import collocation
 from pipeline.controllers.base import controller_from_spec
 from pipeline.controllers.pd import PDController
-from pipeline.controllers.table import (
-    base_signals,
-    combined_inputs,
-    polynomial,
-    signal_names,
-    write_table,
-)
+from pipeline.controllers.table import base_signals, combined_inputs, polynomial, signal_names
 from pipeline.errors import SimulationFailure, SpecError
-from pipeline.optimize.correction import ReplayCheck, correct_by_replay
-from pipeline.run.assemble import build
-from pipeline.spec.optimize import OptimizeConfig, validate_optimize
-
-RESULTS_ROOT = Path("results")
-
-
-@dataclass
-class OptimizeResult:
-    name: str
-    folder: Path
-    skipped: bool
-    info: dict
+from pipeline.run.assemble import Built
+from pipeline.spec.optimize import OptimizeConfig
 
 
 # --------------------------------------------------------------------------- the base law
@@ -83,35 +45,24 @@ def base_section(controller, resolved: dict | None) -> dict | None:
     return section
 
 
-def _opt(cfg: OptimizeConfig, quick: bool) -> OptimizeConfig:
-    if not quick or not cfg.quick:
-        return cfg
-    data = cfg.model_dump(exclude_none=True)
-    data.update(cfg.quick)
-    data["quick"] = {}
-    return OptimizeConfig.model_validate(data)
-
-
-def code_version() -> str:
-    from pipeline.controllers import table
-
-    h = hashlib.sha256()
-    for mod in (collocation, table, inspect.getmodule(validate_optimize),
-                inspect.getmodule(code_version)):
-        h.update(inspect.getsource(mod).encode())
-    return h.hexdigest()[:16]
-
 
 # --------------------------------------------------------------------------- the problem
-def build_problem(raw: dict, quick: bool = False):
-    """(built, cfg, problem, base, base spec, decision names, helpers) of a raw spec."""
-    raw = copy.deepcopy(raw)
-    if "optimize" not in raw:
-        raise SpecError("optimize", "is required for dde optimize (the section describing the "
-                        "optimal-control problem)")
-    section = raw.pop("optimize")
-    cfg = _opt(validate_optimize(section), quick)
-    built = build(raw)
+@dataclass
+class Formulated:
+    """The optimal-control problem of a spec: the collocation :class:`Problem`, the base
+    law (a controller) and its replayable section, and what the outputs need
+    (``helpers``: the input and running-cost functions, state names, the window)."""
+
+    problem: collocation.Problem
+    base: Any
+    base_spec: dict
+    helpers: dict
+
+
+def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
+    """The problem of the experiment ``built`` (assembled here: derive, formulate, design)
+    and its validated ``optimize:`` section ``cfg``; every name the section uses is
+    checked against the model (SpecError naming the field)."""
     exp = built.experiment
     fos = exp.fos
     if fos.kind != "ode" or fos.rhs is None:
@@ -227,7 +178,7 @@ def build_problem(raw: dict, quick: bool = False):
     helpers = {"u": u_fun, "running": running_fun, "states": states,
                "window": (t_start, t_stop), "windowed": t_start > 0 or t_stop < exp.t_end,
                "t_end": exp.t_end}
-    return built, cfg, problem, base, base_spec, helpers
+    return Formulated(problem, base, base_spec, helpers)
 
 
 def evaluation_threads() -> int:
@@ -289,49 +240,11 @@ def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:
     return np.array(out)
 
 
-def bisect_final_time(problem: collocation.Problem, mesh: np.ndarray, cfg: OptimizeConfig,
-                      gx, gw, ipopt: dict) -> tuple[collocation.Solution, list[dict]]:
-    """Minimum time as a sequence of fixed-T problems (``final_time.search: bisection``).
-
-    T_hi = ``horizon.t_end`` is solved first (from the spec's guess; it must succeed),
-    T_lo = ``final_time.lower``; each probe T = (T_lo + T_hi)/2 is the fixed-T problem
-    (terminal constraints, bounds, the other objective terms) warm-started from the last
-    optimum compressed in time to [0, T]. A probe that IPOPT solves becomes T_hi, any
-    other status (infeasible, iteration limit) T_lo, until T_hi − T_lo ≤ ``tolerance``.
-    Returns the optimum at the final T_hi (the shortest T solved) and every probe."""
-    import dataclasses
-
-    fixed = dataclasses.replace(problem, free_time=False)
-    ft = cfg.final_time
-
-    def at(t_final, guess_x, guess_w):
-        return collocation.solve(dataclasses.replace(fixed, t_final=float(t_final)), mesh,
-                                 cfg.degree, cfg.scheme, guess_x, guess_w, ipopt)
-
-    def probe(s: collocation.Solution) -> dict:
-        return {"t_final": s.t_final, "status": s.status, "success": s.success,
-                "iterations": s.iterations, "objective": s.objective,
-                "constraint_violation": s.constraint_violation}
-
-    best = at(problem.t_final, gx, gw)
-    probes = [probe(best)]
-    lo, hi = ft.lower, problem.t_final
-    while best.success and hi - lo > ft.tolerance:
-        mid = 0.5 * (lo + hi)
-        s = at(mid, *collocation.warm_start(best, best.t_final / mid))
-        probes.append(probe(s))
-        if s.success:
-            hi, best = mid, s
-        else:
-            lo = mid
-    return best, probes
-
-
 def _constant(value: float):
     return lambda t: np.full(len(np.atleast_1d(t)), float(value))
 
 
-def _guess(built, cfg: OptimizeConfig):
+def guess(built: Built, cfg: OptimizeConfig):
     """(state guess, signal guesses) from a run of the spec's own controller, or None."""
     if cfg.guess == "initial":
         return None, {n: _constant(s.initial) for n, s in cfg.inputs.items()
@@ -374,286 +287,3 @@ def _guess(built, cfg: OptimizeConfig):
     return gx, gw
 
 
-# --------------------------------------------------------------------------- outputs
-def _write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, built,
-              info: dict) -> None:
-    import h5py
-
-    with h5py.File(path, "w") as f:
-        for k in ("status", "success", "iterations", "objective", "constraint_violation",
-                  "t_final", "scheme", "degree"):
-            f.attrs[k] = getattr(sol, k)
-        f.attrs["complete"] = bool(sol.success)
-        f.attrs["intervals"] = len(sol.breaks) - 1
-        f.attrs["spec"] = json.dumps(built.resolved, default=str)
-        f.attrs["optimize"] = json.dumps(cfg.model_dump(), default=str)
-        for k, v in sol.stats.items():
-            f.attrs[k] = v
-        for k, v in info.items():
-            if isinstance(v, (int, float, str, bool)):
-                f.attrs[k] = v
-            elif isinstance(v, list):  # the bisection's probes and bracket
-                f.attrs[k] = json.dumps(v)
-        m = f.create_group("mesh")
-        m["t"] = sol.breaks
-        m["state"] = sol.states
-        m["state"].attrs["names"] = json.dumps(helpers["states"])
-        cg = f.create_group("collocation")
-        cg["t"] = sol.coll_times
-        cg["state"] = sol.coll_states
-        d = f.create_group("decisions")
-        for name, coef in sol.coefficients.items():
-            d[name] = coef
-            d[name].attrs["meaning"] = "coefficients c_j of sum c_j s^j, s = (t - t0)/h"
-        # samples: every collocation time, with the signals and the model inputs there
-        tk = sol.coll_times.ravel()
-        s = f.create_group("samples")
-        s["t"] = tk
-        for name in sol.coefficients:
-            s[name] = sol.signal(name, tk)
-        s["state"] = sol.coll_states.reshape(-1, problem.nx)
-
-
-def _replay_spec(raw: dict, name: str, table: Path, digest: str, base_spec: dict,
-                 t_final: float, windowed: bool = False) -> dict:
-    """The spec ``dde run`` replays: the table of the optimum over the base law; up to
-    T, or (an optimization over a window) the whole horizon, the base law outside it."""
-    spec = copy.deepcopy(raw)
-    spec.pop("optimize", None)
-    spec.pop("extends", None)
-    spec.pop("sweep", None)
-    spec["name"] = f"{name}-replay"
-    spec["description"] = f"replay of the optimum of {name} (dde optimize) by dde run"
-    spec["controller"] = {"type": "table", "file": str(table), "digest": digest,
-                          "base": base_spec}
-    if windowed:
-        spec["controller"]["outside"] = "base"
-    else:
-        spec.setdefault("horizon", {})["t_end"] = float(t_final)
-    return spec
-
-
-def _replay_check(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
-                  windowed: bool, scratch: Path):
-    """A function: optimum → its replay's :class:`ReplayCheck` (CVODES, as ``dde run``
-    integrates it; nothing written but a scratch table), for the correction."""
-    from pipeline.simulate.run import simulate
-
-    def check(sol: collocation.Solution) -> ReplayCheck:
-        table = scratch / "correction-inputs.csv"
-        digest = write_table(table, sol.breaks, sol.coefficients)
-        spec = _replay_spec(raw, name, table, digest, base_spec, sol.t_final, windowed)
-        traj = simulate(build(spec).experiment)
-        if not traj.complete:
-            raise SimulationFailure(f"the replay of {name}'s optimum failed during the "
-                                    "correction", dict(traj.failure or {}))
-        t0, t1 = float(sol.breaks[0]), float(sol.breaks[-1])
-        end = _replay_end(traj, sol, windowed)
-        span = traj.state[(traj.t >= t0 - 1e-9) & (traj.t <= t1 + 1e-9), :len(sol.states[0])]
-        return ReplayCheck(np.array([end[traj.state_names.index(n)] for n in cfg.terminal]),
-                           span.min(axis=0), span.max(axis=0))
-
-    return check
-
-
-def _replay_end(traj, sol: collocation.Solution, windowed: bool) -> np.ndarray:
-    """The replay's state where the optimized span ends: the window's end, else its last
-    sample."""
-    return _at(traj, float(sol.breaks[-1])) if windowed else traj.state[-1]
-
-
-def _at(traj, t: float) -> np.ndarray:
-    """The replay's state at ``t``: its sample there (a window end on the output grid),
-    else linear interpolation between samples."""
-    k = int(np.argmin(np.abs(traj.t - t)))
-    if abs(traj.t[k] - t) <= 1e-9 * max(1.0, abs(t)):
-        return traj.state[k]
-    return np.array([np.interp(t, traj.t, traj.state[:, j]) for j in range(traj.state.shape[1])])
-
-
-def _verify(sol, problem, cfg, traj, windowed: bool = False) -> dict:
-    """The replay (CVODES) against the optimizer: terminal states, objective. With a
-    window, at the window's end (and the terminal targets once more at the horizon's
-    end: ``replay_horizon_terminal_error_max``), the effort over the window."""
-    out: dict[str, Any] = {}
-    names = traj.state_names
-    t_stop = float(sol.breaks[-1])
-    end_state = _replay_end(traj, sol, windowed)
-    if cfg.terminal:
-        rep = np.array([end_state[names.index(n)] for n in cfg.terminal])
-        opt = np.array([sol.states[-1, names.index(n)] for n in cfg.terminal])
-        tgt = np.array(list(cfg.terminal.values()))
-        out["replay_terminal_error_max"] = float(np.max(np.abs(rep - tgt)))
-        out["optimizer_terminal_error_max"] = float(np.max(np.abs(opt - tgt)))
-        out["replay_vs_optimizer_terminal_max"] = float(np.max(np.abs(rep - opt)))
-        if "x" in cfg.terminal and "y" in cfg.terminal:
-            out["replay_position_error"] = float(np.hypot(rep[0] - tgt[0], rep[1] - tgt[1])) \
-                if list(cfg.terminal)[:2] == ["x", "y"] else float("nan")
-            ix, iy = list(cfg.terminal).index("x"), list(cfg.terminal).index("y")
-            out["replay_position_error"] = float(np.hypot(rep[ix] - tgt[ix], rep[iy] - tgt[iy]))
-            out["optimizer_position_error"] = float(np.hypot(opt[ix] - tgt[ix],
-                                                             opt[iy] - tgt[iy]))
-        if windowed:
-            last = np.array([traj.state[-1, names.index(n)] for n in cfg.terminal])
-            out["replay_horizon_terminal_error_max"] = float(np.max(np.abs(last - tgt)))
-    final = sol.states[-1]
-    out["replay_vs_optimizer_state_max"] = float(np.max(np.abs(end_state[:len(final)] - final)))
-    # the objective recomputed along the replay (Simpson's rule on the output grid; over
-    # the window with one)
-    from scipy.integrate import simpson
-
-    obj = cfg.objective
-    m = (traj.t >= sol.breaks[0] - 1e-9) & (traj.t <= t_stop + 1e-9)
-    if obj is not None and obj.effort:
-        effort = sum(w * simpson(traj.column(n)[m] ** 2, x=traj.t[m])
-                     for n, w in obj.effort.items())
-        out["replay_effort"] = float(effort)
-    tr = obj.tracking if obj is not None else None
-    if tr is not None and tr.weight > 0 and all(k in traj.reference for k in (tr.x, tr.y,
-                                                                            tr.theta)):
-        # the reference the replay recorded (the table's base law: pd set-points)
-        th = traj.column(tr.theta)
-        e = (-(traj.column(tr.state_x) - traj.column(tr.x)) * np.sin(th)
-             + (traj.column(tr.state_y) - traj.column(tr.y)) * np.cos(th))
-        out["replay_tracking"] = float(tr.weight * simpson(e[m] ** 2, x=traj.t[m]))
-    return out
-
-
-def problem_key(spec_hash: str, section: Any, quick: bool = False) -> str:
-    """The identity of an optimization: the spec_hash of the experiment (without the
-    ``optimize:`` section), the section as written, QUICK mode and this code's version.
-    It names ``results/<name>+<key[:8]>/`` for ``dde optimize -s ...`` and the
-    ``runs/<key>/`` folder of a sweep point (docs/output-format.md, "Run identity")."""
-    return hashlib.sha256(json.dumps([spec_hash, section, bool(quick), code_version()],
-                                     sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def optimize_spec(raw: dict, out: str | Path | None = None, force: bool = False,
-                  quick: bool = False, results_root: Path = RESULTS_ROOT,
-                  replay: bool = True, variant: bool = False,
-                  rerun: bool | None = None) -> OptimizeResult:
-    """Solve the ``optimize:`` problem of ``raw`` and replay it; see the module docstring.
-
-    ``variant``: the spec was changed by ``-s`` overrides, so without ``out`` the result
-    goes to ``<results>/<name>+<first 8 hex digits of its key>/`` (as ``dde run`` does,
-    :func:`pipeline.run.single.output_folder`) and the canonical ``<results>/<name>/``
-    that the figures read is never touched. ``rerun``: whether the replay writes
-    recording.rrd (default: the spec's ``outputs.rerun``)."""
-    from pipeline.run.single import output_folder, run_built
-
-    t_start = time.perf_counter()
-    built, cfg, problem, base, base_spec, helpers = build_problem(raw, quick)
-    name = built.spec.name
-    key = problem_key(built.spec_hash, raw.get("optimize"), quick)
-    folder = output_folder(name, out, Path(results_root),
-                           key if variant and out is None else None)
-    marker = folder / "optimize.json"
-    if not force and marker.is_file():
-        try:
-            old = json.loads(marker.read_text())
-        except ValueError:
-            old = {}
-        if old.get("hash") == key and old.get("complete"):
-            return OptimizeResult(name, folder, True, old)
-    if folder.exists() and not (folder / "optimize.json").is_file() \
-            and not (folder / "optimization.h5").is_file() and any(folder.iterdir()):
-        raise SpecError("out", "is a folder that dde optimize did not write", str(folder))
-    ft = cfg.final_time
-    bisection = ft is not None and ft.free and ft.search == "bisection"
-    if bisection and not ft.lower < problem.t_final:
-        raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
-                        "first, feasible, time of the bisection)", ft.lower)
-    gx, gw = _guess(built, cfg)
-    mesh = mesh_breaks(cfg)
-    ipopt = {"max_iter": 500, "tol": 1e-8, **cfg.ipopt}
-    t_solve = time.perf_counter()
-    search: list[dict] = []
-    if bisection:
-        sol, search = bisect_final_time(problem, mesh, cfg, gx, gw, ipopt)
-    else:
-        sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, gx, gw, ipopt)
-    tmp = folder.parent / f".{folder.name}.optimizing"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    correction: list[dict] = []
-    if cfg.correction is not None and sol.success and replay:
-        check = _replay_check(raw, name, base_spec, cfg, helpers["windowed"], tmp)
-        sol, correction = correct_by_replay(problem, mesh, cfg.degree, cfg.scheme, sol, check,
-                                            cfg.correction.tolerance, cfg.correction.rounds,
-                                            ipopt)
-        (tmp / "correction-inputs.csv").unlink(missing_ok=True)
-    solve_s = time.perf_counter() - t_solve
-    info: dict[str, Any] = {"hash": key, "name": name, "status": sol.status,
-                            "success": sol.success, "complete": bool(sol.success),
-                            "iterations": sol.iterations, "objective": sol.objective,
-                            "constraint_violation": sol.constraint_violation,
-                            "t_final": sol.t_final, "solve_s": solve_s,
-                            "threads": problem.threads,
-                            "n_variables": sol.stats["n_variables"]}
-    if helpers["windowed"]:
-        info["window_start"], info["window_end"] = helpers["window"]
-    if search:
-        info["bisection"] = search
-        info["bisection_bracket"] = [max([p["t_final"] for p in search if not p["success"]],
-                                         default=cfg.final_time.lower), sol.t_final]
-        info["iterations_total"] = sum(p["iterations"] for p in search)
-    if correction:
-        info["correction"] = correction
-        info["correction_target"] = next(r["target"] for r in correction if r["chosen"])
-        info["iterations_total"] = info.get("iterations_total", correction[0]["iterations"]) \
-            + sum(r["iterations"] for r in correction[1:])
-    table = folder / "inputs.csv"
-    digest = write_table(tmp / "inputs.csv", sol.breaks, sol.coefficients)
-    replay_raw = _replay_spec(raw, name, table, digest, base_spec, sol.t_final,
-                              helpers["windowed"])
-    import yaml
-
-    (tmp / "replay.yaml").write_text(yaml.safe_dump(replay_raw, sort_keys=False))
-    _write_h5(tmp / "optimization.h5", sol, problem, cfg, helpers, built, info)
-    if folder.exists():
-        shutil.rmtree(folder)
-    tmp.rename(folder)
-    if not sol.success:
-        info["wall_s"] = time.perf_counter() - t_start
-        marker.write_text(json.dumps(info, indent=1, default=str))
-        raise SimulationFailure(
-            f"optimization of {name} failed: IPOPT status {sol.status}",
-            {"status": sol.status, "iterations": sol.iterations,
-             "objective": sol.objective, "constraint_violation": sol.constraint_violation},
-            partial=folder)
-    if replay:
-        res = run_built(build(replay_raw), folder / "replay", force=True, rerun=rerun)
-        info.update(_verify(sol, problem, cfg, res.trajectory, helpers["windowed"]))
-        import h5py
-
-        with h5py.File(folder / "optimization.h5", "a") as f:
-            for k, v in info.items():
-                if k.startswith("replay") or k.startswith("optimizer"):
-                    f.attrs[k] = v
-    info["wall_s"] = time.perf_counter() - t_start
-    marker.write_text(json.dumps(info, indent=1, default=str))
-    return OptimizeResult(name, folder, False, info)
-
-
-def is_optimization(path: str | Path) -> bool:
-    """A spec file with an ``optimize:`` section (run by dde optimize, not dde run)."""
-    from pipeline.spec import load_spec
-
-    try:
-        return "optimize" in load_spec(path)
-    except SpecError:
-        return False
-
-
-def run_optimization(path: str | Path, quick: bool = False,
-                     results_root: Path = RESULTS_ROOT) -> tuple[str, str, str]:
-    """(path, status, message) for ``dde reproduce``: ran / skipped / failed."""
-    from pipeline.spec import load_spec
-
-    try:
-        res = optimize_spec(load_spec(path), quick=quick, results_root=results_root)
-    except (SpecError, SimulationFailure) as exc:
-        return str(path), "failed", str(exc)
-    except Exception as exc:  # noqa: BLE001 - reported, never a traceback
-        return str(path), "failed", f"{type(exc).__name__}: {exc}"
-    return str(path), "skipped" if res.skipped else "ran", str(res.folder)

@@ -16,7 +16,6 @@ verdicts.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -55,8 +54,8 @@ def run_sweeps(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[
         try:
             # design=False: the workers design each structure's representative anyway
             # (warm-up); a design error is then that point's error row, reported below
-            plan = (plan_from_raw(quick_sweep(path), design=False) if quick
-                    else plan_sweep(path, design=False))
+            plan = (plan_from_raw(quick_sweep(path), design=False, base_dir=path.parent)
+                    if quick else plan_sweep(path, design=False))
             res = run_sweep(plan, RESULTS, jobs=jobs, progress=True)
             status = "failed" if res.failed or res.errors else "ran" if res.ran else "skipped"
             out.append((str(path), status, f"{res.name}: {res.ran} runs made, {res.cached} "
@@ -83,19 +82,16 @@ def _thin(axes: dict, where: str) -> None:
 
 def quick_sweep(path: Path) -> dict:
     """The raw sweep spec of a QUICK run (a smoke test of the sweep and its figure, not
-    its numbers): horizon shortened to QUICK_FRACTION, every grid axis thinned to its
+    its numbers): the spec's kind's QUICK version (a simulation's horizon shortened to
+    QUICK_FRACTION; an optimization's ``optimize.quick``), every grid axis thinned to its
     first, middle and last value, and a sampled sweep (random, lhs, monte_carlo) cut to
     QUICK_DRAWS draws (of the same distributions and seed) per grid point."""
     from pipeline.spec import load_spec
+    from pipeline.spec.kinds import kind_of
     from pipeline.spec.sweep import SAMPLING
 
     raw = load_spec(path)
-    if raw.get("optimize") is not None:  # a sweep of optimizations: their optimize.quick
-        from pipeline.optimize.point import quick_raw
-
-        raw = quick_raw(raw)
-    else:
-        raw["horizon"]["t_end"] = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
+    raw = kind_of(raw).quick(raw, QUICK_FRACTION)
     section = raw.get("sweep") or {}
     if section.get("method", "grid") in SAMPLING:
         _thin(section.get("grid") or {}, "sweep.grid")
@@ -106,38 +102,33 @@ def quick_sweep(path: Path) -> dict:
     return raw
 
 
-def _task(path: Path, quick: bool, libraries: frozenset[str]) -> tuple[str, str, tuple | None]:
-    """(path, message, task): the executor task of one spec, or None when it is up to date
-    or invalid (then the message says which)."""
+def _task(path: Path, quick: bool, libraries: frozenset[str]
+          ) -> tuple[str, str, tuple | None, int]:
+    """(path, message, task, priority): the executor task of one spec and its kind's
+    priority, or None when it is up to date or invalid (then the message says which)."""
     from pipeline.errors import SpecError
     from pipeline.io.store import is_up_to_date
-    from pipeline.run.assemble import resolve
-    from pipeline.run.single import recording_disabled
+    from pipeline.run.job import JobOptions, prepare
     from pipeline.spec import load_spec
+    from pipeline.spec.kinds import kind_of
 
     try:
         raw = load_spec(path)
         if quick:
-            t_end = float(raw["horizon"]["t_end"]) * QUICK_FRACTION
-            raw["horizon"]["t_end"] = t_end
-            for d in raw.get("disturbances", []) or []:
-                d["t"] = min(float(d["t"]), t_end)
-        built = resolve(raw)  # cheap: no derivation, no controller design
+            raw = kind_of(raw).quick(raw, QUICK_FRACTION)
+        base_dir = str(Path(path).resolve().parent)
+        job = prepare(raw, JobOptions(None, Path(base_dir)))  # cheap: keyed, nothing built
     except SpecError as exc:
-        return str(path), f"failed: {exc}", None
-    folder = RESULTS / built.spec.name
-    need = ("recording.rrd",) if built.spec.outputs.rerun and not recording_disabled() else ()
-    if is_up_to_date(folder, built.spec_hash, need=need, canonical=True):
-        return str(path), "skipped", None
-    # a result there that is not this request's (a run with overrides put there by --out,
-    # canonical: false; or written without its recording) is rerun over, forced: its
-    # spec_hash may be this one
-    force = (folder / "run.json").is_file()
-    if force and not is_up_to_date(folder, built.spec_hash, canonical=True) \
-            and is_up_to_date(folder, built.spec_hash):
+        return str(path), f"failed: {exc}", None, 0
+    folder = RESULTS / job.name
+    if is_up_to_date(folder, job.key, need=job.needs, canonical=True):
+        return str(path), "skipped", None, job.kind.priority
+    if is_up_to_date(folder, job.key):  # put there by --out with overrides: run it again
         print(f"rerunning {folder}: not the canonical result of {path} (canonical: false "
               "in its run.json, a run with overrides)", file=sys.stderr)
-    return str(path), "", (raw, str(folder), built.spec_hash, True, force, libraries)
+    options = {"recording": None, "base_dir": base_dir, "canonical_only": True}
+    return str(path), "", (raw, str(folder), job.key, options, False, libraries), \
+        job.kind.priority
 
 
 def _running(order: list[str], done: set[str], jobs: int) -> str:
@@ -148,9 +139,11 @@ def _running(order: list[str], done: set[str], jobs: int) -> str:
 
 
 def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str, str, str]]:
-    """Every spec not up to date, on the crash-tolerant pool that sweeps use (a run that
-    kills its worker is pinned on itself and the others finish). The progress bar names
-    the experiments running. ``thesis_only``: not the ``ext-*`` specs."""
+    """Every spec not up to date, whatever its kind, on the crash-tolerant pool that sweeps
+    use (a run that kills its worker is pinned on itself and the others finish), the
+    kinds of higher priority first (a long optimization starts beside the short runs).
+    The progress bar names the experiments running. ``thesis_only``: not the ``ext-*``
+    specs."""
     from rich.progress import Progress
 
     from pipeline.batch.executors import PoolBackend
@@ -158,24 +151,20 @@ def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str
 
     out, tasks, paths = [], [], {}
     libraries = compiled.snapshot()  # every run on the tiers present at the start
-    from pipeline.optimize.problem import is_optimization, run_optimization
-
     for path in discover():
         if thesis_only and is_beyond_spec(path):
             continue
-        if is_optimization(path):  # an optimize: spec (dde optimize, then its replay)
-            out.append(run_optimization(path, quick, RESULTS))
-            continue
-        name, msg, task = _task(path, quick, libraries)
+        name, msg, task, priority = _task(path, quick, libraries)
         if task is None:
             status = "skipped" if msg == "skipped" else "failed"
             out.append((name, status, str(RESULTS / path.stem) if status == "skipped"
                         else msg.removeprefix("failed: ")))
         else:
-            tasks.append(task)
+            tasks.append((priority, len(tasks), task))
             paths[task[2]] = name
     if not tasks:
         return sorted(out)
+    tasks = [t for _, _, t in sorted(tasks, key=lambda p: (-p[0], p[1]))]
     workers = max(1, min(jobs, len(tasks)))
     backend = PoolBackend(workers, [], None, libraries)
     order, done = [paths[t[2]] for t in tasks], set()
@@ -432,47 +421,41 @@ def check_recordings(results: Path = RESULTS) -> list[str]:
     return bad
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Exit 0 when every run, sweep, figure and table succeeded, else 1; one line per
-    failure on stderr (``--debug`` adds the tracebacks), the tally of verdicts last."""
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--thesis-only", action="store_true",
-                    help="leave out the studies beyond the thesis (ext-*)")
-    ap.add_argument("--check-figures", action="store_true")
-    ap.add_argument("--debug", action="store_true", help="print tracebacks of failures")
-    args = ap.parse_args(argv)
-    if args.check_figures:
-        bad = check_figures()
-        for b in bad:
-            print(b if b.startswith(("recording: ", "xarray: "))
-                  else f"missing or invalid PNG: {b}", file=sys.stderr)
-        print(f"{len(bad)} failed, figure, recording and trajectory check" if bad
-              else "figure check: all PNG valid; every recording holds its bodies; every "
-                   "trajectory opens in xarray")
-        return 1 if bad else 0
+def report_figure_check() -> int:
+    """``dde reproduce --check-figures``: one line per missing or invalid figure, table,
+    recording or trajectory; 1 if any, else 0."""
+    bad = check_figures()
+    for b in bad:
+        print(b if b.startswith(("recording: ", "xarray: "))
+              else f"missing or invalid PNG: {b}", file=sys.stderr)
+    print(f"{len(bad)} failed, figure, recording and trajectory check" if bad
+          else "figure check: all PNG valid; every recording holds its bodies; every "
+               "trajectory opens in xarray")
+    return 1 if bad else 0
+
+
+def reproduce(jobs: int = 2, quick: bool = False, thesis_only: bool = False,
+              debug: bool = False) -> int:
+    """Run every spec and sweep, draw every figure and table, write REPRODUCTION.md.
+    Returns 0 when every run, sweep, figure and table succeeded, else 1; one line per
+    failure on stderr (``debug`` adds the tracebacks), the tally of verdicts last."""
     from pipeline.reproduce.report import Failure, tally_line
 
     t0 = time.perf_counter()
-    runs = run_all(args.jobs, args.quick, args.thesis_only)
-    runs += run_sweeps(args.jobs, args.quick, args.thesis_only)
+    runs = run_all(jobs, quick, thesis_only)
+    runs += run_sweeps(jobs, quick, thesis_only)
     for path, status, msg in runs:
         if status == "failed":
-            text = msg.strip() if args.debug else (msg.strip().splitlines() or [""])[0]
+            text = msg.strip() if debug else (msg.strip().splitlines() or [""])[0]
             print(f"FAILED {path}: {text}", file=sys.stderr)
-    outcomes = draw_all(debug=args.debug, thesis_only=args.thesis_only)
+    outcomes = draw_all(debug=debug, thesis_only=thesis_only)
     failed = [(k, oc) for k, oc in outcomes if isinstance(oc, Failure)]
     for key, oc in failed:
         print(f"FAILED {key}: {oc.message}", file=sys.stderr)
-    report = write_report(outcomes, runs, time.perf_counter() - t0, args.quick,
-                          thesis_only=args.thesis_only)
+    report = write_report(outcomes, runs, time.perf_counter() - t0, quick,
+                          thesis_only=thesis_only)
     n_runs_failed = sum(s == "failed" for _, s, _ in runs)
     print(f"wrote {report} ({len(outcomes)} figures/tables) in {time.perf_counter() - t0:.1f} s")
     print(f"verdicts: {tally_line(outcomes)}"
           + (f"; {n_runs_failed} runs or sweeps failed" if n_runs_failed else ""))
     return 1 if n_runs_failed or failed else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -72,6 +72,8 @@ class Result:
     spec_hash: str
     skipped: bool = False
     _trajectory: Any = field(default=None, repr=False)
+    trajectory_file: str = "trajectory.h5"  # in the folder (an optimization's replay/...)
+    kind: str = "simulation"
 
     @property
     def name(self) -> str:
@@ -82,7 +84,7 @@ class Result:
         if self._trajectory is None:
             from pipeline.io.hdf5 import read_trajectory
 
-            self._trajectory, _ = read_trajectory(self.path / "trajectory.h5")
+            self._trajectory, _ = read_trajectory(self.path / self.trajectory_file)
         return self._trajectory
 
     def frame(self):
@@ -102,64 +104,83 @@ class Result:
         (:func:`pipeline.io.hdf5.dataset_of`). ``ds.state.sel(state_name="x")``."""
         from pipeline.io.hdf5 import dataset_of, read_trajectory
 
-        traj, attrs = read_trajectory(self.path / "trajectory.h5")
+        traj, attrs = read_trajectory(self.path / self.trajectory_file)
         return dataset_of(traj, attrs)
 
 
 def _summary(folder: Path) -> dict:
+    """The result's summary row, an empty cell as None."""
     import math
 
-    import pandas as pd
+    from pipeline.io.summary import read_summary
 
-    csv = folder / "summary.csv"
-    if not csv.is_file():
-        return {}
-    row = pd.read_csv(csv).iloc[0].to_dict()
-    return {k: (None if isinstance(v, float) and math.isnan(v) else
-                v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+    row = read_summary(folder) or {}
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
 
 
 def load_result(path: str | Path) -> Result:
     """The result in ``results/<name>`` (a run folder or its trajectory.h5)."""
-    import json
-
     import yaml
+
+    from pipeline.io.store import read_record
 
     folder = Path(path)
     if folder.suffix == ".h5":
         folder = folder.parent
-    meta = folder / "run.json"
-    if not meta.is_file():
+    info = read_record(folder)
+    if info is None:
         raise SpecError("path", "not a dde result (no run.json)", str(folder))
-    info = json.loads(meta.read_text())
     spec_file = folder / "spec.yaml"
     spec = yaml.safe_load(spec_file.read_text()) if spec_file.is_file() else {}
-    return Result(folder, spec, _summary(folder), str(info.get("spec_hash", "")))
+    return Result(folder, spec, _summary(folder), str(info.get("spec_hash", "")),
+                  trajectory_file=str(info.get("trajectory") or "trajectory.h5"))
 
 
 def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
         out: str | Path | None = None, force: bool = False, recording: bool | None = None,
-        results: str | Path = "results") -> Result:
-    """Run one spec as ``dde run`` does and return its :class:`Result`.
+        results: str | Path = "results", quick: bool = False,
+        options: Mapping[str, Any] | None = None) -> Result:
+    """Run one spec as ``dde run`` does — whatever its kind: a simulation, or an
+    optimization for a spec with an ``optimize:`` section — and return its
+    :class:`Result`.
 
     ``overrides`` are dotted keys (``{"model.params.k": 500}``); ``out`` is the result
     folder (default ``<results>/<name>``, or ``<results>/<name>+<short spec_hash>`` when
     there are overrides: the canonical result is never written over); an unchanged spec
-    is not rerun unless ``force``; ``recording=False`` skips the rerun recording. Raises
+    is not rerun unless ``force``; ``recording=False`` skips the rerun recording;
+    ``quick``: the kind's QUICK version (``make reproduce QUICK=1``); ``options``: what
+    only one kind reads (``{"replay": False}``). Raises
     :class:`~pipeline.errors.SpecError` for bad input and
     :class:`~pipeline.errors.SimulationFailure` for a numerical failure.
     """
-    from pipeline.run.assemble import build
-    from pipeline.run.single import run_built
+    from pipeline.run.job import JobOptions, run_one
+    from pipeline.spec.kinds import kind_of
     from pipeline.threads import blas_threads
 
+    items = _override_items(overrides)
+    base_dir = _spec_folder(spec)
     with blas_threads(1):
-        built = build(_raw(spec, overrides))
-        res = run_built(built, out, force, recording, None, Path(results),
-                        invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
-                            spec, (str, Path)) else "<in memory>",
-                            "overrides": _override_items(overrides)},
-                        variant=bool(_override_items(overrides)))
+        raw = _raw(spec, overrides)
+        kind = kind_of(raw)
+        if quick:
+            raw = kind.quick(raw)
+        job = kind.prepare(raw, JobOptions(recording, base_dir, dict(options or {})))
+        res = run_one(job, out=out, force=force, results_root=Path(results),
+                      variant=bool(items),
+                      invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
+                          spec, (str, Path)) else "<in memory>", "overrides": items})
     summary = res.summary if res.summary is not None else _summary(res.folder)
-    return Result(res.folder, built.resolved, dict(summary), res.spec_hash, res.skipped,
-                  res.trajectory)
+    record = res.record or {}
+    return Result(res.folder, job.resolved, dict(summary), res.key, res.skipped,
+                  res.trajectory if record.get("trajectory") == "trajectory.h5" else None,
+                  trajectory_file=str(record.get("trajectory") or "trajectory.h5"),
+                  kind=job.kind.name)
+
+
+def _spec_folder(spec: SpecLike) -> Path | None:
+    """The folder of a spec given by path (its relative file names); None otherwise."""
+    if isinstance(spec, (str, Path)):
+        from pipeline.spec import thesis
+
+        return Path(thesis.resolve(spec)).resolve().parent
+    return None

@@ -13,16 +13,15 @@ differ only in numbers share one compiled closed loop.
 
 from __future__ import annotations
 
-import functools
-import inspect
 import json
-import re
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from pipeline.controllers.base import CONTROLLERS, ModelNames, controller_type
 from pipeline.errors import SpecError, raise_all
+from pipeline.identity import code_key, object_modules
 from pipeline.mechanics import derive, formulate
 from pipeline.models import MODELS, get_model, model_names
 from pipeline.planners import PLANNERS, design_controller
@@ -31,7 +30,6 @@ from pipeline.simulate.closed_loop import ClosedLoop, close_loop
 from pipeline.simulate.experiment import Disturbance, Experiment
 from pipeline.simulate.integrators import SolverOptions
 from pipeline.spec import Spec, default_gains, limits, spec_hash, validate_structure
-from pipeline.spec.hashing import engine_version, source_hash
 from pipeline.spec.schema import sort_errors
 from pipeline.terrain import terrain_from_spec
 
@@ -54,6 +52,18 @@ class Built:
         if self._experiment is None:
             self._experiment = _assemble(self)
         return self._experiment
+
+    @property
+    def structure(self) -> tuple[str, str]:
+        """(model with its terrain's structure, formulation): what derivation and
+        formulation are cached on (parameter values are not part of it)."""
+        return (self._parts["sys_key"], self._parts["method"])
+
+    @property
+    def base_dir(self) -> Path | None:
+        """The folder relative file names of the spec are read from (a ``table``
+        controller's ``file``): the spec file's folder, else the working directory."""
+        return self._parts.get("base_dir")
 
 
 def _terrain(entry, spec: Spec):
@@ -78,8 +88,10 @@ def _state_names(system, method: str) -> list[str]:
     return names
 
 
-def resolve(raw: dict) -> Built:
-    """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap."""
+def resolve(raw: dict, base_dir: Path | None = None) -> Built:
+    """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap.
+    ``base_dir``: the folder the spec's relative file names are read from (its file's
+    folder; the working directory when None)."""
     t_start = time.perf_counter()
     spec = validate_structure(raw)
     limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
@@ -208,10 +220,12 @@ def resolve(raw: dict) -> Built:
     resolved["initial"]["q"] = q0
     # the terrain's structure carries a digest of the data it reads (a heightmap's grid):
     # an edited ground.npy reruns, although its path in the spec is the same
-    code = entry.code_version() + _controller_code(kind) + engine_version() + t_struct
+    code = (entry.code_version() + _controller_code(kind) + simulation_code()
+            + _terrain_code(terrain) + t_struct)
     parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
-             "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start}
+             "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start,
+             "base_dir": base_dir}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
 
 
@@ -255,41 +269,47 @@ def used_gains(method: str, holonomic: bool, nonholonomic: bool) -> set[str]:
     return set(default_gains(method))
 
 
+SIMULATION_KIND = "pipeline.run.single"  # the simulation kind: its closure is the engine
+
+
+def simulation_code() -> str:
+    """The identity of the code every simulation runs: the simulation kind's module and
+    every dde module it imports, transitively (derivation, formulations, integrators,
+    terrains, writers, the spec handling: :func:`pipeline.identity.code_key`)."""
+    return code_key([SIMULATION_KIND])
+
+
 def _controller_code(kind: str) -> str:
-    """Hash of a controller type's law (its class and bases) and, if it is planned at
-    build time, of its planner's module and the planner modules that one imports."""
-    planner = PLANNERS.get(kind) if kind in PLANNERS else None
-    modules = []
-    if planner is not None:
-        import inspect
-
-        modules = [inspect.getmodule(planner).__name__, *planner_helpers(planner)]
-    return source_hash(CONTROLLERS.get(kind), modules)
+    """The identity of a controller type's code: the modules of its class and bases and,
+    if it is planned at build time, its planner's module, each with what it imports."""
+    modules = object_modules(CONTROLLERS.get(kind))
+    if kind in PLANNERS:
+        modules += object_modules(PLANNERS.get(kind))
+    return code_key(modules)
 
 
-_PLANNER_IMPORT = re.compile(r"^\s*from\s+(pipeline\.planners\.\w+)\s+import", re.M)
+def _terrain_code(terrain) -> str:
+    """The identity of the terrain types a spec uses (a plugin's too; dde's own are
+    in the simulation's code already)."""
+    if terrain is None:
+        return ""
+    types: set[str] = set()
 
+    def walk(node) -> None:
+        if isinstance(node, dict):
+            if isinstance(node.get("type"), str):
+                types.add(node["type"])
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
 
-@functools.cache
-def _planner_imports(module: str) -> tuple[str, ...]:
-    import importlib
+    walk(terrain.to_spec())
+    from pipeline.terrain import TERRAINS
 
-    src = inspect.getsource(importlib.import_module(module))
-    return tuple(m for m in _PLANNER_IMPORT.findall(src) if m != "pipeline.planners.registry")
-
-
-def planner_helpers(planner) -> list[str]:
-    """The ``pipeline.planners`` modules a planner's module imports (transitively; at the
-    top or inside functions: a line ``from pipeline.planners.x import ...``)."""
-
-    seen: list[str] = []
-    todo = [inspect.getmodule(planner).__name__]
-    while todo:
-        for dep in _planner_imports(todo.pop()):
-            if dep not in seen:
-                seen.append(dep)
-                todo.append(dep)
-    return seen
+    modules = [m for t in sorted(types) if t in TERRAINS for m in object_modules(TERRAINS[t])]
+    return code_key(modules) if modules else ""
 
 
 def _assemble(b: Built) -> Experiment:
@@ -320,7 +340,7 @@ def _assemble(b: Built) -> Experiment:
     fos = _SYSTEMS[fos_key]
     lap("formulate_s")
     context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
-               "params": dict(params), "spec": spec}
+               "params": dict(params), "spec": spec, "base_dir": parts.get("base_dir")}
     controller = design_controller(spec.controller, fos, "controller", context)
     lap("design_s")
     loop_key = f"{fos_key}:{controller.structure()}"
@@ -363,8 +383,8 @@ def _max_step(from_spec: float, from_controller: float) -> float:
     return min(caps) if caps else 0.0
 
 
-def build(raw: dict) -> Built:
+def build(raw: dict, base_dir: Path | None = None) -> Built:
     """Resolve ``raw`` and assemble its experiment (validates everything)."""
-    b = resolve(raw)
+    b = resolve(raw, base_dir)
     b.experiment  # noqa: B018 - force phase 2 so every error surfaces here
     return b

@@ -285,3 +285,14 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
         validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
                         "the optimize section")
     return cfg
+
+
+def quick_section(section: Any) -> Any:
+    """The section of a QUICK run (``make reproduce QUICK=1``, ``dde optimize --quick``):
+    its own ``quick`` keys replace theirs (a coarser mesh, fewer iterations)."""
+    if not isinstance(section, dict):
+        return section
+    out = dict(section)
+    quick = out.pop("quick", None) or {}
+    out.update(quick)
+    return out

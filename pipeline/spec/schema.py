@@ -13,6 +13,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    PrivateAttr,
     ValidationError,
     field_serializer,
     field_validator,
@@ -120,6 +121,14 @@ class Spec(_Section):
     sweep: SweepSection | None = None
     # resource budgets (pipeline.spec.limits): not part of the run, so not of its dump
     limits: LimitsSection = Field(default_factory=LimitsSection, exclude=True)
+    # the validated sections of run kinds (``optimize:``; pipeline.spec.kinds): each is
+    # its kind's to read and to key; none is part of the experiment's dump
+    _kind_sections: dict[str, Any] = PrivateAttr(default_factory=dict)
+
+    @property
+    def kind_sections(self) -> dict[str, Any]:
+        """Kind section name -> its validated value (``{"optimize": OptimizeConfig}``)."""
+        return self._kind_sections
 
     @field_serializer("sweep")
     def _sweep_is_not_part_of_the_run(self, value: SweepSection | None) -> None:
@@ -153,17 +162,33 @@ def validate_structure(data: dict) -> Spec:
     if not isinstance(data, dict):
         raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
     check_values(data)
-    data = {k: v for k, v in data.items() if k != "extends"}
+    from pipeline.spec.kinds import sections
+
+    full = data
+    kind_sections = {k: v for k, v in data.items() if k in sections() and v is not None}
+    data = {k: v for k, v in data.items() if k != "extends" and k not in sections()}
+    errors: list[SpecError] = []
+    validated: dict[str, Any] = {}
+    for key, value in kind_sections.items():  # every run kind's section, in this pass
+        try:
+            validated[key] = sections()[key].validate_section(value, key)
+        except SpecError as exc:
+            errors.append(exc)
     try:
         spec = Spec.model_validate(data)
     except ValidationError as exc:
-        errors = _spec_errors(exc, data)
+        errors += _spec_errors(exc, data)
     else:
         if spec.sweep is not None:
-            check_section(spec.sweep)  # what a schema cannot check (count without sampling, ...)
-            check_sweep_points(section_size(spec.sweep), spec.limits)
-        return spec
-    raise_all(errors)
+            try:  # what a schema cannot check (count without sampling, ...)
+                check_section(spec.sweep)
+                check_sweep_points(section_size(spec.sweep), spec.limits)
+            except SpecError as exc:
+                errors.append(exc)
+        if not errors:
+            spec._kind_sections.update(validated)
+            return spec
+    raise_all(sort_errors(errors, full))
     raise AssertionError("unreachable")  # pragma: no cover
 
 
@@ -247,6 +272,10 @@ def _spec_error(err: dict, path: str) -> SpecError:
 
 
 def _valid_keys(section: str) -> list[str]:
+    if not section:  # the top level: the spec's sections and every run kind's
+        from pipeline.spec.kinds import sections
+
+        return [f.alias or n for n, f in Spec.model_fields.items()] + sorted(sections())
     cls: Any = Spec
     for part in section.split(".") if section else []:
         field = cls.model_fields.get(part) if hasattr(cls, "model_fields") else None

@@ -10,13 +10,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from tests.batch.test_sweep import BASE
 from typer.testing import CliRunner
 
 from pipeline.batch.store import UrlStore, open_store
 from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep
 from pipeline.batch.transfer import RunBundle, TransferError, pack
 from pipeline.errors import SpecError
+from tests.batch.test_sweep import BASE
 from tests.helpers import MANY_PROCESSES
 
 pytest.importorskip("fsspec")

@@ -443,13 +443,13 @@ def test_a_run_that_raises_is_reported_not_raised(tmp_path):
     from pipeline.batch.executors import execute_run
     from pipeline.run.assemble import build
 
-    out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, False, False)
+    out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, {}, False)
     assert out["status"] == "error" and "SpecError" in out["error"]
     assert "model: Field required" in out["error"]  # with every other error of the spec
     assert out["row"] is None and out["folder"] == ""
     h = build(BASE).spec_hash
-    out = execute_run(BASE, str(tmp_path / "b"), "f" * 16, False, False)  # other code version
-    assert out["status"] == "error" and f"spec_hash {h} on the worker differs" in out["error"]
+    out = execute_run(BASE, str(tmp_path / "b"), "f" * 16, {}, False)  # other code version
+    assert out["status"] == "error" and f"key {h} on the worker differs" in out["error"]
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 
@@ -464,11 +464,11 @@ from pipeline.run.assemble import build
 from pipeline.batch.executors import cache_sizes, execute_run, warm_up
 raw = copy.deepcopy(BASE); raw["model"]["params"]["k"] = 321.0
 h = build(raw).spec_hash  # the driver's planning: builds, but integrates nothing
-cold = execute_run(raw, {str(tmp_path / "cold")!r}, h, False, False)
-warm_up([BASE])
+cold = execute_run(raw, {str(tmp_path / "cold")!r}, h, {{}}, False)
+warm_up([(BASE, {{}})])
 raw["model"]["params"]["k"] = 123.0
 h = build(raw).spec_hash
-warm = execute_run(raw, {str(tmp_path / "warm")!r}, h, False, False)
+warm = execute_run(raw, {str(tmp_path / "warm")!r}, h, {{}}, False)
 print(json.dumps([cold["compiled"], warm["compiled"], warm["libraries"]]))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -569,7 +569,8 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
         "model.params.k": [100, 150, 200, 250, 300, 350]}}}
     plan = plan_from_raw(raw)
     clean = plan.runs[2].raw
-    plan.representatives = lambda: [clean]  # the workers warm up and start fine
+    # the workers warm up and start fine
+    plan.representatives = lambda recording=False: [(clean, {})]
     for r in plan.runs[0:2]:
         r.raw = {**r.raw, "description": _KillsItsWorker()}
     res = run_sweep(plan, tmp_path, jobs=2)

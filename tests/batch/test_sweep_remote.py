@@ -23,10 +23,10 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from tests.batch.test_sweep import BASE
 
 from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep
 from pipeline.batch.transfer import missing_outputs
+from tests.batch.test_sweep import BASE
 from tests.helpers import MANY_RUNS
 
 pytest.importorskip("distributed")

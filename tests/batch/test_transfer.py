@@ -174,8 +174,8 @@ def test_workers_with_other_code_are_refused_naming_the_worker():
     mine = code_identity()
     same = {"identity": mine, "hashes": ["a" * 16], "host": "h1"}
     check_workers({"tcp://1:1": same}, ["a" * 16])
-    other = {**same, "identity": {**mine, "engine": "0" * 12}, "host": "h2"}
-    with pytest.raises(SpecError, match=r"worker tcp://2:2 \(h2\).*engine '0{12}'"):
+    other = {**same, "identity": {**mine, "code": "0" * 16}, "host": "h2"}
+    with pytest.raises(SpecError, match=r"worker tcp://2:2 \(h2\).*code '0{16}'"):
         check_workers({"tcp://1:1": same, "tcp://2:2": other}, ["a" * 16])
     with pytest.raises(SpecError, match="model or controller code differs"):
         check_workers({"tcp://1:1": {**same, "hashes": ["b" * 16]}}, ["a" * 16])
@@ -184,9 +184,8 @@ def test_workers_with_other_code_are_refused_naming_the_worker():
 def test_the_python_api_sweeps_on_a_notebook_local_cluster(tmp_path):
     """README "Sweeps on a cluster": dde.sweep(..., scheduler=cluster.scheduler_address)."""
     distributed = pytest.importorskip("distributed")
-    from tests.batch.test_sweep import BASE
-
     import pipeline as dde
+    from tests.batch.test_sweep import BASE
 
     raw = {**BASE, "horizon": {"t_end": 0.2, "dt": 0.01},
            "sweep": {"name": "notebook", "parameters": {"model.params.k": [100.0, 400.0]}}}

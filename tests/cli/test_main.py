@@ -40,7 +40,7 @@ def flat_dict() -> dict:
 def run_folder(workdir: Path, overrides: tuple[str, ...] = ("horizon.t_end=0.5",)) -> Path:
     """Where ``dde run FLAT -s ...`` writes: results/<name>+<short spec_hash> (a run with
     overrides never writes the canonical results/<name>)."""
-    from pipeline.run.single import variant_name
+    from pipeline.run.job import variant_name
 
     return workdir / "results" / variant_name(NAME, build(load_spec(FLAT, list(overrides)))
                                               .spec_hash)

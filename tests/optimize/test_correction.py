@@ -10,8 +10,11 @@ import pytest
 
 from pipeline.control import collocation
 from pipeline.errors import SpecError
+from pipeline.optimize.api import optimize as optimize_spec
 from pipeline.optimize.correction import ReplayCheck, correct_by_replay
-from pipeline.optimize.problem import build_problem, mesh_breaks, optimize_spec
+from pipeline.optimize.problem import build_problem
+from pipeline.optimize.solve import mesh_breaks
+from pipeline.run.job import prepare
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
@@ -38,10 +41,16 @@ def _spec(controller: dict | None = None, **optimize) -> dict:
     return spec
 
 
+def _problem(raw: dict):
+    """(the validated optimize: section, the collocation problem) of a spec."""
+    p = prepare(raw).payload
+    return p.cfg, build_problem(p.built, p.cfg).problem
+
+
 def test_a_constant_bias_is_removed_in_one_round(double_integrator):
     """A replay that always ends b away from the optimizer's end state: the first
     shifted NLP is given the targets goal − b, and its 'replay' meets the goal."""
-    _, cfg, problem, *_ = build_problem(_spec())
+    cfg, problem = _problem(_spec())
     mesh = mesh_breaks(cfg)
     sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, ipopt={"print_level": 0})
     bias = np.array([2e-3, -5e-4])
@@ -63,7 +72,7 @@ def test_a_bound_the_replay_passes_is_tightened_by_its_excursion(double_integrat
     """|ẋ| ≤ 0.7 m/s is active on the rest-to-rest transfer (its free peak: 0.75 m/s); a
     'replay' that peaks 0.01 m/s above the optimizer's states passes it, so the NLP is
     given 0.7 − 1.1·0.01 and the next replay stays inside."""
-    _, cfg, problem, *_ = build_problem(_spec(bounds={"x_dot": [-0.7, 0.7]}))
+    cfg, problem = _problem(_spec(bounds={"x_dot": [-0.7, 0.7]}))
     mesh = mesh_breaks(cfg)
     sol = collocation.solve(problem, mesh, cfg.degree, cfg.scheme, ipopt={"print_level": 0})
     def peak(s):  # the bound holds at the collocation points

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import SimulationFailure
-from pipeline.optimize.problem import optimize_spec
+from pipeline.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 
@@ -111,7 +111,8 @@ def test_residual_bound_holds_the_baumgarte_decay_and_fails_below_it(tmp_path, m
     with pytest.raises(SimulationFailure) as err:
         optimize_spec(_pendulum_spec(0.2), out=tmp_path / "tight")
     assert err.value.diagnostics["constraint_violation"] > 1e-3
-    with h5py.File(tmp_path / "tight" / "optimization.h5") as f:
+    assert err.value.partial == tmp_path / "tight-failed" and not (tmp_path / "tight").exists()
+    with h5py.File(tmp_path / "tight-failed" / "optimization.h5") as f:
         assert not f.attrs["complete"] and not f.attrs["success"]
 
 

@@ -15,7 +15,7 @@ from pipeline.cli.main import app
 from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
-from pipeline.optimize.problem import optimize_spec
+from pipeline.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
@@ -114,10 +114,14 @@ def test_cli_exit_codes(double_integrator, tmp_path, monkeypatch):
     r = CliRunner().invoke(app, ["optimize", str(infeasible)])
     assert r.exit_code == 3, r.output
     assert "Infeasible" in r.output or "status" in r.output
-    with h5py.File(tmp_path / "results" / "di-rest-to-rest" / "optimization.h5") as f:
+    # the best iterate beside (never in place of) a result: <name>-failed/
+    assert not (tmp_path / "results" / "di-rest-to-rest").exists()
+    failed = tmp_path / "results" / "di-rest-to-rest-failed"
+    with h5py.File(failed / "optimization.h5") as f:
         assert not f.attrs["complete"] and not f.attrs["success"]
         assert f.attrs["constraint_violation"] > 1e-3
-    assert not (tmp_path / "results" / "di-rest-to-rest" / "replay").exists()
+    assert not (failed / "replay").exists()
+    assert json.loads((failed / "run.json").read_text())["complete"] is False
     good = tmp_path / "good.yaml"
     good.write_text(yaml.safe_dump(_spec()))
     r = CliRunner().invoke(app, ["optimize", str(good)])
@@ -126,19 +130,30 @@ def test_cli_exit_codes(double_integrator, tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
 
 
-def test_reproduce_hook_runs_then_skips_and_run_validate_know_the_section(
+def test_the_kind_claims_the_spec_for_every_command_and_validate_knows_the_section(
         double_integrator, tmp_path, monkeypatch):
-    from pipeline.optimize.problem import is_optimization, run_optimization
+    """dde run of an optimize: spec solves it (the optimization kind claims it), a second
+    run finds it up to date, dde optimize of the same spec too; dde validate checks the
+    section; dde optimize of a spec without one is exit 2 naming the section."""
+    from pipeline.run.job import prepare
+    from pipeline.spec.kinds import kind_of
 
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "di.yaml"
     path.write_text(yaml.safe_dump(_spec()))
-    assert is_optimization(path)
-    first = run_optimization(path, results_root=tmp_path / "results")
-    assert first[1] == "ran", first
-    assert run_optimization(path, results_root=tmp_path / "results")[1] == "skipped"
+    assert kind_of(yaml.safe_load(path.read_text())).name == "optimization"
     r = CliRunner().invoke(app, ["run", str(path)])
-    assert r.exit_code == 2 and "dde optimize" in r.output
+    assert r.exit_code == 0, r.output
+    info = json.loads((tmp_path / "results" / "di-rest-to-rest" / "run.json").read_text())
+    assert info["kind"] == "optimization" and info["complete"]
+    assert info["spec_hash"] == prepare(_spec()).key
+    for command in ("run", "optimize"):
+        r = CliRunner().invoke(app, [command, str(path)])
+        assert r.exit_code == 0 and "up to date" in r.output, r.output
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(yaml.safe_dump({k: v for k, v in _spec().items() if k != "optimize"}))
+    r = CliRunner().invoke(app, ["optimize", str(plain)])
+    assert r.exit_code == 2 and "optimize" in r.output
     assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(_spec(scheme="gauss")))

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from pipeline.io.hdf5 import read_trajectory
-from pipeline.optimize.problem import optimize_spec
+from pipeline.optimize.api import optimize as optimize_spec
 from pipeline.spec import load_spec
 
 # under pytest-xdist one worker runs the whole module: its fixture solves the NLP once
@@ -32,14 +32,13 @@ def short_window(tmp_path_factory):
     raw = load_spec(SPEC, [f"horizon.t_end={END}", f"optimize.window={{start: 3.5, end: {END}}}",
                            "optimize.mesh=null", "optimize.intervals=8",
                            "optimize.terminal={theta: 0.0}", "optimize.ipopt.max_iter=100"])
-    res = optimize_spec(raw, out=tmp / "opt", rerun=False)
+    res = optimize_spec(raw, out=tmp / "opt", recording=False)
     base = dict(raw)
     base.pop("optimize")
-    from pipeline.run.assemble import build
-    from pipeline.run.single import run_built
+    from pipeline.run.job import JobOptions, prepare, run_one
 
-    uncorrected = run_built(build({**base, "name": "uncorrected"}), tmp / "uncorrected",
-                            force=True, rerun=False).trajectory
+    uncorrected = run_one(prepare({**base, "name": "uncorrected"}, JobOptions(False)),
+                          out=tmp / "uncorrected", force=True).trajectory
     return res, tmp, uncorrected
 
 

@@ -16,8 +16,7 @@ from pipeline.batch.executors import execute_run
 from pipeline.batch.store import open_store
 from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep, sweep_table
 from pipeline.cli.main import app
-from pipeline.optimize.point import quick_raw
-from pipeline.optimize.problem import optimize_spec
+from pipeline.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
@@ -48,7 +47,7 @@ def _run_in_process(plan, root: Path) -> dict:
     store.prepare()
     out = {}
     for h, r in plan.unique().items():
-        out[h] = execute_run(r.raw, store.run_location(h), h, False, False)
+        out[h] = execute_run(r.raw, store.run_location(h), h, plan.options(), False)
     return out
 
 
@@ -78,20 +77,21 @@ def test_a_sweep_of_optimizations_is_one_optimum_per_point(double_integrator, tm
         assert row["replay_terminal_error_max"] < 1e-6
         assert row["ipopt_iterations"] >= 1 and row["constraint_violation"] < 1e-9
         assert row["final_x"] == pytest.approx(a, abs=1e-6)  # the replay's summary row
-    # a point folder is flat and its manifest lists every file: the sweep resumes from it
+    # a point folder is the layout of dde optimize (its replay in replay/) and its
+    # manifest lists every file: the sweep resumes from it
     store = open_store(tmp_path, plan.name)
     ok = [h for h, oc in outcomes.items() if oc["status"] == "ok"]
     assert len(ok) == 3
     for h in ok:
         folder = tmp_path / "di-opt" / "runs" / h
-        assert not [p for p in folder.iterdir() if p.is_dir()]
+        assert [p.name for p in folder.iterdir() if p.is_dir()] == ["replay"]
         info = json.loads((folder / "run.json").read_text())
         assert info["spec_hash"] == h and info["complete"] and info["kind"] == "optimization"
-        assert {"optimization.h5", "inputs.csv", "replay.yaml", "trajectory.h5",
-                "summary.csv"} <= set(info["files"])
+        assert {"optimization.h5", "inputs.csv", "replay.yaml", "optimize.json",
+                "summary.csv", "replay/trajectory.h5", "replay/run.json"} <= set(info["files"])
         assert store.missing(h) == []
         replay = yaml.safe_load((folder / "replay.yaml").read_text())
-        assert Path(replay["controller"]["file"]) == (folder / "inputs.csv").resolve()
+        assert replay["controller"]["file"] == "inputs.csv"  # beside it, wherever it is
     # a second pass finds every finished point up to date and solves nothing
     before = {h: (tmp_path / "di-opt" / "runs" / h / "run.json").stat().st_mtime_ns
               for h in ok}
@@ -117,8 +117,10 @@ def test_an_optimize_only_change_is_a_new_point(double_integrator):
 
 
 def test_quick_raw_uses_the_sections_quick_keys_and_keeps_the_horizon():
+    from pipeline.optimize.kind import KIND
+
     raw = {"horizon": {"t_end": 10.0}, "optimize": {"intervals": 50, "quick": {"intervals": 5}}}
-    q = quick_raw(raw)
+    q = KIND.quick(raw)
     assert q["optimize"]["intervals"] == 5 and "quick" not in q["optimize"]
     assert q["horizon"]["t_end"] == 10.0 and raw["optimize"]["intervals"] == 50
 
@@ -181,8 +183,8 @@ def test_dde_optimize_with_overrides_writes_its_own_folder(double_integrator, tm
     assert (canonical / "optimize.json").read_text() == mark  # untouched
     r = runner.invoke(app, ["optimize", str(spec), "-s", "optimize.terminal.x=2.0"])
     assert r.exit_code == 0 and "up to date" in r.output
-    # the API: variant=True without out, results_root honoured
-    res = optimize_spec(_spec(), results_root=tmp_path / "elsewhere", variant=True)
+    # the API: overrides without out go to their own folder, results honoured
+    res = optimize_spec(_spec(), {"optimize.terminal.x": 1.0}, results=tmp_path / "elsewhere")
     assert res.folder.name == f"di-sweep+{res.info['hash'][:8]}"
     assert np.isclose(res.info["objective"], 12 / T**3)
 

@@ -20,7 +20,7 @@ from pipeline.control.collocation import evaluate_table
 from pipeline.controllers.table import read_table
 from pipeline.errors import SpecError
 from pipeline.io.hdf5 import read_trajectory
-from pipeline.optimize.problem import optimize_spec
+from pipeline.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T, START, END, X_END = 4.0, 1.0, 3.0, 1.5
@@ -87,13 +87,13 @@ def test_a_held_table_would_not_coast(double_integrator, tmp_path, monkeypatch):
     the last one after the window; the mass misses the target (what ``base`` prevents)."""
     monkeypatch.chdir(tmp_path)
     optimize_spec(_spec(), out=tmp_path / "w")
-    from pipeline.run.assemble import build
-    from pipeline.run.single import run_built
+    from pipeline.run.job import JobOptions, prepare, run_one
 
     replay = yaml.safe_load((tmp_path / "w" / "replay.yaml").read_text())
     replay["controller"]["outside"] = "hold"
     replay["name"] = "held"
-    tr = run_built(build(replay), tmp_path / "held", force=True, rerun=False).trajectory
+    tr = run_one(prepare(replay, JobOptions(False, tmp_path / "w")), out=tmp_path / "held",
+                 force=True).trajectory
     assert abs(tr.column("x")[-1] - X_END) > 0.1
 
 

@@ -215,7 +215,7 @@ def test_impossible_initial_state_keeps_the_given_state_at_t0(dde, workdir):
 
 
 def test_failure_through_the_api_names_the_partial_folder(workdir):
-    from pipeline.run.single import run_spec
+    from pipeline.run.job import run_spec
 
     path = write(workdir, CASES["stiff-spring-loose-tolerance"][0])
     with pytest.raises(SimulationFailure) as info:

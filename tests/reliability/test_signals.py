@@ -38,7 +38,7 @@ from pipeline.errors import SpecError
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.io.store import clean_debris, destination_lock
 from pipeline.run.assemble import build
-from pipeline.run.single import run_spec
+from pipeline.run.job import run_spec
 from pipeline.spec import load_spec
 from tests.helpers import MANY_RUNS, cpu_seconds, wheel_pd_controller
 
@@ -229,7 +229,7 @@ def test_stale_debris_is_cleaned_by_the_next_run_and_nothing_else(tmp_path, monk
             results / f".{NAME}x.tmp-deadbeef", results / "unrelated"]
     for k in keep:
         k.mkdir()
-    res = run_spec(path, rerun=False)
+    res = run_spec(path, recording=False)
     assert not res.skipped
     assert sorted(p.name for p in results.iterdir()) == sorted([NAME, *(k.name for k in keep)])
     traj, _ = read_trajectory(results / NAME / "trajectory.h5")
@@ -244,7 +244,7 @@ def test_debris_never_counts_as_up_to_date(tmp_path, monkeypatch):
     tmp = tmp_path / "results" / f".{NAME}.tmp-0badf00d"
     tmp.mkdir(parents=True)
     (tmp / "run.json").write_text(json.dumps({"spec_hash": b.spec_hash, "complete": True}))
-    res = run_spec(path, rerun=False)
+    res = run_spec(path, recording=False)
     assert not res.skipped and not tmp.exists()
 
 
@@ -268,7 +268,7 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
-    run_spec(path, rerun=False)
+    run_spec(path, recording=False)
     results = tmp_path / "results"
     before = {p.name: p.read_bytes() for p in (results / NAME).iterdir()}
 
@@ -284,7 +284,7 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
     else:
         monkeypatch.setattr(store, "_renameat2", boom)
     with pytest.raises(KeyboardInterrupt):
-        run_spec(path, rerun=False, force=True)
+        run_spec(path, recording=False, force=True)
     assert sorted(p.name for p in results.iterdir()) == [NAME]
     assert {p.name: p.read_bytes() for p in (results / NAME).iterdir()} == before
 
@@ -295,7 +295,7 @@ def test_swap_without_renameat2_rolls_back_on_failure(tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
-    run_spec(path, rerun=False)
+    run_spec(path, recording=False)
     results = tmp_path / "results"
     before = (results / NAME / "trajectory.h5").read_bytes()
     monkeypatch.setattr(store, "_renameat2", lambda *a: False)
@@ -310,11 +310,11 @@ def test_swap_without_renameat2_rolls_back_on_failure(tmp_path, monkeypatch):
 
     monkeypatch.setattr(store.os, "replace", flaky)
     with pytest.raises(KeyboardInterrupt):
-        run_spec(path, rerun=False, force=True)
+        run_spec(path, recording=False, force=True)
     assert (results / NAME / "trajectory.h5").read_bytes() == before
     assert sorted(p.name for p in results.iterdir()) == [NAME]
     monkeypatch.setattr(store.os, "replace", real)
-    res = run_spec(path, rerun=False, force=True)  # and the portable swap works
+    res = run_spec(path, recording=False, force=True)  # and the portable swap works
     assert not res.skipped and sorted(p.name for p in results.iterdir()) == [NAME]
 
 
@@ -403,7 +403,7 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
 
     monkeypatch.setattr(runner, "simulate", swallowing)
     with pytest.raises(KeyboardInterrupt):
-        run_spec(path, rerun=False)
+        run_spec(path, recording=False)
     assert listing(tmp_path) == set()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 

@@ -17,6 +17,7 @@ from pipeline.reproduce import build as reproduce
 from pipeline.reproduce.report import Failure
 from pipeline.run import single
 from pipeline.run.assemble import build
+from pipeline.run.job import run_spec
 from pipeline.spec import load_spec
 
 pytestmark = pytest.mark.usefixtures("workdir")
@@ -63,11 +64,13 @@ def test_reproduce_reruns_a_non_canonical_result_even_with_the_canonical_hash(
     assert run_json(folder)["spec_hash"] == h and run_json(folder)["canonical"] is False
     assert is_up_to_date(folder, h) and not is_up_to_date(folder, h, canonical=True)
     monkeypatch.setenv("RERUN", "off")  # the request wants no recording: only canonical
-    _, msg, task = reproduce._task(Path("short.yaml"), False, frozenset())
-    assert task is not None and task[4] is True  # forced
+    _, msg, task, _ = reproduce._task(Path("short.yaml"), False, frozenset())
+    assert task is not None and task[3]["canonical_only"] is True  # not up to date for it
     assert "rerunning" in capsys.readouterr().err
     # the rerun as reproduce runs it (the worker's execute_run) makes it canonical
-    single.run_built(build(task[0]), out=task[1], force=task[4], rerun=task[3])
+    from pipeline.batch.executors import execute_run
+
+    assert execute_run(*task)["status"] == "ok"
     assert run_json(folder)["canonical"] is True
     assert reproduce._task(Path("short.yaml"), False, frozenset())[1] == "skipped"
 
@@ -101,7 +104,7 @@ def test_check_figures_under_rerun_off_skips_the_recording_checks_with_one_warni
     it in this process) the recording checks are skipped with one warning."""
     (workdir / "short.yaml").write_text(SHORT_SPEC)
     monkeypatch.delenv("RERUN", raising=False)
-    folder = single.run_spec("short.yaml").folder
+    folder = run_spec("short.yaml").folder
     rrd = folder / "recording.rrd"
     rrd.write_bytes(rrd.read_bytes()[: rrd.stat().st_size // 3])  # a truncated recording
     monkeypatch.setattr(reproduce, "discover", lambda root=None: [Path("short.yaml")])
@@ -119,7 +122,7 @@ def test_check_figures_opens_every_trajectory_with_xarray(workdir, monkeypatch):
     pytest.importorskip("h5netcdf")
     (workdir / "short.yaml").write_text(SHORT_SPEC)
     monkeypatch.setattr(reproduce, "discover", lambda root=None: [Path("short.yaml")])
-    folder = single.run_spec("short.yaml", rerun=False).folder
+    folder = run_spec("short.yaml", recording=False).folder
     assert reproduce.check_trajectories(workdir / "results") == []
     import h5py
 

@@ -116,7 +116,7 @@ def test_reproduce_exits_nonzero_on_a_broken_figure_without_traceback(tmp_path, 
                                                                       capsys):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good, "fig-broken": _broken})
-    assert reproduce.main([]) == 1
+    assert reproduce.reproduce() == 1
     err = capsys.readouterr().err
     assert "FAILED fig-broken: RuntimeError: boom: the figure cannot be drawn" in err
     assert "Traceback" not in err and "second line" not in err
@@ -130,7 +130,7 @@ def test_reproduce_exits_nonzero_on_a_broken_figure_without_traceback(tmp_path, 
 def test_debug_prints_the_traceback(tmp_path, monkeypatch, capsys):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"fig-broken": _broken})
-    assert reproduce.main(["--debug"]) == 1
+    assert reproduce.reproduce(debug=True) == 1
     assert "Traceback" in capsys.readouterr().err
 
 
@@ -138,7 +138,7 @@ def test_reproduce_exits_zero_and_prints_the_tally_when_all_is_well(tmp_path, mo
                                                                     capsys):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good})
-    assert reproduce.main([]) == 0
+    assert reproduce.reproduce() == 0
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-1].startswith("verdicts: 1 reproduced, 0 reproduced in shape")
     assert out[-1].endswith("0 failed")
@@ -150,7 +150,7 @@ def test_a_figure_with_an_unknown_verdict_fails_the_run(tmp_path, monkeypatch, c
 
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"fig-word": bad_word})
-    assert reproduce.main([]) == 1
+    assert reproduce.reproduce() == 1
     assert "FAILED fig-word: ValueError: unknown verdict 'mostly reproduced'" in (
         capsys.readouterr().err)
 
@@ -177,7 +177,7 @@ def test_beyond_the_thesis_holds_every_ext_key(tmp_path, monkeypatch):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good, "fig-ext-demo": _beyond_met,
                                  "ext-demo-table": _good})
-    assert reproduce.main([]) == 1  # the ext- table uses a thesis verdict
+    assert reproduce.reproduce() == 1  # the ext- table uses a thesis verdict
     md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
     thesis, beyond = md.split("## Beyond the thesis")
     beyond = beyond.split("## Entries")[0]
@@ -210,7 +210,7 @@ def test_thesis_only_leaves_out_every_ext_spec_sweep_and_entry(tmp_path, monkeyp
                        "parameters": {"model.params.m": [1.0]}}}))
     monkeypatch.setattr(reproduce, "discover", lambda root=specs: sorted(specs.glob("*.yaml")))
     monkeypatch.setattr(reproduce, "SWEEPS", sweeps)
-    assert reproduce.main(["--thesis-only", "--jobs", "1"]) == 0
+    assert reproduce.reproduce(jobs=1, thesis_only=True) == 0
     results = tmp_path / "results"
     assert (results / "fig-9.9-demo" / "run.json").is_file()
     assert (results / "demo-sweep" / "sweep.csv").is_file()
@@ -222,7 +222,7 @@ def test_thesis_only_leaves_out_every_ext_spec_sweep_and_entry(tmp_path, monkeyp
     assert "--thesis-only" in beyond and "fig-ext-demo" not in beyond
     assert "| [table-good](#table-good) | reproduced |" in md
     # the full run draws the ext- entry and runs the ext- spec and sweep
-    assert reproduce.main(["--jobs", "1"]) == 0
+    assert reproduce.reproduce(jobs=1) == 0
     assert drawn == ["ext"]
     assert (results / "ext-demo" / "run.json").is_file()
     assert (results / "ext-demo-sweep" / "sweep.csv").is_file()
@@ -253,7 +253,7 @@ def test_a_sweep_figure_is_redrawn_only_when_its_table_changes(tmp_path, monkeyp
 def test_beyond_the_thesis_renders_with_none_present(tmp_path, monkeypatch):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good})
-    assert reproduce.main([]) == 0
+    assert reproduce.reproduce() == 0
     md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
     assert "## Beyond the thesis" in md and "None registered." in md
     head = md.split("## Thesis figures and tables")[0]
@@ -264,7 +264,7 @@ def test_beyond_the_thesis_renders_with_none_present(tmp_path, monkeypatch):
 def test_calibrated_parameters_list_the_sfeir_half_axle(tmp_path, monkeypatch):
     _isolated(tmp_path, monkeypatch)
     _fake_registry(monkeypatch, {"table-good": _good})
-    reproduce.main([])
+    reproduce.reproduce()
     md = (tmp_path / "results" / "REPRODUCTION.md").read_text()
     cal = md.split("## Calibrated parameters")[1].split("## Beyond the thesis")[0]
     assert "| Sfeir half axle L | 0.675 m |" in cal and "22.1323 s" in cal

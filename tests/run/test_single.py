@@ -15,7 +15,7 @@ from pipeline.errors import SimulationFailure, SpecError
 from pipeline.io.hdf5 import read_trajectory
 from pipeline.io.store import is_up_to_date
 from pipeline.run.assemble import build
-from pipeline.run.single import output_folder, run_spec, variant_name
+from pipeline.run.job import output_folder, run_spec, variant_name
 from pipeline.spec import load_spec
 
 pytestmark = pytest.mark.usefixtures("workdir")
@@ -154,19 +154,19 @@ def test_damaged_run_json_forces_a_rerun(tamper, dde, workdir):
 
 
 def test_run_spec_api_reports_skips(workdir):
-    first = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+    first = run_spec(FLAT, ["horizon.t_end=0.5"], recording=False)
     assert not first.skipped
     assert first.folder == folder_of(workdir).resolve()
     assert first.folder.name.startswith(VARIANT)
     assert first.trajectory is not None and len(first.trajectory.t) == 101
     assert first.summary["spec_hash"] == first.spec_hash
-    second = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+    second = run_spec(FLAT, ["horizon.t_end=0.5"], recording=False)
     assert second.skipped and second.trajectory is None
     assert second.spec_hash == first.spec_hash
 
 
 def test_results_root_argument(workdir):
-    res = run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False, results_root=workdir / "other")
+    res = run_spec(FLAT, ["horizon.t_end=0.5"], recording=False, results_root=workdir / "other")
     assert res.folder == (workdir / "other" / folder_of(workdir).name).resolve()
     assert (res.folder / "trajectory.h5").is_file()
     assert not (workdir / "results").exists()
@@ -218,7 +218,7 @@ WRITERS = {"hdf5": _explode_hdf5, "summary": _explode_summary}
 def test_failing_writer_leaves_no_result_and_no_temp_folder(writer, monkeypatch, workdir):
     calls = WRITERS[writer](monkeypatch, RuntimeError("disk on fire"))
     with pytest.raises(RuntimeError, match="disk on fire"):
-        run_spec(FLAT, ["horizon.t_end=0.5"], rerun=False)
+        run_spec(FLAT, ["horizon.t_end=0.5"], recording=False)
     assert len(calls) == 1
     assert calls[0].parent != folder_of(workdir)  # it wrote into a temporary folder
     assert not folder_of(workdir).exists()
@@ -279,7 +279,7 @@ def test_numerical_failure_exits_3_and_keeps_a_partial_trajectory(dde, workdir):
 
 def test_numerical_failure_through_the_api(workdir):
     with pytest.raises(SimulationFailure) as info:
-        run_spec(FLAT, ["horizon.t_end=0.5", "solver.max_residual=1.0e-30"], rerun=False)
+        run_spec(FLAT, ["horizon.t_end=0.5", "solver.max_residual=1.0e-30"], recording=False)
     bad = folder_of(workdir, ("horizon.t_end=0.5", "solver.max_residual=1.0e-30")).resolve()
     assert info.value.partial == bad.parent / f"{bad.name}-failed"
     assert "residual" in info.value.diagnostics["message"]
@@ -339,16 +339,16 @@ def test_override_run_never_writes_over_the_canonical_result(dde, workdir):
 
 def test_only_the_specs_own_folder_is_canonical(workdir):
     (workdir / "short.yaml").write_text(SHORT_SPEC)
-    assert run_spec("short.yaml", rerun=False, out="results/short-flat").folder.name \
+    assert run_spec("short.yaml", recording=False, out="results/short-flat").folder.name \
         == "short-flat"  # --out naming the canonical folder: as dde reproduce does
     assert json.loads((workdir / "results/short-flat/run.json").read_text())["canonical"]
-    other = run_spec("short.yaml", rerun=False, out="elsewhere")
+    other = run_spec("short.yaml", recording=False, out="elsewhere")
     assert json.loads((other.folder / "run.json").read_text())["canonical"] is False
 
 
 def test_override_run_before_any_canonical_run_leaves_no_canonical_folder(workdir):
     (workdir / "short.yaml").write_text(SHORT_SPEC)
-    res = run_spec("short.yaml", ["model.params.k=150"], rerun=False)
+    res = run_spec("short.yaml", ["model.params.k=150"], recording=False)
     assert res.folder.name.startswith("short-flat+")
     assert not (workdir / "results" / "short-flat").exists()
 

@@ -1,0 +1,60 @@
+"""The Python API of the optimization kind: ``pipeline.optimize(spec)`` as ``dde optimize``
+does (the same lifecycle as every run: :func:`pipeline.run.job.run_one`)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import SpecError
+from pipeline.run.api import SpecLike, _override_items, _raw, _spec_folder
+
+
+@dataclass
+class OptimizeResult:
+    """A finished (or up-to-date) optimization: its folder and ``optimize.json``."""
+
+    name: str
+    folder: Path
+    skipped: bool
+    info: dict
+    key: str = ""
+
+    def replay(self):
+        """The replay's :class:`~pipeline.run.api.Result` (``<folder>/replay``)."""
+        from pipeline.run.api import load_result
+
+        return load_result(self.folder / "replay")
+
+
+def optimize(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
+             out: str | Path | None = None, force: bool = False, quick: bool = False,
+             replay: bool = True, recording: bool | None = None,
+             results: str | Path = "results") -> OptimizeResult:
+    """Solve the ``optimize:`` problem of ``spec`` (a path, a mapping or a Spec) and replay
+    it, as ``dde optimize`` does; see :mod:`pipeline.optimize.kind` for the folder.
+    Raises :class:`~pipeline.errors.SpecError` for bad input (a spec without an
+    ``optimize:`` section included) and :class:`~pipeline.errors.SimulationFailure` when
+    IPOPT or the replay fails (the best iterate in ``<folder>-failed/``)."""
+    from pipeline.optimize.kind import KIND
+    from pipeline.run.job import JobOptions, run_one
+    from pipeline.threads import blas_threads
+
+    items = _override_items(overrides)
+    with blas_threads(1):
+        raw = _raw(spec, overrides)
+        if not KIND.claims(raw):
+            raise SpecError("optimize", "is required for dde optimize (the section describing "
+                            "the optimal-control problem)")
+        if quick:
+            raw = KIND.quick(raw)
+        job = KIND.prepare(raw, JobOptions(recording, _spec_folder(spec), {"replay": replay}))
+        res = run_one(job, out=out, force=force, results_root=Path(results),
+                      variant=bool(items),
+                      invocation={"api": "pipeline.optimize", "spec": str(spec) if isinstance(
+                          spec, (str, Path)) else "<in memory>", "overrides": items})
+    info = json.loads((res.folder / "optimize.json").read_text())
+    return OptimizeResult(res.name, res.folder, res.skipped, info, res.key)

@@ -1,0 +1,240 @@
+"""The optimization kind: a spec with an ``optimize:`` section (entry point
+``optimization`` of ``dde.kinds``), solved by direct collocation and verified by its
+replay with ``dde run`` (docs/optimize.md).
+
+One folder layout, for ``dde optimize`` (``results/<name>/``) and a sweep point
+(``runs/<key>/``) alike, published by the lifecycle every run has
+(:func:`pipeline.run.job.run_one`: lock, staging, run.json last, atomic swap):
+
+- ``optimization.h5``: IPOPT's statistics as root attributes, the mesh and collocation
+  states, the decision coefficients, the replay's checks;
+- ``inputs.csv``: the optimal signals as a ``table`` controller file;
+- ``replay.yaml``: the spec with ``controller: {type: table, file: inputs.csv}`` (read
+  beside it) and no ``optimize:``; ``dde run replay.yaml`` runs it again;
+- ``replay/``: that spec's run (CVODES), an ordinary result folder;
+- ``optimize.json``: the key, IPOPT's status, the search and correction records and the
+  verification numbers (what figures read);
+- ``summary.csv|md``: the replay's summary row with the optimizer's statistics (a sweep
+  table's row);
+- ``run.json`` last (kind ``optimization``, the key as ``spec_hash``, every file's
+  SHA-256).
+
+An IPOPT failure (infeasible, iteration limit) or a failed replay is an incomplete
+outcome: its files (the best iterate) are published as ``<name>-failed/`` beside the
+previous optimum, which is never replaced (exit 3).
+
+The key covers the experiment's spec_hash, the ``optimize:`` section as written and the
+code of this kind: every module it imports, the correction included
+(:func:`pipeline.identity.code_key`).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import SimulationFailure
+from pipeline.identity import code_key
+from pipeline.run.assemble import Built, resolve
+from pipeline.run.job import Job, JobOptions, Outcome, RunContext, RunResult, prepare, run_one
+from pipeline.run.single import structure_key, wants_recording, warm_simulation
+from pipeline.spec.optimize import OptimizeConfig, quick_section, validate_optimize
+
+SECTION = "optimize"
+REPLAY = "replay"  # the replay's folder inside the result
+
+
+@dataclass
+class Prepared:
+    """An optimization's job payload: the experiment (resolved, assembled on first use),
+    the validated section, whether to replay and to record the replay."""
+
+    built: Built
+    cfg: OptimizeConfig
+    replay: bool
+    recording: bool
+
+
+def problem_key(spec_hash: str, section: Any) -> str:
+    """The identity of an optimization: the spec_hash of the experiment (without the
+    ``optimize:`` section), the section as written and this kind's code (every module it
+    imports). It names ``results/<name>+<key[:8]>/`` for ``dde optimize -s ...`` and the
+    ``runs/<key>/`` folder of a sweep point (docs/output-format.md, "Run identity")."""
+    return hashlib.sha256(json.dumps([spec_hash, section, code_key([__name__])],
+                                     sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+class OptimizationKind:
+    """``dde optimize``: see the module docstring."""
+
+    name = "optimization"
+    section = SECTION
+    priority = 10  # long solves start first, beside the short runs
+
+    def claims(self, raw: Mapping[str, Any]) -> bool:
+        return isinstance(raw, Mapping) and raw.get(SECTION) is not None
+
+    def validate_section(self, value: Any, path: str) -> OptimizeConfig:
+        return validate_optimize(value, path)
+
+    def quick(self, raw: dict, fraction: float = 0.25) -> dict:
+        """The QUICK version (``make reproduce QUICK=1``): the section's own
+        ``optimize.quick`` keys replace theirs; the horizon is kept (a shorter one would
+        change the problem, e.g. make a terminal pose unreachable)."""
+        raw = copy.deepcopy(raw)
+        raw[SECTION] = quick_section(raw[SECTION])
+        return raw
+
+    def prepare(self, raw: dict, options: JobOptions) -> Job:
+        built = resolve(raw, base_dir=options.base_dir)
+        cfg = built.spec.kind_sections[SECTION]
+        replay = bool(options.extra.get("replay", True))
+        recording = replay and wants_recording(built.spec.outputs.rerun, options.recording)
+        needs = ((f"{REPLAY}/trajectory.h5",) if replay else ()) + (
+            (f"{REPLAY}/recording.rrd",) if recording else ())
+        key = problem_key(built.spec_hash, raw[SECTION])
+        return Job(self, built.spec.name, key, raw, Prepared(built, cfg, replay, recording),
+                   options, needs=needs, structure=structure_key(built), recompiles=True,
+                   resolved={**built.resolved, SECTION: raw[SECTION]})
+
+    def check(self, job: Job) -> None:
+        from pipeline.optimize.problem import build_problem
+
+        build_problem(job.payload.built, job.payload.cfg)
+
+    def warm(self, job: Job) -> None:
+        warm_simulation(job.payload.built.experiment)
+
+    def execute(self, job: Job, folder: Path, context: RunContext) -> Outcome:
+        return _execute(job, folder, context)
+
+    def describe(self, result: RunResult) -> str:
+        i = _read_info(result.folder)
+        if not i:
+            return f"{result.name}: wrote {result.folder}"
+        line = (f"{result.name}: {i['status']} in {i['iterations']} IPOPT iterations "
+                f"({i['solve_s']:.2f} s), objective {i['objective']:.6g}, "
+                f"T = {i['t_final']:.6g} s")
+        if "bisection" in i:
+            lo, hi = i["bisection_bracket"]
+            line += (f"; minimum time by bisection: {len(i['bisection'])} fixed-T problems, "
+                     f"T* in ({lo:.6g}, {hi:.6g}] s")
+        if "replay_position_error" in i:
+            line += (f"; replay position error {i['replay_position_error']:.3g} m "
+                     f"(optimizer {i['optimizer_position_error']:.3g} m)")
+        return line + f"; wrote {result.folder}"
+
+
+KIND = OptimizationKind()
+INFO = "optimize.json"
+
+
+def _read_info(folder: Path) -> dict:
+    try:
+        info = json.loads((Path(folder) / INFO).read_text())
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
+def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
+    """Solve, correct, write the optimizer's files, replay into ``folder/replay``, verify."""
+    import yaml
+
+    from pipeline.controllers.table import write_table
+    from pipeline.io.summary import write_summary
+    from pipeline.optimize import outputs
+    from pipeline.optimize import replay as rp
+    from pipeline.optimize.correction import correct_by_replay
+    from pipeline.optimize.problem import build_problem, guess
+    from pipeline.optimize.solve import ipopt_options, mesh_breaks, solve
+
+    t_start = time.perf_counter()
+    p: Prepared = job.payload
+    built, cfg, name = p.built, p.cfg, job.name
+    f = build_problem(built, cfg)
+    problem, helpers = f.problem, f.helpers
+    ft = cfg.final_time
+    if ft is not None and ft.free and ft.search == "bisection" \
+            and not ft.lower < problem.t_final:
+        from pipeline.errors import SpecError
+
+        raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
+                        "first, feasible, time of the bisection)", ft.lower)
+    gx, gw = guess(built, cfg)
+    t_solve = time.perf_counter()
+    sol, search = solve(problem, cfg, gx, gw)
+    correction: list[dict] = []
+    if cfg.correction is not None and sol.success and p.replay:
+        check = rp.replay_check(job.raw, name, f.base_spec, cfg, helpers["windowed"], folder)
+        sol, correction = correct_by_replay(problem, mesh_breaks(cfg), cfg.degree, cfg.scheme,
+                                            sol, check, cfg.correction.tolerance,
+                                            cfg.correction.rounds, ipopt_options(cfg))
+        (folder / "correction-inputs.csv").unlink(missing_ok=True)
+    info: dict[str, Any] = {"hash": job.key, "name": name, "status": sol.status,
+                            "success": sol.success, "complete": bool(sol.success),
+                            "iterations": sol.iterations, "objective": sol.objective,
+                            "constraint_violation": sol.constraint_violation,
+                            "t_final": sol.t_final, "solve_s": time.perf_counter() - t_solve,
+                            "threads": problem.threads,
+                            "n_variables": sol.stats["n_variables"]}
+    if helpers["windowed"]:
+        info["window_start"], info["window_end"] = helpers["window"]
+    if search:
+        info["bisection"] = search
+        info["bisection_bracket"] = [max([s["t_final"] for s in search if not s["success"]],
+                                         default=cfg.final_time.lower), sol.t_final]
+        info["iterations_total"] = sum(s["iterations"] for s in search)
+    if correction:
+        info["correction"] = correction
+        info["correction_target"] = next(r["target"] for r in correction if r["chosen"])
+        info["iterations_total"] = info.get("iterations_total", correction[0]["iterations"]) \
+            + sum(r["iterations"] for r in correction[1:])
+    digest = write_table(folder / rp.TABLE, sol.breaks, sol.coefficients)
+    replay_raw = rp.replay_spec(job.raw, name, rp.TABLE, digest, f.base_spec, sol.t_final,
+                                helpers["windowed"])
+    (folder / "replay.yaml").write_text(yaml.safe_dump(replay_raw, sort_keys=False))
+    outputs.write_h5(folder / "optimization.h5", sol, problem, cfg, helpers, built, info)
+    record = {"optimize": INFO, "status": sol.status,
+              "trajectory": f"{REPLAY}/trajectory.h5" if p.replay else None,
+              "command_line": _command_line(context.invocation)}
+
+    def finish(complete: bool, replay_row: dict | None, message: str = "",
+               diagnostics: dict | None = None) -> Outcome:
+        info["complete"] = complete
+        info["wall_s"] = time.perf_counter() - t_start
+        (folder / INFO).write_text(json.dumps(info, indent=1, default=str))
+        row = outputs.summary_row(name, job.key, info, replay_row)
+        write_summary(folder, [row])
+        return Outcome(complete, row, record, message, diagnostics or {})
+
+    if not sol.success:
+        return finish(False, None, f"optimization of {name} failed: IPOPT status {sol.status}",
+                      {"status": sol.status, "iterations": sol.iterations,
+                       "objective": sol.objective,
+                       "constraint_violation": sol.constraint_violation})
+    if not p.replay:
+        return finish(True, None)
+    replay_job = prepare(replay_raw, JobOptions(p.recording, folder))
+    try:
+        res = run_one(replay_job, out=folder / REPLAY, force=True,
+                      invocation={**context.invocation, "replay_of": name})
+    except SimulationFailure as exc:
+        return finish(False, None, f"the replay of the optimum of {name} failed: {exc}",
+                      dict(exc.diagnostics))
+    info.update(rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"]))
+    outputs.update_h5(folder / "optimization.h5", info)
+    return finish(True, res.summary)
+
+
+def _command_line(invocation: Mapping[str, Any]) -> str:
+    import shlex
+
+    argv = invocation.get("argv")
+    return shlex.join(str(a) for a in argv) if argv else str(invocation.get("api", ""))

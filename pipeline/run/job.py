@@ -1,0 +1,296 @@
+"""One run of any kind: the :class:`RunKind` protocol and :func:`run_one`, the lifecycle
+every run goes through — ``dde run``, ``dde optimize``, a sweep point of either, a
+``dde reproduce`` entry and the Python API (docs/architecture.md, "Run kinds").
+
+A kind (registered in :data:`pipeline.spec.kinds.KINDS`, entry point group
+``dde.kinds``) claims a raw spec, *prepares* it cheaply into a validated, keyed
+:class:`Job` (no derivation, no solve: enough to know whether its result is up to date),
+and *executes* it into a temporary folder, returning an :class:`Outcome` (complete or
+not, its summary row, the fields of its record). The lifecycle around it is the same for
+every kind:
+
+1. the destination: ``results/<name>/``, ``results/<name>+<key[:8]>/`` for a spec
+   changed by overrides, or ``--out`` (:func:`output_folder`), checked before anything is
+   created (:func:`pipeline.io.store.check_destination`);
+2. the destination's lock (one writer per destination, debris of killed runs removed);
+3. the up-to-date check on the job's key (run.json's ``spec_hash``, every recorded file
+   with its checksum, and the files the request needs, e.g. its recording);
+4. the kind executes into a staging folder beside the destination
+   (:func:`pipeline.io.store.staging`), interrupts winning over C extensions that
+   swallow them;
+5. :func:`pipeline.io.store.publish`: run.json last, fsync, one atomic swap. An
+   incomplete outcome never replaces a result: it is published as ``<name>-failed/``
+   and reported as :class:`~pipeline.errors.SimulationFailure` (exit 3).
+
+A kind never publishes, locks or checks a destination itself, and the launchers
+(:mod:`pipeline.batch`, :mod:`pipeline.reproduce`) never ask what a job is.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from pipeline.errors import SimulationFailure, SpecError
+from pipeline.io.store import (
+    check_destination,
+    destination_lock,
+    is_up_to_date,
+    publish,
+    read_record,
+    staging,
+)
+from pipeline.spec.kinds import kind_of
+
+RESULTS_ROOT = Path("results")
+VARIANT_SEP = "+"
+"""``results/<name>+<short key>/`` is the folder of a run with overrides."""
+SHORT_HASH = 8
+
+
+@dataclass(frozen=True)
+class JobOptions:
+    """What a request adds to a spec: ``recording`` (None: the spec's
+    ``outputs.rerun``; False: no recording.rrd), ``base_dir`` (the folder relative
+    file names of the spec are read from: the spec file's, else the working directory),
+    and options only one kind reads (``extra``: ``{"replay": False}`` of ``dde optimize
+    --no-replay``)."""
+
+    recording: bool | None = None
+    base_dir: Path | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Job:
+    """A validated, keyed run of one kind (what :meth:`RunKind.prepare` returns).
+
+    ``key`` is the result's identity (16 hex digits; run.json's ``spec_hash``): the
+    resolved spec and every module of code that can change the result. ``needs`` are
+    the files the request wants beyond the kind's own (``recording.rrd``): a result
+    without them is not up to date for it. ``structure`` is what its runs compile (a
+    sweep warms each worker up on one job per structure); ``recompiles``: its runs
+    compile their own functions by construction (an optimization's replay of its own
+    table), so a sweep does not count that as a cache miss. ``progress_total``: the
+    simulated seconds its progress callback counts up to (None: it reports none).
+    ``resolved``: the spec with every default filled in, as the result records it."""
+
+    kind: Any
+    name: str
+    key: str
+    raw: dict
+    payload: Any = None
+    options: JobOptions = field(default_factory=JobOptions)
+    needs: tuple[str, ...] = ()
+    structure: tuple = ()
+    recompiles: bool = False
+    progress_total: float | None = None
+    resolved: dict = field(default_factory=dict)
+
+
+@dataclass
+class Outcome:
+    """What a kind's execution produced in the staging folder: ``complete`` (else the
+    failure's ``message`` and ``diagnostics``), the summary ``row`` and the kind's own
+    fields of run.json (``record``); ``trajectory`` for the Python API."""
+
+    complete: bool
+    row: dict
+    record: dict = field(default_factory=dict)
+    message: str = ""
+    diagnostics: dict = field(default_factory=dict)
+    trajectory: Any = None
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """Where and how a job runs: ``canonical`` (its folder is the spec's own
+    ``results/<name>/``, what figures read), the request's ``invocation`` (command line,
+    overrides: provenance) and a ``progress`` callback (simulated seconds)."""
+
+    folder: Path
+    canonical: bool
+    invocation: Mapping[str, Any] = field(default_factory=dict)
+    progress: Callable[[float], None] | None = None
+
+
+class RunKind(Protocol):
+    """A kind of run (see the module docstring). ``section``: the top-level spec key that
+    marks its specs (None: the default kind); ``priority``: runs sharing workers start
+    in descending priority (a long optimization first, beside the short runs)."""
+
+    name: str
+    section: str | None
+    priority: int
+
+    def claims(self, raw: Mapping[str, Any]) -> bool: ...
+
+    def validate_section(self, value: Any, path: str) -> Any: ...
+
+    def quick(self, raw: dict, fraction: float) -> dict: ...
+
+    def prepare(self, raw: dict, options: JobOptions) -> Job: ...
+
+    def check(self, job: Job) -> None: ...
+
+    def warm(self, job: Job) -> None: ...
+
+    def execute(self, job: Job, folder: Path, context: RunContext) -> Outcome: ...
+
+    def describe(self, result: RunResult) -> str: ...
+
+
+@dataclass
+class RunResult:
+    """A finished (or up-to-date) run: its folder, key, summary row and record."""
+
+    name: str
+    folder: Path
+    key: str
+    skipped: bool
+    kind: str
+    summary: dict | None = None
+    record: dict | None = None
+    trajectory: Any = None
+
+    @property
+    def spec_hash(self) -> str:
+        return self.key
+
+
+def prepare(raw: dict, options: JobOptions | None = None) -> Job:
+    """The job of a raw spec (after extends and overrides), by the kind that claims it."""
+    return kind_of(raw).prepare(raw, options or JobOptions())
+
+
+def variant_name(name: str, key: str) -> str:
+    """The folder name of a run of spec ``name`` with overrides: ``<name>+<first 8 hex
+    digits of its key>`` (docs/output-format.md, "Run identity")."""
+    return f"{name}{VARIANT_SEP}{key[:SHORT_HASH]}"
+
+
+def output_folder(name: str, out: str | Path | None, root: Path,
+                  variant_key: str | None = None) -> Path:
+    """The destination folder: ``out`` as given, else ``<root>/<name>`` (the canonical
+    result of the spec), or ``<root>/<name>+<key>`` for a run with overrides
+    (``variant_key``), which never writes over the canonical one.
+
+    ``name`` must be a single path component (no separator, not ``.`` or ``..``);
+    the results root itself may be a symbolic link (the user's choice), but the
+    returned folder is ``<resolved root>/<name>`` with ``name`` never resolved, so
+    a symbolic link at ``results/<name>`` is detected (and refused) instead of followed.
+    """
+    if out is not None:
+        return Path(out)
+    if (not isinstance(name, str) or name in ("", ".", "..")
+            or any(c in name for c in ("/", "\\", "\x00"))):
+        raise SpecError("name", "would write outside the results folder", name)
+    return Path(root).resolve() / (name if variant_key is None
+                                   else variant_name(name, variant_key))
+
+
+def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
+            results_root: str | Path = RESULTS_ROOT, variant: bool = False,
+            canonical_only: bool = False, invocation: Mapping[str, Any] | None = None,
+            progress: Callable[[float], None] | None = None) -> RunResult:
+    """Run ``job`` into its folder (see the module docstring): skipped when up to date
+    unless ``force``; ``variant``: the spec was changed by overrides (its own
+    ``<name>+<key>`` folder); ``canonical_only``: a result there counts as up to date only
+    if it is the canonical one (``dde reproduce``). Raises SpecError (exit 2) for a
+    destination that is not ours, SimulationFailure (exit 3, the partial result in
+    ``<name>-failed/``) for an incomplete outcome, KeyboardInterrupt when interrupted
+    (nothing published)."""
+    folder = output_folder(job.name, out, Path(results_root),
+                           job.key if variant and out is None else None)
+    canonical = not variant and (folder.parent.resolve() / folder.name
+                                 == output_folder(job.name, None, Path(results_root)))
+    field_name = "name" if out is None else "out"
+    check_destination(folder, field_name, name=job.name if out is None else None)
+    with destination_lock(folder, field_name):
+        if not force and is_up_to_date(folder, job.key, need=job.needs,
+                                       canonical=canonical_only):
+            return RunResult(job.name, folder, job.key, True, job.kind.name,
+                             record=read_record(folder))
+        context = RunContext(folder, canonical, dict(invocation or {}), progress)
+        with staging(folder) as tmp:
+            with interrupts_win():
+                outcome = job.kind.execute(job, tmp, context)
+            record = {"kind": job.kind.name, "spec_hash": job.key, "name": job.name,
+                      "complete": bool(outcome.complete), **outcome.record,
+                      "canonical": bool(canonical and outcome.complete)}
+            if outcome.complete:
+                record = publish(tmp, folder, record)
+                return RunResult(job.name, folder, job.key, False, job.kind.name,
+                                 outcome.row, record, outcome.trajectory)
+            failed: Path | None = folder.parent / f"{folder.name}-failed"
+            diagnostics = dict(outcome.diagnostics)
+            try:  # a failed run never replaces a result: its partial one goes beside
+                check_destination(failed, field_name, name=job.name, failed=True)
+                with destination_lock(failed, field_name):
+                    publish(tmp, failed, record)
+            except SpecError as exc:
+                diagnostics["partial_not_kept"] = str(exc)
+                failed = None
+            raise SimulationFailure(outcome.message, diagnostics, partial=failed)
+
+
+@contextlib.contextmanager
+def interrupts_win(stop_after: bool = True) -> Iterator[None]:
+    """An interrupt (SIGINT, or SIGTERM where a Python handler turns it into
+    KeyboardInterrupt) during the block ends in KeyboardInterrupt, even when a C
+    extension swallowed it: CasADi's SWIG wrappers turn a KeyboardInterrupt raised
+    while they convert numpy arguments into ``NotImplementedError: Wrong number or
+    type of arguments``, IPOPT ends its solve with ``User_Requested_Stop``, and Fortran
+    callbacks (LSODA) drop it. With ``stop_after`` an interrupt swallowed entirely
+    raises KeyboardInterrupt when the block ends."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit: list[int] = []
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        prev = signal.getsignal(sig)
+        if not callable(prev):
+            continue  # SIG_DFL / SIG_IGN: not ours to change
+
+        def handler(signum, frame, prev=prev):
+            hit.append(signum)
+            prev(signum, frame)
+
+        previous[sig] = prev
+        signal.signal(sig, handler)
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        if hit:
+            raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
+        raise
+    finally:
+        for sig, prev in previous.items():
+            signal.signal(sig, prev)
+    if hit and stop_after:  # swallowed entirely and the block went on: stop now
+        raise KeyboardInterrupt
+
+
+def run_spec(spec: str | Path, overrides: list[str] | None = None, *,
+             out: str | Path | None = None, force: bool = False,
+             recording: bool | None = None, results_root: str | Path = RESULTS_ROOT,
+             progress: Callable[[float], None] | None = None) -> RunResult:
+    """Load the spec file ``spec`` (``thesis:NAME`` too), apply ``overrides`` and run it
+    (:func:`run_one`): what ``dde run`` does, without the command line."""
+    from pipeline.spec import load_spec, thesis
+
+    raw = load_spec(spec, overrides)
+    job = prepare(raw, JobOptions(recording, Path(thesis.resolve(spec)).resolve().parent))
+    return run_one(job, out=out, force=force, results_root=results_root,
+                   variant=bool(overrides), progress=progress,
+                   invocation={"api": "pipeline.run.job.run_spec", "spec": str(spec),
+                               "overrides": list(overrides or [])})
