@@ -6,16 +6,17 @@ Every ``import`` statement of every module is read, those inside functions inclu
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
+
+from pipeline.identity import file_imports
 
 ROOT = Path(__file__).resolve().parents[1] / "pipeline"
 
 # bottom up; a room may import only rooms on lower floors (and its own modules)
 FLOORS: list[set[str]] = [
-    {"version", "errors"},
+    {"version", "errors", "identity"},
     {"registry", "config", "threads"},
     {"mechanics", "terrain", "paths"},  # the kernel
     {"simulate", "control"},
@@ -51,24 +52,11 @@ def _exists(module: str) -> bool:
 
 
 def _imports(path: Path) -> set[str]:
-    """The pipeline modules one file imports (at the top or inside functions)."""
+    """The pipeline modules one file imports (at the top or inside functions), read by the
+    package's own import reader (pipeline.identity.file_imports, which also keys results)."""
     module = _module_name(path)
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
-                base = f"{base}.{node.module}" if node.module else base
-            else:
-                base = node.module or ""
-            # ``from pkg import sub`` depends on the submodule; ``from pkg import name`` on
-            # the package (running a package's __init__ first is Python's, not an arrow)
-            for a in node.names:
-                found.add(f"{base}.{a.name}" if _exists(f"{base}.{a.name}") else base)
-    return {m for m in found if m.split(".")[0] == "pipeline" and _exists(m)}
+    found = file_imports(path.read_text(), module, path.name == "__init__.py", _exists)
+    return {m for m in found if m.split(".")[0] == "pipeline"}
 
 
 def _graph() -> dict[str, set[str]]:
@@ -149,7 +137,7 @@ def test_the_checker_reads_function_level_and_relative_imports(tmp_path):
 
 def test_no_flat_modules_beyond_the_base():
     flat = sorted(p.stem for p in ROOT.glob("*.py") if p.stem != "__init__")
-    assert flat == ["config", "errors", "registry", "threads", "version"]
+    assert flat == ["config", "errors", "identity", "registry", "threads", "version"]
 
 
 @pytest.mark.parametrize("package", sorted(

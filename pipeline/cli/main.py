@@ -7,6 +7,7 @@ failure (diagnostics printed, partial trajectory kept with complete = false).
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -267,6 +268,9 @@ def main() -> None:  # pragma: no cover
 
     from pipeline.threads import single_threaded_blas
 
+    # SIGTERM ends every command as Ctrl-C does (exit 130, nothing half written), from
+    # the first moment the command runs
+    signal.signal(signal.SIGTERM, _on_signal)
     _CONSOLE[0] = True
     from pipeline.cli import launch
 

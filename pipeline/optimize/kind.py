@@ -59,6 +59,16 @@ class Prepared:
     cfg: OptimizeConfig
     replay: bool
     recording: bool
+    formulated: Any = None  # the problem, once checked (pipeline.optimize.problem)
+
+    def problem(self):
+        """The formulated problem (built on first use: derive, design, the NLP's
+        functions)."""
+        if self.formulated is None:
+            from pipeline.optimize.problem import build_problem
+
+            self.formulated = build_problem(self.built, self.cfg)
+        return self.formulated
 
 
 def problem_key(spec_hash: str, section: Any) -> str:
@@ -104,9 +114,7 @@ class OptimizationKind:
                    resolved={**built.resolved, SECTION: raw[SECTION]})
 
     def check(self, job: Job) -> None:
-        from pipeline.optimize.problem import build_problem
-
-        build_problem(job.payload.built, job.payload.cfg)
+        job.payload.problem()
 
     def warm(self, job: Job) -> None:
         warm_simulation(job.payload.built.experiment)
@@ -152,13 +160,13 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
     from pipeline.optimize import outputs
     from pipeline.optimize import replay as rp
     from pipeline.optimize.correction import correct_by_replay
-    from pipeline.optimize.problem import build_problem, guess
+    from pipeline.optimize.problem import guess
     from pipeline.optimize.solve import ipopt_options, mesh_breaks, solve
 
     t_start = time.perf_counter()
     p: Prepared = job.payload
     built, cfg, name = p.built, p.cfg, job.name
-    f = build_problem(built, cfg)
+    f = p.problem()
     problem, helpers = f.problem, f.helpers
     ft = cfg.final_time
     if ft is not None and ft.free and ft.search == "bisection" \

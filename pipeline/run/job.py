@@ -12,13 +12,17 @@ every kind:
 1. the destination: ``results/<name>/``, ``results/<name>+<key[:8]>/`` for a spec
    changed by overrides, or ``--out`` (:func:`output_folder`), checked before anything is
    created (:func:`pipeline.io.store.check_destination`);
-2. the destination's lock (one writer per destination, debris of killed runs removed);
-3. the up-to-date check on the job's key (run.json's ``spec_hash``, every recorded file
-   with its checksum, and the files the request needs, e.g. its recording);
-4. the kind executes into a staging folder beside the destination
+2. the up-to-date check on the job's key (run.json's ``spec_hash``, every recorded file
+   with its checksum, and the files the request needs, e.g. its recording): an
+   up-to-date result is returned at once, nothing designed, nothing locked;
+3. the kind's deep checks (:meth:`RunKind.check`: the controller's design, an
+   optimization's problem), so that an input error is exit 2 with nothing written;
+4. the destination's lock (one writer per destination, debris of killed runs removed)
+   and the up-to-date check again (a concurrent run may have finished it meanwhile);
+5. the kind executes into a staging folder beside the destination
    (:func:`pipeline.io.store.staging`), interrupts winning over C extensions that
    swallow them;
-5. :func:`pipeline.io.store.publish`: run.json last, fsync, one atomic swap. An
+6. :func:`pipeline.io.store.publish`: run.json last, fsync, one atomic swap. An
    incomplete outcome never replaces a result: it is published as ``<name>-failed/``
    and reported as :class:`~pipeline.errors.SimulationFailure` (exit 3).
 
@@ -210,11 +214,21 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                                  == output_folder(job.name, None, Path(results_root)))
     field_name = "name" if out is None else "out"
     check_destination(folder, field_name, name=job.name if out is None else None)
+
+    def up_to_date() -> bool:
+        return not force and is_up_to_date(folder, job.key, need=job.needs,
+                                           canonical=canonical_only)
+
+    def skipped() -> RunResult:
+        return RunResult(job.name, folder, job.key, True, job.kind.name,
+                         record=read_record(folder))
+
+    if up_to_date():  # read only: an up-to-date result needs no design and no lock
+        return skipped()
+    job.kind.check(job)  # what needs the model (a design, a problem): before any write
     with destination_lock(folder, field_name):
-        if not force and is_up_to_date(folder, job.key, need=job.needs,
-                                       canonical=canonical_only):
-            return RunResult(job.name, folder, job.key, True, job.kind.name,
-                             record=read_record(folder))
+        if up_to_date():  # finished by a concurrent run while this one waited
+            return skipped()
         context = RunContext(folder, canonical, dict(invocation or {}), progress)
         with staging(folder) as tmp:
             with interrupts_win():

@@ -1,40 +1,56 @@
-"""Model registry: every model's code_version covers the shared helpers it imports."""
+"""Model registry: a model's code_version is its module and what it imports, by rule."""
 
-import inspect
+import contextlib
 
 import pytest
 
-from pipeline.models import MODELS, common, registry
+from pipeline import identity
+from pipeline.models import MODELS
 
 
-def test_helper_modules_are_the_imported_model_helpers():
-    uses_common = {n for n, e in MODELS.items()
-                   if "pipeline.models.common" in inspect.getsource(e.module)}
+@contextlib.contextmanager
+def _edited(suffix: str):
+    real = identity._source
+
+    def source(path):
+        return real(path) + (b"\n# edited\n" if str(path).endswith(suffix) else b"")
+
+    identity.clear_caches()
+    identity._source = source
+    try:
+        yield
+    finally:
+        identity._source = real
+        identity.clear_caches()
+
+
+def _uses_common(name: str) -> bool:
+    return "pipeline.models.common" in identity.closure([MODELS[name].module_name()])
+
+
+def test_the_models_that_import_the_shared_helpers_have_them_in_their_closure():
+    users = {n for n in MODELS if _uses_common(n)}
     assert {"flexible_wheel_2d", "flexible_disk_3d", "simplified_3d",
-            "rough_terrain_vehicle"} <= uses_common
-    for name, entry in MODELS.items():
-        helpers = registry.helper_modules(entry.module.__name__)
-        assert ("pipeline.models.common" in helpers) == (name in uses_common), name
-        assert "pipeline.models.registry" not in helpers
+            "rough_terrain_vehicle"} <= users
+    assert "pendulum" not in users
+    for name in MODELS:  # the registry's discovery imports every model: never a dependency
+        others = {e.module_name() for n, e in MODELS.items() if n != name}
+        closure = set(identity.closure([MODELS[name].module_name()]))
+        assert not closure & others, (name, closure & others)
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))
-def test_an_edit_of_common_changes_exactly_its_users_code_version(name, monkeypatch):
+def test_an_edit_of_common_changes_exactly_its_users_code_version(name):
     entry = MODELS[name]
     before = entry.code_version()
-    source = inspect.getsource
-
-    def edited(obj):
-        return source(obj) + ("\n# edited\n" if obj is common else "")
-
-    monkeypatch.setattr(registry.inspect, "getsource", edited)
-    uses_common = "pipeline.models.common" in registry.helper_modules(entry.module.__name__)
-    assert (entry.code_version() != before) == uses_common
+    with _edited("models/common.py"):
+        after = entry.code_version()
+    assert (after != before) == _uses_common(name)
+    assert entry.code_version() == before
 
 
-def test_a_model_without_helpers_hashes_its_own_file_only():
-    import hashlib
-
-    entry = MODELS["pendulum"]
-    assert entry.code_version() == hashlib.sha256(
-        inspect.getsource(entry.module).encode()).hexdigest()[:16]
+def test_an_edit_of_a_models_own_file_changes_its_code_version_only():
+    before = {n: e.code_version() for n, e in MODELS.items()}
+    with _edited("models/pendulum.py"):
+        after = {n: e.code_version() for n, e in MODELS.items()}
+    assert [n for n in MODELS if after[n] != before[n]] == ["pendulum"]

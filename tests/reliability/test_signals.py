@@ -280,7 +280,7 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
     elif stage == "summary":
         monkeypatch.setattr(runner, "write_summary", boom)
     elif stage == "spec":
-        monkeypatch.setattr(runner, "_fsync_tree", boom)
+        monkeypatch.setattr(store, "_fsync_tree", boom)
     else:
         monkeypatch.setattr(store, "_renameat2", boom)
     with pytest.raises(KeyboardInterrupt):
@@ -386,7 +386,6 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
     """CasADi's SWIG layer turns a KeyboardInterrupt raised while it converts
     arguments into NotImplementedError; a Fortran callback may drop it. Either way
     the run ends in KeyboardInterrupt (exit 130) and writes nothing."""
-    import pipeline.run.single as runner
     from pipeline.simulate.run import simulate as real
 
     monkeypatch.chdir(tmp_path)
@@ -401,7 +400,7 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
                 raise NotImplementedError("Wrong number or type of arguments") from None
         return real(exp, progress)
 
-    monkeypatch.setattr(runner, "simulate", swallowing)
+    monkeypatch.setattr("pipeline.simulate.run.simulate", swallowing)
     with pytest.raises(KeyboardInterrupt):
         run_spec(path, recording=False)
     assert listing(tmp_path) == set()
