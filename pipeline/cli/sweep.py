@@ -6,7 +6,6 @@ Exit codes: 0 every run complete, 2 invalid sweep or spec (the field is named),
 
 from __future__ import annotations
 
-import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -19,10 +18,6 @@ SWEEP_SET_HELP = ("key=value override for every run; key=v1,v2,... or key=range(
 
 def _err(msg: str) -> None:
     typer.echo(msg, err=True)
-
-
-def _on_signal(signum, frame):  # SIGTERM -> KeyboardInterrupt: stop workers, keep results
-    raise KeyboardInterrupt
 
 
 def _check_options(count, seed, method, scheduler, results: str) -> None:
@@ -87,11 +82,11 @@ def sweep(
                                  "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
-    from pipeline.batch.sweep import SweepBusy, check_backend_options, plan_sweep, run_sweep
-    from pipeline.errors import SpecError
+    from pipeline.batch.sweep import check_backend_options, plan_sweep, run_sweep
+    from pipeline.cli.options import exit_codes
 
-    signal.signal(signal.SIGTERM, _on_signal)
-    try:
+    with exit_codes(interrupted="interrupted: finished runs are kept; run the same command "
+                    "again to resume"):
         check_backend_options(jobs, scheduler, dask_local, shared_results)
         _check_options(count, seed, method, scheduler, results)
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
@@ -107,19 +102,6 @@ def sweep(
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
                         rerun=rerun, force=force, progress=not quiet,
                         shared_results=shared_results)
-    except SpecError as exc:
-        for line in str(exc).splitlines():  # every error of a spec, one line each
-            _err(f"error: {line}")
-        raise typer.Exit(2) from None
-    except SweepBusy as exc:
-        _err(f"error: {exc}")
-        raise typer.Exit(2) from None
-    except KeyboardInterrupt:
-        from pipeline.cli.options import report_interrupt
-
-        report_interrupt("interrupted: finished runs are kept; run the same command again "
-                         "to resume")
-        raise typer.Exit(130) from None
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
                f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "
