@@ -33,10 +33,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check pipeline tests
 
 bench: $(STAMP)
-	$(BIN)/python -m pipeline.bench
-	$(BIN)/python -m pipeline.bench.sweep
-	$(BIN)/python -m pipeline.bench.experiments
-	$(BIN)/python -m pipeline.bench.optimize
+	$(BIN)/python -m dde.bench
+	$(BIN)/python -m dde.bench.sweep
+	$(BIN)/python -m dde.bench.experiments
+	$(BIN)/python -m dde.bench.optimize
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

@@ -5,7 +5,7 @@
 # The controller (rough_dubins, pipeline/control/ctrl_bump_correction.py) holds the
 # disk centred for t_hold while the speed settles, then moves it to -d_turn (left arc),
 # 0 (straight) and +d_turn (right arc) with durations planned on the Dubins path
-# (pipeline.paths) for the turning radius and speeds that the model itself reaches,
+# (dde.paths) for the turning radius and speeds that the model itself reaches,
 # measured at build time by a short simulation (spin-up, then a steady turn at d_turn):
 # nothing is typed in. The vehicle position is the axle centre P_c (5.23), which
 # starts at (0, 0): wheel 1 (right) at y = -l/2, wheel 2 (left) at y = +l/2.

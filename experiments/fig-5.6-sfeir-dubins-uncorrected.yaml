@@ -7,7 +7,7 @@
 # durations: with them the planner computes T_c1 = T_c2 = 30.4607 s and
 # T_l = 120.1513 s (word LSR, turning radius 1.7991 m from the static tilt at
 # d = 0.5256 m). They were found with
-# pipeline.controllers.sfeir_dubins.fit_to_durations (tests check it).
+# dde.controllers.sfeir_dubins.fit_to_durations (tests check it).
 # Gains of Table 5.1; smooth steps 1 s wide (assumed).
 name: fig-5.6-sfeir-dubins-uncorrected
 figure: "5.6"

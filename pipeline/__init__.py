@@ -1,9 +1,9 @@
 """dde: declarative experiment pipeline for constrained Lagrangian robots.
 
-The public face, imported lazily (``import pipeline`` costs nothing until a name is
+The public face, imported lazily (``import dde`` costs nothing until a name is
 used, so ``dde --help`` stays fast)::
 
-    import pipeline as dde
+    import dde
 
     result = dde.run("experiments/fig-4.4-wheel2d-bump.yaml", overrides={"horizon.t_end": 5})
     result.frame()        # pandas DataFrame indexed by time
@@ -17,21 +17,21 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from pipeline.version import __version__
+from dde.version import __version__
 
 # ``run``, ``simulate`` and ``optimize`` are the callable packages of those names
-_PACKAGES = {"run": "pipeline.run", "simulate": "pipeline.simulate",
-             "optimize": "pipeline.optimize"}
+_PACKAGES = {"run": "dde.run", "simulate": "dde.simulate",
+             "optimize": "dde.optimize"}
 _EXPORTS = {
-    "load_spec": "pipeline.run.api",
-    "sweep": "pipeline.batch.api",
-    "load_result": "pipeline.run.api",
-    "Result": "pipeline.run.api",
-    "Spec": "pipeline.spec.schema",
-    "Experiment": "pipeline.simulate.experiment",
-    "Trajectory": "pipeline.simulate.trajectory",
-    "SpecError": "pipeline.errors",
-    "SimulationFailure": "pipeline.errors",
+    "load_spec": "dde.run.api",
+    "sweep": "dde.batch.api",
+    "load_result": "dde.run.api",
+    "Result": "dde.run.api",
+    "Spec": "dde.spec.schema",
+    "Experiment": "dde.simulate.experiment",
+    "Trajectory": "dde.simulate.trajectory",
+    "SpecError": "dde.errors",
+    "SimulationFailure": "dde.errors",
 }
 
 __all__ = ["__version__", *sorted([*_EXPORTS, *_PACKAGES])]
@@ -41,7 +41,7 @@ def __getattr__(name: str) -> Any:
         return importlib.import_module(_PACKAGES[name])
     module = _EXPORTS.get(name)
     if module is None:
-        raise AttributeError(f"module 'pipeline' has no attribute {name!r}")
+        raise AttributeError(f"module 'dde' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value

@@ -7,7 +7,7 @@ and the docs all read that one declaration.
         sigma: PositiveVec2 = param((1.0, 1.0), "m", "standard deviations > 0 (scalar: both)")
 
 :func:`validate_config` checks a section against its model and raises
-:class:`~pipeline.errors.SpecError` naming the field (``terrain.sigma[1]``), the value
+:class:`~dde.errors.SpecError` naming the field (``terrain.sigma[1]``), the value
 and what is valid, with a "did you mean" for a misspelt key. Field types may wrap the
 small validators that raise SpecError themselves (:func:`checked`): their message and
 sub-path (``[1]``) are kept.
@@ -25,7 +25,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
 from pydantic import Field as _Field
 from pydantic_core import PydanticCustomError
 
-from pipeline.errors import SpecError, SpecErrors
+from dde.errors import SpecError, SpecErrors
 
 _PATH = "\x00"  # the sentinel path given to a wrapped validator
 
@@ -79,7 +79,7 @@ def _loc(loc: tuple) -> str:
 def validate_config(model: type[ComponentConfig], data: Mapping[str, Any], path: str,
                     kind: str = "") -> ComponentConfig:
     """``data`` validated by ``model``; every error as a SpecError under ``path`` (a
-    :class:`~pipeline.errors.SpecErrors` when there are several), in the order of the
+    :class:`~dde.errors.SpecErrors` when there are several), in the order of the
     spec section (then of the model's fields)."""
     if not isinstance(data, Mapping):
         raise SpecError(path, "must be a mapping", data)

@@ -7,7 +7,7 @@ the floors with it too); :func:`closure` follows it from a few root modules thro
 packages that hold them (dde's own ``pipeline``, a plugin's package), never into the
 standard library or third-party packages (their versions are recorded apart); and
 :func:`code_key` hashes the source of that closure. A kind's key covers its own modules
-(``pipeline.optimize.*`` for an optimization, the correction included); a model's, a
+(``dde.optimize.*`` for an optimization, the correction included); a model's, a
 controller's or a planner's covers its module and every module of its package that it
 imports (a plugin's helpers included). A module only loaded by name at run time (the
 registries' discovery of ``pipeline/models/``) is not an import: each spec adds the code
@@ -24,7 +24,7 @@ import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-DDE_PACKAGE = __name__.rpartition(".")[0] or "pipeline"
+DDE_PACKAGE = __name__.rpartition(".")[0] or "dde"
 
 
 def _import_statements(tree: ast.Module) -> Iterable[ast.Import | ast.ImportFrom]:

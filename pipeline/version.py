@@ -1,3 +1,3 @@
 """The dde version (one place; the package metadata in pyproject.toml agrees)."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

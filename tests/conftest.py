@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from pipeline.threads import single_threaded_blas
+from dde.threads import single_threaded_blas
 from tests.helpers import hang_guard as _hang_guard
 
 single_threaded_blas()  # as the dde command does (numpy is not loaded yet)
@@ -42,7 +42,7 @@ def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 @pytest.fixture
 def dde():
     """``dde(*args) -> click Result``: the CLI invoked in-process (exceptions captured)."""
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     runner = CliRunner()
 

@@ -11,8 +11,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
+from dde.run.assemble import build
+from dde.simulate import simulate
 
 
 def spec(model: str, t_end: float = 1.0, dt: float = 0.01, **sections) -> dict:

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.identity import file_imports
+from dde.identity import file_imports
 
-ROOT = Path(__file__).resolve().parents[1] / "pipeline"
+ROOT = Path(__file__).resolve().parents[1] / "pipeline"  # the folder of the package dde
 
 # bottom up; a room may import only rooms on lower floors (and its own modules)
 FLOORS: list[set[str]] = [
@@ -37,7 +37,7 @@ FLOOR = {room: i for i, rooms in enumerate(FLOORS) for room in rooms}
 
 
 def _module_name(path: Path) -> str:
-    parts = ("pipeline", *path.relative_to(ROOT).with_suffix("").parts)
+    parts = ("dde", *path.relative_to(ROOT).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -53,10 +53,10 @@ def _exists(module: str) -> bool:
 
 def _imports(path: Path) -> set[str]:
     """The pipeline modules one file imports (at the top or inside functions), read by the
-    package's own import reader (pipeline.identity.file_imports, which also keys results)."""
+    package's own import reader (dde.identity.file_imports, which also keys results)."""
     module = _module_name(path)
     found = file_imports(path.read_text(), module, path.name == "__init__.py", _exists)
-    return {m for m in found if m.split(".")[0] == "pipeline"}
+    return {m for m in found if m.split(".")[0] == "dde"}
 
 
 def _graph() -> dict[str, set[str]]:
@@ -116,7 +116,7 @@ def test_no_import_circles():
 def test_the_checker_reads_function_level_and_relative_imports(tmp_path):
     """The graph is not vacuous: an import inside a function, a relative import and a
     ``from package import submodule`` are all arrows."""
-    pkg = tmp_path / "pipeline"
+    pkg = tmp_path / "dde"
     (pkg / "models").mkdir(parents=True)
     (pkg / "run").mkdir()
     for f in ("__init__.py", "models/__init__.py", "run/__init__.py", "run/single.py",
@@ -124,12 +124,12 @@ def test_the_checker_reads_function_level_and_relative_imports(tmp_path):
         (pkg / f).write_text("")
     (pkg / "models" / "x.py").write_text(
         "from . import common\n"
-        "def f():\n    from pipeline.run import single\n")
+        "def f():\n    from dde.run import single\n")
     global ROOT
     saved, ROOT = ROOT, pkg
     try:
-        assert _imports(pkg / "models" / "x.py") == {"pipeline.models.common",
-                                                      "pipeline.run.single"}
+        assert _imports(pkg / "models" / "x.py") == {"dde.models.common",
+                                                      "dde.run.single"}
     finally:
         ROOT = saved
     assert FLOOR["run"] > FLOOR["models"]  # so that arrow would be refused

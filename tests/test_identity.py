@@ -9,7 +9,7 @@ import textwrap
 
 import pytest
 
-from pipeline import identity
+from dde import identity
 
 
 @contextlib.contextmanager
@@ -42,7 +42,7 @@ def plugin(tmp_path, monkeypatch):
     (pkg / "model.py").write_text(textwrap.dedent("""
         import json
         from myplug import helpers
-        from pipeline.mechanics import SystemBuilder
+        from dde.mechanics import SystemBuilder
 
         def build(terrain=None):
             from .deep import K
@@ -58,7 +58,7 @@ def test_the_closure_follows_the_package_and_dde_but_not_libraries(plugin):
     found = identity.closure([plugin])
     assert {"myplug", "myplug.model", "myplug.helpers", "myplug.deep"} <= set(found)
     assert "myplug.unused" not in found
-    assert "pipeline.mechanics" in found and "pipeline.mechanics.system" in found
+    assert "dde.mechanics" in found and "dde.mechanics.system" in found
     assert not [m for m in found if m.split(".")[0] in ("numpy", "json", "casadi")]
 
 
@@ -76,7 +76,7 @@ def test_an_edit_of_any_imported_module_of_a_plugin_changes_its_key(plugin):
 def test_a_plugin_model_registered_without_module_is_hashed_by_its_code(plugin):
     import importlib
 
-    from pipeline.models.registry import ModelEntry
+    from dde.models.registry import ModelEntry
 
     build = importlib.import_module(plugin).build
     entry = ModelEntry("plug", build, "a plugin model", "—")  # no module=
@@ -87,7 +87,7 @@ def test_a_plugin_model_registered_without_module_is_hashed_by_its_code(plugin):
 
 
 def test_the_optimization_key_covers_the_kind_and_not_the_figures():
-    from pipeline.optimize.kind import problem_key
+    from dde.optimize.kind import problem_key
 
     before = problem_key("0" * 16, {"intervals": 8})
     for f in ("optimize/correction.py", "optimize/solve.py", "control/collocation.py",

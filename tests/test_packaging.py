@@ -4,7 +4,7 @@ dde is built from a copy of the source tree and installed with ``pip install --n
 --target <tmp>/site`` (a fresh install beside the venv's dependencies, never into the
 venv itself), then run with only that folder on PYTHONPATH from an empty folder
 outside the repository: the specs must come from the package data
-(``pipeline/_experiments``, copied by setup.py), not from the checkout.
+(``dde/_experiments``, copied by setup.py), not from the checkout.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import pytest
 pytestmark = pytest.mark.xdist_group("pip-install-dde")
 
 REPO = Path(__file__).resolve().parents[1]
-CLI = [sys.executable, "-c", "from pipeline.cli import main; main()"]
+CLI = [sys.executable, "-c", "from dde.cli import main; main()"]
 GUARD = 600  # s: a hang guard for each subprocess, not a timing assertion
 BUILD = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "pipeline", "experiments")
 
@@ -69,21 +69,21 @@ def test_the_package_carries_every_shipped_spec(installed):
     site, _ = installed
     shipped = sorted(p.relative_to(REPO / "experiments") for p in
                      (REPO / "experiments").rglob("*.yaml"))
-    packaged = sorted(p.relative_to(site / "pipeline" / "_experiments") for p in
-                      (site / "pipeline" / "_experiments").rglob("*.yaml"))
+    packaged = sorted(p.relative_to(site / "dde" / "_experiments") for p in
+                      (site / "dde" / "_experiments").rglob("*.yaml"))
     assert packaged == shipped and len(shipped) > 60
     probe = _dde(installed, "list", "experiments")
     assert probe.returncode == 0, probe.stderr
-    from pipeline.spec.thesis import experiments
+    from dde.spec.thesis import experiments
 
     listed = [ln.split(":", 1)[0] for ln in probe.stdout.splitlines() if not ln.startswith(" ")]
     assert listed == [name for name, _ in experiments()]
-    assert str(site / "pipeline" / "_experiments") in probe.stdout  # not the checkout's
+    assert str(site / "dde" / "_experiments") in probe.stdout  # not the checkout's
 
 
 def test_dde_run_thesis_name_from_an_empty_folder(installed):
-    from pipeline.run.assemble import resolve
-    from pipeline.spec import load_spec
+    from dde.run.assemble import resolve
+    from dde.spec import load_spec
 
     site, work = installed
     res = _dde(installed, "run", "thesis:fig-4.4-wheel2d-bump", "--no-rerun", "-q")

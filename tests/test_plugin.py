@@ -27,7 +27,7 @@ pytestmark = pytest.mark.xdist_group("pip-install-plugin")
 REPO = Path(__file__).resolve().parents[1]
 PLUGIN = REPO / "examples" / "plugin"
 SPEC = PLUGIN / "cart_pole.yaml"
-CLI = [sys.executable, "-c", "from pipeline.cli import main; main()"]
+CLI = [sys.executable, "-c", "from dde.cli import main; main()"]
 GUARD = 600  # s: a hang guard for each subprocess, not a timing assertion
 
 
@@ -93,7 +93,7 @@ def test_listed_only_when_installed(site: Path):
 
 
 def _run(site: Path, out: Path, *overrides: str):
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     proc = _dde("run", str(SPEC), "--out", str(out), "--no-rerun", "-q",
                 *(a for o in overrides for a in ("-s", o)), site=site)

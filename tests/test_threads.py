@@ -27,7 +27,7 @@ def _blas_threads(code: str) -> list[int]:
 def test_one_blas_thread_whatever_the_environment(first):
     """Before numpy loads (the dde command) and after (a notebook that imported numpy)."""
     pre = "import numpy; " if first == "numpy" else ""
-    threads = _blas_threads(pre + "from pipeline.threads import single_threaded_blas; "
+    threads = _blas_threads(pre + "from dde.threads import single_threaded_blas; "
                             "single_threaded_blas(); import numpy")
     assert threads and all(n == 1 for n in threads), threads
 
@@ -40,7 +40,7 @@ def test_the_environment_alone_would_give_more():
 def test_the_api_limits_threads_only_inside_its_calls():
     from threadpoolctl import threadpool_info
 
-    from pipeline.threads import blas_threads
+    from dde.threads import blas_threads
 
     before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
     with blas_threads(1):

@@ -1,7 +1,7 @@
 """Controllability of the simplified three-dimensional vehicle (thesis 5.57–5.58, 3.37–3.42).
 
 The 15-state ``lambda_dot`` system linearized along a reference, its controllable
-dimension by every robust rank test of :mod:`pipeline.control.controllability`, the
+dimension by every robust rank test of :mod:`dde.control.controllability`, the
 uncontrollable eigenvalues and the conserved functionals that name them, for the
 decompositions that leave λ (and cyclic coordinates) out of the design.
 """
@@ -12,13 +12,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from pipeline.control.controllability import controllability_rank
-from pipeline.control.linearize import Linearizer
-from pipeline.control.nominal import nominal_along_reference
-from pipeline.control.reference import reference_from_spec
-from pipeline.mechanics import derive, formulate
-from pipeline.models.registry import get_model
-from pipeline.models.simplified_3d import build
+from dde.control.controllability import controllability_rank
+from dde.control.linearize import Linearizer
+from dde.control.nominal import nominal_along_reference
+from dde.control.reference import reference_from_spec
+from dde.mechanics import derive, formulate
+from dde.models.registry import get_model
+from dde.models.simplified_3d import build
 
 LAMBDAS = ("lambda_1", "lambda_2", "lambda_3")
 DECOMPOSITIONS = {  # name -> states left out of the design (``controller.exclude``)
@@ -73,7 +73,7 @@ def describe(row, names, digits: int = 4) -> str:
 def controllability_report(reference: dict | None = None, exclude=(), params=None,
                            gamma: float = 5.0, k: int = 0) -> dict:
     """Controllable dimension at grid point ``k`` of a reference (default the 2 m/s line)
-    by every method of :func:`~pipeline.control.controllability.controllability_rank`,
+    by every method of :func:`~dde.control.controllability.controllability_rank`,
     with the uncontrollable eigenvalues and their (left-vector) functionals."""
     reference = reference or {"type": "line", "speed": 2.0}
     names, _, A, B = linearization(reference, params, gamma)

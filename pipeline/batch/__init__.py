@@ -1,3 +1,3 @@
 """Many runs of any kind: sweeps, where they execute (the crash-tolerant local pool,
 Dask), the outputs Dask workers return, and the sweep's results store. Nothing here asks
-what a run is: every point goes through :func:`pipeline.run.job.run_one`."""
+what a run is: every point goes through :func:`dde.run.job.run_one`."""

@@ -1,4 +1,4 @@
-"""The Python API of many runs: ``pipeline.sweep(spec, axes=...)`` as ``dde sweep`` does."""
+"""The Python API of many runs: ``dde.sweep(spec, axes=...)`` as ``dde sweep`` does."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pipeline.run.api import SpecLike, _raw
+from dde.run.api import SpecLike, _raw
 
 
 def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, *,
@@ -16,11 +16,11 @@ def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None
           shared_results: bool = False):
     """Run the sweep of a spec (its ``sweep:`` section, and/or ``axes``: dotted key →
     values) as ``dde sweep`` does; returns the
-    :class:`~pipeline.batch.sweep.SweepResult` (``.table`` is the sweep table).
+    :class:`~dde.batch.sweep.SweepResult` (``.table`` is the sweep table).
     ``scheduler``: a Dask scheduler's address (e.g. ``LocalCluster().scheduler_address``);
     its workers return the outputs unless ``shared_results``."""
-    from pipeline.batch.sweep import plan_from_raw, run_sweep
-    from pipeline.threads import blas_threads
+    from dde.batch.sweep import plan_from_raw, run_sweep
+    from dde.threads import blas_threads
 
     with blas_threads(1):
         plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)

@@ -5,7 +5,7 @@ first builds one representative spec of every model structure in the sweep and
 integrates it over two output steps (:func:`warm_up`), which derives the model,
 closes the loop and builds (gcc, cached on disk) and loads the compiled
 functions once; every run after that only changes numbers, so
-:func:`pipeline.run.assemble.build` reuses the compiled closed loop. :func:`execute_run`
+:func:`dde.run.assemble.build` reuses the compiled closed loop. :func:`execute_run`
 reports the size of the per-process caches (closed loops, systems, loaded
 compiled libraries) before and after each run, so the driver can prove that no
 run recompiled.
@@ -37,7 +37,7 @@ from concurrent.futures import process as _cf_process
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from pipeline.threads import BLAS_VARIABLES
+from dde.threads import BLAS_VARIABLES
 
 _BUILD_LOCK = threading.Lock()  # Dask workers may run several threads
 MAX_ATTEMPTS = 3  # a run that kills its worker process is tried this many times
@@ -56,8 +56,8 @@ CONNECT_TIMEOUT_S = 20.0  # then distributed's own connection (probe + this <= 3
 def cache_sizes() -> dict[str, int]:
     """Entries of the per-process caches: closed loops and systems (one per compiled
     structure), loaded compiled libraries, and the loops' function caches."""
-    from pipeline.run import assemble as b
-    from pipeline.simulate import compiled as c
+    from dde.run import assemble as b
+    from dde.simulate import compiled as c
 
     return {"loops": len(b._LOOPS), "systems": len(b._SYSTEMS), "libraries": len(c._LOADED),
             "loop_cache": sum(len(loop._cache) for loop in b._LOOPS.values())}
@@ -102,15 +102,15 @@ def _redirect_output(log_dir: str | None) -> None:
 
 def code_identity() -> dict[str, str]:
     """What a worker must share with the client for its results to be the client's: the
-    dde version, the code of every run kind (:func:`pipeline.identity.code_key` of their
+    dde version, the code of every run kind (:func:`dde.identity.code_key` of their
     modules: what joins every job's key) and the versions of the numerical libraries."""
     import casadi
     import numpy
     import scipy
 
-    from pipeline.identity import code_key
-    from pipeline.spec.kinds import kinds
-    from pipeline.version import __version__
+    from dde.identity import code_key
+    from dde.spec.kinds import kinds
+    from dde.version import __version__
 
     return {"dde": __version__, "code": code_key(type(k).__module__ for k in kinds()),
             "python": platform.python_version(), "numpy": numpy.__version__,
@@ -118,9 +118,9 @@ def code_identity() -> dict[str, str]:
 
 
 def job_options(options: dict):
-    """The :class:`pipeline.run.job.JobOptions` of a task's options (plain data: it
+    """The :class:`dde.run.job.JobOptions` of a task's options (plain data: it
     travels to spawned and remote workers)."""
-    from pipeline.run.job import JobOptions
+    from dde.run.job import JobOptions
 
     base = options.get("base_dir")
     return JobOptions(options.get("recording"), Path(base) if base else None,
@@ -136,8 +136,8 @@ def warm_up(tasks: list[tuple[dict, dict]], log_dir: str | None = None,
     from this host's cache is built here, never shipped. Returns this process' code
     identity and the representatives' keys, for the client to compare."""
     _redirect_output(log_dir)
-    from pipeline.run.job import prepare
-    from pipeline.simulate import compiled
+    from dde.run.job import prepare
+    from dde.simulate import compiled
 
     if libraries is not None:
         compiled.pin(libraries)
@@ -167,18 +167,18 @@ def _pool_initializer(raws: list[dict], log_dir: str | None, parent_pid: int,
 
 def execute_run(raw: dict, folder: str, expected_key: str, options: dict, force: bool,
                 libraries: frozenset[str] | None = None) -> dict:
-    """Prepare and run one job into ``folder`` (:func:`pipeline.run.job.run_one`, whatever
+    """Prepare and run one job into ``folder`` (:func:`dde.run.job.run_one`, whatever
     its kind); never raises. ``options``: the job's options as plain data (``recording``,
     ``base_dir``, ``extra``) and ``canonical_only`` (a result there counts only if it is
     the canonical one: ``dde reproduce``).
 
     ``libraries``: the compiled right-hand sides the runs may use (the cache's content
-    when the batch started, :func:`pipeline.simulate.compiled.pin`), so that every run
+    when the batch started, :func:`dde.simulate.compiled.pin`), so that every run
     runs on the same tier whatever is built meanwhile; a missing one is built here."""
-    from pipeline.errors import SimulationFailure
-    from pipeline.io.summary import read_summary
-    from pipeline.run.job import prepare, run_one
-    from pipeline.simulate import compiled
+    from dde.errors import SimulationFailure
+    from dde.io.summary import read_summary
+    from dde.run.job import prepare, run_one
+    from dde.simulate import compiled
 
     if libraries is not None:
         compiled.pin(libraries)
@@ -221,10 +221,10 @@ def execute_run(raw: dict, folder: str, expected_key: str, options: dict, force:
 def execute_run_returning(raw: dict, expected_hash: str, options: dict, force: bool,
                           libraries: frozenset[str] | None = None) -> dict:
     """:func:`execute_run` into a private folder on this host's own disk; the outputs
-    come back in the outcome as ``bundles`` (:class:`pipeline.batch.transfer.RunBundle`:
+    come back in the outcome as ``bundles`` (:class:`dde.batch.transfer.RunBundle`:
     the run folder, or the failed run's partial one) for the client to publish in its
     own results folder. Nothing is written where the client's results are."""
-    from pipeline.batch.transfer import pack, private_folder
+    from dde.batch.transfer import pack, private_folder
 
     with private_folder() as tmp:
         oc = execute_run(raw, str(tmp / expected_hash), expected_hash, options, force,
@@ -254,7 +254,7 @@ def _crash_error(task, exc: BaseException, tries: int) -> dict:
 
 
 WORKER_START_TIMEOUT_S = 120.0  # a fresh worker imports, warms up, then runs a no-op
-BLAS_THREAD_VARIABLES = BLAS_VARIABLES  # one BLAS thread per worker (pipeline.threads)
+BLAS_THREAD_VARIABLES = BLAS_VARIABLES  # one BLAS thread per worker (dde.threads)
 
 
 class PoolBackend:
@@ -406,7 +406,7 @@ def _split_address(address: str) -> tuple[str, str, int] | None:
         return None
     host, _, port = rest.rpartition(":")
     host = host.strip("[]")
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     try:
         number = int(port)
@@ -425,7 +425,7 @@ def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT_S) -> None:
     length, then the frame count and lengths (``distributed.comm.tcp``). A silent peer,
     an HTTP server (it waits for a request) or one that answers anything else is refused
     here, before distributed would wait for minutes or size a buffer from garbage."""
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     parts = _split_address(address)
     if parts is None:
@@ -464,7 +464,7 @@ def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT_S) -> None:
 def check_workers(warmed: dict[str, dict], expected_hashes: list[str] | None) -> None:
     """Refuse workers whose code differs from the client's (a SpecError naming the
     worker and what differs): their results would not be the client's results."""
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     mine = code_identity()
     for address, out in sorted(warmed.items()):
@@ -485,7 +485,7 @@ class DaskBackend:
 
     By default a worker runs each point into a private folder on its own disk and returns
     the outputs (:func:`execute_run_returning`); the client publishes them into its results
-    folder (:mod:`pipeline.batch.transfer`), so workers need no view of it. With
+    folder (:mod:`dde.batch.transfer`), so workers need no view of it. With
     ``shared_results`` the workers write the run folders themselves, which needs the
     results folder at the same absolute path on every worker (a shared file system);
     the client then checks every reported run is really in its folder. Workers must run
@@ -502,7 +502,7 @@ class DaskBackend:
         try:
             from distributed import Client, LocalCluster
         except ImportError:
-            from pipeline.errors import SpecError
+            from dde.errors import SpecError
 
             raise SpecError("--scheduler" if scheduler else "--dask-local",
                             "needs Dask, an optional extra: pip install 'dde[dask]' (or "
@@ -511,7 +511,7 @@ class DaskBackend:
         self.cluster = None
         self.shared_results = shared_results
         if scheduler:
-            from pipeline.errors import SpecError
+            from dde.errors import SpecError
 
             probe_scheduler(scheduler)
             try:

@@ -10,7 +10,7 @@ SHA-256 of every file), last; an earlier manifest is deleted before its files ar
 replaced. A run counts as present only when its manifest is there and every file it
 lists has the recorded checksum, so a client killed mid-publish leaves a run that the
 next invocation reruns, never one it trusts. Every worker returns its outputs to the
-client (:mod:`pipeline.batch.transfer`), which alone writes to the URL. Object stores
+client (:mod:`dde.batch.transfer`), which alone writes to the URL. Object stores
 offer no lock: two clients must not run the same sweep into one URL at once.
 """
 
@@ -20,15 +20,15 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
-from pipeline.batch.transfer import (
+from dde.batch.transfer import (
     RunBundle,
     check_bundle,
     missing_in,
     missing_outputs,
     publish,
 )
-from pipeline.errors import SpecError
-from pipeline.io.store import FolderLock, atomic_write, clean_stale
+from dde.errors import SpecError
+from dde.io.store import FolderLock, atomic_write, clean_stale
 
 
 def is_url(root: str | Path) -> bool:
@@ -67,7 +67,7 @@ class FolderStore:
         return missing_outputs(self.runs / h, h)
 
     def summary(self, h: str) -> dict | None:
-        from pipeline.io.summary import read_summary
+        from dde.io.summary import read_summary
 
         return read_summary(self.runs / h)
 
@@ -142,7 +142,7 @@ class UrlStore:
             return None
 
     def missing(self, h: str) -> list[str]:
-        """:func:`pipeline.batch.transfer.missing_in`, read through fsspec."""
+        """:func:`dde.batch.transfer.missing_in`, read through fsspec."""
         return missing_in(lambda name: self._read("runs", h, name), h)
 
     def summary(self, h: str) -> dict | None:
@@ -152,7 +152,7 @@ class UrlStore:
         raw = self._read("runs", h, "summary.csv")
         if raw is None:
             return None
-        from pipeline.io.summary import summary_from_csv
+        from dde.io.summary import summary_from_csv
 
         return summary_from_csv(io.BytesIO(raw))
 

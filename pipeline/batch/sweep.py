@@ -12,10 +12,10 @@ Python API::
 
 What a sweep is and how its points are written (grid axes, ``range``/``linspace``,
 random / Latin-hypercube / Monte Carlo draws) is documented in
-:mod:`pipeline.spec.sweep`. Every point is the base spec (after ``extends`` and
+:mod:`dde.spec.sweep`. Every point is the base spec (after ``extends`` and
 the plain ``-s key=value`` overrides) with the swept keys set and the ``sweep:``
 section removed; it is validated and hashed in the driver before anything runs,
-so an invalid value stops the sweep with a :class:`~pipeline.errors.SpecError`
+so an invalid value stops the sweep with a :class:`~dde.errors.SpecError`
 naming the field (exit code 2). Only the first point of each structure is built
 (derivation, controller design) on the driver: designing every point there would cost
 a random LQR problem's whole design per point.
@@ -38,13 +38,13 @@ folders are swapped into place atomically by the runner, so a kill leaves at
 worst a hidden ``.<hash>.tmp-*`` folder, removed at the next start. Failed runs
 (``status`` ``failed``: numerical failure, partial trajectory kept; ``error``:
 anything else, with the traceback, including a run that kills its worker process
-three times, which is pinned on that run alone: :class:`pipeline.batch.executors.PoolBackend`)
+three times, which is pinned on that run alone: :class:`dde.batch.executors.PoolBackend`)
 are recorded and do not stop the others; they are retried by the next invocation.
 
 Where the outputs are written: the local pool's workers write the run folders
 themselves (this machine's disk). Dask workers run each point into a private folder on
 their own disk and return the outputs; this process publishes them into
-``runs/<spec_hash>/`` (:mod:`pipeline.batch.transfer`: checksums of run.json verified,
+``runs/<spec_hash>/`` (:mod:`dde.batch.transfer`: checksums of run.json verified,
 atomic swap), so a cluster needs no shared file system. ``--shared-results`` lets Dask
 workers write into the results folder themselves (an NFS cluster). Whatever the
 backend, a run counts as done only once its outputs are complete in this process'
@@ -56,9 +56,9 @@ spec_hash) are refused before any run (exit 2).
 Compilation: each worker compiles every model structure of the sweep once (one
 representative per :func:`structure_key`: model and terrain structure, formulation,
 controller type, solver; a random field's seed is a parameter value, not a structure), before
-its first run (:func:`pipeline.batch.executors.warm_up`: derivation, closed loop, and
+its first run (:func:`dde.batch.executors.warm_up`: derivation, closed loop, and
 the gcc-compiled functions of each solver used); runs then reuse them
-(:mod:`pipeline.run.assemble` and :mod:`pipeline.simulate.compiled` cache per process).
+(:mod:`dde.run.assemble` and :mod:`dde.simulate.compiled` cache per process).
 ``SweepResult.workers`` counts, per worker, the runs that still grew those caches
 (``compiled_runs``); it is 0 when nothing recompiled.
 
@@ -66,7 +66,7 @@ A spec with a ``sweep:`` section is still an ordinary spec: ``dde validate``
 checks the section (a malformed one is exit 2, naming the field), and ``dde run``
 runs its base point (the spec as written, without the sweep) into
 ``results/<spec name>/``, with the same ``spec_hash`` as the spec without the
-section (:class:`pipeline.spec.Spec`). ``extends`` and ``-s`` overrides apply to
+section (:class:`dde.spec.Spec`). ``extends`` and ``-s`` overrides apply to
 the section like to any other (``-s sweep.count=50``); a child spec's ``sweep:``
 is deep-merged into its parent's, and ``sweep: null`` drops an inherited one.
 """
@@ -86,10 +86,10 @@ from typing import Any
 
 import yaml
 
-from pipeline.batch.store import FolderStore, is_url, open_store
-from pipeline.errors import SpecError
-from pipeline.io.store import FolderBusy
-from pipeline.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
+from dde.batch.store import FolderStore, is_url, open_store
+from dde.errors import SpecError
+from dde.io.store import FolderBusy
+from dde.spec.sweep import NAME_PATTERN, SweepDef, define, set_key, split_overrides
 
 TABLE_EVERY_S = 2.0  # partial sweep tables are rewritten at most this often
 DEFAULT_SUFFIX = "-sweep"  # default sweep name: <spec name>-sweep
@@ -104,7 +104,7 @@ class SweepRun:
     index: int
     values: dict[str, Any]
     raw: dict
-    spec_hash: str  # the job's key (pipeline.run.job.Job.key)
+    spec_hash: str  # the job's key (dde.run.job.Job.key)
     structure: tuple  # what the job compiles (Job.structure): one warm-up per structure
 
 
@@ -209,7 +209,7 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     problem), so that such an error stops the sweep before anything runs. Without it such
     an error is the ``error`` row of each point that meets it. ``base_dir``: the sweep
     spec's folder (relative file names)."""
-    from pipeline.run.job import JobOptions, prepare
+    from dde.run.job import JobOptions, prepare
 
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
@@ -248,7 +248,7 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
                name: str | None = None, design: bool = True) -> SweepPlan:
     """Load ``spec_path``, apply plain overrides, expand the sweep and validate every point
     (``design``: see :func:`plan_from_raw`)."""
-    from pipeline.spec import load_spec, thesis
+    from dde.spec import load_spec, thesis
 
     plain, axes, dists = split_overrides(list(overrides or []))
     raw = load_spec(spec_path, plain)
@@ -281,7 +281,7 @@ def sweep_table(plan: SweepPlan, outcomes: dict[str, dict], folder=None):
     """One row per point: run, status, swept values, summary metrics, hash, folder, error.
 
     ``folder`` is where the run folder of each point is, relative to the sweep
-    folder (a path or a :mod:`pipeline.batch.store` store): ``runs/<spec_hash>``
+    folder (a path or a :mod:`dde.batch.store` store): ``runs/<spec_hash>``
     (``runs/<spec_hash>-failed`` for a failed run)."""
     import pandas as pd
 
@@ -350,7 +350,7 @@ def _write_definition(plan: SweepPlan, store) -> None:
 def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
              libraries: frozenset[str] | None = None, shared_results: bool = False,
              in_place: bool = True, recording: bool = False):
-    from pipeline.batch.executors import DaskBackend, PoolBackend
+    from dde.batch.executors import DaskBackend, PoolBackend
 
     warm = plan.representatives(bool(recording))
     dask = {"libraries": libraries, "shared_results": shared_results,
@@ -410,10 +410,10 @@ def check_backend_options(jobs, scheduler, dask_local, shared_results: bool = Fa
 
 def _settle(oc: dict, h: str, store) -> None:
     """Make the outcome of a point true in the client's results folder: publish the
-    outputs a worker returned (:mod:`pipeline.batch.transfer`), then check that a run
+    outputs a worker returned (:mod:`dde.batch.transfer`), then check that a run
     reported done is complete there; otherwise the run is an error naming the worker
     and the missing files."""
-    from pipeline.batch.transfer import TransferError
+    from dde.batch.transfer import TransferError
 
     worker = f"{oc.get('host', '?')}:{oc.get('pid', '?')}"
     for bundle in oc.pop("bundles", None) or []:
@@ -470,7 +470,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     ran = returned = 0
     first, last = math.inf, -math.inf
     backend_label = "none (all runs up to date)"
-    from pipeline.simulate import compiled
+    from dde.simulate import compiled
 
     # every point on the tiers present now, whatever is built meanwhile (bit-identical
     # points, pool or Dask, resumed or not)

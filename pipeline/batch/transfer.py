@@ -6,7 +6,7 @@ own disk, packs the files of that result folder into a :class:`RunBundle` (bytes
 returns it as the task's result; the client writes the bundle into its own results
 folder with :func:`publish` — a hidden temporary folder beside the destination, every
 file checked against the SHA-256 the worker recorded in ``run.json``, fsynced, then
-swapped into place atomically (:mod:`pipeline.io.store`), exactly as a local run
+swapped into place atomically (:mod:`dde.io.store`), exactly as a local run
 publishes. The client never counts a run as done before :func:`missing_outputs` finds
 nothing missing in its own folder.
 
@@ -32,7 +32,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.io.store import _fsync_tree, _swap_into_place, result_files
+from dde.io.store import _fsync_tree, _swap_into_place, result_files
 
 # a result folder's file names: a plain file name, or one sub-folder and a plain file name,
 # no hidden entries (a worker's bundle is input to the client: "../x" or ".lock" is
@@ -136,7 +136,7 @@ def publish(bundle: RunBundle, runs_dir: Path) -> Path:
 
 def missing_outputs(folder: Path, spec_hash: str) -> list[str]:
     """What keeps ``folder`` from being the complete result ``spec_hash``: [] when it is
-    (:func:`pipeline.io.store.is_up_to_date`), else the missing or altered files."""
+    (:func:`dde.io.store.is_up_to_date`), else the missing or altered files."""
     folder = Path(folder)
     if folder.is_symlink() or not folder.is_dir():
         return ["the run folder itself"]

@@ -1,6 +1,6 @@
-"""``python -m pipeline.bench``: the integration and cold-run benchmarks."""
+"""``python -m dde.bench``: the integration and cold-run benchmarks."""
 
-from pipeline.bench.main import main
+from dde.bench.main import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

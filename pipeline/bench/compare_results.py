@@ -1,6 +1,6 @@
 """Compare the trajectories of two results folders bit for bit (``/state`` of every HDF5).
 
-    python -m pipeline.bench.compare_results RESULTS_A RESULTS_B
+    python -m dde.bench.compare_results RESULTS_A RESULTS_B
 
 Used to show that a change that should not move a trajectory does not: every
 ``trajectory.h5`` under A (runs and sweep points, matched by their run folder's name;

@@ -1,7 +1,7 @@
 """``make bench`` (part): whole-process ``dde run`` per experiment, cold and warm, with the
 split of its time, into ``results/bench.md``.
 
-    python -m pipeline.bench.experiments [--all] [--out results/bench.md]
+    python -m dde.bench.experiments [--all] [--out results/bench.md]
 
 One experiment per model and controller type by default (``--all``: every spec in
 experiments/). Each runs as a user types it: a new process, ``dde run SPEC`` with the
@@ -48,7 +48,7 @@ def _dde(spec: Path, out: Path, cache: Path, extra: list[str]) -> tuple[float, d
     env = {k: v for k, v in os.environ.items() if not k.startswith(("DDE_", "OPENBLAS",
                                                                       "OMP_", "MKL_"))}
     env["DDE_CACHE_DIR"] = str(cache)
-    cmd = [sys.executable, "-c", "from pipeline.cli.main import main; main()", "run",
+    cmd = [sys.executable, "-c", "from dde.cli.main import main; main()", "run",
            str(spec), "--out", str(out), "--force", "-q", *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, check=True, capture_output=True)
@@ -97,7 +97,7 @@ def recordings_on_disk(results: Path = Path("results")) -> tuple[int, str, float
 def main(argv: list[str] | None = None) -> int:
     import pandas as pd
 
-    from pipeline.io.summary import to_markdown
+    from dde.io.summary import to_markdown
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--all", action="store_true", help="every spec in experiments/")
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     text = ["# dde run, whole process, cold and warm", "",
             f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {os.cpu_count()} cores "
-            "(python -m pipeline.bench.experiments). Seconds; the split is the warm run's "
+            "(python -m dde.bench.experiments). Seconds; the split is the warm run's "
             "own run.json.", "", to_markdown(df.round(3)), "", "| target | met | measured |",
             "| --- | --- | --- |"]
     text += [f"| {name} | {'yes' if ok else 'NO'} | {how} |" for name, ok, how in checks]

@@ -17,9 +17,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from pipeline.bench import baselines as base
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
+from dde.bench import baselines as base
+from dde.run.assemble import build
+from dde.simulate import simulate
 
 CASES = {
     "pendulum": (
@@ -65,7 +65,7 @@ def bench_case(name: str, spec: dict, rhs, x0, method: str = "cvodes_bdf") -> di
     # the compiled tier (what the RHS ratio is about): built before timing, never timed
     spec = {**spec, "solver": {"method": method, "rtol": RTOL, "atol": ATOL,
                                "compile": "always"}}
-    from pipeline.run import assemble as build_mod
+    from dde.run import assemble as build_mod
 
     build_mod._SYSTEMS.clear()
     build_mod._LOOPS.clear()
@@ -120,7 +120,7 @@ def cold_run(path: str, overrides: list[str]) -> float:
 
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "DDE_CACHE_DIR": f"{tmp}/cache"}
-        cmd = [sys.executable, "-m", "pipeline.cli.main", "run", path, "--out", f"{tmp}/out"]
+        cmd = [sys.executable, "-m", "dde.cli.main", "run", path, "--out", f"{tmp}/out"]
         for o in overrides:
             cmd += ["--set", o]
         t0 = time.perf_counter()
@@ -131,7 +131,7 @@ def cold_run(path: str, overrides: list[str]) -> float:
 def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
     import casadi as ca
 
-    from pipeline.spec import load_spec
+    from dde.spec import load_spec
 
     t0 = time.perf_counter()
     b = build(load_spec(path, overrides))
@@ -167,7 +167,7 @@ def bench_vehicle(name: str, path: str, overrides: list[str]) -> dict:
 def main() -> int:
     import pandas as pd
 
-    from pipeline.io.summary import to_markdown
+    from dde.io.summary import to_markdown
 
     rows = [bench_case(n, *c, method=m) for n, c in CASES.items()
             for m in ("cvodes_bdf", "cvodes_adams")]

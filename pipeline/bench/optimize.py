@@ -1,4 +1,4 @@
-"""``python -m pipeline.bench.optimize`` (part of ``make bench``): the time ``dde optimize``
+"""``python -m dde.bench.optimize`` (part of ``make bench``): the time ``dde optimize``
 needs for the Sfeir Table 5.2 problem (issue 20 target: solved in ≤ 30 s), split into
 building the problem, the guess run, IPOPT and the replay by ``dde run``.
 
@@ -19,8 +19,8 @@ TARGET_S = 30.0
 
 
 def bench(spec: Path = SPEC, quick: bool = False) -> dict:
-    from pipeline.optimize.api import optimize
-    from pipeline.spec import load_spec
+    from dde.optimize.api import optimize
+    from dde.spec import load_spec
 
     raw = load_spec(spec)
     cwd = os.getcwd()
@@ -40,7 +40,7 @@ def bench(spec: Path = SPEC, quick: bool = False) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from pipeline.io.summary import to_markdown
+    from dde.io.summary import to_markdown
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")

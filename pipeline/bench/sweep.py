@@ -3,7 +3,7 @@ LocalCluster (outputs returned to the client, and written by the workers into a 
 folder), the parallel efficiency at 2 workers, the cost of returning the outputs, and a
 recompilation check.
 
-    python -m pipeline.bench.sweep [--runs 200] [--t-end 1.0] [--spec PATH] [--json FILE]
+    python -m dde.bench.sweep [--runs 200] [--t-end 1.0] [--spec PATH] [--json FILE]
                                    [--dask-only]
 
 Each configuration runs the same sweep (``--runs`` values of the stiffness k,
@@ -13,7 +13,7 @@ Two throughputs are reported:
 - *steady*: runs / (last run's end − first run's start), measured from the
   workers' own clocks; it excludes starting the workers and their one-time
   model compilation (the warm-up), i.e. what a long sweep converges to;
-- *end to end*: runs / wall time of :func:`pipeline.batch.sweep.run_sweep`,
+- *end to end*: runs / wall time of :func:`dde.batch.sweep.run_sweep`,
   including process start-up and warm-up (planning is done once, outside).
 
 Parallel efficiency at 2 workers = throughput(2) / (2 · throughput(1)); the
@@ -46,9 +46,9 @@ TARGET_RETURNED = 0.80  # Dask with outputs returned vs workers writing a shared
 
 
 def make_plan(spec: Path, runs: int, t_end: float, dt: float):
-    from pipeline.batch.sweep import plan_from_raw
-    from pipeline.spec import load_spec
-    from pipeline.spec.sweep import linspace
+    from dde.batch.sweep import plan_from_raw
+    from dde.spec import load_spec
+    from dde.spec.sweep import linspace
 
     raw = load_spec(spec)
     raw.pop("sweep", None)
@@ -61,7 +61,7 @@ def make_plan(spec: Path, runs: int, t_end: float, dt: float):
 
 
 def measure(plan, label: str, **backend) -> dict:
-    from pipeline.batch.sweep import run_sweep
+    from dde.batch.sweep import run_sweep
 
     with tempfile.TemporaryDirectory(prefix="dde-bench-sweep-") as root:
         t0 = time.perf_counter()

@@ -14,7 +14,7 @@ def main() -> None:  # pragma: no cover - the console script
     if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        from pipeline.cli.main import main as _main
+        from dde.cli.main import main as _main
     except KeyboardInterrupt:
         sys.stderr.write("interrupted: no results written\n")
         raise SystemExit(130) from None

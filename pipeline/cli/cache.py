@@ -1,5 +1,5 @@
 """``dde cache list|clear``: the compiled right-hand sides (registered in
-:mod:`pipeline.cli.main`)."""
+:mod:`dde.cli.main`)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ def cache(action: Annotated[str, typer.Argument(help="list | clear")] = "list") 
     run's cost model says compiling pays for later runs)."""
     import datetime as dt
 
-    from pipeline.simulate import compiled
+    from dde.simulate import compiled
 
     if action not in ("list", "clear"):
         typer.echo(f"error: action: unknown action (got {action!r}); valid: list, clear",

@@ -14,7 +14,7 @@ def describe(what: str) -> str:
 
 
 def _models() -> str:
-    from pipeline.models import MODELS, model_names
+    from dde.models import MODELS, model_names
 
     out = []
     for name in model_names():
@@ -38,13 +38,13 @@ def _models() -> str:
 
 
 def _flat_terrain():
-    from pipeline.terrain import terrain_from_spec
+    from dde.terrain import terrain_from_spec
 
     return terrain_from_spec({"type": "flat"})
 
 
 def _terrains() -> str:
-    from pipeline.terrain import describe_types
+    from dde.terrain import describe_types
 
     out = ["  (spec section terrain: {type: NAME, KEY: value}; every numeric parameter is a "
            "symbolic input of the compiled model)"]
@@ -62,7 +62,7 @@ def _terrains() -> str:
 
 
 def _controllers() -> str:
-    from pipeline.controllers import CONTROLLERS
+    from dde.controllers import CONTROLLERS
 
     out = []
     for name, cls in CONTROLLERS.items():
@@ -85,7 +85,7 @@ GAIN_DOCS = {  # the stabilization gains of the formulations (all rates, 1/s)
 
 
 def _formulations() -> str:
-    from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
+    from dde.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 
     out = ["  (spec section formulation: {method: NAME, GAIN: value}; default: the model's "
            "formulation; a model may set its own default gains, see dde list models)"]
@@ -115,8 +115,8 @@ SOLVER_KEYS = {  # solver: section keys -> (unit, meaning); defaults from the sc
 
 
 def _solvers() -> str:
-    from pipeline.simulate.integrators import SOLVER_DOCS
-    from pipeline.spec.schema import SolverSection
+    from dde.simulate.integrators import SOLVER_DOCS
+    from dde.spec.schema import SolverSection
 
     out = [f"{k}: {v}" for k, v in SOLVER_DOCS.items()]
     out.append("  (spec section solver: {KEY: value}, every key optional)")
@@ -128,8 +128,8 @@ def _solvers() -> str:
 
 def _experiments() -> str:
     """The shipped thesis experiments, runnable from any folder as ``thesis:<name>``."""
-    from pipeline.spec import load_spec
-    from pipeline.spec.thesis import experiments, experiments_root
+    from dde.spec import load_spec
+    from dde.spec.thesis import experiments, experiments_root
 
     root = experiments_root()
     out = []
@@ -148,16 +148,16 @@ def _experiments() -> str:
 
 def equations(model: str, latex: bool = False, document: bool = False) -> str:
     """The derived equations of ``model`` as text; with ``latex`` one LaTeX equation per
-    line in the matrix form 2.29 (:mod:`pipeline.mechanics.latex`), with ``document`` a
+    line in the matrix form 2.29 (:mod:`dde.mechanics.latex`), with ``document`` a
     compilable LaTeX article of them."""
-    from pipeline.mechanics import derive
-    from pipeline.models import get_model
+    from dde.mechanics import derive
+    from dde.models import get_model
 
     entry = get_model(model)
     s = entry.build(_flat_terrain() if entry.uses_terrain else None)
     e = derive(s)
     if latex or document:
-        from pipeline.cli import latex as tex
+        from dde.cli import latex as tex
 
         eqs = tex.matrix_form(e, model)
         return tex.document(eqs) if document else tex.text(eqs)

@@ -20,10 +20,10 @@ def controllability(
 
     import numpy as np
 
-    from pipeline.control.controllability import controllability_rank, kalman_decomposition
-    from pipeline.errors import SpecError
-    from pipeline.run.assemble import build
-    from pipeline.spec import load_spec
+    from dde.control.controllability import controllability_rank, kalman_decomposition
+    from dde.errors import SpecError
+    from dde.run.assemble import build
+    from dde.spec import load_spec
 
     if not (math.isfinite(every) and every > 0):
         typer.echo(f"error: --every: must be a finite number of seconds > 0 (got {every})",

@@ -131,7 +131,7 @@ def _constant(v: float):
 
 # --------------------------------------------------------------------------- the equations
 def matrix_form(eom, model: str) -> LatexEquations:
-    """The LaTeX equations of ``eom`` (:class:`pipeline.mechanics.lagrange.EquationsOfMotion`)."""
+    """The LaTeX equations of ``eom`` (:class:`dde.mechanics.lagrange.EquationsOfMotion`)."""
     import sympy as sp
 
     s = eom.system

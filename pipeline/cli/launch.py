@@ -1,5 +1,5 @@
 """One run from the command line, whatever its kind (``dde run``, ``dde optimize``): load
-the spec, prepare its job, run it through :func:`pipeline.run.job.run_one` with a
+the spec, prepare its job, run it through :func:`dde.run.job.run_one` with a
 progress bar, print the kind's one-line summary."""
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ from typing import Any
 
 import typer
 
-CONSOLE = [False]  # set by pipeline.cli.main.main(): this process is the dde command
+CONSOLE = [False]  # set by dde.cli.main.main(): this process is the dde command
 
 
 def spec_folder(spec: str | Path) -> Path:
     """The folder a spec file's relative file names are read from (``thesis:NAME``: the
     shipped experiments)."""
-    from pipeline.spec import thesis
+    from dde.spec import thesis
 
     return Path(thesis.resolve(spec)).resolve().parent
 
@@ -29,17 +29,17 @@ def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
     """Run ``spec`` (see the module docstring); ``asked`` is the command it stands for
     (recorded as provenance when not run from the ``dde`` command itself); ``kind``: the
     kind the command runs (``dde optimize``: optimization), else any."""
-    from pipeline.cli.options import check_folder
-    from pipeline.errors import SpecError
-    from pipeline.run.job import JobOptions, prepare, run_one
-    from pipeline.spec import load_spec
-    from pipeline.spec.kinds import kind_of
+    from dde.cli.options import check_folder
+    from dde.errors import SpecError
+    from dde.run.job import JobOptions, prepare, run_one
+    from dde.spec import load_spec
+    from dde.spec.kinds import kind_of
 
     check_folder(out, "out")  # before anything is created on disk
     raw = load_spec(spec, overrides)
     chosen = kind_of(raw)
     if kind is not None and chosen.name != kind:
-        from pipeline.spec.kinds import KINDS
+        from dde.spec.kinds import KINDS
 
         wanted = KINDS.get(kind)
         raise SpecError(wanted.section or kind, f"is required for dde {Path(asked[1]).name} "

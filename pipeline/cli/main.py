@@ -14,7 +14,7 @@ from typing import Annotated
 
 import typer
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="dde: declarative experiments on constrained Lagrangian robots.")
@@ -24,7 +24,7 @@ Overrides = Annotated[list[str] | None, typer.Option("--set", "-s", help="key.su
 
 def _show_version(value: bool) -> None:
     if value:
-        from pipeline.version import __version__
+        from dde.version import __version__
 
         typer.echo(f"dde {__version__}")
         raise typer.Exit(0)
@@ -73,9 +73,9 @@ def run(
     `dde sweep` to run the sweep. A spec with an `optimize:` section is solved as
     `dde optimize` solves it.
     """
-    from pipeline.cli.launch import launch
-    from pipeline.cli.options import exit_codes
-    from pipeline.run import single
+    from dde.cli.launch import launch
+    from dde.cli.options import exit_codes
+    from dde.run import single
 
     if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
         single.STARTUP_S = single.process_age()  # interpreter start-up and imports
@@ -96,9 +96,9 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
              ) -> None:
     """Check specs without running them: every section, model parameter, terrain and
     controller key (--deep: also the controller design)."""
-    from pipeline.cli.launch import spec_folder
-    from pipeline.run.job import JobOptions, prepare
-    from pipeline.spec import load_spec
+    from dde.cli.launch import spec_folder
+    from dde.run.job import JobOptions, prepare
+    from dde.spec import load_spec
 
     bad = 0
     for path in specs:
@@ -122,7 +122,7 @@ LIST_HELP = "models|terrains|controllers|formulations|solvers|experiments"
 def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> None:
     """List registered models, terrains, controllers, formulations, solvers, or the
     shipped thesis experiments (run them from anywhere: dde run thesis:NAME)."""
-    from pipeline.cli import catalog
+    from dde.cli import catalog
 
     try:
         typer.echo(catalog.describe(what))
@@ -140,7 +140,7 @@ def show(path: Annotated[Path, typer.Argument(
          overrides: Overrides = None) -> None:
     """Summary, spec and solver statistics of a trajectory file; with --resolved, a spec
     with every `extends` merged (save it and it runs on its own, same spec_hash)."""
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     if resolved:
         _show_resolved(path, overrides or [])
@@ -186,8 +186,8 @@ def _show_resolved(spec: Path, overrides: list[str]) -> None:
     """``dde show --resolved``: the merged spec as YAML, headed by its spec_hash."""
     import yaml
 
-    from pipeline.run.assemble import resolve
-    from pipeline.spec import load_spec
+    from dde.run.assemble import resolve
+    from dde.spec import load_spec
 
     try:
         raw = load_spec(spec, overrides)
@@ -210,7 +210,7 @@ def equations(model: Annotated[str, typer.Argument(help="model name")],
     LaTeX equation per line in the matrix form M q̈ + C q̇ + g + b q̇ = B τ + Aᵀ λ
     (2.29), entries of M, C q̇, g, b q̇ and A and common subexpressions named apart,
     lines of at most 200 characters; --out FILE writes them as a LaTeX document."""
-    from pipeline.cli import catalog
+    from dde.cli import catalog
 
     try:
         if out is not None:
@@ -223,14 +223,14 @@ def equations(model: Annotated[str, typer.Argument(help="model name")],
             return
         typer.echo(catalog.equations(model, latex=latex))
     except KeyError:
-        from pipeline.models import model_names
+        from dde.models import model_names
 
         _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
         raise typer.Exit(2) from None
 
 
 def _register_extra_commands() -> None:
-    from pipeline.cli.control import controllability
+    from dde.cli.control import controllability
 
     app.command()(controllability)
 
@@ -239,10 +239,10 @@ _register_extra_commands()
 
 
 def _register_sweep_command() -> None:  # dde sweep (pipeline/cli/sweep.py)
-    from pipeline.cli.cache import cache
-    from pipeline.cli.reproduce import reproduce
-    from pipeline.cli.sweep import sweep
-    from pipeline.cli.view import view
+    from dde.cli.cache import cache
+    from dde.cli.reproduce import reproduce
+    from dde.cli.sweep import sweep
+    from dde.cli.view import view
 
     app.command("sweep")(sweep)
     app.command("reproduce")(reproduce)
@@ -254,7 +254,7 @@ _register_sweep_command()
 
 
 def _register_optimize_command() -> None:  # dde optimize (pipeline/cli/optimize.py)
-    from pipeline.cli.optimize import optimize
+    from dde.cli.optimize import optimize
 
     app.command("optimize")(optimize)
 
@@ -266,17 +266,17 @@ def main() -> None:  # pragma: no cover
     """Entry point: no traceback for unexpected errors unless DDE_DEBUG is set."""
     import os
 
-    from pipeline.threads import single_threaded_blas
+    from dde.threads import single_threaded_blas
 
     # SIGTERM ends every command as Ctrl-C does (exit 130, nothing half written), from
     # the first moment the command runs
     signal.signal(signal.SIGTERM, _on_signal)
     _CONSOLE[0] = True
-    from pipeline.cli import launch
+    from dde.cli import launch
 
     launch.CONSOLE[0] = True
     single_threaded_blas()  # before numpy loads: the program, not the shell, decides
-    from pipeline.cli import options
+    from dde.cli import options
 
     options._INTERRUPT_REPORTED[0] = False  # this invocation's own message, once
     report_interrupt_once = options.report_interrupt_once

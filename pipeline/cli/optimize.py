@@ -1,7 +1,7 @@
 """``dde optimize SPEC``: optimal open-loop inputs by direct collocation (registered on the
-typer app in :mod:`pipeline.cli.main`; the kind is :mod:`pipeline.optimize.kind`).
+typer app in :mod:`dde.cli.main`; the kind is :mod:`dde.optimize.kind`).
 
-Exit codes (the same for every command, :func:`pipeline.cli.options.exit_codes`): 0 solved
+Exit codes (the same for every command, :func:`dde.cli.options.exit_codes`): 0 solved
 and replayed, 2 invalid spec or ``optimize:`` section (the field is named), 3 IPOPT failed
 or the replay failed (status printed; the best iterate kept in ``<name>-failed/``, the
 previous optimum untouched), 130 interrupted (nothing written).
@@ -32,8 +32,8 @@ def optimize(
     """Solve the spec's optimal-control problem (collocation + IPOPT), write
     optimization.h5, inputs.csv, replay.yaml, and verify the optimum by replaying it with
     dde run (CVODES) into replay/."""
-    from pipeline.cli.launch import launch
-    from pipeline.cli.options import exit_codes
+    from dde.cli.launch import launch
+    from dde.cli.options import exit_codes
 
     asked = ["dde", "optimize", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
              *(["--out", str(out)] if out is not None else []), *(["--force"] if force else []),

@@ -1,6 +1,6 @@
 """Command-line options checked before anything is created on disk (docs/reliability.md).
 
-Each check raises :class:`~pipeline.errors.SpecError` naming the option (``--out``,
+Each check raises :class:`~dde.errors.SpecError` naming the option (``--out``,
 ``--results``, ``--jobs``), which the commands turn into exit 2.
 """
 
@@ -14,7 +14,7 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 # the store writes ".<name>.tmp-<random>" and ".<name>.lock" beside a destination, and a
 # failed run "<name>-failed": a destination's last component leaves room for them
@@ -110,14 +110,14 @@ def exit_codes(failed: str = "failed",
                interrupted: str = "interrupted: no results written",
                partial: str = "partial result") -> Iterator[None]:
     """The one mapping of outcomes to exit codes, for every command (docs/reliability.md):
-    :class:`~pipeline.errors.SpecError` (invalid input, a destination that is not ours,
-    a busy folder) → 2, one line per error; :class:`~pipeline.errors.SimulationFailure`
+    :class:`~dde.errors.SpecError` (invalid input, a destination that is not ours,
+    a busy folder) → 2, one line per error; :class:`~dde.errors.SimulationFailure`
     (numerics, a solver that failed) → 3 with its diagnostics and where the partial
     result was kept; an interrupt (SIGINT, or SIGTERM turned into one) → 130."""
     import typer
 
-    from pipeline.errors import SimulationFailure
-    from pipeline.io.store import FolderBusy
+    from dde.errors import SimulationFailure
+    from dde.io.store import FolderBusy
 
     previous = signal.getsignal(signal.SIGTERM)
     if threading.current_thread() is threading.main_thread():

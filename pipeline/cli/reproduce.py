@@ -1,5 +1,5 @@
 """``dde reproduce``: every thesis experiment, figure and table (registered on the app in
-:mod:`pipeline.cli.main`)."""
+:mod:`dde.cli.main`)."""
 
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ def reproduce(
     and table into results/, write results/REPRODUCTION.md. Exits 1 if anything failed
     (one line per failure; tracebacks only with --debug) and ends with the tally of
     verdicts."""
-    from pipeline.reproduce.build import report_figure_check
-    from pipeline.reproduce.build import reproduce as build
+    from dde.reproduce.build import report_figure_check
+    from dde.reproduce.build import reproduce as build
 
     raise typer.Exit(report_figure_check() if check_figures
                      else build(jobs, quick, thesis_only, debug))

@@ -1,4 +1,4 @@
-"""``dde sweep``: the command (registered on the typer app in :mod:`pipeline.cli.main`).
+"""``dde sweep``: the command (registered on the typer app in :mod:`dde.cli.main`).
 
 Exit codes: 0 every run complete, 2 invalid sweep or spec (the field is named),
 3 at least one run failed (recorded in the sweep table), 130 interrupted.
@@ -21,11 +21,11 @@ def _err(msg: str) -> None:
 
 
 def _check_options(count, seed, method, scheduler, results: str) -> None:
-    """The options the backend check leaves (pipeline.batch.sweep.check_backend_options),
+    """The options the backend check leaves (dde.batch.sweep.check_backend_options),
     checked before anything is created on disk (exit 2 naming the option)."""
-    from pipeline.cli import options
-    from pipeline.errors import SpecError
-    from pipeline.spec.sweep import METHODS
+    from dde.cli import options
+    from dde.errors import SpecError
+    from dde.spec.sweep import METHODS
 
     options.check_positive_int(count, "--count")
     options.check_positive_int(seed, "--seed", 0)
@@ -38,10 +38,10 @@ def _check_options(count, seed, method, scheduler, results: str) -> None:
 
 def _check_points(spec: Path, overrides: list[str], n: int) -> None:
     """The sweep's points (command-line axes included) within the spec's budget."""
-    from pipeline.errors import SpecError
-    from pipeline.spec import load_spec
-    from pipeline.spec.limits import LimitsSection, check_sweep_points
-    from pipeline.spec.sweep import split_overrides
+    from dde.errors import SpecError
+    from dde.spec import load_spec
+    from dde.spec.limits import LimitsSection, check_sweep_points
+    from dde.spec.sweep import split_overrides
 
     raw = load_spec(spec, split_overrides(overrides)[0])
     try:
@@ -82,8 +82,8 @@ def sweep(
                                  "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
     """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
-    from pipeline.batch.sweep import check_backend_options, plan_sweep, run_sweep
-    from pipeline.cli.options import exit_codes
+    from dde.batch.sweep import check_backend_options, plan_sweep, run_sweep
+    from dde.cli.options import exit_codes
 
     with exit_codes(interrupted="interrupted: finished runs are kept; run the same command "
                     "again to resume"):

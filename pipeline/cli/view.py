@@ -1,5 +1,5 @@
 """``dde view results/<name>``: open a run's recording in the bundled rerun viewer
-(registered in :mod:`pipeline.cli.main`)."""
+(registered in :mod:`dde.cli.main`)."""
 
 from __future__ import annotations
 

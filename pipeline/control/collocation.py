@@ -14,7 +14,7 @@ Accuracy: at the mesh points Legendre collocation converges as h^(2·degree) and
 as h^(2·degree − 1) for smooth solutions (Hairer & Wanner, Solving ODEs II, IV.5);
 tests/control/test_collocation.py measures both orders.
 
-Nothing here is model-specific: :mod:`pipeline.optimize.problem` builds the functions
+Nothing here is model-specific: :mod:`dde.optimize.problem` builds the functions
 from a spec and the formulated first-order system of the model.
 """
 

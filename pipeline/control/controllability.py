@@ -37,7 +37,7 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
-from pipeline.control.lqr import LQRResult, _as_matrix, _check_AB, lqr
+from dde.control.lqr import LQRResult, _as_matrix, _check_AB, lqr
 
 __all__ = [
     "DirectionName",

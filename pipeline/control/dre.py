@@ -1,10 +1,10 @@
 """The Riccati differential equation (3.47) on sampled ``A(t)``, ``B(t)`` with a CasADi
 right-hand side and Jacobian: the same LSODA integration as
-:func:`pipeline.control.lqr.riccati_ode`, without Python arithmetic in the loop.
+:func:`dde.control.lqr.riccati_ode`, without Python arithmetic in the loop.
 
 The unknowns are the ``n (n + 1) / 2`` entries of the upper triangle of ``S``
 (symmetric by construction). ``A`` and ``B`` are interpolated linearly between the
-samples exactly as :func:`pipeline.control.tvlqr._interp` does; the right-hand side
+samples exactly as :func:`dde.control.tvlqr._interp` does; the right-hand side
 
 .. math:: \\dot S = -(Q - S B R^{-1} B^T S + S A + A^T S)
 
@@ -21,8 +21,8 @@ import bisect
 
 import numpy as np
 
-from pipeline.control.lqr import RiccatiSolution
-from pipeline.errors import SimulationFailure
+from dde.control.lqr import RiccatiSolution
+from dde.errors import SimulationFailure
 
 
 def _triangle_maps(n: int) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
@@ -83,7 +83,7 @@ def riccati_ode_sampled(t: np.ndarray, A_seq: np.ndarray, B_seq: np.ndarray, Q: 
     """``S(t_k)`` and ``K(t_k) = R^{-1} B(t_k)^T S(t_k)`` (3.48) on the grid ``t`` for
     the samples ``A_seq`` (n_t, n, n), ``B_seq`` (n_t, n, m), weights ``Q`` (n, n) and
     ``R`` (m, m), terminal ``S(t[-1]) = S_final``. Inputs are checked by the caller
-    (:func:`pipeline.control.tvlqr.riccati_tvlqr_gains`)."""
+    (:func:`dde.control.tvlqr.riccati_tvlqr_gains`)."""
     from scipy.integrate import solve_ivp
 
     t = np.asarray(t, float)
@@ -95,7 +95,7 @@ def riccati_ode_sampled(t: np.ndarray, A_seq: np.ndarray, B_seq: np.ndarray, Q: 
     b_vec = np.stack([x.flatten(order="F") for x in B_seq])
 
     def sample(tt: float) -> tuple[np.ndarray, np.ndarray]:
-        """``A(t)``, ``B(t)`` as :func:`pipeline.control.tvlqr._interp` (clamped)."""
+        """``A(t)``, ``B(t)`` as :func:`dde.control.tvlqr._interp` (clamped)."""
         if n_t == 1:
             return a_vec[0], b_vec[0]
         tc = min(max(tt, grid[0]), grid[-1])

@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.formulations.base import FirstOrderSystem
+from dde.mechanics.formulations.base import FirstOrderSystem
 
 
 class Linearizer:

@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from pipeline.errors import SimulationFailure
+from dde.errors import SimulationFailure
 
 __all__ = ["LQRResult", "RiccatiSolution", "lqr", "riccati_ode"]
 
@@ -185,7 +185,7 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LQRResult:
         solution exists: ``(A, B)`` not stabilizable (for instance an uncontrollable
         integrator, such as the multiplier states of the thesis' 15-state model), or
         ``(Q, A)`` with unobservable modes on the imaginary axis. Design on the
-        controllable subsystem instead (:func:`~pipeline.control.controllability.
+        controllable subsystem instead (:func:`~dde.control.controllability.
         kalman_decomposition`, thesis 3.38-3.42).
 
     Notes

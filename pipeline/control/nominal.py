@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.formulations.base import FirstOrderSystem
+from dde.mechanics.formulations.base import FirstOrderSystem
 
 
 @dataclass

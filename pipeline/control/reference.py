@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 
 @dataclass
@@ -165,7 +165,7 @@ def reference_from_spec(spec: dict, t: np.ndarray, path: str) -> PlanarReference
         psi = np.unwrap(a + d * np.pi / 2)
         return PlanarReference(t, c[0] + R * np.cos(a), c[1] + R * np.sin(a), psi, v * ones,
                                d / R * ones, point, const(d / R))
-    from pipeline.paths import dubins_path
+    from dde.paths import dubins_path
 
     start = _vec(spec, "start", 3, path)
     goal = _vec(spec, "goal", 3, path)

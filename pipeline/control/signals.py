@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import casadi as ca
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 MIN_TRANSITION = 1e-6  # s: narrower tanh steps give rates of 1e6 per unit and beyond
 

@@ -24,8 +24,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pipeline.control.controllability import _select_states, kalman_decomposition
-from pipeline.control.lqr import _as_matrix, _check_weights, lqr
+from dde.control.controllability import _select_states, kalman_decomposition
+from dde.control.lqr import _as_matrix, _check_weights, lqr
 
 __all__ = [
     "FrozenLQRGains",
@@ -215,15 +215,15 @@ def frozen_lqr_gains(
         Input weight, symmetric positive definite.
     decompose : bool
         True (thesis): design on the controllable subsystem at each time. False: plain
-        :func:`~pipeline.control.lqr.lqr` on the (designed) system, which fails unless
+        :func:`~dde.control.lqr.lqr` on the (designed) system, which fails unless
         it is stabilizable at every time.
     tol : float, optional
         Staircase rank tolerance (see
-        :func:`~pipeline.control.controllability.controllability_rank`).
+        :func:`~dde.control.controllability.controllability_rank`).
     states, exclude, state_names
         Design on a subset of the states (for instance without the multiplier
         integrators ``lambda_i``); the excluded states get zero gain. See
-        :func:`~pipeline.control.controllability.kalman_decomposition`.
+        :func:`~dde.control.controllability.kalman_decomposition`.
 
     Returns
     -------
@@ -352,8 +352,8 @@ def riccati_tvlqr_gains(
 
     ``A(t)``, ``B(t)`` are interpolated linearly between the samples, the Riccati
     differential equation is integrated backwards from ``S(t[-1]) = Qf`` with
-    :func:`~pipeline.control.dre.riccati_ode_sampled` (LSODA on a CasADi right-hand
-    side; :func:`~pipeline.control.lqr.riccati_ode` is the same for callables), and
+    :func:`~dde.control.dre.riccati_ode_sampled` (LSODA on a CasADi right-hand
+    side; :func:`~dde.control.lqr.riccati_ode` is the same for callables), and
     ``K(t) = R^{-1} B(t)^T S(t)`` (3.48) is returned on the grid. This minimizes
     ``x(t_f)^T Qf x(t_f) + int_{t_0}^{t_f} x^T Q x + u^T R u dt`` for the linearized
     time-varying system (3.31).
@@ -379,7 +379,7 @@ def riccati_tvlqr_gains(
     tol : float, optional
         Staircase tolerance for the default terminal weight.
     rtol, atol, method
-        Passed to :func:`~pipeline.control.dre.riccati_ode_sampled`.
+        Passed to :func:`~dde.control.dre.riccati_ode_sampled`.
 
     Returns
     -------
@@ -412,7 +412,7 @@ def riccati_tvlqr_gains(
     else:
         Qf_s, terminal = _sub_weight("Qf", Qf, n_full, keep), "given"
 
-    from pipeline.control.dre import riccati_ode_sampled
+    from dde.control.dre import riccati_ode_sampled
 
     # the right-hand side and its Jacobian are CasADi functions (pipeline/control/dre.py)
     sol = riccati_ode_sampled(t, As_seq, Bs_seq, Qs, R, Qf_s, rtol=rtol, atol=atol,

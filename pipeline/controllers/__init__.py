@@ -2,10 +2,10 @@
 ``sfeir_dubins``, ``rough_dubins``, ``bump_correction``), registered by name in
 :data:`CONTROLLERS`; other packages add theirs through the ``dde.controllers`` entry
 point group. Laws only: the build-time designs that simulate the model are in
-:mod:`pipeline.planners`.
+:mod:`dde.planners`.
 """
 
-from pipeline.controllers.base import (
+from dde.controllers.base import (
     CONTROLLERS,
     Controller,
     controller_from_spec,

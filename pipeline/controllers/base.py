@@ -8,7 +8,7 @@ Controllers are registered by name in :data:`CONTROLLERS`: dde's own are the mod
 ``pipeline/controllers/``, other packages add theirs through the ``dde.controllers``
 entry point group. A controller whose numbers are computed at build time by simulating
 the model (Dubins timing, bump-correction design) is built by its planner in
-:mod:`pipeline.planners`; the law itself lives here.
+:mod:`dde.planners`; the law itself lives here.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pipeline.config import ComponentConfig, describe_config, validate_config
-from pipeline.errors import SpecError
-from pipeline.registry import Registry, import_package_modules
+from dde.config import ComponentConfig, describe_config, validate_config
+from dde.errors import SpecError
+from dde.registry import Registry, import_package_modules
 
 
 def _number(spec: dict, key: str, path: str, default: float | None = None) -> float:
@@ -103,7 +103,7 @@ class ModelNames:
 
 
 def _discover() -> None:
-    import_package_modules("pipeline.controllers", skip=("base",))
+    import_package_modules("dde.controllers", skip=("base",))
 
 
 CONTROLLERS: Registry[type[Controller]] = Registry("controller", group="dde.controllers",

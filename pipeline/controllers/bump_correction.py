@@ -1,6 +1,6 @@
 """``bump_correction``: the law 5.43 of the rough-terrain vehicle (the PD laws on α and d
-of :mod:`pipeline.controllers.rough_dubins`) with a disk-offset set-point designed at
-build time (thesis 5.2.3, Fig. 5.13) by :mod:`pipeline.planners.bump_correction`.
+of :mod:`dde.controllers.rough_dubins`) with a disk-offset set-point designed at
+build time (thesis 5.2.3, Fig. 5.13) by :mod:`dde.planners.bump_correction`.
 
 The set-point is d_d(t) = Σ_k c_k exp(−(t − t_k)²/2w²), Gaussian pulses around the
 time the wheels meet the terrain's relief; the planner finds t_k and c_k by simulating
@@ -23,11 +23,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from pipeline.config import ComponentConfig, boolean, mapping_config, number, param, typed
-from pipeline.controllers.base import Controller, _number, register_controller
-from pipeline.controllers.rough_dubins import GAINS
-from pipeline.controllers.sfeir_dubins import _mapping
-from pipeline.errors import SpecError
+from dde.config import ComponentConfig, boolean, mapping_config, number, param, typed
+from dde.controllers.base import Controller, _number, register_controller
+from dde.controllers.rough_dubins import GAINS
+from dde.controllers.sfeir_dubins import _mapping
+from dde.errors import SpecError
 
 BASIS = {"spacing": 0.25, "lead": 1.0, "tail": 2.0}
 OPTIMIZE = {"iterations": 3, "lateral_weight": 0.2, "during_weight": 0.02, "regularization": 1e-2,
@@ -59,10 +59,10 @@ class BumpCorrectionController(Controller):
                  coef=None, report: dict | None = None):
         """The law for the validated options ``spec`` and its pulses (``centres``,
         ``width``, coefficients ``coef``, zero if not given), as designed by
-        :func:`pipeline.planners.bump_correction.design`."""
+        :func:`dde.planners.bump_correction.design`."""
         if centres is None:
             raise SpecError(f"{path}.type", "bump_correction is designed at build time: build "
-                            "it with pipeline.planners.bump_correction.design", "bump_correction")
+                            "it with dde.planners.bump_correction.design", "bump_correction")
         self.path = path
         self.options, self.centres, self.width = spec, list(centres), float(width)
         self.coef = np.zeros(len(self.centres)) if coef is None else coef

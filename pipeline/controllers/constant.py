@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import casadi as ca
 
-from pipeline.config import ComponentConfig, mapping, param, typed
-from pipeline.controllers.base import Controller, _number, register_controller
-from pipeline.errors import SpecError
+from dde.config import ComponentConfig, mapping, param, typed
+from dde.controllers.base import Controller, _number, register_controller
+from dde.errors import SpecError
 
 
 class ConstantController(Controller):

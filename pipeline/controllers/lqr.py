@@ -37,7 +37,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pipeline.config import (
+from dde.config import (
     ComponentConfig,
     boolean,
     choice,
@@ -47,13 +47,13 @@ from pipeline.config import (
     positive,
     typed,
 )
-from pipeline.control.controllability import kalman_decomposition
-from pipeline.control.linearize import Linearizer
-from pipeline.control.nominal import nominal_along_reference
-from pipeline.control.reference import reference_from_spec
-from pipeline.control.tvlqr import frozen_lqr_gains, riccati_tvlqr_gains
-from pipeline.controllers.base import Controller, register_controller
-from pipeline.errors import SpecError
+from dde.control.controllability import kalman_decomposition
+from dde.control.linearize import Linearizer
+from dde.control.nominal import nominal_along_reference
+from dde.control.reference import reference_from_spec
+from dde.control.tvlqr import frozen_lqr_gains, riccati_tvlqr_gains
+from dde.controllers.base import Controller, register_controller
+from dde.errors import SpecError
 
 FLAVOURS = ("constant", "frozen", "riccati")
 
@@ -278,7 +278,7 @@ class LQRTracking(Controller):
         """x̄ + x̃ with x̃̇ = (A − B K) x̃ from the experiment's initial deviation (Fig. 3.5a)."""
         from scipy.integrate import solve_ivp
 
-        from pipeline.simulate.initial import initial_state
+        from dde.simulate.initial import initial_state
 
         sp = context["spec"]
         coords = self.fos.eom.system.coordinate_names

@@ -9,10 +9,10 @@ from typing import Any
 
 import casadi as ca
 
-from pipeline.config import ComponentConfig, number, param, typed
-from pipeline.control.signals import signal_expression, signal_parameters, validate_signal
-from pipeline.controllers.base import Controller, _number, register_controller
-from pipeline.errors import SpecError
+from dde.config import ComponentConfig, number, param, typed
+from dde.control.signals import signal_expression, signal_parameters, validate_signal
+from dde.controllers.base import Controller, _number, register_controller
+from dde.errors import SpecError
 
 
 class PDLaw(ComponentConfig):

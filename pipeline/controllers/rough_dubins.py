@@ -10,7 +10,7 @@ settles, then −d_turn on a left arc (the disk towards wheel 2 loads it, tilts 
 and turns left), 0 on the straight, +d_turn on a right arc, centred after arrival. The
 plan (the Dubins path from the pose reached at ``t_hold`` to ``goal`` with the turning
 radius and speeds the model actually has) is made at build time by
-:mod:`pipeline.planners.rough_dubins`. Plan parameters and references are those of
+:mod:`dde.planners.rough_dubins`. Plan parameters and references are those of
 ``sfeir_dubins`` (``plan_x``, ``plan_y``, ``plan_arrival``, ``plan_T1..3``, ...).
 
 Spec::
@@ -29,10 +29,10 @@ Spec::
 
 from __future__ import annotations
 
-from pipeline.config import ComponentConfig, mapping_config, number, param, positive, typed
-from pipeline.controllers.base import _number, register_controller
-from pipeline.controllers.pd import PDController
-from pipeline.controllers.sfeir_dubins import (
+from dde.config import ComponentConfig, mapping_config, number, param, positive, typed
+from dde.controllers.base import _number, register_controller
+from dde.controllers.pd import PDController
+from dde.controllers.sfeir_dubins import (
     SfeirDubinsController,
     _goal,
     _mapping,
@@ -40,7 +40,7 @@ from pipeline.controllers.sfeir_dubins import (
     dubins_word,
     pose,
 )
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 GAINS = {"kp_alpha": 100.0, "kd_alpha": 10.0, "ff_alpha": 1.0, "kp_d": 10000.0, "kd_d": 100.0,
          "ff_d": 1.0}  # Table 5.3, 5.43 (feedforward as printed)
@@ -86,10 +86,10 @@ class RoughDubinsController(SfeirDubinsController):
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, design: dict | None = None):
         """The law for the validated options ``spec`` and the plan ``design`` (made by
-        :func:`pipeline.planners.rough_dubins.design` from the raw spec section)."""
+        :func:`dde.planners.rough_dubins.design` from the raw spec section)."""
         if design is None:
             raise SpecError(f"{path}.type", "rough_dubins is planned at build time: build it "
-                            "with pipeline.planners.rough_dubins.design", "rough_dubins")
+                            "with dde.planners.rough_dubins.design", "rough_dubins")
         self.context, self.path = context or {}, path
         self.options, self.plan = spec, design
         o, sched = self.options, self.plan["schedule"]

@@ -49,7 +49,7 @@ import math
 
 import casadi as ca
 
-from pipeline.config import (
+from dde.config import (
     ComponentConfig,
     choice,
     mapping_config,
@@ -58,10 +58,10 @@ from pipeline.config import (
     positive,
     typed,
 )
-from pipeline.controllers.base import _number, register_controller
-from pipeline.controllers.pd import PDController
-from pipeline.errors import SpecError
-from pipeline.paths import WORDS, dubins_path
+from dde.controllers.base import _number, register_controller
+from dde.controllers.pd import PDController
+from dde.errors import SpecError
+from dde.paths import WORDS, dubins_path
 
 GAINS = {"kp_alpha": 5.0, "kd_alpha": 1.0, "ff_alpha": 1.0, "kp_d": 10000.0, "kd_d": 0.0}
 PROBE = {"t_straight": 15.0, "t_turn": 25.0, "dt": 0.05}
@@ -215,10 +215,10 @@ class SfeirDubinsController(PDController):
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None,
                  *, design: dict | None = None):
         """The law for the validated options ``spec`` and the plan ``design`` (made by
-        :func:`pipeline.planners.sfeir_dubins.design` from the raw spec section)."""
+        :func:`dde.planners.sfeir_dubins.design` from the raw spec section)."""
         if design is None:
             raise SpecError(f"{path}.type", "sfeir_dubins is planned at build time: build it "
-                            "with pipeline.planners.sfeir_dubins.design", "sfeir_dubins")
+                            "with dde.planners.sfeir_dubins.design", "sfeir_dubins")
         self.context = context or {}
         self.path = path
         self.options, self.plan = spec, design

@@ -8,7 +8,7 @@ model input (``tau_d``: the generalized input itself, open loop) or a set-point
 around the tabulated set-point, as 5.18 is around the thesis' schedule). Inputs the
 table does not name follow the ``base`` controller (default: 0).
 
-The expression is the one :mod:`pipeline.optimize.problem` collocates, with the
+The expression is the one :mod:`dde.optimize.problem` collocates, with the
 coefficients picked by ``casadi.pw_const``: the replay by CVODES integrates exactly
 the input the optimizer chose. Outside the table's span [t0 of the first row, t1 of the
 last] ``outside: hold`` (default) holds the first polynomial's start value before it
@@ -38,10 +38,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from pipeline.config import ComponentConfig, choice, mapping, param, typed
-from pipeline.controllers.base import Controller, controller_from_spec, register_controller
-from pipeline.controllers.pd import PDController
-from pipeline.errors import SpecError
+from dde.config import ComponentConfig, choice, mapping, param, typed
+from dde.controllers.base import Controller, controller_from_spec, register_controller
+from dde.controllers.pd import PDController
+from dde.errors import SpecError
 
 _COEF = re.compile(r"^(?P<name>.+)_c(?P<j>\d+)$")
 MAX_ROWS = 200_000

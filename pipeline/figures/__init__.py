@@ -1,10 +1,10 @@
 """Thesis figures and tables, drawn from HDF5 only (figures never simulate).
 
 Every module in this package registers its entries with
-:func:`pipeline.figures.base.register`; the registry imports them when first read.
+:func:`dde.figures.base.register`; the registry imports them when first read.
 """
 
-from pipeline.figures.base import (
+from dde.figures.base import (
     ALL_VERDICTS,
     BEYOND_VERDICTS,
     REGISTRY,

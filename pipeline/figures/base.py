@@ -17,8 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.registry import Registry, import_package_modules
+from dde.io.hdf5 import read_trajectory
+from dde.registry import Registry, import_package_modules
 
 VERDICTS: dict[str, str] = {
     "reproduced": "the thesis states a number or a formula, and dde's value agrees with it "
@@ -91,7 +91,7 @@ class Entry:
 
 
 def _discover() -> None:
-    import_package_modules("pipeline.figures", skip=("base", "style"))
+    import_package_modules("dde.figures", skip=("base", "style"))
 
 
 REGISTRY: Registry[Entry] = Registry("figure", discover=_discover)

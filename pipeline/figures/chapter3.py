@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, fmt, load, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 RUN = "fig-3.3-diffdrive-lqr"
 RUN_RICCATI = "fig-3.3-diffdrive-lqr-riccati"
@@ -25,7 +25,7 @@ def _dubins_points(attrs) -> np.ndarray:
     """P1…P4 of Fig. 3.3 from the resolved spec's reference (start, transitions, end)."""
     import yaml
 
-    from pipeline.paths import dubins_path
+    from dde.paths import dubins_path
 
     ref = yaml.safe_load(attrs["spec"])["controller"]["reference"]
     dp = dubins_path(tuple(ref["start"]), tuple(ref["goal"]), ref["radius"], ref.get("word"))

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, not_reached, register
-from pipeline.figures.style import label, panels, save
+from dde.figures.base import Comparison, Outcome, fmt, load, not_reached, register
+from dde.figures.style import label, panels, save
 
 
 def _settling_time(t, y, target, band=0.02):
@@ -66,7 +66,7 @@ def fig_4_3(results: Path, out: Path) -> Outcome:
 
     spec = yaml.safe_load(attrs["spec"])
     terr = spec["terrain"]
-    from pipeline.terrain import terrain_from_spec
+    from dde.terrain import terrain_from_spec
 
     terrain = terrain_from_spec(terr)
     x = np.linspace(0, 20, 801)

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, not_reached, register
-from pipeline.figures.style import label, panels, save
+from dde.figures.base import Comparison, Outcome, fmt, load, not_reached, register
+from dde.figures.style import label, panels, save
 
 GAUSSIAN = "fig-4.6-disk3d-gaussian"
 STEP = "fig-4.8-disk3d-step"
@@ -27,7 +27,7 @@ RELEASE_WINDOW = 0.01  # s: the acceleration at release is the mean over this wi
 
 # --------------------------------------------------------------------------- reading
 def _terrain(attrs):
-    from pipeline.terrain import terrain_from_spec
+    from dde.terrain import terrain_from_spec
 
     spec = yaml.safe_load(attrs["spec"])
     return terrain_from_spec(spec["terrain"]), spec
@@ -42,8 +42,8 @@ def _params(attrs, spec) -> dict:
 
 def disk_series(tr, terrain) -> dict[str, np.ndarray]:
     """Contact and centre positions/velocities and ε of a disk trajectory."""
-    from pipeline.models.flexible_disk_3d import geometry
-    from pipeline.terrain import gradient
+    from dde.models.flexible_disk_3d import geometry
+    from dde.terrain import gradient
 
     x, y, th, r = (tr.column(c) for c in ("x", "y", "theta", "r"))
     xd, yd = tr.column("x_dot"), tr.column("y_dot")
@@ -321,7 +321,7 @@ def fig_4_9(results: Path, out: Path) -> Outcome:
 # --------------------------------------------------------------------------- Fig. 4.10
 def static_points(results: Path):
     """(ε, r, a_hold, r_analytic) of the held runs; a_hold = |λ₁| cos ε / m."""
-    from pipeline.models.flexible_disk_3d import static_radius
+    from dde.models.flexible_disk_3d import static_radius
 
     rows = []
     for name in STATIC:

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, ended_before, fmt, load, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, ended_before, fmt, load, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 SCHEDULE = "fig-5.4-sfeir-thesis-schedule"
 UNCORR = "fig-5.6-sfeir-dubins-uncorrected"
@@ -311,7 +311,7 @@ def table_5_1(results: Path, out: Path) -> Outcome:
     tr, attrs = load(results, REST)
     _, au = load(results, UNCORR)
     p = {**_params(attrs), **_params(au)}
-    from pipeline.models.sfeir_flat import build, static_radius
+    from dde.models.sfeir_flat import build, static_radius
 
     sources = {q.name: q.source for q in build().parameters}
     rows = []

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, ended_before, fmt, load, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, ended_before, fmt, load, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 DUBINS = "fig-5.11-rough-dubins-flat"
 UNCORR = "fig-5.13-rough-bump-uncorrected"
@@ -49,7 +49,7 @@ def _metrics(attrs) -> dict:
 
 
 def _centre(tr, params):
-    from pipeline.models.rough_terrain_vehicle import trajectory_centre
+    from dde.models.rough_terrain_vehicle import trajectory_centre
 
     return trajectory_centre(tr, params)
 
@@ -237,7 +237,7 @@ def table_5_3(results: Path, out: Path) -> Outcome:
     p = _params(attrs)
     pdub = _params(load(results, DUBINS)[1])
     pbump = _params(load(results, UNCORR)[1])
-    from pipeline.models.rough_terrain_vehicle import build, static_radii
+    from dde.models.rough_terrain_vehicle import build, static_radii
 
     sources = {q.name: q.source for q in build().parameters}
     rows = []

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, fmt, load, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 P = "fig-5.{}-simplified3d-{}"
 LINE = P.format(14, "line")
@@ -46,7 +46,7 @@ ASSUMED = ["speed 2 m/s; circle radius 5 m; start at rest at the static height "
 
 
 def _load(results: Path, runs: dict[str, str]):
-    from pipeline.models.simplified_3d import metrics
+    from dde.models.simplified_3d import metrics
 
     out = {}
     for lab, name in runs.items():
@@ -401,7 +401,7 @@ def table_decompositions(results: Path, out: Path) -> Outcome:
 def table_controllability(results: Path, out: Path) -> Outcome:
     import yaml
 
-    from pipeline.analysis.simplified_3d import DECOMPOSITIONS, controllability_report
+    from dde.analysis.simplified_3d import DECOMPOSITIONS, controllability_report
 
     rows = []
     funcs = {}

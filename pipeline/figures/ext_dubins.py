@@ -5,7 +5,7 @@ Fig. 5.12 Dubins problem (0, 0, 0) → (30, 30, 0), on the blended, dynamically
 consistent contact-midpoint nominal (frozen-time and Riccati gains), against the
 exact Dubins curvature with the thesis' per-instant steady-turn nominal, and with a
 0.4 rad β impulse on the first arc. The errors are those of
-``pipeline.control.tracking`` (cross-track to the path, along-track lag, heading),
+``dde.control.tracking`` (cross-track to the path, along-track lag, heading),
 recomputed from the stored trajectories by the model's ``metrics``.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
-from pipeline.figures.style import label, panels, save
+from dde.figures.base import Comparison, Outcome, fmt, load, register
+from dde.figures.style import label, panels, save
 
 BASE = "ext-dubins-simplified3d"
 RUNS = {"frozen": BASE, "riccati": f"{BASE}-riccati", "exact Dubins, steady-turn nominal":
@@ -46,7 +46,7 @@ def _params(attrs) -> dict:
 
 
 def _load(results: Path) -> dict:
-    from pipeline.models.simplified_3d import metrics
+    from dde.models.simplified_3d import metrics
 
     out = {}
     for lab, name in RUNS.items():
@@ -56,8 +56,8 @@ def _load(results: Path) -> dict:
 
 
 def _cross_track(tr) -> np.ndarray:
-    from pipeline.control.tracking import project_onto_path
-    from pipeline.models.simplified_3d import contact_midpoint
+    from dde.control.tracking import project_onto_path
+    from dde.models.simplified_3d import contact_midpoint
 
     ref = tr.reference
     if "path_x" in ref:
@@ -73,9 +73,9 @@ def _cross_track(tr) -> np.ndarray:
           "path (0, 0, 0) → (30, 30, 0): path, cross-track error, β after a 0.4 rad impulse "
           "on an arc, nominal lean", list(RUNS.values()))
 def fig_ext_dubins_simplified3d(results: Path, out: Path) -> Outcome:
-    from pipeline.control.tracking import curvature_change_mask
-    from pipeline.models.simplified_3d import contact_midpoint
-    from pipeline.paths import dubins_path
+    from dde.control.tracking import curvature_change_mask
+    from dde.models.simplified_3d import contact_midpoint
+    from dde.paths import dubins_path
 
     data = _load(results)
     for lab in data:  # a metric missing (QUICK horizons end before the arrival) is NaN

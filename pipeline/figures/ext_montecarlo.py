@@ -12,7 +12,7 @@ cross-track error, max heading error and success rate. A run succeeds when it fi
 (status ``ok``: the solver stops a run whose constraint residual exceeds
 ``solver.max_residual``, and the table's ``max_abs_H``, ``max_abs_N`` are checked against
 it too) and its endpoint error is at most :data:`ENDPOINT_OK` (issue 19). The closed
-loop's errors are those of ``pipeline.control.tracking`` against its reference path; the
+loop's errors are those of ``dde.control.tracking`` against its reference path; the
 open loop's against its planned Dubins path up to the planned arrival. Once the full
 study has run (``dde sweep experiments/sweeps/full/ext-montecarlo-{lqr,open}.yaml``, tables
 ``results/ext-montecarlo-{lqr,open}-full/``), both entries draw it instead.
@@ -25,15 +25,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.figures.base import Comparison, Outcome, fmt, register
-from pipeline.figures.style import label, panels, save
-from pipeline.figures.sweeps import load_sweep
+from dde.figures.base import Comparison, Outcome, fmt, register
+from dde.figures.style import label, panels, save
+from dde.figures.sweeps import load_sweep
 
 CLOSED, OPEN = "ext-montecarlo-lqr", "ext-montecarlo-open"
 LOOPS = {"closed loop (LQR)": CLOSED, "open loop (thesis schedule)": OPEN}
 ENDPOINT_OK = 0.2  # m, issue 19
 SUCCESS_TARGET = 0.95  # closed loop, issue 19
-DEFAULT_MAX_RESIDUAL = 1e-2  # pipeline.spec.schema: solver.max_residual
+DEFAULT_MAX_RESIDUAL = 1e-2  # dde.spec.schema: solver.max_residual
 FIELD = "terrain.seed"
 COLUMNS = ["loop", "field", "runs", "finished", "successes", "success_rate",
            "success_rate_ci95_low", "success_rate_ci95_high", "endpoint_error_median_m",
@@ -193,7 +193,7 @@ def _reason(ok: bool, rows: list[dict]) -> str:
 def montecarlo_table(results: Path, out: Path) -> Outcome:
     import pandas as pd
 
-    from pipeline.figures.tables import to_markdown
+    from dde.figures.tables import to_markdown
 
     rows = [r for lab, (df, res) in _tables(results).items()
             for r in summary_rows(lab, df, res)]

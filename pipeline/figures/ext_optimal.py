@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 UNCORR = "fig-5.6-sfeir-dubins-uncorrected"
 CORR = "fig-5.6-sfeir-dubins-corrected"
@@ -177,7 +177,7 @@ def _d_max(cell) -> float:
           "problem against the bound on d (a sweep of dde optimize): effort and the replayed "
           "endpoint error", [f"sweeps/{D_SWEEP}"])
 def d_bound_figure(results: Path, out: Path) -> Outcome:
-    from pipeline.figures.sweeps import load_sweep
+    from dde.figures.sweeps import load_sweep
 
     df = load_sweep(results, D_SWEEP)
     df = df.assign(d_max=[_d_max(c) for c in df[D_KEY]]).sort_values("d_max")

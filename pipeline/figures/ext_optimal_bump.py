@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
-from pipeline.figures.style import label, panels, save
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
+from dde.figures.style import label, panels, save
+from dde.io.summary import to_markdown
 
 UNCORR = "fig-5.13-rough-bump-uncorrected"
 CORR = "fig-5.13-rough-bump-corrected"

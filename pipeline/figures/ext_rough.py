@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.figures.base import Comparison, Outcome, fmt, load, register
-from pipeline.figures.style import label, panels, save
+from dde.figures.base import Comparison, Outcome, fmt, load, register
+from dde.figures.style import label, panels, save
 
 BUMP = {"no correction (thesis law)": "fig-5.13-rough-bump-uncorrected",
         "open-loop correction (thesis)": "fig-5.13-rough-bump-corrected",
@@ -50,7 +50,7 @@ def _params(attrs) -> dict:
 
 
 def _load(results: Path, runs: dict) -> dict:
-    from pipeline.models.rough_terrain_vehicle import metrics, trajectory_centre
+    from dde.models.rough_terrain_vehicle import metrics, trajectory_centre
 
     out = {}
     for lab, name in runs.items():
@@ -67,7 +67,7 @@ def _load(results: Path, runs: dict) -> dict:
           "against the thesis' open-loop schedules, and a six-bump field",
           [*DUBINS.values(), *BUMP.values(), *FIELD.values()])
 def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
-    from pipeline.paths import dubins_path
+    from dde.paths import dubins_path
 
     dub = _load(results, DUBINS)
     bump = _load(results, BUMP)
@@ -89,7 +89,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
           "y [m]")
     tr, x, y, m = dub["LQR (τ_d, τ_α), ρ 15 m"]
     if "path_x" in tr.reference:
-        from pipeline.control.tracking import project_onto_path
+        from dde.control.tracking import project_onto_path
 
         err = project_onto_path(tr.t, x, y, tr.column("theta"), tr.reference["path_x"],
                                 tr.reference["path_y"], tr.reference["path_theta"])

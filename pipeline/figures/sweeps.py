@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.figures.base import Comparison, Outcome, fmt, register
-from pipeline.figures.style import label, panels, save
+from dde.figures.base import Comparison, Outcome, fmt, register
+from dde.figures.style import label, panels, save
 
 DISK3D_SWEEP = "disk3d-stiffness-amplitude"
 K, AMP = "model.params.k", "terrain.amplitude"
@@ -41,7 +41,7 @@ def bump_excursion(results: Path, name: str, folder: str, r_static: float,
     drive, which dominates for small bumps; the window keeps only the bump's effect."""
     import yaml
 
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     path = Path(results) / name / folder / "trajectory.h5"
     if not path.is_file():
@@ -160,7 +160,7 @@ def sfeir_l_points(results: Path) -> dict[str, dict[str, np.ndarray]]:
     point's trajectory.h5 (its ``parameters`` attribute holds the plan)."""
     import json
 
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     df = load_sweep(results, SFEIR_L_SWEEP)
     ok = df[df["status"] == "ok"]

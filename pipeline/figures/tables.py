@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.figures.base import Comparison, Outcome, load, register
-from pipeline.io.summary import to_markdown
+from dde.figures.base import Comparison, Outcome, load, register
+from dde.io.summary import to_markdown
 
 CASES = ["pendulum-free", "pendulum-driven", "disk-free", "disk-driven"]
 METHODS = ["differentiated", "baumgarte", "lambda_dot", "yun_sarkar", "gear"]

@@ -1,7 +1,7 @@
 """Output writers and readers: the HDF5 result file, the summary tables, the rerun
 recording and the results store. The HDF5 layout is a public contract, see
 ``docs/output-format.md``; the scene vocabulary the recording draws is
-:mod:`pipeline.models.scene`.
+:mod:`dde.models.scene`.
 
 The submodules are imported lazily so that reading an HDF5 file never imports
 rerun, and writing a recording never requires h5py.

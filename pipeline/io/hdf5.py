@@ -43,8 +43,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from pipeline.io.h5check import check_trajectory_file
-from pipeline.simulate.trajectory import Trajectory
+from dde.io.h5check import check_trajectory_file
+from dde.simulate.trajectory import Trajectory
 
 __all__ = [
     "FORMAT_VERSION",

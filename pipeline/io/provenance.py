@@ -10,7 +10,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from pipeline.version import __version__
+from dde.version import __version__
 
 PACKAGES = ("numpy", "scipy", "casadi", "scikit-sundae", "h5py", "rerun-sdk", "pandas",
             "pydantic")

@@ -40,7 +40,7 @@ every step); the bodies' poses on at most ``max_frames`` frames.
 A blueprint (the 3D view beside one time-series view per group) is sent with the data.
 No viewer is ever spawned; open the file with ``dde view`` or ``rerun <file>.rrd``.
 
-Written through :mod:`pipeline.io.recording_arrow` (rerun's compiled core and pyarrow,
+Written through :mod:`dde.io.recording_arrow` (rerun's compiled core and pyarrow,
 without importing the ``rerun`` package or pandas: docs/output-format.md, "Size
 and speed"); read back with rerun's own reader.
 """
@@ -53,9 +53,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.io import recording_arrow as ra
-from pipeline.models.scene import Body, Scene
-from pipeline.simulate.trajectory import Trajectory
+from dde.io import recording_arrow as ra
+from dde.models.scene import Body, Scene
+from dde.simulate.trajectory import Trajectory
 
 __all__ = ["read_recording_entities", "read_recording_timelines", "write_recording"]
 
@@ -440,7 +440,7 @@ def ring_frames(center, axis, radius, spoke_angle=None) -> tuple[np.ndarray, np.
     """World pose of a wheel's frame: (translation (nf, 3), rotation × radius (nf, 3, 3)).
 
     Local z is the axle, local x the spoke (at ``spoke_angle`` about the axle from the
-    reference direction of :class:`~pipeline.models.scene.Ring`), local y = z × x; the
+    reference direction of :class:`~dde.models.scene.Ring`), local y = z × x; the
     matrix is scaled by the current radius, so the static unit rim has the wheel's size.
     """
     a = axis / np.linalg.norm(axis, axis=1, keepdims=True)
@@ -803,9 +803,9 @@ def result_scene(h5_path: str | os.PathLike[str]) -> Scene | None:
 
     import yaml
 
-    from pipeline.io.hdf5 import read_trajectory
-    from pipeline.models import get_model
-    from pipeline.terrain import terrain_from_spec
+    from dde.io.hdf5 import read_trajectory
+    from dde.models import get_model
+    from dde.terrain import terrain_from_spec
 
     traj, attrs = read_trajectory(h5_path)
     model = get_model(str(attrs["model"]))

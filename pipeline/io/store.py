@@ -40,7 +40,7 @@ from pathlib import Path
 
 import yaml
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 
 class FolderBusy(RuntimeError):

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.simulate.trajectory import Trajectory
+from dde.simulate.trajectory import Trajectory
 
 
 def tracking_errors(traj: Trajectory) -> dict[str, float]:

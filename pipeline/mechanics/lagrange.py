@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pipeline.mechanics.system import MechanicalSystem, multiplier_unit
+from dde.mechanics.system import MechanicalSystem, multiplier_unit
 
 
 @dataclass

@@ -69,7 +69,7 @@ def multiplier_unit(kind: str, residual_unit: str) -> str:
 
 @dataclass
 class MechanicalSystem:
-    """A declared system, ready for :func:`pipeline.mechanics.lagrange.derive`.
+    """A declared system, ready for :func:`dde.mechanics.lagrange.derive`.
 
     All expressions are CasADi SX in the symbols ``q``, ``qd`` and ``p``.
     """

@@ -9,7 +9,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import SystemBuilder
+from dde.mechanics.system import SystemBuilder
 
 TERRAIN_PREFIX = "terrain_"
 
@@ -39,7 +39,7 @@ def terrain_surface(terrain, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if terrain is None:
         return np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
-    from pipeline.terrain import gradient
+    from dde.terrain import gradient
 
     p = terrain.parameters()
     f = np.array(np.broadcast_to(np.asarray(terrain.height(x, y, p), dtype=float), x.shape))
@@ -66,7 +66,7 @@ def dubins_markers(params: dict) -> list[tuple[str, list[float]]]:
     """Labelled points where a planned Dubins path changes segment (the ``plan_*``
     parameters of ``sfeir_dubins`` / ``rough_dubins``), for the recording; empty without
     a plan."""
-    from pipeline.paths import WORDS
+    from dde.paths import WORDS
 
     if "plan_x1" not in params or "plan_word" not in params:
         return []

@@ -23,8 +23,8 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.registry import ModelEntry, register
 
 
 def build(terrain=None) -> MechanicalSystem:
@@ -79,7 +79,7 @@ def nominal_coordinates(ref, params: dict) -> tuple[dict, dict, dict]:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Ring, Scene, Segments
+    from dde.models.scene import Ring, Scene, Segments
 
     r = params["r"]
     x1, y1, x2, y2, th = (traj.column(c) for c in ("x1", "y1", "x2", "y2", "theta"))

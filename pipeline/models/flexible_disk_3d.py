@@ -69,9 +69,9 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import rotation_y, rotation_z, terrain_height, terrain_surface
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.common import rotation_y, rotation_z, terrain_height, terrain_surface
+from dde.models.registry import ModelEntry, register
 
 N_RIM = 6  # rim points of mass m/6 (4.23)
 
@@ -133,7 +133,7 @@ def geometry(terrain, x, y, theta, r):
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Arrows, Ring, Scene
+    from dde.models.scene import Arrows, Ring, Scene
 
     x, y, th, ph, r = (traj.column(c) for c in ("x", "y", "theta", "phi", "r"))
     f, _eps, center = geometry(terrain, x, y, th, r)
@@ -150,7 +150,7 @@ def scene(traj, params, terrain=None):
         actual_path=contact,
     )
     if terrain is not None:
-        from pipeline.terrain import mesh
+        from dde.terrain import mesh
 
         out.terrain_mesh = mesh(terrain, (min(x.min(), 0.0) - 2, x.max() + 2),
                                 (y.min() - 3.0, y.max() + 3.0), (64, 16))

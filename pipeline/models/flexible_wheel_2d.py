@@ -24,9 +24,9 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import terrain_height, terrain_surface
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.common import terrain_height, terrain_surface
+from dde.models.registry import ModelEntry, register
 
 
 def build(terrain=None) -> MechanicalSystem:
@@ -65,7 +65,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Arrows, Ring, Scene
+    from dde.models.scene import Arrows, Ring, Scene
 
     x, th, r = traj.column("x"), traj.column("theta"), traj.column("r")
     f, fp, _ = terrain_surface(terrain, x, np.zeros_like(x))
@@ -77,7 +77,7 @@ def scene(traj, params, terrain=None):
     normal = np.stack([-np.sin(eps), np.zeros_like(eps), np.cos(eps)], axis=1)
     out = Scene(
         t=traj.t,
-        # spoke angle θ + π/2 (pipeline.models.scene): the Ring's spoke at 0 points up and turns
+        # spoke angle θ + π/2 (dde.models.scene): the Ring's spoke at 0 points up and turns
         # from +z towards +x about the axle +y; rim point 0 (4.4) starts along +x
         # the six rim points of 4.4 sit at the spoke + kπ/3: fixed in the wheel's frame
         rings=[Ring("robot/wheel", center, axis, r, th + np.pi / 2, rim_points=6)],
@@ -86,7 +86,7 @@ def scene(traj, params, terrain=None):
         actual_path=contact,
     )
     if terrain is not None:
-        from pipeline.terrain import mesh
+        from dde.terrain import mesh
 
         out.terrain_mesh = mesh(terrain, (x.min() - 2, x.max() + 2), (-1.0, 1.0), (120, 2))
     return out

@@ -13,8 +13,8 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.registry import ModelEntry, register
 
 
 def build(terrain=None) -> MechanicalSystem:
@@ -35,7 +35,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Points, Scene, Segments
+    from dde.models.scene import Points, Scene, Segments
 
     x, y = traj.column("x"), traj.column("y")
     bob = np.stack([x, np.zeros_like(x), y], axis=1)

@@ -1,7 +1,7 @@
 """The model registry: one :class:`ModelEntry` per system, looked up by name.
 
 dde's own models are the modules of ``pipeline/models/``; other packages add theirs
-through the ``dde.models`` entry point group (:mod:`pipeline.registry`)."""
+through the ``dde.models`` entry point group (:mod:`dde.registry`)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.identity import code_key
-from pipeline.mechanics.system import MechanicalSystem
-from pipeline.registry import Registry, import_package_modules
+from dde.identity import code_key
+from dde.mechanics.system import MechanicalSystem
+from dde.registry import Registry, import_package_modules
 
 
 @dataclass
@@ -34,10 +34,10 @@ class ModelEntry:
     module: Any = None
 
     def code_version(self) -> str:
-        """The identity of the model's code (:func:`pipeline.identity.code_key`): its
+        """The identity of the model's code (:func:`dde.identity.code_key`): its
         module — ``module``, else the module defining ``build`` (a plugin registered
         without ``module=``) — and every module of dde or of its own package that it
-        imports, transitively (a plugin's helpers, ``pipeline.models.common``). Part of
+        imports, transitively (a plugin's helpers, ``dde.models.common``). Part of
         every spec_hash: an edit of any of them reruns the model's results."""
         return code_key([self.module_name()])
 
@@ -47,7 +47,7 @@ class ModelEntry:
         return module.__name__ if module is not None else f"<{self.name}>"
 
 
-_PACKAGE = __name__.rpartition(".")[0]  # pipeline.models
+_PACKAGE = __name__.rpartition(".")[0]  # dde.models
 _NOT_MODELS = ("registry", "common", "scene")  # helper modules of the package
 
 
@@ -61,7 +61,7 @@ MODELS: Registry[ModelEntry] = Registry("model", group="dde.models", discover=_d
 def register(entry: ModelEntry) -> ModelEntry:
     """Add a model (dde's model modules and plugins call this at import)."""
     module = entry.module.__name__ if entry.module is not None else "dde"
-    return MODELS.register(entry.name, entry, origin="dde" if module.startswith("pipeline.")
+    return MODELS.register(entry.name, entry, origin="dde" if module.startswith("dde.")
                            else module)
 
 

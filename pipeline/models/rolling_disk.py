@@ -18,8 +18,8 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.registry import ModelEntry, register
 
 
 def build(terrain=None) -> MechanicalSystem:
@@ -47,7 +47,7 @@ def build(terrain=None) -> MechanicalSystem:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Ring, Scene
+    from dde.models.scene import Ring, Scene
 
     r = params["r"]
     x, y, th, ph = (traj.column(c) for c in ("x", "y", "theta", "phi"))

@@ -5,7 +5,7 @@ point of wheel i on the terrain z = f(x, y), δ_i its contact angle, θ the head
 β the inclination, φ the rolling angle shared by both wheels, r_i the wheel radii,
 d the disk offset along the axle and α the disk rotation relative to the body.
 
-Frames (as 5.22 and ``pipeline.terrain.geometry``): R = R_z(θ) R_x(−β); forward
+Frames (as 5.22 and ``dde.terrain.geometry``): R = R_z(θ) R_x(−β); forward
 e_f = R x̂ = (cos θ, sin θ, 0), axle a = R ŷ = cos β e_n − sin β ẑ, in-plane up
 w = R ẑ = sin β e_n + cos β ẑ with e_n = (−sin θ, cos θ, 0). Wheel 1 is on the −a
 side (right), wheel 2 on the +a side (left), l the axle length, L = l/2.
@@ -29,7 +29,7 @@ Constraints, all derived by the engine from these expressions:
     H_3+i = δ_i − atan2(∇f·e_f, cos β − sin β ∇f·e_n) at (x_i, y_i)               (5.33, erratum)
 
 with ℓ_i the terrain tangent perpendicular to the rolling direction
-(``pipeline.terrain.contact_frame``). Inputs τ_d and τ_α (5.40); the PD laws 5.43
+(``dde.terrain.contact_frame``). Inputs τ_d and τ_α (5.40); the PD laws 5.43
 are ``pd`` controllers (``feedforward`` is the unscaled d̈_d, α̈_d term).
 
 Departures from the printed text (docs/errata.md):
@@ -60,9 +60,9 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import TERRAIN_PREFIX, rotation_x, rotation_y, rotation_z
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.common import TERRAIN_PREFIX, rotation_x, rotation_y, rotation_z
+from dde.models.registry import ModelEntry, register
 
 COORDS = ("x1", "y1", "x2", "y2", "delta1", "delta2", "theta", "beta", "phi", "r1", "r2", "d",
           "alpha")
@@ -231,7 +231,7 @@ def six_point_kinetic(system: MechanicalSystem) -> ca.SX:
 def _contact_angle(terrain, x, y, theta, beta, tp):
     if terrain is None:
         return ca.SX(0)
-    from pipeline.terrain import wheel_plane_angles
+    from dde.terrain import wheel_plane_angles
 
     delta, _eta = wheel_plane_angles(terrain, x, y, theta, beta, tp)
     return delta
@@ -242,7 +242,7 @@ def _lateral(terrain, x, y, theta, beta, tp):
     if terrain is None:
         _, ell, _ = _flat_frame(theta, beta)
         return ell
-    from pipeline.terrain import contact_frame
+    from dde.terrain import contact_frame
 
     _u, ell, _n = contact_frame(terrain, x, y, theta, beta, tp)
     return ell
@@ -352,7 +352,7 @@ def metrics(traj, params) -> dict:
     out.update(heading_report(traj, params))
     ref = traj.reference
     if "x_desired" in ref:  # a planar reference (lqr): errors of the axle centre
-        from pipeline.control.tracking import tracking_metrics
+        from dde.control.tracking import tracking_metrics
 
         th = traj.column("theta")
         if "path_x" in ref:
@@ -378,7 +378,7 @@ def metrics(traj, params) -> dict:
         if "plan_x" in ref and np.count_nonzero(upto) >= 2:
             # off the planned Dubins path up to the planned arrival (the schedule lags
             # along the path by its spin-up: the projection searches ±PLAN_WINDOW s)
-            from pipeline.control.tracking import tracking_metrics
+            from dde.control.tracking import tracking_metrics
 
             cut = {k: np.asarray(ref[k])[upto] for k in ("plan_x", "plan_y", "plan_theta")}
             tm = tracking_metrics(traj.t[upto], x[upto], y[upto],
@@ -392,8 +392,8 @@ SCENE_FRAMES = 1000  # the recording is subsampled to at most this many frames
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.common import dubins_markers
-    from pipeline.models.scene import Arrows, Points, Ring, Scene, Segments
+    from dde.models.common import dubins_markers
+    from dde.models.scene import Arrows, Points, Ring, Scene, Segments
 
     step = max(1, int(np.ceil(len(traj.t) / SCENE_FRAMES)))
     idx = np.unique(np.append(np.arange(0, len(traj.t), step), len(traj.t) - 1))
@@ -435,7 +435,7 @@ def scene(traj, params, terrain=None):
         out.reference_path = np.stack([ref["plan_x"][idx][mask], ref["plan_y"][idx][mask],
                                        np.zeros(int(np.sum(mask)))], axis=1)
     if terrain is not None:
-        from pipeline.terrain import mesh
+        from dde.terrain import mesh
 
         allx = np.concatenate([q["x1"], q["x2"]])
         ally = np.concatenate([q["y1"], q["y2"]])
@@ -472,7 +472,7 @@ def _static_functions(terrain=None):
     key = ("static", None if terrain is None else repr(terrain.structure()))
     if key not in _CACHE:
         s = build(terrain)
-        from pipeline.mechanics import derive
+        from dde.mechanics import derive
 
         e = derive(s)
         grad = ca.gradient(s.potential, s.q)
@@ -527,7 +527,7 @@ def _roll_functions():
     """G = [B_u, Aᵀ] and b = M q̈ + bias (2.21) of the flat-ground model, built once."""
     key = ("roll",)
     if key not in _CACHE:
-        from pipeline.mechanics import derive
+        from dde.mechanics import derive
 
         s = build(None)
         e = derive(s)

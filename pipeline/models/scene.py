@@ -1,6 +1,6 @@
 """A small, model-independent description of what to draw.
 
-A model fills a :class:`Scene` from its trajectory; :mod:`pipeline.io.recording`
+A model fills a :class:`Scene` from its trajectory; :mod:`dde.io.recording`
 turns it into a rerun recording. Everything is given in **world coordinates**
 (right-handed, z up, metres) on the scene's own time grid ``Scene.t`` (n,), which
 may be the trajectory grid or a subsample of it. The recording writer converts

@@ -59,8 +59,8 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.registry import ModelEntry, register
 
 COORDS = ("x", "y", "theta", "beta", "r", "phi", "d", "alpha")
 
@@ -295,8 +295,8 @@ def metrics(traj, params) -> dict:
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.common import dubins_markers
-    from pipeline.models.scene import Ring, Scene, Segments
+    from dde.models.common import dubins_markers
+    from dde.models.scene import Ring, Scene, Segments
 
     q = {c: traj.column(c) for c in COORDS}
     L, R = _p(params, "L"), _p(params, "R_disk")

@@ -67,9 +67,9 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.common import rotation_x, rotation_z
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.common import rotation_x, rotation_z
+from dde.models.registry import ModelEntry, register
 
 COORDS = ("x", "y", "z", "theta", "beta", "phi")
 PRINTED_AXLE = (1.0, 0.0, 0.0)  # 5.46 as printed, in units of l
@@ -157,7 +157,7 @@ def _steady_solver():
     (ẍ, ÿ) = (0, v² κ); the six Euler–Lagrange rows must hold with the inputs and
     multipliers as unknowns.
     """
-    from pipeline.mechanics import derive
+    from dde.mechanics import derive
 
     sysm = build()
     eom = derive(sysm)
@@ -251,7 +251,7 @@ def _midpoint_functions():
     that the two inputs and three multipliers cannot balance: [G, −∂b/∂z̈] (u, λ̇, z̈) =
     b|_{z̈=0} with G = [B_u, Aᵀ] and b = M q̈ + bias (2.21), solved exactly (6 × 6).
     """
-    from pipeline.mechanics import derive
+    from dde.mechanics import derive
 
     sysm = build()
     eom = derive(sysm)
@@ -347,7 +347,7 @@ def geometry(x, y, z, th, be, l):
 
 
 def scene(traj, params, terrain=None):
-    from pipeline.models.scene import Ring, Scene, Segments
+    from dde.models.scene import Ring, Scene, Segments
 
     x, y, z, th, be, ph = (traj.column(c) for c in COORDS)
     w1, w2, c1, c2, r1, r2, axle = geometry(x, y, z, th, be, params["l"])
@@ -419,7 +419,7 @@ def contact_midpoint(traj) -> tuple[np.ndarray, np.ndarray]:
 
 def path_metrics(traj) -> dict:
     """Cross-track error, along-track lag, heading error and endpoint error against the
-    reference path (``pipeline.control.tracking``), for any planar reference.
+    reference path (``dde.control.tracking``), for any planar reference.
 
     With a smooth reference (``path_*`` columns) the tracked point is the one the
     reference is for (the contact midpoint or the centre of mass) and the path is the
@@ -427,7 +427,7 @@ def path_metrics(traj) -> dict:
     The curvature changes (for ``max_cross_track_error_settled``) are those of the
     reference's curvature, or of the nominal heading's rate.
     """
-    from pipeline.control.tracking import tracking_metrics
+    from dde.control.tracking import tracking_metrics
 
     ref, t = traj.reference, traj.t
     th = traj.column("theta")

@@ -1,5 +1,5 @@
-"""The Python API of the optimization kind: ``pipeline.optimize(spec)`` as ``dde optimize``
-does (the same lifecycle as every run: :func:`pipeline.run.job.run_one`)."""
+"""The Python API of the optimization kind: ``dde.optimize(spec)`` as ``dde optimize``
+does (the same lifecycle as every run: :func:`dde.run.job.run_one`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import SpecError
-from pipeline.run.api import SpecLike, _override_items, _raw, _spec_folder
+from dde.errors import SpecError
+from dde.run.api import SpecLike, _override_items, _raw, _spec_folder
 
 
 @dataclass
@@ -24,8 +24,8 @@ class OptimizeResult:
     key: str = ""
 
     def replay(self):
-        """The replay's :class:`~pipeline.run.api.Result` (``<folder>/replay``)."""
-        from pipeline.run.api import load_result
+        """The replay's :class:`~dde.run.api.Result` (``<folder>/replay``)."""
+        from dde.run.api import load_result
 
         return load_result(self.folder / "replay")
 
@@ -35,13 +35,13 @@ def optimize(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = N
              replay: bool = True, recording: bool | None = None,
              results: str | Path = "results") -> OptimizeResult:
     """Solve the ``optimize:`` problem of ``spec`` (a path, a mapping or a Spec) and replay
-    it, as ``dde optimize`` does; see :mod:`pipeline.optimize.kind` for the folder.
-    Raises :class:`~pipeline.errors.SpecError` for bad input (a spec without an
-    ``optimize:`` section included) and :class:`~pipeline.errors.SimulationFailure` when
+    it, as ``dde optimize`` does; see :mod:`dde.optimize.kind` for the folder.
+    Raises :class:`~dde.errors.SpecError` for bad input (a spec without an
+    ``optimize:`` section included) and :class:`~dde.errors.SimulationFailure` when
     IPOPT or the replay fails (the best iterate in ``<folder>-failed/``)."""
-    from pipeline.optimize.kind import KIND
-    from pipeline.run.job import JobOptions, run_one
-    from pipeline.threads import blas_threads
+    from dde.optimize.kind import KIND
+    from dde.run.job import JobOptions, run_one
+    from dde.threads import blas_threads
 
     items = _override_items(overrides)
     with blas_threads(1):
@@ -54,7 +54,7 @@ def optimize(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = N
         job = KIND.prepare(raw, JobOptions(recording, _spec_folder(spec), {"replay": replay}))
         res = run_one(job, out=out, force=force, results_root=Path(results),
                       variant=bool(items),
-                      invocation={"api": "pipeline.optimize", "spec": str(spec) if isinstance(
+                      invocation={"api": "dde.optimize", "spec": str(spec) if isinstance(
                           spec, (str, Path)) else "<in memory>", "overrides": items})
     info = json.loads((res.folder / "optimize.json").read_text())
     return OptimizeResult(res.name, res.folder, res.skipped, info, res.key)

@@ -35,7 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipeline.control import collocation
+from dde.control import collocation
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,7 +4,7 @@ replay with ``dde run`` (docs/optimize.md).
 
 One folder layout, for ``dde optimize`` (``results/<name>/``) and a sweep point
 (``runs/<key>/``) alike, published by the lifecycle every run has
-(:func:`pipeline.run.job.run_one`: lock, staging, run.json last, atomic swap):
+(:func:`dde.run.job.run_one`: lock, staging, run.json last, atomic swap):
 
 - ``optimization.h5``: IPOPT's statistics as root attributes, the mesh and collocation
   states, the decision coefficients, the replay's checks;
@@ -25,7 +25,7 @@ previous optimum, which is never replaced (exit 3).
 
 The key covers the experiment's spec_hash, the ``optimize:`` section as written and the
 code of this kind: every module it imports, the correction included
-(:func:`pipeline.identity.code_key`).
+(:func:`dde.identity.code_key`).
 """
 
 from __future__ import annotations
@@ -39,12 +39,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import SimulationFailure
-from pipeline.identity import code_key
-from pipeline.run.assemble import Built, resolve
-from pipeline.run.job import Job, JobOptions, Outcome, RunContext, RunResult, prepare, run_one
-from pipeline.run.single import structure_key, wants_recording, warm_simulation
-from pipeline.spec.optimize import OptimizeConfig, quick_section, validate_optimize
+from dde.errors import SimulationFailure
+from dde.identity import code_key
+from dde.run.assemble import Built, resolve
+from dde.run.job import Job, JobOptions, Outcome, RunContext, RunResult, prepare, run_one
+from dde.run.single import structure_key, wants_recording, warm_simulation
+from dde.spec.optimize import OptimizeConfig, quick_section, validate_optimize
 
 SECTION = "optimize"
 REPLAY = "replay"  # the replay's folder inside the result
@@ -59,13 +59,13 @@ class Prepared:
     cfg: OptimizeConfig
     replay: bool
     recording: bool
-    formulated: Any = None  # the problem, once checked (pipeline.optimize.problem)
+    formulated: Any = None  # the problem, once checked (dde.optimize.problem)
 
     def problem(self):
         """The formulated problem (built on first use: derive, design, the NLP's
         functions)."""
         if self.formulated is None:
-            from pipeline.optimize.problem import build_problem
+            from dde.optimize.problem import build_problem
 
             self.formulated = build_problem(self.built, self.cfg)
         return self.formulated
@@ -155,13 +155,13 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
     """Solve, correct, write the optimizer's files, replay into ``folder/replay``, verify."""
     import yaml
 
-    from pipeline.controllers.table import write_table
-    from pipeline.io.summary import write_summary
-    from pipeline.optimize import outputs
-    from pipeline.optimize import replay as rp
-    from pipeline.optimize.correction import correct_by_replay
-    from pipeline.optimize.problem import guess
-    from pipeline.optimize.solve import ipopt_options, mesh_breaks, solve
+    from dde.controllers.table import write_table
+    from dde.io.summary import write_summary
+    from dde.optimize import outputs
+    from dde.optimize import replay as rp
+    from dde.optimize.correction import correct_by_replay
+    from dde.optimize.problem import guess
+    from dde.optimize.solve import ipopt_options, mesh_breaks, solve
 
     t_start = time.perf_counter()
     p: Prepared = job.payload
@@ -171,7 +171,7 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
     ft = cfg.final_time
     if ft is not None and ft.free and ft.search == "bisection" \
             and not ft.lower < problem.t_final:
-        from pipeline.errors import SpecError
+        from dde.errors import SpecError
 
         raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
                         "first, feasible, time of the bisection)", ft.lower)

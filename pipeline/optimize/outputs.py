@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pipeline.control import collocation
+from dde.control import collocation
 
 # the optimizer's statistics in the summary row (and a sweep's table), by their names there
 OPTIMIZER_COLUMNS = {"status": "ipopt_status", "success": "ipopt_success",

@@ -17,20 +17,20 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pipeline.control import collocation
-from pipeline.controllers.base import controller_from_spec
-from pipeline.controllers.pd import PDController
-from pipeline.controllers.table import base_signals, combined_inputs, polynomial, signal_names
-from pipeline.errors import SimulationFailure, SpecError
-from pipeline.run.assemble import Built
-from pipeline.spec.optimize import OptimizeConfig
+from dde.control import collocation
+from dde.controllers.base import controller_from_spec
+from dde.controllers.pd import PDController
+from dde.controllers.table import base_signals, combined_inputs, polynomial, signal_names
+from dde.errors import SimulationFailure, SpecError
+from dde.run.assemble import Built
+from dde.spec.optimize import OptimizeConfig
 
 
 # --------------------------------------------------------------------------- the base law
 def base_section(controller, resolved: dict | None) -> dict | None:
     """The replayable (unplanned) controller section of the spec's controller: a PD
     law (planned or not) as ``pd``; other unplanned types as written."""
-    from pipeline.planners import PLANNERS
+    from dde.planners import PLANNERS
 
     if isinstance(controller, PDController):
         laws = {}
@@ -216,7 +216,7 @@ def start_state(exp, t_start: float) -> np.ndarray:
     the spec's own controller over [0, t_start] (the law the replay applies there)."""
     import dataclasses
 
-    from pipeline.simulate.run import initial_vector, simulate
+    from dde.simulate.run import initial_vector, simulate
 
     if t_start <= 0:
         return initial_vector(exp)[: exp.fos.nx]
@@ -250,7 +250,7 @@ def guess(built: Built, cfg: OptimizeConfig):
         return None, {n: _constant(s.initial) for n, s in cfg.inputs.items()
                       if s.initial is not None}
     if isinstance(cfg.guess, dict):  # a finished run (e.g. the replay of another optimum)
-        from pipeline.io.hdf5 import read_trajectory
+        from dde.io.hdf5 import read_trajectory
 
         file = Path(cfg.guess["run"]) / "trajectory.h5"
         if not file.is_file():
@@ -261,7 +261,7 @@ def guess(built: Built, cfg: OptimizeConfig):
             raise SpecError("optimize.guess.run", "the run's states are not this model's",
                             cfg.guess["run"], list(built.experiment.fos.state_names))
     else:
-        from pipeline.simulate.run import simulate
+        from dde.simulate.run import simulate
 
         traj = simulate(built.experiment)
         if not traj.complete:

@@ -10,12 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.control import collocation
-from pipeline.controllers.table import write_table
-from pipeline.errors import SimulationFailure
-from pipeline.optimize.correction import ReplayCheck
-from pipeline.run.assemble import build
-from pipeline.spec.optimize import OptimizeConfig
+from dde.control import collocation
+from dde.controllers.table import write_table
+from dde.errors import SimulationFailure
+from dde.optimize.correction import ReplayCheck
+from dde.run.assemble import build
+from dde.spec.optimize import OptimizeConfig
 
 TABLE = "inputs.csv"  # the optimum's table, beside the replay spec that names it
 
@@ -43,7 +43,7 @@ def replay_check(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
                   windowed: bool, scratch: Path):
     """A function: optimum → its replay's :class:`ReplayCheck` (CVODES, as ``dde run``
     integrates it; nothing written but a scratch table), for the correction."""
-    from pipeline.simulate.run import simulate
+    from dde.simulate.run import simulate
 
     def check(sol: collocation.Solution) -> ReplayCheck:
         table = scratch / "correction-inputs.csv"

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.control import collocation
-from pipeline.spec.optimize import OptimizeConfig
+from dde.control import collocation
+from dde.spec.optimize import OptimizeConfig
 
 
 def mesh_breaks(cfg: OptimizeConfig) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Path primitives: Dubins shortest paths (thesis Fig. 3.3 and 5.1.2, Dubins path following)."""
 
-from pipeline.paths.dubins import (
+from dde.paths.dubins import (
     WORDS,
     DubinsPath,
     PathSamples,

@@ -3,9 +3,9 @@ into a law whose numbers come from runs of the model itself (the Dubins timing o
 ``sfeir_dubins`` and ``rough_dubins``, the pulse design of ``bump_correction``).
 
 :func:`design_controller` is how the assembler builds every controller: through the
-planner registered for its type, or directly from the law (:mod:`pipeline.controllers`).
+planner registered for its type, or directly from the law (:mod:`dde.controllers`).
 """
 
-from pipeline.planners.registry import PLANNERS, design_controller, register_planner
+from dde.planners.registry import PLANNERS, design_controller, register_planner
 
 __all__ = ["PLANNERS", "design_controller", "register_planner"]

@@ -15,9 +15,9 @@ def simulate_design_run(context: dict, controller, t_end: float, dt: float,
     Same initial state as the experiment (the model's defaults and the spec's
     initial.q), the spec's tolerances; ``values`` overrides controller parameters.
     """
-    from pipeline.simulate.closed_loop import close_loop
-    from pipeline.simulate.initial import initial_state
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.closed_loop import close_loop
+    from dde.simulate.initial import initial_state
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     fos, params, spec = context["fos"], context["params"], context.get("spec")
     loop_key = ("loop", id(fos), controller.structure())
@@ -55,7 +55,7 @@ def _columns(X, names, *cols):
 
 def centre_path(X, names, params: dict) -> tuple[np.ndarray, np.ndarray]:
     """Horizontal position of the axle centre P_c,1 (5.23) along a state history."""
-    from pipeline.models.rough_terrain_vehicle import centre_xy
+    from dde.models.rough_terrain_vehicle import centre_xy
 
     q = dict(zip(("x1", "y1", "delta1", "theta", "beta", "r1"),
                  _columns(X, names, "x1", "y1", "delta1", "theta", "beta", "r1"), strict=True))

@@ -16,10 +16,10 @@ import math
 
 import numpy as np
 
-from pipeline.controllers.bump_correction import REPORT, BumpCorrectionController
-from pipeline.planners.build_runs import _CACHE, _columns, centre_path, simulate_design_run
-from pipeline.planners.registry import register_planner
-from pipeline.planners.rough_dubins import _require_model
+from dde.controllers.bump_correction import REPORT, BumpCorrectionController
+from dde.planners.build_runs import _CACHE, _columns, centre_path, simulate_design_run
+from dde.planners.registry import register_planner
+from dde.planners.rough_dubins import _require_model
 
 
 def design(spec: dict, fos, path: str, context: dict) -> BumpCorrectionController:
@@ -153,7 +153,7 @@ def _cumtrapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def _yaw_gain(params: dict, kp_d: float, h: float = 1e-3) -> float:
     """∂(sin β)/∂d at rest, disk centred, under the P law on d (static tilt, flat ground)."""
-    from pipeline.models.rough_terrain_vehicle import static_state
+    from dde.models.rough_terrain_vehicle import static_state
 
     own = {k: v for k, v in params.items() if not k.startswith("terrain_")}
     bp = static_state(own, h, kp_d)["beta"]

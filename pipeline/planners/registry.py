@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from pipeline.controllers.base import CONTROLLERS, Controller, controller_type
-from pipeline.registry import Registry, import_package_modules
+from dde.controllers.base import CONTROLLERS, Controller, controller_type
+from dde.registry import Registry, import_package_modules
 
 Planner = Callable[..., Controller]  # design(spec, fos, path, context) -> Controller
 
 
 def _discover() -> None:
-    import_package_modules("pipeline.planners", skip=("registry",))
+    import_package_modules("dde.planners", skip=("registry",))
 
 
 PLANNERS: Registry[Planner] = Registry("planner", group="dde.planners", discover=_discover)

@@ -8,12 +8,12 @@ import json
 
 import numpy as np
 
-from pipeline.controllers.rough_dubins import MODEL, RoughDubinsController
-from pipeline.controllers.sfeir_dubins import dubins_schedule
-from pipeline.errors import SpecError
-from pipeline.planners.build_runs import _CACHE, _columns, centre_path, simulate_design_run
-from pipeline.planners.registry import register_planner
-from pipeline.planners.sfeir_dubins import _probe_plan, _probe_speeds
+from dde.controllers.rough_dubins import MODEL, RoughDubinsController
+from dde.controllers.sfeir_dubins import dubins_schedule
+from dde.errors import SpecError
+from dde.planners.build_runs import _CACHE, _columns, centre_path, simulate_design_run
+from dde.planners.registry import register_planner
+from dde.planners.sfeir_dubins import _probe_plan, _probe_speeds
 
 
 def _require_model(context: dict, path: str, kind: str) -> None:

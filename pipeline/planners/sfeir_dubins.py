@@ -3,7 +3,7 @@ predicted from α̇ or measured by a short simulation of the model, the turning 
 the static tilt, and the Dubins schedule of the disk offset.
 
 :func:`design` turns a ``sfeir_dubins`` spec section into the law
-(:class:`pipeline.controllers.sfeir_dubins.SfeirDubinsController`) with its plan.
+(:class:`dde.controllers.sfeir_dubins.SfeirDubinsController`) with its plan.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import math
 import casadi as ca
 import numpy as np
 
-from pipeline.controllers.sfeir_dubins import GAINS, N_SEG, SfeirDubinsController, dubins_schedule
-from pipeline.errors import SpecError
-from pipeline.planners.registry import register_planner
+from dde.controllers.sfeir_dubins import GAINS, N_SEG, SfeirDubinsController, dubins_schedule
+from dde.errors import SpecError
+from dde.planners.registry import register_planner
 
 _PROBE_CACHE: dict = {}
 
@@ -36,7 +36,7 @@ register_planner("sfeir_dubins", design)
 # --------------------------------------------------------------------------- model numbers
 def predicted_speed(context: dict, alpha_rate: float) -> dict:
     """V from α̇ alone: momentum balance of the straight roll from rest (reduced M)."""
-    from pipeline.models.sfeir_flat import COORDS, static_radius
+    from dde.models.sfeir_flat import COORDS, static_radius
 
     eom, s, params = context["eom"], context["system"], context["params"]
     pv = [params[n] for n in s.parameter_names]
@@ -58,7 +58,7 @@ def predicted_speed(context: dict, alpha_rate: float) -> dict:
 
 
 def turning_radius(params: dict, d_turn: float, kp_d: float) -> dict:
-    from pipeline.models.sfeir_flat import static_state
+    from dde.models.sfeir_flat import static_state
 
     return static_state(params, d_turn, kp_d)
 
@@ -145,9 +145,9 @@ def measure(context: dict, options: dict, path: str) -> dict:
     distance lost while spinning up (``lag``: V_s t − s(t) on the straight), the
     speed and the radius of the steady turn. Cached per parameter set.
     """
-    from pipeline.simulate.closed_loop import close_loop
-    from pipeline.simulate.initial import initial_state
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.closed_loop import close_loop
+    from dde.simulate.initial import initial_state
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     fos, params, o = context["fos"], context["params"], options
     key = (id(fos), tuple(sorted(params.items())), o["alpha_rate"], o["d_turn"],
@@ -158,7 +158,7 @@ def measure(context: dict, options: dict, path: str) -> dict:
     probe = SfeirDubinsController(probe_opts, fos, path, context,
                                   design=_probe_plan(o, o["d_turn"]))
     loop = close_loop(fos, probe)
-    from pipeline.models.sfeir_flat import COORDS, static_radius
+    from dde.models.sfeir_flat import COORDS, static_radius
 
     q0 = np.zeros(len(COORDS))
     q0[COORDS.index("r")] = static_radius(params)

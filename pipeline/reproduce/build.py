@@ -1,6 +1,6 @@
 """``dde reproduce`` (``make reproduce``): run every spec in experiments/ (skipping
 up-to-date ones) on the crash-tolerant local pool, every shipped sweep, then draw every
-thesis figure and table and write results/REPRODUCTION.md (:mod:`pipeline.reproduce.report`).
+thesis figure and table and write results/REPRODUCTION.md (:mod:`dde.reproduce.report`).
 
     dde reproduce [--jobs N] [--quick] [--thesis-only] [--check-figures] [--debug]
 
@@ -44,8 +44,8 @@ def is_beyond_spec(path: Path) -> bool:
 def run_sweeps(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str, str, str]]:
     """Every shipped sweep (experiments/sweeps/), resumable: finished points are skipped
     (``thesis_only``: not the ``ext-*`` ones)."""
-    from pipeline.batch.sweep import plan_from_raw, plan_sweep, run_sweep
-    from pipeline.errors import SpecError
+    from dde.batch.sweep import plan_from_raw, plan_sweep, run_sweep
+    from dde.errors import SpecError
 
     out = []
     for path in sorted(SWEEPS.glob("*.yaml")) if SWEEPS.is_dir() else []:
@@ -72,7 +72,7 @@ QUICK_DRAWS = 1  # draws of a random / lhs / Monte-Carlo sweep in QUICK mode
 
 
 def _thin(axes: dict, where: str) -> None:
-    from pipeline.spec.sweep import parse_axis
+    from dde.spec.sweep import parse_axis
 
     for key, value in axes.items():
         values = parse_axis(value, f"{where}.{key}")
@@ -86,9 +86,9 @@ def quick_sweep(path: Path) -> dict:
     QUICK_FRACTION; an optimization's ``optimize.quick``), every grid axis thinned to its
     first, middle and last value, and a sampled sweep (random, lhs, monte_carlo) cut to
     QUICK_DRAWS draws (of the same distributions and seed) per grid point."""
-    from pipeline.spec import load_spec
-    from pipeline.spec.kinds import kind_of
-    from pipeline.spec.sweep import SAMPLING
+    from dde.spec import load_spec
+    from dde.spec.kinds import kind_of
+    from dde.spec.sweep import SAMPLING
 
     raw = load_spec(path)
     raw = kind_of(raw).quick(raw, QUICK_FRACTION)
@@ -106,11 +106,11 @@ def _task(path: Path, quick: bool, libraries: frozenset[str]
           ) -> tuple[str, str, tuple | None, int]:
     """(path, message, task, priority): the executor task of one spec and its kind's
     priority, or None when it is up to date or invalid (then the message says which)."""
-    from pipeline.errors import SpecError
-    from pipeline.io.store import is_up_to_date
-    from pipeline.run.job import JobOptions, prepare
-    from pipeline.spec import load_spec
-    from pipeline.spec.kinds import kind_of
+    from dde.errors import SpecError
+    from dde.io.store import is_up_to_date
+    from dde.run.job import JobOptions, prepare
+    from dde.spec import load_spec
+    from dde.spec.kinds import kind_of
 
     try:
         raw = load_spec(path)
@@ -146,8 +146,8 @@ def run_all(jobs: int, quick: bool, thesis_only: bool = False) -> list[tuple[str
     specs."""
     from rich.progress import Progress
 
-    from pipeline.batch.executors import PoolBackend
-    from pipeline.simulate import compiled
+    from dde.batch.executors import PoolBackend
+    from dde.simulate import compiled
 
     out, tasks, paths = [], [], {}
     libraries = compiled.snapshot()  # every run on the tiers present at the start
@@ -233,7 +233,7 @@ def non_canonical_inputs(entry, results: Path) -> list[str]:
     ``canonical`` not true: a run with overrides put at ``results/<name>`` by ``--out``);
     a figure is never drawn from them. Sweeps and nested folders (an optimization's
     replay) belong to their parent's runner."""
-    from pipeline.figures.base import is_canonical
+    from dde.figures.base import is_canonical
 
     return [str(results / name) for name in entry.experiments
             if "/" not in name and (results / name / "run.json").is_file()
@@ -244,7 +244,7 @@ def _restore(old: dict):
     """The Outcome of a stamp, or None if it no longer passes the vocabulary."""
     import json
 
-    from pipeline.figures import Comparison, Outcome
+    from dde.figures import Comparison, Outcome
 
     try:
         o = json.loads(json.dumps(old["outcome"]))  # a copy: stamps stay plain JSON
@@ -261,12 +261,12 @@ def _one_line(exc: BaseException) -> str:
 
 
 def draw_one(key: str, entry, results: Path, debug: bool = False):
-    """Draw one entry: its Outcome, or a :class:`~pipeline.reproduce.report.Failure` with one
+    """Draw one entry: its Outcome, or a :class:`~dde.reproduce.report.Failure` with one
     clean line (the traceback is printed only with ``debug``)."""
     import traceback
 
-    from pipeline.figures import BEYOND_VERDICTS, Outcome, is_beyond
-    from pipeline.reproduce.report import Failure
+    from dde.figures import BEYOND_VERDICTS, Outcome, is_beyond
+    from dde.reproduce.report import Failure
 
     missing = missing_inputs(entry, results)
     if missing:
@@ -301,8 +301,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
 
     from rich.progress import Progress
 
-    from pipeline.figures import REGISTRY
-    from pipeline.reproduce.report import Failure
+    from dde.figures import REGISTRY
+    from dde.reproduce.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
     try:
@@ -310,7 +310,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     except (OSError, ValueError):
         stamps = {}
     outcomes = []
-    from pipeline.figures import is_beyond
+    from dde.figures import is_beyond
 
     entries = [(k, e) for k, e in REGISTRY.items() if not (thesis_only and is_beyond(k))]
     with Progress(transient=False, disable=not progress) as bar:
@@ -341,8 +341,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
 
 def write_report(outcomes, runs, wall: float, quick: bool, results: Path = RESULTS,
                  thesis_only: bool = False) -> Path:
-    """results/REPRODUCTION.md (:mod:`pipeline.reproduce.report`)."""
-    from pipeline.reproduce import report
+    """results/REPRODUCTION.md (:mod:`dde.reproduce.report`)."""
+    from dde.reproduce import report
 
     return report.write_report(outcomes, runs, wall, quick, results, QUICK_FRACTION,
                                thesis_only)
@@ -356,7 +356,7 @@ THESIS_TABLES = ["table-5.1", "table-5.2", "table-drift"]
 
 def check_figures(results: Path = RESULTS) -> list[str]:
     """Every thesis figure (and every registered one) is a valid PNG; the tables exist."""
-    from pipeline.figures import REGISTRY
+    from dde.figures import REGISTRY
 
     keys = sorted({*(f"fig-{n}" for n in THESIS_FIGURES),
                    *(k for k in REGISTRY if k.startswith("fig"))})
@@ -377,7 +377,7 @@ def check_trajectories(results: Path = RESULTS) -> list[str]:
     """Every experiment's trajectory.h5 opens with ``xarray.open_dataset(path,
     engine="h5netcdf")`` with ``time`` as a dimension (docs/output-format.md; the
     ``xarray`` extra, else skipped with one warning)."""
-    from pipeline.spec import load_spec
+    from dde.spec import load_spec
 
     try:
         import xarray as xr
@@ -401,10 +401,10 @@ def check_trajectories(results: Path = RESULTS) -> list[str]:
 
 def check_recordings(results: Path = RESULTS) -> list[str]:
     """Every experiment's recording holds its bodies (Transform3D, static geometry), a
-    ground, the blueprint's views and the HDF5's poses (pipeline.io.recording)."""
-    from pipeline.io.recording import check_result_recording
-    from pipeline.run.single import recording_disabled
-    from pipeline.spec import load_spec
+    ground, the blueprint's views and the HDF5's poses (dde.io.recording)."""
+    from dde.io.recording import check_result_recording
+    from dde.run.single import recording_disabled
+    from dde.spec import load_spec
 
     if recording_disabled():  # rerun is off in this process: nothing to read them with
         print(f"warning: RERUN={os.environ.get('RERUN', '')} in the environment disables "
@@ -439,7 +439,7 @@ def reproduce(jobs: int = 2, quick: bool = False, thesis_only: bool = False,
     """Run every spec and sweep, draw every figure and table, write REPRODUCTION.md.
     Returns 0 when every run, sweep, figure and table succeeded, else 1; one line per
     failure on stderr (``debug`` adds the tracebacks), the tally of verdicts last."""
-    from pipeline.reproduce.report import Failure, tally_line
+    from dde.reproduce.report import Failure, tally_line
 
     t0 = time.perf_counter()
     runs = run_all(jobs, quick, thesis_only)

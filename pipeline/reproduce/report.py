@@ -1,8 +1,8 @@
 """results/REPRODUCTION.md: the verdict of every thesis figure and table, beside the thesis.
 
 Layout: the verdict vocabulary (defined at the top, enforced by
-:class:`pipeline.figures.base.Outcome`), the tally, one summary row per thesis entry,
-the calibrated parameters with their sensitivity (:mod:`pipeline.figures.calibrated`),
+:class:`dde.figures.base.Outcome`), the tally, one summary row per thesis entry,
+the calibrated parameters with their sensitivity (:mod:`dde.figures.calibrated`),
 "Beyond the thesis" (every registry key containing ``ext-``, and dde's own studies, with
 their own verdict wording), then one section per entry and the failures.
 """
@@ -42,7 +42,7 @@ def tally(outcomes) -> Counter:
 
 def tally_line(outcomes) -> str:
     """'5 reproduced, 14 reproduced in shape, …; beyond the thesis: …; 0 failed'."""
-    from pipeline.figures import BEYOND_VERDICTS, VERDICTS
+    from dde.figures import BEYOND_VERDICTS, VERDICTS
 
     c = tally(outcomes)
     thesis = ", ".join(f"{c[v]} {v}" for v in VERDICTS)
@@ -52,8 +52,8 @@ def tally_line(outcomes) -> str:
 
 def _sections(outcomes):
     """(thesis, calibrated, beyond) lists of (key, outcome) in registry order."""
-    from pipeline.figures import BEYOND_VERDICTS, is_beyond
-    from pipeline.figures.calibrated import CALIBRATED
+    from dde.figures import BEYOND_VERDICTS, is_beyond
+    from dde.figures.calibrated import CALIBRATED
 
     calibrated_keys = {c.figure for c in CALIBRATED if c.figure}
     thesis, calibrated, beyond = [], [], []
@@ -81,7 +81,7 @@ def _summary_table(items, link: bool = True) -> list[str]:
 
 def _entry(key: str, oc, results: Path) -> list[str]:
     """The section of one entry: caption, files, table, comparisons, verdict, assumptions."""
-    from pipeline.figures import REGISTRY
+    from dde.figures import REGISTRY
 
     entry = REGISTRY[key]
     lines = ["", f"### {key}", "", entry.caption, ""]
@@ -108,7 +108,7 @@ def _entry(key: str, oc, results: Path) -> list[str]:
 
 
 def _vocabulary() -> list[str]:
-    from pipeline.figures import BEYOND_VERDICTS, VERDICTS
+    from dde.figures import BEYOND_VERDICTS, VERDICTS
 
     lines = ["## Verdicts", "",
              "Every entry carries exactly one of these verdicts (the code rejects any other):",
@@ -121,7 +121,7 @@ def _vocabulary() -> list[str]:
 
 
 def _calibrated(items, results: Path) -> list[str]:
-    from pipeline.figures.calibrated import CALIBRATED
+    from dde.figures.calibrated import CALIBRATED
 
     lines = ["", "## Calibrated parameters", "",
              "The thesis does not give these values; dde chose each so that a thesis number "

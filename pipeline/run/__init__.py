@@ -2,8 +2,8 @@
 sweep it (``sweep``, ``executors``), run every thesis experiment (``reproduce``), and the
 Python API (``api``).
 
-The package is callable: ``pipeline.run(spec, overrides, out=...)`` is
-:func:`pipeline.run.api.run` (``pipeline.run`` is both this package and the public
+The package is callable: ``dde.run(spec, overrides, out=...)`` is
+:func:`dde.run.api.run` (``dde.run`` is both this package and the public
 function, whatever was imported first).
 """
 
@@ -13,7 +13,7 @@ import types
 
 class _CallablePackage(types.ModuleType):
     def __call__(self, *args, **kwargs):
-        from pipeline.run.api import run
+        from dde.run.api import run
 
         return run(*args, **kwargs)
 

@@ -1,6 +1,6 @@
-"""The Python API behind ``import pipeline``: load a spec, run it, sweep it, read results.
+"""The Python API behind ``import dde``: load a spec, run it, sweep it, read results.
 
-    import pipeline as dde
+    import dde
 
     spec = dde.load_spec("experiments/fig-4.2-wheel2d-flat.yaml", {"horizon.t_end": 5})
     result = dde.run(spec, out="scratch/wheel")       # or a path, or a raw dict
@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import SpecError
-from pipeline.spec import apply_overrides
-from pipeline.spec import load_spec as _load_raw
-from pipeline.spec.schema import Spec, validate_structure
+from dde.errors import SpecError
+from dde.spec import apply_overrides
+from dde.spec import load_spec as _load_raw
+from dde.spec.schema import Spec, validate_structure
 
 SpecLike = str | Path | Mapping[str, Any] | Spec
 
@@ -80,9 +80,9 @@ class Result:
         return str(self.spec.get("name", self.path.name))
 
     def trajectory(self):
-        """The :class:`~pipeline.simulate.trajectory.Trajectory` read from trajectory.h5."""
+        """The :class:`~dde.simulate.trajectory.Trajectory` read from trajectory.h5."""
         if self._trajectory is None:
-            from pipeline.io.hdf5 import read_trajectory
+            from dde.io.hdf5 import read_trajectory
 
             self._trajectory, _ = read_trajectory(self.path / self.trajectory_file)
         return self._trajectory
@@ -90,8 +90,8 @@ class Result:
     def frame(self):
         """A pandas DataFrame indexed by ``time`` [s]: every state, input, multiplier,
         constraint residual, the energy and work integrals and the references
-        (:func:`pipeline.io.hdf5.trajectory_frame`)."""
-        from pipeline.io.hdf5 import frame_of
+        (:func:`dde.io.hdf5.trajectory_frame`)."""
+        from dde.io.hdf5 import frame_of
 
         return frame_of(self.trajectory())
 
@@ -101,8 +101,8 @@ class Result:
         ``residual_nonholonomic`` with their labels and per-column units as coordinates
         (``state_unit``, ...), ``energy``, ``work_input``, ``work_dissipated`` and
         ``reference_<name>``, each with ``units``; the root attributes in ``.attrs``
-        (:func:`pipeline.io.hdf5.dataset_of`). ``ds.state.sel(state_name="x")``."""
-        from pipeline.io.hdf5 import dataset_of, read_trajectory
+        (:func:`dde.io.hdf5.dataset_of`). ``ds.state.sel(state_name="x")``."""
+        from dde.io.hdf5 import dataset_of, read_trajectory
 
         traj, attrs = read_trajectory(self.path / self.trajectory_file)
         return dataset_of(traj, attrs)
@@ -112,7 +112,7 @@ def _summary(folder: Path) -> dict:
     """The result's summary row, an empty cell as None."""
     import math
 
-    from pipeline.io.summary import read_summary
+    from dde.io.summary import read_summary
 
     row = read_summary(folder) or {}
     return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
@@ -122,7 +122,7 @@ def load_result(path: str | Path) -> Result:
     """The result in ``results/<name>`` (a run folder or its trajectory.h5)."""
     import yaml
 
-    from pipeline.io.store import read_record
+    from dde.io.store import read_record
 
     folder = Path(path)
     if folder.suffix == ".h5":
@@ -150,12 +150,12 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
     is not rerun unless ``force``; ``recording=False`` skips the rerun recording;
     ``quick``: the kind's QUICK version (``make reproduce QUICK=1``); ``options``: what
     only one kind reads (``{"replay": False}``). Raises
-    :class:`~pipeline.errors.SpecError` for bad input and
-    :class:`~pipeline.errors.SimulationFailure` for a numerical failure.
+    :class:`~dde.errors.SpecError` for bad input and
+    :class:`~dde.errors.SimulationFailure` for a numerical failure.
     """
-    from pipeline.run.job import JobOptions, run_one
-    from pipeline.spec.kinds import kind_of
-    from pipeline.threads import blas_threads
+    from dde.run.job import JobOptions, run_one
+    from dde.spec.kinds import kind_of
+    from dde.threads import blas_threads
 
     items = _override_items(overrides)
     base_dir = _spec_folder(spec)
@@ -167,7 +167,7 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
         job = kind.prepare(raw, JobOptions(recording, base_dir, dict(options or {})))
         res = run_one(job, out=out, force=force, results_root=Path(results),
                       variant=bool(items),
-                      invocation={"api": "pipeline.run", "spec": str(spec) if isinstance(
+                      invocation={"api": "dde.run", "spec": str(spec) if isinstance(
                           spec, (str, Path)) else "<in memory>", "overrides": items})
     summary = res.summary if res.summary is not None else _summary(res.folder)
     record = res.record or {}
@@ -180,7 +180,7 @@ def run(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None, 
 def _spec_folder(spec: SpecLike) -> Path | None:
     """The folder of a spec given by path (its relative file names); None otherwise."""
     if isinstance(spec, (str, Path)):
-        from pipeline.spec import thesis
+        from dde.spec import thesis
 
         return Path(thesis.resolve(spec)).resolve().parent
     return None

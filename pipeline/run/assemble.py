@@ -1,4 +1,4 @@
-"""From a validated spec to an :class:`~pipeline.simulate.experiment.Experiment`, in two phases.
+"""From a validated spec to an :class:`~dde.simulate.experiment.Experiment`, in two phases.
 
 1. ``resolve``: validate, fill in every default and compute the ``spec_hash``
    (cheap: no derivation, no controller design) — enough to know a run is up to date;
@@ -19,19 +19,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pipeline.controllers.base import CONTROLLERS, ModelNames, controller_type
-from pipeline.errors import SpecError, raise_all
-from pipeline.identity import code_key, object_modules
-from pipeline.mechanics import derive, formulate
-from pipeline.models import MODELS, get_model, model_names
-from pipeline.planners import PLANNERS, design_controller
-from pipeline.simulate import compiled
-from pipeline.simulate.closed_loop import ClosedLoop, close_loop
-from pipeline.simulate.experiment import Disturbance, Experiment
-from pipeline.simulate.integrators import SolverOptions
-from pipeline.spec import Spec, default_gains, limits, spec_hash, validate_structure
-from pipeline.spec.schema import sort_errors
-from pipeline.terrain import terrain_from_spec
+from dde.controllers.base import CONTROLLERS, ModelNames, controller_type
+from dde.errors import SpecError, raise_all
+from dde.identity import code_key, object_modules
+from dde.mechanics import derive, formulate
+from dde.models import MODELS, get_model, model_names
+from dde.planners import PLANNERS, design_controller
+from dde.simulate import compiled
+from dde.simulate.closed_loop import ClosedLoop, close_loop
+from dde.simulate.experiment import Disturbance, Experiment
+from dde.simulate.integrators import SolverOptions
+from dde.spec import Spec, default_gains, limits, spec_hash, validate_structure
+from dde.spec.schema import sort_errors
+from dde.terrain import terrain_from_spec
 
 _SYSTEMS: dict[str, Any] = {}
 _LOOPS: dict[str, ClosedLoop] = {}
@@ -269,13 +269,13 @@ def used_gains(method: str, holonomic: bool, nonholonomic: bool) -> set[str]:
     return set(default_gains(method))
 
 
-SIMULATION_KIND = "pipeline.run.single"  # the simulation kind: its closure is the engine
+SIMULATION_KIND = "dde.run.single"  # the simulation kind: its closure is the engine
 
 
 def simulation_code() -> str:
     """The identity of the code every simulation runs: the simulation kind's module and
     every dde module it imports, transitively (derivation, formulations, integrators,
-    terrains, writers, the spec handling: :func:`pipeline.identity.code_key`)."""
+    terrains, writers, the spec handling: :func:`dde.identity.code_key`)."""
     return code_key([SIMULATION_KIND])
 
 
@@ -306,7 +306,7 @@ def _terrain_code(terrain) -> str:
                 walk(v)
 
     walk(terrain.to_spec())
-    from pipeline.terrain import TERRAINS
+    from dde.terrain import TERRAINS
 
     modules = [m for t in sorted(types) if t in TERRAINS for m in object_modules(TERRAINS[t])]
     return code_key(modules) if modules else ""

@@ -2,7 +2,7 @@
 every run goes through — ``dde run``, ``dde optimize``, a sweep point of either, a
 ``dde reproduce`` entry and the Python API (docs/architecture.md, "Run kinds").
 
-A kind (registered in :data:`pipeline.spec.kinds.KINDS`, entry point group
+A kind (registered in :data:`dde.spec.kinds.KINDS`, entry point group
 ``dde.kinds``) claims a raw spec, *prepares* it cheaply into a validated, keyed
 :class:`Job` (no derivation, no solve: enough to know whether its result is up to date),
 and *executes* it into a temporary folder, returning an :class:`Outcome` (complete or
@@ -11,7 +11,7 @@ every kind:
 
 1. the destination: ``results/<name>/``, ``results/<name>+<key[:8]>/`` for a spec
    changed by overrides, or ``--out`` (:func:`output_folder`), checked before anything is
-   created (:func:`pipeline.io.store.check_destination`);
+   created (:func:`dde.io.store.check_destination`);
 2. the up-to-date check on the job's key (run.json's ``spec_hash``, every recorded file
    with its checksum, and the files the request needs, e.g. its recording): an
    up-to-date result is returned at once, nothing designed, nothing locked;
@@ -20,14 +20,14 @@ every kind:
 4. the destination's lock (one writer per destination, debris of killed runs removed)
    and the up-to-date check again (a concurrent run may have finished it meanwhile);
 5. the kind executes into a staging folder beside the destination
-   (:func:`pipeline.io.store.staging`), interrupts winning over C extensions that
+   (:func:`dde.io.store.staging`), interrupts winning over C extensions that
    swallow them;
-6. :func:`pipeline.io.store.publish`: run.json last, fsync, one atomic swap. An
+6. :func:`dde.io.store.publish`: run.json last, fsync, one atomic swap. An
    incomplete outcome never replaces a result: it is published as ``<name>-failed/``
-   and reported as :class:`~pipeline.errors.SimulationFailure` (exit 3).
+   and reported as :class:`~dde.errors.SimulationFailure` (exit 3).
 
 A kind never publishes, locks or checks a destination itself, and the launchers
-(:mod:`pipeline.batch`, :mod:`pipeline.reproduce`) never ask what a job is.
+(:mod:`dde.batch`, :mod:`dde.reproduce`) never ask what a job is.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from pipeline.errors import SimulationFailure, SpecError
-from pipeline.io.store import (
+from dde.errors import SimulationFailure, SpecError
+from dde.io.store import (
     check_destination,
     destination_lock,
     is_up_to_date,
@@ -48,7 +48,7 @@ from pipeline.io.store import (
     read_record,
     staging,
 )
-from pipeline.spec.kinds import kind_of
+from dde.spec.kinds import kind_of
 
 RESULTS_ROOT = Path("results")
 VARIANT_SEP = "+"
@@ -300,11 +300,11 @@ def run_spec(spec: str | Path, overrides: list[str] | None = None, *,
              progress: Callable[[float], None] | None = None) -> RunResult:
     """Load the spec file ``spec`` (``thesis:NAME`` too), apply ``overrides`` and run it
     (:func:`run_one`): what ``dde run`` does, without the command line."""
-    from pipeline.spec import load_spec, thesis
+    from dde.spec import load_spec, thesis
 
     raw = load_spec(spec, overrides)
     job = prepare(raw, JobOptions(recording, Path(thesis.resolve(spec)).resolve().parent))
     return run_one(job, out=out, force=force, results_root=results_root,
                    variant=bool(overrides), progress=progress,
-                   invocation={"api": "pipeline.run.job.run_spec", "spec": str(spec),
+                   invocation={"api": "dde.run.job.run_spec", "spec": str(spec),
                                "overrides": list(overrides or [])})

@@ -2,10 +2,10 @@
 rerun recording (:class:`SimulationKind`, entry point ``simulation`` of ``dde.kinds``).
 
 Its lifecycle (destination, lock, up-to-date check, staging, atomic publish) is
-:func:`pipeline.run.job.run_one`'s, as for every kind; this module only prepares a spec
-into a keyed job (:func:`pipeline.run.assemble.resolve`: validation, defaults,
+:func:`dde.run.job.run_one`'s, as for every kind; this module only prepares a spec
+into a keyed job (:func:`dde.run.assemble.resolve`: validation, defaults,
 ``spec_hash``) and executes it into the staging folder: simulate
-(:func:`pipeline.simulate.failures.simulate_reporting`), then write every output. A run
+(:func:`dde.simulate.failures.simulate_reporting`), then write every output. A run
 whose trajectory is incomplete is an incomplete outcome: its partial trajectory is
 published beside the earlier result, in ``<name>-failed/``.
 """
@@ -19,19 +19,19 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline.io.summary import summary_row, write_summary
-from pipeline.run.assemble import Built, resolve
-from pipeline.run.job import Job, JobOptions, Outcome, RunContext, RunResult
-from pipeline.simulate.trajectory import Trajectory
-from pipeline.version import __version__
+from dde.io.summary import summary_row, write_summary
+from dde.run.assemble import Built, resolve
+from dde.run.job import Job, JobOptions, Outcome, RunContext, RunResult
+from dde.simulate.trajectory import Trajectory
+from dde.version import __version__
 
 QUICK_FRACTION = 0.25  # make reproduce QUICK=1: horizons shortened to this fraction
 
 
 def git_commit() -> str:
     """The short commit of the checkout this code runs from ("not a git checkout" when
-    installed), asked once per process (:func:`pipeline.io.provenance.git_state`)."""
-    from pipeline.io.provenance import git_state
+    installed), asked once per process (:func:`dde.io.provenance.git_state`)."""
+    from dde.io.provenance import git_state
 
     return str(git_state()["commit"])
 
@@ -77,7 +77,7 @@ class SimulationKind:
         warm_simulation(job.payload.experiment)
 
     def execute(self, job: Job, folder: Path, context: RunContext) -> Outcome:
-        from pipeline.simulate.failures import simulate_reporting
+        from dde.simulate.failures import simulate_reporting
 
         built: Built = job.payload
         traj = simulate_reporting(built.experiment, context.progress)
@@ -114,7 +114,7 @@ def warm_simulation(exp) -> None:
     a failure here is the run's to report."""
     import dataclasses
 
-    from pipeline.simulate.run import simulate
+    from dde.simulate.run import simulate
 
     short = dataclasses.replace(exp, t_end=min(exp.t_end, 2 * exp.dt), disturbances=[])
     try:
@@ -189,8 +189,8 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     with the overrides, ``[]`` for a canonical run)."""
     import yaml
 
-    from pipeline.io.hdf5 import write_trajectory
-    from pipeline.io.provenance import provenance
+    from dde.io.hdf5 import write_trajectory
+    from dde.io.provenance import provenance
 
     spec, exp = built.spec, built.experiment
     overrides = [str(o) for o in (invocation or {}).get("overrides", [])]
@@ -226,7 +226,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     timings["write_hdf5_s"] = time.perf_counter() - clock
     if write_rerun:  # after the HDF5, timed apart (rerun's import included)
         clock = time.perf_counter()
-        from pipeline.io.recording import write_recording
+        from dde.io.recording import write_recording
 
         scene = exp.model.scene(traj, exp.params, exp.terrain) if exp.model.scene else None
         write_recording(tmp / "recording.rrd", traj, scene, recording_name=spec.name)

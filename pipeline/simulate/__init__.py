@@ -1,16 +1,16 @@
 """Integrators, closed loops, experiments, trajectories and the ``simulate`` entry point.
 
-The package is callable: ``pipeline.simulate(experiment)`` is
-:func:`pipeline.simulate.run.simulate` (``pipeline.simulate`` is both this package and
+The package is callable: ``dde.simulate(experiment)`` is
+:func:`dde.simulate.run.simulate` (``dde.simulate`` is both this package and
 the public function).
 """
 
 import sys
 import types
 
-from pipeline.simulate.closed_loop import ClosedLoop, close_loop
-from pipeline.simulate.integrators import SOLVERS, SolverOptions
-from pipeline.simulate.run import simulate
+from dde.simulate.closed_loop import ClosedLoop, close_loop
+from dde.simulate.integrators import SOLVERS, SolverOptions
+from dde.simulate.run import simulate
 
 
 class _CallablePackage(types.ModuleType):

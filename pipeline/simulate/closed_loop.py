@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from pipeline.mechanics.formulations.base import FirstOrderSystem
+from dde.mechanics.formulations.base import FirstOrderSystem
 
 
 @dataclass
@@ -42,7 +42,7 @@ class ClosedLoop:
         """``function(name)`` evaluated column-wise over n samples (cached per n)."""
         key = ("map", name, n)
         if key not in self._cache:
-            from pipeline.simulate.compiled import maybe_compiled, note_evaluations
+            from dde.simulate.compiled import maybe_compiled, note_evaluations
 
             f = self.function(name)
             if name in ("outputs", "u", "residuals"):  # evaluated on every output sample

@@ -1,5 +1,5 @@
-"""``python -m pipeline.simulate.compile_job KEY JACOBIAN``: build one library of the
-compile cache in the background (started by :func:`pipeline.simulate.compiled.build_worthwhile`).
+"""``python -m dde.simulate.compile_job KEY JACOBIAN``: build one library of the
+compile cache in the background (started by :func:`dde.simulate.compiled.build_worthwhile`).
 
 Reads the serialized function from ``dde_<KEY>.pending``, builds ``dde_<KEY>.so``
 under the library's lock (a concurrent builder of the same key waits, then finds it
@@ -17,7 +17,7 @@ def main(argv: list[str]) -> int:
     key, jacobian = argv[0], argv[1] == "1"
     import casadi as ca
 
-    from pipeline.simulate.compiled import cache_dir, compiled
+    from dde.simulate.compiled import cache_dir, compiled
 
     job = cache_dir() / f"dde_{key}.pending"
     try:

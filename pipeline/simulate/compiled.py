@@ -14,7 +14,7 @@ library serves every parameter value.
   instruction of the function and its Jacobian (superlinear above 20k); the library is
   built when the run's evaluations, repeated ``EXPECTED_RUNS`` times, save more than
   the build costs, in a detached background process (``python -m
-  pipeline.simulate.compile_job``, one builder per library through a lock), and
+  dde.simulate.compile_job``, one builder per library through a lock), and
   later runs pick it up. ``dde cache`` lists and clears the libraries.
 - ``always``: compile now (waiting for gcc) and use the library;
 - ``never``: the VM only.
@@ -210,7 +210,7 @@ def build_worthwhile(background: bool = True) -> list[str]:
 
 
 def _spawn_build(key: str, f: ca.Function, jacobian: bool) -> None:
-    """Start ``python -m pipeline.simulate.compile_job`` detached from this process."""
+    """Start ``python -m dde.simulate.compile_job`` detached from this process."""
     import sys
 
     job = cache_dir() / f"dde_{key}.pending"
@@ -222,7 +222,7 @@ def _spawn_build(key: str, f: ca.Function, jacobian: bool) -> None:
     log = open(cache_dir() / f"dde_{key}.log", "w")  # noqa: SIM115 - handed to the child
     try:
         subprocess.Popen(
-            [sys.executable, "-m", "pipeline.simulate.compile_job", key, "1" if jacobian else "0"],
+            [sys.executable, "-m", "dde.simulate.compile_job", key, "1" if jacobian else "0"],
             stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
             close_fds=True, env={**os.environ, "PYTHONPATH": _package_root()})
     except OSError:

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.simulate.closed_loop import ClosedLoop
-from pipeline.simulate.integrators import SolverOptions
+from dde.simulate.closed_loop import ClosedLoop
+from dde.simulate.integrators import SolverOptions
 
 
 @dataclass(frozen=True)

@@ -5,9 +5,9 @@ instead of a traceback (docs/reliability.md).
   does not converge, a singular model) gives a one-sample trajectory at t = 0 with
   ``complete = false`` and the diagnosis in ``failure`` — the partial result a failed
   run keeps — or, where even that sample cannot be evaluated, the
-  :class:`~pipeline.errors.SimulationFailure` itself.
+  :class:`~dde.errors.SimulationFailure` itself.
 - Linear-algebra and floating-point errors inside the integration become
-  :class:`~pipeline.errors.SimulationFailure` (exit 3), never an internal error.
+  :class:`~dde.errors.SimulationFailure` (exit 3), never an internal error.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipeline.errors import SimulationFailure
-from pipeline.simulate.experiment import Experiment
-from pipeline.simulate.trajectory import Trajectory
+from dde.errors import SimulationFailure
+from dde.simulate.experiment import Experiment
+from dde.simulate.trajectory import Trajectory
 
 # errors of numerical linear algebra and floating point inside the simulation are
 # numerical failures (exit code 3), not internal errors
@@ -28,7 +28,7 @@ NUMERICAL = (ArithmeticError, np.linalg.LinAlgError)  # FloatingPointError, Over
 def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None = None
                        ) -> Trajectory:
     """``simulate(exp)``, with its failures as values (see the module docstring)."""
-    from pipeline.simulate.run import initial_vector, simulate
+    from dde.simulate.run import initial_vector, simulate
 
     try:
         initial_vector(exp)
@@ -51,8 +51,8 @@ def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None
 def initial_failure(exp: Experiment, exc: SimulationFailure) -> Trajectory | None:
     """The one-sample trajectory at t = 0 of an initial state that could not be made
     consistent (the state as given, unprojected), or None when it cannot be evaluated."""
-    from pipeline.simulate.initial import initial_state
-    from pipeline.simulate.run import evaluate_outputs
+    from dde.simulate.initial import initial_state
+    from dde.simulate.run import evaluate_outputs
 
     fos = exp.fos
     coords = fos.eom.system.coordinate_names

@@ -5,8 +5,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from pipeline.errors import SimulationFailure
-from pipeline.mechanics.formulations.base import FirstOrderSystem
+from dde.errors import SimulationFailure
+from dde.mechanics.formulations.base import FirstOrderSystem
 
 
 def project_initial(

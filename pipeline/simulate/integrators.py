@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from pipeline.errors import SimulationFailure
-from pipeline.simulate.closed_loop import ClosedLoop
+from dde.errors import SimulationFailure
+from dde.simulate.closed_loop import ClosedLoop
 
 CASADI_METHODS = {"cvodes_bdf": ("cvodes", "bdf"), "cvodes_adams": ("cvodes", "adams"),
                   "idas": ("idas", None)}
@@ -66,7 +66,7 @@ def integrate_segment(
 
 def _integrate_casadi(loop, x0, grid, p, opts):
     plugin, lmm = CASADI_METHODS[opts.method]
-    from pipeline.simulate.compiled import dae_function, maybe_compiled, note_evaluations
+    from dde.simulate.compiled import dae_function, maybe_compiled, note_evaluations
 
     dkey = ("dae_function", opts.compile)
     dae = loop._cache.get(dkey)

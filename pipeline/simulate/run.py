@@ -9,19 +9,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.errors import SimulationFailure
-from pipeline.simulate import compiled
-from pipeline.simulate.initial import initial_state, project_initial
-from pipeline.simulate.integrators import (
+from dde.errors import SimulationFailure
+from dde.simulate import compiled
+from dde.simulate.initial import initial_state, project_initial
+from dde.simulate.integrators import (
     _merge_stats,
     integrate_segment,
     step_budget_diagnosis,
 )
-from pipeline.simulate.trajectory import Trajectory
-from pipeline.simulate.units import output_units
+from dde.simulate.trajectory import Trajectory
+from dde.simulate.units import output_units
 
 if TYPE_CHECKING:
-    from pipeline.simulate.experiment import Experiment
+    from dde.simulate.experiment import Experiment
 
 CHUNKS = 8  # output grid split into this many pieces: progress and residual checks
 # A run whose remaining chunks are predicted to be cheap is finished in one piece: every

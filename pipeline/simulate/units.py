@@ -4,7 +4,7 @@ the ``units`` attribute of each dataset (docs/output-format.md)."""
 
 from __future__ import annotations
 
-from pipeline.mechanics.formulations.base import FirstOrderSystem
+from dde.mechanics.formulations.base import FirstOrderSystem
 
 FORCE_UNITS = {"m": "N", "rad": "N·m"}
 """A generalized force on a length coordinate is a force, on an angle a torque."""

@@ -1,9 +1,9 @@
 """The spec floor: schema, safe loading, composition (extends, overrides), hashing and
 sweep expansion. Everything a caller needs is re-exported here."""
 
-from pipeline.spec.compose import apply_overrides, deep_merge, load_spec, resolve_extends
-from pipeline.spec.hashing import canonical_json, spec_hash
-from pipeline.spec.load import (
+from dde.spec.compose import apply_overrides, deep_merge, load_spec, resolve_extends
+from dde.spec.hashing import canonical_json, spec_hash
+from dde.spec.load import (
     MAX_ALIASES,
     MAX_DEPTH,
     MAX_NODES,
@@ -14,7 +14,7 @@ from pipeline.spec.load import (
     parse_yaml,
     short,
 )
-from pipeline.spec.schema import Spec, default_gains, validate_structure
+from dde.spec.schema import Spec, default_gains, validate_structure
 
 __all__ = [
     "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "MAX_SPEC_BYTES", "Spec", "apply_overrides",

@@ -7,16 +7,16 @@ from pathlib import Path
 
 import yaml
 
-from pipeline.errors import SpecError
-from pipeline.spec import thesis
-from pipeline.spec.confine import (
+from dde.errors import SpecError
+from dde.spec import thesis
+from dde.spec.confine import (
     allowed_roots,
     check_heightmap_paths,
     inside,
     remember_spec_folder,
 )
-from pipeline.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
-from pipeline.spec.schema import Spec
+from dde.spec.load import MAX_DEPTH, _one_line, load_value, load_yaml, short
+from dde.spec.schema import Spec
 
 MAX_EXTENDS_DEPTH = 8
 

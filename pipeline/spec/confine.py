@@ -15,13 +15,13 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import SpecError
-from pipeline.spec import thesis
+from dde.errors import SpecError
+from dde.spec import thesis
 
 SHIPPED_SPECS = (thesis.CHECKOUT, thesis.PACKAGED)  # the thesis specs (checkout, wheel)
 
 SPEC_FOLDERS: set[Path] = set()
-"""The folders of the specs this process loaded (:func:`pipeline.spec.load_spec`): a
+"""The folders of the specs this process loaded (:func:`dde.spec.load_spec`): a
 spec built later from its raw dict (a sweep point, ``resolve``) may still read files
 from its own folder tree."""
 
@@ -77,7 +77,7 @@ def confine(value: str | os.PathLike, field: str, base_dir: Path, roots: list[Pa
     """``value`` resolved against ``base_dir`` (``~`` expanded, symbolic links resolved),
     or :class:`SpecError` naming ``field`` when it lies outside ``roots``; ``what`` says
     what the field names ("a spec", "a heightmap file")."""
-    from pipeline.spec.load import short
+    from dde.spec.load import short
 
     try:
         p = (Path(base_dir) / os.path.expanduser(os.fspath(value))).resolve()

@@ -6,7 +6,7 @@ import hashlib
 import json
 import math
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 
 def canonical_json(obj) -> str:

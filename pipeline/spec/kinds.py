@@ -6,8 +6,8 @@ own ``simulation`` and ``optimization`` kinds are declared there the same way a 
 declares its own). This floor only needs three things of a kind: its ``section`` (the
 top-level spec key that marks its specs, None for the default kind that claims every
 other spec), ``claims(raw)`` and ``validate_section(value, path)``, so that
-:func:`pipeline.spec.validate_structure` checks every kind's section in the same pass as
-the rest of the spec. The lifecycle of a job of any kind is :mod:`pipeline.run.job`.
+:func:`dde.spec.validate_structure` checks every kind's section in the same pass as
+the rest of the spec. The lifecycle of a job of any kind is :mod:`dde.run.job`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pipeline.errors import SpecError
-from pipeline.registry import Registry
+from dde.errors import SpecError
+from dde.registry import Registry
 
 KINDS: Registry[Any] = Registry("run kind", group="dde.kinds")
 

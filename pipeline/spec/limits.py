@@ -3,7 +3,7 @@ anything is allocated or computed (docs/reliability.md, "Resource budgets").
 
 Every run is sized before it starts: output samples (``horizon.t_end / horizon.dt``),
 constraint-monitor samples (the residual-check grid, ``1 / (4 max gain)`` apart, see
-``pipeline.simulate.run.monitor_step``), gain-schedule points (``controller.gain_dt``),
+``dde.simulate.run.monitor_step``), gain-schedule points (``controller.gain_dt``),
 heightmap cells (read from the file's header, never from its data) and the expected
 memory. A spec over a budget is exit 2 naming the field that sized it and the budget
 (``limits.samples`` ...), e.g.::
@@ -29,7 +29,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 # measured (docs/reliability.md): a run holds ~300 MB (casadi, numpy, rerun, h5py) plus
 # ~1 KB per output sample (states, every recorded quantity, HDF5 and recording buffers)
@@ -144,8 +144,8 @@ def check_heightmaps(spec: Any, base_dir: Path | None = None) -> int:
     """Every heightmap file of the terrain: its cells (from the ``.npy`` header, or the
     ``.csv`` file's size) within ``limits.heightmap_cells``, before anything is read.
     Returns the cells of all of them."""
-    from pipeline.spec.confine import check_heightmap_paths, heightmap_files, known_roots
-    from pipeline.terrain.heightmap import grid_cells
+    from dde.spec.confine import check_heightmap_paths, heightmap_files, known_roots
+    from dde.terrain.heightmap import grid_cells
 
     # confined before any header is read (a spec built from its raw dict: a sweep point,
     # the Python API; load_spec has checked against the spec's own folder already)

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 MAX_SPEC_BYTES = 1_000_000
 MAX_ALIASES = 100

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pipeline.config import (
+from dde.config import (
     ComponentConfig,
     boolean,
     choice,
@@ -44,7 +44,7 @@ from pipeline.config import (
     typed,
     validate_config,
 )
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 SCHEMES = ["radau", "legendre"]
 GUESSES = ["controller", "initial"]
@@ -215,7 +215,7 @@ class Window(ComponentConfig):
 
 
 class Correction(ComponentConfig):
-    """Terminal targets corrected by the replay (pipeline.optimize.correction): the
+    """Terminal targets corrected by the replay (dde.optimize.correction): the
     NLP is solved again with its targets shifted by the replay's miss until the replay
     ends within ``tolerance`` of every terminal target."""
 

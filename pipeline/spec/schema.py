@@ -2,7 +2,7 @@
 that names the offending field.
 
 The spec is a public contract (README "Writing a spec"). Unknown keys are
-errors; every error is a :class:`~pipeline.errors.SpecError` naming the field.
+errors; every error is a :class:`~dde.errors.SpecError` naming the field.
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from pydantic import (
     field_validator,
 )
 
-from pipeline.errors import SpecError, raise_all
-from pipeline.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
-from pipeline.simulate.integrators import SOLVERS
-from pipeline.spec.limits import LimitsSection, check_sweep_points
-from pipeline.spec.load import check_values, short
-from pipeline.spec.sweep import SweepSection, check_section, section_size
+from dde.errors import SpecError, raise_all
+from dde.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
+from dde.simulate.integrators import SOLVERS
+from dde.spec.limits import LimitsSection, check_sweep_points
+from dde.spec.load import check_values, short
+from dde.spec.sweep import SweepSection, check_section, section_size
 
 MIN_STEP = 1e-9  # s: the smallest solver.max_step; the integrators normalize time by
 #                  the chunk length and round to 12 digits, so a smaller cap would read 0
@@ -93,8 +93,8 @@ class OutputsSection(_Section):
 class Spec(_Section):
     """A validated spec.
 
-    ``sweep`` (schema :class:`~pipeline.spec.sweep.SweepSection`, documented in
-    :mod:`pipeline.spec.sweep`) describes *other* runs: ``dde sweep`` expands it
+    ``sweep`` (schema :class:`~dde.spec.sweep.SweepSection`, documented in
+    :mod:`dde.spec.sweep`) describes *other* runs: ``dde sweep`` expands it
     into points, each this spec with the swept keys set and no sweep section. For
     everything else the section is inert but validated: ``dde validate`` and
     ``dde run`` reject a malformed one (exit 2, the field named, e.g.
@@ -119,9 +119,9 @@ class Spec(_Section):
     outputs: OutputsSection = Field(default_factory=OutputsSection)
     figure: str | None = None  # thesis figure/table this spec reproduces, e.g. "4.4"
     sweep: SweepSection | None = None
-    # resource budgets (pipeline.spec.limits): not part of the run, so not of its dump
+    # resource budgets (dde.spec.limits): not part of the run, so not of its dump
     limits: LimitsSection = Field(default_factory=LimitsSection, exclude=True)
-    # the validated sections of run kinds (``optimize:``; pipeline.spec.kinds): each is
+    # the validated sections of run kinds (``optimize:``; dde.spec.kinds): each is
     # its kind's to read and to key; none is part of the experiment's dump
     _kind_sections: dict[str, Any] = PrivateAttr(default_factory=dict)
 
@@ -158,11 +158,11 @@ def _loc(loc: tuple) -> str:
 def validate_structure(data: dict) -> Spec:
     """Section-level validation (types, ranges, unknown keys; the sweep section's own
     checks). Every error is reported in one pass, in the order of the spec file
-    (:class:`~pipeline.errors.SpecErrors` when there are several)."""
+    (:class:`~dde.errors.SpecErrors` when there are several)."""
     if not isinstance(data, dict):
         raise SpecError("", "spec must be a mapping of sections", type(data).__name__)
     check_values(data)
-    from pipeline.spec.kinds import sections
+    from dde.spec.kinds import sections
 
     full = data
     kind_sections = {k: v for k, v in data.items() if k in sections() and v is not None}
@@ -273,7 +273,7 @@ def _spec_error(err: dict, path: str) -> SpecError:
 
 def _valid_keys(section: str) -> list[str]:
     if not section:  # the top level: the spec's sections and every run kind's
-        from pipeline.spec.kinds import sections
+        from dde.spec.kinds import sections
 
         return [f.alias or n for n, f in Spec.model_fields.items()] + sorted(sections())
     cls: Any = Spec

@@ -59,8 +59,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from pipeline.errors import SpecError
-from pipeline.spec.load import short
+from dde.errors import SpecError
+from dde.spec.load import short
 
 METHODS = ("grid", "random", "lhs", "monte_carlo")
 SAMPLING = ("random", "lhs", "monte_carlo")
@@ -82,9 +82,9 @@ _PART_RE = re.compile(r"\.?([A-Za-z0-9_]+)|\[(\d+)\]")
 class SweepSection(BaseModel):
     """Schema of the ``sweep:`` section (unknown keys are errors).
 
-    It is the type of :attr:`pipeline.spec.Spec.sweep`, so every spec load validates
+    It is the type of :attr:`dde.spec.Spec.sweep`, so every spec load validates
     it; :func:`check_section` adds the checks that need more than a schema. This
-    module must therefore not import :mod:`pipeline.spec` at import time.
+    module must therefore not import :mod:`dde.spec` at import time.
     """
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
@@ -489,7 +489,7 @@ def _section_axes(sec: SweepSection) -> tuple[dict[str, list], dict[str, Dist], 
 
 def check_section(section) -> SweepSection:
     """Validate a spec's ``sweep:`` section on its own (spec validation: ``dde validate``,
-    ``dde run``, :func:`pipeline.spec.validate_structure`), raising a SpecError that
+    ``dde run``, :func:`dde.spec.validate_structure`), raising a SpecError that
     names the field (``sweep.count``, ``sweep.parameters.model.params.k``, ...).
 
     The section is checked as written, with its own ``method``. What ``dde sweep``

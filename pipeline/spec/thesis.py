@@ -16,7 +16,7 @@ import os
 import re
 from pathlib import Path
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 PREFIX = "thesis:"
 PACKAGED = Path(__file__).resolve().parents[1] / "_experiments"  # in an installed wheel

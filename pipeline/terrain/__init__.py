@@ -7,7 +7,7 @@ Public API
 - Types (the registry ``TERRAINS``; plugins add theirs through the ``dde.terrains``
   entry point group): ``flat``, ``gaussian``, ``step``, ``sinusoid``, ``sum``,
   ``heightmap``.
-- :func:`terrain_from_spec` (validation with :class:`~pipeline.errors.SpecError`),
+- :func:`terrain_from_spec` (validation with :class:`~dde.errors.SpecError`),
   :func:`describe_types` (for ``dde list terrains``).
 - Geometry: :func:`gradient`, :func:`hessian`, :func:`contact_angle` (4.20),
   :func:`contact_angle_2d` (4.1), :func:`wheel_plane_angles` (δ, η of 5.2),
@@ -24,8 +24,8 @@ Numeric results of the geometry functions put the component axis first (gradient
 both the CasADi and the numpy path.
 """
 
-from pipeline.terrain.analytic import FlatTerrain, GaussianTerrain, SinusoidTerrain, StepTerrain
-from pipeline.terrain.base import (
+from dde.terrain.analytic import FlatTerrain, GaussianTerrain, SinusoidTerrain, StepTerrain
+from dde.terrain.base import (
     TERRAINS,
     Field,
     Terrain,
@@ -33,8 +33,8 @@ from pipeline.terrain.base import (
     register_terrain,
     terrain_from_spec,
 )
-from pipeline.terrain.composite import SumTerrain
-from pipeline.terrain.geometry import (
+from dde.terrain.composite import SumTerrain
+from dde.terrain.geometry import (
     contact_angle,
     contact_angle_2d,
     contact_frame,
@@ -45,7 +45,7 @@ from pipeline.terrain.geometry import (
     symbolic_parameters,
     wheel_plane_angles,
 )
-from pipeline.terrain.heightmap import HeightmapTerrain
+from dde.terrain.heightmap import HeightmapTerrain
 
 __all__ = [
     "TERRAINS",

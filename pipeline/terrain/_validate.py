@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import SpecError
+from dde.errors import SpecError
 
 
 def _is_number(v: Any) -> bool:

@@ -8,9 +8,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pipeline.config import ComponentConfig, param, typed
-from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Terrain, register_terrain
+from dde.config import ComponentConfig, param, typed
+from dde.terrain import _validate as V
+from dde.terrain.base import Terrain, register_terrain
 
 
 def _unit(dx: Any, dy: Any, m: Any) -> tuple[Any, Any]:

@@ -14,10 +14,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from pipeline.config import ComponentConfig, describe_config, validate_config
-from pipeline.errors import SpecError, SpecErrors, raise_all
-from pipeline.registry import Registry, import_package_modules
-from pipeline.terrain._math import namespace
+from dde.config import ComponentConfig, describe_config, validate_config
+from dde.errors import SpecError, SpecErrors, raise_all
+from dde.registry import Registry, import_package_modules
+from dde.terrain._math import namespace
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ class Terrain(ABC):
     """A terrain surface z = f(x, y).
 
     Subclasses set ``type_name`` (the spec ``type``), ``Config`` (the typed declaration
-    of their spec section, :mod:`pipeline.config`, from which ``FIELDS`` is derived:
+    of their spec section, :mod:`dde.config`, from which ``FIELDS`` is derived:
     spec keys with
     defaults and units), ``formula``, ``thesis`` (equation numbers, "-" if none) and implement
     :meth:`parameters`, :meth:`_height`, :meth:`_grad_np`, :meth:`_hess_np` and
@@ -145,7 +145,7 @@ class Terrain(ABC):
 
 # --------------------------------------------------------------------------- the registry
 def _discover() -> None:
-    import_package_modules("pipeline.terrain", skip=("base", "geometry"))
+    import_package_modules("dde.terrain", skip=("base", "geometry"))
 
 
 TERRAINS: Registry[type[Terrain]] = Registry("terrain type", group="dde.terrains",

@@ -7,9 +7,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pipeline.config import ComponentConfig, param
-from pipeline.errors import SpecError
-from pipeline.terrain.base import Terrain, register_terrain, terrain_from_spec
+from dde.config import ComponentConfig, param
+from dde.errors import SpecError
+from dde.terrain.base import Terrain, register_terrain, terrain_from_spec
 
 
 class SumTerrain(Terrain):

@@ -20,8 +20,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pipeline.terrain._math import as_numeric, is_symbolic, namespace, symbol_class
-from pipeline.terrain.base import Terrain
+from dde.terrain._math import as_numeric, is_symbolic, namespace, symbol_class
+from dde.terrain.base import Terrain
 
 __all__ = [
     "contact_angle",

@@ -13,10 +13,10 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from pipeline.config import ComponentConfig, param, typed
-from pipeline.errors import SpecError
-from pipeline.terrain import _validate as V
-from pipeline.terrain.base import Terrain, register_terrain
+from dde.config import ComponentConfig, param, typed
+from dde.errors import SpecError
+from dde.terrain import _validate as V
+from dde.terrain.base import Terrain, register_terrain
 
 SUFFIXES = (".npy", ".csv", ".txt")
 

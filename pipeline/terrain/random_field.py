@@ -11,12 +11,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pipeline.config import ComponentConfig, param, typed
-from pipeline.errors import SpecError
-from pipeline.terrain import _validate as V
-from pipeline.terrain.analytic import GaussianTerrain
-from pipeline.terrain.base import Terrain, register_terrain
-from pipeline.terrain.composite import SumTerrain
+from dde.config import ComponentConfig, param, typed
+from dde.errors import SpecError
+from dde.terrain import _validate as V
+from dde.terrain.analytic import GaussianTerrain
+from dde.terrain.base import Terrain, register_terrain
+from dde.terrain.composite import SumTerrain
 
 MAX_BUMPS = 400
 

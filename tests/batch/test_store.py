@@ -12,10 +12,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.batch.store import UrlStore, open_store
-from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep
-from pipeline.batch.transfer import RunBundle, TransferError, pack
-from pipeline.errors import SpecError
+from dde.batch.store import UrlStore, open_store
+from dde.batch.sweep import plan_from_raw, read_table, run_sweep
+from dde.batch.transfer import RunBundle, TransferError, pack
+from dde.errors import SpecError
 from tests.batch.test_sweep import BASE
 from tests.helpers import MANY_PROCESSES
 
@@ -69,7 +69,7 @@ def test_the_manifest_is_published_last_and_a_bad_bundle_writes_nothing(tmp_path
     src = tmp_path / "src"
     src.mkdir()
     (src / "trajectory.h5").write_bytes(b"data" * 100)
-    from pipeline.io.store import file_checksums
+    from dde.io.store import file_checksums
 
     (src / "run.json").write_text(json.dumps({"spec_hash": "a" * 16, "complete": True,
                                               "files": file_checksums(src)}))
@@ -100,7 +100,7 @@ def test_dask_workers_return_their_outputs_into_a_url(tmp_path):
 
 
 def test_bad_results_roots_are_input_errors_before_anything_is_written(tmp_path, monkeypatch):
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     monkeypatch.chdir(tmp_path)
     spec = tmp_path / "spec.yaml"

@@ -17,9 +17,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.batch.sweep import plan_from_raw, plan_sweep, read_table, run_sweep
-from pipeline.errors import SpecError
-from pipeline.spec.sweep import (
+from dde.batch.sweep import plan_from_raw, plan_sweep, read_table, run_sweep
+from dde.errors import SpecError
+from dde.spec.sweep import (
     define,
     frange,
     linspace,
@@ -57,7 +57,7 @@ def write_spec(folder: Path, sweep: dict | None = None, **changes) -> Path:
 
 def dde() -> list[str]:
     exe = Path(sys.executable).with_name("dde")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "pipeline.cli.main"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "dde.cli.main"]
 
 
 # --------------------------------------------------------------------------- expansion
@@ -173,7 +173,7 @@ def test_plan_sets_values_keeps_plain_overrides_and_drops_the_sweep_section(tmp_
     assert len(plan.unique()) == 4  # duplicated points share one run
     assert len(plan.representatives()) == 1  # one compiled structure
     # the hash of a point is the hash of the equivalent plain run
-    from pipeline.run.assemble import build
+    from dde.run.assemble import build
 
     one = dict(BASE, horizon={"t_end": 0.3, "dt": 0.01})
     one["model"] = {**BASE["model"], "params": {**BASE["model"]["params"], "k": 200}}
@@ -234,7 +234,7 @@ BAD = [
 def test_bad_sweeps_exit_2_naming_the_field(tmp_path, sweep, args, field):
     from typer.testing import CliRunner
 
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     path = write_spec(tmp_path, sweep)
     res = CliRunner().invoke(app, ["sweep", str(path), "--results", str(tmp_path / "r"), "-q",
@@ -293,7 +293,7 @@ def test_dask_local_cluster_gives_bit_identical_results_to_the_local_pool(tmp_pa
 def test_a_failed_run_is_recorded_and_the_others_finish(tmp_path):
     from typer.testing import CliRunner
 
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     path = write_spec(tmp_path, {"name": "fails", "parameters": {
         "solver.max_residual": [1e-2, 1e-15, 1e-3]}})
@@ -338,7 +338,7 @@ def _dead(pid: int) -> bool:
 @MANY_PROCESSES
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_a_killed_sweep_resumes_without_rerunning_or_corrupting(tmp_path, sig):
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     n = 10
     path = write_spec(tmp_path, {"name": "killed", "parameters": {
@@ -421,7 +421,7 @@ class _KillsItsWorker:
 
 @MANY_PROCESSES
 def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, monkeypatch):
-    from pipeline.batch import executors as sweep_exec
+    from dde.batch import executors as sweep_exec
 
     monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)  # driver side: fewer pool restarts
     raw = {**BASE, "sweep": {"name": "crash", "parameters": {
@@ -440,8 +440,8 @@ def test_a_run_that_kills_its_worker_is_pinned_and_the_others_finish(tmp_path, m
 
 
 def test_a_run_that_raises_is_reported_not_raised(tmp_path):
-    from pipeline.batch.executors import execute_run
-    from pipeline.run.assemble import build
+    from dde.batch.executors import execute_run
+    from dde.run.assemble import build
 
     out = execute_run({"name": "x"}, str(tmp_path / "a"), "0" * 16, {}, False)
     assert out["status"] == "error" and "SpecError" in out["error"]
@@ -460,8 +460,8 @@ def test_warm_up_leaves_nothing_to_compile_for_a_run(tmp_path):
 import copy, json, sys
 sys.path.insert(0, {str(Path(__file__).parents[2])!r})
 from tests.batch.test_sweep import BASE
-from pipeline.run.assemble import build
-from pipeline.batch.executors import cache_sizes, execute_run, warm_up
+from dde.run.assemble import build
+from dde.batch.executors import cache_sizes, execute_run, warm_up
 raw = copy.deepcopy(BASE); raw["model"]["params"]["k"] = 321.0
 h = build(raw).spec_hash  # the driver's planning: builds, but integrates nothing
 cold = execute_run(raw, {str(tmp_path / "cold")!r}, h, {{}}, False)
@@ -482,8 +482,8 @@ print(json.dumps([cold["compiled"], warm["compiled"], warm["libraries"]]))
 
 
 def test_git_is_asked_once_per_process(monkeypatch):
-    from pipeline.io import provenance
-    from pipeline.run import single as runner
+    from dde.io import provenance
+    from dde.run import single as runner
 
     calls = []
     real = subprocess.run
@@ -505,7 +505,7 @@ def test_git_is_asked_once_per_process(monkeypatch):
 
 
 def test_sweep_figure_draws_from_the_table_only(tmp_path):
-    from pipeline.figures import REGISTRY
+    from dde.figures import REGISTRY
 
     rows = []
     for k in (100.0, 350.0, 1000.0):
@@ -544,7 +544,7 @@ def test_local_pool_workers_use_one_blas_thread(monkeypatch):
     """As Dask's nanny does: one BLAS thread per worker (the workers are the parallelism)."""
     import os
 
-    from pipeline.batch.executors import BLAS_THREAD_VARIABLES, PoolBackend
+    from dde.batch.executors import BLAS_THREAD_VARIABLES, PoolBackend
 
     for var in BLAS_THREAD_VARIABLES:
         monkeypatch.delenv(var, raising=False)
@@ -561,7 +561,7 @@ def test_two_crashing_runs_before_any_finish_do_not_condemn_the_others(tmp_path,
     """Runs 0 and 1 kill their workers before any run has finished: only they are
     errors (pools broken while pinning a crash on its run do not mean that no worker
     can run; a no-op probe decides that)."""
-    from pipeline.batch import executors as sweep_exec
+    from dde.batch import executors as sweep_exec
 
     # 2 attempts, as test_a_run_that_kills_its_worker_*: each attempt is a fresh pool
     monkeypatch.setattr(sweep_exec, "MAX_ATTEMPTS", 2)
@@ -583,7 +583,7 @@ def test_a_missing_dask_extra_is_exit_2_with_the_install_command(tmp_path, monke
     option and the install command, never "internal error", and no run is written."""
     from typer.testing import CliRunner
 
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
     path = write_spec(tmp_path)

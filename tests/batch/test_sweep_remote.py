@@ -24,8 +24,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep
-from pipeline.batch.transfer import missing_outputs
+from dde.batch.sweep import plan_from_raw, read_table, run_sweep
+from dde.batch.transfer import missing_outputs
 from tests.batch.test_sweep import BASE
 from tests.helpers import MANY_RUNS
 

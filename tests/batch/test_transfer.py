@@ -1,5 +1,5 @@
 """Run outputs returned by a worker: packing, verified atomic publishing, and the checks
-of a Dask scheduler address and of the workers' code (pipeline.batch.transfer/executors)."""
+of a Dask scheduler address and of the workers' code (dde.batch.transfer/executors)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.batch.executors import check_workers, code_identity, probe_scheduler
-from pipeline.batch.transfer import RunBundle, TransferError, missing_outputs, pack, publish
-from pipeline.errors import SpecError
-from pipeline.io.store import file_checksums, is_up_to_date
+from dde.batch.executors import check_workers, code_identity, probe_scheduler
+from dde.batch.transfer import RunBundle, TransferError, missing_outputs, pack, publish
+from dde.errors import SpecError
+from dde.io.store import file_checksums, is_up_to_date
 
 H = "0123456789abcdef"
 # a scheduler's HTTP server (health, metrics) listens on 8787 unless told otherwise, and
@@ -184,7 +184,7 @@ def test_workers_with_other_code_are_refused_naming_the_worker():
 def test_the_python_api_sweeps_on_a_notebook_local_cluster(tmp_path):
     """README "Sweeps on a cluster": dde.sweep(..., scheduler=cluster.scheduler_address)."""
     distributed = pytest.importorskip("distributed")
-    import pipeline as dde
+    import dde
     from tests.batch.test_sweep import BASE
 
     raw = {**BASE, "horizon": {"t_end": 0.2, "dt": 0.01},

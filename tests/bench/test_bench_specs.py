@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.bench.main import CASES
-from pipeline.errors import SpecError
-from pipeline.run.assemble import resolve
+from dde.bench.main import CASES
+from dde.errors import SpecError
+from dde.run.assemble import resolve
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

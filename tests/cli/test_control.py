@@ -5,7 +5,7 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
+from dde.cli.main import app
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"  # from any working folder
 

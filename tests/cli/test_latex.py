@@ -11,9 +11,9 @@ import pytest
 import sympy as sp
 from matplotlib.mathtext import math_to_image
 
-from pipeline.cli import latex as tex
-from pipeline.mechanics import derive
-from pipeline.models import get_model
+from dde.cli import latex as tex
+from dde.mechanics import derive
+from dde.models import get_model
 
 
 def _equations(name: str) -> tex.LatexEquations:

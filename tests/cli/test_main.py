@@ -15,14 +15,14 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.controllers import CONTROLLERS
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.mechanics.formulations import FORMULATIONS
-from pipeline.models import model_names
-from pipeline.run.assemble import build
-from pipeline.simulate import SOLVERS, simulate
-from pipeline.spec import load_spec
-from pipeline.terrain import TERRAINS
+from dde.controllers import CONTROLLERS
+from dde.io.hdf5 import read_trajectory
+from dde.mechanics.formulations import FORMULATIONS
+from dde.models import model_names
+from dde.run.assemble import build
+from dde.simulate import SOLVERS, simulate
+from dde.spec import load_spec
+from dde.terrain import TERRAINS
 
 pytestmark = pytest.mark.usefixtures("workdir")
 
@@ -40,7 +40,7 @@ def flat_dict() -> dict:
 def run_folder(workdir: Path, overrides: tuple[str, ...] = ("horizon.t_end=0.5",)) -> Path:
     """Where ``dde run FLAT -s ...`` writes: results/<name>+<short spec_hash> (a run with
     overrides never writes the canonical results/<name>)."""
-    from pipeline.run.job import variant_name
+    from dde.run.job import variant_name
 
     return workdir / "results" / variant_name(NAME, build(load_spec(FLAT, list(overrides)))
                                               .spec_hash)
@@ -361,7 +361,7 @@ def _param_line(block: str, name: str) -> str:
 
 
 def test_list_terrains_shows_every_parameter_with_default_and_unit(dde):
-    from pipeline.terrain import describe_types
+    from dde.terrain import describe_types
 
     out = dde("list", "terrains").stdout
     for t in describe_types():
@@ -377,7 +377,7 @@ def test_list_terrains_shows_every_parameter_with_default_and_unit(dde):
 
 
 def test_list_formulations_shows_gains_with_defaults_units_and_solvers(dde):
-    from pipeline.mechanics.formulations import FORMULATION_DOCS
+    from dde.mechanics.formulations import FORMULATION_DOCS
 
     out = dde("list", "formulations").stdout
     for name, doc in FORMULATION_DOCS.items():
@@ -389,7 +389,7 @@ def test_list_formulations_shows_gains_with_defaults_units_and_solvers(dde):
 
 
 def test_list_solvers_shows_the_solver_section_keys(dde):
-    from pipeline.spec.schema import SolverSection
+    from dde.spec.schema import SolverSection
 
     out = dde("list", "solvers").stdout
     for key, field in SolverSection.model_fields.items():

@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.control.collocation import Problem, Signal, coefficients, evaluate_table, solve
+from dde.control.collocation import Problem, Signal, coefficients, evaluate_table, solve
 
 
 def _args(nx: int, nc: int):

@@ -1,4 +1,4 @@
-"""Tests of pipeline.control.controllability: ctrb (3.37), ranks, Kalman decomposition
+"""Tests of dde.control.controllability: ctrb (3.37), ranks, Kalman decomposition
 (3.38-3.42)."""
 
 from __future__ import annotations
@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from pipeline.control.controllability import (
+from dde.control.controllability import (
     controllability_rank,
     ctrb,
     kalman_decomposition,
     uncontrollable_directions,
 )
-from pipeline.control.lqr import lqr
+from dde.control.lqr import lqr
 
 METHODS = ["staircase", "pbh", "scaled", "svd"]
 

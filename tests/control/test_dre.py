@@ -1,13 +1,13 @@
 """The Riccati differential equation on sampled A(t), B(t) with a CasADi right-hand side
-(pipeline.control.dre): analytic scalar solution, the numpy implementation, the Jacobian."""
+(dde.control.dre): analytic scalar solution, the numpy implementation, the Jacobian."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pipeline.control.dre import riccati_functions, riccati_ode_sampled
-from pipeline.control.lqr import _riccati_residual, lqr, riccati_ode
-from pipeline.control.tvlqr import _interp
+from dde.control.dre import riccati_functions, riccati_ode_sampled
+from dde.control.lqr import _riccati_residual, lqr, riccati_ode
+from dde.control.tvlqr import _interp
 
 
 def test_scalar_riccati_matches_the_closed_form():

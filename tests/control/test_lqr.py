@@ -1,4 +1,4 @@
-"""Tests of pipeline.control.lqr: algebraic and differential Riccati equations (3.45-3.49)."""
+"""Tests of dde.control.lqr: algebraic and differential Riccati equations (3.45-3.49)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg as sla
 from scipy.integrate import quad_vec
 
-from pipeline.control.lqr import _riccati_jacobian, _riccati_residual, lqr, riccati_ode
+from dde.control.lqr import _riccati_jacobian, _riccati_residual, lqr, riccati_ode
 
 
 def _random_system(rng: np.random.Generator, n: int, m: int):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from pipeline.control.reference import reference_from_spec
-from pipeline.errors import SpecError
-from pipeline.paths import dubins_path
+from dde.control.reference import reference_from_spec
+from dde.errors import SpecError
+from dde.paths import dubins_path
 
 DUBINS = {"type": "dubins", "start": [0.0, 0.0, 0.0], "goal": [30.0, 30.0, 0.0], "radius": 6.0,
           "speed": 2.0, "hold": 2.0}

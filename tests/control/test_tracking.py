@@ -1,9 +1,9 @@
-"""Path tracking errors (pipeline.control.tracking) against analytic cases."""
+"""Path tracking errors (dde.control.tracking) against analytic cases."""
 
 import numpy as np
 import pytest
 
-from pipeline.control.tracking import curvature_change_mask, project_onto_path, tracking_metrics
+from dde.control.tracking import curvature_change_mask, project_onto_path, tracking_metrics
 
 T = np.linspace(0.0, 10.0, 1001)
 R, V = 5.0, 2.0

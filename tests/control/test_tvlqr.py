@@ -1,13 +1,13 @@
-"""Tests of pipeline.control.tvlqr: frozen-time and Riccati-differential TVLQR, schedules."""
+"""Tests of dde.control.tvlqr: frozen-time and Riccati-differential TVLQR, schedules."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pipeline.control.controllability import kalman_decomposition
-from pipeline.control.lqr import lqr, riccati_ode
-from pipeline.control.tvlqr import GainSchedule, frozen_lqr_gains, riccati_tvlqr_gains
+from dde.control.controllability import kalman_decomposition
+from dde.control.lqr import lqr, riccati_ode
+from dde.control.tvlqr import GainSchedule, frozen_lqr_gains, riccati_tvlqr_gains
 
 
 def _random_orthogonal(rng, n):

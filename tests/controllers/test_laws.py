@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.run.assemble import build
+from dde.run.assemble import build
 
 
 def _wheel(desired: dict, max_step: float = 0.0) -> dict:

@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.control.linearize import Linearizer
-from pipeline.errors import SpecError
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.spec import load_spec
+from dde.control.linearize import Linearizer
+from dde.errors import SpecError
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.spec import load_spec
 
 # the repository's spec, whatever the working folder
 SPEC = Path(__file__).resolve().parents[2] / "experiments" / "fig-3.3-diffdrive-lqr.yaml"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.controllers.rough_dubins import RoughDubinsController
-from pipeline.errors import SpecError
+from dde.controllers.rough_dubins import RoughDubinsController
+from dde.errors import SpecError
 
 SPEC = {"type": "rough_dubins", "goal": [30.0, 30.0, 0.0], "alpha_rate": -10.0,
         "d_turn": 1.0}
@@ -29,7 +29,7 @@ def test_a_probe_on_the_levelled_field_measures_what_a_probe_on_flat_ground_does
     bump height 0: the same speeds and turning radius as a probe on flat ground."""
     import yaml
 
-    from pipeline.run.assemble import build
+    from dde.run.assemble import build
 
     root = __import__("pathlib").Path(__file__).parents[2]
     raw = yaml.safe_load((root / "experiments" / "ext-dubins-rough-field-open.yaml").read_text())

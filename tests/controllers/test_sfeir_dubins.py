@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.controllers import sfeir_dubins as C
-from pipeline.errors import SpecError
-from pipeline.io.summary import summary_row
-from pipeline.planners import sfeir_dubins as planner
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.spec import load_spec
+from dde.controllers import sfeir_dubins as C
+from dde.errors import SpecError
+from dde.io.summary import summary_row
+from dde.planners import sfeir_dubins as planner
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.spec import load_spec
 
 EXP = Path(__file__).resolve().parents[2] / "experiments"
 UNCORR = EXP / "fig-5.6-sfeir-dubins-uncorrected.yaml"

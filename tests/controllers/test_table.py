@@ -7,16 +7,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.control.collocation import evaluate_table
-from pipeline.controllers.table import (
+from dde.control.collocation import evaluate_table
+from dde.controllers.table import (
     TableController,
     file_digest,
     polynomial,
     read_table,
     write_table,
 )
-from pipeline.errors import SpecError
-from pipeline.run.assemble import build
+from dde.errors import SpecError
+from dde.run.assemble import build
 
 BREAKS = np.array([0.0, 0.5, 1.25, 2.0])
 COEF = {"tau_x": np.array([[1.0, 2.0], [3.0, -1.0], [0.5, 0.25]])}

@@ -34,7 +34,7 @@ def result(tmp_path_factory):
     import matplotlib
 
     matplotlib.use("Agg")
-    import pipeline as dde
+    import dde
 
     work = tmp_path_factory.mktemp("doc")
     dde.run(SPEC, {"horizon.t_end": 1.0}, out=work / FOLDER, recording=False)
@@ -46,7 +46,7 @@ def test_example_runs(index, result, monkeypatch):
     monkeypatch.chdir(result)
     scope: dict = {}
     exec(compile(examples()[index], f"{DOC.name} example {index + 1}", "exec"), scope)  # noqa: S102
-    from pipeline.io.hdf5 import read_trajectory
+    from dde.io.hdf5 import read_trajectory
 
     traj, _ = read_trajectory(result / FOLDER / "trajectory.h5")
     if "df" in scope:  # the pandas table holds the states by name, time as the index

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.figures import ext_montecarlo as mc
+from dde.figures import ext_montecarlo as mc
 
 
 def _closed(endpoints, statuses=None, residual=1e-8):

@@ -34,7 +34,7 @@ if pid == 0:
     resource.setrlimit(resource.RLIMIT_AS, ({ADDRESS_SPACE}, {ADDRESS_SPACE}))
     resource.setrlimit(resource.RLIMIT_CPU, ({CPU_SECONDS}, {CPU_SECONDS}))
     os.execv(sys.executable, [sys.executable, "-c",
-                              "from pipeline.cli import main; main()", *args])
+                              "from dde.cli import main; main()", *args])
 _, status, usage = os.wait4(pid, 0)  # bounded by RLIMIT_CPU, not a clock
 with open(report, "w") as f:
     json.dump({{"code": os.waitstatus_to_exitcode(status), "maxrss": usage.ru_maxrss}}, f)

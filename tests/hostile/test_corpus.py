@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
+from dde.cli.main import app
 from tests.hostile.corpus import CASES, NUMERIC_CASES, Case, materialize
 
 

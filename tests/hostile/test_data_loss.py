@@ -13,7 +13,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
+from dde.cli.main import app
 from tests.hostile.corpus import PEND, WHEEL
 
 NAME = PEND["name"]
@@ -50,12 +50,12 @@ def _interrupt_then(original):
 
 
 PHASES = {  # phase -> (module, function) interrupted on entry
-    "build": ("pipeline.run.assemble", "_assemble"),
-    "integrate": ("pipeline.simulate.run", "integrate_segment"),
-    "write-hdf5": ("pipeline.io.hdf5", "write_trajectory"),
-    "write-recording": ("pipeline.io.recording", "write_recording"),
-    "write-table": ("pipeline.run.single", "write_summary"),
-    "publish": ("pipeline.io.store", "_renameat2"),
+    "build": ("dde.run.assemble", "_assemble"),
+    "integrate": ("dde.simulate.run", "integrate_segment"),
+    "write-hdf5": ("dde.io.hdf5", "write_trajectory"),
+    "write-recording": ("dde.io.recording", "write_recording"),
+    "write-table": ("dde.run.single", "write_summary"),
+    "publish": ("dde.io.store", "_renameat2"),
 }
 
 
@@ -121,8 +121,8 @@ def test_a_name_never_replaces_another_kind_of_result(victim, tmp_path, monkeypa
 
 
 def test_an_edited_heightmap_and_a_deleted_trajectory_rerun(tmp_path, monkeypatch):
-    from pipeline.run.assemble import resolve
-    from pipeline.spec import load_spec
+    from dde.run.assemble import resolve
+    from dde.spec import load_spec
 
     monkeypatch.chdir(tmp_path)
     np.save(tmp_path / "ground.npy", np.zeros((6, 6)))
@@ -142,8 +142,8 @@ def test_an_edited_heightmap_and_a_deleted_trajectory_rerun(tmp_path, monkeypatc
 
 
 def test_a_symlink_planted_at_the_sweep_lock_is_never_written_through(tmp_path):
-    from pipeline.errors import SpecError
-    from pipeline.io.store import FolderLock
+    from dde.errors import SpecError
+    from dde.io.store import FolderLock
 
     (tmp_path / "victim.txt").write_text("precious")
     (tmp_path / "sweep").mkdir()

@@ -19,7 +19,7 @@ import yaml
 from tests.helpers import cpu_seconds
 from tests.hostile.corpus import WHEEL
 
-CMD = [sys.executable, "-c", "from pipeline.cli import main; main()"]
+CMD = [sys.executable, "-c", "from dde.cli import main; main()"]
 SIGNAL_AT_CPU_S = 6.0  # past start-up, derivation and compilation: integrating
 CPU_LIMIT_S = 40  # the full run needs ~100 s of CPU: a run that goes on is killed
 
@@ -64,8 +64,8 @@ def test_sigint_inside_casadi_stops_a_long_heightmap_run(tmp_path):
 
 def test_an_interrupt_reported_as_an_rhs_failure_is_an_interrupt(monkeypatch):
     """The branch itself: CasADi's RuntimeError naming KeyboardInterrupt is raised as one."""
-    from pipeline.run.assemble import build
-    from pipeline.simulate import integrators
+    from dde.run.assemble import build
+    from dde.simulate import integrators
 
     b = build({**WHEEL, "horizon": {"t_end": 0.1, "dt": 0.01}})
     exp = b.experiment
@@ -77,7 +77,7 @@ def test_an_interrupt_reported_as_an_rhs_failure_is_an_interrupt(monkeypatch):
 
     monkeypatch.setattr(integrators.ca, "integrator", lambda *a, **k: Interrupted())
     exp.loop._cache.clear()
-    from pipeline.simulate.run import simulate
+    from dde.simulate.run import simulate
 
     with pytest.raises(KeyboardInterrupt):
         simulate(exp)

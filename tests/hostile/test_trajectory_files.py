@@ -13,7 +13,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
+from dde.cli.main import app
 from tests.hostile.corpus import PEND
 
 

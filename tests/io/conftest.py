@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.simulate.trajectory import Trajectory
+from dde.simulate.trajectory import Trajectory
 from tests.helpers import once_per_run
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.io.hdf5 import (
+from dde.io.hdf5 import (
     FORMAT_VERSION,
     RESERVED_ATTRS,
     read_trajectory,

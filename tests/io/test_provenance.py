@@ -10,7 +10,7 @@ from importlib import metadata
 import h5py
 import pytest
 
-from pipeline.version import __version__
+from dde.version import __version__
 
 pytestmark = pytest.mark.usefixtures("workdir")
 

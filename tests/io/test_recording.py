@@ -10,7 +10,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from pipeline.io.recording import (
+from dde.io.recording import (
     TIMELINE,
     _Frames,
     _frames,
@@ -20,7 +20,7 @@ from pipeline.io.recording import (
     read_recording_timelines,
     write_recording,
 )
-from pipeline.models.scene import Body, Points, Ring, Scene, Segments
+from dde.models.scene import Body, Points, Ring, Scene, Segments
 
 STATE_AND_INPUT_PLOTS = {  # one entity per group: positions [m], angles [rad], ...
     "plots/positions",

@@ -1,4 +1,4 @@
-"""The recording's own Arrow writer (pipeline.io.recording_arrow): every component it
+"""The recording's own Arrow writer (dde.io.recording_arrow): every component it
 writes is the one rerun's archetypes write (descriptor, Arrow type, values), its
 blueprint is the one rerun's blueprint API writes, and writing a recording imports
 neither the rerun package nor pandas."""
@@ -15,8 +15,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from pipeline.io import recording_arrow as ra
-from pipeline.io.recording import GROUPS, _blueprint, write_recording
+from dde.io import recording_arrow as ra
+from dde.io.recording import GROUPS, _blueprint, write_recording
 
 RNG = np.random.default_rng(7)
 POINTS = RNG.standard_normal((5, 3))
@@ -195,9 +195,9 @@ def test_writing_a_recording_imports_neither_rerun_nor_pandas(tmp_path):
     script = f"""
 import sys
 import numpy as np
-from pipeline.io.recording import write_recording
-from pipeline.models.scene import Ring, Scene
-from pipeline.simulate.trajectory import Trajectory
+from dde.io.recording import write_recording
+from dde.models.scene import Ring, Scene
+from dde.simulate.trajectory import Trajectory
 t = np.linspace(0.0, 1.0, 11)
 traj = Trajectory(t=t, state=np.c_[t, np.sin(t)], state_names=["x", "theta"],
                   state_units=["m", "rad"], inputs=np.c_[np.cos(t)], input_names=["tau_x"])

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.io.recording import check_result_recording, read_recording_entities
-from pipeline.models import MODELS
+from dde.io.recording import check_result_recording, read_recording_entities
+from dde.models import MODELS
 
 # under pytest-xdist one worker runs the whole module: its fixture runs and records
 # one experiment per model, once
@@ -37,7 +37,7 @@ def test_every_model_has_a_recording_case():
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    import pipeline as dde
+    import dde
 
     out = {}
     root = tmp_path_factory.mktemp("recordings")
@@ -68,8 +68,8 @@ def test_the_check_sees_a_missing_transform(recorded, tmp_path):
     """check_result_recording is not vacuous: a recording without the bodies fails."""
     import shutil
 
-    from pipeline.io.hdf5 import read_trajectory
-    from pipeline.io.recording import write_recording
+    from dde.io.hdf5 import read_trajectory
+    from dde.io.recording import write_recording
 
     folder = tmp_path / "broken"
     shutil.copytree(recorded["flexible_wheel_2d"], folder)

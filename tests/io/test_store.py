@@ -90,7 +90,7 @@ def test_a_deleted_or_edited_output_makes_the_result_stale(dde, workdir):
 def test_an_edited_heightmap_changes_the_spec_hash(workdir):
     import numpy as np
 
-    from pipeline.run.assemble import resolve
+    from dde.run.assemble import resolve
 
     grid = workdir / "ground.npy"
     raw = {"name": "hm", "model": {"name": "flexible_wheel_2d"},
@@ -106,8 +106,8 @@ def test_an_edited_heightmap_changes_the_spec_hash(workdir):
 def test_numbers_are_never_rounded_into_another_meaning():
     import pytest as _pytest
 
-    from pipeline.errors import SpecError
-    from pipeline.run.assemble import resolve
+    from dde.errors import SpecError
+    from dde.run.assemble import resolve
 
     base = {"name": "n", "model": {"name": "pendulum"}, "horizon": {"t_end": 0.1}}
     with _pytest.raises(SpecError, match="at least 1e-09"):
@@ -115,7 +115,7 @@ def test_numbers_are_never_rounded_into_another_meaning():
     assert resolve({**base, "solver": {"max_step": 1e-9}}).spec.solver.max_step == 1e-9
     law = {"coordinate": "x", "kp": 1.0, "desired": {
         "type": "schedule", "times": [0.5], "values": [1.0], "transition": 1e-300}}
-    from pipeline.run.assemble import build
+    from dde.run.assemble import build
 
     with _pytest.raises(SpecError, match="transition"):
         build({**base, "controller": {"type": "pd", "laws": {"tau_x": law}}})

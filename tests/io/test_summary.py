@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from pipeline.io.summary import run_markdown, write_summary
+from dde.io.summary import run_markdown, write_summary
 
 ROW = {"name": "demo", "model": "pendulum", "formulation": "baumgarte", "solver": "cvodes_bdf",
        "t_end": 10.0, "complete": True, "spec_hash": "abc", "max_abs_H": 1e-9,
@@ -73,7 +73,7 @@ def test_summary_csv_is_written_as_pandas_would(tmp_path):
     import numpy as np
     import pandas as pd
 
-    from pipeline.io.summary import write_csv
+    from dde.io.summary import write_csv
 
     rows = [{"name": "a,b \"q\"", "t_end": 0.1, "x": 1 / 3, "nan": float("nan"), "none": None,
              "ok": True, "np_ok": np.bool_(False), "n": 7, "np_n": np.int64(3),

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from pipeline.io.hdf5 import dataset_of, read_trajectory, write_trajectory
+from dde.io.hdf5 import dataset_of, read_trajectory, write_trajectory
 
 xr = pytest.importorskip("xarray")
 pytest.importorskip("h5netcdf")
@@ -84,7 +84,7 @@ def check_opens(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    import pipeline as dde
+    import dde
 
     root = tmp_path_factory.mktemp("xarray")
     return {model: dde.run(REPO / "experiments" / spec, {"horizon.t_end": 1.0},
@@ -93,7 +93,7 @@ def results(tmp_path_factory):
 
 
 def test_every_dde_model_is_covered():
-    from pipeline.models import MODELS
+    from dde.models import MODELS
 
     dde_models = {n for n in MODELS.names() if MODELS.origin(n) == "dde"}
     assert {m.split("-")[0] for m in SPECS} == dde_models
@@ -126,9 +126,9 @@ def test_to_xarray_holds_the_files_numbers_and_units(model, results):
 
 def test_constraint_units_follow_the_model():
     """Residuals in the constraint's unit, λ in J / [H] or J / ([N]·s) (2.29)."""
-    from pipeline.mechanics import derive
-    from pipeline.models import get_model
-    from pipeline.terrain import terrain_from_spec
+    from dde.mechanics import derive
+    from dde.models import get_model
+    from dde.terrain import terrain_from_spec
 
     pendulum = derive(get_model("pendulum").build(None))
     assert [c.unit for c in pendulum.system.holonomic] == ["m²"]  # x² + y² − l²

@@ -4,9 +4,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.mechanics import derive
-from pipeline.models import get_model
-from pipeline.terrain import terrain_from_spec
+from dde.mechanics import derive
+from dde.models import get_model
+from dde.terrain import terrain_from_spec
 
 BUMP = {"type": "gaussian", "center": [10.0, 0.0], "amplitude": 1.0, "sigma": [1.0, 1.0]}
 

@@ -5,10 +5,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.mechanics import derive
-from pipeline.models.common import rotation_y, rotation_z
-from pipeline.models.flexible_disk_3d import build, geometry
-from pipeline.terrain import gradient, terrain_from_spec
+from dde.mechanics import derive
+from dde.models.common import rotation_y, rotation_z
+from dde.models.flexible_disk_3d import build, geometry
+from dde.terrain import gradient, terrain_from_spec
 from tests.helpers import run, spec
 
 G, K, M, R_I = 9.81, 100.0, 1.0, 1.0

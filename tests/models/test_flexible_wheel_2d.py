@@ -49,8 +49,8 @@ def test_fig_4_4_radius_rises_on_slopes_and_returns():
 
 def test_scene_spoke_turns_with_the_wheel():
     """The replay's spoke is rim point 0 of 4.4 and turns the way the wheel rolls."""
-    from pipeline.io.recording import _ring_geometry
-    from pipeline.models.flexible_wheel_2d import scene
+    from dde.io.recording import _ring_geometry
+    from dde.models.flexible_wheel_2d import scene
 
     tr, b = run(spec("flexible_wheel_2d", 2.0, 0.01, terrain={"type": "flat"}, controller=PD))
     (ring,) = scene(tr, b.experiment.params).rings

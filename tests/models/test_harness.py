@@ -26,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.mechanics.formulations import FORMULATIONS
-from pipeline.models import MODELS
-from pipeline.terrain import terrain_from_spec
+from dde.mechanics.formulations import FORMULATIONS
+from dde.models import MODELS
+from dde.terrain import terrain_from_spec
 from tests.helpers import run, spec
 
 T_END, DT = 1.0, 0.01
@@ -41,7 +41,7 @@ TAU = 0.5  # constant value of every input (moving start)
 BALANCE_RTOL = 1e-6
 
 # max |H|, |N| over the run. rest: the initial projection stops at 1e-13
-# (pipeline.simulate.initial.project_initial), measured ≤ 1.1e-14 after 1 s; bound
+# (dde.simulate.initial.project_initial), measured ≤ 1.1e-14 after 1 s; bound
 # 10 × the projection's tolerance. moving: measured ≤ 2.2e-9 (rolling_disk,
 # differentiated) for the ODE formulations and ≤ 1.0e-10 for gear, which keeps H, Ḣ, N
 # as algebraic equations solved to the IDAS tolerance; bound ~10 × the measurement.

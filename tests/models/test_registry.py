@@ -4,8 +4,8 @@ import contextlib
 
 import pytest
 
-from pipeline import identity
-from pipeline.models import MODELS
+from dde import identity
+from dde.models import MODELS
 
 
 @contextlib.contextmanager
@@ -25,7 +25,7 @@ def _edited(suffix: str):
 
 
 def _uses_common(name: str) -> bool:
-    return "pipeline.models.common" in identity.closure([MODELS[name].module_name()])
+    return "dde.models.common" in identity.closure([MODELS[name].module_name()])
 
 
 def test_the_models_that_import_the_shared_helpers_have_them_in_their_closure():

@@ -9,15 +9,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.mechanics import derive
-from pipeline.models import rough_terrain_vehicle as rv
-from pipeline.models import sfeir_flat as sf
-from pipeline.paths import WORDS
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.simulate.run import initial_vector
-from pipeline.spec import load_spec
-from pipeline.terrain import terrain_from_spec
+from dde.mechanics import derive
+from dde.models import rough_terrain_vehicle as rv
+from dde.models import sfeir_flat as sf
+from dde.paths import WORDS
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.simulate.run import initial_vector
+from dde.spec import load_spec
+from dde.terrain import terrain_from_spec
 
 EXP = Path(__file__).resolve().parents[2] / "experiments"
 BUMP = {"type": "gaussian", "center": [15.0, 0.0], "amplitude": 0.8, "sigma": [1.0, 0.8]}
@@ -256,7 +256,7 @@ def test_accelerations_from_rest_agree_with_sfeir_flat():
     # this model: the KKT solve of the engine at the rest state
     s = rv.build(terrain_from_spec({"type": "flat"}))
     e = derive(s)
-    from pipeline.mechanics.formulations import solve_accelerations
+    from dde.mechanics.formulations import solve_accelerations
 
     u = ca.SX.sym("u", 2)
     c_acc = ca.vertcat(-e.N_dot_bias, -e.H_ddot_bias)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.control.linearize import Linearizer
-from pipeline.control.lqr import lqr
-from pipeline.models import rough_terrain_vehicle as RV
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.spec import load_spec
+from dde.control.linearize import Linearizer
+from dde.control.lqr import lqr
+from dde.models import rough_terrain_vehicle as RV
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.spec import load_spec
 
 EXP = Path(__file__).resolve().parents[2] / "experiments"
 SPEC = yaml.safe_load((EXP / "ext-rough-bump-lqr.yaml").read_text())

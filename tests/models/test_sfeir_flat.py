@@ -6,8 +6,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.mechanics import derive
-from pipeline.models import sfeir_flat as sf
+from dde.mechanics import derive
+from dde.models import sfeir_flat as sf
 from tests.helpers import run, spec
 
 SOLVER = {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12}

@@ -6,12 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.analysis import simplified_3d as study
-from pipeline.mechanics import derive
-from pipeline.models import simplified_3d as S
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.spec import load_spec
+from dde.analysis import simplified_3d as study
+from dde.mechanics import derive
+from dde.models import simplified_3d as S
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.spec import load_spec
 
 EXP = Path(__file__).resolve().parents[2] / "experiments"
 PARAMS = S.build().parameter_defaults()

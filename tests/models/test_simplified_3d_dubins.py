@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.analysis import simplified_3d as study
-from pipeline.control.linearize import Linearizer
-from pipeline.models import simplified_3d as S
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.spec import load_spec
+from dde.analysis import simplified_3d as study
+from dde.control.linearize import Linearizer
+from dde.models import simplified_3d as S
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.spec import load_spec
 
 EXP = Path(__file__).resolve().parents[2] / "experiments"
 PARAMS = S.build().parameter_defaults()
@@ -30,7 +30,7 @@ def test_the_nominal_satisfies_the_dae_through_the_joins():
     assert np.ptp(q[:, 4]) > 0.1  # β̄ spans ± the lean of the two arcs
     # the contact midpoint is on the reference: Q = P − z tan β e_n
     t = np.linspace(0.0, 26.0, 521)
-    from pipeline.control.reference import reference_from_spec
+    from dde.control.reference import reference_from_spec
 
     ref = reference_from_spec(DUBINS, t, "r")
     w = q[:, 2] * np.tan(q[:, 4])

@@ -9,9 +9,9 @@ from collections.abc import Iterator
 
 import casadi as ca
 
-from pipeline.mechanics.system import SystemBuilder
-from pipeline.models import MODELS
-from pipeline.models.registry import ModelEntry, register
+from dde.mechanics.system import SystemBuilder
+from dde.models import MODELS
+from dde.models.registry import ModelEntry, register
 
 
 def _builder(name: str, axes: tuple[str, ...]):

@@ -8,13 +8,13 @@ import h5py
 import numpy as np
 import pytest
 
-from pipeline.control import collocation
-from pipeline.errors import SpecError
-from pipeline.optimize.api import optimize as optimize_spec
-from pipeline.optimize.correction import ReplayCheck, correct_by_replay
-from pipeline.optimize.problem import build_problem
-from pipeline.optimize.solve import mesh_breaks
-from pipeline.run.job import prepare
+from dde.control import collocation
+from dde.errors import SpecError
+from dde.optimize.api import optimize as optimize_spec
+from dde.optimize.correction import ReplayCheck, correct_by_replay
+from dde.optimize.problem import build_problem
+from dde.optimize.solve import mesh_breaks
+from dde.run.job import prepare
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0

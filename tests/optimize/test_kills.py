@@ -1,5 +1,5 @@
 """``dde optimize`` under signals and concurrency: the lifecycle every run has
-(pipeline.run.job.run_one) proved on real processes (docs/reliability.md).
+(dde.run.job.run_one) proved on real processes (docs/reliability.md).
 
 - SIGINT, SIGTERM or SIGKILL at random moments of ``dde optimize --force`` over a good
   optimum: the previous optimum stays complete (run.json, every file with its recorded
@@ -26,9 +26,9 @@ from pathlib import Path
 
 import yaml
 
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.io.store import is_up_to_date
-from pipeline.run.job import prepare
+from dde.io.hdf5 import read_trajectory
+from dde.io.store import is_up_to_date
+from dde.run.job import prepare
 from tests.helpers import MANY_RUNS
 
 NAME = "kill-pendulum-transfer"
@@ -45,7 +45,7 @@ SPEC = {
 KILLS = int(os.environ.get("DDE_KILLS", "20"))  # the guarantee is for at least 20
 SEED = int(os.environ.get("DDE_KILL_SEED", "20261225"))
 LANES = 2
-CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
+CMD = [sys.executable, "-c", "from dde.cli.main import main; main()"]
 HIDDEN = re.compile(rf"\.{re.escape(NAME)}(?:\.(?:tmp|old)-[0-9a-f]{{8}}|\.lock)")
 
 

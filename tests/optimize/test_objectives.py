@@ -9,8 +9,8 @@ import h5py
 import numpy as np
 import pytest
 
-from pipeline.errors import SimulationFailure
-from pipeline.optimize.api import optimize as optimize_spec
+from dde.errors import SimulationFailure
+from dde.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 
@@ -156,7 +156,7 @@ def test_minimum_time_by_bisection_brackets_the_bang_bang_time(tmp_path, monkeyp
 ])
 def test_bad_bisection_sections_name_the_field(point_mass_2d, tmp_path, final_time, field):
     """horizon.t_end = 4 s is the bisection's first time: a lower end above it is refused."""
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     spec = _tracking_spec(1.0, 0.5, 4.0)
     spec["optimize"]["final_time"] = final_time

@@ -11,11 +11,11 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
-from pipeline.control.collocation import evaluate_table
-from pipeline.controllers.table import read_table
-from pipeline.errors import SpecError
-from pipeline.optimize.api import optimize as optimize_spec
+from dde.cli.main import app
+from dde.control.collocation import evaluate_table
+from dde.controllers.table import read_table
+from dde.errors import SpecError
+from dde.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
@@ -135,8 +135,8 @@ def test_the_kind_claims_the_spec_for_every_command_and_validate_knows_the_secti
     """dde run of an optimize: spec solves it (the optimization kind claims it), a second
     run finds it up to date, dde optimize of the same spec too; dde validate checks the
     section; dde optimize of a spec without one is exit 2 naming the section."""
-    from pipeline.run.job import prepare
-    from pipeline.spec.kinds import kind_of
+    from dde.run.job import prepare
+    from dde.spec.kinds import kind_of
 
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "di.yaml"

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.optimize.api import optimize as optimize_spec
-from pipeline.spec import load_spec
+from dde.io.hdf5 import read_trajectory
+from dde.optimize.api import optimize as optimize_spec
+from dde.spec import load_spec
 
 # under pytest-xdist one worker runs the whole module: its fixture solves the NLP once
 pytestmark = pytest.mark.xdist_group("rough-bump-nlp")
@@ -35,7 +35,7 @@ def short_window(tmp_path_factory):
     res = optimize_spec(raw, out=tmp / "opt", recording=False)
     base = dict(raw)
     base.pop("optimize")
-    from pipeline.run.job import JobOptions, prepare, run_one
+    from dde.run.job import JobOptions, prepare, run_one
 
     uncorrected = run_one(prepare({**base, "name": "uncorrected"}, JobOptions(False)),
                           out=tmp / "uncorrected", force=True).trajectory
@@ -74,7 +74,7 @@ def test_table_and_figure_read_the_replay(short_window, tmp_path):
 
     import pandas as pd
 
-    from pipeline.figures import REGISTRY
+    from dde.figures import REGISTRY
 
     res, tmp, _ = short_window
     results = tmp_path / "results"

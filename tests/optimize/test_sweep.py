@@ -12,11 +12,11 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.batch.executors import execute_run
-from pipeline.batch.store import open_store
-from pipeline.batch.sweep import plan_from_raw, read_table, run_sweep, sweep_table
-from pipeline.cli.main import app
-from pipeline.optimize.api import optimize as optimize_spec
+from dde.batch.executors import execute_run
+from dde.batch.store import open_store
+from dde.batch.sweep import plan_from_raw, read_table, run_sweep, sweep_table
+from dde.cli.main import app
+from dde.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T = 2.0
@@ -104,7 +104,7 @@ def test_a_sweep_of_optimizations_is_one_optimum_per_point(double_integrator, tm
 def test_an_optimize_only_change_is_a_new_point(double_integrator):
     """The point's key covers the optimize: section (not only the experiment's spec_hash),
     and a bad value in it is exit 2 naming the field and the sweep point."""
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     raw = _spec()
     raw["sweep"] = {"parameters": {"optimize.intervals": [8, 16]}}
@@ -117,7 +117,7 @@ def test_an_optimize_only_change_is_a_new_point(double_integrator):
 
 
 def test_quick_raw_uses_the_sections_quick_keys_and_keeps_the_horizon():
-    from pipeline.optimize.kind import KIND
+    from dde.optimize.kind import KIND
 
     raw = {"horizon": {"t_end": 10.0}, "optimize": {"intervals": 50, "quick": {"intervals": 5}}}
     q = KIND.quick(raw)
@@ -192,7 +192,7 @@ def test_dde_optimize_with_overrides_writes_its_own_folder(double_integrator, tm
 def test_d_bound_figure_draws_from_the_sweep_table_only(tmp_path):
     import pandas as pd
 
-    from pipeline.figures import REGISTRY
+    from dde.figures import REGISTRY
 
     rows = [{"run": i, "status": "ok", "optimize.bounds.d": json.dumps([-d, d]),
              "objective": 0.005 / d, "replay_effort": 0.005 / d, "ipopt_iterations": 50,

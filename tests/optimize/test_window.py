@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.control.collocation import evaluate_table
-from pipeline.controllers.table import read_table
-from pipeline.errors import SpecError
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.optimize.api import optimize as optimize_spec
+from dde.control.collocation import evaluate_table
+from dde.controllers.table import read_table
+from dde.errors import SpecError
+from dde.io.hdf5 import read_trajectory
+from dde.optimize.api import optimize as optimize_spec
 from tests.optimize.point_masses import point_mass_model
 
 T, START, END, X_END = 4.0, 1.0, 3.0, 1.5
@@ -87,7 +87,7 @@ def test_a_held_table_would_not_coast(double_integrator, tmp_path, monkeypatch):
     the last one after the window; the mass misses the target (what ``base`` prevents)."""
     monkeypatch.chdir(tmp_path)
     optimize_spec(_spec(), out=tmp_path / "w")
-    from pipeline.run.job import JobOptions, prepare, run_one
+    from dde.run.job import JobOptions, prepare, run_one
 
     replay = yaml.safe_load((tmp_path / "w" / "replay.yaml").read_text())
     replay["controller"]["outside"] = "hold"

@@ -1,4 +1,4 @@
-"""Tests for pipeline.paths.dubins (thesis Fig. 3.3 and 5.1.2, Dubins path following)."""
+"""Tests for dde.paths.dubins (thesis Fig. 3.3 and 5.1.2, Dubins path following)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pipeline.paths import WORDS, DubinsPath, PathSamples, all_words, dubins_path, wrap_angle
+from dde.paths import WORDS, DubinsPath, PathSamples, all_words, dubins_path, wrap_angle
 
 TOL = 1e-9
 TURN = {"L": 1.0, "S": 0.0, "R": -1.0}

@@ -25,10 +25,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.io.store import _swap_into_place, destination_lock
-from pipeline.run.assemble import build
-from pipeline.spec import load_spec
+from dde.io.hdf5 import read_trajectory
+from dde.io.store import _swap_into_place, destination_lock
+from dde.run.assemble import build
+from dde.spec import load_spec
 from tests.helpers import MANY_RUNS, wheel_pd_controller
 
 pytestmark = MANY_RUNS  # several dde runs or publishers at once
@@ -42,7 +42,7 @@ SPEC = {
     "horizon": {"t_end": 5.0, "dt": 0.002},
     "outputs": {"rerun": False},
 }
-CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
+CMD = [sys.executable, "-c", "from dde.cli.main import main; main()"]
 
 
 def start(cwd: Path, *args: str) -> subprocess.Popen:

@@ -24,7 +24,7 @@ import pytest
 import yaml
 
 TIME_ATTRS = {"created", "wall_s", "stats", "timings", "provenance"}  # + how it was run
-CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
+CMD = [sys.executable, "-c", "from dde.cli.main import main; main()"]
 
 SPECS = {
     "wheel-bump": {
@@ -209,8 +209,8 @@ def test_chunking_ignores_wall_time(monkeypatch, tmp_path):
     model size, never from timings: a slow machine gives the same bits."""
     import numpy as np
 
-    import pipeline.simulate.run as run_mod
-    from pipeline.run.assemble import build
+    import dde.simulate.run as run_mod
+    from dde.run.assemble import build
 
     spec = {"name": "chunks", "model": {"name": "pendulum"},
             "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 5.0, "dt": 0.01}}

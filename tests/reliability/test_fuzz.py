@@ -6,9 +6,9 @@ traceback, an "internal error", a hang, or a file outside the output folder.
 
 Two layers, so the file stays fast in CI:
 
-- in-process (most examples): ``pipeline.spec.load_spec`` + ``pipeline.run.assemble.build``
+- in-process (most examples): ``dde.spec.load_spec`` + ``dde.run.assemble.build``
   must raise :class:`SpecError` only (or succeed);
-- through the real CLI (``typer.testing.CliRunner`` on ``pipeline.cli.main.app``, fewer
+- through the real CLI (``typer.testing.CliRunner`` on ``dde.cli.main.app``, fewer
   examples, very short horizons), each in a fresh directory that is checked
   afterwards for files outside ``results/<name>`` and ``results/<name>-failed``.
 
@@ -34,9 +34,9 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from pipeline.errors import SpecError
-from pipeline.run.assemble import build
-from pipeline.spec import load_spec, short
+from dde.errors import SpecError
+from dde.run.assemble import build
+from dde.spec import load_spec, short
 from tests.helpers import hang_guard
 
 REPO = Path(__file__).resolve().parents[2]
@@ -120,7 +120,7 @@ BASES: dict[str, dict] = {
 
 def test_bases_are_valid_and_run(tmp_path, monkeypatch):
     """The fuzz mutates specs that are valid to start with (else it tests nothing)."""
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     monkeypatch.chdir(tmp_path)
     for key, base in BASES.items():
@@ -260,7 +260,7 @@ TAGS = [
     "!!python/object/new:os.system ['touch pwned']",
     "!!python/name:os.system",
     "!!python/module:os",
-    "!!python/object:pipeline.spec.Spec {}",
+    "!!python/object:dde.spec.Spec {}",
     "!!python/tuple [1, 2]",
     "!!binary aGVsbG8=",
     "!!binary '!!!not base64'",
@@ -485,7 +485,7 @@ def _is_hang(exc: BaseException | None) -> bool:
 def check_cli(text: str | bytes, extra: list[str], parent: Path, guard_s: float = CLI_GUARD_S,
               hang_is_known: bool = False) -> int:
     """Run ``dde run`` in a fresh directory inside ``parent``; check the outcome."""
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     before_parent = set(os.listdir(parent))
     work = Path(tempfile.mkdtemp(dir=parent))
@@ -689,7 +689,7 @@ def pathdir(tmp_path, monkeypatch):
 
 
 def _run(*args):
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     return CliRunner().invoke(app, ["run", "spec.yaml", "-q", "--no-rerun", *map(str, args)])
 
@@ -737,7 +737,7 @@ def test_a_symlink_to_another_result_is_not_followed_either(pathdir):
     work, _ = pathdir
     other = dict(BASES["pendulum"], name="other")
     (work / "other.yaml").write_text(yaml.safe_dump(other))
-    from pipeline.cli.main import app
+    from dde.cli.main import app
 
     assert CliRunner().invoke(app, ["run", "other.yaml", "-q"]).exit_code == 0
     before = (work / "results" / "other" / "trajectory.h5").read_bytes()

@@ -28,10 +28,10 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.errors import SimulationFailure
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.run.assemble import build
-from pipeline.spec import load_spec
+from dde.errors import SimulationFailure
+from dde.io.hdf5 import read_trajectory
+from dde.run.assemble import build
+from dde.spec import load_spec
 from tests.helpers import hang_guard
 
 pytestmark = [pytest.mark.usefixtures("workdir"),
@@ -215,7 +215,7 @@ def test_impossible_initial_state_keeps_the_given_state_at_t0(dde, workdir):
 
 
 def test_failure_through_the_api_names_the_partial_folder(workdir):
-    from pipeline.run.job import run_spec
+    from dde.run.job import run_spec
 
     path = write(workdir, CASES["stiff-spring-loose-tolerance"][0])
     with pytest.raises(SimulationFailure) as info:
@@ -254,7 +254,7 @@ GEAR_DISK = disk(formulation={"method": "gear"}, solver={"method": "idas"})
 
 def _api_outcome(spec: dict, workdir: Path, seconds: float = 10.0):
     """simulate() through the runner's API: the trajectory or the exception."""
-    from pipeline.simulate import simulate
+    from dde.simulate import simulate
 
     b = build(load_spec(write(workdir, spec)))
     with hang_guard(seconds):
@@ -266,7 +266,7 @@ def _loop_copy(workdir: Path, spec: dict | None = None):
     empty function cache, to replace functions in; x0)."""
     import dataclasses
 
-    from pipeline.simulate.run import initial_vector
+    from dde.simulate.run import initial_vector
 
     exp = build(load_spec(write(workdir, spec or pendulum()))).experiment
     return exp, dataclasses.replace(exp.loop, _cache={}), initial_vector(exp)
@@ -303,7 +303,7 @@ def test_bug_scipy_non_finite_initial_value(dde, workdir):
 
 @pytest.mark.parametrize("method", [*SCIPY, "idas"])
 def test_scipy_integrators_refuse_a_non_finite_initial_state(method, workdir):
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     exp, loop, x0 = _loop_copy(workdir, GEAR_DISK if method == "idas" else None)
     x0[exp.fos.state_names.index("x_dot")] = np.inf
@@ -330,7 +330,7 @@ def test_a_non_finite_jacobian_stops_the_solve(method, workdir):
     """The Jacobian callback is guarded too (a healthy right-hand side, a NaN Jacobian)."""
     import casadi as ca
 
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     exp, loop, x0 = _loop_copy(workdir)
     jac = exp.loop.function("jac")
@@ -370,7 +370,7 @@ def hang_outcomes(tmp_path_factory) -> dict[str, int | None]:
         path = work / f"{method}.yaml"
         path.write_text(yaml.safe_dump(spec))
         procs[method] = subprocess.Popen(
-            [sys.executable, "-c", "from pipeline.cli.main import main; main()", "run", str(path),
+            [sys.executable, "-c", "from dde.cli.main import main; main()", "run", str(path),
              "-q"], cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             preexec_fn=_cpu_limit)
     out: dict[str, int | None] = {}
@@ -409,7 +409,7 @@ def test_every_scipy_method_stops_on_the_overflowing_state(method, workdir):
 def test_scipy_step_budget_is_max_num_steps_between_output_samples(workdir):
     """As SUNDIALS' mxstep (CV_TOO_MUCH_WORK): at most max_num_steps steps between two
     output samples, with the time and state reached and the samples before."""
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     exp, loop, x0 = _loop_copy(workdir)
     grid = np.linspace(0.0, 0.5, 6)
@@ -431,7 +431,7 @@ def test_an_interrupt_swallowed_in_a_callback_still_stops_a_scipy_solve(method, 
     """CasADi's conversion of numpy arguments (``DM_from_array``) has a bare
     ``except:``: a KeyboardInterrupt raised by the SIGINT/SIGTERM handler while it
     runs is lost, and a long scipy solve went on. The next callback re-raises it."""
-    from pipeline.simulate.integrators import SolverOptions, integrate_segment
+    from dde.simulate.integrators import SolverOptions, integrate_segment
 
     exp, loop, x0 = _loop_copy(workdir, GEAR_DISK if method == "idas" else None)
     name = "residual" if method == "idas" else "rhs"
@@ -496,7 +496,7 @@ def test_samples_reached_before_an_integrator_failure_are_kept(workdir, monkeypa
     """An integrator that fails mid-chunk hands back the samples it reached: simulate()
     keeps them (trimmed like any chunk), so the partial trajectory ends at the failure,
     not at the previous chunk boundary."""
-    import pipeline.simulate.run as run_mod
+    import dde.simulate.run as run_mod
 
     real = run_mod.integrate_segment
     calls = []
@@ -526,7 +526,7 @@ def test_a_casadi_failure_late_in_a_merged_chunk_keeps_the_samples_before_it(wor
     """CasADi's integrators return no samples when they fail; the chunk is integrated
     again in pieces, so the partial trajectory ends just before the failure instead of
     at the previous chunk boundary (with merging: t = 0 for a cheap run)."""
-    import pipeline.simulate.run as run_mod
+    import dde.simulate.run as run_mod
 
     real = run_mod.integrate_segment
     T_FAIL = 3.0

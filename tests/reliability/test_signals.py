@@ -34,12 +34,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.errors import SpecError
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.io.store import clean_debris, destination_lock
-from pipeline.run.assemble import build
-from pipeline.run.job import run_spec
-from pipeline.spec import load_spec
+from dde.errors import SpecError
+from dde.io.hdf5 import read_trajectory
+from dde.io.store import clean_debris, destination_lock
+from dde.run.assemble import build
+from dde.run.job import run_spec
+from dde.spec import load_spec
 from tests.helpers import MANY_RUNS, cpu_seconds, wheel_pd_controller
 
 NAME = "kill-wheel"
@@ -58,7 +58,7 @@ SEED = int(os.environ.get("DDE_KILL_SEED", "20241213"))
 LANES = 2
 SOLVE_CPU_LIMIT_S = 60  # RLIMIT_CPU of a run meant to be stopped by a signal (minutes of CPU)
 DEBRIS = re.compile(rf"\.{re.escape(NAME)}(?:\.(?:tmp|old)-[0-9a-f]{{8}}|\.lock)")
-CMD = [sys.executable, "-c", "from pipeline.cli.main import main; main()"]
+CMD = [sys.executable, "-c", "from dde.cli.main import main; main()"]
 
 
 def dde_proc(cwd: Path, *args: str) -> subprocess.Popen:
@@ -263,8 +263,8 @@ def test_clean_debris_handles_symlinks_without_following(tmp_path):
 @pytest.mark.parametrize("stage", ["hdf5", "summary", "spec", "swap"])
 def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
     """In-process: an interrupt at any stage leaves the earlier result and no debris."""
-    import pipeline.io.store as store
-    import pipeline.run.single as runner
+    import dde.io.store as store
+    import dde.run.single as runner
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
@@ -276,7 +276,7 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
         raise KeyboardInterrupt
 
     if stage == "hdf5":
-        monkeypatch.setattr("pipeline.io.hdf5._write_root_attrs", boom)
+        monkeypatch.setattr("dde.io.hdf5._write_root_attrs", boom)
     elif stage == "summary":
         monkeypatch.setattr(runner, "write_summary", boom)
     elif stage == "spec":
@@ -291,7 +291,7 @@ def test_keyboard_interrupt_at_each_write_stage(stage, tmp_path, monkeypatch):
 
 def test_swap_without_renameat2_rolls_back_on_failure(tmp_path, monkeypatch):
     """The portable two-rename swap restores the old result if the second rename fails."""
-    import pipeline.io.store as store
+    import dde.io.store as store
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
@@ -386,7 +386,7 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
     """CasADi's SWIG layer turns a KeyboardInterrupt raised while it converts
     arguments into NotImplementedError; a Fortran callback may drop it. Either way
     the run ends in KeyboardInterrupt (exit 130) and writes nothing."""
-    from pipeline.simulate.run import simulate as real
+    from dde.simulate.run import simulate as real
 
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
@@ -400,7 +400,7 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
                 raise NotImplementedError("Wrong number or type of arguments") from None
         return real(exp, progress)
 
-    monkeypatch.setattr("pipeline.simulate.run.simulate", swallowing)
+    monkeypatch.setattr("dde.simulate.run.simulate", swallowing)
     with pytest.raises(KeyboardInterrupt):
         run_spec(path, recording=False)
     assert listing(tmp_path) == set()
@@ -408,7 +408,7 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
 
 
 def test_an_early_interrupt_exits_130(monkeypatch):
-    import pipeline.cli.main as cli
+    import dde.cli.main as cli
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

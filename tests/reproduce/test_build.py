@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import yaml
 
-from pipeline.reproduce import build as reproduce
+from dde.reproduce import build as reproduce
 
 SWEEP = {"name": "tiny-point", "model": {"name": "pendulum"},
          "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 0.2, "dt": 0.01},

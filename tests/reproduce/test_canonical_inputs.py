@@ -10,15 +10,15 @@ from pathlib import Path
 
 import pytest
 
-import pipeline.figures as figures
-from pipeline.figures.base import NotCanonical, load
-from pipeline.io.store import is_up_to_date
-from pipeline.reproduce import build as reproduce
-from pipeline.reproduce.report import Failure
-from pipeline.run import single
-from pipeline.run.assemble import build
-from pipeline.run.job import run_spec
-from pipeline.spec import load_spec
+import dde.figures as figures
+from dde.figures.base import NotCanonical, load
+from dde.io.store import is_up_to_date
+from dde.reproduce import build as reproduce
+from dde.reproduce.report import Failure
+from dde.run import single
+from dde.run.assemble import build
+from dde.run.job import run_spec
+from dde.spec import load_spec
 
 pytestmark = pytest.mark.usefixtures("workdir")
 
@@ -68,7 +68,7 @@ def test_reproduce_reruns_a_non_canonical_result_even_with_the_canonical_hash(
     assert task is not None and task[3]["canonical_only"] is True  # not up to date for it
     assert "rerunning" in capsys.readouterr().err
     # the rerun as reproduce runs it (the worker's execute_run) makes it canonical
-    from pipeline.batch.executors import execute_run
+    from dde.batch.executors import execute_run
 
     assert execute_run(*task)["status"] == "ok"
     assert run_json(folder)["canonical"] is True

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import yaml
 
-import pipeline.figures as figures
-from pipeline.figures import BEYOND_VERDICTS, VERDICTS, Outcome
-from pipeline.figures.base import Entry
-from pipeline.registry import Registry
-from pipeline.reproduce import build as reproduce
-from pipeline.reproduce.report import Failure, anchor, tally
+import dde.figures as figures
+from dde.figures import BEYOND_VERDICTS, VERDICTS, Outcome
+from dde.figures.base import Entry
+from dde.registry import Registry
+from dde.reproduce import build as reproduce
+from dde.reproduce.report import Failure, anchor, tally
 
 ROOT = Path(__file__).resolve().parents[2]
 ERRATA = ROOT / "docs" / "errata.md"
@@ -61,7 +61,7 @@ def _errata_literals() -> list[tuple[str, str]]:
 
 
 def test_every_errata_reference_is_a_heading_of_docs_errata():
-    from pipeline.figures.calibrated import CALIBRATED
+    from dde.figures.calibrated import CALIBRATED
 
     refs = _errata_literals() + [("calibrated.py", c.errata) for c in CALIBRATED if c.errata]
     assert len(refs) >= 8
@@ -74,7 +74,7 @@ def test_the_issues_named_entries_are_judged_honestly():
     'reproduced' / 'in shape' if their claim holds; Fig. 4.10 is a schematic."""
     import inspect
 
-    from pipeline.figures import chapter4, chapter4_3d, chapter5_3
+    from dde.figures import chapter4, chapter4_3d, chapter5_3
 
     src = inspect.getsource(chapter4.fig_4_2)
     assert "claim_holds = ts <= 0.25 and overshoot <= 0.02" in src
@@ -314,7 +314,7 @@ def test_quick_cuts_a_sampled_sweep_to_a_handful_of_draws(tmp_path):
     to QUICK_DRAWS, its grid axes are thinned like a grid sweep's."""
     import yaml
 
-    from pipeline.batch.sweep import plan_from_raw
+    from dde.batch.sweep import plan_from_raw
 
     spec = {"name": "mc-point", "model": {"name": "pendulum"},
             "initial": {"q": {"x": 1.0, "y": 0.0}}, "horizon": {"t_end": 2.0, "dt": 0.01},
@@ -338,7 +338,7 @@ def test_quick_cuts_a_sampled_sweep_to_a_handful_of_draws(tmp_path):
 def test_the_shipped_monte_carlo_sweeps_draw_the_same_goals_for_both_loops():
     """Closed and open loop meet the same random problems: the goal draws are the same
     columns of the same seeded generator (docs/extensions.md, Monte Carlo)."""
-    from pipeline.batch.sweep import plan_sweep
+    from dde.batch.sweep import plan_sweep
 
     closed, opened = (plan_sweep(ROOT / "experiments" / "sweeps" / f"ext-montecarlo-{n}.yaml",
                                  design=False) for n in ("lqr", "open"))

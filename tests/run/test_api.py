@@ -33,22 +33,22 @@ def test_the_from_python_snippet_runs(tmp_path, monkeypatch):
     assert balance.abs().max() < 1e-6 * max(1.0, df["energy"].abs().max())
 
 
-def test_import_pipeline_loads_nothing_heavy():
-    code = ("import sys, pipeline; heavy = [m for m in ('casadi', 'scipy', 'pandas', 'rerun',"
-            " 'pipeline.run.api') if m in sys.modules]; print(heavy)")
+def test_import_dde_loads_nothing_heavy():
+    code = ("import sys, dde; heavy = [m for m in ('casadi', 'scipy', 'pandas', 'rerun',"
+            " 'dde.run.api') if m in sys.modules]; print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=REPO, check=True)
     assert out.stdout.strip() == "[]"
 
 
 def test_public_names_resolve():
-    import pipeline
+    import dde
 
-    for name in pipeline.__all__:
-        assert getattr(pipeline, name) is not None, name
-    assert callable(pipeline.run) and callable(pipeline.simulate)
-    import pipeline.run.single  # noqa: F401 - importing the room keeps the name callable
+    for name in dde.__all__:
+        assert getattr(dde, name) is not None, name
+    assert callable(dde.run) and callable(dde.simulate) and callable(dde.optimize)
+    import dde.run.single  # noqa: F401 - importing the room keeps the name callable
 
-    assert callable(pipeline.run)
+    assert callable(dde.run)
     with pytest.raises(AttributeError):
-        pipeline.no_such_name  # noqa: B018
+        dde.no_such_name  # noqa: B018

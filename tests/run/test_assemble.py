@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import contextlib
 
-from pipeline import identity
-from pipeline.run import assemble as build_mod
+from dde import identity
+from dde.run import assemble as build_mod
 
 
 @contextlib.contextmanager
 def _edited(*suffixes: str):
     """The source files whose paths end with ``suffixes`` read as edited (a comment
-    appended) by the code-identity rule (pipeline.identity)."""
+    appended) by the code-identity rule (dde.identity)."""
     real = identity._source
 
     def source(path):

@@ -23,7 +23,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.spec.kinds import KINDS, kind_of
+from dde.spec.kinds import KINDS, kind_of
 
 KIND_MODULE = textwrap.dedent('''
     """A test run kind: the pendulum's measured small-oscillation period."""
@@ -32,12 +32,12 @@ KIND_MODULE = textwrap.dedent('''
 
     import numpy as np
 
-    from pipeline.config import ComponentConfig, param, typed, positive
-    from pipeline.config import validate_config
-    from pipeline.identity import code_key
-    from pipeline.io.summary import write_summary
-    from pipeline.run.assemble import resolve
-    from pipeline.run.job import Job, Outcome
+    from dde.config import ComponentConfig, param, typed, positive
+    from dde.config import validate_config
+    from dde.identity import code_key
+    from dde.io.summary import write_summary
+    from dde.run.assemble import resolve
+    from dde.run.job import Job, Outcome
 
 
     class Section(ComponentConfig):
@@ -75,7 +75,7 @@ KIND_MODULE = textwrap.dedent('''
         def execute(self, job, folder, context):
             import dataclasses
 
-            from pipeline.simulate.run import simulate
+            from dde.simulate.run import simulate
 
             built = job.payload
             cfg = built.spec.kind_sections["identify"]
@@ -134,8 +134,8 @@ def identify_kind(tmp_path, monkeypatch):
 
 
 def test_a_third_kind_is_one_module_and_an_entry_point(identify_kind, tmp_path, monkeypatch):
-    from pipeline.cli.main import app
-    from pipeline.io.store import read_record
+    from dde.cli.main import app
+    from dde.io.store import read_record
 
     monkeypatch.chdir(tmp_path)
     assert kind_of(SPEC).name == "identify" and KINDS.origin("identify") == "dde_identify:KIND"
@@ -156,7 +156,7 @@ def test_a_third_kind_is_one_module_and_an_entry_point(identify_kind, tmp_path, 
     r = CliRunner().invoke(app, ["run", "spec.yaml"])
     assert r.exit_code == 0 and "up to date" in r.output
     # the Python API: the same lifecycle, the same result
-    import pipeline as dde
+    import dde
 
     res = dde.run(SPEC)
     assert res.skipped and res.kind == "identify"
@@ -166,7 +166,7 @@ def test_a_third_kind_is_one_module_and_an_entry_point(identify_kind, tmp_path, 
 def test_a_sweep_of_the_third_kind_runs_on_spawned_workers(identify_kind, tmp_path):
     """batch/ knows nothing of the kind: a pool of spawned processes prepares and runs
     each point through run_one, the table rows are the kind's summary rows."""
-    from pipeline.batch.sweep import plan_from_raw, run_sweep
+    from dde.batch.sweep import plan_from_raw, run_sweep
 
     raw = {**SPEC, "sweep": {"name": "periods", "parameters": {"model.params.l": [0.5, 2.0]}}}
     res = run_sweep(plan_from_raw(raw), tmp_path, jobs=2)

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.errors import SimulationFailure, SpecError
-from pipeline.io.hdf5 import read_trajectory
-from pipeline.io.store import is_up_to_date
-from pipeline.run.assemble import build
-from pipeline.run.job import output_folder, run_spec, variant_name
-from pipeline.spec import load_spec
+from dde.errors import SimulationFailure, SpecError
+from dde.io.hdf5 import read_trajectory
+from dde.io.store import is_up_to_date
+from dde.run.assemble import build
+from dde.run.job import output_folder, run_spec, variant_name
+from dde.spec import load_spec
 
 pytestmark = pytest.mark.usefixtures("workdir")
 
@@ -195,7 +195,7 @@ def _explode_hdf5(monkeypatch, exc: BaseException):
         Path(path).write_bytes(b"\x89HDF half a file")
         raise exc
 
-    monkeypatch.setattr("pipeline.io.hdf5.write_trajectory", half_written)
+    monkeypatch.setattr("dde.io.hdf5.write_trajectory", half_written)
     return calls
 
 
@@ -207,7 +207,7 @@ def _explode_summary(monkeypatch, exc: BaseException):
         (Path(folder) / "summary.csv").write_text("name,spec_hash\n")
         raise exc
 
-    monkeypatch.setattr("pipeline.run.single.write_summary", half_written)
+    monkeypatch.setattr("dde.run.single.write_summary", half_written)
     return calls
 
 
@@ -357,7 +357,7 @@ def test_override_run_before_any_canonical_run_leaves_no_canonical_folder(workdi
 
 
 def test_rerun_off_skips_recordings_with_one_warning(dde, workdir, monkeypatch):
-    from pipeline.run import single
+    from dde.run import single
 
     monkeypatch.setenv("RERUN", "off")
     monkeypatch.setattr(single, "_WARNED", [])

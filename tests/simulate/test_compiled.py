@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.simulate import compiled
+from dde.simulate import compiled
 from tests.helpers import spec
 
 REPO = Path(__file__).resolve().parents[2]
@@ -36,8 +36,8 @@ def cache(tmp_path, monkeypatch):
 
 def _fresh_run(raw: dict):
     """Build and simulate ``raw`` with this process's closed-loop caches emptied."""
-    from pipeline.run import assemble
-    from pipeline.simulate import simulate
+    from dde.run import assemble
+    from dde.simulate import simulate
 
     assemble._LOOPS.clear()
     return simulate(assemble.build(raw).experiment)
@@ -76,12 +76,12 @@ def test_a_background_build_is_picked_up_by_the_next_run(cache, monkeypatch, tmp
     assert libs or pending, "a build was started"
     for job in pending:  # wait for the detached builder (bounded by its own timeout)
         key = job.stem.removeprefix("dde_")
-        subprocess.run([sys.executable, "-m", "pipeline.simulate.compile_job", key, "1"],
+        subprocess.run([sys.executable, "-m", "dde.simulate.compile_job", key, "1"],
                        cwd=REPO, env={**os.environ}, timeout=600, check=False)
     assert list(cache.glob("dde_*.so"))
     path = tmp_path / "wheel.yaml"
     path.write_text(json.dumps({**_wheel(1.0), "name": "wheel"}))
-    subprocess.run([sys.executable, "-c", "from pipeline.cli.main import main; main()", "run",
+    subprocess.run([sys.executable, "-c", "from dde.cli.main import main; main()", "run",
                     str(path), "--out", str(tmp_path / "out"), "--no-rerun", "-q"],
                    cwd=REPO, env={**os.environ}, check=True, timeout=600)
     assert json.loads((tmp_path / "out" / "run.json").read_text())["rhs_tier"] == "compiled"

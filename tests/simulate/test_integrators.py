@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
+from dde.run.assemble import build
+from dde.simulate import simulate
 
 
 def _gear_pendulum(t_end: float) -> dict:

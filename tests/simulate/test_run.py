@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.run.assemble import build
-from pipeline.simulate import simulate
-from pipeline.simulate.run import _segments
+from dde.run.assemble import build
+from dde.simulate import simulate
+from dde.simulate.run import _segments
 
 
 def _disk(t_end: float = 0.6, dt: float = 0.01, disturbances=()) -> dict:
@@ -95,7 +95,7 @@ def test_a_non_finite_output_with_a_finite_state_stops_the_run_before_it(monkeyp
     (E = m g y at m = 1.8e308 kg: test_numerics.py::test_bug_fuzz_infinite_energy_*)
     end the run at the first such sample: a failure naming them, the samples before it
     kept unchanged (an energy of inf from sample 3 on, injected here)."""
-    import pipeline.simulate.run as run_mod
+    import dde.simulate.run as run_mod
 
     clean = simulate(build(_disk()).experiment)
     real = run_mod.evaluate_outputs

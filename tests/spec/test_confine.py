@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.errors import SpecError
-from pipeline.run.assemble import resolve
-from pipeline.spec import load_spec
-from pipeline.spec.confine import SPEC_FOLDERS, allowed_roots, confine
+from dde.errors import SpecError
+from dde.run.assemble import resolve
+from dde.spec import load_spec
+from dde.spec.confine import SPEC_FOLDERS, allowed_roots, confine
 
 WHEEL = {"name": "wheel", "model": {"name": "flexible_wheel_2d"},
          "horizon": {"t_end": 0.1, "dt": 0.01}, "outputs": {"rerun": False}}
@@ -30,7 +30,7 @@ def tree(tmp_path, monkeypatch):
     np.save(tmp_path / "project" / "g.npy", np.zeros((6, 6)))
     (tmp_path / "outside" / "secret.csv").write_text("SECRET-1,1\n1,2\n")
     monkeypatch.chdir(tmp_path / "elsewhere")
-    monkeypatch.setattr("pipeline.spec.confine.SPEC_FOLDERS", set())
+    monkeypatch.setattr("dde.spec.confine.SPEC_FOLDERS", set())
     monkeypatch.delenv("DDE_SPEC_FOLDERS", raising=False)
     return tmp_path
 
@@ -62,7 +62,7 @@ def test_a_raw_spec_naming_a_file_outside_is_refused_by_resolve(tree):
     raw = heightmap(str(tree / "project" / "g.npy"))  # not loaded from there: refused too
     with pytest.raises(SpecError, match="outside"):
         resolve(raw)
-    import pipeline.spec.confine as confine_module
+    import dde.spec.confine as confine_module
 
     confine_module.SPEC_FOLDERS.add((tree / "project").resolve())
     assert resolve(raw).spec.terrain["type"] == "heightmap"
@@ -84,7 +84,7 @@ def test_confine_resolves_symlinks_and_home(tree, monkeypatch):
 def test_a_worker_process_inherits_the_spec_folders(tree, monkeypatch):
     """A sweep's local pool is spawned: each worker builds its points from raw dicts and
     knows the driver's spec folders from the environment it inherits."""
-    import pipeline.spec.confine as confine_module
+    import dde.spec.confine as confine_module
 
     spec = tree / "project" / "s.yaml"
     spec.write_text(yaml.safe_dump(heightmap(str(tree / "project" / "g.npy"))))

@@ -1,4 +1,4 @@
-"""Resource budgets computed from the spec alone (pipeline.spec.limits)."""
+"""Resource budgets computed from the spec alone (dde.spec.limits)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from pipeline.errors import SpecError
-from pipeline.run.assemble import resolve
-from pipeline.spec.limits import monitor_samples
+from dde.errors import SpecError
+from dde.run.assemble import resolve
+from dde.spec.limits import monitor_samples
 
 WHEEL = {"name": "budget", "model": {"name": "flexible_wheel_2d", "params": {
     "m": 1.0, "r0": 1.0, "k": 100.0, "g": 9.81, "mu": 10.0}},

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-import pipeline.spec.load as load
-from pipeline.errors import SpecError
+import dde.spec.load as load
+from dde.errors import SpecError
 
 
 def test_a_text_parsed_again_is_an_equal_independent_copy():

@@ -8,9 +8,9 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.cli.main import app
-from pipeline.errors import SpecError, SpecErrors
-from pipeline.run.assemble import resolve
+from dde.cli.main import app
+from dde.errors import SpecError, SpecErrors
+from dde.run.assemble import resolve
 
 FIVE_SCHEMA_ERRORS = """\
 name: five
@@ -108,7 +108,7 @@ def test_lqr_names_are_checked_without_designing(tmp_path, monkeypatch):
     and never linearizes or designs (the LQR design is not reached)."""
     from pathlib import Path
 
-    import pipeline.controllers.lqr as lqr
+    import dde.controllers.lqr as lqr
 
     def no_design(*a, **k):
         raise AssertionError("designed the controller")

@@ -1,6 +1,6 @@
 """The spec layer: YAML loading, ``extends``, ``-s`` overrides, validation, hashing.
 
-Everything here goes through ``pipeline.spec`` / ``pipeline.run.assemble`` directly;
+Everything here goes through ``dde.spec`` / ``dde.run.assemble`` directly;
 the same failures seen through the command line are in ``test_cli.py``.
 """
 
@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.errors import SpecError
-from pipeline.run.assemble import build
-from pipeline.spec import (
+from dde.errors import SpecError
+from dde.run.assemble import build
+from dde.spec import (
     MAX_ALIASES,
     MAX_SPEC_BYTES,
     apply_overrides,
@@ -88,7 +88,7 @@ def test_multiple_documents_are_refused():
     "text",
     [
         "name: !!python/object/apply:os.system ['touch pwned']\n",
-        "!!python/object:pipeline.spec.Spec {name: x}\n",
+        "!!python/object:dde.spec.Spec {name: x}\n",
         "name: !!python/name:os.system ''\n",
     ],
 )
@@ -479,7 +479,7 @@ def test_resolved_spec_is_complete():
 
 
 def test_a_misspelt_section_is_named_with_a_suggestion():
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     with pytest.raises(SpecError) as info:
         validate_structure({"name": "x", "model": {"name": "pendulum"},
@@ -489,7 +489,7 @@ def test_a_misspelt_section_is_named_with_a_suggestion():
 
 
 def test_valid_choices_are_listed_once():
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     with pytest.raises(SpecError) as info:
         validate_structure({"name": "x", "model": {"name": "pendulum"},
@@ -498,7 +498,7 @@ def test_valid_choices_are_listed_once():
 
 
 def test_a_key_given_twice_is_an_error_naming_it_and_its_lines():
-    from pipeline.errors import SpecError
+    from dde.errors import SpecError
 
     text = "name: x\nmodel: {name: pendulum}\nhorizon: {t_end: 1}\nhorizon: {t_end: 2}\n"
     with pytest.raises(SpecError) as info:

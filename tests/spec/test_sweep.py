@@ -12,11 +12,11 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from pipeline.batch.sweep import plan_sweep
-from pipeline.cli.main import app
-from pipeline.errors import SpecError
-from pipeline.run.assemble import resolve
-from pipeline.spec import load_spec, validate_structure
+from dde.batch.sweep import plan_sweep
+from dde.cli.main import app
+from dde.errors import SpecError
+from dde.run.assemble import resolve
+from dde.spec import load_spec, validate_structure
 
 BASE = {
     "name": "sweep-spec",

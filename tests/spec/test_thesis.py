@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.errors import SpecError
-from pipeline.run.assemble import resolve as resolve_spec
-from pipeline.spec import load_spec
-from pipeline.spec.thesis import catalog, experiments, experiments_root, resolve
+from dde.errors import SpecError
+from dde.run.assemble import resolve as resolve_spec
+from dde.spec import load_spec
+from dde.spec.thesis import catalog, experiments, experiments_root, resolve
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -26,7 +26,7 @@ def test_names_and_relative_paths_resolve_to_the_shipped_spec():
 
 
 def test_the_runnable_experiments_are_what_reproduce_runs():
-    from pipeline.reproduce import build as reproduce
+    from dde.reproduce import build as reproduce
 
     listed = {path.resolve() for _, path in experiments()}
     assert listed == {p.resolve() for p in reproduce.discover(REPO / "experiments")}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from pipeline.terrain import (
+from dde.terrain import (
     gradient,
     hessian,
     symbolic_parameters,

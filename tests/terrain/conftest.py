@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.terrain import terrain_from_spec
+from dde.terrain import terrain_from_spec
 
 from .cases import SAMPLE_SPECS
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.errors import SpecError
-from pipeline.terrain import GaussianTerrain, terrain_from_spec
+from dde.errors import SpecError
+from dde.terrain import GaussianTerrain, terrain_from_spec
 
 SPEC = {"type": "random_bumps", "count": 5, "x": [0.0, 10.0], "y": [-2.0, 2.0],
         "amplitude": [0.05, 0.2], "sigma": [0.8, 1.5]}

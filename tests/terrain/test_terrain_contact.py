@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pipeline.terrain import (
+from dde.terrain import (
     contact_angle,
     contact_angle_2d,
     contact_frame,
@@ -47,7 +47,7 @@ class _Plane:
 
 def _inclined(a, b):
     """z = a x + b y as a Terrain (a test-only type: the catalogue has no linear terrain)."""
-    from pipeline.terrain.base import Field, Terrain
+    from dde.terrain.base import Field, Terrain
 
     class Inclined(Terrain):
         type_name = "inclined_test_only"

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.terrain import gradient, hessian, parameter_values
+from dde.terrain import gradient, hessian, parameter_values
 
 from .cases import compiled, random_points
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.errors import SpecError
-from pipeline.terrain import FlatTerrain, GaussianTerrain, terrain_from_spec
+from dde.errors import SpecError
+from dde.terrain import FlatTerrain, GaussianTerrain, terrain_from_spec
 
 from .cases import GAUSS, STEP, heightmap_spec
 

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pipeline.terrain import (
+from dde.terrain import (
     TERRAINS,
     FlatTerrain,
     GaussianTerrain,

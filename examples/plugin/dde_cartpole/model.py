@@ -24,8 +24,8 @@ import sys
 import casadi as ca
 import numpy as np
 
-from pipeline.mechanics.system import MechanicalSystem, SystemBuilder
-from pipeline.models.registry import ModelEntry
+from dde.mechanics.system import MechanicalSystem, SystemBuilder
+from dde.models.registry import ModelEntry
 
 CART_WIDTH, CART_HEIGHT = 0.4, 0.2  # drawing only, m
 
@@ -67,7 +67,7 @@ def momentum_x(traj, params: dict) -> np.ndarray:
 
 def scene(traj, params, terrain=None):
     """Rail, cart outline and pole in the x–z plane (y = 0)."""
-    from pipeline.models.scene import Points, Scene, Segments
+    from dde.models.scene import Points, Scene, Segments
 
     x, th, length = traj.column("x"), traj.column("theta"), params["l"]
     n = len(x)
@@ -98,7 +98,7 @@ def metrics(traj, params) -> dict:
             "momentum_x_drift": float(np.max(np.abs(px - px[0])))}
 
 
-# Not passed to pipeline.models.register: dde registers this object itself, under the
+# Not passed to dde.models.register: dde registers this object itself, under the
 # entry point's name (``cart_pole`` in pyproject.toml), which must equal ``name``.
 ENTRY = ModelEntry(
     name="cart_pole",

@@ -5,16 +5,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from pipeline.mechanics.formulations.base import FirstOrderSystem, solve_accelerations
-from pipeline.mechanics.formulations.explicit import (
+from dde.mechanics.formulations.base import FirstOrderSystem, solve_accelerations
+from dde.mechanics.formulations.explicit import (
     baumgarte,
     differentiated,
     lambda_dot,
     yun_sarkar,
 )
-from pipeline.mechanics.formulations.gear import gear
-from pipeline.mechanics.lagrange import EquationsOfMotion
-from pipeline.registry import Registry
+from dde.mechanics.formulations.gear import gear
+from dde.mechanics.lagrange import EquationsOfMotion
+from dde.registry import Registry
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from pipeline.mechanics.lagrange import EquationsOfMotion
+from dde.mechanics.lagrange import EquationsOfMotion
 
 
 @dataclass

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import casadi as ca
 
-from pipeline.mechanics.formulations.base import (
+from dde.mechanics.formulations.base import (
     FirstOrderSystem,
     coordinate_states,
     gain_symbols,
     solve_accelerations,
 )
-from pipeline.mechanics.lagrange import EquationsOfMotion
+from dde.mechanics.lagrange import EquationsOfMotion
 
 
 def _stabilized_rhs(eom: EquationsOfMotion, g: dict[str, ca.SX]) -> ca.SX:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import casadi as ca
 
-from pipeline.mechanics.formulations.base import (
+from dde.mechanics.formulations.base import (
     FirstOrderSystem,
     coordinate_states,
     solve_accelerations,
 )
-from pipeline.mechanics.lagrange import EquationsOfMotion
+from dde.mechanics.lagrange import EquationsOfMotion
 
 
 def gear(eom: EquationsOfMotion) -> FirstOrderSystem:
