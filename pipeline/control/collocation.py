@@ -1,21 +1,42 @@
 """Direct collocation of an optimal-control problem, solved by IPOPT (through CasADi).
 
-The horizon [0, T] (T fixed or a decision) is cut into a mesh of intervals
+The horizon [t_start, T] (T fixed or a decision) is cut into a mesh of intervals
 [t_k, t_k + h_k]. On each interval the state is the polynomial through its value at
 the interval start and at ``degree`` collocation points (Gauss–Legendre or Radau IIA,
-``casadi.collocation_points``); the ODE ẋ = f(t, x, c_k, t_k, h_k, p) holds at the
-collocation points and the state is continuous at the mesh points. The decisions on
-interval k are the monomial coefficients c_k of each decision signal w(t) =
-Σ_j c_kj s^j in the local time s = (t − t_k)/h_k ∈ [0, 1] (degree 0: piecewise
-constant). Integral costs use the collocation quadrature (exact for polynomials of
-degree 2·degree − 1 with Legendre points, 2·degree − 2 with Radau points).
+``casadi.collocation_points``); the dynamics hold at the collocation points and the
+state is continuous at the mesh points. The decisions on interval k are the monomial
+coefficients c_k of each decision signal w(t) = Σ_j c_kj s^j in the local time
+s = (t − t_k)/h_k ∈ [0, 1] (degree 0: piecewise constant). Integral costs use the
+collocation quadrature (exact for polynomials of degree 2·degree − 1 with Legendre
+points, 2·degree − 2 with Radau points).
+
+Two transcriptions of the dynamics (``Problem.transcription``):
+
+- ``explicit``: the ODE ẋ = f(t, x, c, t0, h, p) at each collocation point;
+- ``implicit``: a DAE F(t, x, ẋ, z, c, t0, h, p) = 0 with algebraic variables z (the
+  multipliers of a constrained mechanical system, in mass-matrix form) as NLP variables
+  at every collocation point, ẋ the derivative of the state polynomial there. A system
+  whose explicit right-hand side holds a linear solve (the KKT solve of
+  [[M, −Aᵀ], [A, 0]]) then has only short, sparse rows.
+
+Either way the NLP is built from a few *blocks*, each a small SX function of its own
+variables (one mesh interval: its states, algebraic variables, coefficients and the
+next mesh state; the join of two intervals' signals; the terminal state), mapped over
+its copies (``Function.map``, on ``Problem.threads`` threads). IPOPT's derivatives are
+those of the blocks: each block's sparse Jacobian and the Hessian of its Lagrangian are
+derived once, symbolically, evaluated per copy and scattered into the NLP's sparse
+matrices by a constant assembly matrix (``grad_f``, ``jac_g`` and ``hess_lag`` given to
+``nlpsol``), so an evaluation costs the mesh size times one block's derivatives —
+never a directional sweep of the whole NLP per colour of its Jacobian.
 
 Accuracy: at the mesh points Legendre collocation converges as h^(2·degree) and Radau
 as h^(2·degree − 1) for smooth solutions (Hairer & Wanner, Solving ODEs II, IV.5);
-tests/control/test_collocation.py measures both orders.
+tests/control/test_collocation.py measures both orders. :func:`interval_defects`
+integrates each interval of an optimum with CVODES from its mesh state (the error
+estimate of mesh refinement, ``dde.optimize.solve``).
 
 Nothing here is model-specific: :mod:`dde.optimize.problem` builds the functions
-from a spec and the formulated first-order system of the model.
+from a spec and the formulated system of the model.
 """
 
 from __future__ import annotations
@@ -26,6 +47,7 @@ import casadi as ca
 import numpy as np
 
 SCHEMES = ("legendre", "radau")
+TRANSCRIPTIONS = ("implicit", "explicit")
 
 
 @dataclass(frozen=True)
@@ -45,10 +67,13 @@ class Problem:
     """An optimal-control problem in the functions' common signature
     ``(t, x, c, t0, h, p)``: c the stacked coefficients of every signal on one interval.
 
-    ``ode`` gives ẋ; ``running`` the integrand of the cost (scalar); ``path`` the path
-    constraints (bounds ``path_lower``/``path_upper``) at every collocation and mesh
-    point; ``terminal_cost(x, T)`` a scalar; ``terminal(x, T)`` the terminal equality
-    constraints (= ``terminal_target``, within ± ``terminal_tol``).
+    ``ode`` gives ẋ; ``dae`` (the implicit transcription) the residual
+    F(t, x, ẋ, z, c, t0, h, p) of nx + ``nz`` rows, with ``z_guess(t, x, c, t0, h, p)``
+    the algebraic variables of a guess (default 0); ``transcription`` says which of
+    them the NLP collocates. ``running`` is the integrand of the cost (scalar); ``path``
+    the path constraints (bounds ``path_lower``/``path_upper``) at every collocation
+    and mesh point; ``terminal_cost(x, T)`` a scalar; ``terminal(x, T)`` the terminal
+    equality constraints (= ``terminal_target``, within ± ``terminal_tol``).
 
     The horizon is [``t_start``, T] (``x0`` the state at ``t_start``; 0 by default).
     ``start_join`` and ``end_join``, in the common signature, are equalities (= 0) at the
@@ -56,7 +81,7 @@ class Problem:
     final state): e.g. a decision signal joining the law that acts outside a window.
     """
 
-    ode: ca.Function
+    ode: ca.Function | None
     nx: int
     signals: list[Signal]
     x0: np.ndarray
@@ -79,10 +104,32 @@ class Problem:
     start_join: ca.Function | None = None
     end_join: ca.Function | None = None
     threads: int = 1  # threads evaluating the mapped functions; the answer is the same
+    dae: ca.Function | None = None
+    nz: int = 0
+    z_guess: ca.Function | None = None
+    transcription: str = "explicit"
+    # the blocks' SX functions and derivatives, shared by the problems made from this one
+    # by dataclasses.replace (bisection probes, correction and refinement rounds)
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def ncoef(self) -> int:
         return sum(s.degree + 1 for s in self.signals)
+
+    @property
+    def implicit(self) -> bool:
+        if self.transcription not in TRANSCRIPTIONS:
+            raise ValueError(f"transcription {self.transcription!r}; valid: {TRANSCRIPTIONS}")
+        if self.transcription == "implicit" and self.dae is None:
+            raise ValueError("the implicit transcription needs Problem.dae")
+        if self.transcription == "explicit" and self.ode is None:
+            raise ValueError("the explicit transcription needs Problem.ode")
+        return self.transcription == "implicit"
+
+    @property
+    def n_algebraic(self) -> int:
+        """Algebraic variables per collocation point (0 in the explicit transcription)."""
+        return self.nz if self.implicit else 0
 
 
 @dataclass
@@ -103,6 +150,8 @@ class Solution:
     iterations: int
     constraint_violation: float
     stats: dict = field(default_factory=dict)
+    algebraic: np.ndarray | None = None  # (N, degree, nz): z at the collocation points
+    duals: dict | None = None  # IPOPT's multipliers (lam_g, lam_x) and its layout's key
 
     def signal(self, name: str, t: np.ndarray) -> np.ndarray:
         """Value of a decision signal at times ``t`` (the last interval closes at T)."""
@@ -114,7 +163,7 @@ class Solution:
         k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.breaks) - 2)
         h = self.breaks[k + 1] - self.breaks[k]
         s = (t - self.breaks[k]) / h
-        tau = (self.coll_times[0] - self.coll_times[0, 0]) / (self.breaks[1] - self.breaks[0])
+        tau = np.append(0.0, ca.collocation_points(self.degree, self.scheme))
         out = np.zeros((len(t), self.states.shape[1]))
         for j in range(self.degree + 1):
             lj = np.ones_like(s)
@@ -123,6 +172,17 @@ class Solution:
                     lj *= (s - tau[r]) / (tau[j] - tau[r])
             out += lj[:, None] * self.coll_states[k, j, :]
         return out
+
+    def algebraic_at(self, t: np.ndarray) -> np.ndarray | None:
+        """The algebraic variables at times ``t``: their value at the nearest collocation
+        point of the interval holding t (a guess, not an interpolant), or None."""
+        if self.algebraic is None or not self.algebraic.shape[-1]:
+            return None
+        t = np.atleast_1d(np.asarray(t, float))
+        k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.breaks) - 2)
+        pts = self.coll_times[k, 1:]
+        j = np.argmin(np.abs(pts - t[:, None]), axis=1)
+        return self.algebraic[k, j, :]
 
 
 def evaluate_table(breaks: np.ndarray, coef: np.ndarray, t) -> np.ndarray:
@@ -156,7 +216,8 @@ def coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.n
 def warm_start(sol: Solution, scale: float = 1.0):
     """(state guess, signal guesses) for :func:`solve` from a previous optimum: its
     trajectory at t · ``scale`` (``scale`` = T_old / T_new compresses it onto a shorter
-    horizon), held at its ends."""
+    horizon), held at its ends. (``solve(..., warm=sol)`` also takes its algebraic
+    variables and, on the same mesh, its multipliers.)"""
     lo, hi = sol.breaks[0], sol.breaks[-1]
 
     def gx(t):
@@ -193,180 +254,544 @@ def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, n
     return np.array(rows).reshape(-1, pb.ncoef), np.array(lo, float), np.array(hi, float)
 
 
-def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
-          guess_x=None, guess_w=None, ipopt: dict | None = None) -> Solution:
-    """Transcribe and solve ``problem`` on ``mesh`` (normalized breaks 0 … 1).
+# --------------------------------------------------------------------------- blocks
+@dataclass
+class _BlockFunctions:
+    """One block's SX functions of (v, q): v its variables, q its per-copy parameters.
+    ``value`` → (g, L); ``first`` → (∂g/∂v sparse, ∂L/∂v); ``second(v, q, σ, μ)`` → the
+    upper triangle of ∇²(σ L + μᵀ g), built on first use (not for L-BFGS)."""
 
-    ``guess_x(t)`` → (len(t), nx) and ``guess_w[name](t)`` → values give the initial
-    guess (default: the initial state held, signals 0). ``ipopt``: IPOPT options.
-    The best iterate is returned whatever IPOPT's status (``success`` says).
-    The interval function is built once in SX and mapped over the mesh, so IPOPT's
-    derivatives (exact Hessian) are those of one interval, evaluated N times (on
-    ``problem.threads`` threads).
-    """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme {scheme!r}; valid: {SCHEMES}")
-    pb = problem
-    mesh = np.asarray(mesh, float)
-    N, nx, nc = len(mesh) - 1, pb.nx, pb.ncoef
-    tau = coefficients(degree, scheme)[0]
-    slices = _coef_slices(pb.signals)
-    T_guess = pb.t_final
+    value: ca.Function
+    first: ca.Function
+    v: ca.SX
+    q: ca.SX
+    g: ca.SX
+    L: ca.SX
+    jac_rows: np.ndarray
+    jac_cols: np.ndarray
+    _second: ca.Function | None = None
+    _hess_rows: np.ndarray | None = None
+    _hess_cols: np.ndarray | None = None
+
+    @property
+    def ng(self) -> int:
+        return self.g.numel()
+
+    def second(self) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+        if self._second is None:
+            sigma = ca.SX.sym("sigma")
+            mu = ca.SX.sym("mu", self.ng)
+            lag = sigma * self.L + (ca.dot(mu, self.g) if self.ng else 0)
+            H = ca.triu(ca.hessian(lag, self.v)[0])
+            self._second = ca.Function("block_hessian", [self.v, self.q, sigma, mu], [H])
+            r, c = H.sparsity().get_triplet()
+            self._hess_rows, self._hess_cols = np.array(r, int), np.array(c, int)
+        return self._second, self._hess_rows, self._hess_cols
+
+
+def _block(name: str, v: ca.SX, q: ca.SX, g: ca.SX, L) -> _BlockFunctions:
+    g = ca.vertcat(g) if g is not None else ca.SX(0, 1)
+    L = ca.SX(L) if not isinstance(L, ca.SX) else L
+    J = ca.jacobian(g, v)
+    grad = ca.densify(ca.gradient(L, v)) if L.numel() else ca.SX.zeros(v.numel())
+    r, c = J.sparsity().get_triplet()
+    return _BlockFunctions(ca.Function(f"{name}_value", [v, q], [g, L]),
+                           ca.Function(f"{name}_first", [v, q], [J, grad]),
+                           v, q, g, L, np.array(r, int), np.array(c, int))
+
+
+def _interval_functions(pb: Problem, degree: int, scheme: str) -> _BlockFunctions:
+    """One mesh interval: v = (X_k, X_c (degree points), Z (degree points), c_k, X_k+1
+    [, T when free]), q = ([T when fixed,] m_k, Δm_k) with t_k = t_s + (T − t_s) m_k and
+    h_k = (T − t_s) Δm_k. g: the dynamics at each collocation point (explicit:
+    Σ_r C_rj X_r − h f; implicit: h F(t, X_j, Σ_r C_rj X_r / h, Z_j, ...)), the path
+    constraints there, the continuity X(1) − X_k+1, the signal bounds; L: the
+    quadrature of the running cost."""
+    nx, nz, nc = pb.nx, pb.n_algebraic, pb.ncoef
+    tau, Cc, Dc, Bc = coefficients(degree, scheme)
+    Xk = ca.SX.sym("Xk", nx)
+    Xc = ca.SX.sym("Xc", nx * degree)
+    Z = ca.SX.sym("Z", nz * degree)
+    c = ca.SX.sym("c", nc)
+    Xn = ca.SX.sym("Xn", nx)
+    T = ca.SX.sym("T")
+    m0, dm = ca.SX.sym("m0"), ca.SX.sym("dm")
     ts = float(pb.t_start)
-    if not ts < T_guess:
-        raise ValueError(f"t_start {ts} must be below t_final {T_guess}")
-    xl = np.full(nx, -np.inf) if pb.x_lower is None else pb.x_lower
-    xu = np.full(nx, np.inf) if pb.x_upper is None else pb.x_upper
-    gx = guess_x or (lambda t: np.tile(pb.x0, (len(np.atleast_1d(t)), 1)))
-    gw = guess_w or {}
-
-    def fit(name, deg, t0, t1):
-        """Least-squares polynomial of the guess signal on [t0, t1] (monomials in s)."""
-        if name not in gw:
-            return np.zeros(deg + 1)
-        s = np.linspace(0, 1, 2 * deg + 3)
-        vals = np.asarray(gw[name](t0 + s * (t1 - t0)), float)
-        return np.polynomial.polynomial.polyfit(s, vals, deg) if deg else np.array([vals.mean()])
-
-    # decision variables, interval by interval: [T], X_0, then (c_k, X_c,k, X_k+1)
-    w, w0, lbw, ubw = [], [], [], []
-    T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.t_final)
-    if pb.free_time:
-        w.append(T)
-        w0.append([T_guess])
-        lbw.append([pb.t_bounds[0]])
-        ubw.append([pb.t_bounds[1]])
-    X0 = ca.MX.sym("X_0", nx)
-    w.append(X0)
-    w0.append(pb.x0)
-    lbw.append(pb.x0)
-    ubw.append(pb.x0)
-    Xk_list, Xc_list, C_list = [X0], [], []
-    for k in range(N):
-        g0 = ts + (T_guess - ts) * mesh[k]
-        g1 = ts + (T_guess - ts) * mesh[k + 1]
-        ck = ca.MX.sym(f"c_{k}", nc)
-        Xc = ca.MX.sym(f"Xc_{k}", nx * degree)
-        Xn = ca.MX.sym(f"X_{k + 1}", nx)
-        w += [ck, Xc, Xn]
-        w0.append(np.concatenate([fit(s.name, s.degree, g0, g1) for s in pb.signals])
-                  if nc else np.zeros(0))
-        w0.append(np.asarray(gx(g0 + tau[1:] * (g1 - g0)), float).reshape(degree * nx))
-        w0.append(np.asarray(gx(np.array([g1])), float).reshape(nx))
-        lbw += [np.full(nc, -np.inf), np.tile(xl, degree), xl]
-        ubw += [np.full(nc, np.inf), np.tile(xu, degree), xu]
-        C_list.append(ck)
-        Xc_list.append(Xc)
-        Xk_list.append(Xn)
-    # the ODE, cost and path functions are mapped over the mesh (one call node each per
-    # collocation point index j): their derivatives are those of one point, in SX
-    _, Cc, Dc, Bc = coefficients(degree, scheme)
-    Xk_m = ca.horzcat(*Xk_list[:-1])
-    Xn_m = ca.horzcat(*Xk_list[1:])
-    Xc_m = ca.horzcat(*Xc_list)
-    C_m = ca.horzcat(*C_list) if nc else ca.MX(0, N)
-    t0s = ts + (T - ts) * ca.DM(mesh[:-1]).T
-    hs = (T - ts) * ca.DM(np.diff(mesh)).T
-    P = ca.repmat(ca.DM(pb.p), 1, N)
-    pts = [Xk_m] + [Xc_m[j * nx:(j + 1) * nx, :] for j in range(degree)]
-    # with threads > 1 CasADi's thread map evaluates the columns (and their derivatives)
-    # side by side: each column is the same computation, so the NLP is the same bit for
-    # bit (tests/control/test_collocation.py); 1.35 x on the Table 5.2 problem
-    par = ("thread", int(pb.threads)) if pb.threads > 1 else ()
-    ode = pb.ode.map(N, *par)
-    run = pb.running.map(N, *par) if pb.running is not None else None
-    path_f = pb.path.map(N, *par) if pb.path is not None else None
-    g, lbg, ubg = [], [], []
-    costs = ca.MX.zeros(1, N)
-    path = []
-    x_end = Dc[0] * Xk_m
+    t0 = ts + (T - ts) * m0
+    h = (T - ts) * dm
+    p = ca.DM(pb.p)
+    pts = [Xk] + [Xc[j * nx:(j + 1) * nx] for j in range(degree)]
+    rows, L = [], ca.SX(0)
     for j in range(1, degree + 1):
-        tj = t0s + tau[j] * hs
-        fj = ode(tj, pts[j], C_m, t0s, hs, P)
+        tj = t0 + tau[j] * h
         xp = sum(Cc[r, j] * pts[r] for r in range(degree + 1))
-        g.append(ca.vec(fj * ca.repmat(hs, nx, 1) - xp))
-        if run is not None:
-            costs = costs + Bc[j] * hs * run(tj, pts[j], C_m, t0s, hs, P)
-        if path_f is not None:
-            path.append(path_f(tj, pts[j], C_m, t0s, hs, P))
-        x_end = x_end + Dc[j] * pts[j]
-    lbg.append(np.zeros(N * nx * degree))
-    ubg.append(np.zeros(N * nx * degree))
-    g.append(ca.vec(x_end - Xn_m))
-    lbg.append(np.zeros(N * nx))
-    ubg.append(np.zeros(N * nx))
-    if path_f is not None:
-        path.append(path_f(t0s + hs, Xn_m, C_m, t0s, hs, P))
-        for block in path:
-            g.append(ca.vec(block))
-            lbg.append(np.tile(pb.path_lower, N))
-            ubg.append(np.tile(pb.path_upper, N))
-    S, s_lo, s_hi = _sample_matrix(pb, degree, scheme)
+        if pb.implicit:
+            zj = Z[(j - 1) * nz:j * nz]
+            rows.append(h * pb.dae(tj, pts[j], xp / h, zj, c, t0, h, p))
+        else:
+            rows.append(xp - h * pb.ode(tj, pts[j], c, t0, h, p))
+        if pb.path is not None:
+            rows.append(pb.path(tj, pts[j], c, t0, h, p))
+        if pb.running is not None:
+            L = L + Bc[j] * h * pb.running(tj, pts[j], c, t0, h, p)
+    rows.append(sum(Dc[r] * pts[r] for r in range(degree + 1)) - Xn)
+    if pb.path is not None and not (scheme == "radau" and tau[-1] == 1.0):
+        rows.append(pb.path(t0 + h, Xn, c, t0, h, p))  # Radau: the end is a point
+    S = _sample_matrix(pb, degree, scheme)[0]
     if S.shape[0]:
-        g.append(ca.vec(ca.mtimes(ca.DM(S), C_m)))
-        lbg.append(np.tile(s_lo, N))
-        ubg.append(np.tile(s_hi, N))
-    for sig, sl in zip(pb.signals, slices, strict=True):  # continuity of signals (linear)
-        if sig.continuous and sig.degree:
-            for k in range(1, N):
-                g.append(ca.sum1(C_list[k - 1][sl]) - C_list[k][sl][0])
-                lbg.append([0.0])
-                ubg.append([0.0])
-    J = ca.sum2(costs)
-    if pb.free_time:
-        J = J + pb.time_weight * T
-    Xk = Xk_list[-1]
-    if pb.terminal is not None:
-        g.append(pb.terminal(Xk, T))
-        lbg.append(pb.terminal_target - pb.terminal_tol)
-        ubg.append(pb.terminal_target + pb.terminal_tol)
-    if pb.terminal_cost is not None:
-        J = J + pb.terminal_cost(Xk, T)
-    p_dm = ca.DM(pb.p)
-    for join, args in ((pb.start_join, (ts, X0, C_list[0], t0s[0], hs[0], p_dm)),
-                       (pb.end_join, (T, Xk, C_list[-1], t0s[N - 1], hs[N - 1], p_dm))):
-        if join is not None:
-            jv = join(*args)
-            g.append(jv)
-            lbg.append(np.zeros(jv.numel()))
-            ubg.append(np.zeros(jv.numel()))
+        rows.append(ca.mtimes(ca.DM(S), c))
+    v = ca.vertcat(Xk, Xc, Z, c, Xn, T) if pb.free_time else ca.vertcat(Xk, Xc, Z, c, Xn)
+    q = ca.vertcat(m0, dm) if pb.free_time else ca.vertcat(T, m0, dm)
+    return _block("interval", v, q, ca.vertcat(*rows), L)
 
-    wv = ca.vertcat(*w)
-    gv = ca.vertcat(*g)
+
+def _interval_bounds(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray]:
+    nx, nz = pb.nx, pb.n_algebraic
+    lo, hi = [], []
+    tau = coefficients(degree, scheme)[0]
+    npath = 0 if pb.path is None else len(pb.path_lower)
+    for _ in range(degree):
+        lo += [np.zeros(nx + nz)]
+        hi += [np.zeros(nx + nz)]
+        if npath:
+            lo.append(pb.path_lower)
+            hi.append(pb.path_upper)
+    lo.append(np.zeros(nx))
+    hi.append(np.zeros(nx))
+    if npath and not (scheme == "radau" and tau[-1] == 1.0):
+        lo.append(pb.path_lower)
+        hi.append(pb.path_upper)
+    _, s_lo, s_hi = _sample_matrix(pb, degree, scheme)
+    lo.append(s_lo)
+    hi.append(s_hi)
+    return np.concatenate(lo), np.concatenate(hi)
+
+
+def _functions(pb: Problem, degree: int, scheme: str) -> dict:
+    """Every block's functions of ``pb`` (cached on the problem, shared by its copies)."""
+    key = (degree, scheme, pb.free_time, pb.transcription, id(pb.ode), id(pb.dae),
+           id(pb.running), id(pb.path), id(pb.terminal), id(pb.terminal_cost),
+           id(pb.start_join), id(pb.end_join), float(pb.t_start), tuple(np.ravel(pb.p)),
+           pb.time_weight, tuple(pb.signals))
+    hit = pb.cache.get(key)
+    if hit is not None and hit["keep"] == (pb.ode, pb.dae, pb.running, pb.path, pb.terminal,
+                                           pb.terminal_cost, pb.start_join, pb.end_join):
+        return hit
+    nx, nc = pb.nx, pb.ncoef
+    out = {"interval": _interval_functions(pb, degree, scheme),
+           "keep": (pb.ode, pb.dae, pb.running, pb.path, pb.terminal, pb.terminal_cost,
+                    pb.start_join, pb.end_join)}
+    slices = _coef_slices(pb.signals)
+    cont = [(sig, sl) for sig, sl in zip(pb.signals, slices, strict=True)
+            if sig.continuous and sig.degree]
+    if cont:  # continuity of signals across mesh points (linear)
+        a, b = ca.SX.sym("ca", nc), ca.SX.sym("cb", nc)
+        g = ca.vertcat(*[ca.sum1(a[sl]) - b[sl][0] for _, sl in cont])
+        out["continuity"] = _block("continuity", ca.vertcat(a, b), ca.SX.sym("q", 0), g, 0)
+    T = ca.SX.sym("T")
+    X = ca.SX.sym("X", nx)
+    tvar = [T] if pb.free_time else []
+    tpar = ca.SX.sym("q", 0) if pb.free_time else T
+    if pb.terminal is not None or pb.terminal_cost is not None:
+        g = pb.terminal(X, T) if pb.terminal is not None else ca.SX(0, 1)
+        L = pb.terminal_cost(X, T) if pb.terminal_cost is not None else ca.SX(0)
+        out["terminal"] = _block("terminal", ca.vertcat(X, *tvar), tpar, g, L)
+    ts = float(pb.t_start)
+    p = ca.DM(pb.p)
+    for name, join in (("start_join", pb.start_join), ("end_join", pb.end_join)):
+        if join is None:
+            continue
+        c = ca.SX.sym("c", nc)
+        m0, dm = ca.SX.sym("m0"), ca.SX.sym("dm")
+        t0, h = ts + (T - ts) * m0, (T - ts) * dm
+        t = t0 if name == "start_join" else t0 + h
+        q = ca.vertcat(m0, dm) if pb.free_time else ca.vertcat(T, m0, dm)
+        out[name] = _block(name, ca.vertcat(X, c, *tvar), q, join(t, X, c, t0, h, p), 0)
+    if pb.free_time and pb.time_weight:
+        out["time"] = _block("time", ca.vertcat(T), ca.SX.sym("q", 0), ca.SX(0, 1),
+                             pb.time_weight * T)
+    if len(pb.cache) >= 4:  # a few variants (fixed and free T, two transcriptions)
+        pb.cache.clear()
+    pb.cache[key] = out
+    return out
+
+
+@dataclass
+class _Layout:
+    """Where each variable lives in the NLP's vector: [T], X_0, then per interval
+    (c_k, X_c,k, Z_k, X_k+1)."""
+
+    N: int
+    nx: int
+    nz: int
+    nc: int
+    degree: int
+    free: bool
+
+    @property
+    def base(self) -> int:
+        return 1 if self.free else 0
+
+    @property
+    def stride(self) -> int:
+        return self.nc + self.nx * self.degree + self.nz * self.degree + self.nx
+
+    @property
+    def size(self) -> int:
+        return self.base + self.nx + self.N * self.stride
+
+    def start(self, k: int) -> int:
+        return self.base + self.nx + k * self.stride
+
+    def X(self, k: int) -> np.ndarray:
+        if k == 0:
+            return np.arange(self.base, self.base + self.nx)
+        s = self.start(k - 1) + self.stride - self.nx
+        return np.arange(s, s + self.nx)
+
+    def C(self, k: int) -> np.ndarray:
+        return np.arange(self.start(k), self.start(k) + self.nc)
+
+    def Xc(self, k: int) -> np.ndarray:
+        s = self.start(k) + self.nc
+        return np.arange(s, s + self.nx * self.degree)
+
+    def Z(self, k: int) -> np.ndarray:
+        s = self.start(k) + self.nc + self.nx * self.degree
+        return np.arange(s, s + self.nz * self.degree)
+
+    def T(self) -> list[int]:
+        return [0] if self.free else []
+
+
+@dataclass
+class _Copies:
+    """A block's copies in one NLP: variable indices (n_v, n), parameters (n_q, n) and
+    constraint bounds (n_g · n,)."""
+
+    f: _BlockFunctions
+    idx: np.ndarray
+    q: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    threads: int = 1
+
+    @property
+    def n(self) -> int:
+        return self.idx.shape[1]
+
+
+def _copies(pb: Problem, fns: dict, lay: _Layout, mesh: np.ndarray, degree: int,
+            scheme: str) -> list[_Copies]:
+    N = lay.N
+    Tq = [] if pb.free_time else [float(pb.t_final)]
+    m0, dm = mesh[:-1], np.diff(mesh)
+    out = []
+    iv = np.stack([np.concatenate([lay.X(k), lay.Xc(k), lay.Z(k), lay.C(k), lay.X(k + 1),
+                                   lay.T()]) for k in range(N)], axis=1)
+    iq = np.stack([np.array(Tq + [m0[k], dm[k]]) for k in range(N)], axis=1)
+    lo, hi = _interval_bounds(pb, degree, scheme)
+    out.append(_Copies(fns["interval"], iv, iq, np.tile(lo, N), np.tile(hi, N),
+                       max(1, int(pb.threads))))
+    if "continuity" in fns and N > 1:
+        f = fns["continuity"]
+        idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in range(1, N)], axis=1)
+        out.append(_Copies(f, idx, np.zeros((0, N - 1)), np.zeros(f.ng * (N - 1)),
+                           np.zeros(f.ng * (N - 1))))
+    if "terminal" in fns:
+        f = fns["terminal"]
+        idx = np.concatenate([lay.X(N), lay.T()])[:, None]
+        if pb.terminal is not None:
+            tgt = np.asarray(pb.terminal_target, float)
+            lo, hi = tgt - pb.terminal_tol, tgt + pb.terminal_tol
+        else:
+            lo = hi = np.zeros(0)
+        out.append(_Copies(f, idx, np.array(Tq, float).reshape(-1, 1), lo, hi))
+    for name, k in (("start_join", 0), ("end_join", N - 1)):
+        if name in fns:
+            f = fns[name]
+            x = lay.X(0) if name == "start_join" else lay.X(N)
+            idx = np.concatenate([x, lay.C(k), lay.T()])[:, None]
+            q = np.array(Tq + [m0[k], dm[k]], float).reshape(-1, 1)
+            out.append(_Copies(f, idx, q, np.zeros(f.ng), np.zeros(f.ng)))
+    if "time" in fns:
+        out.append(_Copies(fns["time"], np.array([[0]]), np.zeros((0, 1)), np.zeros(0),
+                           np.zeros(0)))
+    return out
+
+
+def _scatter(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray
+             ) -> tuple[ca.Sparsity, ca.DM]:
+    """The sparsity of a matrix given by triplets (duplicates summed) and the constant
+    assembly matrix mapping the triplets' values to its nonzeros (in CCS order)."""
+    keys = cols.astype(np.int64) * n_rows + rows.astype(np.int64)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    sp = ca.Sparsity.triplet(n_rows, n_cols, (uniq % n_rows).tolist(),
+                             (uniq // n_rows).tolist())
+    asm = ca.DM(ca.Sparsity.triplet(len(uniq), len(keys), inverse.tolist(),
+                                    list(range(len(keys)))), 1.0)
+    return sp, asm
+
+
+def _dm(a: np.ndarray) -> ca.DM:
+    """A 2-D array as a DM, zero rows included (numpy's empty arrays lose their shape)."""
+    a = np.asarray(a, float)
+    return ca.DM(a) if a.size else ca.DM(*a.shape)
+
+
+def _mapped(f: ca.Function, n: int, threads: int) -> ca.Function:
+    if n == 1:
+        return f
+    return f.map(n, "thread", threads) if threads > 1 else f.map(n)
+
+
+def _nlp_functions(blocks: list[_Copies], nv: int, hessian: bool):
+    """(V, f, g, grad_f, jac_g, hess_lag or None): the NLP in MX and its derivative
+    functions for ``nlpsol``, assembled from the blocks' mapped SX functions."""
+    V = ca.MX.sym("V", nv)
+    P = ca.MX.sym("P", 0)
+    lam_f = ca.MX.sym("lam_f")
+    ng_total = sum(b.f.ng * b.n for b in blocks)
+    lam_g = ca.MX.sym("lam_g", ng_total)
+    f, g_parts, grad_vals, grad_rows = 0, [], [], []
+    j_vals, j_rows, j_cols = [], [], []
+    h_vals, h_rows, h_cols = [], [], []
+    row0 = 0
+    for b in blocks:
+        n, ng = b.n, b.f.ng
+        loc = ca.reshape(V[b.idx.T.ravel().tolist()], b.idx.shape[0], n)
+        q = _dm(b.q)
+        gv, Lv = _mapped(b.f.value, n, b.threads)(loc, q)
+        f = f + ca.sum2(Lv)
+        if ng:
+            g_parts.append(ca.vec(gv))
+        J, grad = _mapped(b.f.first, n, b.threads)(loc, q)
+        grad_vals.append(ca.vec(grad))
+        grad_rows.append(b.idx.T.ravel())
+        if ng:
+            nnz = len(b.f.jac_rows)
+            j_vals.append(ca.sparsity_cast(J, ca.Sparsity.dense(nnz * n, 1)))
+            k = np.repeat(np.arange(n), nnz)
+            j_rows.append(row0 + k * ng + np.tile(b.f.jac_rows, n))
+            j_cols.append(b.idx[np.tile(b.f.jac_cols, n), k])
+        if hessian:
+            fh, hr, hc = b.f.second()
+            if len(hr):
+                mu = ca.reshape(lam_g[row0:row0 + ng * n], ng, n) if ng else ca.MX(0, n)
+                H = _mapped(fh, n, b.threads)(loc, q, ca.repmat(lam_f, 1, n), mu)
+                h_vals.append(ca.sparsity_cast(H, ca.Sparsity.dense(len(hr) * n, 1)))
+                k = np.repeat(np.arange(n), len(hr))
+                a, c = b.idx[np.tile(hr, n), k], b.idx[np.tile(hc, n), k]
+                h_rows.append(np.minimum(a, c))
+                h_cols.append(np.maximum(a, c))
+        row0 += ng * n
+    g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
+    sp, asm = _scatter(nv, 1, np.concatenate(grad_rows), np.zeros(sum(len(r) for r in
+                                                                       grad_rows), int))
+    grad_f = ca.densify(ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*grad_vals)), sp))
+    if j_vals:
+        sp, asm = _scatter(ng_total, nv, np.concatenate(j_rows), np.concatenate(j_cols))
+        jac = ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*j_vals)), sp)
+    else:
+        jac = ca.MX(ng_total, nv)
+    fg = ca.Function("grad_f", [V, P], [f, grad_f], ["x", "p"], ["f", "grad_f_x"])
+    fj = ca.Function("jac_g", [V, P], [g, jac], ["x", "p"], ["g", "jac_g_x"])
+    fh = None
+    if hessian:
+        if h_vals:
+            sp, asm = _scatter(nv, nv, np.concatenate(h_rows), np.concatenate(h_cols))
+            H = ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*h_vals)), sp)
+        else:
+            H = ca.MX(ca.Sparsity(nv, nv))
+        fh = ca.Function("hess_lag", [V, P, lam_f, lam_g], [H],
+                         ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    return V, f, g, fg, fj, fh
+
+
+def ipopt_settings(ipopt: dict | None) -> dict:
+    """nlpsol's options: dde's IPOPT defaults, then ``ipopt`` (names with or without the
+    ``ipopt.`` prefix)."""
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": 500, "ipopt.tol": 1e-10}
     opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                  for k, v in (ipopt or {}).items()})
-    solver = ca.nlpsol("collocation", "ipopt", {"x": wv, "f": J, "g": gv}, opts)
+    return opts
 
-    def flat(parts):
-        return np.concatenate([np.atleast_1d(np.asarray(a, float)).ravel() for a in parts])
 
-    lo_g, hi_g = flat(lbg), flat(ubg)
-    sol = solver(x0=flat(w0), lbx=flat(lbw), ubx=flat(ubw), lbg=lo_g, ubg=hi_g)
+def _guess_vector(pb: Problem, lay: _Layout, mesh: np.ndarray, degree: int, scheme: str,
+                  gx, gw, gz, T_guess: float) -> np.ndarray:
+    N, nx, nz = lay.N, pb.nx, lay.nz
+    tau = coefficients(degree, scheme)[0]
+    ts = float(pb.t_start)
+    tb = ts + (T_guess - ts) * mesh
+    w0 = np.zeros(lay.size)
+    if pb.free_time:
+        w0[0] = T_guess
+    gx = gx or (lambda t: np.tile(pb.x0, (len(np.atleast_1d(t)), 1)))
+    gw = gw or {}
+    xm = np.asarray(gx(tb), float).reshape(N + 1, nx)
+    xm[0] = pb.x0
+    tc = tb[:-1, None] + tau[None, 1:] * np.diff(tb)[:, None]
+    xc = np.asarray(gx(tc.ravel()), float).reshape(N, degree, nx)
+    coef = np.zeros((N, pb.ncoef))
+    for sig, sl in zip(pb.signals, _coef_slices(pb.signals), strict=True):
+        if sig.name not in gw:
+            continue
+        s = np.linspace(0, 1, 2 * sig.degree + 3)
+        vals = np.asarray(gw[sig.name]((tb[:-1, None] + s[None, :] * np.diff(tb)[:, None]
+                                        ).ravel()), float).reshape(N, len(s))
+        if sig.degree:
+            coef[:, sl] = np.polynomial.polynomial.polyfit(s, vals.T, sig.degree).T
+        else:
+            coef[:, sl] = vals.mean(axis=1, keepdims=True)
+    z = np.zeros((N, degree, nz))
+    if nz:
+        got = gz(tc.ravel()) if gz is not None else None
+        if got is not None:
+            z = np.asarray(got, float).reshape(N, degree, nz)
+        elif pb.z_guess is not None:
+            h = np.repeat(np.diff(tb), degree)
+            t0 = np.repeat(tb[:-1], degree)
+            cc = np.repeat(coef, degree, axis=0)
+            zg = pb.z_guess.map(N * degree)(
+                tc.reshape(1, -1), _dm(xc.reshape(-1, nx).T), _dm(cc.T), t0.reshape(1, -1),
+                h.reshape(1, -1), ca.repmat(ca.DM(pb.p), 1, N * degree))
+            z = np.array(zg, float).T.reshape(N, degree, nz)
+    w0[lay.X(0)] = xm[0]
+    for k in range(N):
+        w0[lay.C(k)] = coef[k]
+        w0[lay.Xc(k)] = xc[k].ravel()
+        w0[lay.Z(k)] = z[k].ravel()
+        w0[lay.X(k + 1)] = xm[k + 1]
+    return np.nan_to_num(w0)
+
+
+def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
+          guess_x=None, guess_w=None, ipopt: dict | None = None,
+          warm: Solution | None = None, warm_scale: float = 1.0) -> Solution:
+    """Transcribe and solve ``problem`` on ``mesh`` (normalized breaks 0 … 1).
+
+    ``guess_x(t)`` → (len(t), nx) and ``guess_w[name](t)`` → values give the initial
+    guess (default: the initial state held, signals 0); ``warm``, a previous optimum,
+    replaces them (its states, signals and algebraic variables at t · ``warm_scale``;
+    on the same mesh and horizon also IPOPT's multipliers, with a warm-start point).
+    ``ipopt``: IPOPT options. The best iterate is returned whatever IPOPT's status
+    (``success`` says).
+    """
+    import time
+
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme {scheme!r}; valid: {SCHEMES}")
+    pb = problem
+    t_build = time.perf_counter()
+    mesh = np.asarray(mesh, float)
+    N, nx, nc = len(mesh) - 1, pb.nx, pb.ncoef
+    nz = pb.n_algebraic
+    ts = float(pb.t_start)
+    if not ts < pb.t_final:
+        raise ValueError(f"t_start {ts} must be below t_final {pb.t_final}")
+    lay = _Layout(N, nx, nz, nc, degree, pb.free_time)
+    opts = ipopt_settings(ipopt)
+    hessian = opts.get("ipopt.hessian_approximation", "exact") != "limited-memory"
+    blocks = _copies(pb, _functions(pb, degree, scheme), lay, mesh, degree, scheme)
+    V, f, g, fg, fj, fh = _nlp_functions(blocks, lay.size, hessian)
+    extra = {"grad_f": fg, "jac_g": fj}
+    if fh is not None:
+        extra["hess_lag"] = fh
+    layout_key = (N, nx, nz, nc, degree, scheme, pb.free_time, tuple(np.round(mesh, 15)),
+                  int(g.numel()))
+    lam0 = {}
+    if warm is not None:
+        gx, gw = warm_start(warm, warm_scale)
+        gz = lambda t: warm.algebraic_at(np.clip(np.atleast_1d(t) * warm_scale,  # noqa: E731
+                                                 warm.breaks[0], warm.breaks[-1]))
+        same = (warm.duals is not None and warm.duals.get("layout") == layout_key
+                and warm_scale == 1.0)
+        if same:
+            lam0 = {"lam_g0": warm.duals["lam_g"], "lam_x0": warm.duals["lam_x"]}
+            opts.setdefault("ipopt.warm_start_init_point", "yes")
+            opts.setdefault("ipopt.mu_init", 1e-6)
+            opts.setdefault("ipopt.warm_start_bound_push", 1e-9)
+            opts.setdefault("ipopt.warm_start_mult_bound_push", 1e-9)
+    else:
+        gx, gw, gz = guess_x, guess_w, None
+    solver = ca.nlpsol("collocation", "ipopt", {"x": V, "f": f, "g": g}, {**opts, **extra})
+    build_s = time.perf_counter() - t_build
+
+    # bounds: X_0 = x0, states within their bounds, T within its own
+    xl = np.full(nx, -np.inf) if pb.x_lower is None else np.asarray(pb.x_lower, float)
+    xu = np.full(nx, np.inf) if pb.x_upper is None else np.asarray(pb.x_upper, float)
+    lbw, ubw = np.full(lay.size, -np.inf), np.full(lay.size, np.inf)
+    for k in range(N):
+        lbw[lay.Xc(k)], ubw[lay.Xc(k)] = np.tile(xl, degree), np.tile(xu, degree)
+        lbw[lay.X(k + 1)], ubw[lay.X(k + 1)] = xl, xu
+    lbw[lay.X(0)] = ubw[lay.X(0)] = pb.x0
+    if pb.free_time:
+        lbw[0], ubw[0] = pb.t_bounds
+    T_guess = warm.t_final / warm_scale if warm is not None and pb.free_time else pb.t_final
+    w0 = _guess_vector(pb, lay, mesh, degree, scheme, gx, gw, gz, T_guess)
+    if pb.free_time:
+        w0[0] = min(max(w0[0], pb.t_bounds[0]), pb.t_bounds[1])
+    lo_g = np.concatenate([b.lbg for b in blocks]) if blocks else np.zeros(0)
+    hi_g = np.concatenate([b.ubg for b in blocks]) if blocks else np.zeros(0)
+    t_solve = time.perf_counter()
+    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lo_g, ubg=hi_g, **lam0)
+    solve_s = time.perf_counter() - t_solve
     stats = solver.stats()
-    Xcoll = [ca.horzcat(Xk_list[k], ca.reshape(Xc_list[k], nx, degree)) for k in range(N)]
-    values = ca.Function("values", [wv], [T, ca.horzcat(*Xk_list).T, ca.horzcat(*Xcoll).T,
-                                          ca.horzcat(*C_list).T])
-    Tv, Xm, Xcm, Cm = (np.array(v, float) for v in values(sol["x"]))
-    Tv = float(Tv.ravel()[0]) if np.size(Tv) else pb.t_final
+    x = np.array(sol["x"], float).ravel()
     g_val = np.array(sol["g"], float).ravel()
     viol = float(np.max(np.maximum(lo_g - g_val, g_val - hi_g), initial=0.0))
-    x_bounds = np.maximum(flat(lbw) - np.array(sol["x"]).ravel(),
-                          np.array(sol["x"]).ravel() - flat(ubw))
-    viol = max(viol, float(np.max(x_bounds, initial=0.0)))
+    viol = max(viol, float(np.max(np.maximum(lbw - x, x - ubw), initial=0.0)))
+    Tv = float(x[0]) if pb.free_time else float(pb.t_final)
     breaks = ts + (Tv - ts) * mesh
-    Cm = Cm.reshape(N, nc) if nc else np.zeros((N, 0))
-    coef = {s.name: Cm[:, sl] for s, sl in zip(pb.signals, slices, strict=True)}
+    tau = coefficients(degree, scheme)[0]
+    states = np.stack([x[lay.X(k)] for k in range(N + 1)])
+    coll = np.stack([np.vstack([x[lay.X(k)], x[lay.Xc(k)].reshape(degree, nx)])
+                     for k in range(N)])
+    Cm = np.stack([x[lay.C(k)] for k in range(N)]) if nc else np.zeros((N, 0))
+    alg = np.stack([x[lay.Z(k)].reshape(degree, nz) for k in range(N)])
+    coef = {s.name: Cm[:, sl] for s, sl in zip(pb.signals, _coef_slices(pb.signals),
+                                               strict=True)}
     iters = stats.get("iterations", {})
     return Solution(
-        scheme=scheme, degree=degree, breaks=breaks, states=Xm.reshape(N + 1, nx),
+        scheme=scheme, degree=degree, breaks=breaks, states=states,
         coll_times=breaks[:-1, None] + tau[None, :] * np.diff(breaks)[:, None],
-        coll_states=Xcm.reshape(N, degree + 1, nx), coefficients=coef, t_final=Tv,
+        coll_states=coll, coefficients=coef, t_final=Tv,
         objective=float(sol["f"]), status=str(stats.get("return_status", "")),
         success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
         constraint_violation=viol,
         stats={"inf_pr": float(iters["inf_pr"][-1]) if iters.get("inf_pr") else viol,
                "inf_du": float(iters["inf_du"][-1]) if iters.get("inf_du") else float("nan"),
-               "n_variables": int(wv.numel()), "n_constraints": int(gv.numel())},
+               "n_variables": int(lay.size), "n_constraints": int(g.numel()),
+               "build_s": build_s, "ipopt_s": solve_s, "transcription": pb.transcription,
+               "hessian": "exact" if hessian else "limited-memory"},
+        algebraic=alg,
+        duals={"layout": layout_key, "lam_g": np.array(sol["lam_g"], float).ravel(),
+               "lam_x": np.array(sol["lam_x"], float).ravel()},
     )
+
+
+# --------------------------------------------------------------------------- error estimate
+def interval_defects(problem: Problem, sol: Solution, rtol: float = 1e-10,
+                     atol: float = 1e-12) -> np.ndarray:
+    """The local error of each mesh interval, (N, nx): the state at the interval's end
+    when the ODE (``problem.ode``) is integrated by CVODES from the optimum's mesh state
+    at its start with the optimum's signals, minus the optimum's next mesh state. This is
+    what the replay (one integration over the whole horizon) accumulates, interval by
+    interval, before the dynamics propagate it."""
+    pb = problem
+    if pb.ode is None:
+        raise ValueError("interval_defects integrates Problem.ode")
+    N, nx, nc = len(sol.breaks) - 1, pb.nx, pb.ncoef
+    s = ca.SX.sym("s")
+    x = ca.SX.sym("x", nx)
+    c, t0, h = ca.SX.sym("c", nc), ca.SX.sym("t0"), ca.SX.sym("h")
+    rhs = h * pb.ode(t0 + s * h, x, c, t0, h, ca.DM(pb.p))
+    F = ca.integrator("defect", "cvodes", {"x": x, "p": ca.vertcat(c, t0, h), "t": s,
+                                           "ode": rhs}, 0.0, 1.0,
+                      {"reltol": rtol, "abstol": atol, "max_num_steps": 100000})
+    coef = np.hstack([sol.coefficients[sig.name] for sig in pb.signals]) if nc \
+        else np.zeros((N, 0))
+    P = np.vstack([coef.T, sol.breaks[:-1], np.diff(sol.breaks)])
+    end = np.array(F.map(N)(x0=_dm(sol.states[:-1].T), p=_dm(P))["xf"], float).T
+    return end - sol.states[1:]

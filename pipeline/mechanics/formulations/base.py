@@ -10,6 +10,55 @@ from dde.mechanics.lagrange import EquationsOfMotion
 
 
 @dataclass
+class ImplicitDAE:
+    """A formulation's equations in mass-matrix form, F(x, ẋ, z, u, p) = 0, for implicit
+    collocation (``dde.control.collocation``, ``optimize.transcription: implicit``).
+
+    ``residual`` has nx + nz rows in the symbols ``xdot`` (ẋ), ``z`` (the algebraic
+    variables: the multipliers λ, and for ``gear`` the accelerations too) and the
+    system's (x, u, p): the kinematic rows ẋ_q − q̇, the matrix form 2.29
+    M(q) q̈ − Aᵀλ − (B_u u − bias) and the formulation's acceleration-level
+    constraint rows A q̈ − c_acc (its stabilization terms included). No row holds a
+    linear solve: the KKT matrix [[M, −Aᵀ], [A, 0]] is never inverted.
+    ``z_value`` is z on the solution as an expression of (x, u, p) (the KKT solve the
+    explicit form uses), for initial guesses only.
+    """
+
+    xdot: ca.SX
+    z: ca.SX
+    residual: ca.SX
+    z_names: list[str]
+    z_value: ca.SX
+
+    @property
+    def nz(self) -> int:
+        return self.z.numel()
+
+
+def mass_matrix_dae(eom: EquationsOfMotion, x: ca.SX, u: ca.SX, c_acc: ca.SX,
+                    lambda_states: bool, multipliers: ca.SX) -> ImplicitDAE:
+    """The DAE of an ODE formulation (x = (q, q̇), or (q, q̇, λ) for ``lambda_dot``) in
+    mass-matrix form: ẋ_q = q̇, M q̈ − Aᵀμ = B_u u − bias, A q̈ = c_acc, where μ is the
+    algebraic λ (z), or ẋ_λ for ``lambda_dot`` (λ̇ multiplies Aᵀ, 3.26: no z at all)."""
+    s = eom.system
+    n, m = s.n, eom.n_multipliers
+    xdot = ca.SX.sym("xdot", x.numel())
+    qdd = xdot[n:2 * n]
+    if lambda_states:
+        z, mu, names = ca.SX.sym("z", 0), xdot[2 * n:], []
+        value = ca.SX(0, 1)
+    else:
+        z = ca.SX.sym("lam", m)
+        mu, names, value = z, eom.multiplier_names(), multipliers
+    f = eom.Bu @ u - eom.bias
+    rows = [xdot[:n] - s.qd, eom.M @ qdd - f]
+    if m:
+        rows[1] = rows[1] - eom.A.T @ mu
+        rows.append(eom.A @ qdd - c_acc)
+    return ImplicitDAE(xdot, z, ca.vertcat(*rows), names, value)
+
+
+@dataclass
 class FirstOrderSystem:
     """ẋ = f(x, u, p) (``kind == "ode"``) or F(x, ẋ, u, p) = 0 (``"implicit"``).
 
@@ -33,6 +82,7 @@ class FirstOrderSystem:
     residual: ca.SX | None = None
     multipliers: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     description: str = ""
+    dae: ImplicitDAE | None = None  # the mass-matrix form, for implicit collocation
 
     @property
     def nq(self) -> int:

@@ -9,6 +9,7 @@ from dde.mechanics.formulations.base import (
     FirstOrderSystem,
     coordinate_states,
     gain_symbols,
+    mass_matrix_dae,
     solve_accelerations,
 )
 from dde.mechanics.lagrange import EquationsOfMotion
@@ -29,7 +30,8 @@ def _ode(
     s = eom.system
     g = gain_symbols(gains)
     u = ca.SX.sym("u", len(s.input_coordinates))
-    qdd, lam = solve_accelerations(eom, u, c_acc_fn(eom, g))
+    c_acc = c_acc_fn(eom, g)
+    qdd, lam = solve_accelerations(eom, u, c_acc)
     names, units = coordinate_states(eom)
     x = ca.vertcat(s.q, s.qd)
     rhs = ca.vertcat(s.qd, qdd)
@@ -52,6 +54,7 @@ def _ode(
         kind="ode",
         rhs=rhs,
         multipliers=lam,
+        dae=mass_matrix_dae(eom, x, u, c_acc, with_lambda_states, lam),
     )
 
 

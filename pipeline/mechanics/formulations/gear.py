@@ -6,6 +6,7 @@ import casadi as ca
 
 from dde.mechanics.formulations.base import (
     FirstOrderSystem,
+    ImplicitDAE,
     coordinate_states,
     solve_accelerations,
 )
@@ -45,6 +46,7 @@ def gear(eom: EquationsOfMotion) -> FirstOrderSystem:
     else:
         res = ca.vertcat(q_dot - s.qd, v_dot - qdd)
     names, units = coordinate_states(eom)
+    dae = _mass_matrix_form(eom, u, c_acc, c, xdot, qdd, lam)
     names = names + [f"nu_{i + 1}" for i in range(nc)]
     units = units + ["-"] * nc
     return FirstOrderSystem(
@@ -61,4 +63,30 @@ def gear(eom: EquationsOfMotion) -> FirstOrderSystem:
         xdot=xdot,
         residual=res,
         multipliers=lam,
+        dae=dae,
     )
+
+
+def _mass_matrix_form(eom: EquationsOfMotion, u, c_acc, c, xdot, qdd, lam) -> ImplicitDAE:
+    """2.44–2.45 without the KKT solve: the accelerations a and the multipliers λ are
+    algebraic variables z = (a, λ), with M a − Aᵀλ = B_u u − bias and A a = c_acc
+    (2.32) as rows, and a in place of the solved q̈."""
+    s = eom.system
+    n, m, nc = s.n, eom.n_multipliers, c.numel()
+    a = ca.SX.sym("acc", n)
+    lam_z = ca.SX.sym("lam", m)
+    q_dot, v_dot, nu_dot = xdot[:n], xdot[n:2 * n], xdot[2 * n:]
+    if nc:
+        Cq, Cv = ca.jacobian(c, s.q), ca.jacobian(c, s.qd)
+        rows = [q_dot - s.qd - Cq.T @ nu_dot, v_dot - a - Cv.T @ nu_dot, c]
+    else:
+        rows = [q_dot - s.qd, v_dot - a]
+    dyn = eom.M @ a - eom.Bu @ u + eom.bias
+    if m:
+        dyn = dyn - eom.A.T @ lam_z
+        rows += [dyn, eom.A @ a - c_acc]
+    else:
+        rows.append(dyn)
+    names = [f"{q}_ddot" for q in s.coordinate_names] + eom.multiplier_names()
+    return ImplicitDAE(xdot, ca.vertcat(a, lam_z), ca.vertcat(*rows), names,
+                       ca.vertcat(qdd, lam))
