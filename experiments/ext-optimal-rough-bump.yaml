@@ -58,8 +58,8 @@ optimize:
     effort: {d_desired: 100.0, tau_d: 1.0e-3}
   terminal: {theta: 0.0, theta_dot: 0.0, d: 0.0, d_dot: 0.0, beta: 0.0, beta_dot: 0.0}
   guess: controller
+  transcription: implicit
   ipopt: {max_iter: 200, tol: 1.0e-6, acceptable_tol: 1.0e-4, acceptable_iter: 5,
           constr_viol_tol: 1.0e-9, acceptable_constr_viol_tol: 1.0e-9,
-          mumps_scaling: 0, mumps_permuting_scaling: 0,
-          hessian_approximation: limited-memory}   # L-BFGS: the exact Hessian of the 34-state RHS is too costly
+          mumps_scaling: 0, mumps_permuting_scaling: 0}   # exact Hessian (implicit rows)
   quick: {mesh: [[0.7142857, 25], [1.0, 20]]}   # make reproduce QUICK=1: 0.2 s, then 0.1 s

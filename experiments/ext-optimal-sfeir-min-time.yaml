@@ -24,21 +24,12 @@
 # IPOPT iterations); replayed endpoint error 2.7e-5 m, replayed max |d| 0.525527 m.
 name: ext-optimal-sfeir-min-time
 figure: "ext-min-time"
-description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, bisection on T)
+description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, T a decision)
 extends: ext-optimal-sfeir-table-5.2.yaml
 optimize:
   objective:
     effort: {tau_d: 1.0e-6}
     time: 1.0
-  final_time: {free: true, search: bisection, lower: 150.0, tolerance: 2.0}
-  ipopt: {max_iter: 200, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
-          hessian_approximation: limited-memory}
-  # the shortest T's optimum solved again with its targets shifted by its replay's miss
-  # (pipeline/run/optimize_correction.py), until the replay ends within 0.1 mm / 1e-4 rad
-  correction: {tolerance: 1.0e-4, rounds: 4}
-  # make reproduce QUICK=1: the coarse mesh and a 16 s bracket (4 fixed-T problems), the
-  # replay only checked (the coarse mesh's replay misses by 0.9 m, beyond what a shift
-  # can mend: the first corrected NLP stopped at its iteration limit, 50 s of CI for
-  # nothing)
-  quick: {mesh: [[0.0186863, 4], [1.0, 24]], correction: {rounds: 0},
-          final_time: {free: true, search: bisection, lower: 150.0, tolerance: 16.0}}
+  final_time: {free: true, search: direct, lower: 150.0, upper: 214.06, tolerance: 2.0}
+  refine: {tolerance: 1.0e-4, rounds: 3}
+  ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}

@@ -15,7 +15,11 @@
 #   leaves a 4 Hz undamped oscillation that no affordable mesh resolves, so the optimum
 #   would not survive the replay); the spin law and kp_d as in Table 5.1;
 #   d_d continuous and piecewise linear; mesh: 16 intervals of 0.25 s over the spin-up
-#   (first 4 s), then 105 of about 2 s; Radau points, degree 3;
+#   (first 4 s), then 40 of about 5.2 s; Radau points, degree 3; implicit collocation
+#   of the lambda_dot DAE (accelerations and multipliers' rates at the collocation
+#   points, the mass-matrix form as equalities), exact Hessian; the mesh refined by
+#   the replay if it missed the goal by more than 1e-4 m (a tenth of the issue's 1e-3 m;
+#   measured: it does not, 3.4e-5 m);
 #   initial guess: the corrected schedule's run.
 name: ext-optimal-sfeir-table-5.2
 figure: "ext-5.2"
@@ -27,7 +31,8 @@ controller:
 optimize:
   scheme: radau
   degree: 3
-  mesh: [[0.0186863, 16], [1.0, 105]]   # 4 s / 214.06 s
+  transcription: implicit
+  mesh: [[0.0186863, 16], [1.0, 40]]   # 4 s / 214.06 s
   inputs:
     d_desired: {shape: polynomial, degree: 1, continuous: true, lower: -0.525552, upper: 0.525552}
   objective:
@@ -35,6 +40,6 @@ optimize:
   terminal: {x: 10.0, y: 10.0, theta: 0.0}
   bounds: {d: [-0.525552, 0.525552]}
   guess: controller
-  ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0,
-          hessian_approximation: limited-memory}   # L-BFGS: 0.4 s per iteration, not 1.4
+  refine: {tolerance: 1.0e-4, rounds: 3}
+  ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
   quick: {mesh: [[0.0186863, 4], [1.0, 24]]}   # make reproduce QUICK=1: a coarser mesh

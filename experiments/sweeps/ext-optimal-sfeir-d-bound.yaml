@@ -15,10 +15,13 @@
 # |d| = 0.230 m; on the quick mesh 0.175 m and below are infeasible: the goal cannot be
 # reached in T with so wide a turning radius) and the thesis' 0.525552 m (d_turn,
 # inactive). make reproduce QUICK=1 solves 0.2, 0.22 and 0.525552 m on the section's quick
-# mesh (about 10 s each). With a bound that is active the optimum swings d harder and
-# the plain replay missed by more than the issue's 1e-3 m (d_max = 0.2 m: 1.6e-3 m), so
-# each point is corrected by its replay (optimize.correction, docs/optimize.md) to 1e-4 m
-# (a tenth of the issue's 1e-3 m) and inside its bound, with at most 4 more NLPs.
+# mesh. With a bound that is active the optimum swings d harder, and before issue 29 the
+# plain replay missed by more than the issue's 1e-3 m (d_max = 0.2 m: 1.6e-3 m; the
+# collocated d loop then fed forward half the set-point rate at every interval's last
+# Radau point, docs/optimize.md): each point is now checked by its replay and the mesh
+# refined where the replay's defects reach the goal (optimize.refine) until it ends
+# within 1e-4 m (a tenth of the issue's 1e-3 m). Each point starts from the Table 5.2
+# optimum (guess: {optimum: ...}; the spec's controller run when that is not there).
 name: ext-optimal-sfeir-d-bound-point
 figure: null
 description: one point of the optimal-d_d sweep over the bound on d (Table 5.2 Dubins problem)
@@ -26,10 +29,8 @@ extends: ../ext-optimal-sfeir-table-5.2.yaml
 optimize:
   inputs:
     d_desired: {lower: -1.0, upper: 1.0}
-  correction: {tolerance: 1.0e-4, rounds: 4}
-  # QUICK=1: the replay only checked (on the coarse mesh it misses by about 0.1 m, and
-  # Broyden's shifts did not converge: 4 rounds, 60 s for a smoke test)
-  quick: {mesh: [[0.0186863, 4], [1.0, 24]], correction: {rounds: 0}}
+  guess: {optimum: results/ext-optimal-sfeir-table-5.2}
+  refine: {tolerance: 1.0e-4, rounds: 3}
 sweep:
   name: ext-optimal-sfeir-d-bound
   method: grid

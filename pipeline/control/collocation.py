@@ -41,6 +41,7 @@ from a spec and the formulated system of the model.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -53,13 +54,15 @@ TRANSCRIPTIONS = ("implicit", "explicit")
 @dataclass(frozen=True)
 class Signal:
     """One decision signal: ``degree`` of its polynomial per interval (0: constant),
-    bounds on its value, ``continuous`` across mesh points (degree ≥ 1)."""
+    bounds on its value, ``continuous`` across mesh points (degree ≥ 1), with its first
+    ``smooth`` derivatives too (C^smooth, smooth < degree)."""
 
     name: str
     degree: int = 0
     lower: float = -np.inf
     upper: float = np.inf
     continuous: bool = False
+    smooth: int = 0  # continuous derivatives too (continuous signals; < degree)
 
 
 @dataclass
@@ -152,6 +155,7 @@ class Solution:
     stats: dict = field(default_factory=dict)
     algebraic: np.ndarray | None = None  # (N, degree, nz): z at the collocation points
     duals: dict | None = None  # IPOPT's multipliers (lam_g, lam_x) and its layout's key
+    groups: np.ndarray | None = None  # (N,) the signal polynomial of each interval
 
     def signal(self, name: str, t: np.ndarray) -> np.ndarray:
         """Value of a decision signal at times ``t`` (the last interval closes at T)."""
@@ -257,12 +261,15 @@ def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, n
 # --------------------------------------------------------------------------- blocks
 @dataclass
 class _BlockFunctions:
-    """One block's SX functions of (v, q): v its variables, q its per-copy parameters.
-    ``value`` → (g, L); ``first`` → (∂g/∂v sparse, ∂L/∂v); ``second(v, q, σ, μ)`` → the
-    upper triangle of ∇²(σ L + μᵀ g), built on first use (not for L-BFGS)."""
+    """One block's SX functions of (v, q): v its variables, q its per-copy parameters:
+    g, L, ∂g/∂v (sparse), ∂L/∂v, and ``second(v, q, σ, μ)``, the upper triangle of
+    ∇²(σ L + μᵀ g), built on first use (not for L-BFGS). Separate functions, so that
+    IPOPT's evaluation of one never computes the others."""
 
-    value: ca.Function
-    first: ca.Function
+    value_g: ca.Function
+    value_L: ca.Function
+    jac: ca.Function
+    grad: ca.Function
     v: ca.SX
     q: ca.SX
     g: ca.SX
@@ -272,6 +279,8 @@ class _BlockFunctions:
     _second: ca.Function | None = None
     _hess_rows: np.ndarray | None = None
     _hess_cols: np.ndarray | None = None
+    row_kind: np.ndarray | None = None  # the interval's rows: dyn, path, cont, sample
+    col_kind: np.ndarray | None = None  # its variables: Xk, Xc, Z, c, Xn, T
 
     @property
     def ng(self) -> int:
@@ -295,8 +304,10 @@ def _block(name: str, v: ca.SX, q: ca.SX, g: ca.SX, L) -> _BlockFunctions:
     J = ca.jacobian(g, v)
     grad = ca.densify(ca.gradient(L, v)) if L.numel() else ca.SX.zeros(v.numel())
     r, c = J.sparsity().get_triplet()
-    return _BlockFunctions(ca.Function(f"{name}_value", [v, q], [g, L]),
-                           ca.Function(f"{name}_first", [v, q], [J, grad]),
+    return _BlockFunctions(ca.Function(f"{name}_g", [v, q], [g]),
+                           ca.Function(f"{name}_L", [v, q], [L]),
+                           ca.Function(f"{name}_jac", [v, q], [J]),
+                           ca.Function(f"{name}_grad", [v, q], [grad]),
                            v, q, g, L, np.array(r, int), np.array(c, int))
 
 
@@ -321,28 +332,37 @@ def _interval_functions(pb: Problem, degree: int, scheme: str) -> _BlockFunction
     h = (T - ts) * dm
     p = ca.DM(pb.p)
     pts = [Xk] + [Xc[j * nx:(j + 1) * nx] for j in range(degree)]
-    rows, L = [], ca.SX(0)
+    rows, kinds, L = [], [], ca.SX(0)
+
+    def add(expr, kind):
+        rows.append(expr)
+        kinds.extend([kind] * expr.numel())
+
     for j in range(1, degree + 1):
         tj = t0 + tau[j] * h
         xp = sum(Cc[r, j] * pts[r] for r in range(degree + 1))
         if pb.implicit:
             zj = Z[(j - 1) * nz:j * nz]
-            rows.append(h * pb.dae(tj, pts[j], xp / h, zj, c, t0, h, p))
+            add(h * pb.dae(tj, pts[j], xp / h, zj, c, t0, h, p), "dyn")
         else:
-            rows.append(xp - h * pb.ode(tj, pts[j], c, t0, h, p))
+            add(xp - h * pb.ode(tj, pts[j], c, t0, h, p), "dyn")
         if pb.path is not None:
-            rows.append(pb.path(tj, pts[j], c, t0, h, p))
+            add(pb.path(tj, pts[j], c, t0, h, p), "path")
         if pb.running is not None:
             L = L + Bc[j] * h * pb.running(tj, pts[j], c, t0, h, p)
-    rows.append(sum(Dc[r] * pts[r] for r in range(degree + 1)) - Xn)
+    add(sum(Dc[r] * pts[r] for r in range(degree + 1)) - Xn, "cont")
     if pb.path is not None and not (scheme == "radau" and tau[-1] == 1.0):
-        rows.append(pb.path(t0 + h, Xn, c, t0, h, p))  # Radau: the end is a point
+        add(pb.path(t0 + h, Xn, c, t0, h, p), "path")  # Radau: the end is a point
     S = _sample_matrix(pb, degree, scheme)[0]
     if S.shape[0]:
-        rows.append(ca.mtimes(ca.DM(S), c))
+        add(ca.mtimes(ca.DM(S), c), "sample")
     v = ca.vertcat(Xk, Xc, Z, c, Xn, T) if pb.free_time else ca.vertcat(Xk, Xc, Z, c, Xn)
     q = ca.vertcat(m0, dm) if pb.free_time else ca.vertcat(T, m0, dm)
-    return _block("interval", v, q, ca.vertcat(*rows), L)
+    out = _block("interval", v, q, ca.vertcat(*rows), L)
+    out.row_kind = np.array(kinds)
+    out.col_kind = np.array(["Xk"] * nx + ["Xc"] * (nx * degree) + ["Z"] * (nz * degree)
+                            + ["c"] * nc + ["Xn"] * nx + (["T"] if pb.free_time else []))
+    return out
 
 
 def _interval_bounds(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray]:
@@ -384,10 +404,24 @@ def _functions(pb: Problem, degree: int, scheme: str) -> dict:
     slices = _coef_slices(pb.signals)
     cont = [(sig, sl) for sig, sl in zip(pb.signals, slices, strict=True)
             if sig.continuous and sig.degree]
-    if cont:  # continuity of signals across mesh points (linear)
-        a, b = ca.SX.sym("ca", nc), ca.SX.sym("cb", nc)
-        g = ca.vertcat(*[ca.sum1(a[sl]) - b[sl][0] for _, sl in cont])
-        out["continuity"] = _block("continuity", ca.vertcat(a, b), ca.SX.sym("q", 0), g, 0)
+    from math import factorial
+
+    def joined(a, b, r, sig, sl, order):
+        """Derivatives 0 … order of a signal: the first interval's at s = 1 minus the
+        second's at s = 0, both in units of the second's h (r = h_k+1 / h_k)."""
+        ca_, cb_, n = a[sl], b[sl], sig.degree
+        return [sum(ca_[m] * factorial(m) / factorial(m - j) for m in range(j, n + 1))
+                * r**j - cb_[j] * factorial(j) for j in range(order + 1)]
+
+    a, b, r = ca.SX.sym("ca", nc), ca.SX.sym("cb", nc), ca.SX.sym("r")
+    if cont:  # continuity of signals (and of their first derivatives) across mesh points
+        g = ca.vertcat(*[row for sig, sl in cont
+                         for row in joined(a, b, r, sig, sl, min(sig.smooth, sig.degree))])
+        out["continuity"] = _block("continuity", ca.vertcat(a, b), r, g, 0)
+    if nc:  # two intervals of one signal polynomial (a refined mesh): every derivative
+        g = ca.vertcat(*[row for sig, sl in zip(pb.signals, slices, strict=True)
+                         for row in joined(a, b, r, sig, sl, sig.degree)])
+        out["tie"] = _block("tie", ca.vertcat(a, b), r, g, 0)
     T = ca.SX.sym("T")
     X = ca.SX.sym("X", nx)
     tvar = [T] if pb.free_time else []
@@ -460,8 +494,8 @@ class _Layout:
         s = self.start(k) + self.nc + self.nx * self.degree
         return np.arange(s, s + self.nz * self.degree)
 
-    def T(self) -> list[int]:
-        return [0] if self.free else []
+    def T(self) -> np.ndarray:
+        return np.arange(1 if self.free else 0)
 
 
 @dataclass
@@ -482,8 +516,10 @@ class _Copies:
 
 
 def _copies(pb: Problem, fns: dict, lay: _Layout, mesh: np.ndarray, degree: int,
-            scheme: str) -> list[_Copies]:
+            scheme: str, groups: np.ndarray | None = None) -> list[_Copies]:
     N = lay.N
+    tied = np.zeros(max(N - 1, 0), bool) if groups is None \
+        else np.asarray(groups[1:]) == np.asarray(groups[:-1])
     Tq = [] if pb.free_time else [float(pb.t_final)]
     m0, dm = mesh[:-1], np.diff(mesh)
     out = []
@@ -493,11 +529,19 @@ def _copies(pb: Problem, fns: dict, lay: _Layout, mesh: np.ndarray, degree: int,
     lo, hi = _interval_bounds(pb, degree, scheme)
     out.append(_Copies(fns["interval"], iv, iq, np.tile(lo, N), np.tile(hi, N),
                        max(1, int(pb.threads))))
-    if "continuity" in fns and N > 1:
+    joins = [k for k in range(1, N) if not tied[k - 1]]
+    if "continuity" in fns and joins:
         f = fns["continuity"]
-        idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in range(1, N)], axis=1)
-        out.append(_Copies(f, idx, np.zeros((0, N - 1)), np.zeros(f.ng * (N - 1)),
-                           np.zeros(f.ng * (N - 1))))
+        idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in joins], axis=1)
+        r = np.array([[dm[k] / dm[k - 1] for k in joins]])
+        out.append(_Copies(f, idx, r, np.zeros(f.ng * len(joins)),
+                           np.zeros(f.ng * len(joins))))
+    ties = [k for k in range(1, N) if tied[k - 1]]
+    if ties:
+        f = fns["tie"]
+        idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in ties], axis=1)
+        r = np.array([[dm[k] / dm[k - 1] for k in ties]])
+        out.append(_Copies(f, idx, r, np.zeros(f.ng * len(ties)), np.zeros(f.ng * len(ties))))
     if "terminal" in fns:
         f = fns["terminal"]
         idx = np.concatenate([lay.X(N), lay.T()])[:, None]
@@ -561,14 +605,14 @@ def _nlp_functions(blocks: list[_Copies], nv: int, hessian: bool):
         n, ng = b.n, b.f.ng
         loc = ca.reshape(V[b.idx.T.ravel().tolist()], b.idx.shape[0], n)
         q = _dm(b.q)
-        gv, Lv = _mapped(b.f.value, n, b.threads)(loc, q)
-        f = f + ca.sum2(Lv)
+        has_L = not b.f.L.is_zero()
+        if has_L:
+            f = f + ca.sum2(_mapped(b.f.value_L, n, b.threads)(loc, q))
+            grad_vals.append(ca.vec(_mapped(b.f.grad, n, b.threads)(loc, q)))
+            grad_rows.append(b.idx.T.ravel())
         if ng:
-            g_parts.append(ca.vec(gv))
-        J, grad = _mapped(b.f.first, n, b.threads)(loc, q)
-        grad_vals.append(ca.vec(grad))
-        grad_rows.append(b.idx.T.ravel())
-        if ng:
+            g_parts.append(ca.vec(_mapped(b.f.value_g, n, b.threads)(loc, q)))
+            J = _mapped(b.f.jac, n, b.threads)(loc, q)
             nnz = len(b.f.jac_rows)
             j_vals.append(ca.sparsity_cast(J, ca.Sparsity.dense(nnz * n, 1)))
             k = np.repeat(np.arange(n), nnz)
@@ -586,9 +630,13 @@ def _nlp_functions(blocks: list[_Copies], nv: int, hessian: bool):
                 h_cols.append(np.maximum(a, c))
         row0 += ng * n
     g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
-    sp, asm = _scatter(nv, 1, np.concatenate(grad_rows), np.zeros(sum(len(r) for r in
-                                                                       grad_rows), int))
-    grad_f = ca.densify(ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*grad_vals)), sp))
+    if grad_vals:
+        rows = np.concatenate(grad_rows)
+        sp, asm = _scatter(nv, 1, rows, np.zeros(len(rows), int))
+        grad_f = ca.densify(ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*grad_vals)), sp))
+    else:
+        grad_f = ca.MX.zeros(nv)
+        f = ca.MX(0)
     if j_vals:
         sp, asm = _scatter(ng_total, nv, np.concatenate(j_rows), np.concatenate(j_cols))
         jac = ca.sparsity_cast(ca.mtimes(asm, ca.vertcat(*j_vals)), sp)
@@ -611,7 +659,7 @@ def _nlp_functions(blocks: list[_Copies], nv: int, hessian: bool):
 def ipopt_settings(ipopt: dict | None) -> dict:
     """nlpsol's options: dde's IPOPT defaults, then ``ipopt`` (names with or without the
     ``ipopt.`` prefix)."""
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "calc_lam_p": False,
             "ipopt.max_iter": 500, "ipopt.tol": 1e-10}
     opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                  for k, v in (ipopt or {}).items()})
@@ -668,15 +716,18 @@ def _guess_vector(pb: Problem, lay: _Layout, mesh: np.ndarray, degree: int, sche
 
 def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
           guess_x=None, guess_w=None, ipopt: dict | None = None,
-          warm: Solution | None = None, warm_scale: float = 1.0) -> Solution:
+          warm: Solution | None = None, warm_scale: float = 1.0,
+          groups: np.ndarray | None = None) -> Solution:
     """Transcribe and solve ``problem`` on ``mesh`` (normalized breaks 0 … 1).
 
     ``guess_x(t)`` → (len(t), nx) and ``guess_w[name](t)`` → values give the initial
     guess (default: the initial state held, signals 0); ``warm``, a previous optimum,
     replaces them (its states, signals and algebraic variables at t · ``warm_scale``;
     on the same mesh and horizon also IPOPT's multipliers, with a warm-start point).
-    ``ipopt``: IPOPT options. The best iterate is returned whatever IPOPT's status
-    (``success`` says).
+    ``ipopt``: IPOPT options. ``groups`` (N,): consecutive intervals with the same
+    group carry one polynomial per signal (a refined state mesh, the signals' kept), by
+    equalities of every derivative where they meet. The best iterate is returned whatever
+    IPOPT's status (``success`` says).
     """
     import time
 
@@ -693,13 +744,16 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
     lay = _Layout(N, nx, nz, nc, degree, pb.free_time)
     opts = ipopt_settings(ipopt)
     hessian = opts.get("ipopt.hessian_approximation", "exact") != "limited-memory"
-    blocks = _copies(pb, _functions(pb, degree, scheme), lay, mesh, degree, scheme)
+    groups = np.arange(N) if groups is None else np.asarray(groups, int)
+    if len(groups) != N:
+        raise ValueError(f"groups has {len(groups)} entries for {N} intervals")
+    blocks = _copies(pb, _functions(pb, degree, scheme), lay, mesh, degree, scheme, groups)
     V, f, g, fg, fj, fh = _nlp_functions(blocks, lay.size, hessian)
     extra = {"grad_f": fg, "jac_g": fj}
     if fh is not None:
         extra["hess_lag"] = fh
     layout_key = (N, nx, nz, nc, degree, scheme, pb.free_time, tuple(np.round(mesh, 15)),
-                  int(g.numel()))
+                  tuple(groups.tolist()), int(g.numel()))
     lam0 = {}
     if warm is not None:
         gx, gw = warm_start(warm, warm_scale)
@@ -764,8 +818,11 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
                "inf_du": float(iters["inf_du"][-1]) if iters.get("inf_du") else float("nan"),
                "n_variables": int(lay.size), "n_constraints": int(g.numel()),
                "build_s": build_s, "ipopt_s": solve_s, "transcription": pb.transcription,
-               "hessian": "exact" if hessian else "limited-memory"},
-        algebraic=alg,
+               "hessian": "exact" if hessian else "limited-memory",
+               # where IPOPT's time went: the NLP's functions (wall s), the rest is its own
+               **{f"{k}_s": float(stats.get(f"t_wall_nlp_{k}", 0.0))
+                  for k in ("f", "g", "grad_f", "jac_g", "hess_l")}},
+        algebraic=alg, groups=groups,
         duals={"layout": layout_key, "lam_g": np.array(sol["lam_g"], float).ravel(),
                "lam_x": np.array(sol["lam_x"], float).ravel()},
     )
@@ -795,3 +852,86 @@ def interval_defects(problem: Problem, sol: Solution, rtol: float = 1e-10,
     P = np.vstack([coef.T, sol.breaks[:-1], np.diff(sol.breaks)])
     end = np.array(F.map(N)(x0=_dm(sol.states[:-1].T), p=_dm(P))["xf"], float).T
     return end - sol.states[1:]
+
+
+def _solution_vector(sol: Solution, lay: _Layout, signals: list[Signal]) -> np.ndarray:
+    """The NLP's variable vector of an optimum (the layout of a fixed-T problem)."""
+    x = np.zeros(lay.size)
+    coef = np.hstack([sol.coefficients[s.name] for s in signals]) if lay.nc \
+        else np.zeros((lay.N, 0))
+    x[lay.X(0)] = sol.states[0]
+    for k in range(lay.N):
+        x[lay.C(k)] = coef[k]
+        x[lay.Xc(k)] = sol.coll_states[k, 1:].ravel()
+        if lay.nz:
+            x[lay.Z(k)] = sol.algebraic[k].ravel()
+        x[lay.X(k + 1)] = sol.states[k + 1]
+    return x
+
+
+def propagated_defects(problem: Problem, sol: Solution, defects: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """How the local defects (:func:`interval_defects`) reach the terminal constraints:
+    (predicted miss (m,), contributions (N, m)), to first order.
+
+    The signals are held (the replay's table); the collocation equations of every
+    interval, linearized at the optimum, carry a defect δ_k of interval k's end state to
+    the final state, and the terminal rows' Jacobian G takes it to the targets: one sparse
+    LU of the linearized collocation system and one adjoint solve per target give each
+    interval's share w_kᵀ δ_k. Their sum predicts the replay's miss (which the caller
+    compares with it)."""
+    import scipy.sparse as sps
+    from scipy.sparse.linalg import splu
+
+    pb = dataclasses.replace(problem, free_time=False, t_final=float(sol.t_final))
+    deg, scheme = sol.degree, sol.scheme
+    N, nx, nz, nc = len(sol.breaks) - 1, pb.nx, pb.n_algebraic, pb.ncoef
+    lay = _Layout(N, nx, nz, nc, deg, False)
+    fns = _functions(pb, deg, scheme)
+    f = fns["interval"]
+    b = _copies(pb, fns, lay, (sol.breaks - sol.breaks[0]) / (sol.breaks[-1] - sol.breaks[0]),
+                deg, scheme, sol.groups)[0]
+    x = _solution_vector(sol, lay, pb.signals)
+    J = f.jac.map(N)(_dm(x[b.idx]), _dm(b.q))
+    vals = np.array(J.nonzeros(), float)
+    nnz = len(f.jac_rows)
+    k = np.repeat(np.arange(N), nnz)
+    lr, lc = np.tile(f.jac_rows, N), np.tile(f.jac_cols, N)
+    # the square system: per interval its dynamics and continuity rows, and its unknowns
+    # X_c, Z, X_k+1 (X_k is the previous interval's X_k+1; X_0 is given)
+    eq_rows = np.flatnonzero(np.isin(f.row_kind, ["dyn", "cont"]))
+    row_of = np.full(len(f.row_kind), -1)
+    row_of[eq_rows] = np.arange(len(eq_rows))
+    unk = np.flatnonzero(np.isin(f.col_kind, ["Xc", "Z", "Xn"]))
+    col_of = np.full(len(f.col_kind), -1)
+    col_of[unk] = np.arange(len(unk))
+    n_eq, n_unk = len(eq_rows), len(unk)
+    xk = np.flatnonzero(f.col_kind == "Xk")
+    xn = np.flatnonzero(f.col_kind == "Xn")
+    gcol = np.where(col_of[lc] >= 0, k * n_unk + col_of[lc], -1)
+    # X_k (k ≥ 1) is interval k − 1's X_n
+    is_xk = f.col_kind[lc] == "Xk"
+    pos = np.searchsorted(xk, lc[is_xk])
+    gcol[is_xk] = np.where(k[is_xk] > 0, (k[is_xk] - 1) * n_unk + col_of[xn[pos]], -1)
+    grow = np.where(row_of[lr] >= 0, k * n_eq + row_of[lr], -1)
+    keep = (grow >= 0) & (gcol >= 0)
+    A = sps.csc_matrix((vals[keep], (grow[keep], gcol[keep])), shape=(N * n_eq, N * n_unk))
+    lu = splu(A)
+    cont = np.flatnonzero(f.row_kind[eq_rows] == "cont")  # within one interval's rows
+    rhs = np.zeros(N * n_eq)
+    for kk in range(N):
+        rhs[kk * n_eq + cont] = -defects[kk]
+    XN = (N - 1) * n_unk + col_of[xn]
+    if pb.terminal is not None:
+        X, T = ca.SX.sym("X", nx), ca.SX.sym("T")
+        G = np.array(ca.Function("G", [X, T], [ca.jacobian(pb.terminal(X, T), X)])(
+            sol.states[-1], sol.t_final), float)
+    else:
+        G = np.eye(nx)
+    adj = np.zeros((N * n_unk, G.shape[0]))
+    adj[XN, :] = G.T
+    W = lu.solve(adj, trans="T")
+    contrib = np.stack([(W[kk * n_eq + cont, :] * (-defects[kk])[:, None]).sum(axis=0)
+                        for kk in range(N)])
+    return contrib.sum(axis=0), contrib
+

@@ -152,16 +152,13 @@ def _read_info(folder: Path) -> dict:
 
 
 def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
-    """Solve, correct, write the optimizer's files, replay into ``folder/replay``, verify."""
-    import yaml
-
-    from dde.controllers.table import write_table
-    from dde.io.summary import write_summary
-    from dde.optimize import outputs
+    """Solve (and correct), write the optimizer's files, replay into ``folder/replay``,
+    verify; with ``optimize.refine``, while the replay misses, refine the mesh and
+    publish the refined optimum's files and replay instead."""
     from dde.optimize import replay as rp
     from dde.optimize.correction import correct_by_replay
     from dde.optimize.problem import guess
-    from dde.optimize.solve import ipopt_options, mesh_breaks, solve
+    from dde.optimize.solve import ipopt_options, normalized_mesh, solve
 
     t_start = time.perf_counter()
     p: Prepared = job.payload
@@ -175,40 +172,37 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
 
         raise SpecError("optimize.final_time.lower", "must be below horizon.t_end (the "
                         "first, feasible, time of the bisection)", ft.lower)
-    gx, gw = guess(built, cfg)
+    start = guess(built, cfg, problem)
     t_solve = time.perf_counter()
-    sol, search = solve(problem, cfg, gx, gw)
+    sol, search = solve(problem, cfg, start)
     correction: list[dict] = []
     if cfg.correction is not None and sol.success and p.replay:
         check = rp.replay_check(job.raw, name, f.base_spec, cfg, helpers["windowed"], folder)
-        sol, correction = correct_by_replay(problem, mesh_breaks(cfg), cfg.degree, cfg.scheme,
-                                            sol, check, cfg.correction.tolerance,
+        sol, correction = correct_by_replay(problem, normalized_mesh(sol), cfg.degree,
+                                            cfg.scheme, sol, check, cfg.correction.tolerance,
                                             cfg.correction.rounds, ipopt_options(cfg))
         (folder / "correction-inputs.csv").unlink(missing_ok=True)
-    info: dict[str, Any] = {"hash": job.key, "name": name, "status": sol.status,
-                            "success": sol.success, "complete": bool(sol.success),
-                            "iterations": sol.iterations, "objective": sol.objective,
-                            "constraint_violation": sol.constraint_violation,
-                            "t_final": sol.t_final, "solve_s": time.perf_counter() - t_solve,
-                            "threads": problem.threads,
-                            "n_variables": sol.stats["n_variables"]}
+    info: dict[str, Any] = {"hash": job.key, "name": name,
+                            "solve_s": time.perf_counter() - t_solve,
+                            "threads": problem.threads, "transcription": cfg.transcription,
+                            "guess": start.source,
+                            "hessian": sol.stats.get("hessian")}
     if helpers["windowed"]:
         info["window_start"], info["window_end"] = helpers["window"]
     if search:
-        info["bisection"] = search
-        info["bisection_bracket"] = [max([s["t_final"] for s in search if not s["success"]],
-                                         default=cfg.final_time.lower), sol.t_final]
-        info["iterations_total"] = sum(s["iterations"] for s in search)
+        info["search"] = {k: v for k, v in search.items() if k != "probes"}
+        probes = search.get("probes")
+        if probes:  # the bisection ran (chosen, or the fallback of the free-T NLP)
+            info["bisection"] = probes
+            info["bisection_bracket"] = [max([s["t_final"] for s in probes if not s["success"]],
+                                             default=cfg.final_time.lower), sol.t_final]
+        info["iterations_total"] = sum(r["iterations"] for r in (
+            [search.get("warm_start"), search.get("direct"), *(probes or [])]) if r)
     if correction:
         info["correction"] = correction
         info["correction_target"] = next(r["target"] for r in correction if r["chosen"])
         info["iterations_total"] = info.get("iterations_total", correction[0]["iterations"]) \
             + sum(r["iterations"] for r in correction[1:])
-    digest = write_table(folder / rp.TABLE, sol.breaks, sol.coefficients)
-    replay_raw = rp.replay_spec(job.raw, name, rp.TABLE, digest, f.base_spec, sol.t_final,
-                                helpers["windowed"])
-    (folder / "replay.yaml").write_text(yaml.safe_dump(replay_raw, sort_keys=False))
-    outputs.write_h5(folder / "optimization.h5", sol, problem, cfg, helpers, built, info)
     record = {"optimize": INFO, "status": sol.status,
               "trajectory": f"{REPLAY}/trajectory.h5" if p.replay else None,
               "command_line": _command_line(context.invocation)}
@@ -222,6 +216,10 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
         write_summary(folder, [row])
         return Outcome(complete, row, record, message, diagnostics or {})
 
+    from dde.io.summary import write_summary
+    from dde.optimize import outputs
+
+    replay_raw = _write_optimum(folder, job, f, cfg, built, sol, info)
     if not sol.success:
         return finish(False, None, f"optimization of {name} failed: IPOPT status {sol.status}",
                       {"status": sol.status, "iterations": sol.iterations,
@@ -229,16 +227,97 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
                        "constraint_violation": sol.constraint_violation})
     if not p.replay:
         return finish(True, None)
+    res, failure = _replay(folder, replay_raw, p, context, name)
+    if failure is not None:
+        return failure(finish)
+    info["replay_s"] = res.wall_s
+    verified = rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"], helpers)
+    info.update(verified)
+    info["replay_miss_before_correction"] = (correction[0]["replay_miss_max"] if correction
+                                             else verified.get("replay_terminal_error_max"))
+    ref = cfg.refine
+    if ref is not None and not correction:
+        first = rp.check_of(res.trajectory, sol, cfg, helpers["windowed"])
+        t_ref = time.perf_counter()
+        refined, history = _refine(job, f, cfg, sol, first, folder)
+        info["refine"] = history
+        info["refine_s"] = time.perf_counter() - t_ref
+        info["solve_s"] += info["refine_s"]
+        if refined is not sol:  # a finer mesh: its files and its replay replace the first
+            sol = refined
+            info["iterations_total"] = info.get("iterations_total", history[0]["iterations"]) \
+                + sum(r["iterations"] for r in history[1:] if r.get("iterations"))
+            replay_raw = _write_optimum(folder, job, f, cfg, built, sol, info)
+            res, failure = _replay(folder, replay_raw, p, context, name)
+            if failure is not None:
+                return failure(finish)
+            info["replay_s"] = res.wall_s
+            verified = rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"], helpers)
+            info.update(verified)
+            info["replay_miss_before_correction"] = verified.get("replay_terminal_error_max")
+    outputs.update_h5(folder / "optimization.h5", info)
+    return finish(True, res.summary)
+
+
+def _solution_info(sol) -> dict:
+    return {"status": sol.status, "success": sol.success, "complete": bool(sol.success),
+            "iterations": sol.iterations, "objective": sol.objective,
+            "constraint_violation": sol.constraint_violation, "t_final": sol.t_final,
+            "n_variables": sol.stats["n_variables"], "intervals": len(sol.breaks) - 1,
+            "build_s": sol.stats.get("build_s"), "ipopt_s": sol.stats.get("ipopt_s")}
+
+
+def _write_optimum(folder: Path, job: Job, f, cfg, built, sol, info: dict) -> dict:
+    """inputs.csv, replay.yaml and optimization.h5 of the optimum ``sol`` (``info``
+    updated with its statistics); returns the replay spec."""
+    import yaml
+
+    from dde.controllers.table import write_table
+    from dde.optimize import outputs
+    from dde.optimize import replay as rp
+
+    info.update(_solution_info(sol))
+    digest = write_table(folder / rp.TABLE, sol.breaks, sol.coefficients)
+    replay_raw = rp.replay_spec(job.raw, job.name, rp.TABLE, digest, f.base_spec, sol.t_final,
+                                f.helpers["windowed"])
+    (folder / "replay.yaml").write_text(yaml.safe_dump(replay_raw, sort_keys=False))
+    outputs.write_h5(folder / "optimization.h5", sol, f.problem, cfg, f.helpers, built, info)
+    return replay_raw
+
+
+def _replay(folder: Path, replay_raw: dict, p: Prepared, context: RunContext, name: str):
+    """(the replay's RunResult with ``wall_s``, None), or (None, a function of ``finish``
+    giving the failed Outcome)."""
     replay_job = prepare(replay_raw, JobOptions(p.recording, folder))
+    t0 = time.perf_counter()
     try:
         res = run_one(replay_job, out=folder / REPLAY, force=True,
                       invocation={**context.invocation, "replay_of": name})
     except SimulationFailure as exc:
-        return finish(False, None, f"the replay of the optimum of {name} failed: {exc}",
-                      dict(exc.diagnostics))
-    info.update(rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"]))
-    outputs.update_h5(folder / "optimization.h5", info)
-    return finish(True, res.summary)
+        message, diagnostics = f"the replay of the optimum of {name} failed: {exc}", \
+            dict(exc.diagnostics)
+        return None, (lambda finish: finish(False, None, message, diagnostics))
+    res.wall_s = time.perf_counter() - t0
+    return res, None
+
+
+def _refine(job: Job, f, cfg, sol, first, folder: Path):
+    """:func:`dde.optimize.refine.refine_by_replay`, its first replay the one published."""
+    from dde.optimize import replay as rp
+    from dde.optimize.refine import refine_by_replay
+    from dde.optimize.solve import ipopt_options
+
+    check = rp.replay_check(job.raw, job.name, f.base_spec, cfg, f.helpers["windowed"], folder)
+    checks = iter([first])
+
+    def replay(s):
+        return next(checks, None) or check(s)
+
+    ref = cfg.refine
+    out = refine_by_replay(f.problem, cfg.degree, cfg.scheme, sol, replay, ref.tolerance,
+                           ref.rounds, ref.factor, ref.max_intervals, ipopt_options(cfg))
+    (folder / "correction-inputs.csv").unlink(missing_ok=True)
+    return out
 
 
 def _command_line(invocation: Mapping[str, Any]) -> str:

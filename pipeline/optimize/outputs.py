@@ -58,6 +58,10 @@ def write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, built
         cg = f.create_group("collocation")
         cg["t"] = sol.coll_times
         cg["state"] = sol.coll_states
+        if sol.algebraic is not None and sol.algebraic.size:  # z at the collocation points
+            cg["algebraic"] = sol.algebraic
+        if sol.groups is not None:  # the signal polynomial of each interval (refined mesh)
+            m["groups"] = sol.groups
         d = f.create_group("decisions")
         for name, coef in sol.coefficients.items():
             d[name] = coef
@@ -79,5 +83,5 @@ def update_h5(path: Path, info: dict) -> None:
 
     with h5py.File(path, "a") as f:
         for k, v in info.items():
-            if k.startswith(("replay", "optimizer")):
+            if k.startswith(("replay", "optimizer")) and v is not None:
                 f.attrs[k] = v

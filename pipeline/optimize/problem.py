@@ -10,6 +10,7 @@ decision signals replace model inputs (``tau_d``, open loop) or set-points of it
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ import numpy as np
 from dde.control import collocation
 from dde.controllers.base import controller_from_spec
 from dde.controllers.pd import PDController
-from dde.controllers.table import base_signals, combined_inputs, polynomial, signal_names
+from dde.controllers.table import base_signals, combined_inputs, signal_names
 from dde.errors import SimulationFailure, SpecError
 from dde.run.assemble import Built
 from dde.spec.optimize import OptimizeConfig
@@ -46,6 +47,18 @@ def base_section(controller, resolved: dict | None) -> dict | None:
 
 
 
+def local_polynomial(t, coef, t0, h):
+    """Σ_j coef_j s^j, s = (t − t0)/h: the ``table`` controller's interpolant on its
+    interval, without its clip of s to [0, 1]. The collocation points lie in [0, 1], and
+    the clip's derivative at s = 1 (CasADi's fmin at a tie: 1/2) would halve the
+    set-point rate a pd law feeds forward at Radau's last point of every interval."""
+    s = (t - t0) / h
+    out = 0 * t
+    for j in range(coef.numel()):
+        out = out + coef[j] * s**j
+    return out
+
+
 # --------------------------------------------------------------------------- the problem
 @dataclass
 class Formulated:
@@ -65,8 +78,13 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
     checked against the model (SpecError naming the field)."""
     exp = built.experiment
     fos = exp.fos
-    if fos.kind != "ode" or fos.rhs is None:
-        raise SpecError("formulation.method", "dde optimize needs an explicit ODE formulation",
+    implicit = cfg.transcription == "implicit"
+    if implicit and fos.dae is None:
+        raise SpecError("optimize.transcription", "the formulation has no mass-matrix form "
+                        "to collocate implicitly", fos.formulation, ["explicit"])
+    if not implicit and (fos.kind != "ode" or fos.rhs is None):
+        raise SpecError("formulation.method", "the explicit transcription needs an ODE "
+                        "formulation (the implicit one collocates every formulation)",
                         fos.formulation, ["baumgarte", "lambda_dot", "differentiated",
                                           "yun_sarkar"])
     base_spec = base_section(exp.controller, built.resolved.get("controller"))
@@ -101,18 +119,26 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
     for name, s in cfg.inputs.items():
         deg = 0 if s.shape == "constant" else s.degree
         signals.append(collocation.Signal(name, deg, s.lower, s.upper,
-                                          bool(s.continuous and deg > 0)))
+                                          bool(s.continuous and deg > 0), int(s.smooth)))
     nc = sum(s.degree + 1 for s in signals)
     c = ca.SX.sym("c", nc)
     exprs, i = {}, 0
     for s in signals:
-        exprs[s.name] = polynomial(t, c[i:i + s.degree + 1], t0, h)
+        exprs[s.name] = local_polynomial(t, c[i:i + s.degree + 1], t0, h)
         i += s.degree + 1
     u = combined_inputs(base, fos, t, lambda n: base_values[n], exprs)
-    xdot = ca.substitute(fos.rhs, fos.u, u)
     args = [t, fos.x, c, t0, h, fos.p]
-    ode = ca.Function("ode", args, [xdot])
+    ode = ca.Function("ode", args, [ca.substitute(fos.rhs, fos.u, u)])
     u_fun = ca.Function("u", args, [u])
+    dae = z_guess = None
+    nz = 0
+    if implicit:  # the mass-matrix form: no linear solve in any row (docs/optimize.md)
+        d = fos.dae
+        nz = d.nz
+        dae = ca.Function("dae", [t, fos.x, d.xdot, d.z, c, t0, h, fos.p],
+                          [ca.substitute(d.residual, fos.u, u)])
+        if nz:
+            z_guess = ca.Function("z_guess", args, [ca.substitute(d.z_value, fos.u, u)])
 
     running = 0 * t
     if obj is not None:
@@ -174,8 +200,10 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
         time_weight=obj.time if obj else 0.0, running=running_fun, path=path_fun,
         path_lower=lower, path_upper=upper, terminal=terminal, terminal_target=target,
         terminal_tol=cfg.terminal_tolerance, x_lower=xl, x_upper=xu, t_start=t_start,
-        start_join=start_join, end_join=end_join, threads=evaluation_threads())
+        start_join=start_join, end_join=end_join, threads=evaluation_threads(), dae=dae,
+        nz=nz, z_guess=z_guess, transcription=cfg.transcription)
     helpers = {"u": u_fun, "running": running_fun, "states": states,
+               "inputs": list(fos.input_names),
                "window": (t_start, t_stop), "windowed": t_start > 0 or t_stop < exp.t_end,
                "t_end": exp.t_end}
     return Formulated(problem, base, base_spec, helpers)
@@ -244,12 +272,65 @@ def _constant(value: float):
     return lambda t: np.full(len(np.atleast_1d(t)), float(value))
 
 
-def guess(built: Built, cfg: OptimizeConfig):
-    """(state guess, signal guesses) from a run of the spec's own controller, or None."""
+@dataclass
+class Guess:
+    """The NLP's initial point: state and signal guesses (``gx``, ``gw``), or a previous
+    optimum (``solution``, from ``guess: {optimum: <folder>}``); ``source`` says which."""
+
+    gx: Any = None
+    gw: dict | None = None
+    solution: collocation.Solution | None = None
+    source: str = ""
+
+    def __iter__(self):  # (gx, gw), as guess() returned before
+        return iter((self.gx, self.gw))
+
+
+def read_optimum(folder: str | Path, problem: collocation.Problem) -> collocation.Solution:
+    """The optimum in ``folder/optimization.h5`` (mesh, collocation states, decisions,
+    algebraic variables) as a Solution to warm-start from; SpecError when there is none
+    or its states are not this problem's."""
+    import h5py
+
+    file = Path(folder) / "optimization.h5"
+    try:
+        with h5py.File(file, "r") as f:
+            if not bool(f.attrs.get("complete", False)) and not bool(f.attrs.get("success")):
+                raise SpecError("optimize.guess.optimum", "that optimization did not succeed",
+                                str(folder))
+            names = json.loads(f["mesh/state"].attrs["names"])
+            breaks, states = f["mesh/t"][:], f["mesh/state"][:]
+            coll_t, coll = f["collocation/t"][:], f["collocation/state"][:]
+            coef = {n: f[f"decisions/{n}"][:] for n in f["decisions"]}
+            alg = f["collocation/algebraic"][:] if "collocation/algebraic" in f else None
+            scheme, degree = str(f.attrs["scheme"]), int(f.attrs["degree"])
+            t_final = float(f.attrs["t_final"])
+    except OSError:
+        raise SpecError("optimize.guess.optimum", "no optimization.h5 there (optimize that "
+                        "spec first)", str(folder)) from None
+    if states.shape[1] != problem.nx or set(coef) != {s.name for s in problem.signals}:
+        raise SpecError("optimize.guess.optimum", "that optimum's states or signals are not "
+                        "this problem's", str(folder), names)
+    return collocation.Solution(scheme, degree, breaks, states, coll_t, coll, coef, t_final,
+                                float("nan"), "guess", True, 0, 0.0, algebraic=alg)
+
+
+def guess(built: Built, cfg: OptimizeConfig, problem: collocation.Problem | None = None
+          ) -> Guess:
+    """The initial point: a run of the spec's own controller (over the optimized span), the
+    initial state held, a finished run's states, or a previous optimum (``{optimum:
+    <folder>}``; without one there, the controller's run, and ``source`` says so)."""
     if cfg.guess == "initial":
-        return None, {n: _constant(s.initial) for n, s in cfg.inputs.items()
-                      if s.initial is not None}
-    if isinstance(cfg.guess, dict):  # a finished run (e.g. the replay of another optimum)
+        return Guess(None, {n: _constant(s.initial) for n, s in cfg.inputs.items()
+                            if s.initial is not None}, source="initial")
+    source = "controller"
+    if isinstance(cfg.guess, dict) and "optimum" in cfg.guess:
+        folder = cfg.guess["optimum"]
+        if (Path(folder) / "optimization.h5").is_file() and problem is not None:
+            sol = read_optimum(folder, problem)
+            return Guess(*collocation.warm_start(sol), solution=sol, source=f"optimum {folder}")
+        source = f"controller (no optimum at {folder})"
+    if isinstance(cfg.guess, dict) and "run" in cfg.guess:  # a finished run (a replay)
         from dde.io.hdf5 import read_trajectory
 
         file = Path(cfg.guess["run"]) / "trajectory.h5"
@@ -260,10 +341,16 @@ def guess(built: Built, cfg: OptimizeConfig):
         if traj.state_names != list(built.experiment.fos.state_names):
             raise SpecError("optimize.guess.run", "the run's states are not this model's",
                             cfg.guess["run"], list(built.experiment.fos.state_names))
+        source = f"run {cfg.guess['run']}"
     else:
+        import dataclasses
+
         from dde.simulate.run import simulate
 
-        traj = simulate(built.experiment)
+        exp = built.experiment
+        t_stop = window(cfg, exp.t_end)[1]  # the run need not go beyond the window
+        traj = simulate(dataclasses.replace(exp, t_end=t_stop) if t_stop < exp.t_end
+                        else exp)
         if not traj.complete:
             raise SimulationFailure(f"the guess run of {built.spec.name} failed",
                                     dict(traj.failure or {}))
@@ -284,6 +371,4 @@ def guess(built: Built, cfg: OptimizeConfig):
         except KeyError:
             continue
         gw[name] = (lambda y: (lambda t: np.interp(np.atleast_1d(t), tt, y)))(series)
-    return gx, gw
-
-
+    return Guess(gx, gw, source=source)

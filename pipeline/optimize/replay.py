@@ -53,13 +53,20 @@ def replay_check(raw: dict, name: str, base_spec: dict, cfg: OptimizeConfig,
         if not traj.complete:
             raise SimulationFailure(f"the replay of {name}'s optimum failed during the "
                                     "correction", dict(traj.failure or {}))
-        t0, t1 = float(sol.breaks[0]), float(sol.breaks[-1])
-        end = replay_end(traj, sol, windowed)
-        span = traj.state[(traj.t >= t0 - 1e-9) & (traj.t <= t1 + 1e-9), :len(sol.states[0])]
-        return ReplayCheck(np.array([end[traj.state_names.index(n)] for n in cfg.terminal]),
-                           span.min(axis=0), span.max(axis=0))
+        return check_of(traj, sol, cfg, windowed)
 
     return check
+
+
+def check_of(traj, sol: collocation.Solution, cfg: OptimizeConfig, windowed: bool
+             ) -> ReplayCheck:
+    """What the correction and the refinement read from a replay: its terminal states and
+    every state's range over the optimized span."""
+    t0, t1 = float(sol.breaks[0]), float(sol.breaks[-1])
+    end = replay_end(traj, sol, windowed)
+    span = traj.state[(traj.t >= t0 - 1e-9) & (traj.t <= t1 + 1e-9), :len(sol.states[0])]
+    return ReplayCheck(np.array([end[traj.state_names.index(n)] for n in cfg.terminal]),
+                       span.min(axis=0), span.max(axis=0))
 
 
 def replay_end(traj, sol: collocation.Solution, windowed: bool) -> np.ndarray:
@@ -77,10 +84,104 @@ def _at(traj, t: float) -> np.ndarray:
     return np.array([np.interp(t, traj.t, traj.state[:, j]) for j in range(traj.state.shape[1])])
 
 
-def verify(sol, problem, cfg, traj, windowed: bool = False) -> dict:
+def interval_quadrature(traj, sol: collocation.Solution, problem: collocation.Problem,
+                        integrand) -> float:
+    """∫ integrand dt along the replay over the optimized span, mesh interval by mesh
+    interval: the replay's input jumps at every mesh point (a set-point's rate, fed
+    forward, changes there), so a rule across them is first order; between them it is
+    smooth. On interval k the nodes are its ends and the output samples inside; the
+    state at an end is the replay's sample there, else extrapolated from the interval's
+    own last (first) two samples by the cubic Hermite polynomial of the collocated ODE
+    (the replay's law on that interval); Simpson's rule on those nodes (error O(dt⁴)
+    where the old rule on the output grid was off by 0.8 % on the Table 5.2 optimum).
+    ``integrand(t, X, k)`` (X: (n, nx), k the interval of every row) → values."""
+    from scipy.integrate import simpson
+
+    nx = problem.nx
+    tt, X = traj.t, traj.state[:, :nx]
+    br = np.asarray(sol.breaks, float)
+    N = len(br) - 1
+    eps = 1e-9 * max(1.0, abs(br[-1]))
+    coef = np.hstack([sol.coefficients[s.name] for s in problem.signals]) \
+        if problem.signals else np.zeros((N, 0))
+    f = problem.ode
+    P = np.asarray(problem.p, float)
+
+    def rates(t, x, k):
+        t = np.atleast_1d(t)
+        out = f.map(len(t))(t.reshape(1, -1), x.T, coef[k].T, br[k].reshape(1, -1),
+                            np.diff(br)[k].reshape(1, -1), np.tile(P[:, None], len(t)))
+        return np.array(out, float).T
+
+    def at(t_end, i0, i1, k):
+        """x(t_end) from samples i0, i1 of interval k (cubic Hermite, extrapolated)."""
+        t0, t1 = tt[i0], tt[i1]
+        d = rates(np.array([t0, t1]), X[[i0, i1]], np.array([k, k]))
+        hh = t1 - t0
+        s = (t_end - t0) / hh
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * X[i0] + h10 * hh * d[0] + h01 * X[i1] + h11 * hh * d[1]
+
+    total = 0.0
+    for k in range(N):
+        a, b = br[k], br[k + 1]
+        inner = np.flatnonzero((tt > a + eps) & (tt < b - eps))
+        ends = []
+        for t_end, near in ((a, inner[:2]), (b, inner[-2:][::-1])):
+            hit = np.flatnonzero(np.abs(tt - t_end) <= eps)
+            if len(hit):
+                ends.append(X[hit[0]])
+            elif len(near) == 2:
+                ends.append(at(t_end, near[0], near[1], k))
+            else:  # fewer than two samples inside: the interpolant of the samples
+                ends.append(np.array([np.interp(t_end, tt, X[:, j]) for j in range(nx)]))
+        nodes = np.concatenate([[a], tt[inner], [b]])
+        states = np.vstack([ends[0], X[inner], ends[1]])
+        vals = integrand(nodes, states, np.full(len(nodes), k))
+        total += float(simpson(vals, x=nodes))
+    return total
+
+
+def effort_integrand(problem: collocation.Problem, sol: collocation.Solution, cfg,
+                     u_fun, input_names: list[str]):
+    """Σ w·(signal)² of ``objective.effort`` at (t, X, k): a model input by the law
+    (``u_fun``: the table's polynomial on interval k over the base controller, feedback
+    included), a decision signal by its polynomial."""
+    br = np.asarray(sol.breaks, float)
+    N = len(br) - 1
+    coef = np.hstack([sol.coefficients[s.name] for s in problem.signals]) \
+        if problem.signals else np.zeros((N, 0))
+    P = np.asarray(problem.p, float)
+    weights = cfg.objective.effort
+
+    def integrand(t, X, k):
+        U = None
+        out = np.zeros(len(t))
+        for name, w in weights.items():
+            if name in sol.coefficients:
+                c = sol.coefficients[name][k]
+                s = (t - br[k]) / np.diff(br)[k]
+                v = sum(c[:, j] * s**j for j in range(c.shape[1]))
+            else:
+                if U is None:
+                    U = np.array(u_fun.map(len(t))(
+                        t.reshape(1, -1), X.T, coef[k].T, br[k].reshape(1, -1),
+                        np.diff(br)[k].reshape(1, -1), np.tile(P[:, None], len(t))), float)
+                v = U[input_names.index(name)]
+            out += w * v**2
+        return out
+
+    return integrand
+
+
+def verify(sol, problem, cfg, traj, windowed: bool = False, helpers: dict | None = None
+           ) -> dict:
     """The replay (CVODES) against the optimizer: terminal states, objective. With a
     window, at the window's end (and the terminal targets once more at the horizon's
-    end: ``replay_horizon_terminal_error_max``), the effort over the window."""
+    end: ``replay_horizon_terminal_error_max``), the effort over the window.
+    ``replay_effort`` is integrated interval by interval (:func:`interval_quadrature`,
+    with ``helpers``' input function), else by Simpson's rule on the output grid."""
     out: dict[str, Any] = {}
     names = traj.state_names
     t_stop = float(sol.breaks[-1])
@@ -111,9 +212,15 @@ def verify(sol, problem, cfg, traj, windowed: bool = False) -> dict:
     obj = cfg.objective
     m = (traj.t >= sol.breaks[0] - 1e-9) & (traj.t <= t_stop + 1e-9)
     if obj is not None and obj.effort:
-        effort = sum(w * simpson(traj.column(n)[m] ** 2, x=traj.t[m])
-                     for n, w in obj.effort.items())
-        out["replay_effort"] = float(effort)
+        if helpers is not None and problem.ode is not None:
+            out["replay_effort"] = interval_quadrature(traj, sol, problem, effort_integrand(
+                problem, sol, cfg, helpers["u"], helpers["inputs"]))
+            out["replay_effort_method"] = "Simpson per mesh interval"
+        else:
+            effort = sum(w * simpson(traj.column(n)[m] ** 2, x=traj.t[m])
+                         for n, w in obj.effort.items())
+            out["replay_effort"] = float(effort)
+            out["replay_effort_method"] = "Simpson on the output grid"
     tr = obj.tracking if obj is not None else None
     if tr is not None and tr.weight > 0 and all(k in traj.reference for k in (tr.x, tr.y,
                                                                             tr.theta)):

@@ -25,6 +25,8 @@
                                # {run: results/<name>/replay}: a finished run's states
       window: {start: 3.0, end: 14.0}   # optimize over [start, end] of the horizon only
       correction: {tolerance: 1.0e-4, rounds: 4}   # shift the targets by the replay's miss
+      transcription: implicit  # or explicit (the formulated ODE)
+      refine: {tolerance: 1.0e-3, rounds: 3}   # split intervals until the replay meets it
       ipopt: {max_iter: 500, tol: 1.0e-8}
 """
 
@@ -49,7 +51,7 @@ from dde.errors import SpecError
 SCHEMES = ["radau", "legendre"]
 GUESSES = ["controller", "initial"]
 # optimize.quick may set
-QUICK_KEYS = ("intervals", "mesh", "degree", "ipopt", "final_time", "correction")
+QUICK_KEYS = ("intervals", "mesh", "degree", "ipopt", "final_time", "correction", "refine")
 
 
 def _count(v: Any, path: str, low: int, high: int) -> int:
@@ -129,8 +131,12 @@ def _guess(v: Any, path: str) -> Any:
         return v
     if isinstance(v, dict) and set(v) == {"run"} and isinstance(v["run"], str) and v["run"]:
         return {"run": v["run"]}
-    raise SpecError(path, "must be controller, initial or {run: <result folder with a "
-                    "trajectory.h5>}", v, [*GUESSES, "{run: ...}"])
+    if isinstance(v, dict) and set(v) == {"optimum"} and isinstance(v["optimum"], str) \
+            and v["optimum"]:  # issue 29: another optimization's optimization.h5
+        return {"optimum": v["optimum"]}
+    raise SpecError(path, "must be controller, initial, {run: <result folder with a "
+                    "trajectory.h5>} or {optimum: <optimization folder>}", v,
+                    [*GUESSES, "{run: ...}", "{optimum: ...}"])
 
 
 def _nonneg(v: Any, path: str) -> float:
@@ -165,6 +171,8 @@ class DecisionSignal(ComponentConfig):
     degree: typed(_signal_degree) = param(1, "-", "polynomial degree (shape polynomial)")
     continuous: typed(boolean) = param(False, "-", "continuous across mesh points "
                                        "(shape polynomial)")
+    smooth: typed(_signal_degree) = param(0, "-", "continuous: its first derivatives "
+                                          "continuous too (1: C¹, needs degree ≥ 2)")
     lower: typed(number) = param(-1e20, "signal unit", "lower bound of the signal")
     upper: typed(number) = param(1e20, "signal unit", "upper bound of the signal")
     initial: typed(number) = param(None, "signal unit", "constant initial guess (default: "
@@ -201,6 +209,12 @@ class FinalTime(ComponentConfig):
     search: typed(choice, ["direct", "bisection"]) = param(
         "direct", "-", "free T: one NLP with T a decision, or bisection on fixed-T problems")
     tolerance: typed(positive) = param(1.0, "s", "bisection: width of the final bracket")
+    # issue 29: the free-T NLP starts from the fixed-T optimum at horizon.t_end; the
+    # bisection only when it fails (optimize.json says so)
+    warm_start: typed(boolean) = param(True, "-", "direct: solve the fixed-T problem at "
+                                       "horizon.t_end first and start from its optimum")
+    fallback: typed(choice, ["bisection", "none"]) = param(
+        "bisection", "-", "direct: what runs when the free-T NLP fails")
 
 
 class Window(ComponentConfig):
@@ -225,10 +239,37 @@ class Correction(ComponentConfig):
                                    "checked)")
 
 
+# ---- issue 29: mesh refinement and the transcription (dde.optimize.solve)
+class Refinement(ComponentConfig):
+    """Mesh refinement by the replay: while the replay (CVODES) of the optimum misses a
+    terminal target by more than ``tolerance`` (or passes a state bound), the intervals
+    whose integrated defect (dde.control.collocation.interval_defects) contributes most
+    to the miss are split and the NLP is solved again, warm-started, at most ``rounds``
+    times."""
+
+    tolerance: typed(positive) = param(1e-3, "state unit", "largest |replay end − target| "
+                                       "accepted")
+    rounds: typed(_rounds) = param(3, "-", "most refinements (0: the replay only checked)")
+    factor: typed(positive) = param(0.5, "-", "split the intervals that hold this fraction "
+                                    "of the predicted miss (largest first)")
+    max_intervals: typed(_intervals) = param(2000, "-", "no refinement beyond this many "
+                                             "intervals")
+
+
+TRANSCRIPTIONS = ["implicit", "explicit"]
+# ---- end issue 29
+
+
 class OptimizeConfig(ComponentConfig):
     """The ``optimize:`` section."""
 
     method: typed(choice, ["collocation"]) = param("collocation", "-", "transcription")
+    transcription: typed(choice, TRANSCRIPTIONS) = param(
+        "implicit", "-", "implicit: the mass-matrix DAE with accelerations (derivatives) "
+        "and multipliers as NLP variables; explicit: the formulated ODE (its KKT solve "
+        "inside)")
+    refine: Refinement = param(None, "-", "refine the mesh until the replay meets the "
+                               "terminal targets")
     scheme: typed(choice, SCHEMES) = param("radau", "-", "collocation points")
     degree: typed(_degree) = param(3, "-", "collocation points per interval")
     intervals: typed(_intervals) = param(50, "-", "mesh intervals (uniform)")
@@ -260,6 +301,10 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
     for name, sig in cfg.inputs.items():
         if sig.lower > sig.upper:
             raise SpecError(f"{path}.inputs.{name}.lower", "above upper", sig.lower)
+        if sig.smooth and not (sig.continuous and sig.shape == "polynomial"
+                               and sig.smooth < sig.degree):
+            raise SpecError(f"{path}.inputs.{name}.smooth", "needs continuous: true and a "
+                            "polynomial of a higher degree", sig.smooth)
     ft = cfg.final_time
     if ft is not None and ft.lower > ft.upper:
         raise SpecError(f"{path}.final_time.lower", "above final_time.upper", ft.lower)
@@ -273,6 +318,9 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
     if w is not None and ft is not None and ft.free:
         raise SpecError(f"{path}.window", "a window needs a fixed final time (final_time.free: "
                         "false)", section.get("window"))
+    if cfg.refine is not None and not cfg.terminal:
+        raise SpecError(f"{path}.refine", "refines until the replay meets the terminal "
+                        "targets: set terminal too", section.get("refine"))
     if cfg.correction is not None and not cfg.terminal:
         raise SpecError(f"{path}.correction", "corrects terminal targets: set terminal too",
                         section.get("correction"))
@@ -280,7 +328,8 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
         for k in cfg.quick:
             if k not in QUICK_KEYS:
                 raise SpecError(f"{path}.quick.{k}", "only intervals, mesh, degree, ipopt, "
-                                "final_time and correction may be replaced in QUICK mode",
+                                "final_time, correction and refine may be replaced in QUICK "
+                                "mode",
                                 k, list(QUICK_KEYS))
         validate_config(OptimizeConfig, {**section, "quick": {}, **cfg.quick}, path,
                         "the optimize section")

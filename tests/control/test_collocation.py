@@ -83,3 +83,102 @@ def test_threads_give_the_same_answer_bit_for_bit():
     assert one.objective == two.objective
     assert np.array_equal(one.coll_states, two.coll_states)
     assert np.array_equal(one.coefficients["u"], two.coefficients["u"])
+
+
+def _dae_args(nx: int, nz: int, nc: int):
+    return [ca.SX.sym("t"), ca.SX.sym("x", nx), ca.SX.sym("xd", nx), ca.SX.sym("z", nz),
+            ca.SX.sym("c", nc), ca.SX.sym("t0"), ca.SX.sym("h"), ca.SX.sym("p", 0)]
+
+
+def _oscillator(transcription: str) -> Problem:
+    """q̈ = z, 0 = z + sin q − u (a pendulum-like DAE with one algebraic variable),
+    min ∫ q² + u² over 3 s from q = 1 at rest: the explicit ODE is ẋ = (q̇, u − sin q)."""
+    args = _args(2, 3)
+    t, x, c, t0, h, p = args
+    u = _signal(args)
+    ode = ca.Function("f", args, [ca.vertcat(x[1], u - ca.sin(x[0]))])
+    dargs = _dae_args(2, 1, 3)
+    dt, dx, dxd, dz, dc, dt0, dh, dp = dargs
+    du = _signal([dt, dx, dc, dt0, dh, dp])
+    dae = ca.Function("F", dargs, [ca.vertcat(dxd[0] - dx[1], dxd[1] - dz[0],
+                                              dz[0] + ca.sin(dx[0]) - du)])
+    zg = ca.Function("zg", args, [u - ca.sin(x[0])])
+    return Problem(ode=ode, nx=2, signals=[Signal("u", 2)], x0=np.array([1.0, 0.0]),
+                   p=np.zeros(0), t_final=3.0, running=ca.Function("L", args, [x[0]**2 + u**2]),
+                   dae=dae, nz=1, z_guess=zg, transcription=transcription)
+
+
+def test_implicit_and_explicit_transcriptions_reach_the_same_optimum():
+    """Collocating the DAE (z a variable at every collocation point) or its ODE is the
+    same discrete problem: the same optimum, to IPOPT's tolerance."""
+    mesh = np.linspace(0, 1, 13)
+    sols = {tr: solve(_oscillator(tr), mesh, 3, "radau", ipopt={"tol": 1e-12})
+            for tr in ("implicit", "explicit")}
+    imp, exp = sols["implicit"], sols["explicit"]
+    assert imp.success and exp.success
+    assert imp.objective == pytest.approx(exp.objective, rel=1e-10)
+    assert np.max(np.abs(imp.coll_states - exp.coll_states)) < 1e-8
+    assert np.max(np.abs(imp.coefficients["u"] - exp.coefficients["u"])) < 1e-7
+    # z at the collocation points is q̈ there: u − sin q (u of the point's own interval)
+    tau = coefficients(3, "radau")[0][1:]
+    c = imp.coefficients["u"]
+    u = sum(c[:, j:j + 1] * tau[None, :] ** j for j in range(3))
+    q = imp.coll_states[:, 1:, 0]
+    assert np.max(np.abs(imp.algebraic[:, :, 0] - (u - np.sin(q)))) < 1e-8
+    assert imp.stats["n_variables"] == exp.stats["n_variables"] + 12 * 3
+
+
+def test_tied_intervals_carry_one_polynomial_and_smooth_signals_their_derivative():
+    """groups: intervals 2k and 2k + 1 carry one quadratic (every derivative equal where
+    they meet); smooth = 1: the derivative of a continuous signal is continuous."""
+    import dataclasses
+
+    pb = _oscillator("implicit")
+    mesh = np.linspace(0, 1, 9)
+    sol = solve(pb, mesh, 3, "radau", groups=np.repeat(np.arange(4), 2))
+    assert sol.success
+    t = np.linspace(0, 3, 301)
+    for k in range(0, 8, 2):  # the second interval's polynomial continues the first's
+        a, b = sol.breaks[k], sol.breaks[k + 2]
+        c0 = sol.coefficients["u"][k]
+        inside = (t >= a) & (t < b)
+        s = (t[inside] - a) / (sol.breaks[k + 1] - a)
+        assert np.max(np.abs(sol.signal("u", t[inside])
+                             - sum(c0[j] * s**j for j in range(3)))) < 1e-10
+    smooth = dataclasses.replace(pb, signals=[Signal("u", 2, continuous=True, smooth=1)])
+    sol = solve(smooth, mesh, 3, "radau")
+    c = sol.coefficients["u"]
+    h = np.diff(sol.breaks)
+    value_end, rate_end = c.sum(axis=1), (c[:, 1] + 2 * c[:, 2]) / h
+    assert np.max(np.abs(value_end[:-1] - c[1:, 0])) < 1e-10
+    assert np.max(np.abs(rate_end[:-1] - c[1:, 1] / h[1:])) < 1e-10
+
+
+def test_the_defects_predict_the_integrated_miss():
+    """ẋ = −x + 5 sin(3 t) u (linear in x, u on 6 coarse intervals): each interval's
+    defect (CVODES from its mesh state) carried to T by the collocation's linearization
+    predicts x(T) of one integration over the whole horizon, to first order (here: the
+    dynamics are linear, so to the integrator's accuracy)."""
+    from scipy.integrate import solve_ivp
+
+    from dde.control.collocation import interval_defects, propagated_defects
+
+    args = _args(1, 2)
+    t, x, c, t0, h, p = args
+    u = _signal(args)
+    ode = ca.Function("f", args, [-x + 5 * ca.sin(3 * t) * u])
+    X = ca.SX.sym("X", 1)
+    T = ca.SX.sym("T")
+    pb = Problem(ode=ode, nx=1, signals=[Signal("u", 1)], x0=np.array([1.0]), p=np.zeros(0),
+                 t_final=4.0, running=ca.Function("L", args, [u**2]),
+                 terminal=ca.Function("e", [X, T], [X]), terminal_target=np.array([0.5]))
+    sol = solve(pb, np.linspace(0, 1, 7), 3, "radau", ipopt={"tol": 1e-12})
+    assert sol.success
+    d = interval_defects(pb, sol)
+    predicted, contrib = propagated_defects(pb, sol, d)
+    assert contrib.shape == (6, 1)
+    f = lambda tt, y: -y + 5 * np.sin(3 * tt) * sol.signal("u", tt)  # noqa: E731
+    end = solve_ivp(f, (0, 4.0), [1.0], rtol=1e-12, atol=1e-14, max_step=0.01).y[0, -1]
+    miss = end - 0.5
+    assert abs(miss) > 1e-4  # the coarse mesh misses
+    assert predicted[0] == pytest.approx(miss, rel=2e-3)
