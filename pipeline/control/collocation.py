@@ -266,6 +266,7 @@ class _BlockFunctions:
     ∇²(σ L + μᵀ g), built on first use (not for L-BFGS). Separate functions, so that
     IPOPT's evaluation of one never computes the others."""
 
+    name: str
     value_g: ca.Function
     value_L: ca.Function
     jac: ca.Function
@@ -280,6 +281,7 @@ class _BlockFunctions:
     _hess_rows: np.ndarray | None = None
     _hess_cols: np.ndarray | None = None
     row_kind: np.ndarray | None = None  # the interval's rows: dyn, path, cont, sample
+    row_point: np.ndarray | None = None  # their collocation point (1 … degree; 0: none)
     col_kind: np.ndarray | None = None  # its variables: Xk, Xc, Z, c, Xn, T
 
     @property
@@ -304,7 +306,7 @@ def _block(name: str, v: ca.SX, q: ca.SX, g: ca.SX, L) -> _BlockFunctions:
     J = ca.jacobian(g, v)
     grad = ca.densify(ca.gradient(L, v)) if L.numel() else ca.SX.zeros(v.numel())
     r, c = J.sparsity().get_triplet()
-    return _BlockFunctions(ca.Function(f"{name}_g", [v, q], [g]),
+    return _BlockFunctions(name, ca.Function(f"{name}_g", [v, q], [g]),
                            ca.Function(f"{name}_L", [v, q], [L]),
                            ca.Function(f"{name}_jac", [v, q], [J]),
                            ca.Function(f"{name}_grad", [v, q], [grad]),
@@ -332,22 +334,23 @@ def _interval_functions(pb: Problem, degree: int, scheme: str) -> _BlockFunction
     h = (T - ts) * dm
     p = ca.DM(pb.p)
     pts = [Xk] + [Xc[j * nx:(j + 1) * nx] for j in range(degree)]
-    rows, kinds, L = [], [], ca.SX(0)
+    rows, kinds, points, L = [], [], [], ca.SX(0)
 
-    def add(expr, kind):
+    def add(expr, kind, point=0):
         rows.append(expr)
         kinds.extend([kind] * expr.numel())
+        points.extend([point] * expr.numel())
 
     for j in range(1, degree + 1):
         tj = t0 + tau[j] * h
         xp = sum(Cc[r, j] * pts[r] for r in range(degree + 1))
         if pb.implicit:
             zj = Z[(j - 1) * nz:j * nz]
-            add(h * pb.dae(tj, pts[j], xp / h, zj, c, t0, h, p), "dyn")
+            add(h * pb.dae(tj, pts[j], xp / h, zj, c, t0, h, p), "dyn", j)
         else:
-            add(xp - h * pb.ode(tj, pts[j], c, t0, h, p), "dyn")
+            add(xp - h * pb.ode(tj, pts[j], c, t0, h, p), "dyn", j)
         if pb.path is not None:
-            add(pb.path(tj, pts[j], c, t0, h, p), "path")
+            add(pb.path(tj, pts[j], c, t0, h, p), "path", j)
         if pb.running is not None:
             L = L + Bc[j] * h * pb.running(tj, pts[j], c, t0, h, p)
     add(sum(Dc[r] * pts[r] for r in range(degree + 1)) - Xn, "cont")
@@ -360,6 +363,7 @@ def _interval_functions(pb: Problem, degree: int, scheme: str) -> _BlockFunction
     q = ca.vertcat(m0, dm) if pb.free_time else ca.vertcat(T, m0, dm)
     out = _block("interval", v, q, ca.vertcat(*rows), L)
     out.row_kind = np.array(kinds)
+    out.row_point = np.array(points, int)
     out.col_kind = np.array(["Xk"] * nx + ["Xc"] * (nx * degree) + ["Z"] * (nz * degree)
                             + ["c"] * nc + ["Xn"] * nx + (["T"] if pb.free_time else []))
     return out
@@ -509,6 +513,7 @@ class _Copies:
     lbg: np.ndarray
     ubg: np.ndarray
     threads: int = 1
+    where: np.ndarray | None = None  # joins and ties: the mesh point of each copy
 
     @property
     def n(self) -> int:
@@ -535,13 +540,14 @@ def _copies(pb: Problem, fns: dict, lay: _Layout, mesh: np.ndarray, degree: int,
         idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in joins], axis=1)
         r = np.array([[dm[k] / dm[k - 1] for k in joins]])
         out.append(_Copies(f, idx, r, np.zeros(f.ng * len(joins)),
-                           np.zeros(f.ng * len(joins))))
+                           np.zeros(f.ng * len(joins)), where=np.array(joins)))
     ties = [k for k in range(1, N) if tied[k - 1]]
     if ties:
         f = fns["tie"]
         idx = np.stack([np.concatenate([lay.C(k - 1), lay.C(k)]) for k in ties], axis=1)
         r = np.array([[dm[k] / dm[k - 1] for k in ties]])
-        out.append(_Copies(f, idx, r, np.zeros(f.ng * len(ties)), np.zeros(f.ng * len(ties))))
+        out.append(_Copies(f, idx, r, np.zeros(f.ng * len(ties)), np.zeros(f.ng * len(ties)),
+                           where=np.array(ties)))
     if "terminal" in fns:
         f = fns["terminal"]
         idx = np.concatenate([lay.X(N), lay.T()])[:, None]
@@ -763,8 +769,11 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
                 and warm_scale == 1.0)
         if same:
             lam0 = {"lam_g0": warm.duals["lam_g"], "lam_x0": warm.duals["lam_x"]}
+        elif warm.duals is not None and warm_scale == 1.0:
+            lam0 = _refined_duals(pb, warm, lay, mesh, groups, blocks, degree, scheme) or {}
+        if lam0:
             opts.setdefault("ipopt.warm_start_init_point", "yes")
-            opts.setdefault("ipopt.mu_init", 1e-6)
+            opts.setdefault("ipopt.mu_init", 1e-6 if same else 1e-5)
             opts.setdefault("ipopt.warm_start_bound_push", 1e-9)
             opts.setdefault("ipopt.warm_start_mult_bound_push", 1e-9)
     else:
@@ -935,3 +944,106 @@ def propagated_defects(problem: Problem, sol: Solution, defects: np.ndarray
                         for kk in range(N)])
     return contrib.sum(axis=0), contrib
 
+
+
+def _refined_duals(pb: Problem, warm: Solution, lay: _Layout, mesh: np.ndarray,
+                   groups: np.ndarray, blocks: list[_Copies], degree: int, scheme: str
+                   ) -> dict | None:
+    """IPOPT's multipliers of ``warm`` carried onto a refinement of its mesh (every old
+    mesh point is a new one; the same problem otherwise), or None.
+
+    An interval that was not split keeps its rows' multipliers. In a split one, the
+    multipliers of the collocation equations are B_j λ(t_j) (the rows are h·F, the
+    quadrature of ∫ λᵀ F dt), so λ = μ/B_j is interpolated in time from the old points and
+    multiplied by B_j again; the continuity rows' multipliers (λ at the mesh points) are
+    interpolated between the old mesh points; the rest (path, signal bounds, the new
+    ties) starts at 0. Bound multipliers of split intervals' states: the nearest old
+    point's, times h_new/h_old (a bound's multiplier is a quadrature weight too)."""
+    key = warm.duals.get("layout")
+    if key is None or key[2:6] != (lay.nz, lay.nc, degree, scheme) or key[1] != lay.nx:
+        return None
+    old_free = bool(key[6])
+    N_old = len(warm.breaks) - 1
+    m_old = (warm.breaks - warm.breaks[0]) / (warm.breaks[-1] - warm.breaks[0])
+    pos = np.searchsorted(mesh, m_old)
+    if np.any(pos >= len(mesh)) or np.max(np.abs(mesh[np.minimum(pos, len(mesh) - 1)]
+                                                 - m_old)) > 1e-12:
+        return None  # not a refinement
+    parent = np.searchsorted(pos, np.arange(lay.N), side="right") - 1  # new → old interval
+    children = np.bincount(parent, minlength=N_old)
+    old_groups = warm.groups if warm.groups is not None else np.arange(N_old)
+    old_pb = dataclasses.replace(pb, free_time=old_free)
+    old_lay = _Layout(N_old, lay.nx, lay.nz, lay.nc, degree, old_free)
+    old_blocks = _copies(old_pb, _functions(old_pb, degree, scheme), old_lay, m_old, degree,
+                         scheme, old_groups)
+    lam_g_old, lam_x_old = warm.duals["lam_g"], warm.duals["lam_x"]
+
+    def rows_of(bl):
+        out, r = {}, 0
+        for b in bl:
+            out[b.f.name] = (b, r)
+            r += b.f.ng * b.n
+        return out
+
+    old_rows, new_rows = rows_of(old_blocks), rows_of(blocks)
+    if set(old_rows) - {"tie", "continuity"} != set(new_rows) - {"tie", "continuity"}:
+        return None
+    tau, _, _, B = coefficients(degree, scheme)
+    f = blocks[0].f
+    ng = f.ng
+    kind, point = f.row_kind, f.row_point
+    dyn = [np.flatnonzero((kind == "dyn") & (point == j)) for j in range(1, degree + 1)]
+    cont = np.flatnonzero(kind == "cont")
+    G_old = lam_g_old[:ng * N_old].reshape(N_old, ng)
+    t_old = (warm.breaks[:-1, None] + tau[None, 1:] * np.diff(warm.breaks)[:, None]).ravel()
+    lam_pts = np.stack([G_old[:, dyn[j]] / B[j + 1] for j in range(degree)], axis=1
+                       ).reshape(N_old * degree, -1)  # λ at the old points, time order
+    nu = G_old[:, cont]  # at the old mesh points 1 … N
+    T = warm.t_final
+    br = pb.t_start + (T - pb.t_start) * mesh
+    t_new = br[:-1, None] + tau[None, 1:] * np.diff(br)[:, None]
+    lam_g = np.zeros(sum(b.f.ng * b.n for b in blocks))
+    for i in range(lay.N):
+        k = parent[i]
+        if children[k] == 1:
+            lam_g[i * ng:(i + 1) * ng] = G_old[k]
+            continue
+        row = np.zeros(ng)
+        for j in range(degree):
+            row[dyn[j]] = B[j + 1] * np.array([np.interp(t_new[i, j], t_old, lam_pts[:, c])
+                                               for c in range(lam_pts.shape[1])])
+        row[cont] = [np.interp(br[i + 1], warm.breaks[1:], nu[:, c]) for c in range(nu.shape[1])]
+        lam_g[i * ng:(i + 1) * ng] = row
+    for name, (b, r0) in new_rows.items():
+        if name == "interval" or name not in old_rows:
+            continue
+        ob, o0 = old_rows[name]
+        if name in ("tie", "continuity"):  # by the mesh point they join at
+            at = {round(float(m_old[w]), 12): c for c, w in enumerate(ob.where)}
+            for c, w in enumerate(b.where):
+                oc = at.get(round(float(mesh[w]), 12))
+                if oc is not None:
+                    lam_g[r0 + c * b.f.ng:r0 + (c + 1) * b.f.ng] = \
+                        lam_g_old[o0 + oc * ob.f.ng:o0 + (oc + 1) * ob.f.ng]
+        elif b.f.ng * b.n == ob.f.ng * ob.n:
+            lam_g[r0:r0 + b.f.ng * b.n] = lam_g_old[o0:o0 + ob.f.ng * ob.n]
+    lam_x = np.zeros(lay.size)
+    lam_x[lay.X(0)] = lam_x_old[old_lay.X(0)]
+    if lay.free and old_free:
+        lam_x[0] = lam_x_old[0]
+    xc_old = np.stack([lam_x_old[old_lay.Xc(k)].reshape(degree, lay.nx) for k in range(N_old)])
+    h_old = np.diff(m_old)
+    for i in range(lay.N):
+        k = parent[i]
+        if children[k] == 1:
+            for sl_new, sl_old in ((lay.Xc(i), old_lay.Xc(k)), (lay.X(i + 1), old_lay.X(k + 1))):
+                lam_x[sl_new] = lam_x_old[sl_old]
+            continue
+        scale = (mesh[i + 1] - mesh[i]) / h_old[k]
+        for j in range(degree):
+            jj = int(np.argmin(np.abs(t_old.reshape(N_old, degree)[k] - t_new[i, j])))
+            lam_x[lay.Xc(i)[j * lay.nx:(j + 1) * lay.nx]] = scale * xc_old[k, jj]
+        end = lay.X(i + 1)
+        lam_x[end] = lam_x_old[old_lay.X(k + 1)] if abs(mesh[i + 1] - m_old[k + 1]) < 1e-12 \
+            else scale * xc_old[k, -1]
+    return {"lam_g0": lam_g, "lam_x0": lam_x}

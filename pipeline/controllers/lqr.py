@@ -48,6 +48,7 @@ from dde.config import (
     typed,
 )
 from dde.control.controllability import kalman_decomposition
+from dde.control.design_cache import cached
 from dde.control.linearize import Linearizer
 from dde.control.nominal import nominal_along_reference
 from dde.control.reference import reference_from_spec
@@ -56,6 +57,10 @@ from dde.controllers.base import Controller, register_controller
 from dde.errors import SpecError
 
 FLAVOURS = ("constant", "frozen", "riccati")
+
+
+# the design's code (and its imports: lqr, controllability): part of the cache key
+DESIGN_MODULES = ("dde.control.tvlqr",)
 
 
 def weight_matrix(spec, names: list[str], path: str) -> np.ndarray:
@@ -193,16 +198,26 @@ class LQRTracking(Controller):
         tol = spec.get("tol")
         _, A, B = Linearizer(fos).along(nom.X, nom.U, p)
         self.A_seq, self.B_seq = A, B
+        # the gains are a deterministic function of these arrays: cached by content
+        # (dde.control.design_cache; bit for bit what the design computes)
+        inputs = {"t": tg, "A": A, "B": B, "Q": Q, "R": R, "tol": np.nan if tol is None
+                  else float(tol), "exclude": np.array([names.index(e) for e in exclude],
+                                                       int)}
         if flavour == "riccati":
-            gains = riccati_tvlqr_gains(tg, A, B, Q, R, exclude=exclude or None,
-                                        state_names=names, tol=tol)
-            K = gains.K
+            out, _ = cached("riccati-lqr", inputs, lambda: {"K": riccati_tvlqr_gains(
+                tg, A, B, Q, R, exclude=exclude or None, state_names=names, tol=tol).K},
+                            DESIGN_MODULES)
+            K = out["K"]
             self.controllable_dim = None
         elif flavour == "frozen":
-            gains = frozen_lqr_gains(tg, A, B, Q, R, decompose=True, tol=tol,
+            def frozen():
+                g = frozen_lqr_gains(tg, A, B, Q, R, decompose=True, tol=tol,
                                      exclude=exclude or None, state_names=names)
-            K = gains.K
-            self.controllable_dim = np.asarray(gains.c)
+                return {"K": g.K, "c": np.asarray(g.c)}
+
+            out, _ = cached("frozen-lqr", inputs, frozen, DESIGN_MODULES)
+            K = out["K"]
+            self.controllable_dim = np.asarray(out["c"])
         else:
             dec = kalman_decomposition(A[0], B[0], tol=tol, exclude=exclude or None,
                                        state_names=names)

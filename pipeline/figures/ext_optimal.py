@@ -116,9 +116,29 @@ MIN_TIME = "ext-optimal-sfeir-min-time"
 CRITERION_M = 1e-3  # issue 20: the replay reaches the optimizer's terminal pose within 1e-3 m
 
 
+def _solves(info: dict) -> tuple[str, int]:
+    """(how T was found, how many NLPs were solved) from an optimize.json: the fixed-T
+    warm start and the free-T NLP of a direct search, the bisection's probes, and the
+    NLPs of the mesh refinement and the terminal correction (every record after a
+    rule's first is one, solved or not)."""
+    search = info.get("search") or {}
+    method = search.get("method", "bisection" if "bisection" in info else "fixed T")
+    n = len(info.get("bisection", []))
+    if search.get("fallback_from"):
+        method = f"bisection (the free-T NLP failed: {search['direct']['status']})"
+        n += 1  # the failed free-T NLP; its warm start is the bisection's first probe
+    elif method == "direct":
+        n = 1 + int(bool((search.get("warm_start") or {}).get("iterations")))
+        method = "one NLP with T free" + (", from the fixed-T optimum"
+                                          if search.get("warm_start") else "")
+    n = max(n, 1)
+    n += len(info.get("refine", [])[1:]) + len(info.get("correction", [])[1:])
+    return method, n
+
+
 @register("ext-optimal-min-time", "Beyond the thesis: the minimum-time variant of the Table 5.2 "
-          "problem (bisection on T over fixed-T collocation problems, dde optimize), against "
-          "the fixed-T optimum; endpoint errors from the replays by dde run",
+          "problem (T a decision of the collocation NLP, dde optimize), against the fixed-T "
+          "optimum; endpoint errors from the replays by dde run",
           [REPLAY, f"{MIN_TIME}/replay"])
 def min_time_table(results: Path, out: Path) -> Outcome:
     rows = []
@@ -127,14 +147,14 @@ def min_time_table(results: Path, out: Path) -> Outcome:
         row = _row(name, tr, float(tr.t[-1]))
         info = optimize_record(results, folder)
         row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
-        lo, hi = info.get("bisection_bracket", [np.nan, np.nan])
-        row["bracket_low_s"], row["ipopt_solves"] = lo, len(info.get("bisection", [])) or 1
+        row["search"], row["ipopt_solves"] = _solves(info)
+        lo, _ = info.get("bisection_bracket", [np.nan, np.nan])
+        row["bracket_low_s"] = lo
         row["bracket_low_status"] = next((p["status"] for p in info.get("bisection", [])
                                           if p["t_final"] == lo), "")
-        # NLPs solved again by the terminal correction (optimize.correction): every
-        # record after the first is one, solved or not
+        row["intervals"] = info.get("intervals", np.nan)
+        row["refine_rounds"] = len(info.get("refine", [])[1:])
         row["correction_rounds"] = len(info.get("correction", [])[1:])
-        row["ipopt_solves"] += row["correction_rounds"]
         rows.append(row)
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
@@ -144,21 +164,25 @@ def min_time_table(results: Path, out: Path) -> Outcome:
     fixed, fast = rows
     ok = (fast["endpoint_error_m"] <= CRITERION_M and fast["max_abs_d_m"] <= D_BOUND + 1e-9
           and fast["t_end_s"] < fixed["t_end_s"])
+    found = (f"{fast['search']}, {fast['ipopt_solves']} NLPs, {fast['intervals']} intervals"
+             if np.isnan(fast["bracket_low_s"]) else
+             f"{fast['search']}; not solved at {fmt(fast['bracket_low_s'], 5)} s: "
+             f"{fast['bracket_low_status'] or 'the lower bound'}")
     return Outcome(
         [out / "ext-optimal-min-time.csv", out / "ext-optimal-min-time.md"],
         [Comparison("arrival time", f"< {fmt(fixed['t_end_s'], 5)} s (the fixed-T problem)",
-                    f"{fmt(fast['t_end_s'], 5)} s (not solved at {fmt(fast['bracket_low_s'], 5)}"
-                    f" s: {fast['bracket_low_status'] or 'the lower bound'})"),
+                    f"{fmt(fast['t_end_s'], 5)} s ({found})"),
          Comparison("endpoint error, minimum time (replayed by dde run)",
                     f"≤ {CRITERION_M:g} m (issue)", f"{fmt(fast['endpoint_error_m'], 3)} m"),
          Comparison("max |d|, minimum time", f"≤ {D_BOUND} m", f"{fmt(fast['max_abs_d_m'], 4)} m")],
         verdict="target met" if ok else "target missed",
         reason="" if ok else "the replayed minimum-time optimum misses 1e-3 m, exceeds the "
                "bound on d, or is not faster than the fixed-T optimum",
-        assumptions=ASSUMED + ["minimum time: the shortest T of the bisection that IPOPT "
-                               "solved; the bracket's lower end failed (infeasible or "
-                               "iteration limit); its optimum solved again with the terminal "
-                               "targets shifted by the replay's miss (optimize.correction)"],
+        assumptions=ASSUMED + ["minimum time: T a decision of one NLP (objective T + the "
+                               "effort), started from the fixed-T optimum; the mesh refined "
+                               "where the replay's defects reach the goal (optimize.refine: "
+                               "the signal d_d keeps its 56 polynomials), until the replay "
+                               "ends within the spec's tolerance"],
         table_md=md,
     )
 

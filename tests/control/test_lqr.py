@@ -256,3 +256,26 @@ def test_riccati_ode_uncontrollable_integrator_grows_linearly():
 def test_riccati_ode_validation(t_grid, S_final, match):
     with pytest.raises(ValueError, match=match):
         riccati_ode(np.eye(2), np.ones((2, 1)), np.eye(2), 1.0, t_grid, S_final)
+
+
+def test_designs_are_cached_by_content_bit_for_bit(tmp_path, monkeypatch):
+    """dde.control.design_cache: the second design of the same inputs is read back (the
+    same bytes); another input is another design; DDE_NO_DESIGN_CACHE computes."""
+    from dde.control.design_cache import cached
+
+    monkeypatch.setenv("DDE_CACHE_DIR", str(tmp_path))
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"K": np.linalg.solve(np.eye(3) * 3.0 + 1e-3, np.arange(9.0).reshape(3, 3))}
+
+    a, hit_a = cached("test", {"A": np.eye(3)}, compute, ("dde.control.tvlqr",))
+    b, hit_b = cached("test", {"A": np.eye(3)}, compute, ("dde.control.tvlqr",))
+    assert (hit_a, hit_b) == (False, True) and len(calls) == 1
+    assert a["K"].tobytes() == b["K"].tobytes()
+    cached("test", {"A": 2 * np.eye(3)}, compute, ("dde.control.tvlqr",))
+    assert len(calls) == 2
+    monkeypatch.setenv("DDE_NO_DESIGN_CACHE", "1")
+    _, hit = cached("test", {"A": np.eye(3)}, compute, ("dde.control.tvlqr",))
+    assert not hit and len(calls) == 3
