@@ -12,8 +12,9 @@
 # wheel-radius mode (0.58 s period) that 4 s intervals do not resolve: its replay on the
 # spec's mesh misses the goal by 0.1 m. The mesh is refined where the replay's defects
 # reach the goal (optimize.refine; d_d keeps its 56 polynomials, so the problem is the
-# same, more accurately integrated), until the replay ends within 5e-4 m (half the
-# issue's 1e-3 m), without any terminal correction.
+# same, more accurately integrated), until the replay ends within the issue's 1e-3 m,
+# without any terminal correction (each refinement re-solves the free-T NLP on a mesh of
+# hundreds of intervals: a tighter tolerance costs a round of minutes).
 # Verified by replaying the optimum with `dde run` (CVODES) in
 # results/ext-optimal-sfeir-min-time/replay/.
 # ASSUMED (the thesis poses no optimization): as ext-optimal-sfeir-table-5.2.yaml; T in
@@ -28,5 +29,7 @@ optimize:
     effort: {tau_d: 1.0e-6}
     time: 1.0
   final_time: {free: true, search: direct, lower: 150.0, upper: 214.06, tolerance: 2.0}
-  refine: {tolerance: 5.0e-4, rounds: 4}
+  refine: {tolerance: 1.0e-3, rounds: 4}
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
+  # make reproduce QUICK=1: the coarse mesh, one refinement (a smoke test, not the result)
+  quick: {mesh: [[0.0186863, 4], [1.0, 24]], refine: {tolerance: 1.0e-3, rounds: 1}}

@@ -42,4 +42,4 @@ optimize:
   guess: controller
   refine: {tolerance: 1.0e-4, rounds: 3}
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
-  quick: {mesh: [[0.0186863, 4], [1.0, 24]]}   # make reproduce QUICK=1: a coarser mesh
+  quick: {mesh: [[0.0186863, 4], [1.0, 24]], refine: {tolerance: 1.0e-3, rounds: 1}}   # QUICK=1

@@ -838,8 +838,8 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
 
 
 # --------------------------------------------------------------------------- error estimate
-def interval_defects(problem: Problem, sol: Solution, rtol: float = 1e-10,
-                     atol: float = 1e-12) -> np.ndarray:
+def interval_defects(problem: Problem, sol: Solution, rtol: float = 1e-9,
+                     atol: float = 1e-11) -> np.ndarray:
     """The local error of each mesh interval, (N, nx): the state at the interval's end
     when the ODE (``problem.ode``) is integrated by CVODES from the optimum's mesh state
     at its start with the optimum's signals, minus the optimum's next mesh state. This is
