@@ -963,6 +963,8 @@ def _refined_duals(pb: Problem, warm: Solution, lay: _Layout, mesh: np.ndarray,
     if key is None or key[2:6] != (lay.nz, lay.nc, degree, scheme) or key[1] != lay.nx:
         return None
     old_free = bool(key[6])
+    if old_free != lay.free:  # another objective (the time term): its multipliers are not
+        return None           # this problem's
     N_old = len(warm.breaks) - 1
     m_old = (warm.breaks - warm.breaks[0]) / (warm.breaks[-1] - warm.breaks[0])
     pos = np.searchsorted(mesh, m_old)

@@ -62,6 +62,11 @@ def write_h5(path: Path, sol: collocation.Solution, problem, cfg, helpers, built
             cg["algebraic"] = sol.algebraic
         if sol.groups is not None:  # the signal polynomial of each interval (refined mesh)
             m["groups"] = sol.groups
+        if sol.duals is not None:  # IPOPT's multipliers: a warm start of the same NLP
+            dg = f.create_group("duals")
+            dg["lam_g"] = sol.duals["lam_g"]
+            dg["lam_x"] = sol.duals["lam_x"]
+            dg.attrs["layout"] = json.dumps(sol.duals["layout"])
         d = f.create_group("decisions")
         for name, coef in sol.coefficients.items():
             d[name] = coef

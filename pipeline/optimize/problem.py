@@ -303,6 +303,11 @@ def read_optimum(folder: str | Path, problem: collocation.Problem) -> collocatio
             coll_t, coll = f["collocation/t"][:], f["collocation/state"][:]
             coef = {n: f[f"decisions/{n}"][:] for n in f["decisions"]}
             alg = f["collocation/algebraic"][:] if "collocation/algebraic" in f else None
+            groups = f["mesh/groups"][:] if "mesh/groups" in f else None
+            duals = None
+            if "duals" in f:  # IPOPT's multipliers, for a warm start of the same NLP
+                duals = {"lam_g": f["duals/lam_g"][:], "lam_x": f["duals/lam_x"][:],
+                         "layout": _tuples(json.loads(f["duals"].attrs["layout"]))}
             scheme, degree = str(f.attrs["scheme"]), int(f.attrs["degree"])
             t_final = float(f.attrs["t_final"])
     except OSError:
@@ -312,7 +317,13 @@ def read_optimum(folder: str | Path, problem: collocation.Problem) -> collocatio
         raise SpecError("optimize.guess.optimum", "that optimum's states or signals are not "
                         "this problem's", str(folder), names)
     return collocation.Solution(scheme, degree, breaks, states, coll_t, coll, coef, t_final,
-                                float("nan"), "guess", True, 0, 0.0, algebraic=alg)
+                                float("nan"), "guess", True, 0, 0.0, algebraic=alg,
+                                groups=groups, duals=duals)
+
+
+def _tuples(v):
+    """JSON lists back into the tuples of a layout key."""
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
 
 
 def guess(built: Built, cfg: OptimizeConfig, problem: collocation.Problem | None = None
