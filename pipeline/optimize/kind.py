@@ -131,8 +131,14 @@ class OptimizationKind:
                 f"T = {i['t_final']:.6g} s")
         if "bisection" in i:
             lo, hi = i["bisection_bracket"]
-            line += (f"; minimum time by bisection: {len(i['bisection'])} fixed-T problems, "
-                     f"T* in ({lo:.6g}, {hi:.6g}] s")
+            why = " (the free-T NLP failed)" if (i.get("search") or {}).get("fallback_from") \
+                else ""
+            line += (f"; minimum time by bisection{why}: {len(i['bisection'])} fixed-T "
+                     f"problems, T* in ({lo:.6g}, {hi:.6g}] s")
+        elif (i.get("search") or {}).get("method") == "direct":
+            line += "; minimum time in one NLP with T free"
+        if len(i.get("refine", [])) > 1:
+            line += f"; mesh refined {len(i['refine']) - 1} times to {i['intervals']} intervals"
         if "replay_position_error" in i:
             line += (f"; replay position error {i['replay_position_error']:.3g} m "
                      f"(optimizer {i['optimizer_position_error']:.3g} m)")
@@ -241,6 +247,7 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
         t_ref = time.perf_counter()
         refined, history = _refine(job, f, cfg, sol, first, folder)
         info["refine"] = history
+        info["refine_accepted"] = any(r["accepted"] and r["chosen"] for r in history)
         info["refine_s"] = time.perf_counter() - t_ref
         info["solve_s"] += info["refine_s"]
         if refined is not sol:  # a finer mesh: its files and its replay replace the first

@@ -43,3 +43,38 @@ def test_both_transcriptions_reach_the_same_table_5_2_optimum():
     assert np.max(np.abs(imp.coefficients["d_desired"] - exp.coefficients["d_desired"])) <= 1e-6
     # lambda_dot in mass-matrix form has no algebraic variables: the same NLP size
     assert imp.stats["n_variables"] == exp.stats["n_variables"]
+
+
+@pytest.mark.parametrize("method", ["lambda_dot", "baumgarte", "differentiated", "gear"])
+def test_every_formulation_is_collocated_implicitly(method, tmp_path, monkeypatch):
+    """The pendulum (Cartesian bob on its rod, 2.29 with one holonomic multiplier) swung
+    from rest at θ = 0 to rest at θ = 0.5 rad in 2 s with min ∫τ_x² dt: each formulation's
+    mass-matrix DAE — gear's index-1 form with its accelerations and multipliers as
+    variables included, which the explicit transcription cannot take — reaches the same
+    optimum (the physics on the constraint manifold), and its replay (CVODES, IDAS for
+    gear) ends at rest at the target."""
+    from dde.optimize.api import optimize
+
+    monkeypatch.chdir(tmp_path)
+    th = 0.5
+    form = {"method": method}
+    if method in ("lambda_dot", "baumgarte"):
+        form.update({"alpha": 5.0, "beta": 5.0})
+    spec = {"name": f"swing-{method}", "model": {"name": "pendulum"}, "formulation": form,
+            "initial": {"q": {"x": 0.0, "y": -1.0}},
+            "horizon": {"t_end": 2.0, "dt": 0.01},
+            "solver": {"method": "idas" if method == "gear" else "cvodes_bdf",
+                       "rtol": 1e-10, "atol": 1e-12},
+            "outputs": {"rerun": False},
+            "optimize": {"intervals": 20, "inputs": {"tau_x": {"shape": "polynomial",
+                                                              "degree": 2}},
+                         "objective": {"effort": {"tau_x": 1.0}},
+                         "terminal": {"x": float(np.sin(th)), "x_dot": 0.0, "y_dot": 0.0},
+                         "guess": "initial", "ipopt": {"tol": 1e-10}}}
+    res = optimize(spec, out=tmp_path / method)
+    assert res.info["success"] and res.info["transcription"] == "implicit"
+    assert res.info["replay_terminal_error_max"] < 2e-5, res.info["replay_terminal_error_max"]
+    # the four agree to the mesh's error (measured on 20 intervals: 2.45452 for the
+    # stabilized forms, 2.45254 and 2.45259 for differentiated and gear; 40 intervals:
+    # 2.452649, 2.452525, 2.452527)
+    assert res.info["objective"] == pytest.approx(2.4535, rel=1e-3)
