@@ -3,11 +3,14 @@
 A :class:`SpecError` names the field (``controller.gains.kp``), the value that was
 given and what would be valid; the CLI maps it to exit code 2. A
 :class:`SimulationFailure` is a numerical failure (step-size collapse, constraint
-blow-up, NaN) with diagnostics; the CLI maps it to exit code 3.
+blow-up, NaN) with diagnostics; the CLI maps it to exit code 3. An
+:class:`EnvironmentFailure` is the machine's, not the input's (a full disk, a quota, a
+read-only file system, an I/O error, no file descriptors or memory left): exit code 74.
 """
 
 from __future__ import annotations
 
+import errno as _errno
 from typing import Any
 
 # an error message is one readable line: the value given and the list of valid ones are
@@ -60,6 +63,47 @@ class SimulationFailure(RuntimeError):
         self.diagnostics = diagnostics or {}
         self.partial = partial
         super().__init__(message)
+
+
+class EnvironmentFailure(RuntimeError):
+    """The environment failed a write or a read, not the input (exit 74, sysexits'
+    EX_IOERR): ``path`` names the destination, ``reason`` what the system said
+    (``No space left on device``). Nothing half-written is left behind when it is
+    raised: the store removes its temporary files first."""
+
+    def __init__(self, path: Any, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {clip(reason, MESSAGE_LIMIT)}")
+
+
+# errno values that are the environment's failure, never the input's: no space, a quota,
+# a file too large for a limit, an I/O error, a read-only file system, no descriptors,
+# no memory, no permission, a stale NFS handle, no locks
+ENVIRONMENT_ERRNOS = frozenset(
+    getattr(_errno, name) for name in
+    ("ENOSPC", "EDQUOT", "EFBIG", "EIO", "EROFS", "EMFILE", "ENFILE", "ENOMEM", "EACCES",
+     "EPERM", "ESTALE", "ENOLCK", "ETXTBSY") if hasattr(_errno, name))
+
+
+def is_environment_error(exc: BaseException) -> bool:
+    """An OSError whose errno is the environment's (:data:`ENVIRONMENT_ERRNOS`), or a
+    MemoryError."""
+    if isinstance(exc, MemoryError):
+        return True
+    return isinstance(exc, OSError) and exc.errno in ENVIRONMENT_ERRNOS
+
+
+def environment_failure(exc: BaseException, path: Any) -> EnvironmentFailure:
+    """``exc`` (:func:`is_environment_error`) as an :class:`EnvironmentFailure` naming
+    ``path`` (the destination being written)."""
+    if isinstance(exc, MemoryError):
+        return EnvironmentFailure(path, "out of memory")
+    reason = exc.strerror or str(exc) if isinstance(exc, OSError) else str(exc)
+    where = getattr(exc, "filename", None)
+    if where and str(where) != str(path):
+        reason = f"{reason} ({where})"
+    return EnvironmentFailure(path, reason)
 
 
 class SpecErrors(SpecError):

@@ -27,8 +27,23 @@ from dde.batch.transfer import (
     missing_outputs,
     publish,
 )
-from dde.errors import SpecError
-from dde.io.store import FolderLock, atomic_write, clean_stale
+from dde.errors import SpecError, environment_failure, is_environment_error
+from dde.io.store import (
+    MAX_RECORD_BYTES,
+    FolderLock,
+    check_file_destination,
+    clean_file_debris,
+    clean_stale,
+    write_file,
+)
+
+PERSISTENT_PROTOCOLS = frozenset({
+    "file", "local", "s3", "s3a", "gs", "gcs", "abfs", "abfss", "az", "adl", "oss", "hdfs",
+    "webhdfs", "viewfs", "sftp", "ssh", "smb", "ftp", "dbfs", "lakefs", "wandb", "hf"})
+"""fsspec protocols a sweep may write into: file systems and object stores that keep
+what is written after this process ends. ``memory://`` (gone with the process), the
+caching and archive wrappers (``simplecache::``, ``zip://``) and read-only ones
+(``http://``, ``github://``) are refused (exit 2)."""
 
 
 def is_url(root: str | Path) -> bool:
@@ -41,22 +56,52 @@ class FolderStore:
     in_place = True  # local workers may write their run folders here themselves
 
     def __init__(self, root: str | Path, name: str):
-        self.folder = (Path(root) / name).resolve()
+        # the results root may be a symbolic link (the user's choice); the sweep folder
+        # itself is never resolved, so a link planted at results/<sweep> is refused
+        # instead of followed (dde run refuses the same)
+        self.folder = Path(root).resolve() / name
         self.runs = self.folder / "runs"
 
     @property
     def location(self) -> Path:
         return self.folder
 
-    def prepare(self) -> None:
-        if (self.folder / "run.json").exists():
+    def check(self) -> None:
+        """The sweep folder by the destination rule (before anything is created): not a
+        symbolic link, a folder if it exists, not an ordinary run's, and ``runs/`` in it
+        a real folder."""
+        if self.folder.is_symlink():
+            raise SpecError("sweep.name", "the sweep folder is a symbolic link: refusing to "
+                            "follow or replace it", str(self.folder))
+        if self.folder.exists() and not self.folder.is_dir():
+            raise SpecError("sweep.name", "the sweep folder exists and is not a folder",
+                            str(self.folder))
+        if (self.folder / "run.json").exists() or (self.folder / "run.json").is_symlink():
             raise SpecError("sweep.name", f"{self.folder} holds an ordinary run (dde run): give "
                             "the sweep another name (sweep.name or --name)", self.folder.name)
-        self.runs.mkdir(parents=True, exist_ok=True)
+        if self.runs.is_symlink() or (self.runs.exists() and not self.runs.is_dir()):
+            raise SpecError("sweep.name", "runs/ in the sweep folder is not a folder (a "
+                            "symbolic link or a file): refusing to follow or replace it",
+                            str(self.runs))
+        for table in ("sweep.yaml", "sweep.parquet", "sweep.csv"):
+            if (self.folder / table).exists() or (self.folder / table).is_symlink():
+                check_file_destination(self.folder / table, "sweep.name")
+
+    def prepare(self) -> None:
+        self.check()
+        try:
+            self.runs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            if is_environment_error(exc):
+                raise environment_failure(exc, self.folder) from None
+            raise SpecError("--results", f"cannot create the sweep folder: {exc.strerror}",
+                            str(self.folder)) from None
+        self.check()  # nothing planted meanwhile
 
     @contextlib.contextmanager
     def lock(self) -> Iterator[None]:
         with FolderLock(self.folder):
+            clean_file_debris(self.folder)
             clean_stale(self.runs)
             yield
 
@@ -75,7 +120,7 @@ class FolderStore:
         return str(publish(bundle, self.runs))
 
     def write(self, name: str, data: bytes) -> None:
-        atomic_write(self.folder / name, lambda p: p.write_bytes(data))
+        write_file(self.folder / name, data, "sweep.name")
 
     def relative(self, location: str | None) -> str | None:
         if not location:
@@ -93,6 +138,7 @@ class UrlStore:
     in_place = False
 
     def __init__(self, root: str, name: str):
+        check_url(str(root))
         try:
             from fsspec.core import url_to_fs
         except ImportError:
@@ -137,6 +183,9 @@ class UrlStore:
 
     def _read(self, *parts: str) -> bytes | None:
         try:
+            if parts[-1] == "run.json" and (self.fs.size(self._path(*parts)) or 0) \
+                    > MAX_RECORD_BYTES:
+                return None  # a record is a few kB: a huge one is not read
             return self.fs.cat_file(self._path(*parts))
         except (FileNotFoundError, IsADirectoryError):
             return None
@@ -185,6 +234,19 @@ class UrlStore:
 
     def logs(self) -> str | None:
         return None  # worker logs stay on the workers
+
+
+def check_url(root: str, option: str = "--results") -> None:
+    """A results URL whose every protocol (``a::b://`` chains included) is persistent
+    (:data:`PERSISTENT_PROTOCOLS`); SpecError naming ``option`` otherwise, before
+    anything is opened."""
+    head = str(root).split("://", 1)[0]
+    for protocol in head.split("::"):
+        if protocol.lower() not in PERSISTENT_PROTOCOLS:
+            raise SpecError(option, f"the {protocol}:// protocol does not keep what a sweep "
+                            "writes after this process ends (or cannot be written): use a "
+                            "folder or a persistent store", root,
+                            sorted(PERSISTENT_PROTOCOLS))
 
 
 def open_store(root: str | Path, name: str) -> FolderStore | UrlStore:

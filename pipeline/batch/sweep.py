@@ -358,10 +358,32 @@ def _backend(plan: SweepPlan, n_todo: int, jobs, scheduler, dask_local, log_dir,
     if scheduler:
         return DaskBackend(warm, scheduler=scheduler, **dask)
     if dask_local is not None:
-        return DaskBackend(warm, n_local=int(dask_local), log_dir=log_dir, **dask)
+        return DaskBackend(warm, n_local=local_workers(dask_local, n_todo), log_dir=log_dir,
+                           **dask)
     jobs = jobs or os.cpu_count() or 1
-    return PoolBackend(min(int(jobs), max(n_todo, 1)), warm, log_dir, libraries,
+    return PoolBackend(local_workers(jobs, n_todo), warm, log_dir, libraries,
                        returning=not in_place)
+
+
+WORKERS_PER_CORE = 4
+FILES_PER_WORKER = 64  # pipes, sockets and libraries a worker process keeps open
+
+
+def local_workers(requested: int, n_todo: int) -> int:
+    """Worker processes of this machine for ``--jobs`` and ``--dask-local`` alike: as
+    asked, but no more than the runs to do, ``WORKERS_PER_CORE`` per core and what the
+    open-file limit allows (``--dask-local 10000`` started thousands of processes and
+    ran out of file descriptors)."""
+    import resource
+
+    cores = os.cpu_count() or 1
+    try:
+        nofile = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+    except (OSError, ValueError):  # pragma: no cover - no such limit
+        nofile = resource.RLIM_INFINITY
+    by_files = (nofile // FILES_PER_WORKER if nofile != resource.RLIM_INFINITY
+                else WORKERS_PER_CORE * cores)
+    return max(1, min(int(requested), max(n_todo, 1), WORKERS_PER_CORE * cores, by_files))
 
 
 def _progress_bar(enabled: bool, total: int, name: str, note: str):
@@ -463,6 +485,12 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
 
     t0, cpu0 = time.perf_counter(), time.process_time()
     store = open_store(results_root, plan.name)
+    if hasattr(store, "check"):
+        store.check()  # the destination rule, before anything is created
+    if scheduler:  # a scheduler that does not answer: exit 2 with nothing created
+        from dde.batch.executors import probe_scheduler
+
+        probe_scheduler(scheduler)
     store.prepare()
     unique = plan.unique()
     outcomes: dict[str, dict] = {}

@@ -32,7 +32,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from dde.io.store import _fsync_tree, _swap_into_place, result_files
+from dde.io.store import _fsync_tree, _swap_into_place, read_capped, result_files
 
 # a result folder's file names: a plain file name, or one sub-folder and a plain file name,
 # no hidden entries (a worker's bundle is input to the client: "../x" or ".lock" is
@@ -142,9 +142,10 @@ def missing_outputs(folder: Path, spec_hash: str) -> list[str]:
         return ["the run folder itself"]
 
     def read(name: str) -> bytes | None:
-        try:
-            return (folder / name).read_bytes()
-        except OSError:
+        try:  # the manifest with a size cap (a planted 400 MB run.json is not read)
+            return (read_capped(folder / name) if name == "run.json"
+                    else (folder / name).read_bytes())
+        except (OSError, ValueError):
             return None
 
     return missing_in(read, spec_hash)

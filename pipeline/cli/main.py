@@ -1,7 +1,9 @@
 """The ``dde`` command line: run, validate, list, show, equations.
 
-Exit codes: 0 success, 2 invalid input (spec, override, path), 3 numerical
-failure (diagnostics printed, partial trajectory kept with complete = false).
+Exit codes (every command, :func:`dde.cli.options.exit_codes`): 0 success, 2 invalid
+input (spec, override, path), 3 numerical failure (diagnostics printed, partial
+trajectory kept with complete = false), 74 the environment failed (a full disk, a
+read-only file system), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -97,20 +99,22 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
     """Check specs without running them: every section, model parameter, terrain and
     controller key (--deep: also the controller design)."""
     from dde.cli.launch import spec_folder
+    from dde.cli.options import exit_codes
     from dde.run.job import JobOptions, prepare
     from dde.spec import load_spec
 
     bad = 0
-    for path in specs:
-        try:
-            job = prepare(load_spec(path, overrides or []), JobOptions(
-                base_dir=spec_folder(path)))
-            if deep:
-                job.kind.check(job)
-            typer.echo(f"ok    {path} ({job.name}, spec_hash {job.key})")
-        except SpecError as exc:
-            bad += 1
-            _spec_err(f"error {path}: ", exc)
+    with exit_codes():
+        for path in specs:
+            try:
+                job = prepare(load_spec(path, overrides or []), JobOptions(
+                    base_dir=spec_folder(path)))
+                if deep:
+                    job.kind.check(job)
+                typer.echo(f"ok    {path} ({job.name}, spec_hash {job.key})")
+            except SpecError as exc:
+                bad += 1
+                _spec_err(f"error {path}: ", exc)
     if bad:
         raise typer.Exit(2)
 
@@ -123,12 +127,15 @@ def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> No
     """List registered models, terrains, controllers, formulations, solvers, or the
     shipped thesis experiments (run them from anywhere: dde run thesis:NAME)."""
     from dde.cli import catalog
+    from dde.cli.options import exit_codes
 
-    try:
-        typer.echo(catalog.describe(what))
-    except KeyError:
-        _err(f"error: unknown list {what!r}; valid: {', '.join(catalog.LISTS)}")
-        raise typer.Exit(2) from None
+    with exit_codes():
+        try:
+            text = catalog.describe(what)
+        except KeyError:
+            _err(f"error: unknown list {what!r}; valid: {', '.join(catalog.LISTS)}")
+            raise typer.Exit(2) from None
+        typer.echo(text)
 
 
 @app.command()
@@ -211,22 +218,25 @@ def equations(model: Annotated[str, typer.Argument(help="model name")],
     (2.29), entries of M, C q̇, g, b q̇ and A and common subexpressions named apart,
     lines of at most 200 characters; --out FILE writes them as a LaTeX document."""
     from dde.cli import catalog
+    from dde.cli.options import exit_codes
+    from dde.io.store import check_file_destination, write_file
 
-    try:
-        if out is not None:
-            text = catalog.equations(model, document=True)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            tmp = out.with_name(f".{out.name}.tmp")
-            tmp.write_text(text)
-            tmp.replace(out)
-            typer.echo(f"wrote {out}")
-            return
-        typer.echo(catalog.equations(model, latex=latex))
-    except KeyError:
-        from dde.models import model_names
+    with exit_codes():
+        try:
+            if out is not None:
+                # the destination rule before any derivation: a regular file or nothing
+                # (a FIFO, a device, a folder or a symbolic link is exit 2, untouched)
+                check_file_destination(out, "--out")
+                text = catalog.equations(model, document=True)
+                write_file(out, text.encode(), "--out")
+                typer.echo(f"wrote {out}")
+                return
+            typer.echo(catalog.equations(model, latex=latex))
+        except KeyError:
+            from dde.models import model_names
 
-        _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
-        raise typer.Exit(2) from None
+            _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
+            raise typer.Exit(2) from None
 
 
 def _register_extra_commands() -> None:

@@ -21,6 +21,14 @@ from dde.errors import SpecError
 SIBLING_ROOM = 24
 PATH_MAX = 4096
 
+# the exit codes of every command (docs/reliability.md; :func:`exit_codes` maps to them)
+EXIT_OK = 0
+EXIT_BUG = 1  # an internal error: always a bug
+EXIT_INPUT = 2
+EXIT_NUMERICS = 3
+EXIT_ENVIRONMENT = 74  # sysexits' EX_IOERR: a full disk, a quota, a read-only file system
+EXIT_INTERRUPTED = 130
+
 
 def _name_max(path: Path) -> int:
     probe = path
@@ -113,10 +121,18 @@ def exit_codes(failed: str = "failed",
     :class:`~dde.errors.SpecError` (invalid input, a destination that is not ours,
     a busy folder) → 2, one line per error; :class:`~dde.errors.SimulationFailure`
     (numerics, a solver that failed) → 3 with its diagnostics and where the partial
-    result was kept; an interrupt (SIGINT, or SIGTERM turned into one) → 130."""
+    result was kept; :class:`~dde.errors.EnvironmentFailure` (a full disk, a quota, a
+    read-only file system, an I/O error, no descriptors or memory left; also such an
+    OSError or a MemoryError that reached here unnamed) → 74 with the destination; an
+    interrupt (SIGINT, or SIGTERM turned into one) → 130."""
     import typer
 
-    from dde.errors import SimulationFailure
+    from dde.errors import (
+        EnvironmentFailure,
+        SimulationFailure,
+        environment_failure,
+        is_environment_error,
+    )
     from dde.io.store import FolderBusy
 
     previous = signal.getsignal(signal.SIGTERM)
@@ -127,10 +143,10 @@ def exit_codes(failed: str = "failed",
     except SpecError as exc:
         for line in str(exc).splitlines() or [""]:
             typer.echo(f"error: {line}", err=True)
-        raise typer.Exit(2) from None
+        raise typer.Exit(EXIT_INPUT) from None
     except FolderBusy as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        raise typer.Exit(EXIT_INPUT) from None
     except SimulationFailure as exc:
         typer.echo(f"{failed}: {exc}", err=True)
         for k, v in exc.diagnostics.items():
@@ -138,10 +154,20 @@ def exit_codes(failed: str = "failed",
                 typer.echo(f"  {k}: {v}", err=True)
         if exc.partial:
             typer.echo(f"  {partial} kept (complete = false) in {exc.partial}", err=True)
-        raise typer.Exit(3) from None
+        raise typer.Exit(EXIT_NUMERICS) from None
+    except EnvironmentFailure as exc:
+        typer.echo(f"error: environment: {exc} (nothing half-written was kept; free space "
+                   "or fix the file system, then run the same command again)", err=True)
+        raise typer.Exit(EXIT_ENVIRONMENT) from None
+    except (OSError, MemoryError) as exc:
+        if not is_environment_error(exc):
+            raise
+        where = getattr(exc, "filename", None) or "?"
+        typer.echo(f"error: environment: {environment_failure(exc, where)}", err=True)
+        raise typer.Exit(EXIT_ENVIRONMENT) from None
     except KeyboardInterrupt:
         report_interrupt(interrupted)
-        raise typer.Exit(130) from None
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     finally:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous)

@@ -32,8 +32,12 @@ def _check_options(count, seed, method, scheduler, results: str) -> None:
     if method is not None and method not in METHODS:
         raise SpecError("--method", "not one of the valid choices", method, list(METHODS))
     options.check_scheduler(scheduler)
-    if "://" not in str(results):  # a local folder (a URL is the store's to check)
+    if "://" not in str(results):  # a local folder
         options.check_folder(Path(results), "--results", last_is_destination=False)
+    else:  # a URL: a persistent protocol (memory:// vanishes with the process)
+        from dde.batch.store import check_url
+
+        check_url(str(results))
 
 
 def _check_points(spec: Path, overrides: list[str], n: int) -> None:

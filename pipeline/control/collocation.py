@@ -193,6 +193,12 @@ def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, n
     return np.array(rows).reshape(-1, pb.ncoef), np.array(lo, float), np.array(hi, float)
 
 
+def ipopt_forced() -> dict:
+    from dde.spec.ipopt import FORCED
+
+    return dict(FORCED)
+
+
 def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
           guess_x=None, guess_w=None, ipopt: dict | None = None) -> Solution:
     """Transcribe and solve ``problem`` on ``mesh`` (normalized breaks 0 … 1).
@@ -337,6 +343,9 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
             "ipopt.max_iter": 500, "ipopt.tol": 1e-10}
     opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                  for k, v in (ipopt or {}).items()})
+    # issue 31: IPOPT never reads an options file dde did not write (an ipopt.opt in the
+    # working folder; the spec's options are an allow-list, dde.spec.ipopt)
+    opts.update({f"ipopt.{k}": v for k, v in ipopt_forced().items()})
     solver = ca.nlpsol("collocation", "ipopt", {"x": wv, "f": J, "g": gv}, opts)
 
     def flat(parts):

@@ -23,6 +23,23 @@ Reliability contract (``docs/reliability.md``):
 - **Debris.** A run killed with SIGKILL may leave ``.<name>.tmp-XXXXXXXX``,
   ``.<name>.old-XXXXXXXX`` or ``.<name>.lock`` (hidden, never ``results/<name>``
   itself); the next run of that destination removes them under the lock.
+
+The destination rule, for every path dde writes (result and sweep folders, ``--out`` of
+every command, caches and their locks; docs/reliability.md, "Threat model"):
+
+- regular files and dde's own folders only: a symbolic link is neither followed nor
+  replaced, a FIFO, device or socket is refused (:func:`check_file_destination`,
+  :func:`write_file`, :func:`check_destination`);
+- a folder is replaced only when its record (``run.json``) parses, is dde's (a
+  ``spec_hash`` and the ``files`` it lists) and matches its entries
+  (:func:`record_problem`); records are read with a size cap (:data:`MAX_RECORD_BYTES`,
+  :func:`read_capped`), so a planted 400 MB ``run.json`` is refused, never loaded;
+- every lock is opened with ``O_NOFOLLOW`` and never truncated (:func:`open_lock`);
+- temporary names are ``.<name>.tmp-<8 hex>``, which :func:`clean_debris` and
+  :func:`clean_file_debris` know;
+- a write the environment fails (``ENOSPC``, a quota, a read-only file system) is an
+  :class:`~dde.errors.EnvironmentFailure` naming the destination (exit 74), its
+  temporary files removed.
 """
 
 from __future__ import annotations
@@ -34,17 +51,190 @@ import os
 import re
 import shutil
 import signal
+import stat
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
 import yaml
 
-from dde.errors import SpecError
+from dde.errors import SpecError, environment_failure, is_environment_error
 
 
 class FolderBusy(RuntimeError):
     """Another process holds the folder's lock."""
+
+
+RECORD = "run.json"  # every result folder's record, written last
+MAX_RECORD_BYTES = 16 << 20
+"""The largest record dde reads back (``run.json``, ``optimize.json``, ``sweep.yaml``):
+a real one is a few kB (the checksums of a result's files, its timings)."""
+
+
+def read_capped(path: Path, limit: int = MAX_RECORD_BYTES) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them: opened without
+    following a symbolic link and without blocking (a FIFO), checked on the open
+    descriptor (regular, size), read up to ``limit + 1`` bytes. ``OSError`` when it
+    cannot be read, ``ValueError`` (the reason) when it is not a small regular file."""
+    flags = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ValueError("is a symbolic link") from None
+        raise
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError("is not a regular file")
+        if st.st_size > limit:
+            raise ValueError(f"is larger than {limit >> 20} MB ({st.st_size / 1e6:.0f} MB)")
+        with os.fdopen(os.dup(fd), "rb") as fh:
+            data = fh.read(limit + 1)
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise ValueError(f"is larger than {limit >> 20} MB")
+    return data
+
+
+def load_json_capped(path: Path, limit: int = MAX_RECORD_BYTES) -> tuple[dict | None, str]:
+    """``(the JSON object in path, "")`` or ``(None, why not)``: missing, unreadable, too
+    large (:func:`read_capped`), not JSON, not an object."""
+    try:
+        info = json.loads(read_capped(path, limit))
+    except FileNotFoundError:
+        return None, "no run.json" if Path(path).name == RECORD else f"no {Path(path).name}"
+    except OSError as exc:
+        return None, f"{Path(path).name} cannot be read ({exc.strerror})"
+    except (ValueError, RecursionError) as exc:
+        return None, f"{Path(path).name} {exc}" if str(exc).startswith("is ") else \
+            f"{Path(path).name} is not JSON"
+    if not isinstance(info, dict):
+        return None, f"{Path(path).name} is not a JSON object"
+    return info, ""
+
+
+def open_lock(path: Path) -> int:
+    """A descriptor of the lock file ``path`` to ``flock``: created if missing (mode
+    0644), never through a symbolic link (``O_NOFOLLOW``), never truncated or written,
+    and only a regular file with one link (a FIFO, a device or a hard link to another
+    file planted at a lock's name is refused). ``OSError`` otherwise (ELOOP for a
+    link)."""
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC | os.O_NONBLOCK,
+                 0o644)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_nlink > 1:
+            raise OSError(errno.EINVAL, "a lock file must be a regular file of its own",
+                          str(path))
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _kind_of(mode: int) -> str:
+    for test, name in ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a folder"),
+                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_file_destination(path: Path, field: str) -> None:
+    """``path`` may receive a file dde writes (``dde equations --out``, a sweep table):
+    missing, or a regular file (replaced by a rename, never written through). A symbolic
+    link (neither followed nor replaced), a folder, a FIFO, a device or a socket is a
+    :class:`SpecError` naming ``field``; so is a parent that is not a folder."""
+    path = Path(path)
+    if path.name in ("", ".", "..") or "\x00" in str(path):
+        raise SpecError(field, "must name a file (no NUL, not '.', '..' or '/')", str(path))
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise SpecError(field, f"cannot inspect the destination: {exc.strerror}",
+                        str(path)) from None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise SpecError(field, f"destination is {_kind_of(st.st_mode)}: dde writes only "
+                        "regular files, and never through a link", str(path))
+    for ancestor in path.parents:
+        if ancestor.exists():
+            if not ancestor.is_dir():
+                raise SpecError(field, "is inside a file, not a folder", str(ancestor))
+            break
+
+
+def write_file(path: Path, data: bytes, field: str = "out") -> None:
+    """Write ``data`` as the file ``path`` atomically by the destination rule
+    (:func:`check_file_destination`): a temporary ``.<name>.tmp-<8 hex>`` beside it
+    (created exclusively, never through a link), fsynced, renamed over ``path``. A write
+    the environment fails is an :class:`~dde.errors.EnvironmentFailure` naming ``path``;
+    the temporary file is removed whatever happens."""
+    path = Path(path)
+    check_file_destination(path, field)
+    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+                     0o644)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+        check_file_destination(path, field)  # nothing planted there meanwhile
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if is_environment_error(exc):
+            raise environment_failure(exc, path) from None
+        raise SpecError(field, f"cannot write the destination: {exc.strerror or exc}",
+                        str(path)) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def environment_errors(path: Path) -> Iterator[None]:
+    """An OSError the environment caused (``ENOSPC``, a quota, a read-only file system,
+    :func:`~dde.errors.is_environment_error`) or a MemoryError in the block becomes an
+    :class:`~dde.errors.EnvironmentFailure` naming ``path`` (exit 74); every other
+    exception passes unchanged."""
+    try:
+        yield
+    except (OSError, MemoryError) as exc:
+        if is_environment_error(exc):
+            raise environment_failure(exc, path) from None
+        raise
+
+
+def clean_file_debris(folder: Path) -> list[Path]:
+    """Remove the ``.<file>.tmp-<8 hex>`` files :func:`write_file` leaves when killed in
+    ``folder`` (the sweep folder's tables; call under the folder's lock). Links and
+    folders of that name are removed without being followed."""
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if re.fullmatch(r"\..+\.tmp-[0-9a-f]{8}", entry.name) and not entry.is_dir(
+                follow_symlinks=False):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+            removed.append(Path(entry.path))
+    return removed
 
 
 def result_files(folder: Path) -> list[str]:
@@ -95,13 +285,9 @@ def is_up_to_date(folder: Path, h: str, need: tuple[str, ...] = (),
     when recordings are wanted: a result written under ``RERUN=off`` is not up to date
     for a run that wants its recording). ``canonical``: the result must be the spec's
     canonical one (run.json ``canonical: true``), as ``dde reproduce`` asks."""
-    meta = folder / "run.json"
-    if folder.is_symlink() or not meta.is_file():
+    if folder.is_symlink():
         return False
-    try:
-        info = json.loads(meta.read_text())
-    except (OSError, ValueError):
-        return False
+    info, _ = load_json_capped(folder / RECORD)
     if not (isinstance(info, dict) and info.get("spec_hash") == h
             and info.get("complete") is True and isinstance(info.get("files"), dict)):
         return False
@@ -125,10 +311,29 @@ def _damaged_result_of(folder: Path, entries: set[str], name: str | None) -> boo
     if name is None or not entries <= RESULT_FILES or "spec.yaml" not in entries:
         return False
     try:
-        spec = yaml.safe_load((folder / "spec.yaml").read_text())
-    except (OSError, yaml.YAMLError):
+        spec = yaml.safe_load(read_capped(folder / "spec.yaml"))
+    except (OSError, ValueError, yaml.YAMLError, RecursionError):
         return False
     return isinstance(spec, dict) and spec.get("name") == name
+
+
+def record_problem(info: dict, entries: set[str]) -> str:
+    """Why the record ``info`` (a run.json's object) does not make the folder holding
+    ``entries`` a dde result, or "" when it does: a ``spec_hash``, a ``complete`` flag,
+    the ``files`` it lists (their SHA-256 by relative path), and nothing in the folder
+    but run.json and those files (a ``replay/`` sub-folder for ``replay/...``)."""
+    if not isinstance(info.get("spec_hash"), str) or not isinstance(info.get("complete"),
+                                                                    bool):
+        return "its run.json is not a dde record (no spec_hash, no complete flag)"
+    files = info.get("files")
+    if not isinstance(files, dict) or not all(isinstance(k, str) for k in files):
+        return "its run.json is not a dde record (no files listed)"
+    listed = {RECORD, *(k.split("/", 1)[0] for k in files)}
+    extra = sorted(entries - listed)
+    if extra:
+        shown = ", ".join(extra[:5]) + (", ..." if len(extra) > 5 else "")
+        return f"it holds entries its run.json does not list ({shown})"
+    return ""
 
 
 def check_destination(folder: Path, field: str = "out", name: str | None = None,
@@ -136,23 +341,34 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
     """Refuse destinations that must not be replaced (SpecError, before any work).
 
     A symbolic link is never followed nor replaced; a file is not a folder; an
-    existing non-empty folder without ``run.json`` (the mark of a dde result) is not
-    ours to delete: ``--out ~`` must not wipe a home folder, nor ``name: figures`` the
-    reproduced figures. Results have kinds and owners: a run replaces only a result of
-    its own spec (``name``, from its run.json), never a sweep's folder, and a failed
-    run's partial trajectory (``failed``) never replaces a complete result (that of a
-    spec named ``<name>-failed``).
+    existing non-empty folder is replaced only when it is a dde result: its run.json
+    parses (read with a size cap), is dde's record and lists every entry of the folder
+    (:func:`record_problem`). So ``--out ~`` must not wipe a home folder, nor
+    ``name: figures`` the reproduced figures, nor ``--out DIR`` a user's folder that
+    merely holds a file named ``run.json`` or ``optimize.json``. Results have kinds and
+    owners: a run replaces only a result of its own spec (``name``, from its run.json),
+    never a sweep's folder, and a failed run's partial result (``failed``) never
+    replaces a complete result (that of a spec named ``<name>-failed``). A result of
+    spec ``name`` that lost its run.json (dde's file names only, its spec.yaml naming
+    the spec) is still ours.
     """
     if folder.name in ("", ".", ".."):
         raise SpecError(field, "must name a folder to create (not '.', '..' or '/')",
                         str(folder))
-    if folder.is_symlink():
+    try:
+        st = os.lstat(folder)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise SpecError(field, f"cannot inspect the destination: {exc.strerror}",
+                        str(folder)) from None
+    if stat.S_ISLNK(st.st_mode):
         raise SpecError(field, "destination is a symbolic link: refusing to follow or "
                         "replace it", str(folder))
-    if folder.exists() and not folder.is_dir():
-        raise SpecError(field, "destination exists and is not a folder", str(folder))
-    if not folder.is_dir():
-        return
+    if not stat.S_ISDIR(st.st_mode):
+        raise SpecError(field, f"destination exists and is not a folder (it is "
+                        f"{_kind_of(st.st_mode)})" if not stat.S_ISREG(st.st_mode) else
+                        "destination exists and is not a folder", str(folder))
     try:
         entries = {p.name for p in folder.iterdir()}
     except OSError as exc:
@@ -161,17 +377,22 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
     if entries & {"sweep.yaml", "sweep.parquet", "sweep.csv"}:
         raise SpecError(field, "destination holds a sweep (dde sweep): a run never replaces "
                         "it; give the spec another name or use --out", str(folder))
-    if entries and "run.json" not in entries and not _damaged_result_of(folder, entries, name):
-        what = "a non-empty folder that is not a dde result (no run.json)"
-        raise SpecError(field, f"destination is {what}: refusing to replace it", str(folder))
-    if not entries or name is None:
+    if not entries:
         return
-    try:
-        info = json.loads((folder / "run.json").read_text())
-    except (OSError, ValueError):
-        return  # an unreadable run.json is a broken result of ours: replaced
-    owner = info.get("name") if isinstance(info, dict) else None
-    complete = isinstance(info, dict) and info.get("complete") is True
+    info, why = load_json_capped(folder / RECORD)
+    if info is None:
+        if RECORD not in entries and _damaged_result_of(folder, entries, name):
+            return
+        what = f"a non-empty folder that is not a dde result ({why})"
+        raise SpecError(field, f"destination is {what}: refusing to replace it", str(folder))
+    why = record_problem(info, entries)
+    if why:
+        raise SpecError(field, f"destination is a non-empty folder that is not a dde result "
+                        f"({why}): refusing to replace it", str(folder))
+    if name is None:
+        return
+    owner = info.get("name")
+    complete = info.get("complete") is True
     if failed and complete:
         raise SpecError(field, f"destination holds the complete result of spec {owner!r}: "
                         f"the partial trajectory of {name!r} is not written over it",
@@ -179,6 +400,31 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
     if not failed and isinstance(owner, str) and owner != name:
         raise SpecError(field, f"destination holds the result of spec {owner!r}, not "
                         f"{name!r}: a run replaces only its own result", str(folder))
+
+
+_EMERGENCY: list = []
+"""What :func:`emergency_cleanup` undoes, innermost last: the staging folders and locks
+this process holds (see :func:`dde.run.job.interrupts_win`)."""
+
+
+@contextlib.contextmanager
+def _on_emergency(undo) -> Iterator[None]:
+    _EMERGENCY.append(undo)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError):
+            _EMERGENCY.remove(undo)
+
+
+def emergency_cleanup() -> None:
+    """Remove this process' staging folders and locks, innermost first, from any thread:
+    what an interrupt that C code keeps from the main thread (a long MUMPS factorization
+    inside IPOPT) must still undo before the process exits (the previous result is
+    never touched)."""
+    for undo in reversed(list(_EMERGENCY)):
+        with contextlib.suppress(Exception):
+            undo()
 
 
 @contextlib.contextmanager
@@ -192,7 +438,7 @@ def destination_lock(folder: Path, field: str = "out") -> Iterator[None]:
     try:
         parent.mkdir(parents=True, exist_ok=True)
         while True:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+            fd = open_lock(lock)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX)
                 mine = os.fstat(fd)
@@ -207,11 +453,21 @@ def destination_lock(folder: Path, field: str = "out") -> Iterator[None]:
                 break  # the lock file we hold is still the one at that path
             os.close(fd)  # its holder removed it meanwhile: lock the new one
     except OSError as exc:
+        if is_environment_error(exc) and exc.errno not in (errno.EACCES, errno.EPERM):
+            raise environment_failure(exc, lock) from None
         raise SpecError(field, f"cannot write beside the destination: {exc.strerror}",
                         str(lock)) from None
+    mine = os.fstat(fd)
+
+    def unlink_if_ours() -> None:
+        now = os.stat(lock, follow_symlinks=False)
+        if (now.st_dev, now.st_ino) == (mine.st_dev, mine.st_ino):
+            os.unlink(lock)
+
     try:
-        clean_debris(folder)
-        yield
+        with _on_emergency(unlink_if_ours):
+            clean_debris(folder)
+            yield
     finally:
         with _signals_deferred():
             with contextlib.suppress(OSError):
@@ -281,14 +537,16 @@ def staging(folder: Path) -> Iterator[Path]:
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = folder.parent / f".{folder.name}.tmp-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()
-    try:
-        yield tmp
-    finally:
+
+    def remove() -> None:
         if tmp.is_dir() and not tmp.is_symlink():
             shutil.rmtree(tmp, ignore_errors=True)
 
-
-RECORD = "run.json"  # every result folder's record, written last
+    try:
+        with _on_emergency(remove):
+            yield tmp
+    finally:
+        remove()
 
 
 def publish(tmp: Path, folder: Path, record: dict) -> dict:
@@ -307,11 +565,7 @@ def publish(tmp: Path, folder: Path, record: dict) -> dict:
 def read_record(folder: Path) -> dict | None:
     """The run.json of a result folder as a dict, or None (missing, unreadable, not an
     object)."""
-    try:
-        info = json.loads((Path(folder) / RECORD).read_text())
-    except (OSError, ValueError):
-        return None
-    return info if isinstance(info, dict) else None
+    return load_json_capped(Path(folder) / RECORD)[0]
 
 
 _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
@@ -384,9 +638,8 @@ class FolderLock:
     def __enter__(self):
         import fcntl
 
-        try:  # never through a symbolic link planted at .lock (its target would be truncated)
-            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
-                              0o644)
+        try:  # never through a symbolic link planted at .lock, never truncated
+            self.fd = open_lock(self.path)
         except OSError as exc:
             raise SpecError("sweep.name", f"cannot lock the sweep folder: {exc.strerror}",
                             str(self.path)) from None
@@ -395,8 +648,6 @@ class FolderLock:
         except BlockingIOError:
             os.close(self.fd)
             raise FolderBusy(f"another sweep is writing {self.path.parent}") from None
-        os.ftruncate(self.fd, 0)
-        os.write(self.fd, f"{os.getpid()}\n".encode())
         return self
 
     def __exit__(self, *exc):
@@ -422,10 +673,6 @@ def clean_stale(runs_dir: Path) -> int:
     return len(names)
 
 
-def atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+def atomic_write(path: Path, data: bytes, field: str = "out") -> None:
+    """:func:`write_file` (the name the sweep store used)."""
+    write_file(path, data, field)

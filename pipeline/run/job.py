@@ -33,16 +33,24 @@ A kind never publishes, locks or checks a destination itself, and the launchers
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from dde.errors import SimulationFailure, SpecError
+from dde.errors import (
+    EnvironmentFailure,
+    SimulationFailure,
+    SpecError,
+    environment_failure,
+    is_environment_error,
+)
 from dde.io.store import (
     check_destination,
     destination_lock,
+    environment_errors,
     is_up_to_date,
     publish,
     read_record,
@@ -226,7 +234,9 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
     if up_to_date():  # read only: an up-to-date result needs no design and no lock
         return skipped()
     job.kind.check(job)  # what needs the model (a design, a problem): before any write
-    with destination_lock(folder, field_name):
+    # a full disk, a quota, a read-only file system: exit 74 naming the destination, the
+    # staging folder and the lock removed on the way out, the previous result untouched
+    with environment_errors(folder), destination_lock(folder, field_name):
         if up_to_date():  # finished by a concurrent run while this one waited
             return skipped()
         context = RunContext(folder, canonical, dict(invocation or {}), progress)
@@ -246,10 +256,92 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                 check_destination(failed, field_name, name=job.name, failed=True)
                 with destination_lock(failed, field_name):
                     publish(tmp, failed, record)
-            except SpecError as exc:
+            except (SpecError, EnvironmentFailure) as exc:
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
+            except (OSError, MemoryError) as exc:
+                if not is_environment_error(exc):
+                    raise
+                diagnostics["partial_not_kept"] = str(environment_failure(exc, failed))
+                failed = None
             raise SimulationFailure(outcome.message, diagnostics, partial=failed)
+
+
+GRACE_S = 3.0
+"""Seconds an interrupt waits for the main thread to act on it (see :func:`interrupts_win`)
+before the watchdog ends the process itself."""
+_WATCHING = [0]  # interrupts_win blocks open in this process (the outermost one watches)
+
+
+class _Watchdog:
+    """A thread that ends the process cleanly when an interrupt cannot reach the main
+    thread: C code that never returns to Python for minutes (one MUMPS factorization of
+    IPOPT's, a long gcc) keeps Python's signal handlers from running, so SIGTERM was
+    ignored for 20 minutes. Python's C-level handler still writes each signal to the
+    wakeup descriptor (:func:`signal.set_wakeup_fd`); when the block has not ended
+    ``GRACE_S`` seconds after a SIGINT or SIGTERM, this thread removes the process'
+    staging folders and locks (:func:`dde.io.store.emergency_cleanup`; the previous result
+    is never touched before the swap, which holds signals back) and exits with 130."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        self.read, self.write = socket.socketpair()
+        self.read.setblocking(False)
+        self.write.setblocking(False)
+        self.stop_r, self.stop_w = os.pipe()
+        try:
+            self.previous = signal.set_wakeup_fd(self.write.fileno(), warn_on_full_buffer=False)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread
+            self.previous = None
+            self.close_fds()
+            return
+        self.thread = threading.Thread(target=self._watch, name="dde-interrupt-watchdog",
+                                       daemon=True)
+        self.thread.start()
+
+    def _watch(self) -> None:
+        import select
+
+        with contextlib.suppress(AttributeError, OSError, ValueError):  # the main thread
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        while True:
+            ready, _, _ = select.select([self.read, self.stop_r], [], [])
+            if self.stop_r in ready:
+                return
+            try:
+                data = self.read.recv(256)
+            except OSError:
+                continue
+            if not any(b in (signal.SIGINT, signal.SIGTERM) for b in data):
+                continue
+            ended, _, _ = select.select([self.stop_r], [], [], GRACE_S)
+            if ended:
+                return
+            from dde.io.store import emergency_cleanup
+
+            with contextlib.suppress(OSError):
+                os.write(2, b"interrupted: no results written (the solver did not return: "
+                            b"stopped without waiting for it)\n")
+            emergency_cleanup()
+            os._exit(130)
+
+    def close_fds(self) -> None:
+        for closer in (self.read.close, self.write.close, lambda: os.close(self.stop_r),
+                       lambda: os.close(self.stop_w)):
+            with contextlib.suppress(OSError):
+                closer()
+
+    def stop(self) -> None:
+        if self.previous is None:
+            return
+        with contextlib.suppress(OSError):
+            os.write(self.stop_w, b"x")
+        self.thread.join()
+        with contextlib.suppress(ValueError, OSError):
+            signal.set_wakeup_fd(self.previous)
+        self.close_fds()
 
 
 @contextlib.contextmanager
@@ -260,7 +352,9 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
     while they convert numpy arguments into ``NotImplementedError: Wrong number or
     type of arguments``, IPOPT ends its solve with ``User_Requested_Stop``, and Fortran
     callbacks (LSODA) drop it. With ``stop_after`` an interrupt swallowed entirely
-    raises KeyboardInterrupt when the block ends."""
+    raises KeyboardInterrupt when the block ends. And when C code keeps the interrupt
+    from the main thread altogether, the outermost block's :class:`_Watchdog` ends the
+    process after ``GRACE_S`` seconds with 130, nothing published."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -279,6 +373,8 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
 
         previous[sig] = prev
         signal.signal(sig, handler)
+    watchdog = _Watchdog() if previous and not _WATCHING[0] else None
+    _WATCHING[0] += 1
     try:
         yield
     except KeyboardInterrupt:
@@ -288,6 +384,9 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
             raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
         raise
     finally:
+        _WATCHING[0] -= 1
+        if watchdog is not None:
+            watchdog.stop()
         for sig, prev in previous.items():
             signal.signal(sig, prev)
     if hit and stop_after:  # swallowed entirely and the block went on: stop now

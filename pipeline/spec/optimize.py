@@ -30,7 +30,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from dde.config import (
@@ -144,17 +143,12 @@ def _bound_or_none(v: Any, path: str) -> float | None:
     return None if v is None else positive(v, path)
 
 
+# ---- issue 31: IPOPT options by allow-list (dde.spec.ipopt), not passed through ----------
 def _ipopt(v: Any, path: str) -> dict:
-    out = {}
-    for k, val in mapping(v, path).items():
-        if not isinstance(k, str) or not k.replace("_", "").isalnum():
-            raise SpecError(f"{path}.{k}", "must be an IPOPT option name", k)
-        if isinstance(val, bool) or not isinstance(val, (int, float, str)):
-            raise SpecError(f"{path}.{k}", "must be a number or a string", val)
-        if isinstance(val, float) and not math.isfinite(val):
-            raise SpecError(f"{path}.{k}", "must be finite", val)
-        out[k] = val
-    return out
+    from dde.spec.ipopt import validate_ipopt
+
+    return validate_ipopt(v, path)
+# ---- end issue 31 --------------------------------------------------------------------------
 
 
 class DecisionSignal(ComponentConfig):
