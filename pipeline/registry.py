@@ -20,7 +20,9 @@ the first time it is read:
 
 A plugin that fails to import never breaks dde: the failure is kept in
 :attr:`Registry.broken` (shown by ``dde list``), and asking for that name raises a
-:class:`LookupError` that quotes it.
+:class:`LookupError` that quotes it. So does a plugin typed wrong at the door: a
+registry's ``check`` (e.g. :func:`instance_of`) is applied to what each entry point
+yields, and an int where a model entry belongs is ``BROKEN PLUGIN``, never an entry.
 """
 
 from __future__ import annotations
@@ -38,10 +40,12 @@ class Registry(Generic[T]):
     """Named entries of one kind (``kind`` is used in messages: "model", "terrain type")."""
 
     def __init__(self, kind: str, group: str | None = None,
-                 discover: Callable[[], None] | None = None):
+                 discover: Callable[[], None] | None = None,
+                 check: Callable[[Any], str] | None = None):
         self.kind = kind
         self.group = group
         self._discover = discover
+        self._check = check  # what an entry point must yield: "" or why it is not that
         self._entries: dict[str, T] = {}
         self._origin: dict[str, str] = {}
         self.broken: dict[str, str] = {}
@@ -78,7 +82,14 @@ class Registry(Generic[T]):
                 continue
             if ep.name in self._entries or _is_module(obj):
                 continue  # registered itself on import
-            self.register(ep.name, obj, origin=ep.value)
+            why = self._check(obj) if self._check is not None else ""
+            if why:  # typed at the door: listed as broken, never registered
+                self.broken[ep.name] = f"{ep.value}: {why}"
+                continue
+            try:
+                self.register(ep.name, obj, origin=ep.value)
+            except ValueError as exc:
+                self.broken[ep.name] = f"{ep.value}: {exc}"
 
     # ---- reading -----------------------------------------------------------------------
     def get(self, name: str) -> T:
@@ -130,6 +141,35 @@ class Registry(Generic[T]):
 
     def __repr__(self) -> str:
         return f"Registry({self.kind!r}, {len(self._entries)} entries)"
+
+
+def instance_of(cls: type, what: str) -> Callable[[Any], str]:
+    """A registry ``check``: entries must be instances of ``cls`` (named ``what``)."""
+    def check(obj: Any) -> str:
+        return "" if isinstance(obj, cls) else f"yields {_kind(obj)}, not {what}"
+    return check
+
+
+def subclass_of(cls: type, what: str) -> Callable[[Any], str]:
+    """A registry ``check``: entries must be subclasses of ``cls`` (named ``what``)."""
+    def check(obj: Any) -> str:
+        ok = isinstance(obj, type) and issubclass(obj, cls)
+        return "" if ok else f"yields {_kind(obj)}, not {what}"
+    return check
+
+
+def with_attributes(what: str, *names: str) -> Callable[[Any], str]:
+    """A registry ``check``: entries must have the attributes ``names`` (an interface)."""
+    def check(obj: Any) -> str:
+        missing = [n for n in names if not hasattr(obj, n)]
+        return "" if not missing else (f"yields {_kind(obj)}, not {what} (no "
+                                       f"{', '.join(missing)})")
+    return check
+
+
+def _kind(obj: Any) -> str:
+    name = obj.__name__ if isinstance(obj, type) else type(obj).__name__
+    return f"the class {name}" if isinstance(obj, type) else f"a {name}"
 
 
 def _is_module(obj: Any) -> bool:

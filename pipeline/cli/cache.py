@@ -19,12 +19,16 @@ def cache(action: Annotated[str, typer.Argument(help="list | clear")] = "list") 
         typer.echo(f"error: action: unknown action (got {action!r}); valid: list, clear",
                    err=True)
         raise typer.Exit(2)
-    if action == "clear":
-        n = compiled.clear_cache()
-        typer.echo(f"removed {n} files from {compiled.cache_dir()}")
-        return
-    entries = compiled.cache_entries()
-    typer.echo(f"{compiled.cache_dir()}: {sum(e['state'] == 'compiled' for e in entries)} "
+    from dde.cli.options import exit_codes
+
+    with exit_codes():  # DDE_CACHE_DIR (or HOME) a file: exit 2 naming it
+        if action == "clear":
+            n = compiled.clear_cache()
+            typer.echo(f"removed {n} files from {compiled.cache_dir()}")
+            return
+        entries = compiled.cache_entries()
+        where = compiled.cache_dir()
+    typer.echo(f"{where}: {sum(e['state'] == 'compiled' for e in entries)} "
                f"compiled, {sum(e['state'] == 'building' for e in entries)} building")
     for e in entries:
         when = dt.datetime.fromtimestamp(e["mtime"]).isoformat(timespec="seconds")

@@ -18,23 +18,35 @@ def _models() -> str:
 
     out = []
     for name in model_names():
-        e = MODELS[name]
-        s = e.build(_flat_terrain() if e.uses_terrain else None)
         origin = MODELS.origin(name)
-        source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
-        out.append(f"{name}: {e.description} ({source})")
-        out.append(f"  coordinates: {', '.join(s.coordinate_names)}")
-        out.append(f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
-                   f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}")
-        for p in s.parameters:
-            if p.name.startswith("terrain_"):
-                continue
-            flag = "  [assumed]" if p.assumed else ""
-            out.append(f"    {p.name:>18} = {p.default:<10g} {p.unit:<8} {p.description}"
-                       f" ({p.source or 'thesis'}){flag}")
-    for name, why in sorted(MODELS.broken.items()):
-        out.append(f"{name}: BROKEN PLUGIN, not loaded: {why}")
+        try:
+            out += _model_lines(name, MODELS[name], origin)
+        except Exception as exc:  # noqa: BLE001 - a plugin's failure is listed, not fatal
+            if origin == "dde":
+                raise
+            out.append(_broken(name, f"{origin}: {type(exc).__name__}: {exc}"))
+    out += [_broken(name, why) for name, why in sorted(MODELS.broken.items())]
     return "\n".join(out)
+
+
+def _broken(name: str, why: str) -> str:
+    return f"{name}: BROKEN PLUGIN, not loaded: {' '.join(str(why).split())[:500]}"
+
+
+def _model_lines(name: str, e, origin: str) -> list[str]:
+    s = e.build(_flat_terrain() if e.uses_terrain else None)
+    source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
+    out = [f"{name}: {e.description} ({source})",
+           f"  coordinates: {', '.join(s.coordinate_names)}",
+           f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
+           f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}"]
+    for p in s.parameters:
+        if p.name.startswith("terrain_"):
+            continue
+        flag = "  [assumed]" if p.assumed else ""
+        out.append(f"    {p.name:>18} = {p.default:<10g} {p.unit:<8} {p.description}"
+                   f" ({p.source or 'thesis'}){flag}")
+    return out
 
 
 def _flat_terrain():
@@ -45,6 +57,7 @@ def _flat_terrain():
 
 def _terrains() -> str:
     from dde.terrain import describe_types
+    from dde.terrain.base import TERRAINS
 
     out = ["  (spec section terrain: {type: NAME, KEY: value}; every numeric parameter is a "
            "symbolic input of the compiled model)"]
@@ -58,6 +71,7 @@ def _terrains() -> str:
             default = f"= {p.get('default')!r}"
             out.append(f"    {p.get('name'):>18} {default:<24} {p.get('unit') or '-':<10} "
                        f"{p.get('description', '')}")
+    out += [_broken(name, why) for name, why in sorted(TERRAINS.broken.items())]
     return "\n".join(out)
 
 
@@ -66,13 +80,21 @@ def _controllers() -> str:
 
     out = []
     for name, cls in CONTROLLERS.items():
-        doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
         origin = CONTROLLERS.origin(name)
-        source = f"thesis {cls.equations}" if origin == "dde" else f"plugin {origin}"
-        out.append(f"{name}: {doc} ({source})")
-        for f in cls.describe():
-            default = "required" if f["required"] else f"= {f['default']!r}"
-            out.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} {f['description']}")
+        try:
+            doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+            source = f"thesis {cls.equations}" if origin == "dde" else f"plugin {origin}"
+            lines = [f"{name}: {doc} ({source})"]
+            for f in cls.describe():
+                default = "required" if f["required"] else f"= {f['default']!r}"
+                lines.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} "
+                             f"{f['description']}")
+        except Exception as exc:  # noqa: BLE001 - a plugin's failure is listed, not fatal
+            if origin == "dde":
+                raise
+            lines = [_broken(name, f"{origin}: {type(exc).__name__}: {exc}")]
+        out += lines
+    out += [_broken(name, why) for name, why in sorted(CONTROLLERS.broken.items())]
     return "\n".join(out)
 
 

@@ -20,7 +20,7 @@ import casadi as ca
 
 from dde.config import ComponentConfig, describe_config, validate_config
 from dde.errors import SpecError
-from dde.registry import Registry, import_package_modules
+from dde.registry import Registry, import_package_modules, subclass_of
 
 
 def _number(spec: dict, key: str, path: str, default: float | None = None) -> float:
@@ -106,8 +106,9 @@ def _discover() -> None:
     import_package_modules("dde.controllers", skip=("base",))
 
 
-CONTROLLERS: Registry[type[Controller]] = Registry("controller", group="dde.controllers",
-                                                   discover=_discover)
+CONTROLLERS: Registry[type[Controller]] = Registry(
+    "controller", group="dde.controllers", discover=_discover,
+    check=subclass_of(Controller, "a Controller class"))
 
 
 def register_controller(cls: type[Controller], keys: set[str] | None = None) -> type[Controller]:

@@ -12,7 +12,7 @@ from typing import Any
 
 from dde.identity import code_key
 from dde.mechanics.system import MechanicalSystem
-from dde.registry import Registry, import_package_modules
+from dde.registry import Registry, import_package_modules, instance_of
 
 
 @dataclass
@@ -55,7 +55,8 @@ def _discover() -> None:
     import_package_modules(_PACKAGE, skip=_NOT_MODELS)
 
 
-MODELS: Registry[ModelEntry] = Registry("model", group="dde.models", discover=_discover)
+MODELS: Registry[ModelEntry] = Registry("model", group="dde.models", discover=_discover,
+                                        check=instance_of(ModelEntry, "a ModelEntry"))
 
 
 def register(entry: ModelEntry) -> ModelEntry:

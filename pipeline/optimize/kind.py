@@ -104,6 +104,11 @@ class OptimizationKind:
     def prepare(self, raw: dict, options: JobOptions) -> Job:
         built = resolve(raw, base_dir=options.base_dir)
         cfg = built.spec.kind_sections[SECTION]
+        # issue 31: the section's names, times, size budget and guess file, from the spec
+        # alone (dde validate refuses what dde optimize refuses, before anything is built)
+        from dde.optimize.checks import check_section
+
+        check_section(built, cfg, raw, options.base_dir)
         replay = bool(options.extra.get("replay", True))
         recording = replay and wants_recording(built.spec.outputs.rerun, options.recording)
         needs = ((f"{REPLAY}/trajectory.h5",) if replay else ()) + (

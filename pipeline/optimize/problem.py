@@ -11,7 +11,6 @@ decision signals replace model inputs (``tau_d``, open loop) or set-points of it
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -251,11 +250,10 @@ def guess(built: Built, cfg: OptimizeConfig):
                       if s.initial is not None}
     if isinstance(cfg.guess, dict):  # a finished run (e.g. the replay of another optimum)
         from dde.io.hdf5 import read_trajectory
+        from dde.optimize.checks import check_guess_run  # issue 31: confined and checked
 
-        file = Path(cfg.guess["run"]) / "trajectory.h5"
-        if not file.is_file():
-            raise SpecError("optimize.guess.run", "no trajectory.h5 there (run or optimize "
-                            "that spec first)", cfg.guess["run"])
+        file = check_guess_run(cfg.guess["run"], list(built.experiment.fos.state_names),
+                               built.base_dir)
         traj, _ = read_trajectory(file)
         if traj.state_names != list(built.experiment.fos.state_names):
             raise SpecError("optimize.guess.run", "the run's states are not this model's",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from dde.controllers.base import CONTROLLERS, Controller, controller_type
-from dde.registry import Registry, import_package_modules
+from dde.registry import Registry, import_package_modules, with_attributes
 
 Planner = Callable[..., Controller]  # design(spec, fos, path, context) -> Controller
 
@@ -14,7 +14,8 @@ def _discover() -> None:
     import_package_modules("dde.planners", skip=("registry",))
 
 
-PLANNERS: Registry[Planner] = Registry("planner", group="dde.planners", discover=_discover)
+PLANNERS: Registry[Planner] = Registry("planner", group="dde.planners", discover=_discover,
+                                       check=with_attributes("a planner", "__call__"))
 
 
 def register_planner(kind: str, design: Planner) -> Planner:

@@ -29,6 +29,7 @@ disables compilation.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import os
@@ -56,14 +57,47 @@ _GCC_S = [0.0]  # seconds this process waited for gcc (compile: always)
 
 
 def cache_dir() -> Path:
+    """The cache folder (``DDE_CACHE_DIR``, else ``~/.cache/dde/compiled``), created if
+    missing; a SpecError naming the variable when it cannot be (a file in the way: exit 2
+    for ``dde cache``; a run then uses the VM, :func:`cache_usable`)."""
+    from dde.errors import SpecError
+
     env = os.environ.get("DDE_CACHE_DIR")
-    base = Path(env) if env else Path.home() / ".cache" / "dde" / "compiled"
-    base.mkdir(parents=True, exist_ok=True)
+    try:
+        base = Path(env) if env else Path.home() / ".cache" / "dde" / "compiled"
+        base.mkdir(parents=True, exist_ok=True)
+    except (OSError, RuntimeError) as exc:
+        raise SpecError("DDE_CACHE_DIR" if env else "HOME", "the compile cache folder cannot "
+                        f"be created there ({getattr(exc, 'strerror', None) or exc})",
+                        env or os.environ.get("HOME")) from None
     return base
 
 
+def cache_usable() -> bool:
+    """Whether the cache folder exists or can be created (else runs use the VM)."""
+    from dde.errors import SpecError
+
+    try:
+        cache_dir()
+    except SpecError:
+        return False
+    return True
+
+
+def _open_private(path: Path, mode: str = "w"):
+    """``path`` opened for writing as a new file of this process: an existing entry there
+    (a symbolic link planted in the cache, a hard link to another file) is replaced,
+    never written through nor truncated (issue 31)."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+                 0o644)
+    return os.fdopen(fd, mode)
+
+
 def compiler_available() -> bool:
-    return shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
+    return (shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
+            and cache_usable())
 
 
 def dae_function(loop) -> ca.Function:
@@ -99,7 +133,10 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
         return _LOADED[key]
     name = f"dde_{key}"
     lib = library_path(key)
-    lock = open(cache_dir() / f"{name}.lock", "w")  # noqa: SIM115 - held while building
+    from dde.io.store import open_lock
+
+    # O_NOFOLLOW, never truncated: a lock planted as a symbolic link truncated its target
+    lock = open_lock(cache_dir() / f"{name}.lock")
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
         if not lib.exists():
@@ -108,7 +145,7 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
             _GCC_S[0] += time.perf_counter() - t0
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+        os.close(lock)
     ext = ca.external(name, str(lib))
     _LOADED[key] = ext
     return ext
@@ -217,9 +254,14 @@ def _spawn_build(key: str, f: ca.Function, jacobian: bool) -> None:
     if job.exists():
         return  # another process started this build
     tmp = job.with_suffix(f".tmp-{os.getpid()}")
-    tmp.write_text(f.serialize())
-    os.replace(tmp, job)
-    log = open(cache_dir() / f"dde_{key}.log", "w")  # noqa: SIM115 - handed to the child
+    try:
+        with _open_private(tmp) as fh:
+            fh.write(f.serialize())
+        os.replace(tmp, job)
+        log = _open_private(cache_dir() / f"dde_{key}.log")  # handed to the child
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        return  # the cache is not writable: no background build, the VM goes on
     try:
         subprocess.Popen(
             [sys.executable, "-m", "dde.simulate.compile_job", key, "1" if jacobian else "0"],
@@ -246,6 +288,8 @@ def pin(libraries: frozenset[str] | None) -> None:
 
 def snapshot() -> frozenset[str]:
     """The keys of the libraries in the cache now (what a sweep pins)."""
+    if not cache_usable():
+        return frozenset()
     return frozenset(p.stem.removeprefix("dde_") for p in cache_dir().glob("dde_*.so"))
 
 
@@ -254,7 +298,10 @@ def cache_entries() -> list[dict]:
     out = []
     for p in sorted(cache_dir().glob("dde_*")):
         if p.suffix in (".so", ".pending"):
-            st = p.stat()
+            try:
+                st = p.stat()
+            except OSError:  # a dangling link: not an entry
+                continue
             out.append({"key": p.stem.removeprefix("dde_"), "state":
                         "compiled" if p.suffix == ".so" else "building", "bytes": st.st_size,
                         "mtime": st.st_mtime})
@@ -265,9 +312,19 @@ def clear_cache() -> int:
     """Remove every library, pending build, lock and log; returns the files removed."""
     n = 0
     for p in cache_dir().glob("dde_*"):
-        if p.is_file():
-            with open(cache_dir() / f"{p.stem}.lock", "a") as lock:
+        if p.is_file() or p.is_symlink():
+            from dde.io.store import open_lock
+
+            try:
+                lock = open_lock(cache_dir() / f"{p.stem}.lock")
+            except OSError:  # a link or a special file at the lock's name: removed
+                p.unlink(missing_ok=True)
+                n += 1
+                continue
+            try:
                 fcntl.flock(lock, fcntl.LOCK_EX)  # never under a running builder
                 p.unlink(missing_ok=True)
+            finally:
+                os.close(lock)
             n += 1
     return n

@@ -16,9 +16,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from dde.errors import SpecError
-from dde.registry import Registry
+from dde.registry import Registry, with_attributes
 
-KINDS: Registry[Any] = Registry("run kind", group="dde.kinds")
+KINDS: Registry[Any] = Registry("run kind", group="dde.kinds", check=with_attributes(
+    "a run kind", "name", "section", "priority", "claims", "validate_section", "quick",
+    "prepare", "check", "warm", "execute", "describe"))
 
 
 def kinds() -> list[Any]:

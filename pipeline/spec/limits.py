@@ -40,6 +40,12 @@ BASE_BYTES = 300e6
 BYTES_PER_SAMPLE = 1000.0
 BYTES_PER_MONITOR_SAMPLE = 800.0
 BYTES_PER_CELL = 2200.0
+# an optimization (dde optimize; issue 31): IPOPT with MUMPS holds ~0.4 KB per NLP
+# variable and per nonzero of its row of the collocation Jacobian (states + degree +
+# decision coefficients); measured on the pendulum (5 states, 2 coefficients): 22 005
+# variables at degree 3 199 MB, 104 005 at degree 9 655 MB, 260 005 at degree 9 1.54 GB
+# peak RSS (3 IPOPT iterations; MUMPS scaling off)
+BYTES_PER_NLP_ENTRY = 400.0
 MB = 1e6
 
 
@@ -57,6 +63,8 @@ class LimitsSection(BaseModel):
                                    description="cells of every heightmap grid")
     sweep_points: float = Field(default=1e5, gt=0, description="runs of one sweep")
     steps: float = Field(default=2e5, gt=0, description="integrator steps of one run")
+    nlp_variables: float = Field(default=1e6, gt=0,
+                                 description="variables of an optimization's NLP")
 
 
 def _over(field: str, what: str, amount: float, budget_key: str, budget: float,
@@ -162,6 +170,40 @@ def check_heightmaps(spec: Any, base_dir: Path | None = None) -> int:
     if total:
         check_memory(spec, cells=total, cells_field=field if total == cells else "terrain")
     return total
+
+
+def collocation_size(cfg: Any, nx: int) -> tuple[int, int, float]:
+    """(mesh intervals, NLP variables, expected bytes) of an ``optimize:`` section ``cfg``
+    on a model of ``nx`` states, from the section alone: every interval holds its
+    decision coefficients, ``degree`` collocation states and its end state
+    (:func:`dde.control.collocation.solve`)."""
+    intervals = sum(n for _, n in cfg.mesh) if cfg.mesh else cfg.intervals
+    coefficients = sum(1 if s.shape == "constant" else s.degree + 1
+                       for s in cfg.inputs.values())
+    free = 1 if cfg.final_time is not None and cfg.final_time.free else 0
+    variables = intervals * (coefficients + nx * (cfg.degree + 1)) + nx + free
+    need = BASE_BYTES + BYTES_PER_NLP_ENTRY * variables * (nx + cfg.degree + coefficients)
+    return intervals, variables, need
+
+
+def check_collocation(spec: Any, cfg: Any, nx: int) -> None:
+    """The collocation problem of ``cfg`` within ``limits.nlp_variables`` and
+    ``limits.memory_mb`` (the replay's run is checked as any run), before anything is
+    built: a mesh of 400 pieces of 5000 intervals each was refused only piece by piece
+    and ran past 110 s at 2.7 GB. Names ``optimize.mesh`` (or ``optimize.intervals``)."""
+    lim: LimitsSection = spec.limits
+    intervals, variables, need = collocation_size(cfg, nx)
+    field = "optimize.mesh" if cfg.mesh else "optimize.intervals"
+    value = f"{intervals} intervals of degree {cfg.degree}"
+    if variables > lim.nlp_variables:
+        raise _over(field, f"NLP variables ({value}, {nx} states)", variables,
+                    "nlp_variables", lim.nlp_variables, value)
+    if need > lim.memory_mb * MB:
+        raise SpecError(field, f"the optimization would need about {need / MB:.0f} MB "
+                        f"({variables:.3g} NLP variables: {value}, {nx} states), over the "
+                        f"budget limits.memory_mb = {lim.memory_mb:g}; raise "
+                        "limits.memory_mb (in the spec or with -s limits.memory_mb=...) to "
+                        "allow it", value)
 
 
 def check_sweep_points(n: int, limits: LimitsSection) -> None:

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 from dde.config import ComponentConfig, describe_config, validate_config
 from dde.errors import SpecError, SpecErrors, raise_all
-from dde.registry import Registry, import_package_modules
+from dde.registry import Registry, import_package_modules, subclass_of
 from dde.terrain._math import namespace
 
 
@@ -149,7 +149,8 @@ def _discover() -> None:
 
 
 TERRAINS: Registry[type[Terrain]] = Registry("terrain type", group="dde.terrains",
-                                             discover=_discover)
+                                             discover=_discover,
+                                             check=subclass_of(Terrain, "a Terrain class"))
 
 
 def register_terrain(cls: type[Terrain]) -> type[Terrain]:
