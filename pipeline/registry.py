@@ -169,7 +169,8 @@ def with_attributes(what: str, *names: str) -> Callable[[Any], str]:
 
 def _kind(obj: Any) -> str:
     name = obj.__name__ if isinstance(obj, type) else type(obj).__name__
-    return f"the class {name}" if isinstance(obj, type) else f"a {name}"
+    article = "an" if name[:1].lower() in "aeiou" else "a"
+    return f"the class {name}" if isinstance(obj, type) else f"{article} {name}"
 
 
 def _is_module(obj: Any) -> bool:

@@ -114,12 +114,9 @@ class NotCanonical(ValueError):
 def is_canonical(folder: Path) -> bool:
     """``folder/run.json`` says ``canonical: true``: the spec as written, in its own
     ``results/<name>/`` (docs/output-format.md, "Run identity")."""
-    import json
+    from dde.io.store import read_record  # a size cap: a planted huge run.json is not read
 
-    try:
-        info = json.loads((folder / "run.json").read_text())
-    except (OSError, ValueError):
-        return False
+    info = read_record(folder)
     return isinstance(info, dict) and info.get("canonical") is True
 
 
@@ -140,12 +137,9 @@ def load(results: Path, name: str):
 def optimize_record(results: Path, name: str) -> dict:
     """``results/<name>/optimize.json`` (the optimizer's statistics and the replay's
     checks, written by ``dde optimize``), or {} where there is none."""
-    import json
+    from dde.io.store import load_json_capped  # a size cap, as for every record
 
-    try:
-        return json.loads((results / name / "optimize.json").read_text())
-    except (OSError, ValueError):
-        return {}
+    return load_json_capped(results / name / "optimize.json")[0] or {}
 
 
 def not_reached(files: list[Path], x_end: float, needed: float, what: str) -> Outcome:

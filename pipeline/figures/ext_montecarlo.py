@@ -72,7 +72,9 @@ def success(df, max_residual: float = DEFAULT_MAX_RESIDUAL):
 def max_residual_of(results: Path, name: str) -> float:
     """``solver.max_residual`` of the sweep's base spec (sweep.yaml), else the default."""
     try:
-        doc = yaml.safe_load((Path(results) / name / "sweep.yaml").read_text())
+        from dde.io.store import read_capped  # a size cap, as for every record
+
+        doc = yaml.safe_load(read_capped(Path(results) / name / "sweep.yaml"))
         return float(((doc.get("base_spec") or {}).get("solver") or {})
                      .get("max_residual", DEFAULT_MAX_RESIDUAL))
     except (OSError, ValueError, AttributeError, TypeError):

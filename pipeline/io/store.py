@@ -151,6 +151,11 @@ def check_file_destination(path: Path, field: str) -> None:
     path = Path(path)
     if path.name in ("", ".", "..") or "\x00" in str(path):
         raise SpecError(field, "must name a file (no NUL, not '.', '..' or '/')", str(path))
+    for ancestor in path.parents:
+        if ancestor.exists():
+            if not ancestor.is_dir():
+                raise SpecError(field, "is inside a file, not a folder", str(ancestor))
+            break
     try:
         st = os.lstat(path)
     except FileNotFoundError:
@@ -161,11 +166,6 @@ def check_file_destination(path: Path, field: str) -> None:
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise SpecError(field, f"destination is {_kind_of(st.st_mode)}: dde writes only "
                         "regular files, and never through a link", str(path))
-    for ancestor in path.parents:
-        if ancestor.exists():
-            if not ancestor.is_dir():
-                raise SpecError(field, "is inside a file, not a folder", str(ancestor))
-            break
 
 
 def write_file(path: Path, data: bytes, field: str = "out") -> None:

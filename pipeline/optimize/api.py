@@ -3,7 +3,6 @@ does (the same lifecycle as every run: :func:`dde.run.job.run_one`)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,5 +55,7 @@ def optimize(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = N
                       variant=bool(items),
                       invocation={"api": "dde.optimize", "spec": str(spec) if isinstance(
                           spec, (str, Path)) else "<in memory>", "overrides": items})
-    info = json.loads((res.folder / "optimize.json").read_text())
+    from dde.io.store import load_json_capped  # a size cap, as for every record
+
+    info = load_json_capped(res.folder / "optimize.json")[0] or {}
     return OptimizeResult(res.name, res.folder, res.skipped, info, res.key)

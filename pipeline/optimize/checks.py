@@ -42,9 +42,9 @@ def setpoints(ctrl: Any, coords: list[str]) -> list[str] | None:
     kind = ctrl.get("type", "constant") if isinstance(ctrl, dict) else None
     if kind == "pd":
         laws = ctrl.get("laws")
-        if isinstance(laws, dict):
-            return [f"{law['coordinate']}_desired" for law in laws.values()
-                    if isinstance(law, dict) and isinstance(law.get("coordinate"), str)]
+        if isinstance(laws, dict):  # a law's coordinate defaults to its input's (tau_x: x)
+            return [f"{law.get('coordinate') or str(name).removeprefix('tau_')}_desired"
+                    for name, law in laws.items() if isinstance(law, dict)]
         return []
     if not isinstance(kind, str):
         return []

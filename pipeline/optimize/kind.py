@@ -149,11 +149,9 @@ INFO = "optimize.json"
 
 
 def _read_info(folder: Path) -> dict:
-    try:
-        info = json.loads((Path(folder) / INFO).read_text())
-    except (OSError, ValueError):
-        return {}
-    return info if isinstance(info, dict) else {}
+    from dde.io.store import load_json_capped  # a size cap, as for every record
+
+    return load_json_capped(Path(folder) / INFO)[0] or {}
 
 
 def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:

@@ -194,7 +194,8 @@ def _input_key(entry, results: Path) -> str | None:
     the table of every input sweep (``sweeps/<name>``: its sweep.csv, else .parquet)."""
     import hashlib
     import inspect
-    import json
+
+    from dde.io.store import read_record
 
     h = hashlib.sha256(inspect.getsource(inspect.getmodule(entry.draw)).encode())
     for name in entry.experiments:
@@ -206,9 +207,8 @@ def _input_key(entry, results: Path) -> str | None:
                 return None
             h.update(hashlib.sha256(table.read_bytes()).digest())
             continue
-        try:
-            info = json.loads((results / name / "run.json").read_text())
-        except (OSError, ValueError):
+        info = read_record(results / name)  # a size cap, as for every record
+        if info is None:
             return None
         h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode()
                  + str(info.get("canonical")).encode())

@@ -122,7 +122,7 @@ def load_result(path: str | Path) -> Result:
     """The result in ``results/<name>`` (a run folder or its trajectory.h5)."""
     import yaml
 
-    from dde.io.store import read_record
+    from dde.io.store import read_capped, read_record
 
     folder = Path(path)
     if folder.suffix == ".h5":
@@ -131,7 +131,10 @@ def load_result(path: str | Path) -> Result:
     if info is None:
         raise SpecError("path", "not a dde result (no run.json)", str(folder))
     spec_file = folder / "spec.yaml"
-    spec = yaml.safe_load(spec_file.read_text()) if spec_file.is_file() else {}
+    try:  # a size cap, as for every record dde reads back
+        spec = yaml.safe_load(read_capped(spec_file)) if spec_file.is_file() else {}
+    except (OSError, ValueError, yaml.YAMLError, RecursionError):
+        spec = {}
     return Result(folder, spec, _summary(folder), str(info.get("spec_hash", "")),
                   trajectory_file=str(info.get("trajectory") or "trajectory.h5"))
 
