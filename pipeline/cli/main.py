@@ -303,6 +303,12 @@ def main() -> None:  # pragma: no cover
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):
             raise
+        from dde.errors import environment_failure, is_environment_error
+
+        if is_environment_error(exc):  # a command without exit_codes: still the machine's
+            where = getattr(exc, "filename", None) or "?"
+            _err(f"error: environment: {environment_failure(exc, where)}")
+            raise SystemExit(options.EXIT_ENVIRONMENT) from None
         _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
         raise SystemExit(1) from None
 

@@ -303,18 +303,27 @@ def is_up_to_date(folder: Path, h: str, need: tuple[str, ...] = (),
 
 RESULT_FILES = {"trajectory.h5", "summary.csv", "summary.md", "recording.rrd", "spec.yaml",
                 "run.json"}
+OPTIMIZATION_FILES = {"optimization.h5", "optimize.json", "inputs.csv", "replay.yaml",
+                      "replay", "correction-inputs.csv", "summary.csv", "summary.md",
+                      "run.json"}
 
 
 def _damaged_result_of(folder: Path, entries: set[str], name: str | None) -> bool:
-    """A result of spec ``name`` that lost its run.json (only dde's files, and its
-    spec.yaml names that spec): ours to replace."""
-    if name is None or not entries <= RESULT_FILES or "spec.yaml" not in entries:
+    """A result of spec ``name`` whose run.json is missing or unreadable: only dde's file
+    names, and its own record of the spec names that spec (a run's spec.yaml, an
+    optimization's optimize.json; read with a size cap): ours to replace."""
+    if name is None:
         return False
-    try:
-        spec = yaml.safe_load(read_capped(folder / "spec.yaml"))
-    except (OSError, ValueError, yaml.YAMLError, RecursionError):
-        return False
-    return isinstance(spec, dict) and spec.get("name") == name
+    if entries <= RESULT_FILES and "spec.yaml" in entries:
+        try:
+            spec = yaml.safe_load(read_capped(folder / "spec.yaml"))
+        except (OSError, ValueError, yaml.YAMLError, RecursionError):
+            return False
+        return isinstance(spec, dict) and spec.get("name") == name
+    if entries <= OPTIMIZATION_FILES and "optimize.json" in entries:
+        info, _ = load_json_capped(folder / "optimize.json")
+        return isinstance(info, dict) and info.get("name") == name
+    return False
 
 
 def record_problem(info: dict, entries: set[str]) -> str:
@@ -342,8 +351,10 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
 
     A symbolic link is never followed nor replaced; a file is not a folder; an
     existing non-empty folder is replaced only when it is a dde result: its run.json
-    parses (read with a size cap), is dde's record and lists every entry of the folder
-    (:func:`record_problem`). So ``--out ~`` must not wipe a home folder, nor
+    parses (read with a size cap), is dde's record and, for an explicit ``--out``
+    anywhere, lists every entry of the folder (:func:`record_problem`; in
+    ``results/<name>``, dde's own namespace, the owner check below is the rule). So
+    ``--out ~`` must not wipe a home folder, nor
     ``name: figures`` the reproduced figures, nor ``--out DIR`` a user's folder that
     merely holds a file named ``run.json`` or ``optimize.json``. Results have kinds and
     owners: a run replaces only a result of its own spec (``name``, from its run.json),
@@ -380,13 +391,13 @@ def check_destination(folder: Path, field: str = "out", name: str | None = None,
     if not entries:
         return
     info, why = load_json_capped(folder / RECORD)
-    if info is None:
-        if RECORD not in entries and _damaged_result_of(folder, entries, name):
-            return
-        what = f"a non-empty folder that is not a dde result ({why})"
-        raise SpecError(field, f"destination is {what}: refusing to replace it", str(folder))
-    why = record_problem(info, entries)
+    if info is not None:
+        # results/<name> is dde's own namespace: a file a user dropped into a result goes
+        # with it; anywhere else (--out) every entry must be the record's
+        why = record_problem(info, entries if name is None else set())
     if why:
+        if _damaged_result_of(folder, entries, name):
+            return
         raise SpecError(field, f"destination is a non-empty folder that is not a dde result "
                         f"({why}): refusing to replace it", str(folder))
     if name is None:

@@ -277,6 +277,10 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
         return Failure(key, "input not canonical (a run with overrides, canonical: false in "
                             f"its run.json; rerun the spec as written): {', '.join(foreign)}")
     folder = results / ("figures" if key.startswith("fig") else "tables")
+    unsafe = _not_ours(folder)  # issue 31: a planted link is never drawn through
+    if unsafe:
+        return Failure(key, f"{folder} holds what dde does not write into (symbolic links, "
+                            f"special files: {', '.join(unsafe[:5])}); remove them")
     try:
         oc = entry.draw(results, folder)
     except Exception as exc:  # noqa: BLE001 - one line in the report, never a traceback
@@ -291,6 +295,26 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
     return oc
 
 
+def _not_ours(folder: Path) -> list[str]:
+    """What in the figures or tables folder (or the folder itself) a figure would write
+    through: a symbolic link, a FIFO, a device (the destination rule, dde.io.store)."""
+    import os
+    import stat
+
+    try:
+        st = os.lstat(folder)
+    except FileNotFoundError:
+        return []
+    if not stat.S_ISDIR(st.st_mode):
+        return [folder.name]
+    out = []
+    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+        mode = entry.stat(follow_symlinks=False).st_mode
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            out.append(entry.name)
+    return out
+
+
 def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True,
              thesis_only: bool = False):
     """Draw every figure/table whose inputs changed; reuse the others' outcomes.
@@ -302,13 +326,11 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     from rich.progress import Progress
 
     from dde.figures import REGISTRY
+    from dde.io.store import load_json_capped, write_file
     from dde.reproduce.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
-    try:
-        stamps = json.loads(stamp_file.read_text())
-    except (OSError, ValueError):
-        stamps = {}
+    stamps = load_json_capped(stamp_file)[0] or {}
     outcomes = []
     from dde.figures import is_beyond
 
@@ -335,7 +357,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
             bar.advance(job)
         bar.update(job, description="figures and tables: done")
     results.mkdir(parents=True, exist_ok=True)
-    stamp_file.write_text(json.dumps(stamps, indent=1, default=str))
+    write_file(stamp_file, json.dumps(stamps, indent=1, default=str).encode(), "results")
     return outcomes
 
 

@@ -186,5 +186,7 @@ def write_report(outcomes, runs, wall: float, quick: bool, results: Path,
         lines += [f"- {k}: {oc.message}" for k, oc in failed_items]
     path = results / "REPRODUCTION.md"
     results.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    from dde.io.store import write_file  # never through a link planted at its name
+
+    write_file(path, ("\n".join(lines) + "\n").encode(), "results")
     return path

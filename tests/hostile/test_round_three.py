@@ -448,3 +448,36 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     assert "stopped without waiting" in err and "internal error" not in err, err[-2000:]
     assert sorted(os.listdir(results)) == ["op"], os.listdir(results)
     assert is_up_to_date(results / "op", key, need=("replay/trajectory.h5",))
+
+
+# ------------------------------------------------------------------ bounded memory
+BOUNDED = ["optimize-mesh-bomb", "optimize-mesh-bomb-validate", "optimize-memory-budget",
+           "run-result-record-huge", "run-out-record-huge", "ipopt-option-file-passwd"]
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c.id in BOUNDED], ids=lambda c: c.id)
+def test_refused_in_bounded_memory(case, tmp_path):
+    """Through the real dde command under RLIMIT_AS = 1.5 GB and RLIMIT_CPU = 60 s (the
+    trampoline of tests/hostile/test_bounded.py): exit 2 naming the field, the child's
+    own peak RSS below 500 MB — refused before anything is allocated (the mesh bomb ran
+    past 110 s at 2.7 GB; a 400 MB run.json was read whole, 902 MB)."""
+    from tests.hostile.test_bounded import MAX_RSS_KB, TRAMPOLINE
+
+    plant_decoys(tmp_path)
+    materialize(case, tmp_path)
+    cwd = tmp_path / case.cwd
+    before = snapshot(tmp_path)
+    log = tmp_path.parent / f"{tmp_path.name}.out"  # beside the sandbox: it stays unchanged
+    report = tmp_path.parent / f"{tmp_path.name}.json"
+    env = {**os.environ, "DDE_DEBUG": ""}
+    with open(log, "wb") as sink:
+        subprocess.run([sys.executable, "-c", TRAMPOLINE, str(report), *case.argv], cwd=cwd,
+                       stdout=sink, stderr=sink, env=env, check=True)
+    child = json.loads(report.read_text())
+    text = log.read_bytes().decode(errors="replace")
+    assert child["code"] == case.exit, (case.id, child, text[-600:])
+    assert "internal error" not in text
+    for word in case.keywords:
+        assert word in text, (case.id, text[-600:])
+    assert snapshot(tmp_path) == before
+    assert child["maxrss"] < MAX_RSS_KB, (case.id, child["maxrss"])

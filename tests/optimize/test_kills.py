@@ -180,8 +180,9 @@ def test_random_kills_of_dde_optimize_keep_the_previous_optimum(tmp_path):
 @MANY_RUNS
 def test_concurrent_dde_optimize_of_one_spec_take_turns(tmp_path):
     """Two without --force on an empty folder: one solves, the other waits for the lock
-    and finds that result up to date. Then three with --force at once: each solves in
-    turn, every one exits 0, and the result is one complete optimum."""
+    and finds that result up to date. Then four with --force at once (issue 31: several
+    exited 1 sharing a temporary name): each solves in turn, every one exits 0, and the
+    result is one complete optimum."""
     work = _work(tmp_path / "w")
     key = prepare(SPEC).key
     procs = [_proc(work, "optimize", "spec.yaml") for _ in range(2)]
@@ -189,8 +190,8 @@ def test_concurrent_dde_optimize_of_one_spec_take_turns(tmp_path):
     assert [rc for rc, *_ in outs] == [0, 0], [err for *_, err in outs]
     assert sorted("up to date" in out for _, out, _ in outs) == [False, True], outs
     _assert_good_optimum(work / "results" / NAME, key)
-    procs = [_proc(work, "optimize", "spec.yaml", "-q", "--force") for _ in range(3)]
+    procs = [_proc(work, "optimize", "spec.yaml", "-q", "--force") for _ in range(4)]
     outs = [_finish(p) for p in procs]
-    assert [rc for rc, *_ in outs] == [0, 0, 0], [err for *_, err in outs]
+    assert [rc for rc, *_ in outs] == [0, 0, 0, 0], [err for *_, err in outs]
     assert os.listdir(work / "results") == [NAME]
     _assert_good_optimum(work / "results" / NAME, key)
