@@ -193,10 +193,11 @@ def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, n
     return np.array(rows).reshape(-1, pb.ncoef), np.array(lo, float), np.array(hi, float)
 
 
-def ipopt_forced() -> dict:
-    from dde.spec.ipopt import FORCED
-
-    return dict(FORCED)
+IPOPT_FORCED = {"option_file_name": ""}
+"""issue 31: set on every solve, after the caller's options: IPOPT reads no options file
+(an ``ipopt.opt`` in the working folder would change the solve unseen, and its
+``output_file`` line write anywhere); the spec's options are an allow-list
+(:mod:`dde.spec.ipopt`)."""
 
 
 def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "radau",
@@ -345,7 +346,7 @@ def solve(problem: Problem, mesh: np.ndarray, degree: int = 3, scheme: str = "ra
                  for k, v in (ipopt or {}).items()})
     # issue 31: IPOPT never reads an options file dde did not write (an ipopt.opt in the
     # working folder; the spec's options are an allow-list, dde.spec.ipopt)
-    opts.update({f"ipopt.{k}": v for k, v in ipopt_forced().items()})
+    opts.update({f"ipopt.{k}": v for k, v in IPOPT_FORCED.items()})
     solver = ca.nlpsol("collocation", "ipopt", {"x": wv, "f": J, "g": gv}, opts)
 
     def flat(parts):

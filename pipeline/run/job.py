@@ -279,14 +279,19 @@ class _Watchdog:
     IPOPT's, a long gcc) keeps Python's signal handlers from running, so SIGTERM was
     ignored for 20 minutes. Python's C-level handler still writes each signal to the
     wakeup descriptor (:func:`signal.set_wakeup_fd`); when the block has not ended
-    ``GRACE_S`` seconds after a SIGINT or SIGTERM, this thread removes the process'
-    staging folders and locks (:func:`dde.io.store.emergency_cleanup`; the previous result
-    is never touched before the swap, which holds signals back) and exits with 130."""
+    ``GRACE_S`` seconds after a SIGINT or SIGTERM and Python's handler has still not run
+    for it (the main thread never got back to Python: ``hit``, the handlers' record, did
+    not grow), this thread removes the process' staging folders and locks
+    (:func:`dde.io.store.emergency_cleanup`; the previous result is never touched before
+    the swap, which holds signals back) and exits with 130. An interrupt the main thread
+    did get is left to it (the KeyboardInterrupt on its way)."""
 
-    def __init__(self) -> None:
+    def __init__(self, hit: list[int]) -> None:
         import socket
         import threading
 
+        self.hit = hit
+        self.bursts = 0  # interrupts received (signals read together count once)
         self.read, self.write = socket.socketpair()
         self.read.setblocking(False)
         self.write.setblocking(False)
@@ -316,9 +321,12 @@ class _Watchdog:
                 continue
             if not any(b in (signal.SIGINT, signal.SIGTERM) for b in data):
                 continue
+            self.bursts += 1
             ended, _, _ = select.select([self.stop_r], [], [], GRACE_S)
             if ended:
                 return
+            if len(self.hit) >= self.bursts:
+                continue  # the main thread ran its handler: the interrupt is on its way
             from dde.io.store import emergency_cleanup
 
             with contextlib.suppress(OSError):
@@ -373,7 +381,7 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
 
         previous[sig] = prev
         signal.signal(sig, handler)
-    watchdog = _Watchdog() if previous and not _WATCHING[0] else None
+    watchdog = _Watchdog(hit) if previous and not _WATCHING[0] else None
     _WATCHING[0] += 1
     try:
         yield

@@ -95,6 +95,20 @@ def _open_private(path: Path, mode: str = "w"):
     return os.fdopen(fd, mode)
 
 
+def _open_lock(path: Path) -> int:
+    """The rule of :func:`dde.io.store.open_lock` (a floor above): created if missing,
+    never through a symbolic link, never truncated, a regular file with one link."""
+    import stat
+
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC | os.O_NONBLOCK,
+                 0o644)
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink > 1:
+        os.close(fd)
+        raise OSError(22, "a lock file must be a regular file of its own", str(path))
+    return fd
+
+
 def compiler_available() -> bool:
     return (shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
             and cache_usable())
@@ -133,10 +147,8 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
         return _LOADED[key]
     name = f"dde_{key}"
     lib = library_path(key)
-    from dde.io.store import open_lock
-
     # O_NOFOLLOW, never truncated: a lock planted as a symbolic link truncated its target
-    lock = open_lock(cache_dir() / f"{name}.lock")
+    lock = _open_lock(cache_dir() / f"{name}.lock")
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
         if not lib.exists():
@@ -313,10 +325,8 @@ def clear_cache() -> int:
     n = 0
     for p in cache_dir().glob("dde_*"):
         if p.is_file() or p.is_symlink():
-            from dde.io.store import open_lock
-
             try:
-                lock = open_lock(cache_dir() / f"{p.stem}.lock")
+                lock = _open_lock(cache_dir() / f"{p.stem}.lock")
             except OSError:  # a link or a special file at the lock's name: removed
                 p.unlink(missing_ok=True)
                 n += 1

@@ -187,9 +187,10 @@ FILE_OPTIONS = frozenset({
 that dde sets itself (``sb``): refused with that reason."""
 
 FORCED = {"option_file_name": ""}
-"""Set by dde on every solve, after the spec's options: IPOPT reads no options file (an
-``ipopt.opt`` in the working folder would otherwise change the solve unseen, and its
-``output_file`` line write anywhere)."""
+"""What dde sets on every solve, after the spec's options
+(:data:`dde.control.collocation.IPOPT_FORCED`, a floor below, is the one passed): IPOPT
+reads no options file (an ``ipopt.opt`` in the working folder would otherwise change the
+solve unseen, and its ``output_file`` line write anywhere)."""
 
 PROBE_TIMEOUT_S = 120
 

@@ -14,13 +14,14 @@ example solves in a fraction of a second. Counts scale with ``DDE_FUZZ_SCALE`` a
 from __future__ import annotations
 
 import copy
+import math
 import os
 import resource
 import tempfile
 from pathlib import Path
 
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -89,6 +90,44 @@ OVERRIDE_TEXT = st.one_of(
     st.text(max_size=16))
 
 
+def _valid_ipopt_value(name: str):
+    """A value within the option's type and range (a solve with it must not be exit 1)."""
+    opt = OPTIONS[name]
+    if opt.kind == "choice":
+        return st.sampled_from(opt.choices)
+    low = opt.low if opt.low != -math.inf else -1e3
+    high = opt.high if opt.high != math.inf else low + 1e3
+    if opt.kind == "int":
+        lo = int(low)
+        return st.integers(lo, int(min(high, lo + 50)))
+    return st.floats(low, min(high, max(low, 0.0) + 1e3), exclude_min=opt.low_open,
+                     exclude_max=opt.high_open, allow_nan=False)
+
+
+VALID_IPOPT = st.sampled_from(sorted(set(OPTIONS) - NOT_FUZZED - {"linear_solver"})).flatmap(
+    lambda k: st.tuples(st.just("ipopt"), st.just(k), _valid_ipopt_value(k)))
+PLAUSIBLE = st.one_of(
+    st.tuples(st.just("section"), st.just("intervals"), st.integers(1, 40)),
+    st.tuples(st.just("section"), st.just("degree"), st.integers(1, 9)),
+    st.tuples(st.just("section"), st.just("scheme"), st.sampled_from(["radau", "legendre"])),
+    st.tuples(st.just("section"), st.just("inputs.tau_x.shape"),
+              st.sampled_from(["constant", "polynomial"])),
+    st.tuples(st.just("section"), st.just("inputs.tau_x.degree"), st.integers(0, 9)),
+    st.tuples(st.just("section"), st.just("inputs.tau_x.lower"), st.floats(-10, 0)),
+    st.tuples(st.just("section"), st.just("inputs.tau_x.upper"), st.floats(0, 10)),
+    st.tuples(st.just("section"), st.just("terminal.x"), st.floats(-1, 1)),
+    st.tuples(st.just("section"), st.just("terminal_tolerance"), st.floats(0, 1)),
+    st.tuples(st.just("section"), st.just("residual_bound"), st.floats(1e-9, 1.0)),
+    st.tuples(st.just("section"), st.just("guess"), st.sampled_from(["initial", "controller"])),
+    st.tuples(st.just("section"), st.just("window"), st.fixed_dictionaries(
+        {"start": st.floats(0, 0.5), "end": st.floats(0.6, 1.0)})),
+    st.tuples(st.just("section"), st.just("final_time"), st.fixed_dictionaries(
+        {"free": st.booleans(), "lower": st.floats(0.1, 0.9), "upper": st.floats(1.0, 5.0)})),
+    st.tuples(st.just("section"), st.just("correction"), st.fixed_dictionaries(
+        {"tolerance": st.floats(1e-6, 1.0), "rounds": st.integers(0, 2)})),
+    VALID_IPOPT)
+
+
 def _set(tree: dict, path: str, value) -> None:
     parts = path.split(".")
     node = tree
@@ -100,6 +139,7 @@ def _set(tree: dict, path: str, value) -> None:
 
 
 MUTATION = st.one_of(
+    PLAUSIBLE, PLAUSIBLE,  # valid changes, so that many examples really solve
     st.tuples(st.just("section"), SECTION_PATHS, VALUES),
     st.tuples(st.just("ipopt"), IPOPT_KEYS, VALUES),
     st.tuples(st.just("spec"), SPEC_PATHS, VALUES),
@@ -169,6 +209,7 @@ def test_fuzz_optimize_sections_and_overrides(mutations):
                 o_code, o_out = _run(["optimize", "s.yaml", "-q", "--no-replay", *sets])
         finally:
             os.chdir(cwd)
+        event(f"validate {v_code}, optimize {o_code}")  # --hypothesis-show-statistics
         assert v_code in (0, 2), v_out[-800:]
         assert o_code in (0, 2, 3), o_out[-800:]
         if v_code == 2:  # what validate refuses, optimize refuses (and nothing is written)
