@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python -m dde.bench.sweep
 	$(BIN)/python -m dde.bench.experiments
 	$(BIN)/python -m dde.bench.optimize
+	$(BIN)/python -m dde.bench.models
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

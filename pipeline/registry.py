@@ -16,7 +16,10 @@ the first time it is read:
       cart_pole = "dde_cartpole.model:ENTRY"
 
    The object an entry point names is registered under the entry point's name (a
-   module whose import registers its entries is fine too).
+   module whose import registers its entries is fine too). An entry point naming a
+   module that registers nothing is offered to the registry's ``from_module`` hook:
+   for models, the model file ``<name>.yaml`` the package ships
+   (``dde.models.declared.entry_from_package``).
 
 A plugin that fails to import never breaks dde: the failure is kept in
 :attr:`Registry.broken` (shown by ``dde list``), and asking for that name raises a
@@ -46,6 +49,9 @@ class Registry(Generic[T]):
         self._origin: dict[str, str] = {}
         self.broken: dict[str, str] = {}
         self._loaded = discover is None and group is None
+        # (module, entry point name) -> entry or None: what an entry point naming a
+        # module that registered nothing stands for (set by the kind's own package)
+        self.from_module: Callable[[Any, str], T | None] | None = None
 
     # ---- filling -----------------------------------------------------------------------
     def register(self, name: str, entry: T, origin: str = "dde") -> T:
@@ -55,6 +61,17 @@ class Registry(Generic[T]):
                              f"got {name!r}")
         self._entries[name] = entry
         self._origin[name] = origin
+        return entry
+
+    def register_deferred(self, name: str, make: Callable[[], T], origin: str = "dde") -> None:
+        """Add an entry made by ``make()`` when it is first read (its name is known now:
+        a model file dde ships is parsed only by the processes that use it)."""
+        self.register(name, _Deferred(make), origin)  # type: ignore[arg-type]
+
+    def _entry(self, name: str) -> T:
+        entry = self._entries[name]
+        if isinstance(entry, _Deferred):
+            entry = self._entries[name] = entry.make()
         return entry
 
     def load(self) -> None:
@@ -76,8 +93,18 @@ class Registry(Generic[T]):
             except Exception as exc:  # noqa: BLE001 - a broken plugin is reported, not fatal
                 self.broken[ep.name] = f"{ep.value}: {type(exc).__name__}: {exc}"
                 continue
-            if ep.name in self._entries or _is_module(obj):
+            if ep.name in self._entries:
                 continue  # registered itself on import
+            if _is_module(obj):
+                if self.from_module is None:
+                    continue
+                try:
+                    obj = self.from_module(obj, ep.name)
+                except Exception as exc:  # noqa: BLE001 - a broken plugin file is reported
+                    self.broken[ep.name] = f"{ep.value}: {type(exc).__name__}: {exc}"
+                    continue
+                if obj is None:
+                    continue
             self.register(ep.name, obj, origin=ep.value)
 
     # ---- reading -----------------------------------------------------------------------
@@ -85,7 +112,7 @@ class Registry(Generic[T]):
         """The entry ``name``; :class:`LookupError` naming the valid ones otherwise."""
         self.load()
         try:
-            return self._entries[name]
+            return self._entry(name)
         except (KeyError, TypeError):
             pass
         if name in self.broken:
@@ -111,7 +138,7 @@ class Registry(Generic[T]):
     def items(self) -> list[tuple[str, T]]:
         """(name, entry) in registration order (dde's own first, then plugins)."""
         self.load()
-        return list(self._entries.items())
+        return [(name, self._entry(name)) for name in list(self._entries)]
 
     def __contains__(self, name: object) -> bool:
         self.load()
@@ -126,10 +153,17 @@ class Registry(Generic[T]):
 
     def __getitem__(self, name: str) -> T:
         self.load()
-        return self._entries[name]
+        return self._entry(name)
 
     def __repr__(self) -> str:
         return f"Registry({self.kind!r}, {len(self._entries)} entries)"
+
+
+class _Deferred:
+    """An entry not made yet (:meth:`Registry.register_deferred`)."""
+
+    def __init__(self, make: Callable[[], Any]):
+        self.make = make
 
 
 def _is_module(obj: Any) -> bool:

@@ -8,6 +8,7 @@ import fcntl
 import os
 import signal
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -92,3 +93,35 @@ def hang_guard(seconds: float, error: type[Exception] = TimeoutError):
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0)
         signal.signal(signal.SIGPROF, old)
+
+
+# the model files dde ships (pipeline/models/files/), for the tests that cover every model:
+# a shipped spec with the model swapped, or a spec of their own
+DIFF_DRIVE_FREE = {"name": "diff-drive-free", "model": {"name": "diff_drive_yaml"},
+                   "controller": {"type": "constant",
+                                  "inputs": {"tau_phi1": 0.1, "tau_phi2": 0.3}},
+                   "horizon": {"t_end": 1.0}}
+MODEL_FILES = {
+    "pendulum_yaml": ("drift/pendulum-free-lambda_dot.yaml", {"model.name": "pendulum_yaml"}),
+    "rolling_disk_yaml": ("drift/disk-free-baumgarte.yaml", {"model.name": "rolling_disk_yaml"}),
+    "flexible_wheel_2d_yaml": ("fig-4.4-wheel2d-bump.yaml",
+                               {"model.name": "flexible_wheel_2d_yaml"}),
+    "diff_drive_yaml": DIFF_DRIVE_FREE,
+    "cart_pole": {"name": "cart-pole-swing", "model": {"name": "cart_pole"},
+                  "initial": {"q": {"theta": 0.5}}, "horizon": {"t_end": 1.0}},
+    "double_pendulum": {"name": "double-pendulum-swing", "model": {"name": "double_pendulum"},
+                        "initial": {"q": {"x1": 0.5, "y1": -0.8660254037844386}},
+                        "horizon": {"t_end": 1.0}},
+}
+
+
+def spec_and_overrides(spec, overrides: dict) -> tuple:
+    """(spec, overrides) of a SPECS value: a shipped spec's path, (path, overrides), or a
+    spec dict."""
+    if isinstance(spec, dict):
+        return spec, overrides
+    path, extra = (spec, {}) if isinstance(spec, str) else spec
+    return _REPO / "experiments" / path, {**overrides, **extra}
+
+
+_REPO = Path(__file__).resolve().parents[1]

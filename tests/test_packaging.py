@@ -124,3 +124,20 @@ def test_an_unknown_thesis_name_is_exit_2_with_a_suggestion(installed):
     assert res.returncode == 2
     assert "thesis:fig-4.4-wheel2d-bump" in res.stderr and "Traceback" not in res.stderr
     assert not (installed[1] / "results" / "fig-4.4-wheel2d-bmp").exists()
+
+
+def test_the_package_carries_the_model_files_and_their_tools(installed):
+    """pipeline/models/files/*.yaml (package data) are registered from the installed
+    package; dde new model's template is there; dde check model runs from the wheel."""
+    site, work = installed
+    shipped = sorted(p.name for p in (REPO / "pipeline" / "models" / "files").glob("*.yaml"))
+    packaged = sorted(p.name for p in (site / "dde" / "models" / "files").glob("*.yaml"))
+    assert packaged == shipped and "double_pendulum.yaml" in packaged
+    listed = _dde(installed, "list", "models")
+    assert listed.returncode == 0, listed.stderr
+    assert "model file dde/models/files/cart_pole.yaml" in listed.stdout  # the package's
+    new = _dde(installed, "new", "model", "robot")
+    assert new.returncode == 0, new.stderr
+    check = _dde(installed, "check", "model", "models/robot.yaml", "-f", "lambda_dot")
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert "0 failed" in check.stdout

@@ -1,5 +1,6 @@
-"""The example plugin of ``examples/plugin``: a model added through the ``dde.models``
-entry point group.
+"""The example plugin of ``examples/plugin``: models added through the ``dde.models``
+entry point group (a Python ModelEntry, ``cart_pole_py``, and a model file the package
+ships, ``spring_pendulum``).
 
 The plugin is installed with pip into a temporary ``--target`` folder (never into the
 venv), so dde only sees ``cart_pole`` when that folder is on PYTHONPATH: the model
@@ -79,8 +80,11 @@ def test_listed_only_when_installed(site: Path):
     with_plugin = _dde("list", "models", site=site)
     assert with_plugin.returncode == 0, with_plugin.stderr
     lines = with_plugin.stdout.splitlines()
-    assert any(line.startswith("cart_pole:") for line in lines), with_plugin.stdout
+    assert any(line.startswith("cart_pole_py:") for line in lines), with_plugin.stdout
+    assert any(line.startswith("spring_pendulum:") and "plugin dde_cartpole" in line
+               for line in lines), with_plugin.stdout  # the model file, through the group
     assert "pendulum:" in with_plugin.stdout  # dde's own models are still there
+    assert "BROKEN" not in with_plugin.stdout
     for p in ("m_cart", "m_pole", "mu"):  # every parameter flagged as assumed
         assert any(p in line and "[assumed]" in line for line in lines), p
 
@@ -88,7 +92,7 @@ def test_listed_only_when_installed(site: Path):
         pytest.skip("dde-cartpole is installed in the venv itself: cannot check its absence")
     without = _dde("list", "models")
     assert without.returncode == 0, without.stderr
-    assert "cart_pole" not in without.stdout
+    assert "cart_pole_py" not in without.stdout and "spring_pendulum" not in without.stdout
     assert "pendulum:" in without.stdout
 
 
@@ -102,7 +106,7 @@ def _run(site: Path, out: Path, *overrides: str):
     assert path.is_file()
     traj, attrs = read_trajectory(path)
     assert traj.complete
-    assert attrs["model"] == "cart_pole"
+    assert attrs["model"] == "cart_pole_py"
     # the runner stores these as JSON text (pipeline/run/single.py), not as json_attrs
     for key in ("parameters", "metrics"):
         if isinstance(attrs.get(key), str):
@@ -149,3 +153,25 @@ def test_damped_spec_as_written(site: Path, tmp_path: Path):
     assert traj.energy[-1] < traj.energy[0] - 1e-6 * scale
     assert np.all(np.diff(traj.work_dissipated) >= -1e-12)
     assert np.max(np.abs(traj.energy_balance())) < 1e-6 * scale
+
+
+def test_a_model_file_through_the_entry_point_group(site: Path, tmp_path: Path):
+    """spring_pendulum (dde_cartpole/spring_pendulum.yaml): its equations print, and it
+    runs from a spec that names it, conserving T + U undamped."""
+    from dde.io.hdf5 import read_trajectory
+
+    eq = _dde("equations", "spring_pendulum", site=site)
+    assert eq.returncode == 0, eq.stderr
+    assert "q = (r, theta)" in eq.stdout
+    spec = tmp_path / "spring.yaml"
+    spec.write_text("name: spring-swing\nmodel: {name: spring_pendulum}\n"
+                    "initial: {q: {theta: 0.5}}\nhorizon: {t_end: 2.0, dt: 0.01}\n"
+                    "solver: {rtol: 1.0e-10, atol: 1.0e-12, compile: never}\n")
+    proc = _dde("run", str(spec), "--out", str(tmp_path / "out"), "--no-rerun", "-q",
+                site=site)
+    assert proc.returncode == 0, f"{proc.stdout}\n{proc.stderr}"
+    traj, attrs = read_trajectory(tmp_path / "out" / "trajectory.h5")
+    assert attrs["model"] == "spring_pendulum" and traj.complete
+    scale = 1.0 * 9.81 * 1.0
+    assert np.ptp(traj.column("r")) > 1e-3  # the spring does stretch
+    assert np.max(np.abs(traj.energy - traj.energy[0])) < 1e-7 * scale

@@ -1,4 +1,4 @@
-# Example spec for the cart_pole plugin model (examples/plugin, not a thesis figure).
+# Example spec for the cart_pole_py plugin model (examples/plugin, not a thesis figure).
 # The thesis has no cart-pole, so every number below is assumed:
 #   m_cart = 1 kg, m_pole = 0.1 kg, l = 1 m, g = 9.81 m/s^2 (standard gravity),
 #   mu = 0.1 N s/m (light rail friction), theta(0) = 0.2 rad, zero cart force.
@@ -6,7 +6,7 @@
 name: cart-pole-swing
 description: cart-pole released from a small pole angle, no cart force (example plugin)
 model:
-  name: cart_pole
+  name: cart_pole_py
   params: {m_cart: 1.0, m_pole: 0.1, l: 1.0, g: 9.81, mu: 0.1}   # all assumed
 formulation:
   method: differentiated   # no constraints: every formulation reduces to M q'' = f

@@ -14,14 +14,23 @@ def describe(what: str) -> str:
 
 
 def _models() -> str:
+    from dde.errors import SpecError
     from dde.models import MODELS, model_names
 
     out = []
     for name in model_names():
         e = MODELS[name]
-        s = e.build(_flat_terrain() if e.uses_terrain else None)
+        try:
+            s = e.build(_flat_terrain() if e.uses_terrain else None)
+        except SpecError as exc:  # a plugin's model file that does not declare a model
+            out.append(f"{name}: BROKEN MODEL FILE, not usable: {exc}")
+            continue
         origin = MODELS.origin(name)
         source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
+        if getattr(e, "source", ""):  # a model file (pipeline/models/declared.py)
+            thesis = f"thesis {e.equations}, " if e.equations not in ("", "-") else ""
+            source = (f"{thesis}model file {e.source}" if origin == "dde"
+                      else f"plugin {origin}, model file {e.source}")
         out.append(f"{name}: {e.description} ({source})")
         out.append(f"  coordinates: {', '.join(s.coordinate_names)}")
         out.append(f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
@@ -146,35 +155,80 @@ def _experiments() -> str:
     return "\n".join(out)
 
 
-def equations(model: str, latex: bool = False, document: bool = False) -> str:
-    """The derived equations of ``model`` as text; with ``latex`` one LaTeX equation per
-    line in the matrix form 2.29 (:mod:`dde.mechanics.latex`), with ``document`` a
-    compilable LaTeX article of them."""
-    from dde.mechanics import derive
+def model_argument(arg: str):
+    """The model a command argument names: a registered model, or a model file (a path
+    ending in .yaml that exists; read with the spec loader). KeyError for neither; a
+    model file that does not declare a model is a SpecError naming the field."""
+    from pathlib import Path
+
     from dde.models import get_model
 
-    entry = get_model(model)
-    s = entry.build(_flat_terrain() if entry.uses_terrain else None)
+    path = Path(arg)
+    if path.suffix.lower() in (".yaml", ".yml") and path.is_file():
+        from dde.models.declared import entry_from_data
+        from dde.spec.load import load_yaml
+
+        data = load_yaml(path)
+        return entry_from_data(data, str(path), str(path), path.stem)
+    return get_model(arg)
+
+
+def built(entry):
+    """The entry's system on flat ground (its terrain's numbers as parameters)."""
+    return entry.build(_flat_terrain() if entry.uses_terrain else None)
+
+
+def equations(model: str, latex: bool = False, document: bool = False) -> str:
+    """The derived equations of ``model`` (a name or a model file) as text; with ``latex``
+    one LaTeX equation per line in the matrix form 2.29 (:mod:`dde.mechanics.latex`),
+    with ``document`` a compilable LaTeX article of them. A model file that does not
+    declare a model: its error on stderr, exit 2."""
+    from dde.errors import SpecError
+    from dde.mechanics import derive
+
+    try:
+        entry = model_argument(model)
+        s = built(entry)
+    except SpecError as exc:
+        import typer
+
+        for line in str(exc).splitlines():
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(2) from None
     e = derive(s)
     if latex or document:
         from dde.cli import latex as tex
 
-        eqs = tex.matrix_form(e, model)
+        eqs = tex.matrix_form(e, entry.name)
         return tex.document(eqs) if document else tex.text(eqs)
     fmt = _plain
-    lines = [f"{model}: M(q) q̈ + C(q, q̇) q̇ + g(q) + ∂D/∂q̇ = B τ + Aᵀ λ   (thesis 2.29)"]
+    lines = [f"{entry.name}: M(q) q̈ + C(q, q̇) q̇ + g(q) + ∂D/∂q̇ = B τ + Aᵀ λ   (thesis 2.29)"]
     lines.append(f"q = ({', '.join(s.coordinate_names)})")
     for i, c in enumerate(s.coordinate_names):
         lhs = " + ".join(f"[{fmt(e.M[i, j])}] {s.coordinate_names[j]}''"
                          for j in range(s.n) if not e.M[i, j].is_zero())
         lines.append(f"  ({c}) {lhs} + [{fmt(e.bias[i])}] = "
-                     + (f"tau_{c}" if c in s.input_coordinates else "0")
+                     + (_input_force(e, i, fmt) or "0")
                      + _constraint_force(e, i, fmt))
     for c in s.holonomic:
         lines.append(f"  H {c.name}: {fmt(c.expression)} = 0   {c.description}")
     for c in s.nonholonomic:
         lines.append(f"  N {c.name}: {fmt(c.expression)} = 0   {c.description}")
     return "\n".join(lines)
+
+
+def _input_force(e, i: int, fmt) -> str:
+    """Row i of B τ: ``tau_x`` for a unit column, ``[B_ij] tau_j`` for an input by its
+    virtual power."""
+    names, B = e.system.input_names, ca.SX(e.Bu)
+    terms = []
+    for j, name in enumerate(names):
+        b = B[i, j]
+        if b.is_zero():
+            continue
+        terms.append(name if b.is_constant() and float(ca.evalf(b)) == 1.0
+                     else f"[{fmt(b)}] {name}")
+    return " + ".join(terms)
 
 
 def _constraint_force(e, i: int, fmt) -> str:

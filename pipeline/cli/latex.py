@@ -173,6 +173,14 @@ def matrix_form(eom, model: str) -> LatexEquations:
             if nz(A[k, i]):
                 entries.append(("constraint matrix", "A = [A_N; A_H]",
                                 f"A_{{{k + 1}{_sep(n)}{i + 1}}}", convert(A[k, i])))
+    B_q = not isinstance(eom.Bu, ca.DM) and not ca.SX(eom.Bu).is_constant()
+    if B_q:  # inputs by virtual power: B(q) printed entry by entry
+        for i in range(n):
+            for j in range(eom.Bu.shape[1]):
+                if nz(eom.Bu[i, j]):
+                    entries.append(("input matrix (inputs by virtual power)",
+                                    "B(q) = \\partial w/\\partial \\dot{q}",
+                                    f"B_{{{i + 1}{_sep(n)}{j + 1}}}", convert(eom.Bu[i, j])))
     for c in s.holonomic:
         entries.append(("holonomic constraints", "H(q) = 0", f"H_{{{symbol_latex(c.name)}}}",
                         convert(c.expression)))
@@ -193,7 +201,7 @@ def matrix_form(eom, model: str) -> LatexEquations:
 
     # the equations of motion, one per coordinate
     have = {lhs for _, _, lhs, _ in entries}
-    Bu = ca.DM(eom.Bu)
+    Bu = None if B_q else eom.Bu if isinstance(eom.Bu, ca.DM) else ca.evalf(eom.Bu)
     inputs = s.input_names
     motion, rows = [], []
     for i in range(n):
@@ -202,9 +210,13 @@ def matrix_form(eom, model: str) -> LatexEquations:
         for sym in (f"(C\\dot{{q}})_{{{i + 1}}}", f"g_{{{i + 1}}}", f"(b\\dot{{q}})_{{{i + 1}}}"):
             if sym in have:
                 left.append(sym)
-        right = [symbol_latex(inputs[j]) if float(Bu[i, j]) == 1.0 else
-                 f"{_num(float(Bu[i, j]))}\\,{symbol_latex(inputs[j])}"
-                 for j in range(Bu.shape[1]) if float(Bu[i, j]) != 0.0]
+        if Bu is None:
+            right = [f"B_{{{i + 1}{_sep(n)}{j + 1}}}\\,{symbol_latex(inputs[j])}"
+                     for j in range(len(inputs)) if f"B_{{{i + 1}{_sep(n)}{j + 1}}}" in have]
+        else:
+            right = [symbol_latex(inputs[j]) if float(Bu[i, j]) == 1.0 else
+                     f"{_num(float(Bu[i, j]))}\\,{symbol_latex(inputs[j])}"
+                     for j in range(Bu.shape[1]) if float(Bu[i, j]) != 0.0]
         right += [f"A_{{{k + 1}{_sep(n)}{i + 1}}}\\,\\lambda_{{{k + 1}}}" for k in range(n_lambda)
                   if f"A_{{{k + 1}{_sep(n)}{i + 1}}}" in have]
         lhs, rhs = " + ".join(left) or "0", " + ".join(right) or "0"

@@ -3,7 +3,10 @@
     u = ū(t) − K(t) (x − x̄(t))
 
 The nominal (x̄, ū) comes from a planar reference and the model's constraints
-and dynamics (3.54–3.55); A(t), B(t) from AD of the formulation (3.35–3.36);
+and dynamics (3.54–3.55), or, beyond the thesis, is an equilibrium (``equilibrium: {q:
+{...}}``: the coordinates at rest, projected onto the constraints, and the inputs that
+hold them; any model, docs/models-in-yaml.md); A(t), B(t) from AD of the formulation
+(3.35–3.36);
 the gain schedule K(t) from one of three flavours:
 
 - ``constant``: one LQR gain at t = 0 (time-invariant design);
@@ -109,9 +112,13 @@ class LQRTracking(Controller):
     equations = "3.37–3.49, 5.3.2"
 
     class Config(ComponentConfig):
-        reference: typed(mapping) = param(..., "-", "planar reference: {type: line | circle | "
+        reference: typed(mapping) = param(None, "-", "planar reference: {type: line | circle | "
                                           "dubins, ...} (speed in m/s; dubins blend [m] and "
-                                          "point: com | contact_midpoint, docs/extensions.md)")
+                                          "point: com | contact_midpoint, docs/extensions.md); "
+                                          "this or equilibrium is required")
+        equilibrium: typed(mapping) = param(
+            None, "-", "instead of a reference: hold an equilibrium, {q: {coordinate: value}} "
+            "(the others from the model's initial values; projected onto the constraints)")
         flavour: typed(choice, list(FLAVOURS)) = param(
             "frozen", "-", "constant (one gain at t = 0), frozen (the thesis' 5.3.2: ARE at "
             "every grid time) or riccati (the Riccati differential equation 3.47)")
@@ -145,6 +152,7 @@ class LQRTracking(Controller):
         if isinstance(spec.get("reference"), dict):
             checks.append(lambda: reference_from_spec(spec["reference"], np.array([0.0, 1.0]),
                                                       f"{path}.reference"))
+        errors += _equilibrium_errors(spec, path, names.coordinates)
         for check in checks:
             try:
                 check()
@@ -171,15 +179,24 @@ class LQRTracking(Controller):
             raise SpecError(f"{path}.gain_dt", "must be > 0", dt)
         t_end = sp.horizon.t_end
         tg = np.linspace(0.0, t_end, int(np.ceil(t_end / dt)) + 1)
-        if "reference" not in spec:
-            raise SpecError(f"{path}.reference", "is required")
-        self.ref = reference_from_spec(spec["reference"], tg, f"{path}.reference")
+        if ("reference" in spec) == ("equilibrium" in spec):
+            raise SpecError(f"{path}.reference", "give a reference (a planar path to track) "
+                            "or an equilibrium to hold, not both" if "reference" in spec
+                            else "is required (or an equilibrium to hold)")
         params = context["params"]
         p = np.array([params[n] for n in fos.parameter_names], float)
-        try:
-            nom = nominal_along_reference(fos, entry, self.ref, p, params)
-        except ValueError as exc:
-            raise SpecError("model.name", str(exc), entry.name) from None
+        if "equilibrium" in spec:
+            errors = _equilibrium_errors(spec, path, fos.eom.system.coordinate_names)
+            if errors:
+                raise errors[0]
+            self.ref = None
+            nom = _equilibrium_nominal(fos, entry, spec["equilibrium"], tg, p, params, path)
+        else:
+            self.ref = reference_from_spec(spec["reference"], tg, f"{path}.reference")
+            try:
+                nom = nominal_along_reference(fos, entry, self.ref, p, params)
+            except ValueError as exc:
+                raise SpecError("model.name", str(exc), entry.name) from None
         self.nominal = nom
         names = fos.state_names
         Q = weight_matrix(spec.get("Q", {"default": 1.0}), names, f"{path}.Q")
@@ -251,13 +268,15 @@ class LQRTracking(Controller):
         xbar = self._interp("xbar_ref", self.nominal.X)(t)
         for i, c in enumerate(coords):
             out[f"{c}_desired"] = xbar[i]
-        for name, arr in (("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi)):
+        for name, arr in (() if self.ref is None else (
+                ("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi))):
             if name not in coords:
                 out[f"{name}_desired"] = self._interp(f"path_{name}", arr)(t)
         ubar = self._interp("ubar_ref", self.nominal.U)(t)
         for j, u in enumerate(fos.input_names):
             out[f"{u}_nominal"] = ubar[j]
-        if self.ref.smooth:  # the path itself, for the tracking metrics (control/tracking.py)
+        # the path itself, for the tracking metrics (control/tracking.py)
+        if self.ref is not None and self.ref.smooth:
             for name, arr in (("x", self.ref.x), ("y", self.ref.y), ("theta", self.ref.psi),
                               ("kappa", self.ref.kappa)):
                 out[f"path_{name}"] = self._interp(f"path_ref_{name}", arr)(t)
@@ -304,6 +323,57 @@ class LQRTracking(Controller):
         du = -np.einsum("kij,kj->ki", K, dx)
         self.linear_u = self.nominal.U + du
         return self.nominal.X + dx
+
+
+EQUILIBRIUM_TOL = 1e-9  # the static residual |[B Aᵀ][ū; λ̄] − g| of an equilibrium
+
+
+def _equilibrium_errors(spec: dict, path: str, coordinates: list[str]) -> list[SpecError]:
+    """The errors of an ``equilibrium: {q: {coordinate: value}}`` section."""
+    eq = spec.get("equilibrium")
+    if eq is None:
+        return []
+    where = f"{path}.equilibrium"
+    if not isinstance(eq, dict):
+        return [SpecError(where, "must be a mapping {q: {coordinate: value}}", eq)]
+    out = [SpecError(f"{where}.{k}", "unknown key", k, ["q"]) for k in eq if k != "q"]
+    q = eq.get("q", {}) or {}
+    if not isinstance(q, dict):
+        return [*out, SpecError(f"{where}.q", "must map coordinates to values", q)]
+    for k, v in q.items():
+        if k not in coordinates:
+            out.append(SpecError(f"{where}.q.{k}", "unknown coordinate", k, coordinates))
+        elif isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            out.append(SpecError(f"{where}.q.{k}", "must be a finite number", v))
+    return out
+
+
+def _equilibrium_nominal(fos, entry, eq: dict, tg: np.ndarray, p: np.ndarray, params: dict,
+                         path: str):
+    """The constant nominal of an equilibrium: q̄ (the given coordinates, the model's
+    initial values for the others, projected onto the constraints), q̇ = q̈ = 0, and the
+    inputs and multipliers that hold it (least squares, control/nominal.py); a state no
+    input holds is a SpecError."""
+    from dde.control.nominal import nominal_from_coordinates
+    from dde.simulate.initial import project_initial
+
+    s = fos.eom.system
+    coords = s.coordinate_names
+    defaults = dict(entry.initial(params)) if entry.initial else {}
+    q = np.array([float({**defaults, **(eq.get("q") or {})}.get(c, 0.0)) for c in coords])
+    q, _ = project_initial(fos, q, np.zeros(len(coords)), p[: s.p.numel()],
+                           label="equilibrium")
+    n = len(tg)
+    Q = np.repeat(q[None, :], n, axis=0)
+    zero = np.zeros_like(Q)
+    nom = nominal_from_coordinates(fos, tg, Q, zero, zero, p)
+    worst = float(np.max(nom.residual)) if n else 0.0
+    scale = max(1.0, float(np.max(np.abs(nom.U)))) if nom.U.size else 1.0
+    if worst > EQUILIBRIUM_TOL * scale:
+        raise SpecError(f"{path}.equilibrium", f"not an equilibrium: no input holds it "
+                        f"(static residual {worst:.3g}; the inputs {fos.input_names} cannot "
+                        "balance the forces there)", eq)
+    return nom
 
 
 register_controller(LQRTracking)

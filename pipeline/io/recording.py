@@ -808,12 +808,20 @@ def result_scene(h5_path: str | os.PathLike[str]) -> Scene | None:
     from dde.terrain import terrain_from_spec
 
     traj, attrs = read_trajectory(h5_path)
-    model = get_model(str(attrs["model"]))
+    spec = yaml.safe_load(attrs["spec"]) if isinstance(attrs.get("spec"), str) else {}
+    section = (spec or {}).get("model") or {}
+    if isinstance(section, dict) and isinstance(section.get("define"), dict):
+        # a model file or an inline model: the resolved spec holds it whole
+        from dde.models.declared import entry_from_data
+
+        model = entry_from_data(section["define"], "model.define", "model.define",
+                                str(attrs["model"]))
+    else:
+        model = get_model(str(attrs["model"]))
     if model.scene is None:
         return None
     params = attrs["parameters"]
     params = json.loads(params) if isinstance(params, str) else dict(params)
-    spec = yaml.safe_load(attrs["spec"]) if isinstance(attrs.get("spec"), str) else {}
     terrain = (terrain_from_spec(spec.get("terrain") or {"type": "flat"})
                if model.uses_terrain else None)
     return model.scene(traj, params, terrain)

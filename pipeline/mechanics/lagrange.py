@@ -51,10 +51,11 @@ class EquationsOfMotion:
         return [f"lambda_{i + 1}" for i in range(self.n_multipliers)]
 
     def multiplier_units(self) -> list[str]:
-        """Units of λ_1..λ_m, in the order of A's rows: holonomic, then nonholonomic."""
+        """Units of λ_1..λ_m, in the order of A's rows (:attr:`A` = [A_N; A_H]):
+        nonholonomic, then holonomic."""
         s = self.system
-        return ([multiplier_unit("holonomic", c.unit or "m") for c in s.holonomic]
-                + [multiplier_unit("nonholonomic", c.unit or "m/s") for c in s.nonholonomic])
+        return ([multiplier_unit("nonholonomic", c.unit or "m/s") for c in s.nonholonomic]
+                + [multiplier_unit("holonomic", c.unit or "m") for c in s.holonomic])
 
     def christoffel_C(self) -> ca.SX:
         """Coriolis matrix C_ij = Σ_k Γ_ijk q̇_k with Γ of 2.30."""

@@ -6,8 +6,10 @@ named parameters (symbolic inputs of every compiled function, so one compiled
 model serves every parameter value), kinetic energy from point masses whose
 positions are expressions of q plus explicit rotational terms, potential energy,
 Rayleigh dissipation, holonomic constraints H(q) = 0, nonholonomic constraints
-N(q, q̇) = 0 (any expression, not only Pfaffian), and the coordinates that carry
-generalized inputs (thesis 2.9–2.21).
+N(q, q̇) = 0 (any expression, not only Pfaffian), and the inputs (thesis 2.9–2.21):
+a generalized force on one coordinate (a unit column of B), or any input by its virtual
+power τ·w(q, q̇) (a joint torque on θ₂ − θ₁ in Cartesian coordinates, a force along a
+body direction), whose column of B(q) = ∂w/∂q̇ is derived.
 """
 
 from __future__ import annotations
@@ -51,6 +53,19 @@ class Constraint:
     unit: str = ""
 
 
+@dataclass(frozen=True)
+class Input:
+    """One input τ_j: a generalized force on ``coordinate`` (column e_j of B), or, with
+    ``rate``, an input by its virtual power P = τ_j · rate(q, q̇): rate is linear in q̇
+    and B's column is ∂rate/∂q̇ (thesis 2.21: Σ_j B_ij τ_j is the generalized force)."""
+
+    name: str
+    coordinate: str = ""
+    rate: ca.SX | None = None
+    unit: str = ""  # "": from the coordinate's unit (a force on m, a torque on rad)
+    description: str = ""
+
+
 # The multiplier λ_k of a constraint makes the generalized force Aᵀλ (2.29), A = ∂H/∂q
 # or ∂N/∂q̇, so [λ] = J / [H] (holonomic) or J / ([N]·s) (nonholonomic).
 _LAMBDA_UNITS = {("holonomic", "m"): "N", ("holonomic", "m²"): "N/m",
@@ -85,10 +100,16 @@ class MechanicalSystem:
     dissipation: ca.SX
     holonomic: list[Constraint]
     nonholonomic: list[Constraint]
-    input_coordinates: list[str]
+    input_coordinates: list[str]  # coordinates with a generalized force (tau_<c>)
     description: str = ""
     equations: str = ""  # thesis equations the model implements
     points: dict[str, ca.SX] = field(default_factory=dict)  # named positions, for drawing
+    # every input in the order of B's columns; empty: one per input coordinate (tau_<c>)
+    inputs: list[Input] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.inputs:
+            self.inputs = [Input(f"tau_{c}", c) for c in self.input_coordinates]
 
     @property
     def coordinate_names(self) -> list[str]:
@@ -100,7 +121,7 @@ class MechanicalSystem:
 
     @property
     def input_names(self) -> list[str]:
-        return [f"tau_{c}" for c in self.input_coordinates]
+        return [i.name for i in self.inputs]
 
     @property
     def n(self) -> int:
@@ -117,12 +138,21 @@ class MechanicalSystem:
             raise KeyError(f"unknown parameters {sorted(unknown)}; valid: {self.parameter_names}")
         return [float(values.get(p.name, p.default)) for p in self.parameters]
 
-    def input_matrix(self) -> ca.DM:
-        """Selection matrix B_u (n × n_u): generalized force on each input coordinate."""
+    def input_matrix(self) -> ca.DM | ca.SX:
+        """B_u (n × n_u): a selection matrix (DM) when every input is a generalized force
+        on one coordinate; with inputs by virtual power, B(q) (SX, column ∂rate/∂q̇)."""
         names = self.coordinate_names
-        B = ca.DM.zeros(self.n, len(self.input_coordinates))
-        for j, c in enumerate(self.input_coordinates):
-            B[names.index(c), j] = 1.0
+        if all(i.rate is None for i in self.inputs):
+            B = ca.DM.zeros(self.n, len(self.inputs))
+            for j, i in enumerate(self.inputs):
+                B[names.index(i.coordinate), j] = 1.0
+            return B
+        B = ca.SX.zeros(self.n, len(self.inputs))
+        for j, i in enumerate(self.inputs):
+            if i.rate is None:
+                B[names.index(i.coordinate), j] = 1.0
+            else:
+                B[:, j] = ca.jacobian(i.rate, self.qd).T
         return B
 
 
@@ -153,7 +183,7 @@ class SystemBuilder:
         self._D = ca.SX(0)
         self._H: list[Constraint] = []
         self._N: list[Constraint] = []
-        self._inputs: list[str] = []
+        self._inputs: list[Input] = []
         self._points: dict[str, ca.SX] = {}
 
     # --- symbols -----------------------------------------------------------
@@ -185,6 +215,25 @@ class SystemBuilder:
         s = ca.SX.sym(name)
         self._p.append(s)
         return s
+
+    @property
+    def coordinate_names(self) -> list[str]:
+        return [c.name for c in self._coords]
+
+    @property
+    def parameters(self) -> list[tuple[Parameter, ca.SX]]:
+        """The parameters declared so far, each with its symbol."""
+        return list(zip(self._params, self._p, strict=True))
+
+    def symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(q, q̇, p) of the coordinates and parameters declared so far."""
+        return (ca.vertcat(*self._q), ca.vertcat(*self._qd),
+                ca.vertcat(*self._p) if self._p else ca.SX(0, 1))
+
+    @property
+    def kinetic_energy(self) -> ca.SX:
+        """T as declared so far (point masses and extra terms)."""
+        return self._T
 
     def time_derivative(self, expr: ca.SX) -> ca.SX:
         """d/dt of an expression of q (chain rule with q̇)."""
@@ -224,10 +273,29 @@ class SystemBuilder:
         """N(q, q̇) = 0, linear in q̇; ``unit``: the residual's unit (m/s, rad/s, ...)."""
         self._N.append(Constraint(name, ca.SX(expr), description, unit))
 
-    def input(self, coordinate: str) -> None:
+    def input(self, coordinate: str, name: str | None = None, unit: str = "",
+              description: str = "") -> None:
+        """A generalized force on ``coordinate`` (named ``tau_<coordinate>``)."""
         if coordinate not in [c.name for c in self._coords]:
             raise ValueError(f"input on unknown coordinate {coordinate!r}")
-        self._inputs.append(coordinate)
+        self._add_input(Input(name or f"tau_{coordinate}", coordinate, None, unit, description))
+
+    def input_power(self, name: str, rate: ca.SX, unit: str = "", description: str = "") -> None:
+        """An input ``name`` by its virtual power P = τ · ``rate``: ``rate`` is linear in
+        q̇ (θ̇₂ − θ̇₁ for a joint torque, d·ṗ for a force along the unit direction d at the
+        point p), and B's column is ∂rate/∂q̇, a function of q (and the parameters)."""
+        rate = ca.SX(rate)
+        if rate.numel() != 1:
+            raise ValueError(f"input {name!r}: the rate must be a scalar, got {rate.shape}")
+        qd = ca.vertcat(*self._qd)
+        if ca.depends_on(ca.jacobian(rate, qd), qd):
+            raise ValueError(f"input {name!r}: the power must be linear in the velocities")
+        self._add_input(Input(name, "", rate, unit, description))
+
+    def _add_input(self, item: Input) -> None:
+        if item.name in [i.name for i in self._inputs]:
+            raise ValueError(f"duplicate input {item.name!r}")
+        self._inputs.append(item)
 
     def build(self) -> MechanicalSystem:
         return MechanicalSystem(
@@ -242,8 +310,9 @@ class SystemBuilder:
             dissipation=self._D,
             holonomic=list(self._H),
             nonholonomic=list(self._N),
-            input_coordinates=list(self._inputs),
+            input_coordinates=[i.coordinate for i in self._inputs if i.rate is None],
             description=self.description,
             equations=self.equations,
             points=dict(self._points),
+            inputs=list(self._inputs),
         )

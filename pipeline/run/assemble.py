@@ -19,17 +19,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dde.analysis.kkt import preflight  # a model file's singular KKT matrix: exit 3
 from dde.controllers.base import CONTROLLERS, ModelNames, controller_type
 from dde.errors import SpecError, raise_all
 from dde.identity import code_key, object_modules
 from dde.mechanics import derive, formulate
-from dde.models import MODELS, get_model, model_names
+from dde.models import MODELS, model_names
 from dde.planners import PLANNERS, design_controller
 from dde.simulate import compiled
 from dde.simulate.closed_loop import ClosedLoop, close_loop
 from dde.simulate.experiment import Disturbance, Experiment
 from dde.simulate.integrators import SolverOptions
 from dde.spec import Spec, default_gains, limits, spec_hash, validate_structure
+from dde.spec.model_file import model_entry
 from dde.spec.schema import sort_errors
 from dde.terrain import terrain_from_spec
 
@@ -97,8 +99,8 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
     cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
     errors: list[SpecError] = []  # every error of the sections below, in one pass
-    try:
-        entry = get_model(spec.model.name)
+    try:  # a registered model, or a model file / inline define (pipeline/spec/model_file.py)
+        entry = model_entry(spec.model, spec.limits, base_dir)
     except KeyError:
         why = MODELS.broken.get(spec.model.name)
         if why:
@@ -339,6 +341,8 @@ def _assemble(b: Built) -> Experiment:
         _SYSTEMS[fos_key] = formulate(eom, method)
     fos = _SYSTEMS[fos_key]
     lap("formulate_s")
+    if getattr(entry, "kkt_preflight", False):  # model files (pipeline/analysis/kkt.py)
+        preflight(fos, parts["q0"], dict(spec.initial.qdot), params, spec.initial.consistent)
     context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
                "params": dict(params), "spec": spec, "base_dir": parts.get("base_dir")}
     controller = design_controller(spec.controller, fos, "controller", context)

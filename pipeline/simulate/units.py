@@ -20,9 +20,11 @@ def generalized_force_unit(coordinate_unit: str) -> str:
 
 
 def input_units(fos: FirstOrderSystem) -> list[str]:
-    """τ of each input coordinate (thesis 2.29, B τ)."""
+    """τ of each input (thesis 2.29, B τ): its declared unit, else the generalized force
+    of its coordinate."""
     unit = {c.name: c.unit for c in fos.eom.system.coordinates}
-    return [generalized_force_unit(unit[c]) for c in fos.eom.system.input_coordinates]
+    return [i.unit or generalized_force_unit(unit.get(i.coordinate, ""))
+            for i in fos.eom.system.inputs]
 
 
 def reference_unit(name: str, state_units: dict[str, str], input_units: dict[str, str]) -> str:
@@ -51,7 +53,8 @@ def output_units(fos: FirstOrderSystem, reference_names: list[str]) -> dict[str,
     states = dict(zip(fos.state_names, fos.state_units, strict=True))
     inputs = input_units(fos)
     by_input = dict(zip(fos.input_names, inputs, strict=True))
-    by_input.update(zip(s.input_coordinates, inputs, strict=True))
+    by_input.update((i.coordinate, u) for i, u in zip(s.inputs, inputs, strict=True)
+                    if i.coordinate)
     return {
         "input": inputs,
         "multipliers": fos.eom.multiplier_units(),

@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 
 from dde.errors import SpecError
-from dde.spec import thesis
+from dde.spec import model_file, thesis
 from dde.spec.confine import (
     allowed_roots,
     check_heightmap_paths,
@@ -65,7 +65,9 @@ def resolve_extends(data: dict, origin: Path | None, depth: int = 0,
     except SpecError as exc:
         raise SpecError("extends", f"{ppath.name}: {exc}") from None
     base = resolve_extends(base, ppath, depth + 1, roots)
+    model_file.absolutize(base, ppath.parent)  # its model file, relative to its own folder
     child = {k: v for k, v in data.items() if k != "extends"}
+    model_file.merge_kind(base, child)
     merged = deep_merge(base, child)
     merged.pop("extends", None)
     return merged
@@ -117,7 +119,10 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> dict:
     data = load_yaml(path)
     origin = Path(path).resolve()
     data = resolve_extends(data, origin)
+    roots = allowed_roots(origin)
+    model_file.inline(data, origin.parent, roots)  # a model file, read into model.define
     data = apply_overrides(data, overrides or [])
+    model_file.reinline(data, overrides or [], origin.parent, roots)
     # heightmap files confined like extends, before any of them is opened
     check_heightmap_paths(data.get("terrain"), allowed_roots(origin))
     remember_spec_folder(origin.parent)

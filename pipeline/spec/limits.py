@@ -57,6 +57,14 @@ class LimitsSection(BaseModel):
                                    description="cells of every heightmap grid")
     sweep_points: float = Field(default=1e5, gt=0, description="runs of one sweep")
     steps: float = Field(default=2e5, gt=0, description="integrator steps of one run")
+    # the expressions of a model file (pipeline/mechanics/expressions.py): each one's text,
+    # terms and nesting, checked before it is parsed
+    expression_chars: float = Field(default=20_000, gt=0,
+                                    description="characters of one model expression")
+    expression_nodes: float = Field(default=20_000, gt=0,
+                                    description="terms of one model expression")
+    expression_depth: float = Field(default=100, gt=0,
+                                    description="nesting depth of one model expression")
 
 
 def _over(field: str, what: str, amount: float, budget_key: str, budget: float,

@@ -7,6 +7,7 @@ errors; every error is a :class:`~dde.errors.SpecError` naming the field.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import (
@@ -17,6 +18,8 @@ from pydantic import (
     ValidationError,
     field_serializer,
     field_validator,
+    model_serializer,
+    model_validator,
 )
 
 from dde.errors import SpecError, raise_all
@@ -35,8 +38,37 @@ class _Section(BaseModel):
 
 
 class ModelSection(_Section):
-    name: str
+    """``name`` (a registered model), ``file`` (a model file, read into ``define`` when the
+    spec is loaded: pipeline/spec/model_file.py) or ``define`` (the model written inline,
+    docs/models-in-yaml.md), and parameter values. The dump (the resolved spec, the
+    spec_hash) has the model's name and, for a model file or an inline one, its content
+    under ``define``; never the file's path."""
+
+    name: str | None = None
+    file: str | None = Field(default=None, exclude=True)
+    define: dict[str, Any] | None = None
     params: dict[str, float] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _one_model(self) -> ModelSection:
+        if self.name is None and self.file is None and self.define is None:
+            raise ValueError("give the model's name, a model file (file:) or the model "
+                             "itself (define:)")
+        if self.define is not None:
+            own = self.define.get("name")
+            if self.name is None:
+                self.name = own if isinstance(own, str) else (
+                    Path(self.file).stem if self.file else "model")
+        elif self.name is None:
+            self.name = Path(self.file).stem
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        out = handler(self)
+        if out.get("define") is None:  # a registered model: the dump it always had
+            out.pop("define", None)
+        return out
 
 
 class FormulationSection(_Section):

@@ -10,6 +10,7 @@ import pytest
 
 from dde.io.recording import check_result_recording, read_recording_entities
 from dde.models import MODELS
+from tests.helpers import MODEL_FILES, spec_and_overrides
 
 # under pytest-xdist one worker runs the whole module: its fixture runs and records
 # one experiment per model, once
@@ -25,9 +26,13 @@ SPECS = {  # one shipped experiment per model, shortened
     "sfeir_flat": "fig-5.6-sfeir-dubins-corrected.yaml",
     "rough_terrain_vehicle": "fig-5.13-rough-bump-uncorrected.yaml",
     "simplified_3d": "fig-5.14-simplified3d-line.yaml",
+    **MODEL_FILES,  # pipeline/models/files/
 }
 PARTS = {"wheel", "wheel_1", "wheel_2", "disk", "axle", "rod", "bob", "rim_points",
-         "contacts", "spokes"}  # the names of parts under world/robot/, shared by models
+         "contacts", "spokes",  # the names of parts under world/robot/, shared by models
+         "rod1", "rod2", "bob1", "bob2",  # the double pendulum's
+         "pole", "pole_tip", "pivot", "cart_top", "cart_bottom", "cart_left",
+         "cart_right"}  # the cart-pole's
 
 
 def test_every_model_has_a_recording_case():
@@ -42,7 +47,7 @@ def recorded(tmp_path_factory):
     out = {}
     root = tmp_path_factory.mktemp("recordings")
     for model, spec in SPECS.items():
-        res = dde.run(REPO / "experiments" / spec, {"horizon.t_end": 8.0}, out=root / model,
+        res = dde.run(*spec_and_overrides(spec, {"horizon.t_end": 8.0}), out=root / model,
                       recording=True)
         out[model] = res.path
     return out
@@ -61,7 +66,8 @@ def test_parts_have_the_same_names_in_every_model(recorded):
     wheels = {m for m, f in recorded.items()
               if {"world/robot/wheel_1", "world/robot/wheel_2"}
               <= read_recording_entities(f / "recording.rrd")}
-    assert wheels == {"diff_drive", "sfeir_flat", "rough_terrain_vehicle", "simplified_3d"}
+    assert wheels == {"diff_drive", "sfeir_flat", "rough_terrain_vehicle", "simplified_3d",
+                      "diff_drive_yaml"}
 
 
 def test_the_check_sees_a_missing_transform(recorded, tmp_path):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from dde.io.hdf5 import dataset_of, read_trajectory, write_trajectory
+from tests.helpers import MODEL_FILES, spec_and_overrides
 
 xr = pytest.importorskip("xarray")
 pytest.importorskip("h5netcdf")
@@ -30,6 +31,9 @@ SPECS = {  # one shipped experiment per model (and formulation kind), shortened
     "sfeir_flat": "fig-5.6-sfeir-dubins-corrected.yaml",
     "rough_terrain_vehicle": "fig-5.13-rough-bump-uncorrected.yaml",
     "simplified_3d": "fig-5.14-simplified3d-line.yaml",
+    # the model files (pipeline/models/files/): a shipped spec with the model swapped, or
+    # a spec of their own
+    **MODEL_FILES,
 }
 
 
@@ -87,9 +91,10 @@ def results(tmp_path_factory):
     import dde
 
     root = tmp_path_factory.mktemp("xarray")
-    return {model: dde.run(REPO / "experiments" / spec, {"horizon.t_end": 1.0},
+    return {model: dde.run(*spec_and_overrides(spec, {"horizon.t_end": 1.0}),
                            out=root / model, recording=False)
             for model, spec in SPECS.items()}
+
 
 
 def test_every_dde_model_is_covered():
@@ -134,7 +139,8 @@ def test_constraint_units_follow_the_model():
     assert [c.unit for c in pendulum.system.holonomic] == ["m²"]  # x² + y² − l²
     assert pendulum.multiplier_units() == ["N/m"]
     rough = derive(get_model("rough_terrain_vehicle").build(terrain_from_spec({"type": "flat"})))
-    units = dict(zip([c.name for c in rough.system.holonomic + rough.system.nonholonomic],
+    # λ in the order of A's rows, [A_N; A_H]: the nonholonomic constraints first
+    units = dict(zip([c.name for c in rough.system.nonholonomic + rough.system.holonomic],
                      rough.multiplier_units(), strict=True))
     assert units["rigid_x"] == "N" and units["contact_angle_1"] == "N·m"
     assert units["no_slip_1"] == "N"

@@ -1,5 +1,7 @@
 """Harness: every registered model × every formulation that applies, through the whole
-engine (spec → resolve → derive → formulate → close the loop → integrate 1 s).
+engine (spec → resolve → derive → formulate → close the loop → integrate 1 s), by the
+public checker of ``dde check model`` (pipeline/cli/model_check.py: its docstring says
+what the two starts are and what each check bounds).
 
 Each pair runs from two starts, both at the model's default pose:
 
@@ -16,9 +18,11 @@ Each pair runs from two starts, both at the model's default pose:
   Drift that only grows slowly (a destabilizing Baumgarte gain) is not seen in 1 s.
 
 The parametrization is MODELS.names() × FORMULATIONS.names() read when the tests are
-collected: a new model or formulation is covered without editing this file. A pair
-that does not apply goes into EXCLUDED with its reason (it shows as a skip with that
-reason, never silently); a pair the test skips only for time goes into REDUCED.
+collected: a new model (a Python module or a model file) or formulation is covered without
+editing this file. A pair that does not apply goes into EXCLUDED with its reason (it shows
+as a skip with that reason, never silently); a pair the test skips only for time goes into
+REDUCED. A model without constraints or inputs is checked for what it has (the checker
+states the rest as notes).
 """
 
 from __future__ import annotations
@@ -26,42 +30,31 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dde.cli.model_check import STARTS, T_END, run_case
 from dde.mechanics.formulations import FORMULATIONS
 from dde.models import MODELS
 from dde.terrain import terrain_from_spec
-from tests.helpers import run, spec
-
-T_END, DT = 1.0, 0.01
-RTOL, ATOL = 1e-10, 1e-12
-KICK = 0.5  # initial q̇ of every coordinate before the projection (moving start)
-TAU = 0.5  # constant value of every input (moving start)
-
-# Relative closure of E(t) − E(0) − W_in(t) + W_diss(t). Measured (rtol 1e-10): rest
-# ≤ 4e-16, moving ≤ 2.4e-9 (rolling_disk, baumgarte/yun_sarkar).
-BALANCE_RTOL = 1e-6
-
-# max |H|, |N| over the run. rest: the initial projection stops at 1e-13
-# (dde.simulate.initial.project_initial), measured ≤ 1.1e-14 after 1 s; bound
-# 10 × the projection's tolerance. moving: measured ≤ 2.2e-9 (rolling_disk,
-# differentiated) for the ODE formulations and ≤ 1.0e-10 for gear, which keeps H, Ḣ, N
-# as algebraic equations solved to the IDAS tolerance; bound ~10 × the measurement.
-RESIDUAL_BOUND = {"rest": 1e-12, "moving": 2e-8}
-RESIDUAL_BOUND_GEAR = {"rest": 1e-12, "moving": 1e-9}
 
 # (model, formulation) pairs that do not apply, with the reason. Every registered pair
-# was tried and every one applies, so there is none today: each model has constraints,
-# and gear works for the rough-terrain vehicle although its M is singular (gear, like
-# the ODE formulations, solves the KKT system and never inverts M). A failure of a pair
-# that does apply is a bug to fix, not an entry here.
+# was tried and every one applies, so there is none today: gear works for the
+# rough-terrain vehicle although its M is singular (gear, like the ODE formulations,
+# solves the KKT system and never inverts M). A failure of a pair that does apply is a
+# bug to fix, not an entry here.
 EXCLUDED: dict[tuple[str, str], str] = {}
 
 # Pairs left out only to keep the suite fast: the 13-coordinate vehicle keeps its
 # default formulation (lambda_dot) and gear (the implicit IDAS path, and the one most
 # likely to be affected by its singular M). Measured 0.4–1.3 s per run, against
 # ≤ 0.3 s for the other models; the six runs left out pass too (measured once).
-REDUCED: dict[str, tuple[str, ...]] = {"rough_terrain_vehicle": ("lambda_dot", "gear")}
-
-STARTS = ("rest", "moving")
+# The model files that re-declare a Python model (pipeline/models/files/*_yaml.yaml)
+# keep their default formulation: their equations and trajectories are the Python
+# model's, bit for bit (tests/models/test_declared.py), and the Python model runs here
+# under every formulation; all their pairs pass too (measured once).
+REDUCED: dict[str, tuple[str, ...]] = {
+    "rough_terrain_vehicle": ("lambda_dot", "gear"),
+    **{f"{m}_yaml": ("lambda_dot",) for m in ("pendulum", "rolling_disk", "diff_drive",
+                                              "flexible_wheel_2d")},
+}
 
 
 def _pairs():
@@ -84,58 +77,26 @@ def _system(model: str):
     return entry.build(terrain)
 
 
-def _raw(model: str, method: str, start: str) -> dict:
-    solver = {"method": "idas" if method == "gear" else "cvodes_bdf",
-              "rtol": RTOL, "atol": ATOL,
-              # RHS and Jacobian on CasADi's VM: 1 s runs are cheap, and gcc would make the
-              # first run of a pair cost seconds (minutes for large Jacobians) on a cold cache
-              "compile": "never"}
-    sections = {"formulation": {"method": method}, "solver": solver}
-    if start == "moving":
-        system = _system(model)
-        sections["initial"] = {"qdot": {c: KICK for c in system.coordinate_names}}
-        sections["controller"] = {"type": "constant",
-                                  "inputs": {n: TAU for n in system.input_names}}
-    return spec(model, T_END, DT, **sections)
-
-
 @pytest.mark.parametrize(("model", "method", "start"), list(_pairs()))
 def test_model_runs_and_closes_the_energy_balance(model, method, start, hang_guard):
+    system = _system(model)
     with hang_guard(120.0):
-        tr, _ = run(_raw(model, method, start))
+        findings, tr = run_case({"name": model}, method, start, system)
 
-    assert tr.complete, f"stopped early: {tr.failure}"
-    assert tr.t[-1] == pytest.approx(T_END) and len(tr.t) == round(T_END / DT) + 1
-    assert np.all(np.isfinite(tr.state))
+    failed = [f.line() for f in findings if f.ok is False]
+    assert not failed, "\n".join(failed)
+    assert tr is not None and tr.complete
+    assert tr.t[-1] == pytest.approx(T_END)
     assert tr.metadata["formulation"] == method
-
-    residuals = [r for r in (tr.residuals_holonomic, tr.residuals_nonholonomic)
-                 if r is not None]
-    assert residuals, f"{model} has no constraints: add ({model!r}, {method!r}) to EXCLUDED"
-    worst = max(float(np.max(np.abs(r))) for r in residuals)
-    bound = (RESIDUAL_BOUND_GEAR if method == "gear" else RESIDUAL_BOUND)[start]
-    assert worst < bound, f"max constraint residual {worst:.3g} ≥ {bound:g}"
-
-    balance = tr.energy_balance()
-    assert balance is not None and np.all(np.isfinite(balance))
-    E, w_in, w_diss = tr.energy, tr.work_input, tr.work_dissipated
-    # The balance is a sum of E(t), E(0), W_in and W_diss, each integrated or evaluated
-    # with an error relative to its own size (rtol): the largest of them sets the
-    # attainable closure. |E(0)| is in it because E(t) is an absolute level (a potential
-    # m g z at the static height) whose rounding scales with it, not with the change.
-    # The 1 J floor makes the bound absolute (1e-6 J) for a model whose energy and work
-    # are all ~0 (diff_drive and rolling_disk at rest have E ≡ 0).
-    scale = max(abs(E[0]), np.max(np.abs(E - E[0])), np.max(np.abs(w_in)),
-                np.max(np.abs(w_diss)), 1.0)
-    closure = float(np.max(np.abs(balance))) / scale
-    assert closure < BALANCE_RTOL, (
-        f"energy balance off by {closure:.3g} relative (scale {scale:.3g} J; "
-        f"ΔE {E[-1] - E[0]:.6g}, W_in {w_in[-1]:.6g}, W_diss {w_diss[-1]:.6g})")
-
+    checks = {f.check for f in findings if f.ok}
+    assert "energy balance" in checks
+    if system.holonomic or system.nonholonomic:
+        assert "constraint residuals" in checks
     if start == "moving":  # the moving start really exercises the balance
+        E = tr.energy
         assert np.max(np.abs(E - E[0])) > 1e-3
         if tr.input_names:
-            assert np.max(np.abs(w_in)) > 1e-3
+            assert np.max(np.abs(tr.work_input)) > 1e-3
 
 
 def test_exclusions_name_registered_pairs():

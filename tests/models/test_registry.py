@@ -34,7 +34,8 @@ def test_the_models_that_import_the_shared_helpers_have_them_in_their_closure():
             "rough_terrain_vehicle"} <= users
     assert "pendulum" not in users
     for name in MODELS:  # the registry's discovery imports every model: never a dependency
-        others = {e.module_name() for n, e in MODELS.items() if n != name}
+        own = MODELS[name].module_name()  # model files share the module that reads them
+        others = {e.module_name() for n, e in MODELS.items() if e.module_name() != own}
         closure = set(identity.closure([MODELS[name].module_name()]))
         assert not closure & others, (name, closure & others)
 

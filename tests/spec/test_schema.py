@@ -267,7 +267,7 @@ def test_unknown_override_lists_the_sections():
 def test_override_of_an_unknown_nested_key_fails_validation():
     err = spec_error(build, load_spec(FLAT, ["model.nonsense=1"]))
     assert err.path == "model.nonsense"
-    assert set(err.valid) == {"name", "params"}
+    assert set(err.valid) == {"name", "file", "define", "params"}  # docs/models-in-yaml.md
 
 
 def test_exponent_override_without_dot_is_a_number():

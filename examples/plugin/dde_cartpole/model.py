@@ -14,7 +14,10 @@ declared in minimal coordinates, so it has no constraints. With τ_x = 0 and
 μ = 0 the energy T + U and the horizontal momentum p_x = ∂T/∂ẋ
 = (m_c + m_p) ẋ + ½ m_p l θ̇ cos θ are conserved (x is cyclic).
 
-An example plugin, not a thesis model: every parameter value is assumed.
+An example plugin, not a thesis model: every parameter value is assumed. Registered as
+``cart_pole_py``: dde ships the same system as a model file, ``cart_pole``
+(pipeline/models/files/cart_pole.yaml, docs/models-in-yaml.md); this package shows the
+Python way.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ CART_WIDTH, CART_HEIGHT = 0.4, 0.2  # drawing only, m
 
 def build(terrain=None) -> MechanicalSystem:
     """The cart-pole Lagrangian on a :class:`SystemBuilder` (no hand-derived equations)."""
-    b = SystemBuilder("cart_pole", __doc__.splitlines()[0], "-")
+    b = SystemBuilder("cart_pole_py", __doc__.splitlines()[0], "-")
     x = b.coordinate("x", "m", "cart position on the rail")
     th = b.coordinate("theta", "rad", "pole angle from the downward vertical")
     mc = b.parameter("m_cart", 1.0, "kg", "cart mass", "assumed: example plugin", positive=True)
@@ -99,9 +102,9 @@ def metrics(traj, params) -> dict:
 
 
 # Not passed to dde.models.register: dde registers this object itself, under the
-# entry point's name (``cart_pole`` in pyproject.toml), which must equal ``name``.
+# entry point's name (``cart_pole_py`` in pyproject.toml), which must equal ``name``.
 ENTRY = ModelEntry(
-    name="cart_pole",
+    name="cart_pole_py",
     build=build,
     description="cart-pole (example plugin): cart on a rail, hinged uniform pole, unconstrained",
     equations="-",  # not a thesis model (dde list models prints "thesis -")

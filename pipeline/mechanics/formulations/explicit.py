@@ -28,7 +28,7 @@ def _ode(
 ) -> FirstOrderSystem:
     s = eom.system
     g = gain_symbols(gains)
-    u = ca.SX.sym("u", len(s.input_coordinates))
+    u = ca.SX.sym("u", len(s.inputs))
     qdd, lam = solve_accelerations(eom, u, c_acc_fn(eom, g))
     names, units = coordinate_states(eom)
     x = ca.vertcat(s.q, s.qd)

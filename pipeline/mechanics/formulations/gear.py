@@ -25,7 +25,7 @@ def gear(eom: EquationsOfMotion) -> FirstOrderSystem:
     Solved with IDAS (fully implicit BDF).
     """
     s = eom.system
-    u = ca.SX.sym("u", len(s.input_coordinates))
+    u = ca.SX.sym("u", len(s.inputs))
     c_acc = ca.vertcat(-eom.N_dot_bias, -eom.H_ddot_bias)
     qdd, lam = solve_accelerations(eom, u, c_acc)
     c = ca.vertcat(eom.H, eom.H_dot, eom.N)
