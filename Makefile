@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(BIN)/python -m dde.bench.experiments
 	$(BIN)/python -m dde.bench.optimize
 	$(BIN)/python -m dde.bench.models
+	$(BIN)/python -m dde.bench.long
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

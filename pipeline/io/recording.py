@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import os
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -153,6 +154,19 @@ def write_recording(
     return path
 
 
+SCENE_SAMPLES = 100_000  # a model's scene is drawn from at most this many samples
+
+
+def scene_trajectory(traj: Trajectory) -> Trajectory:
+    """The samples a model's scene (:class:`~dde.models.scene.Scene`) is drawn
+    from: every sample up to SCENE_SAMPLES (every thesis run: the recording is that of
+    every step), else SCENE_SAMPLES evenly spaced ones, first and last kept (a long run:
+    the 3D view shows at most ``max_frames`` of them, the plots every step's envelope),
+    so the scene of a long run costs a bounded memory."""
+    n = len(traj.t)
+    return traj if n <= SCENE_SAMPLES else traj.take(_frames(n, SCENE_SAMPLES))
+
+
 GROUPS = (  # (group, view title), in the blueprint's order
     ("positions", "positions [m]"),
     ("angles", "angles [rad]"),
@@ -187,79 +201,140 @@ def input_unit(name: str, state_units: dict[str, str]) -> str:
 
 
 def _log_plots(rec: ra.RrdStream, traj: Trajectory, max_samples: int | None) -> set[str]:
-    """Scalar series under ``plots/<group>/``; returns the groups that got data."""
+    """Scalar series under ``plots/<group>/``; returns the groups that got data.
+
+    Each series is a function of a block of samples (``traj.block(a, b)``), and the
+    envelope (:func:`envelope`) is taken block by block, one block per bucket: a
+    trajectory read from its file (a streamed run) is read a bucket at a time, never
+    whole, and the rows are those of the whole arrays, to the last bit."""
     t = np.asarray(traj.t, dtype=np.float64)
     n = len(t)
     plotted: set[str] = set()
     if n == 0:
         return plotted
-    groups: dict[str, list[tuple[np.ndarray, str]]] = {}
+    groups: dict[str, list[tuple[Callable, str]]] = {}
 
-    def series(group: str, name: str, values: np.ndarray, label: str) -> None:
-        groups.setdefault(group, []).append((np.asarray(values, dtype=np.float64), label))
+    def series(group: str, values: Callable, label: str) -> None:
+        groups.setdefault(group, []).append((values, label))
 
     def label(name: str, unit: str) -> str:
         return f"{name} [{unit}]" if unit else name
 
+    def col(field: str, j: int, kind=np.float64) -> Callable:
+        return lambda b: np.asarray(getattr(b, field), dtype=kind)[:, j]
+
     units = dict(zip(traj.state_names, traj.state_units, strict=True))
-    state = np.asarray(traj.state, dtype=np.float64)
     for j, name in enumerate(traj.state_names):
         unit = units[name]
-        series(state_group(name, unit), name, state[:, j], label(name, unit))
-    if traj.inputs is not None:
-        inputs = np.asarray(traj.inputs, dtype=np.float64)
+        series(state_group(name, unit), col("state", j), label(name, unit))
+    if _has(traj, "inputs"):
         for j, name in enumerate(traj.input_names):
-            series("inputs", name, inputs[:, j], label(name, input_unit(name, units)))
-    if traj.multipliers is not None:
-        lam = np.asarray(traj.multipliers, dtype=np.float64)
+            series("inputs", col("inputs", j), label(name, input_unit(name, units)))
+    if _has(traj, "multipliers"):
         for j, name in enumerate(traj.multiplier_names):
-            series("multipliers", name, lam[:, j], name)
-    for data, names in ((traj.residuals_holonomic, traj.holonomic_names),
-                        (traj.residuals_nonholonomic, traj.nonholonomic_names)):
-        if data is None:
+            series("multipliers", col("multipliers", j), name)
+    for field, names in (("residuals_holonomic", traj.holonomic_names),
+                         ("residuals_nonholonomic", traj.nonholonomic_names)):
+        if not _has(traj, field):
             continue
-        data = np.asarray(data, dtype=np.float64)
         for j, name in enumerate(names):
-            with np.errstate(divide="ignore"):
-                logged = np.log10(np.maximum(np.abs(data[:, j]), 1e-300))
-            series("residuals", name, logged, f"log10 |{name}|")
-    if traj.energy is not None:
-        energy = np.asarray(traj.energy, dtype=np.float64).reshape(n, -1)[:, 0]
-        series("energy", "energy", energy, "energy E [J]")
+            def logged(b, field=field, j=j):
+                with np.errstate(divide="ignore"):
+                    return np.log10(np.maximum(np.abs(
+                        np.asarray(getattr(b, field), dtype=np.float64)[:, j]), 1e-300))
+            series("residuals", logged, f"log10 |{name}|")
+    if _has(traj, "energy"):
+        def energy(b):
+            return np.asarray(b.energy, dtype=np.float64).reshape(len(b.t), -1)[:, 0]
+        series("energy", energy, "energy E [J]")
         for key, text in (("work_input", "input work W_in [J]"),
                           ("work_dissipated", "dissipated work W_diss [J]")):
-            value = getattr(traj, key)
-            if value is not None:
-                series("energy", key, np.asarray(value, dtype=np.float64), text)
-        balance = traj.energy_balance()
-        if balance is not None:
-            series("energy", "balance", np.asarray(balance, dtype=np.float64).reshape(n),
-                   "E − E(0) − W_in + W_diss [J]")
-    for name, value in traj.reference.items():
-        value = np.asarray(value)
-        if value.ndim == 0 or value.shape[0] != n or value.dtype.kind not in "biuf":
+            if _has(traj, key):
+                series("energy", lambda b, key=key: np.asarray(getattr(b, key),
+                                                                dtype=np.float64), text)
+        if _has(traj, "work_input") and _has(traj, "work_dissipated"):
+            e0 = traj.block(0, 1).energy[0]  # Trajectory.energy_balance, block by block
+
+            def balance(b, e0=e0):
+                with np.errstate(invalid="ignore"):
+                    out = b.energy - e0 - b.work_input + b.work_dissipated
+                return np.asarray(out, dtype=np.float64).reshape(len(b.t))
+            series("energy", balance, "E − E(0) − W_in + W_diss [J]")
+    for name, (shape, dtype) in traj.reference_layout().items():
+        if len(shape) == 0 or shape[0] != n or np.dtype(dtype).kind not in "biuf":
             continue  # not a time series on the trajectory grid
-        flat = value.reshape(n, -1)
+        k = int(np.prod(shape[1:])) if len(shape) > 1 else 1
+
+        def flat(b, name=name, k=k):
+            v = np.asarray(b.reference[name])
+            return v.reshape(len(v), k)
         coord = name.removesuffix("_desired")
-        if name.endswith("_desired") and coord in units and flat.shape[1] == 1:
-            series("tracking", coord, state[:, traj.state_names.index(coord)] - flat[:, 0],
-                   label(f"{coord} − {coord}_desired", units[coord]))
+        if name.endswith("_desired") and coord in units and k == 1:
+            j = traj.state_names.index(coord)
+            series("tracking", lambda b, j=j, flat=flat: np.asarray(
+                b.state, dtype=np.float64)[:, j] - flat(b)[:, 0],
+                label(f"{coord} − {coord}_desired", units[coord]))
             continue  # the set-point itself is the state minus this error
-        if flat.shape[1] == 1:
-            series("references", name, flat[:, 0], name)
+        if k == 1:
+            series("references", lambda b, flat=flat: flat(b)[:, 0], name)
         else:
-            for j in range(flat.shape[1]):
-                series("references", f"{name}[{j}]", flat[:, j], f"{name}[{j}]")
+            for j in range(k):
+                series("references", lambda b, flat=flat, j=j: flat(b)[:, j],
+                       f"{name}[{j}]")
     # one entity per group, one scalar per series in each row: the row overhead (id and
     # time) is shared by the group's series, which the view draws as separate lines
+    enveloped = _envelope_blocks(t, traj.block, {g: [f for f, _ in cols]
+                                                 for g, cols in groups.items()}, max_samples)
     for group, cols in groups.items():
-        times, values = envelope(t, np.stack([v for v, _ in cols], axis=1), max_samples)
+        times, values = enveloped[group]
         rec.columns(f"plots/{group}", times, {"Scalars:scalars": ra.rows(
             ra.values(values, np.float64), [len(cols)] * len(times))})
         rec.static(f"plots/{group}",
                    {"SeriesLines:names": ra.strings([lab for _, lab in cols])})
         plotted.add(group)
     return plotted
+
+
+def _has(traj: Trajectory, field: str) -> bool:
+    """Whether the trajectory has the per-sample array ``field`` (without reading it)."""
+    present = getattr(traj, "_present", None)
+    return field in present if present is not None else getattr(traj, field) is not None
+
+
+def _envelope_blocks(t: np.ndarray, block: Callable, groups: dict[str, list[Callable]],
+                     at_most: int | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """:func:`envelope` of every group's series (functions of a block of samples),
+    reading the samples one bucket at a time: the same rows as :func:`envelope` of the
+    whole arrays."""
+    n = len(t)
+
+    def values(b, fns) -> np.ndarray:
+        return np.stack([np.asarray(f(b), dtype=np.float64) for f in fns], axis=1)
+
+    if at_most is None or n <= at_most:
+        b = block(0, n)
+        return {g: (t, values(b, fns)) for g, fns in groups.items()}
+    buckets = (at_most - 2) // 2
+    edges = np.linspace(1, n - 1, buckets + 1).round().astype(np.int64)
+    first, last = block(0, 1), block(n - 1, n)
+    rows_t = [t[:1]]
+    rows_v = {g: [values(first, fns)] for g, fns in groups.items()}
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if b <= a:
+            continue
+        blk = block(int(a), int(b))
+        rows_t.append(np.array([t[a], t[b - 1]]))
+        for g, fns in groups.items():
+            seg = values(blk, fns)
+            lo, hi = seg.argmin(axis=0), seg.argmax(axis=0)
+            cols = np.arange(seg.shape[1])
+            first_v = np.where(lo <= hi, seg[lo, cols], seg[hi, cols])
+            second_v = np.where(lo <= hi, seg[hi, cols], seg[lo, cols])
+            rows_v[g].append(np.stack([first_v, second_v]))
+    rows_t.append(t[-1:])
+    times = np.concatenate(rows_t)
+    return {g: (times, np.concatenate([*rows_v[g], values(last, fns)]))
+            for g, fns in groups.items()}
 
 
 def envelope(t: np.ndarray, values: np.ndarray,
@@ -511,13 +586,30 @@ def _ground(scene: Scene) -> dict:
         pts.append(scene.actual_path)
     if scene.reference_path is not None:
         pts.append(scene.reference_path)
-    xy = np.concatenate([np.asarray(p)[:, :2] for p in pts if len(p)]) if pts else np.zeros((1, 2))
-    xy = xy[np.all(np.isfinite(xy), axis=1)] if np.isfinite(xy).any() else np.zeros((1, 2))
-    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    lo, hi = _extent_xy(pts)
     margin = max(1.0, 0.15 * float(np.max(hi - lo)))
     (x0, y0), (x1, y1) = lo - margin, hi + margin
     vertices = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
     return _terrain(vertices, np.array([[0, 1, 2], [0, 2, 3]]))
+
+
+def _extent_xy(pts: list, rows: int = 1 << 16) -> tuple[np.ndarray, np.ndarray]:
+    """The (x, y) bounding box of the finite points of ``pts`` (arrays of points,
+    (k, >= 2)), (0, 0) if there is none; a block of ``rows`` points at a time, so a long
+    run's scene is never copied whole (minima and maxima: the same box, to the bit)."""
+    lo = hi = None
+    for p in pts:
+        a = np.asarray(p)
+        for i in range(0, len(a), rows):
+            xy = a[i : i + rows, :2]
+            xy = xy[np.all(np.isfinite(xy), axis=1)]
+            if len(xy):
+                blo, bhi = xy.min(axis=0), xy.max(axis=0)
+                lo = blo if lo is None else np.minimum(lo, blo)
+                hi = bhi if hi is None else np.maximum(hi, bhi)
+    if lo is None:
+        return np.zeros(2), np.zeros(2)
+    return lo, hi
 
 
 def _entity(path: str) -> str:

@@ -12,15 +12,48 @@ from dde.simulate.trajectory import Trajectory
 def tracking_errors(traj: Trajectory) -> dict[str, float]:
     """max and RMS of (state − desired) for every ``<state>_desired`` reference."""
     out = {}
-    for name, ref in traj.reference.items():
+    for name in traj.reference:
         if not name.endswith("_desired"):
             continue
         state = name.removesuffix("_desired")
         if state in traj.state_names:
-            err = traj.column(state) - ref
+            err = traj.column(state) - traj.reference[name]
             out[f"max_err_{state}"] = float(np.max(np.abs(err)))
             out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
     return out
+
+
+class SummaryChecks:
+    """The constraint and energy checks of the summary (``max_abs_H``, ``max_abs_N``,
+    ``energy_drift``, ``energy_balance_error``) accumulated over consecutive blocks of
+    samples (a streamed run: as it is integrated). Maxima of absolute values, so the
+    result is that of the whole arrays to the last bit, NaN included (np.max)."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float] = {}
+        self._e0: float | None = None
+
+    def _max(self, key: str, block_max) -> None:
+        v = float(block_max)
+        self.values[key] = v if key not in self.values else float(
+            np.max([self.values[key], v]))
+
+    def update(self, traj: Trajectory) -> None:
+        if not len(traj.t):
+            return
+        if traj.residuals_holonomic is not None:
+            self._max("max_abs_H", np.max(np.abs(traj.residuals_holonomic)))
+        if traj.residuals_nonholonomic is not None:
+            self._max("max_abs_N", np.max(np.abs(traj.residuals_nonholonomic)))
+        if traj.energy is not None:  # NaN (written empty) for a failed run's infinite energy
+            if self._e0 is None:
+                self._e0 = traj.energy[0]
+            e0 = self._e0
+            with np.errstate(invalid="ignore"):
+                self._max("energy_drift", np.max(np.abs(traj.energy - e0)))
+                if traj.work_input is not None and traj.work_dissipated is not None:
+                    self._max("energy_balance_error", np.max(np.abs(
+                        traj.energy - e0 - traj.work_input + traj.work_dissipated)))
 
 
 def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None = None) -> dict:
@@ -33,16 +66,14 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         "complete": bool(traj.complete),
         "spec_hash": spec_hash,
     }
-    if traj.residuals_holonomic is not None:
-        row["max_abs_H"] = float(np.max(np.abs(traj.residuals_holonomic)))
-    if traj.residuals_nonholonomic is not None:
-        row["max_abs_N"] = float(np.max(np.abs(traj.residuals_nonholonomic)))
-    if traj.energy is not None:  # NaN (written empty) for a failed run's infinite energy
-        with np.errstate(invalid="ignore"):
-            row["energy_drift"] = float(np.max(np.abs(traj.energy - traj.energy[0])))
-    balance = traj.energy_balance()
-    if balance is not None:
-        row["energy_balance_error"] = float(np.max(np.abs(balance)))
+    checks = getattr(traj, "checks", None)  # accumulated while streaming
+    if checks is None:
+        checks = SummaryChecks()
+        for block in traj.blocks():
+            checks.update(block)
+    for key in ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error"):
+        if key in checks.values:
+            row[key] = checks.values[key]
     row.update(tracking_errors(traj))
     row.update(extra or {})
     row["wall_s"] = float(traj.stats.get("wall_s", float("nan")))

@@ -373,7 +373,7 @@ def _assemble(b: Built) -> Experiment:
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
                              _max_step(spec.solver.max_step, controller.max_step(params)),
                              compile=getattr(spec.solver, "compile", "auto"),
-                             max_total_steps=limits.step_budget(spec.limits)),
+                             max_total_steps=limits.step_budget(spec.limits, spec.horizon)),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,

@@ -238,6 +238,7 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                       "canonical": bool(canonical and outcome.complete)}
             if outcome.complete:
                 record = publish(tmp, folder, record)
+                _follow(outcome, tmp, folder)
                 return RunResult(job.name, folder, job.key, False, job.kind.name,
                                  outcome.row, record, outcome.trajectory)
             failed: Path | None = folder.parent / f"{folder.name}-failed"
@@ -246,10 +247,19 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                 check_destination(failed, field_name, name=job.name, failed=True)
                 with destination_lock(failed, field_name):
                     publish(tmp, failed, record)
+                _follow(outcome, tmp, failed)
             except SpecError as exc:
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
             raise SimulationFailure(outcome.message, diagnostics, partial=failed)
+
+
+def _follow(outcome: Outcome, staged: Path, published: Path) -> None:
+    """A trajectory that reads its arrays from its file (streamed: ``moved``) follows the
+    file from the staging folder to the published one."""
+    moved = getattr(outcome.trajectory, "moved", None)
+    if moved is not None:
+        moved(staged, published)
 
 
 @contextlib.contextmanager

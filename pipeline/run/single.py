@@ -77,10 +77,19 @@ class SimulationKind:
         warm_simulation(job.payload.experiment)
 
     def execute(self, job: Job, folder: Path, context: RunContext) -> Outcome:
+        from dde.io.stream import TrajectoryStream
         from dde.simulate.failures import simulate_reporting
 
         built: Built = job.payload
-        traj = simulate_reporting(built.experiment, context.progress)
+        # the trajectory streams into the staging folder's HDF5 file while it is integrated
+        # (constant memory for any horizon: docs/output-format.md, "Streaming")
+        sink = TrajectoryStream(folder / "trajectory.h5") if built.spec.outputs.hdf5 else None
+        try:
+            traj = simulate_reporting(built.experiment, context.progress, sink)
+        except BaseException:
+            if sink is not None:
+                sink.abort()
+            raise
         recording = bool(job.needs) and traj.complete
         row, record = write_outputs(built, traj, folder, recording, context.invocation,
                                     context.canonical and traj.complete)
@@ -191,6 +200,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
 
     from dde.io.hdf5 import write_trajectory
     from dde.io.provenance import provenance
+    from dde.io.stream import is_streamed, publish_stream
 
     spec, exp = built.spec, built.experiment
     overrides = [str(o) for o in (invocation or {}).get("overrides", [])]
@@ -220,15 +230,17 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     }
     timings = run_timings(exp, traj)
     clock = time.perf_counter()
-    if spec.outputs.hdf5:
-        write_trajectory(tmp / "trajectory.h5", traj, {**attrs, "timings": json.dumps(
-            timings, sort_keys=True)})
+    if spec.outputs.hdf5:  # a streamed file gets its root attributes only
+        (publish_stream if is_streamed(traj) else write_trajectory)(
+            tmp / "trajectory.h5", traj, {**attrs, "timings": json.dumps(
+                timings, sort_keys=True)})
     timings["write_hdf5_s"] = time.perf_counter() - clock
     if write_rerun:  # after the HDF5, timed apart (rerun's import included)
         clock = time.perf_counter()
-        from dde.io.recording import write_recording
+        from dde.io.recording import scene_trajectory, write_recording
 
-        scene = exp.model.scene(traj, exp.params, exp.terrain) if exp.model.scene else None
+        scene = (exp.model.scene(scene_trajectory(traj), exp.params, exp.terrain)
+                 if exp.model.scene else None)
         write_recording(tmp / "recording.rrd", traj, scene, recording_name=spec.name)
         timings["write_recording_s"] = time.perf_counter() - clock
     clock = time.perf_counter()

@@ -7,6 +7,8 @@ it as an input, so one compiled closed loop serves every parameter value.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -39,17 +41,48 @@ class ClosedLoop:
         return self.fos.nx
 
     def mapped(self, name: str, n: int) -> ca.Function:
-        """``function(name)`` evaluated column-wise over n samples (cached per n)."""
+        """``function(name)`` evaluated column-wise over n samples (cached per n).
+
+        Making the map of n samples counts n evaluations for the compile cost model,
+        once per n (:meth:`note_once`), except inside :meth:`counted_apart`."""
         key = ("map", name, n)
         if key not in self._cache:
-            from dde.simulate.compiled import maybe_compiled, note_evaluations
+            from dde.simulate.compiled import maybe_compiled
 
             f = self.function(name)
             if name in ("outputs", "u", "residuals"):  # evaluated on every output sample
                 f = maybe_compiled(f, "auto", jacobian=False)
-                note_evaluations(f, n)
+                if not self.__dict__.get("_apart"):
+                    self._note(name, f, n)
             self._cache[key] = f.map(n)
         return self._cache[key]
+
+    def _note(self, name: str, f: ca.Function, n: int) -> None:
+        from dde.simulate.compiled import note_evaluations
+
+        if ("noted", name, n) not in self._cache:
+            note_evaluations(f, n)
+            self._cache[("noted", name, n)] = True
+
+    def note_once(self, name: str, n: int) -> None:
+        """Count ``n`` evaluations of ``name`` as making its map of n samples does (once
+        per n): a run that evaluates its outputs chunk by chunk (``simulate``) counts
+        its whole grid, as one evaluation of every sample did before."""
+        if ("map", name, n) in self._cache:
+            return
+        from dde.simulate.compiled import maybe_compiled
+
+        self._note(name, maybe_compiled(self.function(name), "auto", jacobian=False), n)
+
+    @contextlib.contextmanager
+    def counted_apart(self) -> Iterator[None]:
+        """Maps made inside the block count no evaluations (the caller counts them)."""
+        before = self.__dict__.get("_apart", False)
+        self.__dict__["_apart"] = True
+        try:
+            yield
+        finally:
+            self.__dict__["_apart"] = before
 
     def function(self, name: str) -> ca.Function:
         """Compiled functions, built once: rhs, jac, u, outputs, residual, reference."""

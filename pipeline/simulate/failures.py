@@ -25,9 +25,11 @@ from dde.simulate.trajectory import Trajectory
 NUMERICAL = (ArithmeticError, np.linalg.LinAlgError)  # FloatingPointError, OverflowError, ...
 
 
-def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None = None
-                       ) -> Trajectory:
-    """``simulate(exp)``, with its failures as values (see the module docstring)."""
+def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None = None,
+                       sink=None) -> Trajectory:
+    """``simulate(exp, progress, sink)``, with its failures as values (see the module
+    docstring); ``sink``: where the samples stream to (a
+    :class:`~dde.io.stream.TrajectoryStream`), None to keep them in memory."""
     from dde.simulate.run import initial_vector, simulate
 
     try:
@@ -41,7 +43,7 @@ def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None
             raise exc from None
         return traj
     try:
-        return simulate(exp, progress=progress)
+        return simulate(exp, progress=progress, sink=sink)
     except NUMERICAL as exc:
         raise SimulationFailure(
             f"numerical error during the simulation: {type(exc).__name__}: {exc}",

@@ -9,6 +9,7 @@ compiled right-hand side in C with no Python callback per step.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass
 
@@ -43,6 +44,7 @@ class SolverOptions:
     max_step: float = 0.0  # 0: unbounded
     max_num_steps: int = 1_000_000
     max_total_steps: int = 0  # the run's step budget left (limits.steps); 0: none
+    horizon_end: float = 0.0  # the run's t_end (a stuck run ends early); 0: not known
     compile: str = "auto"  # auto | always | never: gcc-compiled RHS and Jacobian (cached)
 
 
@@ -108,7 +110,8 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     X = np.array(res["xf"]).T
     st = integrator.stats()
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
-             "njev": int(st.get("n_call_jacF", 0)), "wall_s": wall}
+             "njev": int(st.get("n_call_jacF", 0)), "netfails": int(st.get("netfails", 0)),
+             "wall_s": wall}
     note_evaluations(dae, stats["nfev"], stats["njev"])  # the compile cost model's input
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
 
@@ -193,6 +196,9 @@ def _integrate_scipy(loop, x0, grid, p, opts):
     if method in (si.Radau, si.BDF, si.LSODA):
         kw["jac"] = jacfun
     why, extra = None, {}
+    spent = early = False  # the step budget: simulate() diagnoses it over the run (pace)
+    fastest = None
+    pace = StepPace(float(grid[-1]), float(grid[0]))
     t_ok, x_ok = float(grid[0]), x0  # the last accepted step
     steps = since = 0  # steps in all, and since the last output sample
     solver = None
@@ -205,13 +211,17 @@ def _integrate_scipy(loop, x0, grid, p, opts):
                 why = (f"no first step: its estimate is {h0:g} (the state derivative "
                        "weighted by rtol/atol overflows)")
             i_out = 1
+            stages = RK_STAGES.get(opts.method)  # rejected attempts: explicit RK only
             while why is None and solver.status == "running":
+                nfev0 = solver.nfev
                 message = solver.step()
                 if solver.status == "failed":
                     why = message or "step failed"
                     break
                 steps += 1
                 since += 1
+                pace.step(solver.t, None if stages is None else
+                          max(0, round((solver.nfev - nfev0) / stages) - 1))
                 if solver.t == t_ok:
                     why = f"step size 0 at t = {t_ok:g} (t + h == t)"
                     break
@@ -222,8 +232,18 @@ def _integrate_scipy(loop, x0, grid, p, opts):
                     i_out, since = j, 0
                 if opts.max_total_steps and steps > opts.max_total_steps:
                     why, extra = step_budget_diagnosis(opts, steps, t_ok - float(grid[0]),
-                                                       solver.step_size)
+                                                       solver.step_size, pace=pace)
+                    spent = True
                     break
+                if opts.max_total_steps and steps % EARLY_EVERY == 0:
+                    if fastest is None:  # once: the linearized modes at the start
+                        fastest = fastest_mode(loop, p, x0, float(grid[0])) or 0.0
+                    if stuck_early(opts.max_total_steps, opts.horizon_end, pace, fastest):
+                        why, extra = step_budget_diagnosis(
+                            opts, steps, t_ok - float(grid[0]), solver.step_size, pace=pace,
+                            fastest=fastest, early=opts.max_total_steps)
+                        spent = early = True
+                        break
                 if since > opts.max_num_steps:
                     why = (f"more than max_num_steps = {opts.max_num_steps} steps before "
                            f"the next output time {grid[i_out]:g}")
@@ -238,12 +258,15 @@ def _integrate_scipy(loop, x0, grid, p, opts):
     if why is None and sum(len(y) for y in ys) != len(grid):  # (finished means t = grid[-1])
         why = f"the solver stopped at t = {t_ok:g}, before the end of the segment"
     if why is not None:
-        raise SimulationFailure(
+        exc = SimulationFailure(
             f"{opts.method} failed: {why}",
             {"t": t_ok, "t_start": float(grid[0]), "t_end": float(grid[-1]),
              "state": _state_dict(loop, x_ok), **extra},
             partial=np.vstack(ys),
         )
+        exc.pace = pace if spent else None
+        exc.early = early
+        raise exc
     X = np.vstack(ys)
     return X, {"nsteps": steps, "nfev": int(solver.nfev), "njev": int(solver.njev),
                "wall_s": wall}
@@ -251,6 +274,22 @@ def _integrate_scipy(loop, x0, grid, p, opts):
 
 IDA_EVALS_PER_STEP = 10
 EXPLICIT = ("rk45", "dop853", "cvodes_adams")
+RK_STAGES = {"rk45": 6, "dop853": 12}  # right-hand-side evaluations per attempted step
+
+# The diagnosis of a spent step budget (docs/reliability.md, "Step budget"): a run is
+# *stuck* when its recent steps are COLLAPSE times shorter than its mean step, when
+# its recent attempts fail the error test at least as often as they pass (a streak), or
+# when its mean step is as short as the fastest linearized mode at the start
+# (h |lambda_max| >= STIFF_H_LAMBDA: the mode, not the motion, sets the step); else it
+# advanced *steadily* and only needs a larger budget.
+COLLAPSE = 100.0
+STIFF_H_LAMBDA = 0.5
+# ... and a stuck run ends early: after EARLY_FRACTION of its budget, when the rest of the
+# horizon would need EARLY_FACTOR times the budget left at its recent pace
+EARLY_FRACTION = 0.1
+EARLY_FACTOR = 10.0
+EARLY_EVERY = 1000  # steps between two such checks (scipy, IDAS; CVODES: every chunk)
+RECENT_STEPS = 1000  # the recent pace: the last this many steps (scipy), or the last chunk
 
 
 class _OverBudget(Exception):
@@ -261,11 +300,173 @@ class _OverBudget(Exception):
         super().__init__(f"step budget spent at t = {t:g}")
 
 
+class StepPace:
+    """Where a run's steps went: steps, error-test failures and simulated time in all,
+    and over the recent ones, for :func:`step_budget_diagnosis`. Counts only, never
+    clocks. ``t0`` is where the steps counted here started."""
+
+    def __init__(self, t_end: float, t0: float = 0.0):
+        from collections import deque
+
+        self.t_end, self.t0, self.t = float(t_end), float(t0), float(t0)
+        self.steps = 0
+        self.fails: int | None = None  # error-test failures, where the method tells
+        self._marks = deque(maxlen=RECENT_STEPS + 1)  # (steps, fails, t) at recent steps
+        self._marks.append((0, 0, self.t0))
+
+    def step(self, t: float, fails: int | None = None) -> None:
+        """One accepted step to ``t`` (after ``fails`` rejected attempts, if known)."""
+        self.steps += 1
+        self.t = float(t)
+        if fails is not None:
+            self.fails = (self.fails or 0) + fails
+        self._marks.append((self.steps, self.fails or 0, self.t))
+
+    def chunk(self, t_a: float, t_b: float, stats: dict) -> None:
+        """A whole chunk integrated by CVODES (its statistics): the recent pace is the
+        last chunk's."""
+        steps = int(stats.get("nsteps", 0))
+        if steps <= 0:
+            return
+        self._marks.clear()
+        self._marks.append((self.steps, self.fails or 0, float(t_a)))
+        self.steps += steps
+        if "netfails" in stats:
+            self.fails = (self.fails or 0) + int(stats["netfails"])
+        self.t = float(t_b)
+        self._marks.append((self.steps, self.fails or 0, self.t))
+
+    def add(self, other: StepPace) -> None:
+        """The steps of a segment counted apart (scipy, IDAS), after this run's own."""
+        base, fails = self.steps, self.fails or 0
+        self._marks = type(self._marks)(((base + s, fails + f, t) for s, f, t in other._marks),
+                                        maxlen=RECENT_STEPS + 1)
+        self.steps += other.steps
+        if other.fails is not None:
+            self.fails = fails + other.fails
+        self.t = other.t
+
+    def recent(self) -> tuple[int, int, float]:
+        """(steps, error-test failures, simulated time) of the recent steps."""
+        s0, f0, t0 = self._marks[0]
+        s1, f1, t1 = self._marks[-1]
+        return s1 - s0, f1 - f0, t1 - t0
+
+
+def fastest_mode(loop, p: np.ndarray, x: np.ndarray, t: float = 0.0) -> float | None:
+    """|lambda|_max of the closed loop's Jacobian at the state ``x`` (the start): the
+    rate of its fastest linearized mode, in 1/s; None where it cannot be evaluated."""
+    try:
+        J = np.asarray(loop.function("jac")(t, np.asarray(x, float), ca.DM(p)), float)
+        nx = loop.fos.nx  # the work quadratures are outputs, not modes
+        J = J[:nx, :nx]
+        if not np.all(np.isfinite(J)):
+            return None
+        return float(np.max(np.abs(np.linalg.eigvals(J)))) if J.size else None
+    except Exception:  # noqa: BLE001 - a diagnosis never fails the run's report
+        return None
+
+
+def stuck_signs(mean: float, pace: StepPace | None, fastest: float | None) -> list[str]:
+    """What says a run is stuck (empty: it advances steadily): its recent steps COLLAPSE
+    times shorter than its ``mean`` step, an error-test failure streak, or a mean step as
+    short as the fastest linearized mode (``fastest`` |lambda|_max, 1/s)."""
+    signs = []
+    recent_steps, recent_fails, recent_span = pace.recent() if pace else (0, 0, 0.0)
+    recent = recent_span / recent_steps if recent_steps else None
+    if recent is not None and mean > 0 and recent * COLLAPSE < mean:
+        signs.append(f"the steps collapsed from a mean of {mean:.3g} s to {recent:.3g} s "
+                     f"over the last {recent_steps}")
+    if pace is not None and pace.fails is not None and recent_steps and \
+            recent_fails >= recent_steps:
+        signs.append(f"{recent_fails} error-test failures in the last {recent_steps} steps")
+    if fastest and mean > 0 and mean * fastest >= STIFF_H_LAMBDA:
+        signs.append(f"a mean step of {mean:.3g} s is as short as the fastest linearized "
+                     f"mode at the start (|lambda| = {fastest:.3g}/s, {1 / fastest:.3g} s)")
+    return signs
+
+
+def stuck_early(budget: int, t_end: float, pace: StepPace, fastest: float | None) -> bool:
+    """A stuck run ends before its budget is spent: once it has taken EARLY_FRACTION of
+    ``budget`` (the steps it may take from where ``pace`` starts), if it is stuck
+    (:func:`stuck_signs`) and the rest of the horizon (to ``t_end``) would need, at its
+    recent pace, more than EARLY_FACTOR times the budget left."""
+    if not budget or not t_end or pace.steps < EARLY_FRACTION * budget:
+        return False
+    recent_steps, _, recent_span = pace.recent()
+    left = budget - pace.steps
+    rest = (t_end - pace.t) * recent_steps / recent_span if recent_span > 0 else math.inf
+    if rest <= EARLY_FACTOR * max(left, 1):
+        return False
+    mean = (pace.t - pace.t0) / pace.steps
+    return bool(stuck_signs(mean, pace, fastest))
+
+
+def _sci(x: float) -> str:
+    """A count as a spec would write it: 4e5, 1.5e6 (below 1e4: the integer)."""
+    if x < 1e4:
+        return f"{round(x)}"
+    mant, exp = f"{x:.1e}".split("e")
+    return f"{float(mant):g}e{int(exp)}"
+
+
+def _round_up(n: float) -> float:
+    """``n`` rounded up to one significant digit (380 726 -> 4e5), at least 5 % above."""
+    import math
+
+    mag = 10.0 ** math.floor(math.log10(max(n, 1.0)))
+    up = math.ceil(n / mag) * mag
+    return up if up >= 1.05 * n else up + mag
+
+
 def step_budget_diagnosis(opts: SolverOptions, steps: int, span: float,
-                          step_size: float | None) -> tuple[str, dict]:
-    """Why a run spent its step budget, and what to try: the mean (and last) step size,
-    a stiffness hint and a method that suits it."""
+                          step_size: float | None, pace: StepPace | None = None,
+                          fastest: float | None = None,
+                          early: int | None = None) -> tuple[str, dict]:
+    """Why a run spent its step budget, told apart: a run that advanced *steadily* (its
+    recent steps as long as its mean step) only needs more steps, and is told how many
+    the whole horizon needs; a *stuck* one (steps collapsing by COLLAPSE, an error-test
+    failure streak, or steps as short as the fastest linearized mode, ``fastest``
+    |lambda|_max in 1/s) gets the stiffness hint and a method that suits it.
+
+    ``span`` is the simulated time the ``steps`` covered; ``pace`` (if known) where they
+    went, with the horizon's end; ``early``: the budget of a stuck run that ended before
+    spending it (:func:`stuck_early`)."""
     mean = span / steps if steps else 0.0
+    extra: dict = {"steps": steps, "mean_step_size": mean}
+    if step_size is not None:
+        extra["step_size"] = float(abs(step_size or 0.0))
+    recent_steps, recent_fails, recent_span = pace.recent() if pace else (0, 0, 0.0)
+    recent = recent_span / recent_steps if recent_steps else None
+    if recent is not None:
+        extra["recent_step_size"] = recent
+    if pace is not None and pace.fails is not None:
+        extra["error_test_failures"] = pace.fails
+    if fastest is not None:
+        extra["fastest_mode_rate"] = fastest
+    t_reached = pace.t if pace is not None else None
+    t_end = pace.t_end if pace is not None else None
+
+    stuck = stuck_signs(mean, pace, fastest)
+    if pace is None or not pace.steps:  # nothing known of the pace: the old hint
+        stuck = stuck or ["no pace known"]
+    need = None
+    if t_reached is not None and t_end is not None and t_reached > pace.t0 and mean > 0:
+        covered = (t_reached - pace.t0) / max(t_end - pace.t0, 1e-300)
+        need = steps / covered if covered > 0 else None
+        extra.update({"t_reached": t_reached, "t_end": t_end,
+                      "horizon_covered": covered})
+    if need is not None:
+        extra["steps_needed"] = need
+        extra["suggested_limit"] = _round_up(need)
+    if not stuck:
+        why = (f"step budget spent (limits.steps): {steps} steps; the run advanced steadily "
+               f"at {mean:.3g} s per step to t = {t_reached:.6g} s of {t_end:.6g} s "
+               f"({100 * extra.get('horizon_covered', 0):.3g} %); the whole horizon needs "
+               f"about {_sci(need)} steps: raise limits.steps to {_sci(_round_up(need))} (in "
+               "the spec or with -s limits.steps=...)")
+        extra["diagnosis"] = "steady"
+        return why, extra
     if opts.method in EXPLICIT:
         hint = (f"{opts.method} is an explicit method: steps this small over a smooth "
                 "motion mean a stiff system (a large stiffness or stabilization gain)")
@@ -276,12 +477,21 @@ def step_budget_diagnosis(opts: SolverOptions, steps: int, span: float,
         suggest = ("smaller stiffness or gains, looser rtol/atol, or cvodes_bdf with "
                    "lambda_dot" if opts.method == "idas" else "smaller stiffness or gains, "
                    "or looser rtol/atol")
-    why = (f"step budget spent: {steps} steps (limits.steps) for {span:.3g} s, a mean "
-           f"step of {mean:.3g} s; {hint}; try {suggest}, or raise limits.steps")
-    extra = {"steps": steps, "mean_step_size": mean, "stiffness_hint": hint,
-             "suggested_method": suggest}
-    if step_size is not None:
-        extra["step_size"] = float(abs(step_size or 0.0))
+    reached = (f" to t = {t_reached:.3g} s of {t_end:.3g} s" if t_reached is not None
+               and t_end is not None else f" for {span:.3g} s")
+    signs = "; ".join(s for s in stuck if s != "no pace known")
+    spent = (f"step budget spent: {steps} steps (limits.steps){reached}" if early is None
+             else f"step budget would not reach the end: {steps} of limits.steps = {early} "
+             f"steps{reached}, and the rest would need over {EARLY_FACTOR:g} times the "
+             "budget left")
+    why = (f"{spent}, a mean step of "
+           f"{mean:.3g} s{'; ' + signs if signs else ''}: stiff or discontinuous; {hint}; "
+           f"try {suggest}, or raise limits.steps")
+    if early is not None:
+        extra["ended_early"] = True
+    if need is not None:
+        why += f" (the whole horizon would need about {_sci(need)} steps at this pace)"
+    extra.update({"diagnosis": "stuck", "stiffness_hint": hint, "suggested_method": suggest})
     return why, extra
 
 
@@ -372,11 +582,18 @@ def _integrate_ida(loop, x0, grid, p, opts):
     # IDAS steps inside one call: its work is counted in residual evaluations, at most
     # IDA_EVALS_PER_STEP per step of the budget left
     budget = opts.max_total_steps * IDA_EVALS_PER_STEP
+    pace = StepPace(float(grid[-1]), float(grid[0]))  # a step per IDA_EVALS_PER_STEP
 
     def resfn(t, y, yp, res):
         if raised:
             raise raised[0]
         counter["nfev"] += 1
+        if counter["nfev"] % IDA_EVALS_PER_STEP == 0:
+            pace.step(max(t, pace.t))
+            if budget and pace.steps % EARLY_EVERY == 0 and stuck_early(
+                    opts.max_total_steps, opts.horizon_end, pace, None):
+                counter["early"] = True
+                raise _OverBudget(t)
         if budget and counter["nfev"] > budget:
             raise _OverBudget(t)
         res[:] = np.asarray(F(t, y, yp, pv)).ravel()
@@ -407,26 +624,24 @@ def _integrate_ida(loop, x0, grid, p, opts):
     with _signal_exceptions(raised):
         try:
             sol = solver.solve(span, x0, yp0)
-        except _OverBudget as over:
-            why, extra = step_budget_diagnosis(opts, counter["nfev"] // IDA_EVALS_PER_STEP,
-                                               over.t - float(grid[0]), None)
-            raise SimulationFailure(f"idas failed: {why}",
-                                    {"t": over.t, "t_start": float(grid[0]),
-                                     "t_end": float(grid[-1]), **extra},
-                                    partial=x0[None, :]) from None
         except Exception as exc:
             if raised:
                 raise raised[0] from exc
-            if isinstance(exc.__context__, _OverBudget) or isinstance(
-                    exc.__cause__, _OverBudget):
-                over = exc.__cause__ or exc.__context__
-                why, extra = step_budget_diagnosis(
-                    opts, counter["nfev"] // IDA_EVALS_PER_STEP, over.t - float(grid[0]), None)
-                raise SimulationFailure(f"idas failed: {why}",
+            over = exc if isinstance(exc, _OverBudget) else next(
+                (e for e in (exc.__cause__, exc.__context__) if isinstance(e, _OverBudget)),
+                None)
+            if over is None:
+                raise
+            early = counter.get("early", False)
+            why, extra = step_budget_diagnosis(opts, counter["nfev"] // IDA_EVALS_PER_STEP,
+                                               over.t - float(grid[0]), None, pace=pace,
+                                               early=opts.max_total_steps if early else None)
+            failure = SimulationFailure(f"idas failed: {why}",
                                         {"t": over.t, "t_start": float(grid[0]),
                                          "t_end": float(grid[-1]), **extra},
-                                        partial=x0[None, :]) from None
-            raise
+                                        partial=x0[None, :])
+            failure.pace, failure.early = pace, early
+            raise failure from None
     wall = time.perf_counter() - t0
     if len(span) != len(grid) and sol.success and sol.y.shape[0] == len(span):
         sol.y, sol.t = sol.y[[0, 2]], sol.t[[0, 2]]

@@ -13,11 +13,16 @@ from dde.errors import SimulationFailure
 from dde.simulate import compiled
 from dde.simulate.initial import initial_state, project_initial
 from dde.simulate.integrators import (
+    EARLY_FRACTION,
+    IDA_EVALS_PER_STEP,
+    StepPace,
     _merge_stats,
+    fastest_mode,
     integrate_segment,
     step_budget_diagnosis,
+    stuck_early,
 )
-from dde.simulate.trajectory import Trajectory
+from dde.simulate.trajectory import MemorySink, Trajectory, TrajectorySink
 from dde.simulate.units import output_units
 
 if TYPE_CHECKING:
@@ -34,6 +39,19 @@ CHUNKS = 8  # output grid split into this many pieces: progress and residual che
 # rough-terrain vehicle, milliseconds for the Chapter 2-4 systems).
 MERGE_BELOW_WORK = 5e6
 MERGE_MAX_SIZE = 5_000
+# At most this many samples (outputs and residual-check samples) in one chunk, so that a
+# run's memory does not grow with its horizon (issue 34): a longer run is integrated in
+# more than CHUNKS chunks (measured: a chunk's working memory is ~2 KB per sample for the
+# pendulum, 16 MB at this size). Every thesis run has fewer samples in all (at most 5000),
+# so its chunks, hence its bits, are those of CHUNKS (tests/simulate/test_run.py).
+CHUNK_SAMPLES = 1 << 13
+
+
+def chunk_intervals(dt: float, monitor: float) -> int:
+    """Output intervals in one chunk at most: CHUNK_SAMPLES samples, counting the
+    residual-check samples between outputs (:func:`_refine`)."""
+    per = max(1, int(np.ceil(dt / monitor))) if 0 < monitor < dt else 1
+    return max(1, CHUNK_SAMPLES // per)
 
 
 def initial_vector(exp: Experiment) -> np.ndarray:
@@ -46,8 +64,11 @@ def initial_vector(exp: Experiment) -> np.ndarray:
     return np.concatenate([x0, np.zeros(2)])  # work quadratures start at 0
 
 
-def _segments(grid: np.ndarray, cuts: list[float]) -> list[tuple[np.ndarray, float | None]]:
-    """Split the grid at disturbance times; pieces share their end samples.
+def _segments(grid: np.ndarray, cuts: list[float], max_intervals: int | None = None,
+              ) -> list[tuple[np.ndarray, float | None]]:
+    """Split the grid at disturbance times, and each segment into chunks of about
+    1 / CHUNKS of the grid (at most ``max_intervals`` output intervals: see
+    :data:`CHUNK_SAMPLES`); pieces share their end samples.
 
     Returns (chunk grid, cut) pairs: ``cut`` is the disturbance time the chunk ends at
     (its last sample is exactly that time), else None. A cut within 1e-9 output steps of
@@ -66,10 +87,14 @@ def _segments(grid: np.ndarray, cuts: list[float]) -> list[tuple[np.ndarray, flo
     idx = [0] + [int(np.flatnonzero(grid == c)[0]) for c in cuts] + [len(grid) - 1]
     ends = [*cuts, None]
     pieces = []
+    step = max(1, (len(grid) - 1) // CHUNKS)
+    capped = max_intervals is not None and step > max_intervals
+    if capped:
+        step = max_intervals
     for (a, b), cut in zip(zip(idx, idx[1:], strict=False), ends, strict=True):
         seg = grid[a : b + 1]
-        n_chunk = max(1, int(np.ceil((len(seg) - 1) / max(1, (len(grid) - 1) // CHUNKS))))
-        n_chunk = _equal_chunks(len(seg) - 1, n_chunk)
+        n_chunk = max(1, int(np.ceil((len(seg) - 1) / step)))
+        n_chunk = _equal_chunks(len(seg) - 1, n_chunk, at_least=capped)
         bounds = np.linspace(0, len(seg) - 1, n_chunk + 1).round().astype(int)
         for i, j in zip(bounds, bounds[1:], strict=False):
             if j > i:
@@ -77,15 +102,17 @@ def _segments(grid: np.ndarray, cuts: list[float]) -> list[tuple[np.ndarray, flo
     return pieces
 
 
-def _equal_chunks(n_intervals: int, wanted: int) -> int:
-    """A chunk count near ``wanted`` that divides the intervals evenly, if there is one.
+def _equal_chunks(n_intervals: int, wanted: int, at_least: bool = False) -> int:
+    """A chunk count near ``wanted`` (``at_least``: not below it, the chunks being as
+    long as they may be) that divides the intervals evenly, if there is one.
 
     Equal chunks share one normalized output grid, hence one integrator: building a
     CVODES integrator costs 0.2 s for the rough-terrain vehicle (its Jacobian).
     """
     if wanted <= 1 or n_intervals % wanted == 0:
         return wanted
-    for k in sorted(range(max(1, wanted // 2), 2 * wanted + 1), key=lambda k: abs(k - wanted)):
+    low = wanted if at_least else max(1, wanted // 2)
+    for k in sorted(range(low, 2 * wanted + 1), key=lambda k: abs(k - wanted)):
         if n_intervals % k == 0:
             return k
     return wanted
@@ -119,8 +146,24 @@ def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray)
     return x
 
 
-def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -> Trajectory:
-    """Integrate ``exp`` on its output grid and evaluate every recorded quantity."""
+def simulate(exp: Experiment, progress: Callable[[float], None] | None = None,
+             sink: TrajectorySink | None = None) -> Trajectory:
+    """Integrate ``exp`` on its output grid and evaluate every recorded quantity.
+
+    The samples are evaluated and handed to ``sink`` chunk by chunk as they are
+    integrated (:class:`~dde.simulate.trajectory.MemorySink` by default: one
+    in-memory trajectory; ``dde.io.stream.TrajectoryStream`` writes them into an
+    HDF5 file, so a run's memory does not grow with its horizon). The integration
+    is the same whatever the sink: same chunks, same integrator calls, same bits."""
+    sink = MemorySink() if sink is None else sink
+    try:
+        return _simulate_into(exp, progress, sink)
+    except BaseException:
+        sink.abort()
+        raise
+
+
+def _simulate_into(exp: Experiment, progress, sink: TrajectorySink) -> Trajectory:
     loop = exp.loop
     p = exp.param_vector()
     x = initial_vector(exp)
@@ -128,40 +171,63 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
     # a disturbance at t = 0 acts on the initial state; one at t_end on the last sample
     cuts = sorted({d.t for d in exp.disturbances if 0 < d.t <= exp.t_end})
     stats: dict = {}
-    times, states = [np.array([0.0])], [x[None, :]]
+    out = _Kept(exp, p, sink)
+    times, states = out.times, out.states
     wall0, gcc0 = time.perf_counter(), compiled.gcc_waited()
     failure = None
     if any(d.t == 0 for d in exp.disturbances):
         try:
-            x = states[0][0] = _apply_disturbances(exp, 0.0, x, p)
+            x = _apply_disturbances(exp, 0.0, x, p)
         except SimulationFailure as exc:
             failure, grid = {"message": str(exc), **exc.diagnostics}, grid[:1]
-    pieces = _segments(grid, cuts) if failure is None else []
-    size = loop.function("rhs").n_instructions()
+    times.append(np.array([0.0]))
+    states.append(x[None, :].copy())
     monitor = monitor_step(exp)
+    pieces = (_segments(grid, cuts, chunk_intervals(exp.dt, monitor))
+              if failure is None else [])
+    out.planned = 1 + sum(len(seg) - 1 for seg, _ in pieces)
+    sink.plan(out.planned)
+    size = loop.function("rhs").n_instructions()
     budget = exp.solver.max_total_steps  # limits.steps of the spec (0: none)
+    pace = StepPace(exp.t_end)
+    fastest = None  # |lambda|_max at the start, once needed
     while pieces:
         seg, cut = pieces.pop(0)
         fine, is_out = _refine(seg, monitor)
         opts = exp.solver
         if budget:  # the step budget left for this chunk (scipy and IDAS stop inside it)
-            opts = dataclasses.replace(opts, max_total_steps=max(budget - stats.get(
-                "nsteps", 0), 1))
+            opts = dataclasses.replace(opts, max_total_steps=max(budget - _steps(exp, stats),
+                                                                 1), horizon_end=exp.t_end)
         try:
             X, st = _integrate_locating_failure(loop, x, fine, p, opts)
         except SimulationFailure as exc:
-            failure = {"message": str(exc), **exc.diagnostics}
+            if getattr(exc, "pace", None) is not None:  # the budget, spent inside the solve
+                failure = _budget_failure(exp, p, stats, pace, exc)
+            else:
+                failure = {"message": str(exc), **exc.diagnostics}
             _keep_partial(exp, fine, is_out, exc.partial, p, times, states)
             break
         _merge_stats(stats, st)
-        if budget and stats.get("nsteps", 0) > budget:  # CVODES: checked after each chunk
-            why, extra = step_budget_diagnosis(exp.solver, stats["nsteps"],
-                                               float(fine[-1]), None)
+        pace.chunk(float(fine[0]), float(fine[-1]), {**st, "nsteps": _steps(exp, st)})
+        over = budget and _steps(exp, stats) > budget  # CVODES: checked after each chunk
+        if budget and not over and pace.steps >= EARLY_FRACTION * budget:
+            if fastest is None:
+                fastest = _fastest(exp, p) or 0.0
+            early = stuck_early(budget, exp.t_end, pace, fastest)
+        else:
+            early = False
+        if over or early:
+            why, extra = step_budget_diagnosis(exp.solver, _steps(exp, stats),
+                                               float(fine[-1]), None, pace=pace,
+                                               fastest=(fastest if fastest is not None
+                                                        else _fastest(exp, p)),
+                                               early=budget if early and not over else None)
             failure = {"message": f"{exp.solver.method} failed: {why}", "t": float(fine[-1]),
                        **extra}
             _append(times, states, fine, is_out, X, None)
             break
-        pieces = _merge_if_cheap(pieces, st.get("nfev", 0) / max(len(seg) - 1, 1), size)
+        pieces = _merge_if_cheap(pieces, st.get("nfev", 0) / max(len(seg) - 1, 1), size,
+                                 chunk_intervals(exp.dt, monitor))
         bad = _check(exp, fine, X, p)
         _append(times, states, fine, is_out, X, bad)
         x = X[-1]
@@ -175,46 +241,124 @@ def simulate(exp: Experiment, progress: Callable[[float], None] | None = None) -
                 failure = {"message": str(exc), **exc.diagnostics}
                 break
             states[-1][-1] = x
+        # the chunk's samples are final now (a disturbance replaced the last): on to the
+        # sink; a non-finite output ends the run there
+        failure = out.flush(None)
+        if failure is not None:
+            break
         if progress:
             progress(float(seg[-1]))
-    t = np.concatenate(times)
-    X = np.vstack(states)
     stats["integrate_s"] = stats.pop("wall_s", 0.0)  # time inside the integrators
     stats["wall_s"] = time.perf_counter() - wall0  # whole simulate() call
     stats["solver"] = exp.solver.method
-    traj = evaluate_outputs(exp, t, X, p)
-    non_finite = traj.first_non_finite()
-    if non_finite is not None:  # a finite state whose energy etc. overflow: no result
-        failure, keep = _non_finite_outputs(exp, t, X, non_finite, failure)
-        if keep < len(t):
-            t, X = t[:keep], X[:keep]
-            traj = evaluate_outputs(exp, t, X, p)
+    if out.pending():
+        failure = out.flush(failure, last=True) or failure
     dae = loop._cache.get(("dae_function", exp.solver.compile))
     stats["rhs_tier"] = compiled.tier(dae) if dae is not None else "vm"
     stats["compile_s"] = compiled.gcc_waited() - gcc0  # waited for gcc inside simulate()
     compiled.build_worthwhile()  # for later runs, in the background: never waited for
-    traj.stats = stats
-    if failure is not None:
-        traj.complete = False
-        traj.failure = failure
-    return traj
+    return sink.finish(stats, failure is None, failure)
+
+
+def _fastest(exp: Experiment, p: np.ndarray) -> float | None:
+    """|lambda|_max of the closed loop at the run's initial state (the diagnosis)."""
+    try:
+        x0 = initial_vector(exp)
+    except Exception:  # noqa: BLE001 - a diagnosis never fails the run's report
+        return None
+    return fastest_mode(exp.loop, p, x0)
+
+
+def _steps(exp: Experiment, stats: dict) -> int:
+    """Steps counted against the budget: IDAS (which reports none) by its residual
+    evaluations, IDA_EVALS_PER_STEP a step."""
+    if exp.fos.kind == "implicit":
+        return int(stats.get("nfev", 0)) // IDA_EVALS_PER_STEP
+    return int(stats.get("nsteps", 0))
+
+
+def _budget_failure(exp: Experiment, p: np.ndarray, stats: dict, pace: StepPace,
+                    exc: SimulationFailure) -> dict:
+    """The failure of a run whose integrator spent the step budget inside a solve
+    (scipy, IDAS): diagnosed over the whole run, the solve's steps after the run's."""
+    pace.add(exc.pace)
+    steps = _steps(exp, stats) + exc.pace.steps
+    why, extra = step_budget_diagnosis(exp.solver, steps, pace.t, None, pace=pace,
+                                       fastest=_fastest(exp, p),
+                                       early=(exp.solver.max_total_steps
+                                              if getattr(exc, "early", False) else None))
+    keep = {k: exc.diagnostics[k] for k in ("t", "t_start", "t_end", "state", "step_size")
+            if k in exc.diagnostics}
+    return {"message": f"{exp.solver.method} failed: {why}", **keep, **extra}
+
+
+class _Kept:
+    """The samples a run keeps, evaluated and handed to the sink chunk by chunk.
+
+    ``times`` / ``states`` collect the samples of the chunk being integrated (as
+    :func:`_append` leaves them); :meth:`flush` evaluates the outputs on them
+    (:func:`evaluate_outputs`, sample by sample: the chunking changes no bit), checks
+    that they are finite and appends them to the sink. A non-finite output at sample
+    ``k`` ends the run: the samples before it are kept (at least the initial one)."""
+
+    def __init__(self, exp: Experiment, p: np.ndarray, sink: TrajectorySink):
+        self.exp, self.p, self.sink = exp, p, sink
+        self.times: list[np.ndarray] = []
+        self.states: list[np.ndarray] = []
+        self.n = 0  # samples handed to the sink
+        self.planned = 0  # samples of the whole run (its output grid)
+
+    def pending(self) -> bool:
+        return any(len(t) for t in self.times)
+
+    def flush(self, failure: dict | None, last: bool = False) -> dict | None:
+        """Hand the collected samples on; the failure a non-finite output makes, if any
+        (``failure``: the integrator's, at the end of the run)."""
+        if not self.pending():
+            self.times.clear()
+            self.states.clear()
+            return None
+        t = np.concatenate(self.times)
+        X = np.vstack(self.states)
+        self.times.clear()
+        self.states.clear()
+        loop = self.exp.loop
+        if self.n == 0:  # the compile cost model counts the whole grid, as it did when
+            for name in ("outputs", "u"):  # every sample was evaluated at once
+                loop.note_once(name, self.planned)
+        with loop.counted_apart():
+            chunk = evaluate_outputs(self.exp, t, X, self.p)
+        found = chunk.first_non_finite()
+        if found is None:
+            self.sink.append(chunk)
+            self.n += len(t)
+            return None
+        # the integrator's failure counts as at this very sample only at the end of the run
+        bad, keep = _non_finite_outputs(self.exp, t, X, found, failure if last else None,
+                                        first=self.n)
+        if keep > 0:
+            self.sink.append(chunk.block(0, keep))
+            self.n += keep
+        return bad
 
 
 def _non_finite_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray,
                         found: tuple[int, dict[str, float]],
-                        failure: dict | None) -> tuple[dict, int]:
-    """The failure of a run with a non-finite output at sample ``k`` (``found``), and
-    how many samples it keeps: those before ``k`` (at least the initial one, as a
-    failure at t = 0 keeps).
+                        failure: dict | None, first: int = 0) -> tuple[dict, int]:
+    """The failure of a run with a non-finite output at sample ``k`` (``found``) of the
+    chunk (t, X), whose first sample is the run's sample ``first``, and how many
+    samples of the chunk it keeps: those before ``k`` (at least the run's initial one,
+    as a failure at t = 0 keeps).
 
-    Where the integrator failed at that very sample (its last), its failure stays the
-    message (it says more: which derivative, which step) and the outputs are added
-    as ``non_finite_outputs``; else the outputs are the first cause, and the
-    integrator failure that came later, if any, is kept as ``then``."""
+    Where the integrator failed at that very sample (the run's last), its failure stays
+    the message (it says more: which derivative, which step) and the outputs are added
+    as ``non_finite_outputs``; else the outputs are the first cause, and an integrator
+    failure within the same chunk after it is kept as ``then``."""
     k, values = found
+    keep = max(first + k, 1) - first
     if failure is not None and k == len(t) - 1:
         return {**failure, "non_finite_outputs": {"t": float(t[k]), **values},
-                "parameters": exp.system_parameters()}, max(k, 1)
+                "parameters": exp.system_parameters()}, keep
     names = ", ".join(values)
     message = (f"non-finite output at t = {t[k]:g} ({names}) with a finite state: the "
                "model cannot be evaluated there (an overflow at these parameters, a "
@@ -224,7 +368,7 @@ def _non_finite_outputs(exp: Experiment, t: np.ndarray, X: np.ndarray,
            "state": dict(zip(exp.fos.state_names, X[k].tolist(), strict=False))}
     if failure is not None:
         out["then"] = failure.get("message", "")
-    return out, max(k, 1)
+    return out, keep
 
 
 LOCATE_DEPTH = 2  # a failed chunk is integrated again in CHUNKS pieces, this many levels
@@ -252,16 +396,20 @@ def _integrate_locating_failure(loop, x, seg, p, opts, depth: int = 0):
         except SimulationFailure as inner:
             if inner.partial is not None:
                 reached.append(np.asarray(inner.partial)[1:])
-            raise SimulationFailure(str(inner), inner.diagnostics,
-                                    partial=np.vstack(reached)) from None
+            outer = SimulationFailure(str(inner), inner.diagnostics,
+                                      partial=np.vstack(reached))
+            outer.pace = getattr(inner, "pace", None)
+            raise outer from None
         _merge_stats(stats, st)
         reached.append(Xi[1:])
         xi = Xi[-1]
     return np.vstack(reached), stats
 
 
-def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
-    """Join the chunks up to the next disturbance when they are predicted to be cheap.
+def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int,
+                    max_intervals: int | None = None) -> list:
+    """Join the chunks up to the next disturbance when they are predicted to be cheap
+    (and the joined chunk has at most ``max_intervals`` output intervals).
 
     Prediction (deterministic): RHS evaluations per output interval of the chunk just
     integrated × intervals left × SX instructions of the RHS.
@@ -272,6 +420,8 @@ def _merge_if_cheap(pieces: list, nfev_per_interval: float, size: int) -> list:
     run = pieces[: upto + 1]
     n_left = sum(len(g) - 1 for g, _ in run)
     if nfev_per_interval * n_left * size > MERGE_BELOW_WORK:
+        return pieces
+    if max_intervals is not None and n_left > max_intervals:
         return pieces
     merged = np.concatenate([run[0][0]] + [g[1:] for g, _ in run[1:]])
     return [(merged, run[-1][1])] + pieces[upto + 1 :]
@@ -330,7 +480,7 @@ def _keep_partial(exp: Experiment, fine, is_out, partial, p, times: list,
     if partial is None:
         return
     P = np.asarray(partial, float)[: len(fine)]
-    if P.ndim != 2 or len(P) < 2 or P.shape[1] != states[0].shape[1]:
+    if P.ndim != 2 or len(P) < 2 or P.shape[1] != exp.fos.nx + 2:
         return
     n = len(P)
     bad = _check(exp, fine[:n], P, p)

@@ -1,11 +1,22 @@
-"""The simulation result: arrays plus metadata, the one thing writers consume."""
+"""The simulation result: arrays plus metadata, the one thing writers consume.
+
+``simulate`` hands its samples to a :class:`TrajectorySink` chunk by chunk, as they are
+integrated (docs/output-format.md, "Streaming"): :class:`MemorySink` (the default) joins
+them into one :class:`Trajectory`; ``dde.io.stream.TrajectoryStream`` writes them into
+the run's HDF5 file and returns a trajectory whose arrays are read back from it.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
+
+# the per-sample arrays of a Trajectory (rows = samples), in the order of the HDF5 layout
+ROW_FIELDS = ("t", "state", "inputs", "multipliers", "residuals_holonomic",
+              "residuals_nonholonomic", "energy", "work_input", "work_dissipated")
 
 
 @dataclass
@@ -97,3 +108,76 @@ class Trajectory:
 
     def final_state(self) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.state_names, self.state[-1], strict=True)}
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def reference_layout(self) -> dict[str, tuple[tuple, np.dtype]]:
+        """Shape and dtype of every reference series, without reading it."""
+        return {k: (np.shape(v), np.asarray(v).dtype) for k, v in self.reference.items()}
+
+    def blocks(self, rows: int | None = None):
+        """The samples as consecutive blocks (here: the trajectory itself; a trajectory
+        read from a file reads them a block at a time)."""
+        yield self
+
+    def take(self, idx: np.ndarray) -> Trajectory:
+        """The samples ``idx`` (increasing indices) as an in-memory trajectory."""
+        idx = np.asarray(idx, dtype=np.int64)
+        cut = {f: None if getattr(self, f) is None else np.asarray(getattr(self, f))[idx]
+               for f in ROW_FIELDS}
+        ref = {k: np.asarray(v)[idx] for k, v in self.reference.items()}
+        return dataclasses.replace(self, **cut, reference=ref)
+
+    def block(self, a: int, b: int) -> Trajectory:
+        """Samples ``a`` to ``b`` (exclusive) as a trajectory sharing names, units and
+        metadata (numpy views of the arrays: nothing is copied)."""
+        cut = {f: None if getattr(self, f) is None else getattr(self, f)[a:b]
+               for f in ROW_FIELDS}
+        ref = {k: v[a:b] for k, v in self.reference.items()}
+        return dataclasses.replace(self, **cut, reference=ref)
+
+
+class TrajectorySink(Protocol):
+    """Where ``simulate`` puts the samples it keeps: ``plan(rows)`` once with the number
+    of samples a complete run has, ``append(chunk)`` for each chunk of evaluated samples
+    (in time order, never changed afterwards), then ``finish(stats, complete, failure)``
+    returns the trajectory. ``abort()`` when the simulation raises."""
+
+    def plan(self, rows: int) -> None: ...
+
+    def append(self, chunk: Trajectory) -> None: ...
+
+    def finish(self, stats: dict, complete: bool, failure: dict | None) -> Trajectory: ...
+
+    def abort(self) -> None: ...
+
+
+class MemorySink:
+    """The chunks joined into one in-memory :class:`Trajectory` (the default sink)."""
+
+    def __init__(self) -> None:
+        self.chunks: list[Trajectory] = []
+
+    def plan(self, rows: int) -> None:
+        pass
+
+    def append(self, chunk: Trajectory) -> None:
+        self.chunks.append(chunk)
+
+    def abort(self) -> None:
+        self.chunks = []
+
+    def finish(self, stats: dict, complete: bool, failure: dict | None) -> Trajectory:
+        first = self.chunks[0]
+        if len(self.chunks) == 1:
+            out = first
+        else:
+            joined = {f: None if getattr(first, f) is None else np.concatenate(
+                [getattr(c, f) for c in self.chunks]) for f in ROW_FIELDS}
+            ref = {k: np.concatenate([c.reference[k] for c in self.chunks])
+                   for k in first.reference}
+            out = dataclasses.replace(first, **joined, reference=ref)
+        self.chunks = []
+        out.stats, out.complete, out.failure = stats, complete, failure
+        return out

@@ -12,8 +12,9 @@ memory. A spec over a budget is exit 2 naming the field that sized it and the bu
     limits.schedule_points = 1e+06 (got 1e-07); raise limits.schedule_points to allow it
 
 The defaults fit a laptop; a spec (or ``-s limits.memory_mb=8000`` on the command line)
-raises them. ``steps`` is the integrator's step budget: a run that needs more steps
-(a stiff system under an explicit method) fails with exit 3 and a diagnosis.
+raises them. ``steps`` is the integrator's step budget, sized from the run unless the
+spec sets it (:func:`step_budget`): a run that spends it fails with exit 3 and a
+diagnosis that tells a steady run (raise the budget to what it says) from a stuck one.
 
 Limits are resources, not physics: they are left out of the resolved spec and the
 ``spec_hash`` (raising a limit never reruns a result).
@@ -31,16 +32,19 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dde.errors import SpecError
 
-# measured (docs/reliability.md): a run holds ~300 MB (casadi, numpy, rerun, h5py) plus
-# ~1 KB per output sample (states, every recorded quantity, HDF5 and recording buffers)
-# and ~0.8 KB per monitor sample (the integrator's output grid and its states)
+# measured (docs/reliability.md): a run holds ~300 MB (casadi, numpy, rerun, h5py, and
+# one chunk of the integration: the trajectory streams into its HDF5 file, issue 34) plus
+# ~100 B per output sample (the time vector and the columns a model's metrics read whole;
+# measured: the 2M-sample pendulum peaks at 224 MB, 27 B per sample above 500k samples)
 # and ~2.2 KB per heightmap cell (the splines and CasADi's interpolants with their
-# derivatives: 200 x 200 cells 261 MB, 500 x 500 cells 789 MB peak RSS)
+# derivatives: 200 x 200 cells 261 MB, 500 x 500 cells 789 MB peak RSS). Monitor samples
+# (the residual checks between outputs) live within a chunk only: no memory of their own.
 BASE_BYTES = 300e6
-BYTES_PER_SAMPLE = 1000.0
-BYTES_PER_MONITOR_SAMPLE = 800.0
+BYTES_PER_SAMPLE = 100.0
+BYTES_PER_MONITOR_SAMPLE = 0.0
 BYTES_PER_CELL = 2200.0
 MB = 1e6
+BYTES_PER_VALUE = 8  # HDF5: float64 values, one per sample and stored column
 
 
 class LimitsSection(BaseModel):
@@ -56,7 +60,9 @@ class LimitsSection(BaseModel):
     heightmap_cells: float = Field(default=2.5e5, gt=0,
                                    description="cells of every heightmap grid")
     sweep_points: float = Field(default=1e5, gt=0, description="runs of one sweep")
-    steps: float = Field(default=2e5, gt=0, description="integrator steps of one run")
+    steps: float | None = Field(default=None, gt=0,
+                                description="integrator steps of one run (default: sized "
+                                "from the run, step_budget)")
     # the expressions of a model file (pipeline/mechanics/expressions.py): each one's text,
     # terms and nesting, checked before it is parsed
     expression_chars: float = Field(default=20_000, gt=0,
@@ -74,13 +80,25 @@ def _over(field: str, what: str, amount: float, budget_key: str, budget: float,
                      f"-s limits.{budget_key}=...) to allow it", value)
 
 
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
 def check_horizon(spec: Any) -> None:
     """Output samples and the gain schedule, from the spec alone (before any design)."""
     lim: LimitsSection = spec.limits
     n = spec.horizon.t_end / spec.horizon.dt + 1
-    if n > lim.samples:
-        raise _over("horizon.dt", "output samples", n, "samples", lim.samples,
-                    spec.horizon.dt)
+    if n > lim.samples:  # the budget of the HDF5 file's size
+        raise SpecError("horizon.dt", f"{n:.3g} output samples exceed the budget "
+                        f"limits.samples = {lim.samples:g}, which bounds the HDF5 file: "
+                        f"{BYTES_PER_VALUE} bytes per sample and stored column before "
+                        f"compression, {_size(BYTES_PER_VALUE * n)} a column here (the "
+                        f"budget: {_size(BYTES_PER_VALUE * lim.samples)}); raise "
+                        "limits.samples (in the spec or with -s limits.samples=...) to "
+                        "allow it", spec.horizon.dt)
     check_memory(spec)  # the output samples alone
     ctrl = spec.controller or {}
     gain_dt = ctrl.get("gain_dt") if isinstance(ctrl, Mapping) else None
@@ -177,5 +195,21 @@ def check_sweep_points(n: int, limits: LimitsSection) -> None:
         raise _over("sweep", "sweep points", n, "sweep_points", limits.sweep_points, n)
 
 
-def step_budget(limits: LimitsSection) -> int:
-    return int(min(limits.steps, 2**62)) if math.isfinite(limits.steps) else 2**62
+# The step budget of a run (docs/reliability.md, "Step budget"): STEPS_PER_SAMPLE steps
+# per output sample, at least STEPS_FLOOR. A smooth run takes a few steps per output
+# interval (the quick-start pendulum at rtol 1e-10, dt 0.01: 3.8; the thesis runs at most
+# ~2), so a long one never spends it; a stuck one (steps collapsing: a stiff system under
+# an explicit method takes 1e4 per interval) spends it within STEPS_PER_SAMPLE intervals'
+# worth of steps per interval it covered.
+STEPS_FLOOR = 2e5
+STEPS_PER_SAMPLE = 100.0
+
+
+def step_budget(limits: LimitsSection, horizon: Any = None) -> int:
+    """The run's step budget: ``limits.steps`` when the spec sets it, else sized from the
+    run: ``max(STEPS_FLOOR, STEPS_PER_SAMPLE * t_end / dt)``."""
+    steps = limits.steps
+    if steps is None:
+        samples = horizon.t_end / horizon.dt if horizon is not None else 0.0
+        steps = max(STEPS_FLOOR, STEPS_PER_SAMPLE * samples)
+    return int(min(steps, 2**62)) if math.isfinite(steps) else 2**62

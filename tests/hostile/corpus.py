@@ -175,17 +175,23 @@ CASES: list[Case] = [
     Case("heightmap-not-npy", ["run", "s.yaml"], 2, ["terrain.file", ".npy"],
          {"s.yaml": spec(_heightmap("n.npy")), "n.npy": b"PK\x03\x04 a zip, not an array"}),
     # ---------------------------------------------------------------- resource budgets
+    # the trajectory streams into its file: output samples cost memory only beyond the
+    # samples budget (the file's size, stated in bytes)
     Case("budget-output-samples", ["run", "s.yaml"], 2, ["horizon.dt", "limits.memory_mb"],
-         {"s.yaml": spec(PEND, horizon={"t_end": 50_000.0, "dt": 0.01})}),
-    Case("budget-samples-count", ["run", "s.yaml"], 2, ["horizon.dt", "limits.samples"],
+         {"s.yaml": spec(PEND, horizon={"t_end": 2e6, "dt": 0.01},
+                         limits={"samples": 1e9})}),
+    Case("budget-samples-count", ["run", "s.yaml"], 2, ["horizon.dt", "limits.samples",
+                                                        "HDF5 file", "800 MB a column"],
          {"s.yaml": spec(PEND, horizon={"t_end": 1e6, "dt": 0.01})}),
     Case("budget-baumgarte-1e12", ["run", "s.yaml"], 2,
          ["formulation.alpha", "limits.monitor_samples"],
          {"s.yaml": spec(PEND, formulation={"method": "baumgarte", "alpha": 1e12,
                                             "beta": 1e12})}),
-    Case("budget-baumgarte-1e6", ["run", "s.yaml"], 2, ["formulation.", "limits.memory_mb"],
+    Case("budget-baumgarte-1e6", ["run", "s.yaml"], 2, ["formulation.",
+                                                        "limits.monitor_samples"],
          {"s.yaml": spec(PEND, formulation={"method": "baumgarte", "alpha": 1e6,
-                                            "beta": 1e6}, horizon={"t_end": 1.0})}),
+                                            "beta": 1e6}, horizon={"t_end": 1.0},
+                         limits={"monitor_samples": 1e6})}),
     Case("budget-gain-dt-1e-7", ["run", str(EXPERIMENTS / "fig-5.14-simplified3d-line.yaml"),
                                  "-s", "controller.gain_dt=1e-7"], 2,
          ["controller.gain_dt", "limits.schedule_points"]),
@@ -249,14 +255,16 @@ STIFF_WHEEL = {**WHEEL, "model": {"name": "flexible_wheel_2d", "params": {"k": 1
                    "desired": {"type": "ramp", "slope": 0.5}}}}}
 NUMERIC_CASES: list[Case] = [
     Case("stiff-wheel-rk45", ["run", "s.yaml", "-q"], 3,
-         ["step budget", "explicit", "cvodes_bdf", "limits.steps"],
+         ["step budget", "explicit", "cvodes_bdf", "limits.steps", "stiff or discontinuous",
+          "diagnosis: stuck"],
          {"s.yaml": spec(STIFF_WHEEL, solver={"method": "rk45"}, limits={"steps": 300})},
          creates_results=True),
     Case("stiff-wheel-gear-idas", ["run", str(EXPERIMENTS / "fig-4.2-wheel2d-flat.yaml"),
                                    "-q", "--no-rerun", "-s", "model.params.k=1e12",
                                    "-s", "formulation={method: gear}", "-s",
                                    "solver.method=idas", "-s", "limits.steps=100"], 3,
-         ["step budget", "limits.steps", "idas"], creates_results=True),
+         ["step budget", "limits.steps", "idas", "stiff or discontinuous",
+          "diagnosis: stuck"], creates_results=True),
 ]
 
 

@@ -52,7 +52,9 @@ def _interrupt_then(original):
 PHASES = {  # phase -> (module, function) interrupted on entry
     "build": ("dde.run.assemble", "_assemble"),
     "integrate": ("dde.simulate.run", "integrate_segment"),
-    "write-hdf5": ("dde.io.hdf5", "write_trajectory"),
+    # the HDF5 file is written while the run integrates (issue 34), its attributes last
+    "stream-hdf5": ("dde.io.stream", "TrajectoryStream.append"),
+    "write-hdf5": ("dde.io.stream", "publish_stream"),
     "write-recording": ("dde.io.recording", "write_recording"),
     "write-table": ("dde.run.single", "write_summary"),
     "publish": ("dde.io.store", "_renameat2"),
@@ -71,8 +73,11 @@ def test_sigint_at_every_phase_exits_130_and_keeps_a_complete_result(phase, tmp_
     results = tmp_path / "results"
     before = tree(results / NAME)
     module, name = PHASES[phase]
-    mod = importlib.import_module(module)
-    monkeypatch.setattr(mod, name, _interrupt_then(getattr(mod, name)))
+    owner = importlib.import_module(module)
+    *path, name = name.split(".")
+    for part in path:  # a method: TrajectoryStream.append
+        owner = getattr(owner, part)
+    monkeypatch.setattr(owner, name, _interrupt_then(getattr(owner, name)))
     if phase == "build":  # the experiment is assembled afresh (not from this process' cache)
         spec.write_text(yaml.safe_dump({**PEND, "outputs": {"rerun": True},
                                         "model": {"name": "pendulum", "params": {"m": 2.0}}}))

@@ -391,14 +391,14 @@ def test_an_interrupt_swallowed_by_a_c_extension_still_interrupts(how, tmp_path,
     monkeypatch.chdir(tmp_path)
     path = _prepare(tmp_path)
 
-    def swallowing(exp, progress=None):
+    def swallowing(exp, progress=None, **kwargs):  # kwargs: the runner's HDF5 stream
         try:
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.5)  # the handler runs here and raises KeyboardInterrupt
         except KeyboardInterrupt:
             if how == "converted":
                 raise NotImplementedError("Wrong number or type of arguments") from None
-        return real(exp, progress)
+        return real(exp, progress, **kwargs)
 
     monkeypatch.setattr("dde.simulate.run.simulate", swallowing)
     with pytest.raises(KeyboardInterrupt):

@@ -196,6 +196,8 @@ def _explode_hdf5(monkeypatch, exc: BaseException):
         raise exc
 
     monkeypatch.setattr("dde.io.hdf5.write_trajectory", half_written)
+    # a run's file streams while it integrates; its attributes, written last, fail here
+    monkeypatch.setattr("dde.io.stream.publish_stream", half_written)
     return calls
 
 
