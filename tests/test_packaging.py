@@ -86,7 +86,7 @@ def test_dde_run_thesis_name_from_an_empty_folder(installed):
     from dde.spec import load_spec
 
     site, work = installed
-    res = _dde(installed, "run", "thesis:fig-4.4-wheel2d-bump", "--no-rerun", "-q")
+    res = _dde(installed, "run", "thesis:fig-4.4-wheel2d-bump", "--no-recording", "-q")
     assert res.returncode == 0, res.stderr
     folder = work / "results" / "fig-4.4-wheel2d-bump"
     info = json.loads((folder / "run.json").read_text())

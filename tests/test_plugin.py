@@ -99,7 +99,7 @@ def test_listed_only_when_installed(site: Path):
 def _run(site: Path, out: Path, *overrides: str):
     from dde.io.hdf5 import read_trajectory
 
-    proc = _dde("run", str(SPEC), "--out", str(out), "--no-rerun", "-q",
+    proc = _dde("run", str(SPEC), "--out", str(out), "--no-recording", "-q",
                 *(a for o in overrides for a in ("-s", o)), site=site)
     assert proc.returncode == 0, f"{proc.stdout}\n{proc.stderr}"
     path = out / "trajectory.h5"
@@ -167,7 +167,7 @@ def test_a_model_file_through_the_entry_point_group(site: Path, tmp_path: Path):
     spec.write_text("name: spring-swing\nmodel: {name: spring_pendulum}\n"
                     "initial: {q: {theta: 0.5}}\nhorizon: {t_end: 2.0, dt: 0.01}\n"
                     "solver: {rtol: 1.0e-10, atol: 1.0e-12, compile: never}\n")
-    proc = _dde("run", str(spec), "--out", str(tmp_path / "out"), "--no-rerun", "-q",
+    proc = _dde("run", str(spec), "--out", str(tmp_path / "out"), "--no-recording", "-q",
                 site=site)
     assert proc.returncode == 0, f"{proc.stdout}\n{proc.stderr}"
     traj, attrs = read_trajectory(tmp_path / "out" / "trajectory.h5")

@@ -110,12 +110,30 @@ class SweepRun:
 
 @dataclass
 class SweepPlan:
+    """A planned sweep. ``key``: its identity (the base spec and the definition: axes,
+    distributions, method, count, seed; not the code, not the name); ``variant``: the
+    sweep was changed on the command line or in the call (axes, distributions, plain
+    overrides, method/count/seed), so it is not the spec's own sweep; ``named``: its name
+    was given explicitly (``--name``). :attr:`folder_name` follows from them."""
+
     name: str
     spec_name: str
     definition: SweepDef
     base: dict
     runs: list[SweepRun]
     base_dir: str | None = None  # the sweep spec's folder: its relative file names
+    key: str = ""
+    variant: bool = False
+    named: bool = False
+
+    @property
+    def folder_name(self) -> str:
+        """``<name>`` for the spec's own sweep or an explicitly named one,
+        ``<name>+<key[:8]>`` for a sweep changed on the command line (docs/output-format.md:
+        two sweeps of one spec over different axes never share a table)."""
+        if self.variant and not self.named and self.key:
+            return f"{self.name}+{self.key[:8]}"
+        return self.name
 
     def options(self, recording: bool = False) -> dict:
         """The job options of every point as plain data (they travel to the workers):
@@ -197,10 +215,22 @@ def _reraise_in_sweep(exc: SpecError, run: int, values: dict, d: SweepDef) -> Sp
     return SpecError(exc.path, msg + where)
 
 
+def sweep_key(base: dict, definition: SweepDef) -> str:
+    """A sweep's identity (16 hex digits): its base spec (after ``extends`` and plain
+    overrides) and its definition (axes and their values, distributions, method, count,
+    seed), not its name and not the code (a code change reruns its points, in place)."""
+    import hashlib
+
+    doc = {k: v for k, v in definition.describe().items() if k != "name"}
+    text = json.dumps({"base": base, "sweep": doc}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | None = None, *,
                   method: str | None = None, count: int | None = None,
                   seed: int | None = None, name: str | None = None,
-                  design: bool = True, base_dir: str | Path | None = None) -> SweepPlan:
+                  design: bool = True, base_dir: str | Path | None = None,
+                  variant: bool | None = None) -> SweepPlan:
     """Expand and validate a sweep of the raw spec dict (after extends/overrides).
 
     Every point is prepared into its job by the kind that claims it (validated and keyed:
@@ -214,6 +244,10 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
     base = copy.deepcopy(raw)
     section = base.pop("sweep", None)
     d = define(section, cli_axes, cli_dists, method, count, seed)
+    if variant is None:  # changed in the call: not the spec's own sweep
+        variant = bool(cli_axes or cli_dists) or any(
+            v is not None for v in (method, count, seed))
+    named = bool(name)
     spec_name = base.get("name")
     if not name and not d.name and isinstance(spec_name, str):
         name = f"{spec_name}{DEFAULT_SUFFIX}"  # never the spec's own results/<name>/ folder
@@ -233,7 +267,8 @@ def plan_from_raw(raw: dict, cli_axes: dict | None = None, cli_dists: dict | Non
             raise _reraise_in_sweep(exc, i, values, d) from None
         jobs[i] = job
         runs.append(SweepRun(i, values, run_raw, job.key, job.structure))
-    plan = SweepPlan(name, str(spec_name), d, base, runs, folder)
+    plan = SweepPlan(name, str(spec_name), d, base, runs, folder, sweep_key(base, d),
+                     bool(variant), named)
     for r in plan._representative_runs() if design else []:
         job = jobs[r.index]
         try:  # the deep checks (controller design, planner, a problem) once per structure
@@ -252,8 +287,10 @@ def plan_sweep(spec_path: str | Path, overrides: list[str] | None = None, *,
 
     plain, axes, dists = split_overrides(list(overrides or []))
     raw = load_spec(spec_path, plain)
+    variant = bool(overrides) or any(v is not None for v in (method, count, seed))
     return plan_from_raw(raw, axes, dists, method=method, count=count, seed=seed, name=name,
-                         design=design, base_dir=thesis.resolve(spec_path).parent)
+                         design=design, base_dir=thesis.resolve(spec_path).parent,
+                         variant=variant)
 
 
 # --------------------------------------------------------------------------- folders
@@ -337,8 +374,40 @@ def read_table(folder: str | Path):
     return pd.read_csv(folder / "sweep.csv")
 
 
+def _existing_key(store) -> str | None:
+    """The ``sweep_key`` recorded in the sweep.yaml of a store's folder (None: no sweep
+    there yet, or one written before sweeps had keys)."""
+    try:
+        if hasattr(store, "_read"):  # a URL store
+            data = store._read("sweep.yaml")
+        else:
+            path = Path(store.location) / "sweep.yaml"
+            data = path.read_bytes() if path.is_file() else None
+        doc = yaml.safe_load(data) if data else None
+    except (OSError, yaml.YAMLError):
+        return None
+    key = doc.get("sweep_key") if isinstance(doc, dict) else None
+    return str(key) if key else None
+
+
+def _check_identity(plan: SweepPlan, store, out: bool) -> None:
+    """Never a silent overwrite of another sweep's table: a folder holding a sweep of
+    another identity is refused (exit 2), except the spec's own sweep in its own folder
+    (the spec was edited: its table is the spec's, as a canonical run is)."""
+    there = _existing_key(store)
+    if there is None or there == plan.key:
+        return
+    if not plan.variant and not plan.named and not out:
+        return
+    option = "--out" if out else "--name"
+    raise SpecError(option, f"{store.location} holds the table of another sweep (sweep_key "
+                    f"{there}; this one is {plan.key}): give another {option}, or remove that "
+                    "folder first")
+
+
 def _write_definition(plan: SweepPlan, store) -> None:
-    doc = {"sweep": plan.definition.describe(), "spec_name": plan.spec_name,
+    doc = {"sweep_key": plan.key, "variant": plan.variant,
+           "sweep": plan.definition.describe(), "spec_name": plan.spec_name,
            "keys": plan.keys, "points": len(plan.runs), "distinct_runs": len(plan.unique()),
            "base_spec": plan.base}
     store.write("sweep.yaml", yaml.safe_dump(doc, sort_keys=False, allow_unicode=True).encode())
@@ -440,7 +509,8 @@ def _settle(oc: dict, h: str, store) -> None:
 def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: int | None = None,
               scheduler: str | None = None, dask_local: int | None = None, rerun: bool = False,
               force: bool = False, progress: bool = False,
-              worker_logs: bool = True, shared_results: bool = False) -> SweepResult:
+              worker_logs: bool = True, shared_results: bool = False,
+              out: str | Path | None = None, recording: bool | None = None) -> SweepResult:
     """Run every point of ``plan`` not already finished; write the sweep table.
 
     ``jobs`` local worker processes (default: one per core), or a Dask cluster:
@@ -449,9 +519,13 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     them (workers need no view of ``results_root``), unless ``shared_results``: then the
     workers write into ``results_root`` themselves (a shared file system). Either way a
     run counts as done only once its outputs are complete in ``results_root``.
-    ``rerun`` also writes recording.rrd per run; ``force`` reruns finished points.
-    Raises :class:`SweepBusy` when another sweep holds the folder.
+    ``recording`` (or its older name ``rerun``) also writes recording.rrd per run;
+    ``force`` reruns finished points. The sweep's folder is ``<results_root>/<folder
+    name>`` (:attr:`SweepPlan.folder_name`), or ``out`` as given. Raises
+    :class:`SweepBusy` when another sweep holds the folder, and SpecError (exit 2) when it
+    holds the table of another sweep (:func:`_check_identity`).
     """
+    rerun = bool(rerun if recording is None else recording)
     check_backend_options(jobs, scheduler, dask_local, shared_results)
     if shared_results and is_url(results_root):
         raise SpecError("--shared-results", "workers cannot write into a URL themselves: "
@@ -462,7 +536,12 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     import pandas  # noqa: F401
 
     t0, cpu0 = time.perf_counter(), time.process_time()
-    store = open_store(results_root, plan.name)
+    if out is not None:
+        out_text = str(out).rstrip("/")
+        root, _, leaf = out_text.rpartition("/")
+        store = open_store(root or ".", leaf)
+    else:
+        store = open_store(results_root, plan.folder_name)
     store.prepare()
     unique = plan.unique()
     outcomes: dict[str, dict] = {}
@@ -476,6 +555,7 @@ def run_sweep(plan: SweepPlan, results_root: str | Path = "results", *, jobs: in
     # points, pool or Dask, resumed or not)
     libraries = compiled.snapshot()
     with store.lock():
+        _check_identity(plan, store, out is not None)  # under the lock: one writer decides
         _write_definition(plan, store)
         todo = []
         for h, r in unique.items():

@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
                     and "sweeps" not in p.parts) if args.all
              else [root / s for s in REPRESENTATIVE])
     rows = [bench_experiment(s) for s in specs]
-    rows.append(bench_experiment(root / "fig-5.14-simplified3d-line.yaml", ["--no-rerun"]))
+    rows.append(bench_experiment(root / "fig-5.14-simplified3d-line.yaml", ["--no-recording"]))
     df = pd.DataFrame(rows)
     by = {r["experiment"]: r for r in rows}
     on_disk = recordings_on_disk()
@@ -116,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         ("cold ≤ 1.3 × warm for every experiment", bool((df["cold/warm"] <= 1.3).all()),
          f"worst {df['cold/warm'].max():.2f} ({df.loc[df['cold/warm'].idxmax(), 'experiment']})"),
         ("fig-5.14 whole process, no recording ≤ 2.5 s",
-         by["fig-5.14-simplified3d-line --no-rerun"]["warm_s"] <= 2.5,
-         f"{by['fig-5.14-simplified3d-line --no-rerun']['warm_s']:.2f} s warm"),
+         by["fig-5.14-simplified3d-line --no-recording"]["warm_s"] <= 2.5,
+         f"{by['fig-5.14-simplified3d-line --no-recording']['warm_s']:.2f} s warm"),
         ("fig-5.13 with recording ≤ 2.5 s warm, ≤ 3 s cold",
          by["fig-5.13-rough-bump-uncorrected"]["warm_s"] <= 2.5
          and by["fig-5.13-rough-bump-uncorrected"]["cold_s"] <= 3.0,

@@ -25,7 +25,7 @@ def spec_folder(spec: str | Path) -> Path:
 def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
            recording: bool | None, quiet: bool, asked: list[str], *,
            quick: bool = False, extra: Mapping[str, Any] | None = None,
-           kind: str | None = None) -> None:
+           kind: str | None = None, results: Path | None = None) -> None:
     """Run ``spec`` (see the module docstring); ``asked`` is the command it stands for
     (recorded as provenance when not run from the ``dde`` command itself); ``kind``: the
     kind the command runs (``dde optimize``: optimization), else any."""
@@ -36,6 +36,7 @@ def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
     from dde.spec.kinds import kind_of
 
     check_folder(out, "out")  # before anything is created on disk
+    check_folder(results, "--results", last_is_destination=False)
     raw = load_spec(spec, overrides)
     chosen = kind_of(raw)
     if kind is not None and chosen.name != kind:
@@ -49,7 +50,8 @@ def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
     job = prepare(raw, JobOptions(recording, spec_folder(spec), dict(extra or {})))
     invocation = {"argv": ["dde", *sys.argv[1:]] if CONSOLE[0] else asked,
                   "spec": str(spec), "overrides": list(overrides)}
-    run = dict(out=out, force=force, variant=bool(overrides), invocation=invocation)
+    run = dict(out=out, force=force, variant=bool(overrides), invocation=invocation,
+               results_root=Path(results) if results is not None else Path("results"))
     if quiet:
         res = run_one(job, **run)
     else:

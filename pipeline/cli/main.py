@@ -54,15 +54,20 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
 
+# --- issue 33: one option vocabulary (pipeline/cli/vocabulary.py) ---------------------
+from dde.cli import vocabulary as _vocab  # noqa: E402
+
+
 @app.command()
 def run(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
     overrides: Overrides = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
-                                             "or results/<name>+<hash> with -s)")] = None,
-    no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
-    force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    out: _vocab.Out = None,
+    results: _vocab.Results = Path("results"),
+    recording: _vocab.Recording = None,
+    force: Annotated[bool, typer.Option(help="run again even if up to date")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    no_rerun: _vocab.NoRerun = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
 
@@ -79,12 +84,16 @@ def run(
 
     if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
         single.STARTUP_S = single.process_age()  # interpreter start-up and imports
-    asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
-             *(["--out", str(out)] if out is not None else []),
-             *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
-             *(["-q"] if quiet else [])]  # in-process: the command it stands for
     with exit_codes("simulation failed", partial="partial trajectory"):
-        launch(spec, overrides or [], out, force, False if no_rerun else None, quiet, asked)
+        recording = _vocab.recording_choice(recording, no_rerun, "--no-rerun", False)
+        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+                 *(["--out", str(out)] if out is not None else []),
+                 *(["--results", str(results)] if str(results) != "results" else []),
+                 *({True: ["--recording"], False: ["--no-recording"]}.get(recording, [])),
+                 *(["--force"] if force else []),
+                 *(["-q"] if quiet else [])]  # in-process: the command it stands for
+        launch(spec, overrides or [], out, force, recording, quiet, asked, results=results)
+# --- end issue 33 ----------------------------------------------------------------------
 
 
 @app.command()

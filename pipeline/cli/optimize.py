@@ -22,6 +22,8 @@ def optimize(
     out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
                                            "results/<name>+<hash> with -s overrides)")]
     = None,
+    results: Annotated[Path, typer.Option(
+        "--results", help="the results root of the default folder")] = Path("results"),
     force: Annotated[bool, typer.Option(help="solve again even if up to date")] = False,
     quick: Annotated[bool, typer.Option(help="the optimize.quick settings (coarser mesh)")]
     = False,
@@ -36,8 +38,10 @@ def optimize(
     from dde.cli.options import exit_codes
 
     asked = ["dde", "optimize", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
-             *(["--out", str(out)] if out is not None else []), *(["--force"] if force else []),
+             *(["--out", str(out)] if out is not None else []),
+             *(["--results", str(results)] if str(results) != "results" else []),
+             *(["--force"] if force else []),
              *(["--quick"] if quick else []), *(["--no-replay"] if no_replay else [])]
     with exit_codes("optimization failed", partial="best iterate"):
         launch(spec, overrides or [], out, force, None, quiet, asked, quick=quick,
-               extra={"replay": not no_replay}, kind="optimization")
+               extra={"replay": not no_replay}, kind="optimization", results=results)

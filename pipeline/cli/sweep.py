@@ -71,9 +71,16 @@ def sweep(
     results: Annotated[str, typer.Option(
         help="results root: a folder, or an fsspec URL (s3://bucket/prefix, file:///...)")]
     = "results",
-    rerun: Annotated[bool, typer.Option("--rerun", help="also write recording.rrd per run")]
-    = False,
-    force: Annotated[bool, typer.Option(help="rerun finished runs too")] = False,
+    out: Annotated[str | None, typer.Option(
+        "--out", help="the sweep's own folder, as given (default: <results>/<name>, or "
+                      "<results>/<name>+<short sweep key> for a sweep changed by -s)")]
+    = None,
+    recording: Annotated[bool | None, typer.Option(
+        "--recording/--no-recording", help="also write recording.rrd per run (default off)")]
+    = None,
+    rerun: Annotated[bool, typer.Option("--rerun", hidden=True,
+                                        help="deprecated: --recording")] = False,
+    force: Annotated[bool, typer.Option(help="run finished points again too")] = False,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points, run nothing")]
     = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
@@ -81,27 +88,36 @@ def sweep(
         "--shared-results", help="Dask workers write into the results folder themselves "
                                  "(needs it at the same path on every worker: NFS)")] = False,
 ) -> None:
-    """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv."""
+    """Run a parameter sweep: results/<name>/runs/<spec_hash>/ and sweep.parquet|csv.
+
+    A sweep changed on the command line (-s axes or overrides, --method, --count, --seed)
+    goes to results/<name>+<short sweep key>/ unless --name or --out names its folder: two
+    sweeps of one spec over different axes keep two tables."""
     from dde.batch.sweep import check_backend_options, plan_sweep, run_sweep
-    from dde.cli.options import exit_codes
+    from dde.cli.options import check_folder, exit_codes
+    from dde.cli.vocabulary import recording_choice
 
     with exit_codes(interrupted="interrupted: finished runs are kept; run the same command "
                     "again to resume"):
+        recording = recording_choice(recording, rerun, "--rerun", True)
         check_backend_options(jobs, scheduler, dask_local, shared_results)
         _check_options(count, seed, method, scheduler, results)
+        if out is not None and "://" not in out:
+            check_folder(Path(out), "--out")
         plan = plan_sweep(spec, overrides or [], method=method, count=count, seed=seed,
                           name=name)
         _check_points(spec, overrides or [], len(plan.runs))  # limits.sweep_points
         if dry_run:
             typer.echo(f"{plan.name}: {len(plan.runs)} points, {len(plan.unique())} distinct "
-                       f"runs ({plan.definition.method}) -> {results}/{plan.name}")
+                       f"runs ({plan.definition.method}) -> "
+                       f"{out if out is not None else f'{results}/{plan.folder_name}'}")
             for r in plan.runs:
                 shown = "  ".join(f"{k}={v!r}" for k, v in r.values.items())
                 typer.echo(f"  {r.index:>5}  {r.spec_hash}  {shown}")
             return
         res = run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
-                        rerun=rerun, force=force, progress=not quiet,
-                        shared_results=shared_results)
+                        recording=bool(recording), force=force, progress=not quiet,
+                        shared_results=shared_results, out=out)
     recompiled = ("; a run recompiled the model!" if res.recompiled else "")
     typer.echo(f"{res.name}: {res.total} points, {res.ran} ran, {res.cached} up to date, "
                f"{res.failed} failed, {res.errors} errors in {res.wall_s:.1f} s "

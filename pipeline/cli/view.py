@@ -23,7 +23,7 @@ def view(
     rrd = result / "recording.rrd" if result.is_dir() else result
     if not rrd.is_file() or rrd.suffix != ".rrd":
         typer.echo(f"error: result: no recording at {rrd} (run it with the recording on, "
-                   "outputs.rerun: true, without --no-rerun)", err=True)
+                   "outputs.rerun: true, without --no-recording)", err=True)
         raise typer.Exit(2)
     exe = Path(sys.executable).with_name("rerun")
     cmd = [str(exe)] if exe.is_file() else [shutil.which("rerun") or "rerun"]

@@ -60,7 +60,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from dde.errors import SpecError
-from dde.spec.load import short
+from dde.spec.load import load_value, short
 
 METHODS = ("grid", "random", "lhs", "monte_carlo")
 SAMPLING = ("random", "lhs", "monte_carlo")
@@ -163,8 +163,10 @@ def split_top(text: str) -> list[str]:
 
 
 def _yaml_value(text: str):
+    """A command-line value as the spec's loader reads it (``1e-6`` is a number there, as
+    in a spec file and in ``dde run -s``; plain YAML 1.1 would read it as text)."""
     try:
-        return yaml.safe_load(text) if text.strip() else ""
+        return load_value(text) if text.strip() else ""
     except yaml.YAMLError:
         return text
 

@@ -29,7 +29,7 @@ pytestmark = pytest.mark.usefixtures("workdir")
 FLAT = "fig-4.2-wheel2d-flat.yaml"
 NAME = "fig-4.2-wheel2d-flat"
 SHORT = ["-s", "horizon.t_end=0.5"]
-RUN = ["run", FLAT, *SHORT, "--no-rerun", "-q"]
+RUN = ["run", FLAT, *SHORT, "--no-recording", "-q"]
 STATES = ["x", "theta", "r", "x_dot", "theta_dot", "r_dot", "lambda_1"]
 
 
@@ -113,7 +113,7 @@ def f_attr_spec(folder: Path) -> str:
 
 def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
     overrides = ["horizon.t_end=0.5", "model.params.k=130"]
-    res = dde("run", FLAT, "-s", overrides[0], "-s", overrides[1], "--no-rerun", "-q")
+    res = dde("run", FLAT, "-s", overrides[0], "-s", overrides[1], "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     traj, attrs = read_trajectory(run_folder(workdir, tuple(overrides)) / "trajectory.h5")
     direct = simulate(build(load_spec(workdir / FLAT, overrides)).experiment)
@@ -127,7 +127,7 @@ def test_hdf5_state_equals_a_direct_simulation(dde, workdir):
 
 
 def test_run_without_quiet_reports_what_it_wrote(dde, workdir):
-    res = dde("run", FLAT, *SHORT, "--no-rerun")
+    res = dde("run", FLAT, *SHORT, "--no-recording")
     assert res.exit_code == 0, res.output
     h = json.loads((run_folder(workdir) / "run.json").read_text())["spec_hash"]
     assert f"{NAME}: wrote {run_folder(workdir).resolve()}" in res.stdout
@@ -150,7 +150,7 @@ def test_out_option_writes_there_and_not_into_results(dde, workdir):
 def test_extending_child_runs_with_inherited_fields(dde, workdir):
     (workdir / "child.yaml").write_text(
         f"extends: {FLAT}\nname: child\nhorizon: {{t_end: 0.25}}\n")
-    res = dde("run", "child.yaml", "--no-rerun", "-q")
+    res = dde("run", "child.yaml", "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     traj, attrs = read_trajectory(workdir / "results" / "child" / "trajectory.h5")
     assert len(traj.t) == 51  # dt = 0.005 inherited from the parent, t_end from the child
@@ -251,7 +251,7 @@ def test_bad_spec_exits_2_names_the_field_and_writes_nothing(case, dde, workdir,
     make, extra, needles = BAD_SPECS[case]
     (workdir / "bad.yaml").write_text(make())
     with hang_guard(1.5):
-        res = dde("run", "bad.yaml", *extra, "--no-rerun", "-q")
+        res = dde("run", "bad.yaml", *extra, "--no-recording", "-q")
     assert res.exit_code == 2, (res.output, res.exception)
     assert res.stdout == ""
     msg = res.stderr
@@ -270,7 +270,7 @@ def test_classic_billion_laughs_exits_2(dde, workdir, hang_guard):
     ) + "\n"
     (workdir / "bomb.yaml").write_text(text)
     with hang_guard(1.5):
-        res = dde("run", "bomb.yaml", "--no-rerun", "-q")
+        res = dde("run", "bomb.yaml", "--no-recording", "-q")
     assert res.exit_code == 2, (res.output, res.exception)
     assert "alias" in res.stderr
     assert not (workdir / "results").exists()

@@ -29,7 +29,7 @@ def test_new_model_writes_a_template_that_passes_the_checker(dde, workdir):
     # and it runs from a spec beside its folder
     (workdir / "robot-run.yaml").write_text(
         "name: robot-run\nmodel: {name: robot}\nhorizon: {t_end: 0.5}\n")
-    res = dde("run", "robot-run.yaml", "--no-rerun", "-q")
+    res = dde("run", "robot-run.yaml", "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     assert (workdir / "results" / "robot-run" / "trajectory.h5").is_file()
 
@@ -104,7 +104,7 @@ def test_linearize_reports_modes_and_an_lqr_that_balances(dde, workdir):
             "initial": {"q": {"theta": 2.9}}, "controller": controller,
             "horizon": {"t_end": 8.0, "dt": 0.01}}
     (workdir / "balance.yaml").write_text(yaml.safe_dump(spec))
-    res = dde("run", "balance.yaml", "--no-rerun", "-q")
+    res = dde("run", "balance.yaml", "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     from dde.io.hdf5 import read_trajectory
 

@@ -15,7 +15,7 @@ from dde.version import __version__
 pytestmark = pytest.mark.usefixtures("workdir")
 
 FLAT = "fig-4.2-wheel2d-flat.yaml"
-RUN = ["run", FLAT, "-s", "horizon.t_end=0.2", "--no-rerun", "-q"]
+RUN = ["run", FLAT, "-s", "horizon.t_end=0.2", "--no-recording", "-q"]
 VERSIONS = ("dde", "python", "numpy", "scipy", "casadi", "sundials", "h5py", "rerun-sdk")
 TIMES = ("derive_s", "compile_s", "design_s", "integrate_s", "write_s", "write_hdf5_s",
          "simulate_s", "resolve_s")
@@ -46,7 +46,7 @@ def test_run_json_and_hdf5_record_provenance_and_the_time_split(dde, workdir):
     _check(info["provenance"])
     assert info["overrides"] == ["horizon.t_end=0.2"] and info["canonical"] is False
     assert info["command_line"] == "dde run fig-4.2-wheel2d-flat.yaml -s horizon.t_end=0.2 " \
-                                   "--no-rerun -q"
+                                   "--no-recording -q"
     timings = info["timings"]
     assert set(TIMES) <= set(timings)
     assert all(v >= 0 for v in timings.values())

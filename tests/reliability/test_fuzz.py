@@ -496,7 +496,7 @@ def check_cli(text: str | bytes, extra: list[str], parent: Path, guard_s: float 
     try:
         with guard(guard_s):
             args = [f"--set={o}" for o in extra]
-            res = CliRunner().invoke(app, ["run", "spec.yaml", *args, "--no-rerun", "-q"])
+            res = CliRunner().invoke(app, ["run", "spec.yaml", *args, "--no-recording", "-q"])
     finally:
         os.chdir(cwd)
     out = res.output
@@ -691,7 +691,7 @@ def pathdir(tmp_path, monkeypatch):
 def _run(*args):
     from dde.cli.main import app
 
-    return CliRunner().invoke(app, ["run", "spec.yaml", "-q", "--no-rerun", *map(str, args)])
+    return CliRunner().invoke(app, ["run", "spec.yaml", "-q", "--no-recording", *map(str, args)])
 
 
 def _untouched(root: Path) -> None:

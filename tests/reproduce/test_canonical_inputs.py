@@ -38,7 +38,7 @@ def test_a_figure_refuses_an_override_run_put_at_the_canonical_folder(dde, workd
     """``--out results/<name> -s ...`` puts a non-canonical run where the figures read:
     the figure is a one-line failure naming the folder, never drawn from it."""
     res = dde("run", FLAT, "--out", f"results/{NAME}", "-s", "horizon.t_end=0.3",
-              "--no-rerun", "-q")
+              "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     folder = workdir / "results" / NAME
     assert run_json(folder)["canonical"] is False
@@ -57,7 +57,7 @@ def test_reproduce_reruns_a_non_canonical_result_even_with_the_canonical_hash(
     and forces the rerun (a plain run would find the hash and skip)."""
     (workdir / "short.yaml").write_text(SHORT_SPEC)
     res = dde("run", "short.yaml", "--out", "results/short-flat", "-s", "horizon.t_end=0.5",
-              "--no-rerun", "-q")
+              "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     folder = workdir / "results" / "short-flat"
     h = build(load_spec("short.yaml")).spec_hash
@@ -87,7 +87,7 @@ def test_a_result_written_under_rerun_off_gets_its_recording_once_rerun_is_back(
     res = dde("run", "short.yaml", "-q")  # still off: up to date, nothing is wanted
     assert res.exit_code == 0 and "up to date" in res.output
     monkeypatch.delenv("RERUN")
-    res = dde("run", "short.yaml", "--no-rerun", "-q")  # no recording asked: up to date
+    res = dde("run", "short.yaml", "--no-recording", "-q")  # no recording asked: up to date
     assert res.exit_code == 0 and "up to date" in res.output
     res = dde("run", "short.yaml", "-q")  # a recording is wanted: not up to date
     assert res.exit_code == 0 and "up to date" not in res.output, res.output

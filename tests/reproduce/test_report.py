@@ -358,7 +358,7 @@ def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # never run the CLI inside the repository
     spec = ROOT / "experiments" / "fig-4.2-wheel2d-flat.yaml"
     results = tmp_path / "results"
-    res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-rerun",
+    res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-recording",
               "-q")
     assert res.exit_code == 0, res.output
     oc = reproduce.draw_one("fig-4.2", figures.REGISTRY["fig-4.2"], results)

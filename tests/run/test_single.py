@@ -23,7 +23,7 @@ pytestmark = pytest.mark.usefixtures("workdir")
 FLAT = "fig-4.2-wheel2d-flat.yaml"
 NAME = "fig-4.2-wheel2d-flat"
 SHORT = ["-s", "horizon.t_end=0.5"]
-RUN = ["run", FLAT, *SHORT, "--no-rerun", "-q"]
+RUN = ["run", FLAT, *SHORT, "--no-recording", "-q"]
 
 
 def folder_of(workdir: Path, overrides: tuple[str, ...] = ("horizon.t_end=0.5",)) -> Path:
@@ -92,7 +92,7 @@ def test_force_reruns(dde, workdir):
     assert not (folder / "marker").exists()  # the folder was replaced by a fresh one
     # times, checksums of timestamped files, and how it was asked for (now with --force)
     measured = ("timings", "files", "provenance", "command_line")
-    assert run_json(workdir)["command_line"].endswith("--no-rerun --force -q")
+    assert run_json(workdir)["command_line"].endswith("--no-recording --force -q")
     assert {k: v for k, v in run_json(workdir).items() if k not in measured} == \
         {k: v for k, v in before.items() if k not in measured}
     assert set(before["timings"]) >= {"resolve_s", "derive_s", "design_s", "integrate_s",
@@ -311,13 +311,13 @@ def test_override_run_never_writes_over_the_canonical_result(dde, workdir):
     """The canonical results/<name>/ is the spec as written; a run with -s goes to
     results/<name>+<short spec_hash>/ and records its overrides and command line."""
     (workdir / "short.yaml").write_text(SHORT_SPEC)
-    assert dde("run", "short.yaml", "--no-rerun", "-q").exit_code == 0
+    assert dde("run", "short.yaml", "--no-recording", "-q").exit_code == 0
     canonical = workdir / "results" / "short-flat"
     before = snapshot(canonical)
     meta = json.loads((canonical / "run.json").read_text())
     assert meta["canonical"] is True and meta["overrides"] == []
 
-    res = dde("run", "short.yaml", "-s", "model.params.k=150", "--no-rerun", "-q")
+    res = dde("run", "short.yaml", "-s", "model.params.k=150", "--no-recording", "-q")
     assert res.exit_code == 0, res.output
     assert snapshot(canonical) == before  # byte-identical: HDF5, run.json, everything
     h = build(load_spec("short.yaml", ["model.params.k=150"])).spec_hash
@@ -325,7 +325,7 @@ def test_override_run_never_writes_over_the_canonical_result(dde, workdir):
     info = json.loads((variant / "run.json").read_text())
     assert info["spec_hash"] == h != meta["spec_hash"]
     assert info["canonical"] is False and info["overrides"] == ["model.params.k=150"]
-    assert info["command_line"].endswith("short.yaml -s model.params.k=150 --no-rerun -q")
+    assert info["command_line"].endswith("short.yaml -s model.params.k=150 --no-recording -q")
     traj, attrs = read_trajectory(variant / "trajectory.h5")
     assert attrs["canonical"] is False and attrs["overrides"] == ["model.params.k=150"]
     assert json.loads(attrs["parameters"])["k"] == 150.0
@@ -335,7 +335,7 @@ def test_override_run_never_writes_over_the_canonical_result(dde, workdir):
     assert sorted(only_entry(workdir)) == ["short-flat", variant.name]
 
     # the canonical result is still what a plain run finds up to date
-    assert "up to date" in dde("run", "short.yaml", "--no-rerun", "-q").stdout
+    assert "up to date" in dde("run", "short.yaml", "--no-recording", "-q").stdout
     assert snapshot(canonical) == before
 
 
@@ -363,7 +363,7 @@ def test_rerun_off_skips_recordings_with_one_warning(dde, workdir, monkeypatch):
 
     monkeypatch.setenv("RERUN", "off")
     monkeypatch.setattr(single, "_WARNED", [])
-    res = dde("run", FLAT, *SHORT)  # a recording is asked for (no --no-rerun)
+    res = dde("run", FLAT, *SHORT)  # a recording is asked for (no --no-recording)
     assert res.exit_code == 0, res.output
     assert res.stderr.count("warning: RERUN=off") == 1
     folder = folder_of(workdir)

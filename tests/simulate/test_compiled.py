@@ -82,7 +82,7 @@ def test_a_background_build_is_picked_up_by_the_next_run(cache, monkeypatch, tmp
     path = tmp_path / "wheel.yaml"
     path.write_text(json.dumps({**_wheel(1.0), "name": "wheel"}))
     subprocess.run([sys.executable, "-c", "from dde.cli.main import main; main()", "run",
-                    str(path), "--out", str(tmp_path / "out"), "--no-rerun", "-q"],
+                    str(path), "--out", str(tmp_path / "out"), "--no-recording", "-q"],
                    cwd=REPO, env={**os.environ}, check=True, timeout=600)
     assert json.loads((tmp_path / "out" / "run.json").read_text())["rhs_tier"] == "compiled"
 
