@@ -63,8 +63,8 @@ def test_a_named_folder_holding_another_sweep_is_refused(tmp_path):
     args = ["sweep", str(spec), "--name", "mine", "--results", str(tmp_path / "r"), "-q",
             "--dry-run"]
     assert runner.invoke(app, [*args, "-s", "model.params.k=100,200"]).exit_code == 0
-    from dde.batch.sweep import _write_definition
     from dde.batch.store import open_store
+    from dde.batch.sweep import _write_definition
 
     store = open_store(tmp_path / "r", "mine")
     store.prepare()
