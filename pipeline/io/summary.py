@@ -107,8 +107,13 @@ def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None =
     """summary.csv (one wide row per run, for machines) and summary.md (for people).
 
     A one-run summary.md is a vertical table grouped by kind (run, constraints and
-    energy, tracking, model metrics, solver, final state); several runs stay one row each.
+    energy, tracking, model metrics, solver, final state, timings); several runs stay one
+    row each. Timings (:func:`is_timing`) are their own block in both: the last table of
+    summary.md, the last columns of summary.csv.
     """
+    # the timings (is_timing) as the table's last block of columns, after every result
+    rows = [{**{k: v for k, v in r.items() if not is_timing(k)},
+             **{k: v for k, v in r.items() if is_timing(k)}} for r in rows]
     write_csv(folder / "summary.csv", rows)
     if len(rows) == 1:
         md = run_markdown(rows[0], units)
@@ -147,7 +152,17 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
 CHECK_KEYS = ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error")
-SOLVER_KEYS = ("wall_s", "nfev", "nsteps")
+SOLVER_KEYS = ("nfev", "nsteps")
+TIMING_KEYS = ("wall_s", "solve_s")
+"""Wall-clock times that are not ``time_*`` columns: the Timings block of summary.md."""
+
+
+def is_timing(key: str) -> bool:
+    """A column of where the run's time went (wall-clock seconds): ``time_*`` (run.json's
+    ``timings``), ``wall_s`` (simulate()), ``solve_s`` (an optimization's IPOPT solve).
+    They are the summary's Timings block, never model metrics (``dde runs`` shows them
+    apart too)."""
+    return key.startswith("time_") or key in TIMING_KEYS
 CHECK_DOCS = {
     "max_abs_H": "largest holonomic residual, max abs(H)",
     "max_abs_N": "largest nonholonomic residual, max abs(N)",
@@ -167,7 +182,8 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
     # may start with final_ too, e.g. final_position_error)
     final = ([f"final_{n}" for n in units if f"final_{n}" in row] if units
              else [k for k in row if k.startswith("final_")])
-    known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final}
+    timings = [k for k in row if is_timing(k)]
+    known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final, *timings}
     metrics = [k for k in row if k not in known]
 
     def table(title: str, keys, head: str = "quantity", doc=None) -> list[str]:
@@ -192,6 +208,8 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
     lines += table("Model metrics", metrics, head="metric")
     lines += table("Solver", SOLVER_KEYS, doc=lambda k: f"{k}: {CHECK_DOCS[k]}")
     lines += table("Final state", final, head="state", doc=final_label)
+    lines += table("Timings (wall clock, s)", timings, head="where",
+                   doc=lambda k: f"{k}: {CHECK_DOCS[k]}" if k in CHECK_DOCS else k)
     return "\n".join(lines)
 
 

@@ -28,7 +28,7 @@ def test_every_value_lands_in_its_group_with_units():
     assert md.startswith("# demo")
     sec = _sections(md)
     assert set(sec) == {"Run", "Constraints and energy", "Tracking errors (state − desired)",
-                        "Model metrics", "Solver", "Final state"}
+                        "Model metrics", "Solver", "Final state", "Timings (wall clock, s)"}
     run = dict(r for r in sec["Run"][1:])
     assert run["model"] == "pendulum" and run["spec_hash"] == "abc"
     final = dict(r for r in sec["Final state"][1:])
@@ -43,7 +43,8 @@ def test_every_value_lands_in_its_group_with_units():
 def test_csv_keeps_the_wide_row(tmp_path):
     write_summary(tmp_path, [ROW], {"x": "m"})
     df = pd.read_csv(tmp_path / "summary.csv")
-    assert list(df.columns) == list(ROW) and len(df) == 1
+    timings = [k for k in ROW if k == "wall_s"]
+    assert list(df.columns) == [k for k in ROW if k not in timings] + timings and len(df) == 1
     assert (tmp_path / "summary.md").read_text().startswith("# demo")
 
 
@@ -81,3 +82,17 @@ def test_summary_csv_is_written_as_pandas_would(tmp_path):
     write_csv(tmp_path / "ours.csv", rows)
     pd.DataFrame(rows).to_csv(tmp_path / "pandas.csv", index=False)
     assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "pandas.csv").read_bytes()
+
+
+def test_timings_are_their_own_block_never_model_metrics(tmp_path):
+    """issue 33: where the time went is apart from what the model did."""
+    row = {**ROW, "time_derive_s": 0.5, "time_write_s": 0.1, "solve_s": 2.0}
+    sec = _sections(run_markdown(row, {"x": "m"}))
+    timings = dict(sec["Timings (wall clock, s)"][1:])
+    assert {"time_derive_s", "time_write_s", "solve_s"} <= set(timings)
+    assert any(k.startswith("wall_s") for k in timings)
+    assert not any(k.startswith(("time_", "wall_s", "solve_s"))
+                   for k in dict(sec["Model metrics"][1:]))
+    write_summary(tmp_path, [row], {"x": "m"})
+    cols = list(pd.read_csv(tmp_path / "summary.csv").columns)
+    assert cols[-4:] == ["wall_s", "time_derive_s", "time_write_s", "solve_s"]
