@@ -8,7 +8,8 @@ links, from metadata only (docs/reliability.md, "Hardened readers").
 - a path that is not a regular file;
 - soft and external links (never followed: they could point out of the file, to
   another file or back into a loop), external raw storage (``/etc/passwd`` as a
-  dataset's bytes) and virtual datasets;
+  dataset's bytes) and virtual datasets other than layout 1.2's per-column variables
+  (each a column of a plain dataset of the same file);
 - a dataset whose full size (shape × item size, known without reading: a gzip bomb or a
   sparse 10 GB dataset decompresses to exactly that) exceeds ``MAX_DATASET_BYTES``, a
   chunk above ``MAX_CHUNK_BYTES``, an attribute above ``MAX_ATTR_BYTES``, more than
@@ -66,8 +67,10 @@ def check_trajectory_file(path: str | os.PathLike[str]) -> None:
     try:
         with h5py.File(p, "r") as f:
             _check_attrs(f, "/")
-            _walk(f, "", 0, [0])
+            virtual: list = []
+            _walk(f, "", 0, [0], virtual)
             _check_layout(f)
+            _check_virtual(virtual)
     except TrajectoryFileError:
         raise
     except (OSError, KeyError, TypeError, ValueError, RuntimeError) as exc:
@@ -75,7 +78,8 @@ def check_trajectory_file(path: str | os.PathLike[str]) -> None:
                                   f"{' '.join(str(exc).split())[:200]})") from None
 
 
-def _walk(group: h5py.Group, prefix: str, depth: int, count: list[int]) -> None:
+def _walk(group: h5py.Group, prefix: str, depth: int, count: list[int],
+          virtual: list) -> None:
     if depth > MAX_DEPTH:
         raise TrajectoryFileError(prefix or "/", f"groups nested deeper than {MAX_DEPTH}")
     for name in group:
@@ -92,19 +96,18 @@ def _walk(group: h5py.Group, prefix: str, depth: int, count: list[int]) -> None:
         obj = group[name]
         _check_attrs(obj, where)
         if isinstance(obj, h5py.Group):
-            _walk(obj, where, depth + 1, count)
+            _walk(obj, where, depth + 1, count, virtual)
         elif isinstance(obj, h5py.Dataset):
-            _check_dataset(obj, where)
+            _check_dataset(obj, where, virtual)
         else:
             raise TrajectoryFileError(where, "neither a group nor a dataset")
 
 
-def _check_dataset(ds: h5py.Dataset, where: str) -> None:
+def _check_dataset(ds: h5py.Dataset, where: str, virtual: list) -> None:
     if ds.id.get_create_plist().get_external_count() > 0:
         raise TrajectoryFileError(where, "stored in an external file: not read")
-    if ds.is_virtual:
-        raise TrajectoryFileError(where, "a virtual dataset (data from other files): "
-                                  "not read")
+    if ds.is_virtual:  # layout 1.2's per-column variables: checked after the layout
+        virtual.append((ds, where))
     kind = ds.dtype.kind
     if kind not in "fiubS" and h5py.check_string_dtype(ds.dtype) is None:
         raise TrajectoryFileError(where, f"unsupported data type {ds.dtype}")
@@ -118,6 +121,26 @@ def _check_dataset(ds: h5py.Dataset, where: str) -> None:
         if chunk > MAX_CHUNK_BYTES:
             raise TrajectoryFileError(where, f"chunks of {chunk} bytes, over "
                                       f"{MAX_CHUNK_BYTES}")
+
+
+def _check_virtual(virtual: list) -> None:
+    """Each virtual dataset maps a plain dataset of the same file (``.``), nothing else."""
+    for ds, where in virtual:
+        for source in ds.virtual_sources():
+            if source.file_name != "." or not _own_table(ds.file, source.dset_name):
+                raise TrajectoryFileError(where, "a virtual dataset with data from another "
+                                          f"file or object ({source.file_name!r}, "
+                                          f"{source.dset_name!r}): not read")
+
+
+def _own_table(f: h5py.File, name: str) -> bool:
+    """``name`` is a plain (non-virtual, internally stored) dataset of the file ``f``."""
+    link = f.get(name, getlink=True)
+    if not isinstance(link, h5py.HardLink):
+        return False
+    obj = f.get(name)
+    return (isinstance(obj, h5py.Dataset) and not obj.is_virtual
+            and obj.id.get_create_plist().get_external_count() == 0)
 
 
 def _check_attrs(obj: Any, where: str) -> None:

@@ -1,6 +1,6 @@
 """The HDF5 result file: writer, reader and a pandas view.
 
-Layout version 1.1 (the public contract is ``docs/output-format.md``)::
+Layout version 1.2 (the public contract is ``docs/output-format.md``)::
 
     /                         root attributes: the runner's ``attrs`` + format_version,
                               complete, failure, stats, metadata, json_attrs
@@ -15,6 +15,9 @@ Layout version 1.1 (the public contract is ``docs/output-format.md``)::
     /reference/<name>         (n, ...)   as given, units            (optional)
     /state_name, /input_name, /multiplier_name, /residuals/<kind>_name
                               column labels (UTF-8 strings), dimension scales
+    /<column>, /residuals/<column>
+                              (n,) one variable per column of the tables (1.2): units,
+                              long_name, comment; a virtual dataset mapping the column
 
 Every dataset whose first axis has length n has ``/time`` attached as the
 dimension scale of axis 0, and every other axis has a scale too (the column labels
@@ -57,7 +60,7 @@ __all__ = [
     "write_trajectory",
 ]
 
-FORMAT_VERSION = "1.1"
+FORMAT_VERSION = "1.2"
 """Version of the layout written by :func:`write_trajectory` (major.minor)."""
 
 RESERVED_ATTRS = ("format_version", "complete", "failure", "stats", "metadata", "json_attrs")
@@ -193,6 +196,99 @@ def _write_body(f: h5py.File, traj: Trajectory) -> None:
         for name, value in traj.reference.items():
             ds = series(group, name, value, dtype=None)
             ds.attrs["units"] = str(traj.reference_units.get(name, ""))
+            ds.attrs["long_name"] = name
+
+    write_columns(f)
+
+
+# (table, its group, what a column of it is): the CF-style per-column variables of 1.2
+# (table, its group, the prefix of a column's variable when its name is taken)
+COLUMN_TABLES = (("state", "", "state"), ("input", "", "input"),
+                 ("multipliers", "", "multiplier"),
+                 ("holonomic", "residuals", "holonomic"),
+                 ("nonholonomic", "residuals", "nonholonomic"))
+
+
+def column_comment(table: str, name: str, names: list[str]) -> str:
+    """What a column is (the ``comment`` attribute of its variable, CF's free text)."""
+    if table == "state":
+        if name.endswith("_dot") and name.removesuffix("_dot") in names:
+            return f"time derivative of {name.removesuffix('_dot')}"
+        if name.startswith("lambda_") and name.removeprefix("lambda_").isdigit():
+            return "time integral of a constraint multiplier (lambda_dot formulation)"
+        return "generalized coordinate"
+    return {"input": "generalized input: a force or torque of the model",
+            "multipliers": "constraint multiplier (its time derivative for lambda_dot)",
+            "holonomic": "holonomic constraint residual H(q)",
+            "nonholonomic": "nonholonomic constraint residual N(q, q_dot)"}[table]
+
+
+def column_variables(tables: list[tuple[str, str, list[str]]],
+                     taken: set[str]) -> list[tuple[str, str, int]]:
+    """The name of each column's own variable: (table, variable, column index), in
+    order. A column's variable is its name, unless that is taken (another column, a
+    dataset of the file, or not a valid HDF5 name): then ``<prefix>_<name>`` (``input_x``,
+    ``multiplier_lambda_1`` beside the state ``lambda_1``),
+    then with ``_`` appended until it is free. ``taken`` is updated."""
+    out = []
+    for table, _, names in tables:
+        for j, name in enumerate(names):
+            ok = isinstance(name, str) and name not in ("", ".", "..") and "/" not in name
+            var = name if ok else f"{table}_{j}"
+            if var in taken:
+                var = f"{table}_{var}"
+            while var in taken:
+                var += "_"
+            taken.add(var)
+            out.append((table, var, j))
+    return out
+
+
+def write_columns(f: h5py.File) -> None:
+    """Layout 1.2: every column of ``/state``, ``/input``, ``/multipliers`` (at the root)
+    and of ``/residuals/holonomic``, ``/residuals/nonholonomic`` (in ``/residuals``) a
+    variable of its own, with ``units``, ``long_name`` (its name) and ``comment`` (what
+    it is), on the ``time`` dimension: an HDF5 virtual dataset mapping that column of
+    its table in the same file (no data copied). Written last, from the tables already
+    in the file, by the in-memory writer and by the stream alike (the same objects in the
+    same order). A file without samples has none."""
+    time = f["time"]
+    n = time.shape[0]
+    if n == 0:
+        return
+    present = []
+    for table, where, prefix in COLUMN_TABLES:
+        group = f.get(where) if where else f
+        ds = group.get(table) if isinstance(group, h5py.Group) else None
+        if isinstance(ds, h5py.Dataset) and ds.ndim == 2 and ds.shape[1] > 0:
+            names = [str(_decode(v)) for v in ds.attrs.get("names", [])]
+            units = [str(_decode(v)) for v in ds.attrs.get("units", [])]
+            present.append((table, where, prefix, ds, names, units or [""] * len(names)))
+    taken = {where: set(f[where].keys()) if where else set(f.keys())
+             for _, where, *_ in present}
+    for table, where, prefix, ds, names, units in present:
+        group = f[where] if where else f
+        for _, var, j in column_variables([(prefix, where, names)], taken[where]):
+            v = _virtual_column(group, var, ds, j, n)
+            v.dims[0].attach_scale(time)
+            v.attrs["units"] = units[j]
+            v.attrs["long_name"] = names[j]
+            v.attrs["comment"] = column_comment(table, names[j], names)
+
+
+def _virtual_column(group: h5py.Group, name: str, table: h5py.Dataset, j: int,
+                    n: int) -> h5py.Dataset:
+    """Column ``j`` of ``table`` as a virtual dataset ``name`` of ``group`` (source: this
+    file, ``.``), created without a modification time like every other object."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_obj_track_times(False)
+    dcpl.set_fill_value(np.array([np.nan]))
+    vspace = h5py.h5s.create_simple((n,))
+    src = h5py.h5s.create_simple((n, table.shape[1]))
+    src.select_hyperslab((0, j), (n, 1))
+    dcpl.set_virtual(vspace, b".", table.name.encode(), src)
+    dsid = h5py.h5d.create(group.id, name.encode(), h5py.h5t.IEEE_F64LE, vspace, dcpl=dcpl)
+    return h5py.Dataset(dsid)
 
 
 def _label_scale(group: h5py.Group, name: str, labels: list[str]) -> h5py.Dataset:
@@ -557,12 +653,16 @@ def trajectory_dataset(path: str | os.PathLike[str]):
 
 
 def dataset_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
-    """One ``xarray.Dataset`` of a trajectory, laid out as the HDF5 file is: tables
-    ``state`` (time, state_name), ``input``, ``multipliers``, ``residual_holonomic``,
-    ``residual_nonholonomic`` with their column labels and per-column units as
-    coordinates (``state_unit`` on ``state_name``, ...), the series ``energy``,
-    ``work_input``, ``work_dissipated`` and ``reference_<name>``, each with ``units``;
-    the root attributes (JSON values as JSON text) and ``complete`` in ``Dataset.attrs``.
+    """One ``xarray.Dataset`` of a trajectory, laid out as the HDF5 file is: every column
+    a variable of its own with ``units``, ``long_name`` and ``comment`` (``ds["x"]``,
+    ``ds["tau_theta"]``, a residual ``ds["roll_x"]``; a name already taken gets its
+    table's prefix, :func:`column_variables`), so ``ds["x"].plot()`` labels ``x [m]``;
+    beside them the tables ``state`` (time, state_name), ``input``, ``multipliers``,
+    ``residual_holonomic``, ``residual_nonholonomic`` with their column labels and
+    per-column units as coordinates (``state_unit`` on ``state_name``, ...), the series
+    ``energy``, ``work_input``, ``work_dissipated`` and ``reference_<name>``, each with
+    ``units`` and ``long_name``; the root attributes (JSON values as JSON text) and
+    ``complete`` in ``Dataset.attrs``.
     """
     try:
         import xarray as xr
@@ -574,34 +674,53 @@ def dataset_of(traj: Trajectory, attrs: Mapping[str, Any] | None = None):
     coords: dict[str, Any] = {"time": ("time", np.asarray(traj.t), time_attrs)}
     data: dict[str, Any] = {}
 
+    tables = []
+
     def table(var: str, dim: str, values: np.ndarray | None, names: list[str],
-              units: list[str]) -> None:
+              units: list[str], kind: str, prefix: str) -> None:
         if values is None:
             return
+        units = list(units) if units else [""] * len(names)
         coords[dim] = (dim, np.array(names, dtype=object))
-        coords[f"{dim.removesuffix('_name')}_unit"] = (
-            dim, np.array(units if units else [""] * len(names), dtype=object))
+        coords[f"{dim.removesuffix('_name')}_unit"] = (dim, np.array(units, dtype=object))
+        # the table's units are per column (the coordinate <dim>_unit): no list attribute,
+        # which a plot would print whole
         data[var] = (("time", dim), np.asarray(values, dtype=np.float64),
-                     {"units": list(units) if units else [""] * len(names)})
+                     {"long_name": f"{var.replace('_', ' ')} (columns: {dim}, units: "
+                                   f"{dim.removesuffix('_name')}_unit)"})
+        tables.append((kind, prefix, names, units, np.asarray(values, dtype=np.float64)))
 
-    table("state", "state_name", traj.state, traj.state_names, traj.state_units)
-    table("input", "input_name", traj.inputs, traj.input_names, traj.input_units)
+    table("state", "state_name", traj.state, traj.state_names, traj.state_units,
+          "state", "state")
+    table("input", "input_name", traj.inputs, traj.input_names, traj.input_units,
+          "input", "input")
     table("multipliers", "multiplier_name", traj.multipliers, traj.multiplier_names,
-          traj.multiplier_units)
+          traj.multiplier_units, "multipliers", "multiplier")
     table("residual_holonomic", "holonomic_name", traj.residuals_holonomic,
-          traj.holonomic_names, traj.holonomic_units)
+          traj.holonomic_names, traj.holonomic_units, "holonomic", "holonomic")
     table("residual_nonholonomic", "nonholonomic_name", traj.residuals_nonholonomic,
-          traj.nonholonomic_names, traj.nonholonomic_units)
-    for var, values in (("energy", traj.energy), ("work_input", traj.work_input),
-                        ("work_dissipated", traj.work_dissipated)):
+          traj.nonholonomic_names, traj.nonholonomic_units, "nonholonomic", "nonholonomic")
+    for var, values, long_name in (
+            ("energy", traj.energy, "total energy T + U"),
+            ("work_input", traj.work_input, "work of the generalized inputs"),
+            ("work_dissipated", traj.work_dissipated, "energy dissipated")):
         if values is not None:
-            data[var] = ("time", np.asarray(values, dtype=np.float64), {"units": "J"})
+            data[var] = ("time", np.asarray(values, dtype=np.float64),
+                         {"units": "J", "long_name": long_name})
     for name, value in traj.reference.items():
         arr = np.asarray(value)
         dims = [f"reference_{name}_dim{i}" for i in range(arr.ndim)]
         if arr.ndim >= 1 and arr.shape[0] == n:
             dims[0] = "time"
-        data[f"reference_{name}"] = (dims, arr, {"units": traj.reference_units.get(name, "")})
+        data[f"reference_{name}"] = (dims, arr, {"units": traj.reference_units.get(name, ""),
+                                                 "long_name": name})
+    # every column a variable of its own (CF style, as layout 1.2's files): "x" [m], ...
+    taken = set(data) | set(coords)
+    for kind, prefix, names, units, values in tables:
+        for _, var, j in column_variables([(prefix, "", names)], taken):
+            data[var] = ("time", values[:, j], {
+                "units": units[j], "long_name": names[j],
+                "comment": column_comment(kind, names[j], names)})
 
     out = {}  # netCDF attribute types: booleans as 0/1, dicts and lists as JSON text
     for key, value in dict(attrs or {}).items():

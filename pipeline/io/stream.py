@@ -106,6 +106,7 @@ class TrajectoryStream:
                 ds.dims[0].attach_scale(time)
                 ds.dims[1].attach_scale(_label_scale(group, scale, labels))
                 _table_attrs(ds, *self._deferred_attrs[name])
+            hdf5.write_columns(self._f)  # layout 1.2: last, as the in-memory writer does
         finally:
             self._f.close()
             self._f = None
@@ -204,6 +205,7 @@ class TrajectoryStream:
                                      "series of samples: it cannot be streamed")
                 ds = series(group, name, name, arr, dtype=None)
                 ds.attrs["units"] = str(first.reference_units.get(name, ""))
+                ds.attrs["long_name"] = name
 
     def _dataset(self, group, field: str, name: str, arr: np.ndarray, dtype,
                  rows: int) -> h5py.Dataset:

@@ -57,3 +57,11 @@ def test_example_runs(index, result, monkeypatch):
                                       traj.column("theta"))
     if "theta" in scope:
         np.testing.assert_array_equal(scope["theta"], traj.column("theta"))
+    if "coordinates" in scope:  # the plot recipe: one labelled panel per coordinate
+        labels = [ax.get_ylabel() for ax in scope["axes"]]
+        units = dict(zip(traj.state_names, traj.state_units, strict=True))
+        assert labels == [f"{n} [{units[n]}]" for n in scope["coordinates"]]
+        assert (result / FOLDER / "coordinates.png").stat().st_size > 10_000
+        import matplotlib.pyplot as plt
+
+        plt.close("all")

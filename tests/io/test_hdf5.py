@@ -80,11 +80,20 @@ def test_round_trip_is_exact(tmp_path, make_trajectory, make_attrs, full):
     assert back_attrs == attrs
 
 
+def _is_column(obj) -> bool:
+    """A per-column variable of layout 1.2 (a virtual dataset)."""
+    return isinstance(obj, h5py.Dataset) and obj.is_virtual
+
+
 def test_absent_parts_are_absent_from_the_file(tmp_path, make_trajectory, make_attrs):
     path = write_trajectory(tmp_path / "t.h5", make_trajectory(full=False), make_attrs())
     with h5py.File(path) as f:
-        # the tables and their column labels (dimension scales), nothing else
-        assert sorted(f) == ["input", "input_name", "state", "state_name", "time"]
+        # the tables and their column labels (dimension scales), nothing else, beside
+        # each column's own variable (layout 1.2)
+        tables = sorted(k for k in f if not f[k].is_virtual)
+        assert tables == ["input", "input_name", "state", "state_name", "time"]
+        columns = [k for k in f if f[k].is_virtual]
+        assert len(columns) == f["state"].shape[1] + f["input"].shape[1]
         assert f.attrs["failure"] == ""
         assert bool(f.attrs["complete"]) is True
 
@@ -112,7 +121,7 @@ def test_layout_names_units_and_root_attributes(tmp_path, make_trajectory, make_
     traj, attrs = make_trajectory(), make_attrs()
     path = write_trajectory(tmp_path / "t.h5", traj, attrs)
     with h5py.File(path) as f:
-        assert sorted(f) == [
+        assert sorted(k for k in f if not _is_column(f[k])) == [
             "energy",
             "input",
             "input_name",
@@ -124,8 +133,8 @@ def test_layout_names_units_and_root_attributes(tmp_path, make_trajectory, make_
             "state_name",
             "time",
         ]
-        assert sorted(f["residuals"]) == ["holonomic", "holonomic_name", "nonholonomic",
-                                          "nonholonomic_name"]
+        assert sorted(k for k in f["residuals"] if not _is_column(f["residuals"][k])) == [
+            "holonomic", "holonomic_name", "nonholonomic", "nonholonomic_name"]
         # written order kept; the 2-D reference's column axis has an index scale
         assert list(f["reference"]) == ["x_ref", "path_ref", "path_ref_dim1"]
         assert list(f["reference/path_ref_dim1"][()]) == [0, 1]
@@ -141,7 +150,7 @@ def test_layout_names_units_and_root_attributes(tmp_path, make_trajectory, make_
         assert f["state"].attrs["names"].dtype.kind == "O"  # variable-length strings
 
         root = f.attrs
-        assert root["format_version"] == FORMAT_VERSION == "1.1"
+        assert root["format_version"] == FORMAT_VERSION == "1.2"
         assert isinstance(root["complete"], np.bool_) and not root["complete"]
         assert json.loads(root["failure"]) == traj.failure
         assert json.loads(root["stats"]) == traj.stats
@@ -204,6 +213,10 @@ def test_datasets_are_chunked_and_compressed(tmp_path, make_trajectory, make_att
         f.visititems(
             lambda name, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None
         )
+        columns = [ds for ds in datasets if ds.is_virtual]  # layout 1.2: no data of their own
+        datasets = [ds for ds in datasets if not ds.is_virtual]
+        assert len(columns) == sum(f[t].shape[1] for t in (
+            "state", "input", "multipliers", "residuals/holonomic", "residuals/nonholonomic"))
         scales = [ds for ds in datasets if ds.is_scale and ds.name != "/time"]
         assert len(datasets) == 9 + 6 and len(scales) == 6  # 5 column labels, 1 index
         for ds in scales:  # labels are small: contiguous
@@ -289,7 +302,8 @@ def test_fingerprint_sees_a_one_ulp_change(tmp_path, make_trajectory, make_attrs
     changed.inputs[5, 1] = np.nextafter(changed.inputs[5, 1], np.inf)
     a = _dataset_fingerprints(write_trajectory(tmp_path / "a.h5", make_trajectory(), make_attrs()))
     b = _dataset_fingerprints(write_trajectory(tmp_path / "b.h5", changed, make_attrs()))
-    assert [name for name in a if a[name] != b[name]] == ["input"]
+    # the table, and the column's own variable (layout 1.2) that maps it
+    assert [name for name in a if a[name] != b[name]] == ["input", changed.input_names[1]]
 
 
 def test_trajectory_frame(tmp_path, make_trajectory, make_attrs):

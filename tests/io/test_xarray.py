@@ -78,6 +78,17 @@ def check_opens(path: Path) -> None:
             assert list(res[f"{kind}_name"].values) == names
             units = np.atleast_1d(res.attrs["units"])
             assert list(units) == getattr(traj, f"{kind}_units") and all(units), units
+    # CF style (layout 1.2): every column a variable of its own, with its unit and a
+    # long_name, so that ds[name].plot() labels "name [unit]"
+    for j, (name, unit) in enumerate(zip(traj.state_names, traj.state_units, strict=True)):
+        var = ds[name]
+        assert var.dims == ("time",) and var.attrs["units"] == unit, name
+        assert var.attrs["long_name"] == name and var.attrs["comment"]
+        assert var.values.tobytes() == traj.state[:, j].tobytes()  # bit for bit
+    for j, name in enumerate(traj.input_names):
+        var = ds[name if name not in traj.state_names else f"input_{name}"]
+        assert var.attrs["units"] == traj.input_units[j]
+        np.testing.assert_array_equal(var.values, traj.inputs[:, j])
     ds.close()
     # units on every dataset but the column labels (strings)
     with h5py.File(path) as f:
@@ -107,6 +118,28 @@ def test_every_dde_model_is_covered():
 @pytest.mark.parametrize("model", sorted(SPECS))
 def test_xarray_opens_the_result_of_every_model(model, results):
     check_opens(results[model].path / "trajectory.h5")
+
+
+@pytest.mark.parametrize("model", sorted(SPECS))
+def test_the_first_coordinate_of_every_model_is_a_variable_in_its_unit(model, results):
+    """issue 33: xr.open_dataset(trajectory.h5)[<first coordinate>] carries its unit
+    (``"m"`` for every length), also in Result.to_xarray(); a plot labels ``x [m]``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = results[model]
+    traj, _ = read_trajectory(res.path / "trajectory.h5")
+    first, declared = traj.state_names[0], traj.state_units[0]  # the model's first coordinate
+    with xr.open_dataset(res.path / "trajectory.h5", engine="h5netcdf") as ds:
+        assert ds[first].attrs["units"] == declared
+        assert declared == "m", (first, declared)  # every dde model starts with a length
+        ax = plt.figure().gca()
+        ds[first].plot(ax=ax)
+        assert ax.get_ylabel() == f"{first} [{declared}]"
+        plt.close("all")
+    assert res.to_xarray()[first].attrs["units"] == declared
 
 
 @pytest.mark.parametrize("model", ["pendulum", "rough_terrain_vehicle", "sfeir_flat"])
