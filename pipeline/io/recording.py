@@ -144,7 +144,8 @@ def write_recording(
         plotted = _log_plots(rec, traj, max_samples)
         if scene is not None:
             _log_scene(rec, scene, max_frames=max_frames, trail_points=trail_points)
-        rec.blueprint(_blueprint(plotted, with_world=scene is not None))
+        rec.blueprint(_blueprint(plotted, with_world=scene is not None,
+                                 camera=camera(scene) if scene is not None else None))
         rec.close()
         os.replace(tmp, path)
     except BaseException:
@@ -734,14 +735,43 @@ def _scene_scale(scene: Scene) -> float:
 # --------------------------------------------------------------------------- blueprint
 
 
-def _blueprint(plotted: set[str], *, with_world: bool) -> list[tuple[str, dict]]:
+EYE_ORBITAL = 2  # rerun.blueprint.components.Eye3DKind.Orbital
+EYE_OFFSET = np.array([-6.0, -6.0, 4.0])  # the eye from the robot, in robot sizes
+
+
+def camera(scene: Scene) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """Where the 3D view's eye starts and what it follows: (the tracked entity, the eye's
+    position, its look target), or None for a scene without a moving part. The tracked
+    entity is the robot's outermost body (its chassis; a lone wheel's frame otherwise), so
+    the camera follows the robot across a long run (a 40 m roll, a 5-bump field) instead
+    of a fixed view of the whole scene in which the robot is a few pixels; the eye starts
+    ``EYE_OFFSET`` robot sizes (``_scene_scale``: about a wheel radius) behind, beside and
+    above it."""
+    parts = [(b.path, b.translation) for b in scene.bodies]
+    parts += [(r.path, r.center) for r in scene.rings]
+    parts = [(p, np.asarray(x)) for p, x in parts if len(x)]
+    if not parts:
+        return None
+    path, positions = min(parts, key=lambda item: item[0].count("/"))  # outermost first
+    start = positions[0] if np.all(np.isfinite(positions[0])) else np.nanmean(positions, 0)
+    if not np.all(np.isfinite(start)):
+        return None
+    eye = start + EYE_OFFSET * _scene_scale(scene)
+    return f"world/{path}", eye, start
+
+
+def _blueprint(plotted: set[str], *, with_world: bool,
+               camera: tuple[str, np.ndarray, np.ndarray] | None = None
+               ) -> list[tuple[str, dict]]:
     """The 3D view of ``world`` on the left; on the right one time-series view per group
     of quantities sharing a unit and a meaning (positions, angles, velocities, inputs,
     tracking errors, multipliers, residuals, energy, references): the first two stacked
     above tabs of the others. The rows rerun's blueprint API (``rerun.blueprint``) logs
     for ``Blueprint(Horizontal(Spatial3DView, Vertical(view, view, Tabs(...)),
-    column_shares=[3, 2]), collapse_panels=False)``. (No TimePanel: sim_time is the only
-    timeline, which the viewer selects by itself; a row costs ~1.7 KB of file.)"""
+    column_shares=[3, 2]), collapse_panels=False)``, the 3D view with
+    ``eye_controls=EyeControls3D(kind=Orbital, position, look_target, tracking_entity)``
+    from :func:`camera`. (No TimePanel: sim_time is the only timeline, which the viewer
+    selects by itself; a row costs ~1.7 KB of file.)"""
     rows: list[tuple[str, dict]] = []
 
     def view(kind: str, origin: str, name: str) -> str:
@@ -767,6 +797,13 @@ def _blueprint(plotted: set[str], *, with_world: bool) -> list[tuple[str, dict]]
     parts = []
     if with_world:
         parts.append(view("3D", "world", "world"))
+        if camera is not None:
+            entity, eye, target = camera
+            rows.insert(len(rows) - 2, (parts[-1] + "/EyeControls3D", {
+                "EyeControls3D:kind": ra.values([EYE_ORBITAL], np.uint8),
+                "EyeControls3D:position": ra.fixed(eye, np.float32, 3),
+                "EyeControls3D:look_target": ra.fixed(target, np.float32, 3),
+                "EyeControls3D:tracking_entity": ra.strings([entity])}))
     views = [view("TimeSeries", f"plots/{group}", title)
              for group, title in GROUPS if group in plotted]
     if views:

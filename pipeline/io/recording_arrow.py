@@ -82,6 +82,10 @@ COMPONENTS: dict[str, tuple[str, str]] = {
     "ContainerBlueprint:contents": (_BA + "ContainerBlueprint", _BC + "IncludedContent"),
     "ContainerBlueprint:col_shares": (_BA + "ContainerBlueprint", _BC + "ColumnShare"),
     "ContainerBlueprint:active_tab": (_BA + "ContainerBlueprint", _BC + "ActiveTab"),
+    "EyeControls3D:kind": (_BA + "EyeControls3D", _BC + "Eye3DKind"),
+    "EyeControls3D:position": (_BA + "EyeControls3D", _C + "Position3D"),
+    "EyeControls3D:look_target": (_BA + "EyeControls3D", _C + "Position3D"),
+    "EyeControls3D:tracking_entity": (_BA + "EyeControls3D", _C + "EntityPath"),
     "ViewportBlueprint:root_container": (_BA + "ViewportBlueprint", _BC + "RootContainer"),
     "TimePanelBlueprint:timeline": (_BA + "TimePanelBlueprint", _BC + "TimelineName"),
 }

@@ -84,6 +84,12 @@ REFERENCE = [  # (rerun's archetype, the same batches built by recording_arrow)
     (rrb.archetypes.ViewportBlueprint(root_container=uuid.UUID(int=12345).bytes),
      {"ViewportBlueprint:root_container": ra.fixed(
          np.frombuffer(uuid.UUID(int=12345).bytes, np.uint8), np.uint8, 16)}),
+    (rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=POINTS[0], look_target=POINTS[1],
+                       tracking_entity="world/robot/body"),  # the camera following the robot
+     {"EyeControls3D:kind": ra.values([2], np.uint8),
+      "EyeControls3D:position": ra.fixed(POINTS[0], np.float32, 3),
+      "EyeControls3D:look_target": ra.fixed(POINTS[1], np.float32, 3),
+      "EyeControls3D:tracking_entity": ra.strings(["world/robot/body"])}),
     (rrb.archetypes.TimePanelBlueprint(timeline="sim_time"),
      {"TimePanelBlueprint:timeline": ra.strings(["sim_time"])}),
     (rr.archetypes.RecordingInfo(name="fig-4.2", start_time=1_700_000_000_000_000_000),
@@ -140,8 +146,13 @@ def _layout(path) -> tuple:
     def node(path: str):
         row = rows[path]
         if path.startswith("view/"):
+            eye = rows.get(path + "/EyeControls3D")  # the 3D view's camera (issue 33)
             return (row["class_identifier"], row["display_name"], row["space_origin"],
-                    rows[path + "/ViewContents"]["query"], row.get("visible"))
+                    rows[path + "/ViewContents"]["query"], row.get("visible"),
+                    None if eye is None else tuple(sorted(
+                        (k, repr(v if k == "tracking_entity" else
+                                 np.round(np.asarray(v, dtype=float), 5).tolist()))
+                        for k, v in eye.items())))
         children = row["contents"]
         active = row.get("active_tab")
         return (row["container_kind"], row.get("col_shares"),
@@ -152,11 +163,17 @@ def _layout(path) -> tuple:
     return node(f"container/{root}")
 
 
+CAMERA = ("world/robot/body", np.array([-6.0, -5.5, 4.25]), np.array([0.0, 0.5, 0.25]))
+
+
 def _rerun_blueprint(plotted: set[str], with_world: bool) -> rrb.Blueprint:
     """The layout _blueprint writes, through rerun's own blueprint API."""
     views = [rrb.TimeSeriesView(origin=f"plots/{g}", name=title)
              for g, title in GROUPS if g in plotted]
-    parts = [rrb.Spatial3DView(origin="world", name="world")] if with_world else []
+    eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=CAMERA[1],
+                            look_target=CAMERA[2], tracking_entity=CAMERA[0])
+    parts = [rrb.Spatial3DView(origin="world", name="world", eye_controls=eye)
+             ] if with_world else []
     if views:
         first, rest = views[:2], views[2:]
         parts.append(rrb.Vertical(*first, rrb.Tabs(*rest, active_tab=0)) if rest
@@ -179,7 +196,7 @@ def _rerun_blueprint(plotted: set[str], with_world: bool) -> rrb.Blueprint:
 def test_blueprint_is_the_one_reruns_api_writes(tmp_path, plotted, with_world):
     ours = tmp_path / "ours.rrd"
     stream = ra.RrdStream(ours, "dde", str(uuid.uuid4()), "ours", "sim_time")
-    stream.blueprint(_blueprint(plotted, with_world=with_world))
+    stream.blueprint(_blueprint(plotted, with_world=with_world, camera=CAMERA))
     stream.close()
     theirs = tmp_path / "theirs.rrd"
     rec = rr.RecordingStream("dde", recording_id=uuid.uuid4())
