@@ -43,11 +43,15 @@ HOOK = """
   }
   for (const name of ['instantiateStreaming', 'instantiate', 'compileStreaming', 'compile']) {
     const orig = WebAssembly[name];
-    WebAssembly[name] = function (...a) { try { hook(); } catch (e) {} return orig.apply(this, a); };
+    WebAssembly[name] = function (...a) {
+      try { hook(); } catch (e) {}
+      return orig.apply(this, a);
+    };
   }
 })();
 """
-SAVED = """(() => { let u; try { u = window.__dde_handle.save_recording(); } catch (e) { return ''; }
+SAVED = """(() => { let u;
+  try { u = window.__dde_handle.save_recording(); } catch (e) { return ''; }
   let s = ''; for (let i = 0; i < u.length; i += 0x8000)
     s += String.fromCharCode.apply(null, u.subarray(i, i + 0x8000));
   return btoa(s); })()"""
