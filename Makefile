@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(BIN)/python -m dde.bench.optimize
 	$(BIN)/python -m dde.bench.models
 	$(BIN)/python -m dde.bench.long
+	$(BIN)/python -m dde.bench.runs
 
 reproduce: $(STAMP)
 	$(BIN)/dde reproduce --jobs $(JOBS) $(if $(QUICK),--quick,)

@@ -270,6 +270,7 @@ def _register_optimize_command() -> None:  # dde optimize (pipeline/cli/optimize
 
 _register_optimize_command()
 app.add_typer(__import__("dde.cli.model", fromlist=["APP"]).APP)  # new, check, linearize
+app.add_typer(__import__("dde.cli.runs", fromlist=["APP"]).APP)  # runs, runs diff (issue 33)
 
 
 def main() -> None:  # pragma: no cover
