@@ -5,23 +5,33 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from dde.errors import SpecError
-from dde.run.api import SpecLike, _override_items, _raw, _spec_folder
+from dde.run.api import Result, SpecLike, _override_items, _raw, _spec_folder, _summary
 
 
+# --- issue 33: dde.optimize returns a Result like dde.run (frame, to_xarray, plot of the
+# replay; summary; spec_hash), with the optimizer's record ``info`` (optimize.json) -------
 @dataclass
-class OptimizeResult:
-    """A finished (or up-to-date) optimization: its folder and ``optimize.json``."""
+class OptimizeResult(Result):
+    """A finished (or up-to-date) optimization: a :class:`~dde.run.api.Result` of its
+    folder (``frame()``, ``to_xarray()``, ``plot()`` read the replay's trajectory,
+    ``summary`` is the optimization's row), and ``info``, its ``optimize.json``.
+    ``folder`` and ``key`` are ``path`` and ``spec_hash`` (the optimization's key)."""
 
-    name: str
-    folder: Path
-    skipped: bool
-    info: dict
-    key: str = ""
+    info: dict = field(default_factory=dict)
+
+    @property
+    def folder(self) -> Path:
+        return self.path
+
+    @property
+    def key(self) -> str:
+        return self.spec_hash
+# --- end issue 33 -----------------------------------------------------------------------
 
     def replay(self):
         """The replay's :class:`~dde.run.api.Result` (``<folder>/replay``)."""
@@ -57,4 +67,9 @@ def optimize(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = N
                       invocation={"api": "dde.optimize", "spec": str(spec) if isinstance(
                           spec, (str, Path)) else "<in memory>", "overrides": items})
     info = json.loads((res.folder / "optimize.json").read_text())
-    return OptimizeResult(res.name, res.folder, res.skipped, info, res.key)
+    record = res.record or {}
+    summary = res.summary if res.summary is not None else _summary(res.folder)
+    return OptimizeResult(res.folder, job.resolved, dict(summary), res.key, res.skipped,
+                          trajectory_file=str(record.get("trajectory")
+                                              or "replay/trajectory.h5"),
+                          kind=job.kind.name, info=info)

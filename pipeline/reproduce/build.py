@@ -302,6 +302,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     from rich.progress import Progress
 
     from dde.figures import REGISTRY
+    from dde.figures.style import figure_formats
     from dde.reproduce.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
@@ -318,6 +319,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
         for key, entry in entries:
             bar.update(job, description=f"figures and tables: drawing {key}")
             ikey = _input_key(entry, results)
+            if ikey and figure_formats():  # vector copies asked for: drawn once with them
+                ikey = f"{ikey}+{','.join(figure_formats())}"
             old = stamps.get(key)
             oc = None
             if ikey and old and old["key"] == ikey and all(Path(f).exists()

@@ -107,6 +107,20 @@ class Result:
         traj, attrs = read_trajectory(self.path / self.trajectory_file)
         return dataset_of(traj, attrs)
 
+    def plot(self, path: str | Path | None = None):
+        """A quick-look figure of the run (a matplotlib Figure): its path (y against x,
+        with the reference path where the run has one), its states grouped by unit, its
+        inputs and its constraint residuals, each axis labelled with its unit
+        (:func:`dde.figures.quicklook.quicklook`). ``path``: also save it there (the
+        format from the suffix: .png, .svg, .pdf)."""
+        from dde.figures.quicklook import quicklook
+
+        fig = quicklook(self.trajectory(), f"{self.name} ({self.kind})")
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path)
+        return fig
+
 
 def _summary(folder: Path) -> dict:
     """The result's summary row, an empty cell as None."""

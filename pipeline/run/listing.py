@@ -212,6 +212,17 @@ def scan(root: str | Path = "results", *, points: bool = False) -> list[RunEntry
     return out
 
 
+def runs(results: str | Path = "results", *, points: bool = False, **filters) -> list[RunEntry]:
+    """The runs under ``results`` (``dde.runs()``: what ``dde runs`` lists), filtered as
+    :func:`select` does (``name``, ``kind``, ``status``, ``origin``, ``since_s``)."""
+    return select(scan(results, points=points), **filters)
+
+
+def diff_runs(a: str | Path, b: str | Path, results: str | Path = "results") -> RunDiff:
+    """``dde.diff_runs(a, b)``: what ``dde runs diff A B`` shows (:func:`diff`)."""
+    return diff(a, b, results)
+
+
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*([smhdw]?)\s*$")
 _UNIT_S = {"": 1, "s": 1, "m": 60, "h": 3600, "d": 86400, "w": 604800}
 
