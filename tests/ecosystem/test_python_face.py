@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import dde  # noqa: E402
-from dde.run.control_api import ControllabilityReport, LQRDesign, Linearization  # noqa: E402
+from dde.run.control_api import ControllabilityReport, Linearization, LQRDesign  # noqa: E402
 
 
 def test_every_public_name_is_documented():
