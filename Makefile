@@ -60,7 +60,7 @@ reproduce-thesis: $(STAMP)
 # the API reference (docs/api.md's pages, generated from the docstrings by mkdocs and
 # mkdocstrings) into site/: --strict, so a broken reference fails the build
 docs: $(STAMP)
-	$(BIN)/mkdocs build --strict --site-dir site
+	$(BIN)/python -m mkdocs build --strict --site-dir site  # -m: griffe finds the package dde, not the dde script
 
 # the full Monte-Carlo study of issue 19 (docs/extensions.md): 300 closed-loop + 300
 # open-loop runs, about an hour of CPU; afterwards reproduce draws table ext-montecarlo

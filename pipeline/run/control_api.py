@@ -14,7 +14,7 @@ documented objects. Names follow python-control where it has them (``lqr`` retur
     design.K                                       # (n, nu, nx) frozen-time gains
 
     eq = dde.linearize({"name": "p", "model": {"name": "pendulum"}},
-                       at={"theta": 0.1})          # about an equilibrium: one point
+                       at={"x": 0.6, "y": -0.8})   # about an equilibrium: one point
 """
 
 from __future__ import annotations
@@ -200,7 +200,7 @@ def linearize(spec: Any, *, at: Mapping[str, float] | None = None,
         controller is ``lqr`` along its nominal (``along="nominal"``, the default for
         such a spec); any other spec, or a model name, about an equilibrium.
     at : mapping, optional
-        The equilibrium's coordinates (``{"theta": 0.1}``; default: the spec's initial
+        The equilibrium's coordinates (``{"x": 0.6, "y": -0.8}``; default: the spec's initial
         values), projected onto the constraints; ū holds them.
     params : mapping, optional
         Model parameter values (``model.params``).
