@@ -22,11 +22,17 @@ a random LQR problem's whole design per point.
 
 The sweep name is ``--name``, else ``sweep.name``, else ``<spec name>-sweep`` (never
 the spec's own ``results/<spec name>/``, which ``dde run`` and ``make reproduce``
-replace as a whole). Layout of ``results/<sweep-name>/``::
+replace as a whole). A sweep's identity is its ``sweep_key`` (:func:`sweep_key`: the
+base spec and the definition — axes and their values, distributions, method, count,
+seed); a sweep changed on the command line or in the call (``-s`` axes or overrides,
+``--method``/``--count``/``--seed``) goes to ``results/<name>+<sweep_key[:8]>/`` unless
+``--name`` or ``--out`` names its folder, so two sweeps of one spec over different axes
+leave two tables; a named folder holding another sweep's table is refused (exit 2),
+never overwritten (:func:`_check_identity`). Layout of ``results/<sweep-name>/``::
 
     sweep.parquet, sweep.csv   one row per point: run, status, the swept values, the
                                summary-row metrics, spec_hash, folder, error, cached
-    sweep.yaml                 the sweep definition and the base spec
+    sweep.yaml                 the sweep_key, the sweep definition and the base spec
     runs/<spec_hash>/          one ordinary run folder per distinct point (run_built)
     logs/worker-*.log          solver output of the local workers
     .lock                      held while a sweep writes here
@@ -137,7 +143,7 @@ class SweepPlan:
 
     def options(self, recording: bool = False) -> dict:
         """The job options of every point as plain data (they travel to the workers):
-        ``recording`` (``dde sweep --rerun``), the spec's folder."""
+        ``recording`` (``dde sweep --recording``), the spec's folder."""
         return {"recording": bool(recording), "base_dir": self.base_dir}
 
     @property
