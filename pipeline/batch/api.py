@@ -23,6 +23,8 @@ def sweep(spec: SpecLike, overrides: Mapping[str, Any] | list[str] | None = None
     from dde.threads import blas_threads
 
     with blas_threads(1):
-        plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None)
+        # changed in the call (overrides, axes): its own <name>+<sweep key> folder
+        plan = plan_from_raw(_raw(spec, overrides), dict(axes or {}) or None,
+                             variant=bool(overrides) or bool(axes))
     return run_sweep(plan, results, jobs=jobs, scheduler=scheduler, dask_local=dask_local,
                      force=force, progress=progress, shared_results=shared_results)
