@@ -38,7 +38,7 @@ def nominal_from_coordinates(
                     [G, eom.M @ qdd_sym + eom.bias, ca.vertcat(eom.H, eom.N)])
     n = len(t)
     fm = f.map(n)
-    p_sys = p[: s.p.numel()]
+    p_sys = fos.system_vector(p)
     Gs, bs, cs = fm(q.T, qd.T, qdd.T, p_sys)
     Gs = np.array(Gs).reshape(s.n, n, -1).transpose(1, 0, 2)
     bs = np.array(bs).T

@@ -305,7 +305,7 @@ class LQRTracking(Controller):
                            if context["model"].initial else {}),
                         **sp.initial.q}.get(c, 0.0) for c in coords])
         qd0 = np.array([sp.initial.qdot.get(c, 0.0) for c in coords])
-        p_sys = p[: self.fos.eom.system.p.numel()]
+        p_sys = self.fos.system_vector(p)
         x0 = initial_state(self.fos, q0, qd0, p_sys, sp.initial.lambda_, sp.initial.consistent)
         tg, A, B, K = self.t_grid, self.A_seq, self.B_seq, self.K
 
@@ -361,7 +361,7 @@ def _equilibrium_nominal(fos, entry, eq: dict, tg: np.ndarray, p: np.ndarray, pa
     coords = s.coordinate_names
     defaults = dict(entry.initial(params)) if entry.initial else {}
     q = np.array([float({**defaults, **(eq.get("q") or {})}.get(c, 0.0)) for c in coords])
-    q, _ = project_initial(fos, q, np.zeros(len(coords)), p[: s.p.numel()],
+    q, _ = project_initial(fos, q, np.zeros(len(coords)), fos.system_vector(p),
                            label="equilibrium")
     n = len(tg)
     Q = np.repeat(q[None, :], n, axis=0)

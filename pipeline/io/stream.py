@@ -26,8 +26,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
-import shutil
-import uuid
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -49,7 +47,7 @@ from dde.io.hdf5 import (
 from dde.io.summary import SummaryChecks
 from dde.simulate.trajectory import ROW_FIELDS, Trajectory
 
-__all__ = ["StoredTrajectory", "TrajectoryStream", "publish_stream", "run_stream",
+__all__ = ["StoredTrajectory", "TrajectoryStream", "publish_stream",
            "is_streamed"]
 
 # dataset path of each per-sample field, in the writer's order

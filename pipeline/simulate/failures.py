@@ -62,7 +62,7 @@ def initial_failure(exp: Experiment, exc: SimulationFailure) -> Trajectory | Non
         q0 = np.array([exp.q0.get(c, 0.0) for c in coords], float)
         qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords], float)
         p = exp.param_vector()
-        x0 = initial_state(fos, q0, qd0, p[: fos.eom.system.p.numel()], exp.lambda0, False)
+        x0 = initial_state(fos, q0, qd0, fos.system_vector(p), exp.lambda0, False)
         x = np.concatenate([x0, np.zeros(2)])[None, :]
         traj = evaluate_outputs(exp, np.array([0.0]), x, p)
     except Exception:  # noqa: BLE001 - the original failure is what gets reported

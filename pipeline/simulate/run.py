@@ -59,7 +59,7 @@ def initial_vector(exp: Experiment) -> np.ndarray:
     coords = fos.eom.system.coordinate_names
     q0 = np.array([exp.q0.get(c, 0.0) for c in coords])
     qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords])
-    p_sys = exp.param_vector()[: fos.eom.system.p.numel()]
+    p_sys = fos.system_vector(exp.param_vector())
     x0 = initial_state(fos, q0, qd0, p_sys, exp.lambda0, exp.consistent)
     return np.concatenate([x0, np.zeros(2)])  # work quadratures start at 0
 
@@ -134,7 +134,7 @@ def _apply_disturbances(exp: Experiment, t: float, x: np.ndarray, p: np.ndarray)
                     **where, "state": dict(zip(fos.state_names, x.tolist(), strict=False))})
             if d.consistent:
                 nq = fos.nq
-                p_sys = p[: fos.eom.system.p.numel()]
+                p_sys = fos.system_vector(p)
                 try:
                     q, qd = project_initial(fos, x[:nq], x[nq : 2 * nq], p_sys,
                                             label="disturbed")

@@ -70,12 +70,18 @@ class FirstOrderSystem:
     def parameter_names(self) -> list[str]:
         return self.eom.system.parameter_names + self.gain_names
 
+    def system_vector(self, p):
+        """The model's own parameters: the first entries of a formulated (or closed-loop)
+        parameter vector ``p``, in the order of ``eom.system.parameter_names``, before the
+        stabilization gains and the controller's parameters (works on numpy arrays and
+        CasADi expressions alike)."""
+        return p[: self.eom.system.p.numel()]
+
     def substitute_qqd(self, expr: ca.SX) -> ca.SX:
         """Rewrite an expression of the system's (q, q̇, p) in terms of (x, p)."""
         s = self.eom.system
-        return ca.substitute(
-            [expr], [s.q, s.qd, s.p], [self.q, self.qd, self.p[: s.p.numel()]]
-        )[0]
+        return ca.substitute([expr], [s.q, s.qd, s.p],
+                             [self.q, self.qd, self.system_vector(self.p)])[0]
 
     def outputs(self) -> dict[str, ca.SX]:
         """Residuals, energy and multipliers as expressions of (x, u, p)."""
