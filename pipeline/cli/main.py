@@ -296,6 +296,8 @@ def main() -> None:  # pragma: no cover
             raise
         _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
         raise SystemExit(1) from None
+    finally:  # main() called in-process (a test): later in-process commands are not it
+        _CONSOLE[0] = launch.CONSOLE[0] = False
 
 
 def _exit_now(code) -> None:
