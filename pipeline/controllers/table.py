@@ -130,7 +130,10 @@ def write_table(file: str | Path, breaks: np.ndarray, coefficients: dict[str, np
 
 
 def polynomial(t, coef, t0, h):
-    """Σ_j coef_j s^j, s = (t − t0)/h clipped to [0, 1] (the table's interpolant)."""
+    """Σ_j coef_j s^j, s = (t − t0)/h clipped to [0, 1] (the collocation's interpolant,
+    :mod:`dde.optimize.problem`). CasADi differentiates the clip ``fmin(fmax(s, 0), 1)``
+    as 0.5 where s is exactly 0 or 1; the table controller clips its time instead
+    (:meth:`TableController._signals`), so its set-point rates are exact there."""
     s = ca.fmin(ca.fmax((t - t0) / h, 0), 1)
     out = 0 * t
     for j in range(coef.numel() if hasattr(coef, "numel") else len(coef)):
@@ -257,13 +260,28 @@ class TableController(Controller):
         return min(cap, other) if other > 0 else cap
 
     def _signals(self, t) -> dict:
+        """Each tabulated signal at ``t``: Σ_j c_j s^j with s = (t − t0)/h on the row
+        whose interval holds t. Inside the span s is in [0, 1] without clipping (the
+        row is chosen by ``pw_const``; rounding is monotonic), so the rate (the
+        derivative a ``pd`` law takes) is the polynomial's own up to and at both ends
+        of the span, the horizon's t = 0 and t = T included. Outside the span the time
+        is held at the nearer end (``outside: hold``): the value is held, its rate is 0.
+        The clip is ``if_else`` on t, whose derivative at the ends is the inner one
+        (``fmin``/``fmax`` would give 0.5 there: the rate at half weight)."""
+        first, last = float(self.breaks[0]), float(self.breaks[-1])
+        tc = ca.if_else(t < first, first, ca.if_else(t > last, last, t))
         inner = [float(v) for v in self.breaks[1:-1]]
-        t0 = ca.pw_const(t, inner, [float(v) for v in self.breaks[:-1]])
-        h = ca.pw_const(t, inner, [float(v) for v in np.diff(self.breaks)])
+        t0 = ca.pw_const(tc, inner, [float(v) for v in self.breaks[:-1]])
+        h = ca.pw_const(tc, inner, [float(v) for v in np.diff(self.breaks)])
         out = {}
         for name, c in self.coef.items():
-            coef = [ca.pw_const(t, inner, [float(v) for v in c[:, j]]) for j in range(c.shape[1])]
-            out[name] = polynomial(t, coef, t0, h)
+            coef = [ca.pw_const(tc, inner, [float(v) for v in c[:, j]])
+                    for j in range(c.shape[1])]
+            s = (tc - t0) / h
+            val = 0 * tc
+            for j, cj in enumerate(coef):
+                val = val + cj * s**j
+            out[name] = val
         return out
 
     def _inside(self, t):
