@@ -10,8 +10,12 @@ from dde.simulate.trajectory import Trajectory
 
 
 def tracking_errors(traj: Trajectory) -> dict[str, float]:
-    """max and RMS of (state − desired) for every ``<state>_desired`` reference."""
+    """For every ``<state>_desired`` reference: ``max_err_<state>``, the largest
+    |state − desired| on the output samples, and ``rms_err_<state>``, its root mean square
+    over time, √(∫ (state − desired)² dt / T) (the integrator's quadrature:
+    docs/output-format.md, "Integrals")."""
     out = {}
+    span = float(traj.t[-1] - traj.t[0]) if len(traj.t) else 0.0
     for name in traj.reference:
         if not name.endswith("_desired"):
             continue
@@ -19,8 +23,21 @@ def tracking_errors(traj: Trajectory) -> dict[str, float]:
         if state in traj.state_names:
             err = traj.column(state) - traj.reference[name]
             out[f"max_err_{state}"] = float(np.max(np.abs(err)))
-            out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
+            if span > 0:
+                sq = traj.integral(f"sq_err_{state}", lambda err=err: err**2)
+                out[f"rms_err_{state}"] = float(np.sqrt(max(sq, 0.0) / span))
+            else:
+                out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
     return out
+
+
+def efforts(traj: Trajectory) -> dict[str, float]:
+    """``effort_<input>`` = ∫ u² dt over the run for every input (the integrator's
+    quadrature; docs/output-format.md, "Integrals")."""
+    if not len(traj.t):
+        return {}
+    return {f"effort_{n}": traj.integral(f"effort_{n}", lambda j=j: traj.inputs[:, j] ** 2)
+            for j, n in enumerate(traj.input_names)}
 
 
 class SummaryChecks:
@@ -75,6 +92,7 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         if key in checks.values:
             row[key] = checks.values[key]
     row.update(tracking_errors(traj))
+    row.update(efforts(traj))
     row.update(extra or {})
     row["wall_s"] = float(traj.stats.get("wall_s", float("nan")))
     row["nfev"] = int(traj.stats.get("nfev", 0))

@@ -110,7 +110,9 @@ def metrics(traj, params) -> dict:
         cross = -ex * np.sin(psi) + ey * np.cos(psi)
         out["max_cross_track_error"] = float(np.max(np.abs(cross)))
         out["rms_position_error"] = float(np.sqrt(np.mean(ex**2 + ey**2)))
-        out["control_effort"] = float(np.trapezoid(np.sum(traj.inputs**2, axis=1), traj.t))
+        # ∫ |u|² dt: the integrator's quadratures (docs/output-format.md, "Integrals")
+        out["control_effort"] = float(sum(traj.integral(f"effort_{n}", traj.inputs[:, j] ** 2)
+                                          for j, n in enumerate(traj.input_names)))
     return out
 
 

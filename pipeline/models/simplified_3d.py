@@ -517,7 +517,9 @@ def metrics(traj, params) -> dict:
         res = np.max(np.abs(traj.residuals_nonholonomic), axis=1)
         out["max_constraint_residual"] = float(np.max(res))
         out["final_constraint_residual"] = float(res[-1])
-    out["control_effort"] = float(np.trapezoid(np.sum(traj.inputs**2, axis=1), t))
+    # ∫ |u|² dt: the integrator's quadratures (docs/output-format.md, "Integrals")
+    out["control_effort"] = float(sum(traj.integral(f"effort_{n}", traj.inputs[:, j] ** 2)
+                                      for j, n in enumerate(traj.input_names)))
     return out
 
 

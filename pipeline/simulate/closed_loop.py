@@ -29,6 +29,9 @@ class ClosedLoop:
     reference: dict[str, ca.SX] = field(default_factory=dict)
     work: ca.SX | None = None  # (2,) quadratures: work of the inputs, energy dissipated
     xdot: ca.SX | None = None  # ẋ symbol of implicit systems (augmented)
+    # integral metrics: name → integrand of (t, x, p), integrated by CVODES as quadratures
+    # outside its error test (:func:`integrands`; docs/output-format.md, "Integrals")
+    integrands: dict[str, ca.SX] = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
 
     @property
@@ -120,6 +123,20 @@ class ClosedLoop:
         return f
 
 
+def integrands(fos: FirstOrderSystem, u: ca.SX, reference: dict[str, ca.SX]
+               ) -> dict[str, ca.SX]:
+    """The integrands of a run's integral metrics: ``effort_<input>`` = u_i² (the effort
+    ∫ u_i² dt) and, for every reference ``<state>_desired`` of a state,
+    ``sq_err_<state>`` = (x_i − x_i,desired)² (the tracking integral whose root mean is
+    ``rms_err_<state>``)."""
+    out = {f"effort_{n}": u[i] ** 2 for i, n in enumerate(fos.input_names)}
+    for name, expr in reference.items():
+        state = name.removesuffix("_desired")
+        if name.endswith("_desired") and state in fos.state_names:
+            out[f"sq_err_{state}"] = (fos.x[fos.state_names.index(state)] - expr) ** 2
+    return out
+
+
 def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
     """Substitute the controller's law for the inputs of ``fos``."""
     t = ca.SX.sym("t")
@@ -142,8 +159,9 @@ def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
     quad = ca.vertcat(power_in, power_diss)
     rhs = ca.vertcat(ca.substitute(fos.rhs, fos.u, u), quad)
     residual = None
-    loop = ClosedLoop(fos, controller, t, p, names, u, rhs, residual,
-                      controller.reference(t, fos, lookup), work)
+    reference = controller.reference(t, fos, lookup)
+    loop = ClosedLoop(fos, controller, t, p, names, u, rhs, residual, reference, work,
+                      integrands=integrands(fos, u, reference))
     if fos.residual is not None:
         wdot = ca.SX.sym("work_dot", 2)
         loop.xdot = ca.vertcat(fos.xdot, wdot)

@@ -66,7 +66,7 @@ def compiler_available() -> bool:
     return shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
 
 
-def dae_function(loop) -> ca.Function:
+def dae_function(loop, quadratures: bool = False) -> ca.Function:
     """The closed loop as a CasADi DAE Function (t, x, z, p, u) → (ode, alg, quad, zero).
 
     The two work integrals are ordinary states of ``ode`` (not CVODES quadratures):
@@ -74,11 +74,21 @@ def dae_function(loop) -> ca.Function:
     step, which cost as much as the RHS itself (measured: pendulum 25 → 16.5 ms,
     2D wheel 2.1 → 1.3 ms for the same trajectory). Their error test keeps the
     energy balance accurate; their Jacobian columns are zero.
+
+    ``quadratures``: ``quad`` holds the integrands of the run's integral metrics
+    (``loop.integrands``: efforts, tracking integrals). This function is only ever
+    given to the integrator on CasADi's virtual machine (never compiled: the library of
+    the ODE stays the one without them), where CASADi evaluates ``quad`` apart from
+    ``ode``: the integrands only, once per step, outside the error test, so the states
+    are those of the run without them, bit for bit
+    (:func:`dde.simulate.integrators.with_quadratures`).
     """
     empty = ca.SX.sym("empty", 0)
+    quad = (ca.vertcat(*loop.integrands.values()) if quadratures and loop.integrands
+            else ca.SX(0, 1))
     return ca.Function(
         "dae", [loop.t, loop.x, empty, loop.p, ca.SX.sym("u_none", 0)],
-        [loop.rhs, ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)],
+        [loop.rhs, ca.SX(0, 1), quad, ca.SX(0, 1)],
         ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
     )
 

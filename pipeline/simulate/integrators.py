@@ -75,6 +75,7 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     if dae is None:  # normalized time is built symbolically, then compiled as one function
         dae = loop._cache[dkey] = maybe_compiled(_normalized_time(dae_function(loop)),
                                                  opts.compile)
+    quad = with_quadratures(loop, dae, opts.compile) if loop.integrands else None
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps}
     h = float(grid[-1] - grid[0])
     if opts.max_step > 0:
@@ -84,10 +85,11 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     # one integrator serves every chunk with the same normalized output grid
     tau = np.round((np.asarray(grid) - grid[0]) / h, 12)
     key = ("casadi", opts.method, opts.compile, opts.rtol, opts.atol, opts.max_num_steps,
-           round(opts.max_step / h, 12), tuple(tau[1:].tolist()))
+           round(opts.max_step / h, 12), tuple(tau[1:].tolist()), quad is not None)
     integrator = loop._cache.get(key)
     if integrator is None:
-        integrator = ca.integrator("I", plugin, dae, 0.0, list(tau[1:]), o)
+        integrator = ca.integrator("I", plugin, dae if quad is None else quad, 0.0,
+                                   list(tau[1:]), o)
         loop._cache[key] = integrator
     t0 = time.perf_counter()
     raised: list[BaseException] = []
@@ -112,8 +114,41 @@ def _integrate_casadi(loop, x0, grid, p, opts):
     stats = {"nsteps": int(st.get("nsteps", 0)), "nfev": int(st.get("nfevals", 0)),
              "njev": int(st.get("n_call_jacF", 0)), "netfails": int(st.get("netfails", 0)),
              "wall_s": wall}
+    if quad is not None:  # the integrals over the chunk (summed over chunks by simulate)
+        stats["quad"] = np.asarray(res["qf"], float)[:, -1].copy()
     note_evaluations(dae, stats["nfev"], stats["njev"])  # the compile cost model's input
     return np.vstack([np.asarray(x0, float)[None, :], X]), stats
+
+
+def with_quadratures(loop: ClosedLoop, dae: ca.Function, compile_mode: str) -> ca.Function:
+    """The DAE of ``dae``'s tier with the run's integral metrics as CVODES quadratures
+    (``quad``: ``loop.integrands`` in normalized time), which CVODES integrates on its
+    own steps, once per step, outside the error test (CasADi's ``quad_err_con`` is
+    false): the states, the steps and the statistics are those of ``dae`` alone, bit for
+    bit. On the VM the integrator gets one SX function whose ``ode`` output is the
+    same expression (its Jacobian is taken from that output alone); a compiled ``dae``
+    (a library) is wrapped: ``ode`` from the library, ``quad`` from an SX function of
+    the integrands (an SX wrapper's own Jacobian would change the Newton matrices' last
+    bits, the library's does not)."""
+    from dde.simulate.compiled import dae_function, tier
+
+    key = ("dae_quadratures", compile_mode, tier(dae))
+    if key in loop._cache:
+        return loop._cache[key]
+    full = _normalized_time(dae_function(loop, quadratures=True))
+    if tier(dae) != "compiled":
+        loop._cache[key] = full
+        return full
+    sx = [ca.SX.sym(n, full.size1_in(i)) for i, n in enumerate(("t", "x", "z", "p", "u"))]
+    integrands = ca.Function("integrands", sx, [full(*sx)[2]])  # their operations only
+    tau, x = ca.MX.sym("t"), ca.MX.sym("x", dae.size1_in(1))
+    z, pe, u = (ca.MX.sym(n, dae.size1_in(i)) for n, i in (("z", 2), ("p", 3), ("u", 4)))
+    ode, alg, _, zero = dae(tau, x, z, pe, u)
+    quad = integrands(tau, x, z, pe, u)
+    f = ca.Function("dae_quadratures", [tau, x, z, pe, u], [ode, alg, quad, zero],
+                    ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+    loop._cache[key] = f
+    return f
 
 
 def _normalized_time(dae: ca.Function) -> ca.Function:

@@ -191,6 +191,7 @@ def _simulate_into(exp: Experiment, progress, sink: TrajectorySink) -> Trajector
     budget = exp.solver.max_total_steps  # limits.steps of the spec (0: none)
     pace = StepPace(exp.t_end)
     fastest = None  # |lambda|_max at the start, once needed
+    integrated = 0.0  # the time the integral metrics reach (the last chunk integrated)
     while pieces:
         seg, cut = pieces.pop(0)
         fine, is_out = _refine(seg, monitor)
@@ -207,7 +208,8 @@ def _simulate_into(exp: Experiment, progress, sink: TrajectorySink) -> Trajector
                 failure = {"message": str(exc), **exc.diagnostics}
             _keep_partial(exp, fine, is_out, exc.partial, p, times, states)
             break
-        _merge_stats(stats, st)
+        _merge_stats(stats, st)  # the chunk's integrals ("quad") summed in
+        integrated = float(fine[-1])
         pace.chunk(float(fine[0]), float(fine[-1]), {**st, "nsteps": _steps(exp, st)})
         over = budget and _steps(exp, stats) > budget  # CVODES: checked after each chunk
         if budget and not over and pace.steps >= EARLY_FRACTION * budget:
@@ -249,6 +251,7 @@ def _simulate_into(exp: Experiment, progress, sink: TrajectorySink) -> Trajector
         if progress:
             progress(float(seg[-1]))
     stats["integrate_s"] = stats.pop("wall_s", 0.0)  # time inside the integrators
+    _integrals(loop, stats, integrated)
     stats["wall_s"] = time.perf_counter() - wall0  # whole simulate() call
     stats["solver"] = exp.solver.method
     if out.pending():
@@ -258,6 +261,21 @@ def _simulate_into(exp: Experiment, progress, sink: TrajectorySink) -> Trajector
     stats["compile_s"] = compiled.gcc_waited() - gcc0  # waited for gcc inside simulate()
     compiled.build_worthwhile()  # for later runs, in the background: never waited for
     return sink.finish(stats, failure is None, failure)
+
+
+def _integrals(loop, stats: dict, integrated: float) -> None:
+    """The integral metrics of the run (``loop.integrands``) into ``stats``:
+    ``integrals`` (name → ∫ integrand dt from 0 to ``integrals_t``, the CVODES
+    quadratures summed over the chunks) and ``integrals_t``, the time they reach (the run's
+    end, or the end of the last chunk integrated of a failed run). Integrators without
+    quadratures (scipy's, IDAS) leave none: the metrics then fall back to the trapezoid
+    rule on the output samples (:meth:`Trajectory.integral`)."""
+    quad = stats.pop("quad", None)
+    if quad is None or not loop.integrands:
+        return
+    stats["integrals"] = {name: float(v) for name, v in zip(loop.integrands, np.asarray(
+        quad, float).ravel(), strict=True)}
+    stats["integrals_t"] = float(integrated)
 
 
 def _fastest(exp: Experiment, p: np.ndarray) -> float | None:

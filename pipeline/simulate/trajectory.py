@@ -106,6 +106,29 @@ class Trajectory:
                     values[names[j] if j < len(names) else f"column {j}"] = float(v)
         return k, values
 
+    def quadrature(self, name: str) -> float | None:
+        """The integrator's quadrature of the integral metric ``name`` (``effort_<input>``,
+        ``sq_err_<state>``: :func:`dde.simulate.closed_loop.integrands`) over the whole
+        run, or None where there is none (an integrator without quadratures, a failed
+        run whose integrals stop before its last sample)."""
+        ints = self.stats.get("integrals") or {}
+        if name not in ints or not len(self.t) or \
+                self.stats.get("integrals_t") != float(self.t[-1]):
+            return None
+        return float(ints[name])
+
+    def integral(self, name: str, integrand=None) -> float:
+        """∫ dt over the run of the integral metric ``name``: the integrator's quadrature
+        (:meth:`quadrature`), else the trapezoid rule of ``integrand`` (the samples, or a
+        callable giving them) on the output samples; NaN without either."""
+        q = self.quadrature(name)
+        if q is not None:
+            return q
+        if integrand is None or len(self.t) < 2:
+            return float("nan")
+        values = integrand() if callable(integrand) else integrand
+        return float(np.trapezoid(np.asarray(values, float), self.t))
+
     def final_state(self) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.state_names, self.state[-1], strict=True)}
 

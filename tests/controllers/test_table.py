@@ -116,3 +116,26 @@ def test_outside_base_hands_the_set_point_back(tmp_path, monkeypatch):
                "controller": {"type": "table", "file": "d.csv", "base": base,
                               "outside": "zero"}})
     assert err.value.path == "controller.outside"
+
+
+def test_the_set_point_rate_is_exact_at_both_ends_of_the_span(tmp_path):
+    """Issue 30: the logged τ_d at t = 0 and t = T of a replay is the law's value (the
+    clipped local time once had a derivative of 0.5 there), to 1e-9."""
+    c = np.array([[0.02, 0.3], [0.32, -0.1]])
+    write_table(tmp_path / "d.csv", np.array([0.0, 0.5, 1.0]), {"d_desired": c})
+    kp, kd = 10000.0, 800.0
+    raw = {"name": "sfeir-table", "model": {"name": "sfeir_flat"},
+           "horizon": {"t_end": 1.0, "dt": 0.1},
+           "controller": {"type": "table", "file": str(tmp_path / "d.csv"), "base": {
+               "type": "pd", "laws": {"tau_d": {"kp": kp, "kd": kd, "feedforward": 0.0}}}}}
+    exp = build(raw).experiment
+    from dde.simulate import simulate
+
+    traj = simulate(exp)
+    d, dd, tau = traj.column("d"), traj.column("d_dot"), traj.column("tau_d")
+    law0 = kp * (c[0, 0] - d[0]) + kd * (c[0, 1] / 0.5 - dd[0])
+    law_end = kp * (c[1, 0] + c[1, 1] - d[-1]) + kd * (c[1, 1] / 0.5 - dd[-1])
+    assert tau[0] == pytest.approx(law0, abs=1e-9)
+    assert tau[-1] == pytest.approx(law_end, abs=1e-9)
+    rate = traj.reference["d_dot_desired"]
+    assert rate[0] == pytest.approx(0.6) and rate[-1] == pytest.approx(-0.2)
