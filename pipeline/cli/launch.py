@@ -25,10 +25,11 @@ def spec_folder(spec: str | Path) -> Path:
 def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
            recording: bool | None, quiet: bool, asked: list[str], *,
            quick: bool = False, extra: Mapping[str, Any] | None = None,
-           kind: str | None = None) -> None:
+           kind: str | None = None, strict: bool = False) -> None:
     """Run ``spec`` (see the module docstring); ``asked`` is the command it stands for
     (recorded as provenance when not run from the ``dde`` command itself); ``kind``: the
-    kind the command runs (``dde optimize``: optimization), else any."""
+    kind the command runs (``dde optimize``: optimization), else any; ``strict``: a
+    result with warnings is exit 3 (as a missed ``outputs.expect`` always is)."""
     from dde.cli.options import check_folder
     from dde.errors import SpecError
     from dde.run.job import JobOptions, prepare, run_one
@@ -46,7 +47,8 @@ def launch(spec: Path, overrides: list[str], out: Path | None, force: bool,
                         f"(this spec is a {chosen.name}: run it with dde run)")
     if quick:
         raw = chosen.quick(raw)
-    job = prepare(raw, JobOptions(recording, spec_folder(spec), dict(extra or {})))
+    job = prepare(raw, JobOptions(recording, spec_folder(spec), dict(extra or {}),
+                                  strict=strict))
     invocation = {"argv": ["dde", *sys.argv[1:]] if CONSOLE[0] else asked,
                   "spec": str(spec), "overrides": list(overrides)}
     run = dict(out=out, force=force, variant=bool(overrides), invocation=invocation)

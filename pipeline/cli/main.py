@@ -63,6 +63,9 @@ def run(
     no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
     force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="exit 3 if the run has warnings (closed-loop sanity: run.json "
+        "'warnings'); a missed outputs.expect is exit 3 always")] = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
 
@@ -82,9 +85,22 @@ def run(
     asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
              *(["--out", str(out)] if out is not None else []),
              *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
-             *(["-q"] if quiet else [])]  # in-process: the command it stands for
+             *(["-q"] if quiet else []), *(["--strict"] if strict else [])]
     with exit_codes("simulation failed", partial="partial trajectory"):
-        launch(spec, overrides or [], out, force, False if no_rerun else None, quiet, asked)
+        _judged(lambda: launch(spec, overrides or [], out, force,
+                               False if no_rerun else None, quiet, asked, strict=strict))
+
+
+def _judged(start) -> None:
+    """Run ``start()``; a result that misses its spec's ``outputs.expect`` (or has warnings
+    under ``--strict``) is exit 3 with what was missed (the result itself is published)."""
+    from dde.run.job import ExpectationMissed
+
+    try:
+        start()
+    except ExpectationMissed as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(3) from None
 
 
 @app.command()

@@ -121,15 +121,17 @@ def summary_from_csv(source) -> dict | None:
     return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
 
 
-def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None) -> None:
+def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None,
+                  notes: dict[str, list[str]] | None = None) -> None:
     """summary.csv (one wide row per run, for machines) and summary.md (for people).
 
     A one-run summary.md is a vertical table grouped by kind (run, constraints and
     energy, tracking, model metrics, solver, final state); several runs stay one row each.
+    ``notes``: sections of lines shown first (a run's warnings, its expectations).
     """
     write_csv(folder / "summary.csv", rows)
     if len(rows) == 1:
-        md = run_markdown(rows[0], units)
+        md = run_markdown(rows[0], units, notes)
     else:
         import pandas as pd
 
@@ -163,7 +165,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
             w.writerow([_csv_cell(r.get(c)) for c in cols])
 
 
-RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
+RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash", "warnings")
 CHECK_KEYS = ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error")
 SOLVER_KEYS = ("wall_s", "nfev", "nsteps")
 CHECK_DOCS = {
@@ -177,8 +179,10 @@ CHECK_DOCS = {
 }
 
 
-def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
-    """One run's summary as grouped two-column Markdown tables."""
+def run_markdown(row: dict, units: dict[str, str] | None = None,
+                 notes: dict[str, list[str]] | None = None) -> str:
+    """One run's summary as grouped two-column Markdown tables, after its ``notes``
+    (title → lines: warnings, expectations), where there are any."""
     units = units or {}
     tracking = [k for k in row if k.startswith(("max_err_", "rms_err_"))]
     # the final state: ``final_<state>`` of the states named in ``units`` (a model metric
@@ -203,6 +207,9 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
         return f"{name} ({units[name]})" if units.get(name) else name
 
     lines = [f"# {row.get('name', 'run')}: summary"]
+    for title, items in (notes or {}).items():
+        if items:
+            lines += ["", f"## {title}", "", *(f"- {_cell(i)}" for i in items)]
     lines += table("Run", RUN_KEYS)
     lines += table("Constraints and energy", CHECK_KEYS,
                    doc=lambda k: f"{k}: {CHECK_DOCS[k]}")

@@ -67,6 +67,7 @@ class JobOptions:
     recording: bool | None = None
     base_dir: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    strict: bool = False  # a result with warnings is exit 3 (dde run --strict)
 
 
 @dataclass
@@ -94,6 +95,7 @@ class Job:
     recompiles: bool = False
     progress_total: float | None = None
     resolved: dict = field(default_factory=dict)
+    expect: Mapping[str, Any] = field(default_factory=dict)  # summary metric → bound
 
 
 @dataclass
@@ -220,8 +222,10 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                                            canonical=canonical_only)
 
     def skipped() -> RunResult:
-        return RunResult(job.name, folder, job.key, True, job.kind.name,
-                         record=read_record(folder))
+        res = RunResult(job.name, folder, job.key, True, job.kind.name,
+                        record=read_record(folder))
+        _judge(job, res.record or {}, None, folder)
+        return res
 
     if up_to_date():  # read only: an up-to-date result needs no design and no lock
         return skipped()
@@ -239,6 +243,7 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
             if outcome.complete:
                 record = publish(tmp, folder, record)
                 _follow(outcome, tmp, folder)
+                _judge(job, record, outcome.row, folder)
                 return RunResult(job.name, folder, job.key, False, job.kind.name,
                                  outcome.row, record, outcome.trajectory)
             failed: Path | None = folder.parent / f"{folder.name}-failed"
@@ -252,6 +257,34 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
             raise SimulationFailure(outcome.message, diagnostics, partial=failed)
+
+
+class ExpectationMissed(SimulationFailure):
+    """A complete, published result that misses the spec's ``outputs.expect`` (or, with
+    ``--strict``, has warnings): exit 3, for sweeps and CI (docs/output-format.md,
+    "Expectations"). The result stays where it was published."""
+
+
+def _judge(job: Job, record: Mapping[str, Any], row: Mapping[str, Any] | None,
+           folder: Path) -> None:
+    """Raise :class:`ExpectationMissed` when the result misses ``job.expect`` (checked
+    against its summary row: a fresh run's, or an up-to-date result's summary.csv) or,
+    with ``job.options.strict``, when its record has warnings."""
+    missed: list[str] = []
+    if job.expect:
+        from dde.io.summary import read_summary
+        from dde.run.sanity import expectation_results
+
+        row = row if row is not None else (read_summary(folder) or {})
+        missed = expectation_results(dict(row), dict(job.expect))[1]
+    warnings = [w.get("message", str(w)) if isinstance(w, Mapping) else str(w)
+                for w in (record.get("warnings") or [])] if job.options.strict else []
+    if missed or warnings:
+        parts = ([f"expectations missed: {'; '.join(missed)}"] if missed else []) + (
+            [f"warnings (--strict): {'; '.join(warnings)}"] if warnings else [])
+        raise ExpectationMissed(f"{job.name}: {' | '.join(parts)} (the result is in "
+                                f"{folder})", {"missed": missed, "warnings": warnings,
+                                               "folder": str(folder)})
 
 
 def _follow(outcome: Outcome, staged: Path, published: Path) -> None:

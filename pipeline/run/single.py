@@ -68,10 +68,21 @@ class SimulationKind:
         return Job(self, built.spec.name, built.spec_hash, raw, built, options,
                    needs=("recording.rrd",) if recording else (),
                    structure=structure_key(built),
-                   progress_total=float(built.spec.horizon.t_end), resolved=built.resolved)
+                   progress_total=float(built.spec.horizon.t_end), resolved=built.resolved,
+                   expect=expectations(built))
 
     def check(self, job: Job) -> None:
-        job.payload.experiment  # noqa: B018 - derive, formulate, design: their errors
+        """Derive, formulate, design (their errors: exit 2), then the closed-loop sanity
+        checks of the design (:func:`dde.run.sanity.design_warnings`), printed on stderr
+        before anything is integrated and kept for run.json and summary.md."""
+        from dde.run.sanity import design_warnings
+
+        built: Built = job.payload
+        exp = built.experiment
+        if "warnings" not in built._parts:
+            built._parts["warnings"] = design_warnings(exp)
+            for w in built._parts["warnings"]:
+                sys.stderr.write(f"warning: {job.name}: {w['message']}\n")
 
     def warm(self, job: Job) -> None:
         warm_simulation(job.payload.experiment)
@@ -99,12 +110,29 @@ class SimulationKind:
                                f"{diagnostics.get('message')}")
 
     def describe(self, result: RunResult) -> str:
+        """``<name>: wrote <folder> (spec_hash …, … RHS evaluations, … s)``, then a tracking
+        run's endpoint and largest cross-track error and the number of warnings."""
         s = result.summary or {}
-        return (f"{result.name}: wrote {result.folder} (spec_hash {result.key}, "
+        line = (f"{result.name}: wrote {result.folder} (spec_hash {result.key}, "
                 f"{s.get('nfev')} RHS evaluations, {float(s.get('wall_s', 0)):.3f} s)")
+        tracking = [f"{label} {float(s[k]):.3g} m" for k, label in (
+            ("endpoint_error", "endpoint error"), ("max_cross_track_error", "max cross-track"))
+            if isinstance(s.get(k), (int, float)) and not isinstance(s.get(k), bool)]
+        if tracking:
+            line += f"; {', '.join(tracking)}"
+        n = len((result.record or {}).get("warnings") or [])
+        if n:
+            line += f"; {n} warning{'s' if n > 1 else ''} (run.json, summary.md)"
+        return line
 
 
 KIND = SimulationKind()
+
+
+def expectations(built: Built) -> dict:
+    """``outputs.expect`` as plain data: metric → upper bound, or {min, max}."""
+    return {k: (v if isinstance(v, (int, float)) else v.model_dump(exclude_none=True))
+            for k, v in built.spec.outputs.expect.items()}
 
 
 def structure_key(built: Built) -> tuple:
@@ -209,6 +237,15 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     extra = exp.model.metrics(traj, params) if exp.model.metrics and traj.complete else {}
     row = summary_row(spec.name, traj, built.spec_hash, extra)
     traj.metadata.update(extra)
+    # closed-loop sanity (dde.run.sanity) and the spec's expectations: run.json, summary
+    from dde.run.sanity import design_warnings, expectation_results, run_warnings
+
+    warnings = list(built._parts["warnings"] if "warnings" in built._parts
+                    else design_warnings(exp))
+    if traj.complete:
+        warnings += run_warnings(exp, row)
+    met, missed = expectation_results(row, expectations(built))
+    row["warnings"] = len(warnings)
     attrs = {
         "spec": yaml.safe_dump(built.resolved, sort_keys=True, allow_unicode=True),
         "spec_hash": built.spec_hash,
@@ -246,7 +283,10 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
     clock = time.perf_counter()
     if spec.outputs.table:
         write_summary(tmp, [{**row, **{f"time_{k}": v for k, v in timings.items()}}],
-                      dict(zip(traj.state_names, traj.state_units, strict=True)))
+                      dict(zip(traj.state_names, traj.state_units, strict=True)),
+                      notes={"Warnings": [w["message"] for w in warnings],
+                             "Expectations": [*(f"met: {m}" for m in met),
+                                              *(f"MISSED: {m}" for m in missed)]})
     timings["write_table_s"] = time.perf_counter() - clock
     timings["write_s"] = sum(v for k, v in timings.items() if k.startswith("write_"))
     row.update({f"time_{k}": v for k, v in timings.items()})
@@ -258,8 +298,28 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
                   f"skipped: RERUN={os.environ.get('RERUN')} in the environment"
                   if spec.outputs.rerun and recording_disabled() else "not asked for"),
               "command_line": _command_line(invocation),
-              "provenance": provenance(invocation)}
+              "provenance": provenance(invocation),
+              "warnings": warnings,
+              "formulation_gains": formulation_gains(built),
+              "integrals": integrals_record(traj)}
+    if expectations(built):
+        record["expectations"] = {"met": met, "missed": missed}
     return row, record
+
+
+def integrals_record(traj: Trajectory) -> dict:
+    """How the integral metrics were computed (run.json ``integrals``)."""
+    names = sorted((traj.stats.get("integrals") or {}))
+    exact = bool(names) and all(traj.quadrature(n) is not None for n in names)
+    return {"method": "CVODES quadratures over the whole run" if exact else
+            "trapezoid rule on the output samples (no quadratures from this integrator, "
+            "or a run that ended early)", "names": names}
+
+
+def formulation_gains(built: Built) -> dict:
+    """The stabilization gains that act in the run, each with where its value came from
+    (the spec, the model's defaults, the formulation's defaults) and what it acts on."""
+    return built._parts.get("gains_record", {})
 
 
 def _command_line(invocation: dict | None) -> str:

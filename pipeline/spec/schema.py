@@ -116,10 +116,29 @@ class SolverSection(_Section):
         return v
 
 
+class ExpectBound(_Section):
+    """An expectation on one summary metric: its lower and/or upper bound."""
+
+    min: float | None = None
+    max: float | None = None
+
+    @model_validator(mode="after")
+    def _a_bound(self) -> ExpectBound:
+        if self.min is None and self.max is None:
+            raise ValueError("give min, max or both")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError("min is above max")
+        return self
+
+
 class OutputsSection(_Section):
     hdf5: bool = True
     table: bool = True
     rerun: bool = True
+    # expectations on the summary row (metric → upper bound, or {min, max}): a missed
+    # one is exit 3 (docs/output-format.md, "Expectations"); not part of the run, so not
+    # of its dump (they are checked again against the summary of an up-to-date result)
+    expect: dict[str, float | ExpectBound] = Field(default_factory=dict, exclude=True)
 
 
 class Spec(_Section):
