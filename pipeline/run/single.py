@@ -309,7 +309,7 @@ def write_outputs(built: Built, traj: Trajectory, folder: Path, write_rerun: boo
 
 def integrals_record(traj: Trajectory) -> dict:
     """How the integral metrics were computed (run.json ``integrals``)."""
-    names = sorted((traj.stats.get("integrals") or {}))
+    names = sorted(traj.stats.get("integrals") or {})
     exact = bool(names) and all(traj.quadrature(n) is not None for n in names)
     return {"method": "CVODES quadratures over the whole run" if exact else
             "trapezoid rule on the output samples (no quadratures from this integrator, "
