@@ -82,6 +82,10 @@ def _controllers() -> str:
         for f in cls.describe():
             default = "required" if f["required"] else f"= {f['default']!r}"
             out.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} {f['description']}")
+        if any(f["name"] == "reference" for f in cls.describe()):
+            from dde.control.reference import describe_references
+
+            out += describe_references()
     return "\n".join(out)
 
 

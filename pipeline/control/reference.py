@@ -3,7 +3,8 @@
 Types (spec ``controller.reference``):
 - ``line``: ``{type: line, start: [x, y], heading: psi, speed: v}``;
 - ``circle``: ``{type: circle, center: [cx, cy], radius: R, speed: v, phase: a0,
-  direction: 1 | -1}`` (counter-clockwise for +1);
+  direction: 1 | -1}`` (counter-clockwise for +1; the start point is at angle ``phase``
+  from the centre, default −π/2: (cx, cy − R) heading +x);
 - ``dubins``: ``{type: dubins, start: [x, y, psi], goal: [x, y, psi], radius: rho,
   speed: v, word: null, hold: t0}`` — the shortest Dubins path at constant speed,
   optionally preceded by ``hold`` seconds of straight driving along the start heading;
@@ -121,6 +122,50 @@ REFERENCE_KEYS = {
     "dubins": {"type", "start", "goal", "radius", "speed", "word", "hold", "blend", "point"},
 }
 POINTS = ("com", "contact_midpoint")
+_POINT = ("point", "com", "-", "the vehicle point the path is for: com, or contact_midpoint "
+          "(simplified_3d's point that moves like a unicycle; on a dubins path it needs "
+          "blend > 0)")
+# every key of every reference type: (key, default, unit, meaning); dde list controllers
+# and the README print them (tests/control/test_reference_docs.py keeps them complete)
+REFERENCE_DOCS: dict[str, list[tuple[str, str, str, str]]] = {
+    "line": [
+        ("start", "[0, 0]", "m", "the start point [x, y]: where the reference is at t = 0"),
+        ("heading", "0", "rad", "the direction ψ of the line (0: along +x)"),
+        ("speed", "required", "m/s", "speed along the path (> 0)"),
+        _POINT],
+    "circle": [
+        ("center", "[0, 0]", "m", "the centre [cx, cy]"),
+        ("radius", "required", "m", "the radius R (> 0)"),
+        ("speed", "required", "m/s", "speed along the circle (> 0)"),
+        ("phase", "-1.5708 (−π/2)", "rad", "the start point's angle seen from the centre: "
+         "the reference starts at (cx + R cos phase, cy + R sin phase), heading along the "
+         "circle; the default starts at (cx, cy − R) heading +x (counter-clockwise). Start "
+         "the vehicle there (initial.q) or set phase to where the vehicle is"),
+        ("direction", "1", "-", "1: counter-clockwise, −1: clockwise"),
+        _POINT],
+    "dubins": [
+        ("start", "required", "m, m, rad", "the start pose [x, y, ψ]"),
+        ("goal", "required", "m, m, rad", "the goal pose [x, y, ψ]"),
+        ("radius", "required", "m", "the turning radius ρ (> 0)"),
+        ("speed", "required", "m/s", "speed along the path (> 0)"),
+        ("word", "null", "-", "LSL, LSR, RSL, RSR, RLR or LRL (null: the shortest)"),
+        ("hold", "0", "s", "seconds of straight driving along the start heading before "
+         "the path: the reference starts hold·speed behind start"),
+        ("blend", "0", "m", "length over which each curvature jump is blended (a C² "
+         "quintic smoothstep centred on the join; the reference then goes on past the "
+         "goal); 0: the exact Dubins jumps"),
+        _POINT],
+}
+
+
+def describe_references() -> list[str]:
+    """The reference types and their keys, one line each (``dde list controllers``)."""
+    out = ["    reference types (controller.reference: {type: TYPE, KEY: value}):"]
+    for kind, keys in REFERENCE_DOCS.items():
+        out.append(f"      {kind}:")
+        for key, default, unit, what in keys:
+            out.append(f"        {key:>10} = {default:<16} {unit:<10} {what}")
+    return out
 
 
 def _constant_profile(kappa: float):

@@ -124,7 +124,8 @@ def table_flavours(results: Path, out: Path) -> Outcome:
     for name, flavour in ((RUN, "frozen"), (RUN_RICCATI, "riccati")):
         tr, attrs = load(results, name)
         m = tr.metadata
-        rows.append({"flavour": flavour, "max cross-track error [m]": m["max_cross_track_error"],
+        rows.append({"flavour": flavour,
+                     "max lateral error to the scheduled point [m]": m["max_lateral_error"],
                      "RMS position error [m]": m["rms_position_error"],
                      "control effort ∫|τ|² dt": m["control_effort"],
                      "RHS evaluations": attrs.get("nfev")})

@@ -188,7 +188,7 @@ def fig_5_13(results: Path, out: Path) -> Outcome:
     pd.set_xlim(max(0.0, mu["bump_t_in"] - 1.0), mu["bump_t_out"] + 4.0)
     label(pd, "d", "wheel radii", "time t [s]", "r [m]")
     f = save(fig, out / "fig-5.13.png")
-    hu, hc = mu["heading_change"], mc["heading_change"]
+    hu, hc = mu["mean_heading_change_after_bump"], mc["mean_heading_change_after_bump"]
     ratio = abs(hc) / abs(hu)
     on = (tc.t > pc["corr_t_in"]) & (tc.t < pc["corr_t_out"])
     d_net = float(np.trapezoid(tc.reference["d_desired"][on], tc.t[on]))
@@ -196,9 +196,10 @@ def fig_5_13(results: Path, out: Path) -> Outcome:
     return Outcome(
         [f],
         [Comparison("bump turns the vehicle", "towards the wheel on the bump",
-                    f"heading change {fmt(hu, 4)} rad (negative: right, towards wheel 1), "
+                    f"mean heading change from 2 s after the bump to the end {fmt(hu, 4)} rad "
+                    "(negative: right, towards wheel 1), "
                     f"peak {fmt(mu['heading_peak'], 3)} rad"),
-         Comparison("heading change with the correction", "minimised",
+         Comparison("mean heading change after the bump, with the correction", "minimised",
                     f"{fmt(hc, 3)} rad ({fmt(100 * ratio, 3)} % of the uncorrected)"),
          Comparison("the correction moves the disk", "towards the wheel on even terrain",
                     f"net ∫d_d dt = {fmt(d_net, 3)} m·s over the bump (< 0: towards wheel 2), "

@@ -5,8 +5,9 @@ the thesis' open-loop disk schedule (fig-5.13-*) and under LQR through τ_d, τ_
 (ext-rough-bump-lqr); and a field of six bumps, the thesis' open-loop law against the
 same LQR (ext-rough-field-*). Plotted against the axle centre's x, since the open-loop
 runs start at rest and the LQR runs at speed. Metrics are recomputed from the stored
-trajectories by the model's ``metrics`` (``heading_change``: mean θ − θ(0) from 2 s
-after the wheels leave the relief to the end).
+trajectories by the model's ``metrics`` (``mean_heading_change_after_bump``: mean
+θ − θ(0) from 2 s after the wheels leave the relief to the end; ``final_heading_change``:
+θ − θ(0) at the end).
 """
 
 from __future__ import annotations
@@ -131,7 +132,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
     lqr = mb["LQR (τ_d, τ_α)"]
     dl, do = md["LQR (τ_d, τ_α), ρ 15 m"], md["open-loop schedule (thesis, ρ 12.5 m)"]
     d_max = float(np.max(np.abs(bump["LQR (τ_d, τ_α)"][0].column("d"))))
-    ok = bool(abs(lqr["heading_change"]) <= HEADING_TARGET and d_max < 1.25
+    ok = bool(abs(lqr["mean_heading_change_after_bump"]) <= HEADING_TARGET and d_max < 1.25
               and dl["endpoint_error"] <= ENDPOINT_TARGET)
     rows = [
         Comparison("Fig. 5.12 problem, flat ground: endpoint error",
@@ -146,13 +147,15 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
                    f"cross-track {fmt(md['LQR over five bumps']['max_cross_track_error'], 3)}"
                    f" m); open-loop schedule "
                    f"{fmt(md['open-loop schedule over five bumps']['position_error'], 3)} m"),
-        Comparison("bump: final heading change",
+        Comparison("bump: mean heading change from 2 s after the bump to the end",
                    "open-loop correction cancels it (Fig. 5.13); issue 19 target for the "
                    "closed loop ≤ 0.005 rad",
-                   f"LQR {fmt(lqr['heading_change'], 3)} rad; open-loop correction "
-                   f"{fmt(mb['open-loop correction (thesis)']['heading_change'], 3)} rad; "
-                   f"uncorrected {fmt(mb['no correction (thesis law)']['heading_change'], 3)} "
-                   "rad"),
+                   f"LQR {fmt(lqr['mean_heading_change_after_bump'], 3)} rad (at the end "
+                   f"{fmt(lqr['final_heading_change'], 3)} rad); open-loop correction "
+                   f"{fmt(mb['open-loop correction (thesis)']['mean_heading_change_after_bump'], 3)}"
+                   " rad; uncorrected "
+                   f"{fmt(mb['no correction (thesis law)']['mean_heading_change_after_bump'], 3)}"
+                   " rad"),
         Comparison("bump: lateral offset at the end", "—",
                    f"LQR {fmt(lqr['lateral_offset_final'], 3)} m; open-loop correction "
                    f"{fmt(mb['open-loop correction (thesis)']['lateral_offset_final'], 3)} m; "
@@ -161,11 +164,14 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
         Comparison("bump: disk excursion (LQR)", "|d| ≤ 1.25 m (on the axle)",
                    f"max |d| = {fmt(d_max, 3)} m; peak heading swing on the bump "
                    f"{fmt(lqr['heading_peak'], 3)} rad"),
-        Comparison("six-bump field (straight line): lateral offset / heading at the end", "—",
+        Comparison("six-bump field (straight line): lateral offset at the end / mean heading "
+                   "change after the last bump", "—",
                    f"LQR {fmt(mf['LQR (τ_d, τ_α)']['lateral_offset_final'], 3)} m / "
-                   f"{fmt(mf['LQR (τ_d, τ_α)']['heading_change'], 3)} rad; open loop "
+                   f"{fmt(mf['LQR (τ_d, τ_α)']['mean_heading_change_after_bump'], 3)} rad; "
+                   "open loop "
                    f"{fmt(mf['open loop, disk centred (thesis law)']['lateral_offset_final'], 3)}"
-                   f" m / {fmt(mf['open loop, disk centred (thesis law)']['heading_change'], 3)}"
+                   " m / "
+                   f"{fmt(mf['open loop, disk centred (thesis law)']['mean_heading_change_after_bump'], 3)}"
                    " rad"),
     ]
     reason = ("beyond the thesis: Section 5.2 applies open-loop schedules only"

@@ -101,6 +101,11 @@ def scene(traj, params, terrain=None):
 
 
 def metrics(traj, params) -> dict:
+    """Against the reference point due at the same time (the axle centre's position error
+    e = p − p_d(t)): ``max_lateral_error``, the largest |component of e normal to the
+    reference heading| (not the distance to the path: docs/output-format.md),
+    ``rms_position_error``, the RMS of |e| over the output samples, and
+    ``control_effort`` = ∫ |u|² dt."""
     out = {}
     if "x_desired" in traj.reference:
         xc = 0.5 * (traj.column("x1") + traj.column("x2"))
@@ -108,7 +113,7 @@ def metrics(traj, params) -> dict:
         ex, ey = xc - traj.reference["x_desired"], yc - traj.reference["y_desired"]
         psi = traj.reference["theta_desired"]
         cross = -ex * np.sin(psi) + ey * np.cos(psi)
-        out["max_cross_track_error"] = float(np.max(np.abs(cross)))
+        out["max_lateral_error"] = float(np.max(np.abs(cross)))
         out["rms_position_error"] = float(np.sqrt(np.mean(ex**2 + ey**2)))
         # ∫ |u|² dt: the integrator's quadratures (docs/output-format.md, "Integrals")
         out["control_effort"] = float(sum(traj.integral(f"effort_{n}", traj.inputs[:, j] ** 2)

@@ -306,8 +306,11 @@ def bump_window(traj, threshold: float = 1e-3) -> tuple[float, float] | None:
 
 def heading_report(traj, params: dict) -> dict:
     """Heading θ and lateral offset of the axle centre after the relief, against the
-    straight line of the start pose (Fig. 5.13): the deviation is the mean of θ − θ(0)
-    from 2 s after the wheels leave the relief to the end."""
+    straight line of the start pose (Fig. 5.13): ``mean_heading_change_after_bump``, the
+    mean of θ − θ(0) over the samples from 2 s after the wheels leave the relief to the
+    end (the deviation the open-loop correction cancels); ``final_heading_change``,
+    θ(T) − θ(0) at the last sample; ``heading_peak``, max |θ − θ(0)|;
+    ``lateral_offset_final``, the axle centre's offset from the start line at the end."""
     win = bump_window(traj)
     if win is None:
         return {}
@@ -317,7 +320,8 @@ def heading_report(traj, params: dict) -> dict:
     n0 = np.array([-np.sin(th[0]), np.cos(th[0])])
     lat = (x - x[0]) * n0[0] + (y - y[0]) * n0[1]
     return {"bump_t_in": win[0], "bump_t_out": win[1],
-            "heading_change": float(np.mean(th[after]) - th[0]),
+            "mean_heading_change_after_bump": float(np.mean(th[after]) - th[0]),
+            "final_heading_change": float(th[-1] - th[0]),
             "heading_peak": float(np.max(np.abs(th - th[0]))),
             "lateral_offset_final": float(lat[-1])}
 

@@ -363,7 +363,7 @@ def test_bump_turns_vehicle_towards_bump(uncorrected):
     """Fig. 5.13a: the added terrain under wheel 1 (right) turns the vehicle to the right."""
     tr, b = uncorrected
     m = rv.metrics(tr, b.experiment.system_parameters())
-    assert m["heading_change"] < -0.02
+    assert m["mean_heading_change_after_bump"] < -0.02
     assert m["lateral_offset_final"] < 0
     assert np.all(np.abs(tr.column("d")) < 1e-2)  # the disk stayed centred
 
@@ -376,7 +376,7 @@ def test_mirrored_bump_mirrors_heading(uncorrected):
     assert np.max(np.abs(tr1.column("r1") - tr2.column("r2"))) < 1e-6
     m1 = rv.metrics(tr1, b1.experiment.system_parameters())
     m2 = rv.metrics(tr2, b2.experiment.system_parameters())
-    assert m2["heading_change"] == pytest.approx(-m1["heading_change"], rel=1e-5)
+    assert m2["mean_heading_change_after_bump"] == pytest.approx(-m1["mean_heading_change_after_bump"], rel=1e-5)
 
 
 def test_open_loop_correction_cancels_heading_change(uncorrected):
@@ -388,7 +388,7 @@ def test_open_loop_correction_cancels_heading_change(uncorrected):
     assert rep["corr_iterations"] >= 1 and rep["corr_cost"] < 0.1 * rep["corr_cost_uncorrected"]
     p = b.experiment.system_parameters()
     m0, m = rv.metrics(tr0, p), rv.metrics(tr, p)
-    assert abs(m["heading_change"]) <= 0.2 * abs(m0["heading_change"])
+    assert abs(m["mean_heading_change_after_bump"]) <= 0.2 * abs(m0["mean_heading_change_after_bump"])
     assert abs(m["lateral_offset_final"]) < 0.5 * abs(m0["lateral_offset_final"])
     d = tr.reference["d_desired"]
     on = (tr.t > rep["corr_t_in"]) & (tr.t < rep["corr_t_out"])

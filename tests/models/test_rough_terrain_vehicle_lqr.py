@@ -117,7 +117,7 @@ def test_lqr_cancels_the_heading_change_of_the_fig_5_13_bump():
     assert tr.complete, tr.failure
     m = RV.metrics(tr, exp.system_parameters())
     assert m["bump_t_in"] < 6.0 < m["bump_t_out"]  # wheel 1 did cross the bump
-    assert abs(m["heading_change"]) <= 0.005  # uncorrected: 0.044 rad
+    assert abs(m["mean_heading_change_after_bump"]) <= 0.005  # uncorrected: 0.044 rad
     assert abs(m["lateral_offset_final"]) < 0.01
     assert np.max(np.abs(tr.column("d"))) < 1.25  # the disk stays on the axle
     assert np.max(np.abs(tr.residuals_nonholonomic)) < 1e-6
