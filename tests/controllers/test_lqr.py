@@ -54,7 +54,7 @@ def test_nominal_is_dynamically_consistent():
 def test_tracks_the_dubins_path(flavour):
     tr, b = _run(**{"controller.flavour": flavour})
     m = b.experiment.model.metrics(tr, b.experiment.system_parameters())
-    assert m["max_cross_track_error"] < 0.1
+    assert m["max_lateral_error"] < 0.1
     xc = 0.5 * (tr.column("x1") + tr.column("x2"))
     yc = 0.5 * (tr.column("y1") + tr.column("y2"))
     assert np.hypot(xc[-1] - 10.0, yc[-1] - 10.0) < 0.05  # ends at the goal
