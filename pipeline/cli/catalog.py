@@ -35,6 +35,9 @@ def _models() -> str:
         out.append(f"  coordinates: {', '.join(s.coordinate_names)}")
         out.append(f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
                    f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}")
+        if e.default_gains:  # they replace the formulations' defaults of the same name
+            out.append("  default gains (any formulation that has them): " + ", ".join(
+                f"{k} = {v:g}" for k, v in e.default_gains.items()))
         for p in s.parameters:
             if p.name.startswith("terrain_"):
                 continue
@@ -97,11 +100,24 @@ GAIN_DOCS = {  # the stabilization gains of the formulations (all rates, 1/s)
 }
 
 
+YUN_SARKAR_GAINS = {  # 3.17: sigma on H at velocity level, gamma on the whole set
+    "sigma": "holonomic at velocity level: Ḣ + σH = 0 (3.17)",
+    "gamma": "Baumgarte on the velocity-level set, holonomic ones included: "
+             "Ḧ + (σ+γ)Ḣ + γσH = 0, Ṅ + γN = 0 (0: the pure method)",
+}
+
+
 def _formulations() -> str:
     from dde.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 
     out = ["  (spec section formulation: {method: NAME, GAIN: value}; default: the model's "
-           "formulation; a model may set its own default gains, see dde list models)"]
+           "formulation)",
+           "  A gain's value: the spec's (formulation.GAIN), else the model's default gain of "
+           "that name (dde list models), else the formulation's default below; run.json "
+           "records each gain that acts, its value and where it came from "
+           "(formulation_gains). yun_sarkar's gamma acts on the holonomic constraints too: "
+           "with sigma = gamma = 5 (the pendulum's defaults) a holonomic system follows "
+           "H'' + 10 H' + 25 H = 0, exactly Baumgarte's alpha = beta = 5."]
     for name, fn in FORMULATIONS.items():
         d = FORMULATION_DOCS[name]
         first = (fn.build.__doc__ or "").strip().splitlines()[0]
@@ -111,6 +127,8 @@ def _formulations() -> str:
             out.append(f"    {'(no gains)':>18}")
         for gain, default in d["gains"].items():
             unit, what = GAIN_DOCS.get(gain, ("", ""))
+            if name == "yun_sarkar":
+                what = YUN_SARKAR_GAINS.get(gain, what)
             out.append(f"    {gain:>18} {'= ' + repr(default):<24} {unit:<10} {what}")
     return "\n".join(out)
 

@@ -149,9 +149,12 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     gains_default = default_gains(method)
     gains = {k: float(entry.default_gains.get(k, v)) for k, v in gains_default.items()}
     used = used_gains(method, bool(system.holonomic), bool(system.nonholonomic))
+    source = {k: (f"model default ({entry.name})" if k in entry.default_gains
+                  else f"formulation default ({method})") for k in gains}
     for k in ("alpha", "beta", "gamma", "sigma"):
         val = getattr(spec.formulation, k)
         if val is not None:
+            source[k] = "spec (formulation.{k})".format(k=k)
             if k not in gains:
                 errors.append(SpecError(f"formulation.{k}", f"not a gain of {method}", k,
                                         sorted(gains) or "none (it has no gains)"))
@@ -224,7 +227,12 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     # an edited ground.npy reruns, although its path in the spec is the same
     code = (entry.code_version() + _controller_code(kind) + simulation_code()
             + _terrain_code(terrain) + t_struct)
-    parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
+    gains_record = {k: {"value": gains[k], "from": source[k],
+                        "acts_on": gain_role(method, k) if k in used else
+                        "nothing here (the model has no constraint it stabilizes)"}
+                    for k in gains}
+    parts = {"gains_record": gains_record,
+             "entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start,
              "base_dir": base_dir}
@@ -249,6 +257,17 @@ _GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",
               "beta": "it stabilizes holonomic constraints",
               "sigma": "it stabilizes holonomic constraints",
               "gamma": "it stabilizes the velocity constraints"}
+
+
+def gain_role(method: str, gain: str) -> str:
+    """What a stabilization gain acts on in ``method`` (3.11-3.12, 3.17)."""
+    if method == "yun_sarkar":
+        return {"sigma": "holonomic constraints at velocity level, Ḣ + σH = 0 (3.17)",
+                "gamma": "the velocity-level set, holonomic ones included: Ḧ + (σ + γ)Ḣ "
+                         "+ γσH = 0 and Ṅ + γN = 0"}.get(gain, "")
+    return {"alpha": "holonomic constraints, Ḧ + 2αḢ + β²H = 0 (3.11)",
+            "beta": "holonomic constraints, Ḧ + 2αḢ + β²H = 0 (3.11)",
+            "gamma": "nonholonomic constraints, Ṅ + γN = 0 (3.12)"}.get(gain, "")
 
 
 def _suggest(name: str, valid: list[str]) -> str:
