@@ -6,7 +6,8 @@ outcome is made (an unknown verdict is an error, not a row in the report):
 - thesis entries: :data:`VERDICTS` (``reproduced``, ``reproduced in shape``, ``differs``,
   ``not a data figure``);
 - entries beyond the thesis (registry keys containing ``ext-``, or dde's own studies):
-  :data:`BEYOND_VERDICTS` (``target met``, ``target missed``, ``new result``).
+  :data:`BEYOND_VERDICTS` (``target met``, ``consistent with the target``,
+  ``target missed``, ``new result``).
 
 The definitions below are printed at the top of results/REPRODUCTION.md.
 """
@@ -32,7 +33,12 @@ VERDICTS: dict[str, str] = {
                          "the entry says what dde draws in its place",
 }
 BEYOND_VERDICTS: dict[str, str] = {
-    "target met": "a study beyond the thesis reached the target its issue states",
+    "target met": "a study beyond the thesis reached the target its issue states (a rate "
+                  "target: the lower end of its 95 % interval meets it)",
+    "consistent with the target": "a rate target that the measured rate meets but the lower "
+                                  "end of its 95 % interval does not: too few runs to decide; "
+                                  "the entry gives the interval and how many runs would "
+                                  "decide it",
     "target missed": "a study beyond the thesis did not reach the target its issue states; "
                      "the entry gives the measured value",
     "new result": "a study beyond the thesis with no stated target: reported, not judged",
@@ -60,7 +66,9 @@ class Outcome:
     ``verdict`` must be one of :data:`ALL_VERDICTS`. ``reproduced`` needs the
     ``tolerance`` it was judged with; ``differs`` needs a ``reason`` (and, where the
     difference is known, the ``errata`` heading of docs/errata.md that explains it);
-    ``not a data figure`` needs a ``reason`` saying what dde shows instead.
+    ``not a data figure`` needs a ``reason`` saying what dde shows instead. An entry
+    that states a ``tolerance`` is judged by it: ``reproduced`` when met, ``differs``
+    (with the reason) when missed, never ``reproduced in shape``.
     """
 
     files: list[Path]
@@ -80,6 +88,9 @@ class Outcome:
             raise ValueError("verdict 'reproduced' needs the tolerance it was judged with")
         if self.verdict in ("differs", "not a data figure") and not self.reason.strip():
             raise ValueError(f"verdict {self.verdict!r} needs a reason")
+        if self.tolerance.strip() and self.verdict not in ("reproduced", "differs"):
+            raise ValueError(f"an entry with a stated tolerance is 'reproduced' (met) or "
+                             f"'differs' (missed, with the reason), not {self.verdict!r}")
 
 
 @dataclass

@@ -276,9 +276,14 @@ def table_5_2(results: Path, out: Path) -> Outcome:
         [Comparison("uncorrected position error", "3.72 m", f"{fmt(eu, 3)} m"),
          Comparison("corrected position error", "0.168 m", f"{fmt(ec, 3)} m"),
          Comparison("orientation errors", "0.012 / 0.011 rad", f"{fmt(ou, 2)} / {fmt(oc, 2)} rad")],
-        verdict="reproduced" if close else ("reproduced in shape" if ok else "differs"),
+        verdict="reproduced" if close else "differs",
         tolerance="each position error within 10 % of the thesis'",
-        reason=("the errors depend on the calibrated half axle L (fig-sweep-sfeir-L: the "
+        errata="Values the thesis does not give (all assumed, marked in the specs and `dde "
+               "list models`)",
+        reason=("" if close else "the stated tolerance is missed"
+                + ("" if ok else " and the shape does not hold either (uncorrected > 1 m, "
+                   "corrected < 0.3 m and < 0.05 rad)") + ". ") + (
+                "The errors depend on the calibrated half axle L (fig-sweep-sfeir-L: the "
                 "corrected error falls from 2.5 m at L = 0.25 m to 0.03 m at 0.875 m), so a "
                 "match would not be a prediction. "
                 + ("" if close else f"At L = 0.675 m: uncorrected {eu:.2f} m against 3.72 m "

@@ -141,14 +141,17 @@ def fig_5_12(results: Path, out: Path) -> Outcome:
                     f"arrival t = {fmt(mt['t_arrival'], 4)} s, {fmt(err, 3)} m from the goal"),
          Comparison("heading at arrival", "0", f"{fmt(mt['arrival_theta'], 3)} rad"),
          Comparison("largest distance from the timed Dubins pose", "—", f"{fmt(dev, 3)} m")],
-        verdict="reproduced" if close else ("reproduced in shape" if ok else "differs"),
+        verdict="reproduced" if close else "differs",
         tolerance="distance from the goal within 10 % of the thesis' 0.913 m",
-        reason=(("the thesis' claim 'reaching the final point with high accuracy' holds, but "
-                 f"not its end point: {fmt(err, 3)} m from the goal against {fmt(thesis_err, 3)}"
-                 " m, because dde plans the durations on speeds and a turning radius measured "
-                 "on the model (the thesis' error came from its kinematic plan), with an "
-                 "assumed axle length and a changed k") if ok else
-                "the vehicle misses the goal by more than 1.5 m"),
+        errata="Section 5.2.3: the runs",
+        reason=("" if close else
+                (f"the stated tolerance is missed: {fmt(err, 3)} m from the goal against the "
+                 f"thesis' {fmt(thesis_err, 3)} m ({(err - thesis_err) / thesis_err:+.0%}). "
+                 + ("The thesis' claim 'reaching the final point with high accuracy' holds "
+                    "(closer than the thesis), because dde plans the durations on speeds and a "
+                    "turning radius measured on the model (the thesis' error came from its "
+                    "kinematic plan), with an assumed axle length and a changed k" if ok else
+                    "The vehicle misses the goal by more than 1.5 m"))),
         assumptions=ASSUMED_DUBINS,
     )
 

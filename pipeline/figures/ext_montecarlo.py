@@ -142,9 +142,48 @@ def _overall(rows: list[dict], loop: str) -> dict:
     return next(r for r in rows if r["loop"] == loop and r["field"] == "all")
 
 
-def _verdict(rows: list[dict]) -> tuple[bool, list[Comparison]]:
+def rate_verdict(k: int, n: int, target: float) -> str:
+    """The verdict of a success-rate target by the report's rule (docs/reproduction.md):
+    ``target met`` when the lower end of the rate's 95 % interval (Clopper–Pearson)
+    meets it, ``consistent with the target`` when the interval still reaches it,
+    ``target missed`` when its upper end is below it (or there are no runs)."""
+    lo, hi = clopper_pearson(k, n)
+    if n == 0 or hi < target:
+        return "target missed"
+    return "target met" if lo >= target else "consistent with the target"
+
+
+def runs_to_decide(k: int, n: int, target: float, limit: int = 100_000) -> int | None:
+    """How many runs at the measured rate k/n would decide the target: the smallest m ≥ n
+    whose interval (at m·k/n successes, rounded down) lies wholly on one side of it; None
+    for no runs, or beyond ``limit``. All succeeding against 95 %: 72."""
+    if n == 0:
+        return None
+    rate = k / n
+    low, high = n, None
+    m = n
+    while m <= limit:  # doubling, then bisection on the decided side
+        lo, hi = clopper_pearson(int(np.floor(rate * m + 1e-9)), m)
+        if lo >= target or hi < target:
+            high = m
+            break
+        low, m = m, 2 * m
+    if high is None:
+        return None
+    while high - low > 1:
+        mid = (low + high) // 2
+        lo, hi = clopper_pearson(int(np.floor(rate * mid + 1e-9)), mid)
+        if lo >= target or hi < target:
+            high = mid
+        else:
+            low = mid
+    lo, hi = clopper_pearson(int(np.floor(rate * low + 1e-9)), low)
+    return low if (lo >= target or hi < target) else high
+
+
+def _verdict(rows: list[dict]) -> tuple[str, list[Comparison]]:
     closed, opened = (_overall(rows, lab) for lab in LOOPS)
-    ok = bool(closed["success_rate"] >= SUCCESS_TARGET)
+    verdict = rate_verdict(int(closed["successes"]), int(closed["runs"]), SUCCESS_TARGET)
     comps = [
         Comparison("success rate (endpoint ≤ 0.2 m, no residual above max_residual)",
                    f"issue 19: ≥ {SUCCESS_TARGET:.0%} closed loop",
@@ -171,19 +210,28 @@ def _verdict(rows: list[dict]) -> tuple[bool, list[Comparison]]:
                    f"{fmt(opened['max_heading_error_median_rad'], 3)} / "
                    f"{fmt(opened['max_heading_error_max_rad'], 3)} rad"),
     ]
-    return ok, comps
+    return verdict, comps
 
 
-def _reason(ok: bool, rows: list[dict]) -> str:
+def _reason(verdict: str, rows: list[dict]) -> str:
     closed = _overall(rows, next(iter(LOOPS)))
-    if ok:
+    k, n = int(closed["successes"]), int(closed["runs"])
+    interval = (f"95 % interval of the rate {closed['success_rate_ci95_low']:.0%}–"
+                f"{closed['success_rate_ci95_high']:.0%}")
+    need = runs_to_decide(k, n, SUCCESS_TARGET)
+    decide = (f"; at this rate {need} runs would decide it" if need is not None else
+              "; at this rate (the target itself, or too close to it) no affordable number "
+              "of runs decides it")
+    if verdict == "target met":
         return ("beyond the thesis: Section 5.2 applies open-loop schedules only; measured on "
-                f"{closed['runs']} runs (95 % interval of the rate "
-                f"{closed['success_rate_ci95_low']:.0%}–{closed['success_rate_ci95_high']:.0%};"
-                " the 300-run study is experiments/sweeps/full/)")
-    return (f"closed-loop success {closed['successes']}/{closed['runs']} is below "
-            f"{SUCCESS_TARGET:.0%} (runs that end before their arrival, as with QUICK "
-            "horizons, have no endpoint and count as failures)")
+                f"{n} runs ({interval}, its lower end ≥ {SUCCESS_TARGET:.0%})")
+    if verdict == "consistent with the target":
+        return (f"consistent with the target on {n} runs: {k}/{n} succeeded, but the "
+                f"{interval} reaches below {SUCCESS_TARGET:.0%}{decide} (the 300-run study "
+                "is experiments/sweeps/full/)")
+    return (f"closed-loop success {k}/{n} is below {SUCCESS_TARGET:.0%} ({interval}; runs "
+            "that end before their arrival, as with QUICK horizons, have no endpoint and "
+            "count as failures)")
 
 
 @register("ext-montecarlo", "Beyond the thesis: Monte-Carlo study, random Dubins problems × "
@@ -202,10 +250,10 @@ def montecarlo_table(results: Path, out: Path) -> Outcome:
     table.to_csv(out / "ext-montecarlo.csv", index=False)
     md = to_markdown(table)
     (out / "ext-montecarlo.md").write_text(md + "\n")
-    ok, comps = _verdict(rows)
+    verdict, comps = _verdict(rows)
     return Outcome([out / "ext-montecarlo.csv", out / "ext-montecarlo.md"], comps,
-                   verdict="target met" if ok else "target missed",
-                   reason=_reason(ok, rows), assumptions=ASSUMED, table_md=md)
+                   verdict=verdict, reason=_reason(verdict, rows), assumptions=ASSUMED,
+                   table_md=md)
 
 
 def _ecdf(ax, values, color: str, lab: str) -> None:
@@ -252,6 +300,6 @@ def montecarlo_figure(results: Path, out: Path) -> Outcome:
     label(d, "d", "success rate (endpoint ≤ 0.2 m, no residual breach)", "rough field",
           "success rate [-]")
     f = save(fig, Path(out) / "fig-ext-montecarlo.png")
-    ok, comps = _verdict(rows)
-    return Outcome([f], comps, verdict="target met" if ok else "target missed",
-                   reason=_reason(ok, rows), assumptions=ASSUMED)
+    verdict, comps = _verdict(rows)
+    return Outcome([f], comps, verdict=verdict, reason=_reason(verdict, rows),
+                   assumptions=ASSUMED)

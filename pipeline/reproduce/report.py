@@ -142,7 +142,8 @@ def _beyond(items, results: Path, thesis_only: bool = False) -> list[str]:
     lines = ["", "## Beyond the thesis", "",
              "Studies the thesis does not make: every registry entry whose key contains "
              "`ext-`, and dde's own comparisons. Judged against the target their issue "
-             "states (target met / target missed), or reported as new results."]
+             "states (target met / consistent with the target / target missed), or reported "
+             "as new results."]
     if thesis_only:
         lines += ["", "The `ext-` studies were left out of this run (`dde reproduce "
                   "--thesis-only`, `make reproduce-thesis`): run `make reproduce` for them."]

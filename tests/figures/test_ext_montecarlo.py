@@ -56,23 +56,41 @@ def _write(results, name, df, max_residual=1e-2):
 
 
 def test_table_and_figure_judge_the_closed_loop_rate_against_95_percent(tmp_path):
+    """Issue 30: a rate target is met only when the lower end of its 95 % interval meets
+    it; 19/20 (95 %, interval 75-99.9 %) is only consistent with it, and the reason says
+    how many runs would decide it; 10/20 is missed."""
     results = tmp_path / "results"
-    _write(results, mc.CLOSED, _closed([0.02] * 19 + [0.5]))  # 95 %: met
+    _write(results, mc.CLOSED, _closed([0.02] * 19 + [0.5]))  # 95 %, but on 20 runs
     _write(results, mc.OPEN, _closed([2.0] * 20).rename(
         columns={"endpoint_error": "position_error"}))
     oc = mc.montecarlo_table(results, tmp_path / "tables")
-    assert oc.verdict == "target met"
+    assert oc.verdict == "consistent with the target"
+    assert "on 20 runs" in oc.reason and "75%–100%" in oc.reason
+    assert mc.runs_to_decide(19, 20, 0.95) is None  # the target rate itself: never decided
+    assert "no affordable number of runs decides it" in oc.reason
     table = pd.read_csv(tmp_path / "tables" / "ext-montecarlo.csv")
     assert list(table.columns) == mc.COLUMNS
     overall = table[table["field"] == "all"].set_index("loop")["success_rate"]
     assert overall.tolist() == [0.95, 0.0]
     fig = mc.montecarlo_figure(results, tmp_path / "figures")
-    assert fig.verdict == "target met" and fig.files[0].read_bytes()[:4] == b"\x89PNG"
-    # one more miss: 90 % < 95 %
+    assert fig.verdict == "consistent with the target"
+    assert fig.files[0].read_bytes()[:4] == b"\x89PNG"
     (results / mc.CLOSED / "sweep.csv").unlink()
-    _write_again = _closed([0.02] * 18 + [0.5, 0.5])
-    _write_again.to_csv(results / mc.CLOSED / "sweep.csv", index=False)
+    _closed([0.02] * 100).to_csv(results / mc.CLOSED / "sweep.csv", index=False)
+    assert mc.montecarlo_table(results, tmp_path / "tables").verdict == "target met"
+    (results / mc.CLOSED / "sweep.csv").unlink()
+    _closed([0.02] * 10 + [0.5] * 10).to_csv(results / mc.CLOSED / "sweep.csv", index=False)
     assert mc.montecarlo_table(results, tmp_path / "tables").verdict == "target missed"
+
+
+def test_the_runs_that_would_decide_a_rate_target():
+    assert mc.runs_to_decide(9, 9, 0.95) == 72  # 0.025^(1/n) >= 0.95 from n = 72
+    assert mc.rate_verdict(72, 72, 0.95) == "target met"
+    assert mc.rate_verdict(71, 71, 0.95) == "consistent with the target"
+    assert mc.rate_verdict(9, 9, 0.95) == "consistent with the target"  # 66-100 %
+    n = mc.runs_to_decide(8, 9, 0.95)  # 89 %: decided against the target
+    assert mc.clopper_pearson(int(8 / 9 * n), n)[1] < 0.95
+    assert mc.rate_verdict(0, 0, 0.95) == "target missed"
 
 
 def test_the_full_study_is_drawn_once_both_of_its_tables_exist(tmp_path):
@@ -80,8 +98,8 @@ def test_the_full_study_is_drawn_once_both_of_its_tables_exist(tmp_path):
     _write(results, mc.CLOSED, _closed([0.5] * 4))
     _write(results, mc.OPEN, _closed([0.5] * 4))
     assert mc.study_names(results) == mc.LOOPS
-    _write(results, mc.CLOSED + mc.FULL_SUFFIX, _closed([0.01] * 20))
+    _write(results, mc.CLOSED + mc.FULL_SUFFIX, _closed([0.01] * 80))
     assert mc.study_names(results) == mc.LOOPS  # one table of the two: not yet
-    _write(results, mc.OPEN + mc.FULL_SUFFIX, _closed([1.0] * 20))
+    _write(results, mc.OPEN + mc.FULL_SUFFIX, _closed([1.0] * 80))
     oc = mc.montecarlo_table(results, tmp_path / "tables")
-    assert oc.verdict == "target met" and "20 runs" in oc.reason
+    assert oc.verdict == "target met" and "80 runs" in oc.reason

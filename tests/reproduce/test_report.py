@@ -37,10 +37,19 @@ def test_reproduced_needs_a_tolerance_and_differs_a_reason():
     assert Outcome([], verdict="reproduced", tolerance="1e-6 m").verdict == "reproduced"
 
 
+def test_a_stated_tolerance_that_is_missed_is_differs():
+    """Issue 30: an entry judged by a tolerance is reproduced or differs, never 'in shape'."""
+    with pytest.raises(ValueError, match="stated tolerance"):
+        Outcome([], verdict="reproduced in shape", tolerance="within 10 %")
+    assert Outcome([], verdict="differs", tolerance="within 10 %",
+                   reason="-30 %").verdict == "differs"
+
+
 def test_the_vocabulary_is_the_issues():
     assert list(VERDICTS) == ["reproduced", "reproduced in shape", "differs",
                               "not a data figure"]
-    assert {"target met", "target missed"} <= set(BEYOND_VERDICTS)
+    assert {"target met", "consistent with the target", "target missed"} <= set(
+        BEYOND_VERDICTS)
 
 
 def _headings() -> set[str]:
