@@ -130,6 +130,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
     mf = {lab: _M(v[3]) for lab, v in field.items()}
     md = {lab: _M(v[3]) for lab, v in dub.items()}
     lqr = mb["LQR (τ_d, τ_α)"]
+    mean = "mean_heading_change_after_bump"
     dl, do = md["LQR (τ_d, τ_α), ρ 15 m"], md["open-loop schedule (thesis, ρ 12.5 m)"]
     d_max = float(np.max(np.abs(bump["LQR (τ_d, τ_α)"][0].column("d"))))
     ok = bool(abs(lqr["mean_heading_change_after_bump"]) <= HEADING_TARGET and d_max < 1.25
@@ -152,9 +153,9 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
                    "closed loop ≤ 0.005 rad",
                    f"LQR {fmt(lqr['mean_heading_change_after_bump'], 3)} rad (at the end "
                    f"{fmt(lqr['final_heading_change'], 3)} rad); open-loop correction "
-                   f"{fmt(mb['open-loop correction (thesis)']['mean_heading_change_after_bump'], 3)}"
+                   f"{fmt(mb['open-loop correction (thesis)'][mean], 3)}"
                    " rad; uncorrected "
-                   f"{fmt(mb['no correction (thesis law)']['mean_heading_change_after_bump'], 3)}"
+                   f"{fmt(mb['no correction (thesis law)'][mean], 3)}"
                    " rad"),
         Comparison("bump: lateral offset at the end", "—",
                    f"LQR {fmt(lqr['lateral_offset_final'], 3)} m; open-loop correction "
@@ -171,7 +172,7 @@ def fig_ext_rough_closed_loop(results: Path, out: Path) -> Outcome:
                    "open loop "
                    f"{fmt(mf['open loop, disk centred (thesis law)']['lateral_offset_final'], 3)}"
                    " m / "
-                   f"{fmt(mf['open loop, disk centred (thesis law)']['mean_heading_change_after_bump'], 3)}"
+                   f"{fmt(mf['open loop, disk centred (thesis law)'][mean], 3)}"
                    " rad"),
     ]
     reason = ("beyond the thesis: Section 5.2 applies open-loop schedules only"

@@ -154,7 +154,7 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     for k in ("alpha", "beta", "gamma", "sigma"):
         val = getattr(spec.formulation, k)
         if val is not None:
-            source[k] = "spec (formulation.{k})".format(k=k)
+            source[k] = f"spec (formulation.{k})"
             if k not in gains:
                 errors.append(SpecError(f"formulation.{k}", f"not a gain of {method}", k,
                                         sorted(gains) or "none (it has no gains)"))

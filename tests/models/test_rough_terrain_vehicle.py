@@ -376,7 +376,8 @@ def test_mirrored_bump_mirrors_heading(uncorrected):
     assert np.max(np.abs(tr1.column("r1") - tr2.column("r2"))) < 1e-6
     m1 = rv.metrics(tr1, b1.experiment.system_parameters())
     m2 = rv.metrics(tr2, b2.experiment.system_parameters())
-    assert m2["mean_heading_change_after_bump"] == pytest.approx(-m1["mean_heading_change_after_bump"], rel=1e-5)
+    key = "mean_heading_change_after_bump"
+    assert m2[key] == pytest.approx(-m1[key], rel=1e-5)
 
 
 def test_open_loop_correction_cancels_heading_change(uncorrected):
@@ -388,7 +389,8 @@ def test_open_loop_correction_cancels_heading_change(uncorrected):
     assert rep["corr_iterations"] >= 1 and rep["corr_cost"] < 0.1 * rep["corr_cost_uncorrected"]
     p = b.experiment.system_parameters()
     m0, m = rv.metrics(tr0, p), rv.metrics(tr, p)
-    assert abs(m["mean_heading_change_after_bump"]) <= 0.2 * abs(m0["mean_heading_change_after_bump"])
+    key = "mean_heading_change_after_bump"
+    assert abs(m[key]) <= 0.2 * abs(m0[key])
     assert abs(m["lateral_offset_final"]) < 0.5 * abs(m0["lateral_offset_final"])
     d = tr.reference["d_desired"]
     on = (tr.t > rep["corr_t_in"]) & (tr.t < rep["corr_t_out"])
