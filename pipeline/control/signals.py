@@ -65,6 +65,46 @@ def validate_signal(spec, path: str) -> dict:
     return out
 
 
+def signal_errors(spec, path: str) -> list[SpecError]:
+    """Every error of a signal spec (:func:`validate_signal` stops at the first): an
+    unknown type (with the closest one, whose keys are then checked), each unknown key
+    with the closest valid one, and each value that is not a finite number."""
+    import difflib
+
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return [] if math.isfinite(spec) else [SpecError(path, "must be finite", spec)]
+    if not isinstance(spec, dict):
+        return [SpecError(path, "must be a number or a mapping with a 'type'", spec)]
+    kind = spec.get("type", "constant")
+    out = []
+    if not isinstance(kind, str) or kind not in SIGNAL_TYPES:
+        close = difflib.get_close_matches(str(kind), list(SIGNAL_TYPES), n=1, cutoff=0.6)
+        out.append(SpecError(f"{path}.type", "unknown signal type" + (
+            f"; did you mean {close[0]!r}?" if close else ""), kind, sorted(SIGNAL_TYPES)))
+        if not close:
+            return out
+        kind = close[0]
+    keys = SIGNAL_TYPES[kind]
+    for key, value in spec.items():
+        if key == "type":
+            continue
+        if key not in keys:
+            close = difflib.get_close_matches(str(key), list(keys), n=1, cutoff=0.6)
+            out.append(SpecError(f"{path}.{key}", f"unknown key for a {kind} signal" + (
+                f"; did you mean {close[0]!r}?" if close else ""), key, sorted(keys)))
+        elif kind != "schedule":
+            try:
+                _check_number(value, f"{path}.{key}")
+            except SpecError as exc:
+                out.append(exc)
+    if not out and kind == "schedule":
+        try:
+            validate_signal(spec, path)
+        except SpecError as exc:
+            out.append(exc)
+    return out
+
+
 def _check_number(value, path: str) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SpecError(path, "must be a number", value)

@@ -10,7 +10,12 @@ from typing import Any
 import casadi as ca
 
 from dde.config import ComponentConfig, number, param, typed
-from dde.control.signals import signal_expression, signal_parameters, validate_signal
+from dde.control.signals import (
+    signal_errors,
+    signal_expression,
+    signal_parameters,
+    validate_signal,
+)
 from dde.controllers.base import Controller, _number, register_controller
 from dde.errors import SpecError
 
@@ -59,6 +64,8 @@ class PDController(Controller):
             if coord not in names.coordinates:
                 errors.append(SpecError(f"{lp}.coordinate", "unknown coordinate", coord,
                                         names.coordinates))
+            if "desired" in law:  # the set-point signal: every key (issue 30)
+                errors += signal_errors(law["desired"], f"{lp}.desired")
         return errors
 
     def __init__(self, spec: dict, fos, path: str = "controller", context: dict | None = None):

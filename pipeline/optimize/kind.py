@@ -93,6 +93,13 @@ class OptimizationKind:
     def validate_section(self, value: Any, path: str) -> OptimizeConfig:
         return validate_optimize(value, path)
 
+    # issue 30 (one-pass validation): the section's names against the model's, called by
+    # dde.run.assemble.resolve with the spec's other errors (nothing designed)
+    def check_names(self, cfg: OptimizeConfig, path: str, names, controller) -> list:
+        from dde.optimize.names import section_names
+
+        return section_names(cfg, path, names, controller)
+
     def quick(self, raw: dict, fraction: float = 0.25) -> dict:
         """The QUICK version (``make reproduce QUICK=1``): the section's own
         ``optimize.quick`` keys replace theirs; the horizon is kept (a shorter one would

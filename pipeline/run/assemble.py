@@ -21,7 +21,7 @@ from typing import Any
 
 from dde.analysis.kkt import preflight  # a model file's singular KKT matrix: exit 3
 from dde.controllers.base import CONTROLLERS, ModelNames, controller_type
-from dde.errors import SpecError, raise_all
+from dde.errors import SpecError, SpecErrors, raise_all
 from dde.identity import code_key, object_modules
 from dde.mechanics import derive, formulate
 from dde.models import MODELS, model_names
@@ -30,10 +30,10 @@ from dde.simulate import compiled
 from dde.simulate.closed_loop import ClosedLoop, close_loop
 from dde.simulate.experiment import Disturbance, Experiment
 from dde.simulate.integrators import SolverOptions
-from dde.spec import Spec, default_gains, limits, spec_hash, validate_structure
+from dde.spec import Spec, default_gains, limits, spec_hash
 from dde.spec.model_file import model_entry
-from dde.spec.schema import sort_errors
-from dde.terrain import terrain_from_spec
+from dde.spec.schema import sort_errors, validate_repairing
+from dde.terrain import TERRAINS, terrain_from_spec
 
 _SYSTEMS: dict[str, Any] = {}
 _LOOPS: dict[str, ClosedLoop] = {}
@@ -95,10 +95,25 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     ``base_dir``: the folder the spec's relative file names are read from (its file's
     folder; the working directory when None)."""
     t_start = time.perf_counter()
-    spec = validate_structure(raw)
-    limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
-    cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
-    errors: list[SpecError] = []  # every error of the sections below, in one pass
+    # every layer's errors in one pass (dde validate): the schema's first, then those of
+    # the registries, parameters, terrain, controller and names, checked on the spec with
+    # the schema's offending values removed (validate_repairing) and reported unless they
+    # lie at or below a repaired field
+    spec, schema_errors, repaired = validate_repairing(raw)
+    if spec is None:
+        raise_all(sort_errors(schema_errors, raw))
+    errors: list[SpecError] = []  # every error of the layers below, in one pass
+
+    def finish(found: list[SpecError]) -> None:
+        raise_all(sort_errors(schema_errors + suggested(after_repair(found, repaired)), raw))
+
+    cells = 0
+    for check in (lambda: limits.check_horizon(spec),  # output samples, gain schedule
+                  lambda: limits.check_heightmaps(spec)):  # heightmap cells, from headers
+        try:
+            cells = check() or cells
+        except SpecError as exc:
+            errors.append(exc)
     try:  # a registered model, or a model file / inline define (pipeline/spec/model_file.py)
         entry = model_entry(spec.model, spec.limits, base_dir)
     except KeyError:
@@ -116,11 +131,16 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
                 check()
             except SpecError as exc:
                 errors.append(exc)
-        raise_all(sort_errors(errors, raw))
+        finish(errors)
+    except SpecError as exc:  # a model file's own errors, with the rest of the spec's
+        errors.append(exc)
+        finish(errors)
     try:
         terrain = _terrain(entry, spec)
     except SpecError as exc:  # reported with the others; flat ground to check them on
         errors.append(exc)
+        errors += _as_suggested(spec.terrain, exc, "terrain", TERRAINS,
+                                lambda s: terrain_from_spec(s, "terrain"))
         terrain = terrain_from_spec({"type": "flat"}) if entry.uses_terrain else None
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
@@ -170,10 +190,16 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
 
     # controller type (its design happens in phase 2)
     ctrl_spec = spec.controller or {"type": "constant"}
+    names_spec = ctrl_spec  # the section whose names are checked (a misspelt type: as meant)
     try:
         kind = controller_type(ctrl_spec, "controller")
     except SpecError as exc:
         errors.append(exc)
+        meant = _suggested_type(ctrl_spec, exc, "controller", CONTROLLERS)
+        if meant is not None:
+            names_spec = {**ctrl_spec, "type": meant}
+            errors += _as_suggested(ctrl_spec, exc, "controller", CONTROLLERS,
+                                    lambda s: controller_type(s, "controller"))
 
     # initial state and disturbances
     coords = system.coordinate_names
@@ -198,7 +224,7 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
                                     f"only lambda_dot has multiplier states, not {method}"))
         elif len(lam0) != n_extra:
             errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
-    errors += _controller_names(ctrl_spec, ModelNames(names, system.input_names, coords),
+    errors += _controller_names(names_spec, ModelNames(names, system.input_names, coords),
                                 {e.path for e in errors})
     disturbances = []
     for i, d in enumerate(spec.disturbances):
@@ -211,7 +237,9 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
         disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
     if spec.horizon.dt > spec.horizon.t_end:
         errors.append(SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt))
-    raise_all(sort_errors(errors, raw))
+    errors += _kind_names(spec, ModelNames(names, system.input_names, coords), ctrl_spec)
+    if errors or schema_errors:
+        finish(errors)
     has_constraints = bool(system.holonomic or system.nonholonomic)
     rates = {k: v for k, v in gains.items() if v > 0} if has_constraints else {}
     top = max(rates, key=rates.get) if rates else ""
@@ -237,6 +265,80 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start,
              "base_dir": base_dir}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _suggested_type(section, exc: SpecError, path: str, registry) -> str | None:
+    """The registered type a misspelt ``<path>.type`` was meant to be (the closest name),
+    when ``exc`` reports it unknown; else None."""
+    import difflib
+
+    flat = exc.errors if isinstance(exc, SpecErrors) else [exc]
+    if not isinstance(section, dict) or not any(e.path == f"{path}.type" for e in flat):
+        return None
+    kind = section.get("type")
+    if not isinstance(kind, str) or kind in registry:
+        return None
+    close = difflib.get_close_matches(kind, registry.names(), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def _as_suggested(section, exc: SpecError, path: str, registry, check) -> list[SpecError]:
+    """The other errors of a section whose type is misspelt, checked as the type it was
+    meant to be (``type: sinusoidal`` → the keys of ``sinusoid``: ``wavelenght``), so that
+    fixing the type reveals nothing new; its ``type`` error itself is reported already."""
+    meant = _suggested_type(section, exc, path, registry)
+    if meant is None:
+        return []
+    try:
+        check({**section, "type": meant})
+    except SpecError as again:
+        flat = again.errors if isinstance(again, SpecErrors) else [again]
+        return [e for e in flat if e.path != f"{path}.type"]
+    return []
+
+
+def after_repair(errors: list[SpecError], repaired: list[str]) -> list[SpecError]:
+    """The errors of the layers after the schema that are not consequences of a repaired
+    field (:func:`dde.spec.schema.validate_repairing`): none at or below a repaired path,
+    and none in the section of a repaired ``type`` or ``method`` (its keys were checked
+    against a default that the spec did not choose)."""
+    roots = list(repaired) + [r.rsplit(".", 1)[0] for r in repaired
+                              if r.endswith((".type", ".method")) and "." in r]
+    flat: list[SpecError] = []
+    for e in errors:
+        flat += e.errors if isinstance(e, SpecErrors) else [e]
+    return [e for e in flat if not any(
+        (e.path or "") == r or (e.path or "").startswith((f"{r}.", f"{r}[")) for r in roots)]
+
+
+def suggested(errors: list[SpecError]) -> list[SpecError]:
+    """Each error naming an unknown name with its valid ones gets the closest valid name
+    ("did you mean 'slope'?") when it has none yet."""
+    out = []
+    for e in errors:
+        valid = e.valid if isinstance(e.valid, (list, tuple)) else None
+        name = e.value if isinstance(e.value, str) else None
+        if valid and name is not None and "did you mean" not in e.message and name not in valid:
+            hint = _suggest(name, [str(v) for v in valid])
+            if hint:
+                e = SpecError(e.path, e.message + hint, e.value, e.valid)
+        out.append(e)
+    return out
+
+
+def _kind_names(spec: Spec, names: ModelNames, ctrl_spec) -> list[SpecError]:
+    """The names a run kind's section uses, checked against the model's (``optimize:``:
+    its decision signals, terminal states, bounds), cheaply: each kind with a
+    ``check_names(value, path, names, controller)`` method reports its own."""
+    from dde.spec.kinds import sections
+
+    out: list[SpecError] = []
+    for key, value in spec.kind_sections.items():
+        kind = sections().get(key)
+        check = getattr(kind, "check_names", None)
+        if check is not None:
+            out += list(check(value, key, names, ctrl_spec))
+    return out
 
 
 def _controller_names(ctrl_spec, names: ModelNames, seen: set) -> list[SpecError]:
@@ -271,9 +373,11 @@ def gain_role(method: str, gain: str) -> str:
 
 
 def _suggest(name: str, valid: list[str]) -> str:
+    """"; did you mean 'x'?" for the closest valid name (case first: ``X`` is ``x``)."""
     import difflib
 
-    close = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
+    same_case = [v for v in valid if v.lower() == str(name).lower()]
+    close = same_case or difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else ""
 
 

@@ -243,6 +243,108 @@ def validate_structure(data: dict) -> Spec:
     raise AssertionError("unreachable")  # pragma: no cover
 
 
+# values a required field takes while the rest of a spec with schema errors is checked
+# (validate_repairing): any valid value does, since every error at or below a repaired
+# path is the schema's to report
+_PLACEHOLDERS = {"name": "spec", "horizon": {"t_end": 1.0}, "horizon.t_end": 1.0,
+                 "disturbances[].t": 0.0, "disturbances[].state": "?",
+                 "disturbances[].impulse": 0.0}
+
+
+def _split(path: str) -> list[str | int]:
+    import re
+
+    return [int(i) if i else n for n, i in re.findall(r"\.?([^.\[\]]+)|\[(\d+)\]", path)]
+
+
+def _generic(path: str) -> str:
+    import re
+
+    return re.sub(r"\[\d+\]", "[]", path)
+
+
+def _repair(data: Any, path: str) -> bool:
+    """Remove the value at ``path`` from ``data`` (in place), or put a placeholder where
+    the field is required; False if the path does not name a value of ``data``."""
+    parts = _split(path)
+    if not parts:
+        return False
+    node = data
+    for part in parts[:-1]:
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                return False
+        elif not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    last = parts[-1]
+    placeholder = _PLACEHOLDERS.get(_generic(path))
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            return False
+        if placeholder is None:
+            return False  # a list element: its index must stay; not repaired
+        node[last] = placeholder
+        return True
+    if not isinstance(node, dict):
+        return False
+    if placeholder is not None:
+        node[last] = copy_value(placeholder)
+    elif last in node:
+        del node[last]
+    else:
+        return False
+    return True
+
+
+def copy_value(v: Any) -> Any:
+    import copy
+
+    return copy.deepcopy(v)
+
+
+def validate_repairing(data: dict) -> tuple[Spec | None, list[SpecError], list[str]]:
+    """:func:`validate_structure`, collecting instead of raising: the validated spec, the
+    schema's errors and the paths repaired to get it. When the schema finds errors, each
+    offending value is removed (its default applies) or given a placeholder (a required
+    field), and the spec validated again, so that the checks after the schema
+    (registries, model parameters, terrain and controller keys, signals, names) run on the
+    rest of it in the same pass (``dde validate``: every error of every layer at once).
+    The spec is None when the repair does not reach a valid spec (then only the schema's
+    errors are known)."""
+    import copy
+
+    try:
+        return validate_structure(data), [], []
+    except SpecError as exc:
+        errors = list(getattr(exc, "errors", [exc]))
+    if not isinstance(data, dict):
+        return None, errors, []
+    work = copy.deepcopy(data)
+    repaired: list[str] = []
+    pending = list(errors)
+    for _ in range(4):  # a removed required key is missing next time: its placeholder
+        for e in pending:
+            if e.path and e.path not in repaired and _repair(work, e.path):
+                repaired.append(e.path)
+        try:
+            return validate_structure(work), errors, repaired
+        except SpecError as exc:
+            again = list(getattr(exc, "errors", [exc]))
+        pending = [e for e in again if e.path not in repaired]
+        if not pending:
+            break
+        known = {e.path for e in errors}
+        errors += [e for e in pending if e.path not in known and not _under(e.path, repaired)
+                   and e.message != "Field required"]
+    return None, errors, repaired
+
+
+def _under(path: str, roots: list[str]) -> bool:
+    """Whether ``path`` is one of ``roots`` or inside one (``a.b`` is inside ``a``)."""
+    return any(path == r or path.startswith((f"{r}.", f"{r}[")) for r in roots)
+
+
 def file_order(data: Any, path: str) -> tuple:
     """A sort key placing ``path`` (``solver.method``, ``disturbances[1].t``) where it
     stands in the spec ``data`` (keys in the order written; unknown ones last)."""
@@ -318,6 +420,14 @@ def _spec_error(err: dict, path: str) -> SpecError:
     elif err["type"] == "literal_error":
         msg = "not one of the valid choices"  # listed once, below
         valid = err.get("ctx", {}).get("expected")
+    elif err["type"] in ("float_type", "float_parsing", "int_type", "int_parsing") and \
+            isinstance(err.get("input"), str):
+        import re
+
+        number = re.match(r"^\s*([-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*\S", err["input"])
+        if number:  # "150 N/m", "20 s": a number with its unit
+            msg = (f"must be a plain number: units are implied (write {number.group(1)}; "
+                   "dde list models and dde list terrains give each unit)")
     value = short(err.get("input")) if err["type"] != "missing" else None
     return SpecError(path, msg, value, valid)
 

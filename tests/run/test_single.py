@@ -204,7 +204,7 @@ def _explode_hdf5(monkeypatch, exc: BaseException):
 def _explode_summary(monkeypatch, exc: BaseException):
     calls = []
 
-    def half_written(folder, rows, units=None):
+    def half_written(folder, rows, units=None, notes=None):
         calls.append(Path(folder))
         (Path(folder) / "summary.csv").write_text("name,spec_hash\n")
         raise exc
