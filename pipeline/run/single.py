@@ -131,8 +131,7 @@ KIND = SimulationKind()
 
 def expectations(built: Built) -> dict:
     """``outputs.expect`` as plain data: metric → upper bound, or {min, max}."""
-    return {k: (v if isinstance(v, (int, float)) else v.model_dump(exclude_none=True))
-            for k, v in built.spec.outputs.expect.items()}
+    return dict(built.spec.outputs.expect)
 
 
 def structure_key(built: Built) -> tuple:

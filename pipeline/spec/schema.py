@@ -116,19 +116,25 @@ class SolverSection(_Section):
         return v
 
 
-class ExpectBound(_Section):
-    """An expectation on one summary metric: its lower and/or upper bound."""
+def _expectation(name: str, bound: Any) -> float | dict[str, float]:
+    """One ``outputs.expect`` entry: a number (the upper bound) or {min, max}."""
+    def number(v: Any, what: str) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{name}: {what} must be a number (got {v!r})")
+        return float(v)
 
-    min: float | None = None
-    max: float | None = None
-
-    @model_validator(mode="after")
-    def _a_bound(self) -> ExpectBound:
-        if self.min is None and self.max is None:
-            raise ValueError("give min, max or both")
-        if self.min is not None and self.max is not None and self.min > self.max:
-            raise ValueError("min is above max")
-        return self
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{name!r}: a summary metric's name")
+    if not isinstance(bound, dict):
+        return number(bound, "the upper bound")
+    unknown = sorted(set(bound) - {"min", "max"})
+    if unknown or not bound:
+        raise ValueError(f"{name}: give a number (the upper bound) or {{min, max}}"
+                         + (f", not {', '.join(map(str, unknown))}" if unknown else ""))
+    out = {k: number(v, k) for k, v in bound.items()}
+    if "min" in out and "max" in out and out["min"] > out["max"]:
+        raise ValueError(f"{name}: min {out['min']:g} is above max {out['max']:g}")
+    return out
 
 
 class OutputsSection(_Section):
@@ -138,7 +144,12 @@ class OutputsSection(_Section):
     # expectations on the summary row (metric → upper bound, or {min, max}): a missed
     # one is exit 3 (docs/output-format.md, "Expectations"); not part of the run, so not
     # of its dump (they are checked again against the summary of an up-to-date result)
-    expect: dict[str, float | ExpectBound] = Field(default_factory=dict, exclude=True)
+    expect: dict[str, Any] = Field(default_factory=dict, exclude=True)
+
+    @field_validator("expect")
+    @classmethod
+    def _expectations(cls, v: dict[str, Any]) -> dict[str, Any]:
+        return {k: _expectation(k, b) for k, b in v.items()}
 
 
 class Spec(_Section):
