@@ -262,7 +262,8 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
 class ExpectationMissed(SimulationFailure):
     """A complete, published result that misses the spec's ``outputs.expect`` (or, with
     ``--strict``, has warnings): exit 3, for sweeps and CI (docs/output-format.md,
-    "Expectations"). The result stays where it was published."""
+    "Warnings and expectations"). The result stays where it was published (``partial``
+    names its folder: a sweep's table keeps its row, with status failed)."""
 
 
 def _judge(job: Job, record: Mapping[str, Any], row: Mapping[str, Any] | None,
@@ -282,9 +283,10 @@ def _judge(job: Job, record: Mapping[str, Any], row: Mapping[str, Any] | None,
     if missed or warnings:
         parts = ([f"expectations missed: {'; '.join(missed)}"] if missed else []) + (
             [f"warnings (--strict): {'; '.join(warnings)}"] if warnings else [])
+        # ``partial`` is the published (complete) result's folder: a sweep reads its row
         raise ExpectationMissed(f"{job.name}: {' | '.join(parts)} (the result is in "
                                 f"{folder})", {"missed": missed, "warnings": warnings,
-                                               "folder": str(folder)})
+                                               "folder": str(folder)}, partial=folder)
 
 
 def _follow(outcome: Outcome, staged: Path, published: Path) -> None:

@@ -620,3 +620,22 @@ def test_monte_carlo_over_random_fields_is_one_structure_and_identical_on_dask(t
     ta = read_table(local.folder)
     r_max = ta["r_max"].tolist()
     assert len(set(r_max)) == 3  # three different grounds under the same wheel
+
+
+def test_a_missed_expectation_fails_its_point_and_keeps_its_row(tmp_path):
+    """Issue 30: outputs.expect turns a point that misses it into status failed (the
+    sweep exits 3), with its result published and its summary row in the table."""
+    from typer.testing import CliRunner
+
+    from dde.cli.main import app
+
+    path = write_spec(tmp_path, {"name": "expects", "parameters": {
+        "model.params.k": [100.0, 400.0]}},
+        outputs={"rerun": False, "expect": {"r_min": {"min": 0.93}}})
+    res = CliRunner().invoke(app, ["sweep", str(path), "--results", str(tmp_path), "-q",
+                                   "-j", "1"])
+    assert res.exit_code == 3, res.output
+    df = read_table(tmp_path / "expects")
+    assert df["status"].tolist() == ["failed", "ok"]
+    assert "expectations missed: r_min" in df["error"][0]
+    assert df["complete"].tolist() == [True, True] and df["r_min"][0] < 0.93
