@@ -14,6 +14,7 @@ from typing import Annotated
 
 import typer
 
+from dde.cli import vocabulary as _vocab  # one option vocabulary across commands
 from dde.errors import SpecError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -54,8 +55,6 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
 
-# --- issue 33: one option vocabulary (pipeline/cli/vocabulary.py) ---------------------
-from dde.cli import vocabulary as _vocab  # noqa: E402
 
 
 @app.command()
@@ -67,6 +66,9 @@ def run(
     recording: _vocab.Recording = None,
     force: Annotated[bool, typer.Option(help="run again even if up to date")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="exit 3 if the run has warnings (closed-loop sanity: run.json "
+        "'warnings'); a missed outputs.expect is exit 3 always")] = False,
     no_rerun: _vocab.NoRerun = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
@@ -91,9 +93,22 @@ def run(
                  *(["--results", str(results)] if str(results) != "results" else []),
                  *({True: ["--recording"], False: ["--no-recording"]}.get(recording, [])),
                  *(["--force"] if force else []),
-                 *(["-q"] if quiet else [])]  # in-process: the command it stands for
-        launch(spec, overrides or [], out, force, recording, quiet, asked, results=results)
-# --- end issue 33 ----------------------------------------------------------------------
+                 *(["-q"] if quiet else []),
+                 *(["--strict"] if strict else [])]  # in-process: the command it stands for
+        _judged(lambda: launch(spec, overrides or [], out, force, recording, quiet, asked,
+                               results=results, strict=strict))
+
+
+def _judged(start) -> None:
+    """Run ``start()``; a result that misses its spec's ``outputs.expect`` (or has warnings
+    under ``--strict``) is exit 3 with what was missed (the result itself is published)."""
+    from dde.run.job import ExpectationMissed
+
+    try:
+        start()
+    except ExpectationMissed as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(3) from None
 
 
 @app.command()

@@ -10,8 +10,12 @@ from dde.simulate.trajectory import Trajectory
 
 
 def tracking_errors(traj: Trajectory) -> dict[str, float]:
-    """max and RMS of (state − desired) for every ``<state>_desired`` reference."""
+    """For every ``<state>_desired`` reference: ``max_err_<state>``, the largest
+    |state − desired| on the output samples, and ``rms_err_<state>``, its root mean square
+    over time, √(∫ (state − desired)² dt / T) (the integrator's quadrature:
+    docs/output-format.md, "Integrals")."""
     out = {}
+    span = float(traj.t[-1] - traj.t[0]) if len(traj.t) else 0.0
     for name in traj.reference:
         if not name.endswith("_desired"):
             continue
@@ -19,8 +23,21 @@ def tracking_errors(traj: Trajectory) -> dict[str, float]:
         if state in traj.state_names:
             err = traj.column(state) - traj.reference[name]
             out[f"max_err_{state}"] = float(np.max(np.abs(err)))
-            out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
+            if span > 0:
+                sq = traj.integral(f"sq_err_{state}", lambda err=err: err**2)
+                out[f"rms_err_{state}"] = float(np.sqrt(max(sq, 0.0) / span))
+            else:
+                out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
     return out
+
+
+def efforts(traj: Trajectory) -> dict[str, float]:
+    """``effort_<input>`` = ∫ u² dt over the run for every input (the integrator's
+    quadrature; docs/output-format.md, "Integrals")."""
+    if not len(traj.t):
+        return {}
+    return {f"effort_{n}": traj.integral(f"effort_{n}", lambda j=j: traj.inputs[:, j] ** 2)
+            for j, n in enumerate(traj.input_names)}
 
 
 class SummaryChecks:
@@ -75,6 +92,7 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         if key in checks.values:
             row[key] = checks.values[key]
     row.update(tracking_errors(traj))
+    row.update(efforts(traj))
     row.update(extra or {})
     row["wall_s"] = float(traj.stats.get("wall_s", float("nan")))
     row["nfev"] = int(traj.stats.get("nfev", 0))
@@ -103,20 +121,22 @@ def summary_from_csv(source) -> dict | None:
     return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
 
 
-def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None) -> None:
+def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None,
+                  notes: dict[str, list[str]] | None = None) -> None:
     """summary.csv (one wide row per run, for machines) and summary.md (for people).
 
     A one-run summary.md is a vertical table grouped by kind (run, constraints and
     energy, tracking, model metrics, solver, final state, timings); several runs stay one
     row each. Timings (:func:`is_timing`) are their own block in both: the last table of
     summary.md, the last columns of summary.csv.
+    ``notes``: sections of lines shown first (a run's warnings, its expectations).
     """
     # the timings (is_timing) as the table's last block of columns, after every result
     rows = [{**{k: v for k, v in r.items() if not is_timing(k)},
              **{k: v for k, v in r.items() if is_timing(k)}} for r in rows]
     write_csv(folder / "summary.csv", rows)
     if len(rows) == 1:
-        md = run_markdown(rows[0], units)
+        md = run_markdown(rows[0], units, notes)
     else:
         import pandas as pd
 
@@ -150,7 +170,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
             w.writerow([_csv_cell(r.get(c)) for c in cols])
 
 
-RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
+RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash", "warnings")
 CHECK_KEYS = ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error")
 SOLVER_KEYS = ("nfev", "nsteps")
 TIMING_KEYS = ("wall_s", "solve_s")
@@ -174,8 +194,10 @@ CHECK_DOCS = {
 }
 
 
-def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
-    """One run's summary as grouped two-column Markdown tables."""
+def run_markdown(row: dict, units: dict[str, str] | None = None,
+                 notes: dict[str, list[str]] | None = None) -> str:
+    """One run's summary as grouped two-column Markdown tables, after its ``notes``
+    (title → lines: warnings, expectations), where there are any."""
     units = units or {}
     tracking = [k for k in row if k.startswith(("max_err_", "rms_err_"))]
     # the final state: ``final_<state>`` of the states named in ``units`` (a model metric
@@ -201,6 +223,9 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
         return f"{name} ({units[name]})" if units.get(name) else name
 
     lines = [f"# {row.get('name', 'run')}: summary"]
+    for title, items in (notes or {}).items():
+        if items:
+            lines += ["", f"## {title}", "", *(f"- {_cell(i)}" for i in items)]
     lines += table("Run", RUN_KEYS)
     lines += table("Constraints and energy", CHECK_KEYS,
                    doc=lambda k: f"{k}: {CHECK_DOCS[k]}")

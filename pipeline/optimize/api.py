@@ -13,8 +13,6 @@ from dde.errors import SpecError
 from dde.run.api import Result, SpecLike, _override_items, _raw, _spec_folder, _summary
 
 
-# --- issue 33: dde.optimize returns a Result like dde.run (frame, to_xarray, plot of the
-# replay; summary; spec_hash), with the optimizer's record ``info`` (optimize.json) -------
 @dataclass
 class OptimizeResult(Result):
     """A finished (or up-to-date) optimization: a :class:`~dde.run.api.Result` of its
@@ -31,7 +29,6 @@ class OptimizeResult(Result):
     @property
     def key(self) -> str:
         return self.spec_hash
-# --- end issue 33 -----------------------------------------------------------------------
 
     def replay(self):
         """The replay's :class:`~dde.run.api.Result` (``<folder>/replay``)."""
