@@ -16,6 +16,7 @@ from typing import Annotated
 
 import typer
 
+from dde.cli import vocabulary as _vocab  # one option vocabulary across commands
 from dde.errors import SpecError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -56,15 +57,21 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
 
+
+
 @app.command()
 def run(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
     overrides: Overrides = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
-                                             "or results/<name>+<hash> with -s)")] = None,
-    no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
-    force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    out: _vocab.Out = None,
+    results: _vocab.Results = Path("results"),
+    recording: _vocab.Recording = None,
+    force: Annotated[bool, typer.Option(help="run again even if up to date")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="exit 3 if the run has warnings (closed-loop sanity: run.json "
+        "'warnings'); a missed outputs.expect is exit 3 always")] = False,
+    no_rerun: _vocab.NoRerun = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
 
@@ -81,12 +88,29 @@ def run(
 
     if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
         single.STARTUP_S = single.process_age()  # interpreter start-up and imports
-    asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
-             *(["--out", str(out)] if out is not None else []),
-             *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
-             *(["-q"] if quiet else [])]  # in-process: the command it stands for
     with exit_codes("simulation failed", partial="partial trajectory"):
-        launch(spec, overrides or [], out, force, False if no_rerun else None, quiet, asked)
+        recording = _vocab.recording_choice(recording, no_rerun, "--no-rerun", False)
+        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+                 *(["--out", str(out)] if out is not None else []),
+                 *(["--results", str(results)] if str(results) != "results" else []),
+                 *({True: ["--recording"], False: ["--no-recording"]}.get(recording, [])),
+                 *(["--force"] if force else []),
+                 *(["-q"] if quiet else []),
+                 *(["--strict"] if strict else [])]  # in-process: the command it stands for
+        _judged(lambda: launch(spec, overrides or [], out, force, recording, quiet, asked,
+                               results=results, strict=strict))
+
+
+def _judged(start) -> None:
+    """Run ``start()``; a result that misses its spec's ``outputs.expect`` (or has warnings
+    under ``--strict``) is exit 3 with what was missed (the result itself is published)."""
+    from dde.run.job import ExpectationMissed
+
+    try:
+        start()
+    except ExpectationMissed as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(3) from None
 
 
 @app.command()
@@ -270,6 +294,8 @@ def _register_optimize_command() -> None:  # dde optimize (pipeline/cli/optimize
 
 
 _register_optimize_command()
+app.add_typer(__import__("dde.cli.model", fromlist=["APP"]).APP)  # new, check, linearize
+app.add_typer(__import__("dde.cli.runs", fromlist=["APP"]).APP)  # runs, runs diff (issue 33)
 
 
 def main() -> None:  # pragma: no cover
@@ -311,6 +337,8 @@ def main() -> None:  # pragma: no cover
             raise SystemExit(options.EXIT_ENVIRONMENT) from None
         _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
         raise SystemExit(1) from None
+    finally:  # main() called in-process (a test): later in-process commands are not it
+        _CONSOLE[0] = launch.CONSOLE[0] = False
 
 
 def _exit_now(code) -> None:

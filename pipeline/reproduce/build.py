@@ -326,6 +326,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     from rich.progress import Progress
 
     from dde.figures import REGISTRY
+    from dde.figures.style import figure_formats
     from dde.io.store import load_json_capped, write_file
     from dde.reproduce.report import Failure
 
@@ -340,6 +341,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
         for key, entry in entries:
             bar.update(job, description=f"figures and tables: drawing {key}")
             ikey = _input_key(entry, results)
+            if ikey and figure_formats():  # vector copies asked for: drawn once with them
+                ikey = f"{ikey}+{','.join(figure_formats())}"
             old = stamps.get(key)
             oc = None
             if ikey and old and old["key"] == ikey and all(Path(f).exists()

@@ -75,6 +75,7 @@ class JobOptions:
     recording: bool | None = None
     base_dir: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    strict: bool = False  # a result with warnings is exit 3 (dde run --strict)
 
 
 @dataclass
@@ -102,6 +103,7 @@ class Job:
     recompiles: bool = False
     progress_total: float | None = None
     resolved: dict = field(default_factory=dict)
+    expect: Mapping[str, Any] = field(default_factory=dict)  # summary metric → bound
 
 
 @dataclass
@@ -228,8 +230,10 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                                            canonical=canonical_only)
 
     def skipped() -> RunResult:
-        return RunResult(job.name, folder, job.key, True, job.kind.name,
-                         record=read_record(folder))
+        res = RunResult(job.name, folder, job.key, True, job.kind.name,
+                        record=read_record(folder))
+        _judge(job, res.record or {}, None, folder)
+        return res
 
     if up_to_date():  # read only: an up-to-date result needs no design and no lock
         return skipped()
@@ -248,6 +252,8 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                       "canonical": bool(canonical and outcome.complete)}
             if outcome.complete:
                 record = publish(tmp, folder, record)
+                _follow(outcome, tmp, folder)
+                _judge(job, record, outcome.row, folder)
                 return RunResult(job.name, folder, job.key, False, job.kind.name,
                                  outcome.row, record, outcome.trajectory)
             failed: Path | None = folder.parent / f"{folder.name}-failed"
@@ -256,6 +262,7 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                 check_destination(failed, field_name, name=job.name, failed=True)
                 with destination_lock(failed, field_name):
                     publish(tmp, failed, record)
+                _follow(outcome, tmp, failed)
             except (SpecError, EnvironmentFailure) as exc:
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
@@ -350,6 +357,44 @@ class _Watchdog:
         with contextlib.suppress(ValueError, OSError):
             signal.set_wakeup_fd(self.previous)
         self.close_fds()
+
+
+class ExpectationMissed(SimulationFailure):
+    """A complete, published result that misses the spec's ``outputs.expect`` (or, with
+    ``--strict``, has warnings): exit 3, for sweeps and CI (docs/output-format.md,
+    "Warnings and expectations"). The result stays where it was published (``partial``
+    names its folder: a sweep's table keeps its row, with status failed)."""
+
+
+def _judge(job: Job, record: Mapping[str, Any], row: Mapping[str, Any] | None,
+           folder: Path) -> None:
+    """Raise :class:`ExpectationMissed` when the result misses ``job.expect`` (checked
+    against its summary row: a fresh run's, or an up-to-date result's summary.csv) or,
+    with ``job.options.strict``, when its record has warnings."""
+    missed: list[str] = []
+    if job.expect:
+        from dde.io.summary import read_summary
+        from dde.run.sanity import expectation_results
+
+        row = row if row is not None else (read_summary(folder) or {})
+        missed = expectation_results(dict(row), dict(job.expect))[1]
+    warnings = [w.get("message", str(w)) if isinstance(w, Mapping) else str(w)
+                for w in (record.get("warnings") or [])] if job.options.strict else []
+    if missed or warnings:
+        parts = ([f"expectations missed: {'; '.join(missed)}"] if missed else []) + (
+            [f"warnings (--strict): {'; '.join(warnings)}"] if warnings else [])
+        # ``partial`` is the published (complete) result's folder: a sweep reads its row
+        raise ExpectationMissed(f"{job.name}: {' | '.join(parts)} (the result is in "
+                                f"{folder})", {"missed": missed, "warnings": warnings,
+                                               "folder": str(folder)}, partial=folder)
+
+
+def _follow(outcome: Outcome, staged: Path, published: Path) -> None:
+    """A trajectory that reads its arrays from its file (streamed: ``moved``) follows the
+    file from the staging folder to the published one."""
+    moved = getattr(outcome.trajectory, "moved", None)
+    if moved is not None:
+        moved(staged, published)
 
 
 @contextlib.contextmanager

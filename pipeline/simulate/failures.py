@@ -25,9 +25,11 @@ from dde.simulate.trajectory import Trajectory
 NUMERICAL = (ArithmeticError, np.linalg.LinAlgError)  # FloatingPointError, OverflowError, ...
 
 
-def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None = None
-                       ) -> Trajectory:
-    """``simulate(exp)``, with its failures as values (see the module docstring)."""
+def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None = None,
+                       sink=None) -> Trajectory:
+    """``simulate(exp, progress, sink)``, with its failures as values (see the module
+    docstring); ``sink``: where the samples stream to (a
+    :class:`~dde.io.stream.TrajectoryStream`), None to keep them in memory."""
     from dde.simulate.run import initial_vector, simulate
 
     try:
@@ -41,7 +43,7 @@ def simulate_reporting(exp: Experiment, progress: Callable[[float], None] | None
             raise exc from None
         return traj
     try:
-        return simulate(exp, progress=progress)
+        return simulate(exp, progress=progress, sink=sink)
     except NUMERICAL as exc:
         raise SimulationFailure(
             f"numerical error during the simulation: {type(exc).__name__}: {exc}",
@@ -60,7 +62,7 @@ def initial_failure(exp: Experiment, exc: SimulationFailure) -> Trajectory | Non
         q0 = np.array([exp.q0.get(c, 0.0) for c in coords], float)
         qd0 = np.array([exp.qd0.get(c, 0.0) for c in coords], float)
         p = exp.param_vector()
-        x0 = initial_state(fos, q0, qd0, p[: fos.eom.system.p.numel()], exp.lambda0, False)
+        x0 = initial_state(fos, q0, qd0, fos.system_vector(p), exp.lambda0, False)
         x = np.concatenate([x0, np.zeros(2)])[None, :]
         traj = evaluate_outputs(exp, np.array([0.0]), x, p)
     except Exception:  # noqa: BLE001 - the original failure is what gets reported

@@ -37,10 +37,19 @@ def test_reproduced_needs_a_tolerance_and_differs_a_reason():
     assert Outcome([], verdict="reproduced", tolerance="1e-6 m").verdict == "reproduced"
 
 
+def test_a_stated_tolerance_that_is_missed_is_differs():
+    """Issue 30: an entry judged by a tolerance is reproduced or differs, never 'in shape'."""
+    with pytest.raises(ValueError, match="stated tolerance"):
+        Outcome([], verdict="reproduced in shape", tolerance="within 10 %")
+    assert Outcome([], verdict="differs", tolerance="within 10 %",
+                   reason="-30 %").verdict == "differs"
+
+
 def test_the_vocabulary_is_the_issues():
     assert list(VERDICTS) == ["reproduced", "reproduced in shape", "differs",
                               "not a data figure"]
-    assert {"target met", "target missed"} <= set(BEYOND_VERDICTS)
+    assert {"target met", "consistent with the target", "target missed"} <= set(
+        BEYOND_VERDICTS)
 
 
 def _headings() -> set[str]:
@@ -358,7 +367,7 @@ def test_fig_4_2_differs_on_the_thesis_run(dde, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # never run the CLI inside the repository
     spec = ROOT / "experiments" / "fig-4.2-wheel2d-flat.yaml"
     results = tmp_path / "results"
-    res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-rerun",
+    res = dde("run", str(spec), "--out", str(results / "fig-4.2-wheel2d-flat"), "--no-recording",
               "-q")
     assert res.exit_code == 0, res.output
     oc = reproduce.draw_one("fig-4.2", figures.REGISTRY["fig-4.2"], results)
