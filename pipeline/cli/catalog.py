@@ -14,27 +14,49 @@ def describe(what: str) -> str:
 
 
 def _models() -> str:
+    from dde.errors import SpecError
     from dde.models import MODELS, model_names
 
     out = []
     for name in model_names():
-        e = MODELS[name]
-        s = e.build(_flat_terrain() if e.uses_terrain else None)
         origin = MODELS.origin(name)
-        source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
-        out.append(f"{name}: {e.description} ({source})")
-        out.append(f"  coordinates: {', '.join(s.coordinate_names)}")
-        out.append(f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
-                   f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}")
-        for p in s.parameters:
-            if p.name.startswith("terrain_"):
-                continue
-            flag = "  [assumed]" if p.assumed else ""
-            out.append(f"    {p.name:>18} = {p.default:<10g} {p.unit:<8} {p.description}"
-                       f" ({p.source or 'thesis'}){flag}")
-    for name, why in sorted(MODELS.broken.items()):
-        out.append(f"{name}: BROKEN PLUGIN, not loaded: {why}")
+        try:
+            out += _model_lines(name, MODELS[name], origin)
+        except SpecError as exc:  # a plugin's model file that does not declare a model
+            out.append(f"{name}: BROKEN MODEL FILE, not usable: {exc}")
+        except Exception as exc:  # noqa: BLE001 - a plugin's failure is listed, not fatal
+            if origin == "dde":
+                raise
+            out.append(_broken(name, f"{origin}: {type(exc).__name__}: {exc}"))
+    out += [_broken(name, why) for name, why in sorted(MODELS.broken.items())]
     return "\n".join(out)
+
+
+def _broken(name: str, why: str) -> str:
+    return f"{name}: BROKEN PLUGIN, not loaded: {' '.join(str(why).split())[:500]}"
+
+
+def _model_lines(name: str, e, origin: str) -> list[str]:
+    s = e.build(_flat_terrain() if e.uses_terrain else None)
+    source = f"thesis {e.equations}" if origin == "dde" else f"plugin {origin}"
+    if getattr(e, "source", ""):  # a model file (pipeline/models/declared.py)
+        thesis = f"thesis {e.equations}, " if e.equations not in ("", "-") else ""
+        source = (f"{thesis}model file {e.source}" if origin == "dde"
+                  else f"plugin {origin}, model file {e.source}")
+    out = [f"{name}: {e.description} ({source})",
+           f"  coordinates: {', '.join(s.coordinate_names)}",
+           f"  inputs: {', '.join(s.input_names) or '-'};  default formulation "
+           f"{e.default_formulation}; terrain: {'yes' if e.uses_terrain else 'no'}"]
+    if e.default_gains:  # they replace the formulations' defaults of the same name
+        out.append("  default gains (any formulation that has them): " + ", ".join(
+            f"{k} = {v:g}" for k, v in e.default_gains.items()))
+    for p in s.parameters:
+        if p.name.startswith("terrain_"):
+            continue
+        flag = "  [assumed]" if p.assumed else ""
+        out.append(f"    {p.name:>18} = {p.default:<10g} {p.unit:<8} {p.description}"
+                   f" ({p.source or 'thesis'}){flag}")
+    return out
 
 
 def _flat_terrain():
@@ -45,6 +67,7 @@ def _flat_terrain():
 
 def _terrains() -> str:
     from dde.terrain import describe_types
+    from dde.terrain.base import TERRAINS
 
     out = ["  (spec section terrain: {type: NAME, KEY: value}; every numeric parameter is a "
            "symbolic input of the compiled model)"]
@@ -58,6 +81,7 @@ def _terrains() -> str:
             default = f"= {p.get('default')!r}"
             out.append(f"    {p.get('name'):>18} {default:<24} {p.get('unit') or '-':<10} "
                        f"{p.get('description', '')}")
+    out += [_broken(name, why) for name, why in sorted(TERRAINS.broken.items())]
     return "\n".join(out)
 
 
@@ -66,13 +90,26 @@ def _controllers() -> str:
 
     out = []
     for name, cls in CONTROLLERS.items():
-        doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
         origin = CONTROLLERS.origin(name)
-        source = f"thesis {cls.equations}" if origin == "dde" else f"plugin {origin}"
-        out.append(f"{name}: {doc} ({source})")
-        for f in cls.describe():
-            default = "required" if f["required"] else f"= {f['default']!r}"
-            out.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} {f['description']}")
+        try:
+            doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+            source = f"thesis {cls.equations}" if origin == "dde" else f"plugin {origin}"
+            lines = [f"{name}: {doc} ({source})"]
+            fields = cls.describe()
+            for f in fields:
+                default = "required" if f["required"] else f"= {f['default']!r}"
+                lines.append(f"    {f['name']:>18} {default:<24} {f['unit']:<10} "
+                             f"{f['description']}")
+            if any(f["name"] == "reference" for f in fields):
+                from dde.control.reference import describe_references
+
+                lines += describe_references()
+        except Exception as exc:  # noqa: BLE001 - a plugin's failure is listed, not fatal
+            if origin == "dde":
+                raise
+            lines = [_broken(name, f"{origin}: {type(exc).__name__}: {exc}")]
+        out += lines
+    out += [_broken(name, why) for name, why in sorted(CONTROLLERS.broken.items())]
     return "\n".join(out)
 
 
@@ -84,11 +121,24 @@ GAIN_DOCS = {  # the stabilization gains of the formulations (all rates, 1/s)
 }
 
 
+YUN_SARKAR_GAINS = {  # 3.17: sigma on H at velocity level, gamma on the whole set
+    "sigma": "holonomic at velocity level: Ḣ + σH = 0 (3.17)",
+    "gamma": "Baumgarte on the velocity-level set, holonomic ones included: "
+             "Ḧ + (σ+γ)Ḣ + γσH = 0, Ṅ + γN = 0 (0: the pure method)",
+}
+
+
 def _formulations() -> str:
     from dde.mechanics.formulations import FORMULATION_DOCS, FORMULATIONS
 
     out = ["  (spec section formulation: {method: NAME, GAIN: value}; default: the model's "
-           "formulation; a model may set its own default gains, see dde list models)"]
+           "formulation)",
+           "  A gain's value: the spec's (formulation.GAIN), else the model's default gain of "
+           "that name (dde list models), else the formulation's default below; run.json "
+           "records each gain that acts, its value and where it came from "
+           "(formulation_gains). yun_sarkar's gamma acts on the holonomic constraints too: "
+           "with sigma = gamma = 5 (the pendulum's defaults) a holonomic system follows "
+           "H'' + 10 H' + 25 H = 0, exactly Baumgarte's alpha = beta = 5."]
     for name, fn in FORMULATIONS.items():
         d = FORMULATION_DOCS[name]
         first = (fn.build.__doc__ or "").strip().splitlines()[0]
@@ -98,6 +148,8 @@ def _formulations() -> str:
             out.append(f"    {'(no gains)':>18}")
         for gain, default in d["gains"].items():
             unit, what = GAIN_DOCS.get(gain, ("", ""))
+            if name == "yun_sarkar":
+                what = YUN_SARKAR_GAINS.get(gain, what)
             out.append(f"    {gain:>18} {'= ' + repr(default):<24} {unit:<10} {what}")
     return "\n".join(out)
 
@@ -146,35 +198,80 @@ def _experiments() -> str:
     return "\n".join(out)
 
 
-def equations(model: str, latex: bool = False, document: bool = False) -> str:
-    """The derived equations of ``model`` as text; with ``latex`` one LaTeX equation per
-    line in the matrix form 2.29 (:mod:`dde.mechanics.latex`), with ``document`` a
-    compilable LaTeX article of them."""
-    from dde.mechanics import derive
+def model_argument(arg: str):
+    """The model a command argument names: a registered model, or a model file (a path
+    ending in .yaml that exists; read with the spec loader). KeyError for neither; a
+    model file that does not declare a model is a SpecError naming the field."""
+    from pathlib import Path
+
     from dde.models import get_model
 
-    entry = get_model(model)
-    s = entry.build(_flat_terrain() if entry.uses_terrain else None)
+    path = Path(arg)
+    if path.suffix.lower() in (".yaml", ".yml") and path.is_file():
+        from dde.models.declared import entry_from_data
+        from dde.spec.load import load_yaml
+
+        data = load_yaml(path)
+        return entry_from_data(data, str(path), str(path), path.stem)
+    return get_model(arg)
+
+
+def built(entry):
+    """The entry's system on flat ground (its terrain's numbers as parameters)."""
+    return entry.build(_flat_terrain() if entry.uses_terrain else None)
+
+
+def equations(model: str, latex: bool = False, document: bool = False) -> str:
+    """The derived equations of ``model`` (a name or a model file) as text; with ``latex``
+    one LaTeX equation per line in the matrix form 2.29 (:mod:`dde.mechanics.latex`),
+    with ``document`` a compilable LaTeX article of them. A model file that does not
+    declare a model: its error on stderr, exit 2."""
+    from dde.errors import SpecError
+    from dde.mechanics import derive
+
+    try:
+        entry = model_argument(model)
+        s = built(entry)
+    except SpecError as exc:
+        import typer
+
+        for line in str(exc).splitlines():
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(2) from None
     e = derive(s)
     if latex or document:
         from dde.cli import latex as tex
 
-        eqs = tex.matrix_form(e, model)
+        eqs = tex.matrix_form(e, entry.name)
         return tex.document(eqs) if document else tex.text(eqs)
     fmt = _plain
-    lines = [f"{model}: M(q) q̈ + C(q, q̇) q̇ + g(q) + ∂D/∂q̇ = B τ + Aᵀ λ   (thesis 2.29)"]
+    lines = [f"{entry.name}: M(q) q̈ + C(q, q̇) q̇ + g(q) + ∂D/∂q̇ = B τ + Aᵀ λ   (thesis 2.29)"]
     lines.append(f"q = ({', '.join(s.coordinate_names)})")
     for i, c in enumerate(s.coordinate_names):
         lhs = " + ".join(f"[{fmt(e.M[i, j])}] {s.coordinate_names[j]}''"
                          for j in range(s.n) if not e.M[i, j].is_zero())
         lines.append(f"  ({c}) {lhs} + [{fmt(e.bias[i])}] = "
-                     + (f"tau_{c}" if c in s.input_coordinates else "0")
+                     + (_input_force(e, i, fmt) or "0")
                      + _constraint_force(e, i, fmt))
     for c in s.holonomic:
         lines.append(f"  H {c.name}: {fmt(c.expression)} = 0   {c.description}")
     for c in s.nonholonomic:
         lines.append(f"  N {c.name}: {fmt(c.expression)} = 0   {c.description}")
     return "\n".join(lines)
+
+
+def _input_force(e, i: int, fmt) -> str:
+    """Row i of B τ: ``tau_x`` for a unit column, ``[B_ij] tau_j`` for an input by its
+    virtual power."""
+    names, B = e.system.input_names, ca.SX(e.Bu)
+    terms = []
+    for j, name in enumerate(names):
+        b = B[i, j]
+        if b.is_zero():
+            continue
+        terms.append(name if b.is_constant() and float(ca.evalf(b)) == 1.0
+                     else f"[{fmt(b)}] {name}")
+    return " + ".join(terms)
 
 
 def _constraint_force(e, i: int, fmt) -> str:

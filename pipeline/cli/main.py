@@ -1,7 +1,9 @@
 """The ``dde`` command line: run, validate, list, show, equations.
 
-Exit codes: 0 success, 2 invalid input (spec, override, path), 3 numerical
-failure (diagnostics printed, partial trajectory kept with complete = false).
+Exit codes (every command, :func:`dde.cli.options.exit_codes`): 0 success, 2 invalid
+input (spec, override, path), 3 numerical failure (diagnostics printed, partial
+trajectory kept with complete = false), 74 the environment failed (a full disk, a
+read-only file system), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Annotated
 
 import typer
 
+from dde.cli import vocabulary as _vocab  # one option vocabulary across commands
 from dde.errors import SpecError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -54,15 +57,21 @@ def _on_signal(signum, frame):  # turn SIGTERM into a clean KeyboardInterrupt
     raise KeyboardInterrupt
 
 
+
+
 @app.command()
 def run(
     spec: Annotated[Path, typer.Argument(help="experiment spec (YAML)")],
     overrides: Overrides = None,
-    out: Annotated[Path | None, typer.Option(help="output folder (default results/<name>, "
-                                             "or results/<name>+<hash> with -s)")] = None,
-    no_rerun: Annotated[bool, typer.Option("--no-rerun", help="skip the .rrd recording")] = False,
-    force: Annotated[bool, typer.Option(help="rerun even if up to date")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    out: _vocab.Out = None,
+    results: _vocab.Results = Path("results"),
+    recording: _vocab.Recording = None,
+    force: Annotated[bool, typer.Option(help="run again even if up to date")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="exit 3 if the run has warnings (closed-loop sanity: run.json "
+        "'warnings'); a missed outputs.expect is exit 3 always")] = False,
+    no_rerun: _vocab.NoRerun = False,
 ) -> None:
     """Run one experiment and write results/<name>/ (trajectory.h5, summary, recording.rrd).
 
@@ -79,12 +88,29 @@ def run(
 
     if _CONSOLE[0]:  # the dde command itself, not an in-process invocation of the app
         single.STARTUP_S = single.process_age()  # interpreter start-up and imports
-    asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
-             *(["--out", str(out)] if out is not None else []),
-             *(["--no-rerun"] if no_rerun else []), *(["--force"] if force else []),
-             *(["-q"] if quiet else [])]  # in-process: the command it stands for
     with exit_codes("simulation failed", partial="partial trajectory"):
-        launch(spec, overrides or [], out, force, False if no_rerun else None, quiet, asked)
+        recording = _vocab.recording_choice(recording, no_rerun, "--no-rerun", False)
+        asked = ["dde", "run", str(spec), *(a for o in overrides or [] for a in ("-s", o)),
+                 *(["--out", str(out)] if out is not None else []),
+                 *(["--results", str(results)] if str(results) != "results" else []),
+                 *({True: ["--recording"], False: ["--no-recording"]}.get(recording, [])),
+                 *(["--force"] if force else []),
+                 *(["-q"] if quiet else []),
+                 *(["--strict"] if strict else [])]  # in-process: the command it stands for
+        _judged(lambda: launch(spec, overrides or [], out, force, recording, quiet, asked,
+                               results=results, strict=strict))
+
+
+def _judged(start) -> None:
+    """Run ``start()``; a result that misses its spec's ``outputs.expect`` (or has warnings
+    under ``--strict``) is exit 3 with what was missed (the result itself is published)."""
+    from dde.run.job import ExpectationMissed
+
+    try:
+        start()
+    except ExpectationMissed as exc:
+        _err(f"error: {exc}")
+        raise typer.Exit(3) from None
 
 
 @app.command()
@@ -97,20 +123,22 @@ def validate(specs: Annotated[list[Path], typer.Argument(help="specs to check")]
     """Check specs without running them: every section, model parameter, terrain and
     controller key (--deep: also the controller design)."""
     from dde.cli.launch import spec_folder
+    from dde.cli.options import exit_codes
     from dde.run.job import JobOptions, prepare
     from dde.spec import load_spec
 
     bad = 0
-    for path in specs:
-        try:
-            job = prepare(load_spec(path, overrides or []), JobOptions(
-                base_dir=spec_folder(path)))
-            if deep:
-                job.kind.check(job)
-            typer.echo(f"ok    {path} ({job.name}, spec_hash {job.key})")
-        except SpecError as exc:
-            bad += 1
-            _spec_err(f"error {path}: ", exc)
+    with exit_codes():
+        for path in specs:
+            try:
+                job = prepare(load_spec(path, overrides or []), JobOptions(
+                    base_dir=spec_folder(path)))
+                if deep:
+                    job.kind.check(job)
+                typer.echo(f"ok    {path} ({job.name}, spec_hash {job.key})")
+            except SpecError as exc:
+                bad += 1
+                _spec_err(f"error {path}: ", exc)
     if bad:
         raise typer.Exit(2)
 
@@ -123,12 +151,15 @@ def list_(what: Annotated[str, typer.Argument(help=LIST_HELP)] = "models") -> No
     """List registered models, terrains, controllers, formulations, solvers, or the
     shipped thesis experiments (run them from anywhere: dde run thesis:NAME)."""
     from dde.cli import catalog
+    from dde.cli.options import exit_codes
 
-    try:
-        typer.echo(catalog.describe(what))
-    except KeyError:
-        _err(f"error: unknown list {what!r}; valid: {', '.join(catalog.LISTS)}")
-        raise typer.Exit(2) from None
+    with exit_codes():
+        try:
+            text = catalog.describe(what)
+        except KeyError:
+            _err(f"error: unknown list {what!r}; valid: {', '.join(catalog.LISTS)}")
+            raise typer.Exit(2) from None
+        typer.echo(text)
 
 
 @app.command()
@@ -211,22 +242,25 @@ def equations(model: Annotated[str, typer.Argument(help="model name")],
     (2.29), entries of M, C q̇, g, b q̇ and A and common subexpressions named apart,
     lines of at most 200 characters; --out FILE writes them as a LaTeX document."""
     from dde.cli import catalog
+    from dde.cli.options import exit_codes
+    from dde.io.store import check_file_destination, write_file
 
-    try:
-        if out is not None:
-            text = catalog.equations(model, document=True)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            tmp = out.with_name(f".{out.name}.tmp")
-            tmp.write_text(text)
-            tmp.replace(out)
-            typer.echo(f"wrote {out}")
-            return
-        typer.echo(catalog.equations(model, latex=latex))
-    except KeyError:
-        from dde.models import model_names
+    with exit_codes():
+        try:
+            if out is not None:
+                # the destination rule before any derivation: a regular file or nothing
+                # (a FIFO, a device, a folder or a symbolic link is exit 2, untouched)
+                check_file_destination(out, "--out")
+                text = catalog.equations(model, document=True)
+                write_file(out, text.encode(), "--out")
+                typer.echo(f"wrote {out}")
+                return
+            typer.echo(catalog.equations(model, latex=latex))
+        except KeyError:
+            from dde.models import model_names
 
-        _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
-        raise typer.Exit(2) from None
+            _err(f"error: unknown model {model!r}; valid: {', '.join(model_names())}")
+            raise typer.Exit(2) from None
 
 
 def _register_extra_commands() -> None:
@@ -260,6 +294,8 @@ def _register_optimize_command() -> None:  # dde optimize (pipeline/cli/optimize
 
 
 _register_optimize_command()
+app.add_typer(__import__("dde.cli.model", fromlist=["APP"]).APP)  # new, check, linearize
+app.add_typer(__import__("dde.cli.runs", fromlist=["APP"]).APP)  # runs, runs diff (issue 33)
 
 
 def main() -> None:  # pragma: no cover
@@ -293,8 +329,16 @@ def main() -> None:  # pragma: no cover
     except Exception as exc:  # noqa: BLE001
         if os.environ.get("DDE_DEBUG"):
             raise
+        from dde.errors import environment_failure, is_environment_error
+
+        if is_environment_error(exc):  # a command without exit_codes: still the machine's
+            where = getattr(exc, "filename", None) or "?"
+            _err(f"error: environment: {environment_failure(exc, where)}")
+            raise SystemExit(options.EXIT_ENVIRONMENT) from None
         _err(f"internal error: {type(exc).__name__}: {exc} (set DDE_DEBUG=1 for a traceback)")
         raise SystemExit(1) from None
+    finally:  # main() called in-process (a test): later in-process commands are not it
+        _CONSOLE[0] = launch.CONSOLE[0] = False
 
 
 def _exit_now(code) -> None:

@@ -258,6 +258,13 @@ def _sample_matrix(pb: Problem, degree: int, scheme: str) -> tuple[np.ndarray, n
     return np.array(rows).reshape(-1, pb.ncoef), np.array(lo, float), np.array(hi, float)
 
 
+IPOPT_FORCED = {"option_file_name": ""}
+"""issue 31: set on every solve, after the caller's options: IPOPT reads no options file
+(an ``ipopt.opt`` in the working folder would change the solve unseen, and its
+``output_file`` line write anywhere); the spec's options are an allow-list
+(:mod:`dde.spec.ipopt`)."""
+
+
 # --------------------------------------------------------------------------- blocks
 @dataclass
 class _BlockFunctions:
@@ -669,6 +676,9 @@ def ipopt_settings(ipopt: dict | None) -> dict:
             "ipopt.max_iter": 500, "ipopt.tol": 1e-10}
     opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                  for k, v in (ipopt or {}).items()})
+    # IPOPT never reads an options file dde did not write (an ipopt.opt in the working
+    # folder; the spec's options are an allow-list, dde.spec.ipopt)
+    opts.update({f"ipopt.{k}": v for k, v in IPOPT_FORCED.items()})
     return opts
 
 

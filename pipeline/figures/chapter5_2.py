@@ -141,14 +141,17 @@ def fig_5_12(results: Path, out: Path) -> Outcome:
                     f"arrival t = {fmt(mt['t_arrival'], 4)} s, {fmt(err, 3)} m from the goal"),
          Comparison("heading at arrival", "0", f"{fmt(mt['arrival_theta'], 3)} rad"),
          Comparison("largest distance from the timed Dubins pose", "—", f"{fmt(dev, 3)} m")],
-        verdict="reproduced" if close else ("reproduced in shape" if ok else "differs"),
+        verdict="reproduced" if close else "differs",
         tolerance="distance from the goal within 10 % of the thesis' 0.913 m",
-        reason=(("the thesis' claim 'reaching the final point with high accuracy' holds, but "
-                 f"not its end point: {fmt(err, 3)} m from the goal against {fmt(thesis_err, 3)}"
-                 " m, because dde plans the durations on speeds and a turning radius measured "
-                 "on the model (the thesis' error came from its kinematic plan), with an "
-                 "assumed axle length and a changed k") if ok else
-                "the vehicle misses the goal by more than 1.5 m"),
+        errata="Section 5.2.3: the runs",
+        reason=("" if close else
+                (f"the stated tolerance is missed: {fmt(err, 3)} m from the goal against the "
+                 f"thesis' {fmt(thesis_err, 3)} m ({(err - thesis_err) / thesis_err:+.0%}). "
+                 + ("The thesis' claim 'reaching the final point with high accuracy' holds "
+                    "(closer than the thesis), because dde plans the durations on speeds and a "
+                    "turning radius measured on the model (the thesis' error came from its "
+                    "kinematic plan), with an assumed axle length and a changed k" if ok else
+                    "The vehicle misses the goal by more than 1.5 m"))),
         assumptions=ASSUMED_DUBINS,
     )
 
@@ -188,7 +191,7 @@ def fig_5_13(results: Path, out: Path) -> Outcome:
     pd.set_xlim(max(0.0, mu["bump_t_in"] - 1.0), mu["bump_t_out"] + 4.0)
     label(pd, "d", "wheel radii", "time t [s]", "r [m]")
     f = save(fig, out / "fig-5.13.png")
-    hu, hc = mu["heading_change"], mc["heading_change"]
+    hu, hc = mu["mean_heading_change_after_bump"], mc["mean_heading_change_after_bump"]
     ratio = abs(hc) / abs(hu)
     on = (tc.t > pc["corr_t_in"]) & (tc.t < pc["corr_t_out"])
     d_net = float(np.trapezoid(tc.reference["d_desired"][on], tc.t[on]))
@@ -196,9 +199,10 @@ def fig_5_13(results: Path, out: Path) -> Outcome:
     return Outcome(
         [f],
         [Comparison("bump turns the vehicle", "towards the wheel on the bump",
-                    f"heading change {fmt(hu, 4)} rad (negative: right, towards wheel 1), "
+                    f"mean heading change from 2 s after the bump to the end {fmt(hu, 4)} rad "
+                    "(negative: right, towards wheel 1), "
                     f"peak {fmt(mu['heading_peak'], 3)} rad"),
-         Comparison("heading change with the correction", "minimised",
+         Comparison("mean heading change after the bump, with the correction", "minimised",
                     f"{fmt(hc, 3)} rad ({fmt(100 * ratio, 3)} % of the uncorrected)"),
          Comparison("the correction moves the disk", "towards the wheel on even terrain",
                     f"net ∫d_d dt = {fmt(d_net, 3)} m·s over the bump (< 0: towards wheel 2), "

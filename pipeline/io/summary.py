@@ -10,17 +10,67 @@ from dde.simulate.trajectory import Trajectory
 
 
 def tracking_errors(traj: Trajectory) -> dict[str, float]:
-    """max and RMS of (state − desired) for every ``<state>_desired`` reference."""
+    """For every ``<state>_desired`` reference: ``max_err_<state>``, the largest
+    |state − desired| on the output samples, and ``rms_err_<state>``, its root mean square
+    over time, √(∫ (state − desired)² dt / T) (the integrator's quadrature:
+    docs/output-format.md, "Integrals")."""
     out = {}
-    for name, ref in traj.reference.items():
+    span = float(traj.t[-1] - traj.t[0]) if len(traj.t) else 0.0
+    for name in traj.reference:
         if not name.endswith("_desired"):
             continue
         state = name.removesuffix("_desired")
         if state in traj.state_names:
-            err = traj.column(state) - ref
+            err = traj.column(state) - traj.reference[name]
             out[f"max_err_{state}"] = float(np.max(np.abs(err)))
-            out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
+            if span > 0:
+                sq = traj.integral(f"sq_err_{state}", lambda err=err: err**2)
+                out[f"rms_err_{state}"] = float(np.sqrt(max(sq, 0.0) / span))
+            else:
+                out[f"rms_err_{state}"] = float(np.sqrt(np.mean(err**2)))
     return out
+
+
+def efforts(traj: Trajectory) -> dict[str, float]:
+    """``effort_<input>`` = ∫ u² dt over the run for every input (the integrator's
+    quadrature; docs/output-format.md, "Integrals")."""
+    if not len(traj.t):
+        return {}
+    return {f"effort_{n}": traj.integral(f"effort_{n}", lambda j=j: traj.inputs[:, j] ** 2)
+            for j, n in enumerate(traj.input_names)}
+
+
+class SummaryChecks:
+    """The constraint and energy checks of the summary (``max_abs_H``, ``max_abs_N``,
+    ``energy_drift``, ``energy_balance_error``) accumulated over consecutive blocks of
+    samples (a streamed run: as it is integrated). Maxima of absolute values, so the
+    result is that of the whole arrays to the last bit, NaN included (np.max)."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float] = {}
+        self._e0: float | None = None
+
+    def _max(self, key: str, block_max) -> None:
+        v = float(block_max)
+        self.values[key] = v if key not in self.values else float(
+            np.max([self.values[key], v]))
+
+    def update(self, traj: Trajectory) -> None:
+        if not len(traj.t):
+            return
+        if traj.residuals_holonomic is not None:
+            self._max("max_abs_H", np.max(np.abs(traj.residuals_holonomic)))
+        if traj.residuals_nonholonomic is not None:
+            self._max("max_abs_N", np.max(np.abs(traj.residuals_nonholonomic)))
+        if traj.energy is not None:  # NaN (written empty) for a failed run's infinite energy
+            if self._e0 is None:
+                self._e0 = traj.energy[0]
+            e0 = self._e0
+            with np.errstate(invalid="ignore"):
+                self._max("energy_drift", np.max(np.abs(traj.energy - e0)))
+                if traj.work_input is not None and traj.work_dissipated is not None:
+                    self._max("energy_balance_error", np.max(np.abs(
+                        traj.energy - e0 - traj.work_input + traj.work_dissipated)))
 
 
 def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None = None) -> dict:
@@ -33,17 +83,16 @@ def summary_row(name: str, traj: Trajectory, spec_hash: str, extra: dict | None 
         "complete": bool(traj.complete),
         "spec_hash": spec_hash,
     }
-    if traj.residuals_holonomic is not None:
-        row["max_abs_H"] = float(np.max(np.abs(traj.residuals_holonomic)))
-    if traj.residuals_nonholonomic is not None:
-        row["max_abs_N"] = float(np.max(np.abs(traj.residuals_nonholonomic)))
-    if traj.energy is not None:  # NaN (written empty) for a failed run's infinite energy
-        with np.errstate(invalid="ignore"):
-            row["energy_drift"] = float(np.max(np.abs(traj.energy - traj.energy[0])))
-    balance = traj.energy_balance()
-    if balance is not None:
-        row["energy_balance_error"] = float(np.max(np.abs(balance)))
+    checks = getattr(traj, "checks", None)  # accumulated while streaming
+    if checks is None:
+        checks = SummaryChecks()
+        for block in traj.blocks():
+            checks.update(block)
+    for key in ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error"):
+        if key in checks.values:
+            row[key] = checks.values[key]
     row.update(tracking_errors(traj))
+    row.update(efforts(traj))
     row.update(extra or {})
     row["wall_s"] = float(traj.stats.get("wall_s", float("nan")))
     row["nfev"] = int(traj.stats.get("nfev", 0))
@@ -72,15 +121,22 @@ def summary_from_csv(source) -> dict | None:
     return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
 
 
-def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None) -> None:
+def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None,
+                  notes: dict[str, list[str]] | None = None) -> None:
     """summary.csv (one wide row per run, for machines) and summary.md (for people).
 
     A one-run summary.md is a vertical table grouped by kind (run, constraints and
-    energy, tracking, model metrics, solver, final state); several runs stay one row each.
+    energy, tracking, model metrics, solver, final state, timings); several runs stay one
+    row each. Timings (:func:`is_timing`) are their own block in both: the last table of
+    summary.md, the last columns of summary.csv.
+    ``notes``: sections of lines shown first (a run's warnings, its expectations).
     """
+    # the timings (is_timing) as the table's last block of columns, after every result
+    rows = [{**{k: v for k, v in r.items() if not is_timing(k)},
+             **{k: v for k, v in r.items() if is_timing(k)}} for r in rows]
     write_csv(folder / "summary.csv", rows)
     if len(rows) == 1:
-        md = run_markdown(rows[0], units)
+        md = run_markdown(rows[0], units, notes)
     else:
         import pandas as pd
 
@@ -114,9 +170,19 @@ def write_csv(path: Path, rows: list[dict]) -> None:
             w.writerow([_csv_cell(r.get(c)) for c in cols])
 
 
-RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash")
+RUN_KEYS = ("model", "formulation", "solver", "t_end", "complete", "spec_hash", "warnings")
 CHECK_KEYS = ("max_abs_H", "max_abs_N", "energy_drift", "energy_balance_error")
-SOLVER_KEYS = ("wall_s", "nfev", "nsteps")
+SOLVER_KEYS = ("nfev", "nsteps")
+TIMING_KEYS = ("wall_s", "solve_s")
+"""Wall-clock times that are not ``time_*`` columns: the Timings block of summary.md."""
+
+
+def is_timing(key: str) -> bool:
+    """A column of where the run's time went (wall-clock seconds): ``time_*`` (run.json's
+    ``timings``), ``wall_s`` (simulate()), ``solve_s`` (an optimization's IPOPT solve).
+    They are the summary's Timings block, never model metrics (``dde runs`` shows them
+    apart too)."""
+    return key.startswith("time_") or key in TIMING_KEYS
 CHECK_DOCS = {
     "max_abs_H": "largest holonomic residual, max abs(H)",
     "max_abs_N": "largest nonholonomic residual, max abs(N)",
@@ -128,15 +194,18 @@ CHECK_DOCS = {
 }
 
 
-def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
-    """One run's summary as grouped two-column Markdown tables."""
+def run_markdown(row: dict, units: dict[str, str] | None = None,
+                 notes: dict[str, list[str]] | None = None) -> str:
+    """One run's summary as grouped two-column Markdown tables, after its ``notes``
+    (title → lines: warnings, expectations), where there are any."""
     units = units or {}
     tracking = [k for k in row if k.startswith(("max_err_", "rms_err_"))]
     # the final state: ``final_<state>`` of the states named in ``units`` (a model metric
     # may start with final_ too, e.g. final_position_error)
     final = ([f"final_{n}" for n in units if f"final_{n}" in row] if units
              else [k for k in row if k.startswith("final_")])
-    known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final}
+    timings = [k for k in row if is_timing(k)]
+    known = {"name", *RUN_KEYS, *CHECK_KEYS, *SOLVER_KEYS, *tracking, *final, *timings}
     metrics = [k for k in row if k not in known]
 
     def table(title: str, keys, head: str = "quantity", doc=None) -> list[str]:
@@ -154,6 +223,9 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
         return f"{name} ({units[name]})" if units.get(name) else name
 
     lines = [f"# {row.get('name', 'run')}: summary"]
+    for title, items in (notes or {}).items():
+        if items:
+            lines += ["", f"## {title}", "", *(f"- {_cell(i)}" for i in items)]
     lines += table("Run", RUN_KEYS)
     lines += table("Constraints and energy", CHECK_KEYS,
                    doc=lambda k: f"{k}: {CHECK_DOCS[k]}")
@@ -161,6 +233,8 @@ def run_markdown(row: dict, units: dict[str, str] | None = None) -> str:
     lines += table("Model metrics", metrics, head="metric")
     lines += table("Solver", SOLVER_KEYS, doc=lambda k: f"{k}: {CHECK_DOCS[k]}")
     lines += table("Final state", final, head="state", doc=final_label)
+    lines += table("Timings (wall clock, s)", timings, head="where",
+                   doc=lambda k: f"{k}: {CHECK_DOCS[k]}" if k in CHECK_DOCS else k)
     return "\n".join(lines)
 
 

@@ -93,6 +93,13 @@ class OptimizationKind:
     def validate_section(self, value: Any, path: str) -> OptimizeConfig:
         return validate_optimize(value, path)
 
+    # issue 30 (one-pass validation): the section's names against the model's, called by
+    # dde.run.assemble.resolve with the spec's other errors (nothing designed)
+    def check_names(self, cfg: OptimizeConfig, path: str, names, controller) -> list:
+        from dde.optimize.names import section_names
+
+        return section_names(cfg, path, names, controller)
+
     def quick(self, raw: dict, fraction: float = 0.25) -> dict:
         """The QUICK version (``make reproduce QUICK=1``): the section's own
         ``optimize.quick`` keys replace theirs; the horizon is kept (a shorter one would
@@ -104,6 +111,11 @@ class OptimizationKind:
     def prepare(self, raw: dict, options: JobOptions) -> Job:
         built = resolve(raw, base_dir=options.base_dir)
         cfg = built.spec.kind_sections[SECTION]
+        # issue 31: the section's names, times, size budget and guess file, from the spec
+        # alone (dde validate refuses what dde optimize refuses, before anything is built)
+        from dde.optimize.checks import check_section
+
+        check_section(built, cfg, raw, options.base_dir)
         replay = bool(options.extra.get("replay", True))
         recording = replay and wants_recording(built.spec.outputs.rerun, options.recording)
         needs = ((f"{REPLAY}/trajectory.h5",) if replay else ()) + (
@@ -150,11 +162,9 @@ INFO = "optimize.json"
 
 
 def _read_info(folder: Path) -> dict:
-    try:
-        info = json.loads((Path(folder) / INFO).read_text())
-    except (OSError, ValueError):
-        return {}
-    return info if isinstance(info, dict) else {}
+    from dde.io.store import load_json_capped  # a size cap, as for every record
+
+    return load_json_capped(Path(folder) / INFO)[0] or {}
 
 
 def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:

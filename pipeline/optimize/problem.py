@@ -310,6 +310,9 @@ def read_optimum(folder: str | Path, problem: collocation.Problem) -> collocatio
                          "layout": _tuples(json.loads(f["duals"].attrs["layout"]))}
             scheme, degree = str(f.attrs["scheme"]), int(f.attrs["degree"])
             t_final = float(f.attrs["t_final"])
+    except (KeyError, TypeError, ValueError) as exc:  # an HDF5 file, not an optimum's
+        raise SpecError("optimize.guess.optimum", f"not an optimization.h5 of dde "
+                        f"({' '.join(str(exc).split())[:300]})", str(folder)) from None
     except OSError:
         raise SpecError("optimize.guess.optimum", "no optimization.h5 there (optimize that "
                         "spec first)", str(folder)) from None
@@ -336,18 +339,19 @@ def guess(built: Built, cfg: OptimizeConfig, problem: collocation.Problem | None
                             if s.initial is not None}, source="initial")
     source = "controller"
     if isinstance(cfg.guess, dict) and "optimum" in cfg.guess:
+        from dde.optimize.checks import check_guess_optimum  # confined and checked
+
         folder = cfg.guess["optimum"]
-        if (Path(folder) / "optimization.h5").is_file() and problem is not None:
+        if check_guess_optimum(folder) is not None and problem is not None:
             sol = read_optimum(folder, problem)
             return Guess(*collocation.warm_start(sol), solution=sol, source=f"optimum {folder}")
         source = f"controller (no optimum at {folder})"
     if isinstance(cfg.guess, dict) and "run" in cfg.guess:  # a finished run (a replay)
         from dde.io.hdf5 import read_trajectory
+        from dde.optimize.checks import check_guess_run  # issue 31: confined and checked
 
-        file = Path(cfg.guess["run"]) / "trajectory.h5"
-        if not file.is_file():
-            raise SpecError("optimize.guess.run", "no trajectory.h5 there (run or optimize "
-                            "that spec first)", cfg.guess["run"])
+        file = check_guess_run(cfg.guess["run"], list(built.experiment.fos.state_names),
+                               built.base_dir)
         traj, _ = read_trajectory(file)
         if traj.state_names != list(built.experiment.fos.state_names):
             raise SpecError("optimize.guess.run", "the run's states are not this model's",

@@ -194,7 +194,8 @@ def _input_key(entry, results: Path) -> str | None:
     the table of every input sweep (``sweeps/<name>``: its sweep.csv, else .parquet)."""
     import hashlib
     import inspect
-    import json
+
+    from dde.io.store import read_record
 
     h = hashlib.sha256(inspect.getsource(inspect.getmodule(entry.draw)).encode())
     for name in entry.experiments:
@@ -206,9 +207,8 @@ def _input_key(entry, results: Path) -> str | None:
                 return None
             h.update(hashlib.sha256(table.read_bytes()).digest())
             continue
-        try:
-            info = json.loads((results / name / "run.json").read_text())
-        except (OSError, ValueError):
+        info = read_record(results / name)  # a size cap, as for every record
+        if info is None:
             return None
         h.update(str(info.get("spec_hash")).encode() + str(info.get("complete")).encode()
                  + str(info.get("canonical")).encode())
@@ -277,6 +277,10 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
         return Failure(key, "input not canonical (a run with overrides, canonical: false in "
                             f"its run.json; rerun the spec as written): {', '.join(foreign)}")
     folder = results / ("figures" if key.startswith("fig") else "tables")
+    unsafe = _not_ours(folder)  # issue 31: a planted link is never drawn through
+    if unsafe:
+        return Failure(key, f"{folder} holds what dde does not write into (symbolic links, "
+                            f"special files: {', '.join(unsafe[:5])}); remove them")
     try:
         oc = entry.draw(results, folder)
     except Exception as exc:  # noqa: BLE001 - one line in the report, never a traceback
@@ -291,6 +295,26 @@ def draw_one(key: str, entry, results: Path, debug: bool = False):
     return oc
 
 
+def _not_ours(folder: Path) -> list[str]:
+    """What in the figures or tables folder (or the folder itself) a figure would write
+    through: a symbolic link, a FIFO, a device (the destination rule, dde.io.store)."""
+    import os
+    import stat
+
+    try:
+        st = os.lstat(folder)
+    except FileNotFoundError:
+        return []
+    if not stat.S_ISDIR(st.st_mode):
+        return [folder.name]
+    out = []
+    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+        mode = entry.stat(follow_symlinks=False).st_mode
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            out.append(entry.name)
+    return out
+
+
 def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True,
              thesis_only: bool = False):
     """Draw every figure/table whose inputs changed; reuse the others' outcomes.
@@ -302,13 +326,12 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
     from rich.progress import Progress
 
     from dde.figures import REGISTRY
+    from dde.figures.style import figure_formats
+    from dde.io.store import load_json_capped, write_file
     from dde.reproduce.report import Failure
 
     stamp_file = results / ".figure-stamps.json"
-    try:
-        stamps = json.loads(stamp_file.read_text())
-    except (OSError, ValueError):
-        stamps = {}
+    stamps = load_json_capped(stamp_file)[0] or {}
     outcomes = []
     from dde.figures import is_beyond
 
@@ -318,6 +341,8 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
         for key, entry in entries:
             bar.update(job, description=f"figures and tables: drawing {key}")
             ikey = _input_key(entry, results)
+            if ikey and figure_formats():  # vector copies asked for: drawn once with them
+                ikey = f"{ikey}+{','.join(figure_formats())}"
             old = stamps.get(key)
             oc = None
             if ikey and old and old["key"] == ikey and all(Path(f).exists()
@@ -335,7 +360,7 @@ def draw_all(results: Path = RESULTS, debug: bool = False, progress: bool = True
             bar.advance(job)
         bar.update(job, description="figures and tables: done")
     results.mkdir(parents=True, exist_ok=True)
-    stamp_file.write_text(json.dumps(stamps, indent=1, default=str))
+    write_file(stamp_file, json.dumps(stamps, indent=1, default=str).encode(), "results")
     return outcomes
 
 

@@ -142,7 +142,8 @@ def _beyond(items, results: Path, thesis_only: bool = False) -> list[str]:
     lines = ["", "## Beyond the thesis", "",
              "Studies the thesis does not make: every registry entry whose key contains "
              "`ext-`, and dde's own comparisons. Judged against the target their issue "
-             "states (target met / target missed), or reported as new results."]
+             "states (target met / consistent with the target / target missed), or reported "
+             "as new results."]
     if thesis_only:
         lines += ["", "The `ext-` studies were left out of this run (`dde reproduce "
                   "--thesis-only`, `make reproduce-thesis`): run `make reproduce` for them."]
@@ -186,5 +187,7 @@ def write_report(outcomes, runs, wall: float, quick: bool, results: Path,
         lines += [f"- {k}: {oc.message}" for k, oc in failed_items]
     path = results / "REPRODUCTION.md"
     results.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    from dde.io.store import write_file  # never through a link planted at its name
+
+    write_file(path, ("\n".join(lines) + "\n").encode(), "results")
     return path

@@ -107,6 +107,20 @@ class Result:
         traj, attrs = read_trajectory(self.path / self.trajectory_file)
         return dataset_of(traj, attrs)
 
+    def plot(self, path: str | Path | None = None):
+        """A quick-look figure of the run (a matplotlib Figure): its path (y against x,
+        with the reference path where the run has one), its states grouped by unit, its
+        inputs and its constraint residuals, each axis labelled with its unit
+        (:func:`dde.figures.quicklook.quicklook`). ``path``: also save it there (the
+        format from the suffix: .png, .svg, .pdf)."""
+        from dde.figures.quicklook import quicklook
+
+        fig = quicklook(self.trajectory(), f"{self.name} ({self.kind})")
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path)
+        return fig
+
 
 def _summary(folder: Path) -> dict:
     """The result's summary row, an empty cell as None."""
@@ -122,7 +136,7 @@ def load_result(path: str | Path) -> Result:
     """The result in ``results/<name>`` (a run folder or its trajectory.h5)."""
     import yaml
 
-    from dde.io.store import read_record
+    from dde.io.store import read_capped, read_record
 
     folder = Path(path)
     if folder.suffix == ".h5":
@@ -131,7 +145,10 @@ def load_result(path: str | Path) -> Result:
     if info is None:
         raise SpecError("path", "not a dde result (no run.json)", str(folder))
     spec_file = folder / "spec.yaml"
-    spec = yaml.safe_load(spec_file.read_text()) if spec_file.is_file() else {}
+    try:  # a size cap, as for every record dde reads back
+        spec = yaml.safe_load(read_capped(spec_file)) if spec_file.is_file() else {}
+    except (OSError, ValueError, yaml.YAMLError, RecursionError):
+        spec = {}
     return Result(folder, spec, _summary(folder), str(info.get("spec_hash", "")),
                   trajectory_file=str(info.get("trajectory") or "trajectory.h5"))
 

@@ -19,19 +19,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dde.analysis.kkt import preflight  # a model file's singular KKT matrix: exit 3
 from dde.controllers.base import CONTROLLERS, ModelNames, controller_type
-from dde.errors import SpecError, raise_all
+from dde.errors import SpecError, SpecErrors, raise_all
 from dde.identity import code_key, object_modules
 from dde.mechanics import derive, formulate
-from dde.models import MODELS, get_model, model_names
+from dde.models import MODELS, model_names
 from dde.planners import PLANNERS, design_controller
 from dde.simulate import compiled
 from dde.simulate.closed_loop import ClosedLoop, close_loop
 from dde.simulate.experiment import Disturbance, Experiment
 from dde.simulate.integrators import SolverOptions
-from dde.spec import Spec, default_gains, limits, spec_hash, validate_structure
-from dde.spec.schema import sort_errors
-from dde.terrain import terrain_from_spec
+from dde.spec import Spec, default_gains, limits, spec_hash
+from dde.spec.model_file import model_entry
+from dde.spec.schema import sort_errors, validate_repairing
+from dde.terrain import TERRAINS, terrain_from_spec
 
 _SYSTEMS: dict[str, Any] = {}
 _LOOPS: dict[str, ClosedLoop] = {}
@@ -93,12 +95,27 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     ``base_dir``: the folder the spec's relative file names are read from (its file's
     folder; the working directory when None)."""
     t_start = time.perf_counter()
-    spec = validate_structure(raw)
-    limits.check_horizon(spec)  # output samples, gain schedule: before anything is built
-    cells = limits.check_heightmaps(spec)  # heightmap cells, from the files' headers
-    errors: list[SpecError] = []  # every error of the sections below, in one pass
-    try:
-        entry = get_model(spec.model.name)
+    # every layer's errors in one pass (dde validate): the schema's first, then those of
+    # the registries, parameters, terrain, controller and names, checked on the spec with
+    # the schema's offending values removed (validate_repairing) and reported unless they
+    # lie at or below a repaired field
+    spec, schema_errors, repaired = validate_repairing(raw)
+    if spec is None:
+        raise_all(sort_errors(schema_errors, raw))
+    errors: list[SpecError] = []  # every error of the layers below, in one pass
+
+    def finish(found: list[SpecError]) -> None:
+        raise_all(sort_errors(schema_errors + suggested(after_repair(found, repaired)), raw))
+
+    cells = 0
+    for check in (lambda: limits.check_horizon(spec),  # output samples, gain schedule
+                  lambda: limits.check_heightmaps(spec)):  # heightmap cells, from headers
+        try:
+            cells = check() or cells
+        except SpecError as exc:
+            errors.append(exc)
+    try:  # a registered model, or a model file / inline define (pipeline/spec/model_file.py)
+        entry = model_entry(spec.model, spec.limits, base_dir)
     except KeyError:
         why = MODELS.broken.get(spec.model.name)
         if why:
@@ -114,11 +131,16 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
                 check()
             except SpecError as exc:
                 errors.append(exc)
-        raise_all(sort_errors(errors, raw))
+        finish(errors)
+    except SpecError as exc:  # a model file's own errors, with the rest of the spec's
+        errors.append(exc)
+        finish(errors)
     try:
         terrain = _terrain(entry, spec)
     except SpecError as exc:  # reported with the others; flat ground to check them on
         errors.append(exc)
+        errors += _as_suggested(spec.terrain, exc, "terrain", TERRAINS,
+                                lambda s: terrain_from_spec(s, "terrain"))
         terrain = terrain_from_spec({"type": "flat"}) if entry.uses_terrain else None
     t_struct = json.dumps(terrain.structure(), sort_keys=True) if terrain is not None else "none"
     sys_key = f"{entry.name}:{entry.code_version()}:{t_struct}"
@@ -147,9 +169,12 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     gains_default = default_gains(method)
     gains = {k: float(entry.default_gains.get(k, v)) for k, v in gains_default.items()}
     used = used_gains(method, bool(system.holonomic), bool(system.nonholonomic))
+    source = {k: (f"model default ({entry.name})" if k in entry.default_gains
+                  else f"formulation default ({method})") for k in gains}
     for k in ("alpha", "beta", "gamma", "sigma"):
         val = getattr(spec.formulation, k)
         if val is not None:
+            source[k] = f"spec (formulation.{k})"
             if k not in gains:
                 errors.append(SpecError(f"formulation.{k}", f"not a gain of {method}", k,
                                         sorted(gains) or "none (it has no gains)"))
@@ -165,10 +190,16 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
 
     # controller type (its design happens in phase 2)
     ctrl_spec = spec.controller or {"type": "constant"}
+    names_spec = ctrl_spec  # the section whose names are checked (a misspelt type: as meant)
     try:
         kind = controller_type(ctrl_spec, "controller")
     except SpecError as exc:
         errors.append(exc)
+        meant = _suggested_type(ctrl_spec, exc, "controller", CONTROLLERS)
+        if meant is not None:
+            names_spec = {**ctrl_spec, "type": meant}
+            errors += _as_suggested(ctrl_spec, exc, "controller", CONTROLLERS,
+                                    lambda s: controller_type(s, "controller"))
 
     # initial state and disturbances
     coords = system.coordinate_names
@@ -193,7 +224,7 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
                                     f"only lambda_dot has multiplier states, not {method}"))
         elif len(lam0) != n_extra:
             errors.append(SpecError("initial.lambda", f"needs {n_extra} values", lam0))
-    errors += _controller_names(ctrl_spec, ModelNames(names, system.input_names, coords),
+    errors += _controller_names(names_spec, ModelNames(names, system.input_names, coords),
                                 {e.path for e in errors})
     disturbances = []
     for i, d in enumerate(spec.disturbances):
@@ -206,7 +237,9 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
         disturbances.append(Disturbance(d.t, d.state, d.impulse, d.consistent))
     if spec.horizon.dt > spec.horizon.t_end:
         errors.append(SpecError("horizon.dt", "larger than horizon.t_end", spec.horizon.dt))
-    raise_all(sort_errors(errors, raw))
+    errors += _kind_names(spec, ModelNames(names, system.input_names, coords), ctrl_spec)
+    if errors or schema_errors:
+        finish(errors)
     has_constraints = bool(system.holonomic or system.nonholonomic)
     rates = {k: v for k, v in gains.items() if v > 0} if has_constraints else {}
     top = max(rates, key=rates.get) if rates else ""
@@ -222,11 +255,90 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     # an edited ground.npy reruns, although its path in the spec is the same
     code = (entry.code_version() + _controller_code(kind) + simulation_code()
             + _terrain_code(terrain) + t_struct)
-    parts = {"entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
+    gains_record = {k: {"value": gains[k], "from": source[k],
+                        "acts_on": gain_role(method, k) if k in used else
+                        "nothing here (the model has no constraint it stabilizes)"}
+                    for k in gains}
+    parts = {"gains_record": gains_record,
+             "entry": entry, "terrain": terrain, "system": system, "sys_key": sys_key,
              "method": method, "params": params, "q0": q0, "lam0": lam0,
              "disturbances": disturbances, "resolve_s": time.perf_counter() - t_start,
              "base_dir": base_dir}
     return Built(spec, resolved, spec_hash(resolved, code), parts)
+
+
+def _suggested_type(section, exc: SpecError, path: str, registry) -> str | None:
+    """The registered type a misspelt ``<path>.type`` was meant to be (the closest name),
+    when ``exc`` reports it unknown; else None."""
+    import difflib
+
+    flat = exc.errors if isinstance(exc, SpecErrors) else [exc]
+    if not isinstance(section, dict) or not any(e.path == f"{path}.type" for e in flat):
+        return None
+    kind = section.get("type")
+    if not isinstance(kind, str) or kind in registry:
+        return None
+    close = difflib.get_close_matches(kind, registry.names(), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def _as_suggested(section, exc: SpecError, path: str, registry, check) -> list[SpecError]:
+    """The other errors of a section whose type is misspelt, checked as the type it was
+    meant to be (``type: sinusoidal`` → the keys of ``sinusoid``: ``wavelenght``), so that
+    fixing the type reveals nothing new; its ``type`` error itself is reported already."""
+    meant = _suggested_type(section, exc, path, registry)
+    if meant is None:
+        return []
+    try:
+        check({**section, "type": meant})
+    except SpecError as again:
+        flat = again.errors if isinstance(again, SpecErrors) else [again]
+        return [e for e in flat if e.path != f"{path}.type"]
+    return []
+
+
+def after_repair(errors: list[SpecError], repaired: list[str]) -> list[SpecError]:
+    """The errors of the layers after the schema that are not consequences of a repaired
+    field (:func:`dde.spec.schema.validate_repairing`): none at or below a repaired path,
+    and none in the section of a repaired ``type`` or ``method`` (its keys were checked
+    against a default that the spec did not choose)."""
+    roots = list(repaired) + [r.rsplit(".", 1)[0] for r in repaired
+                              if r.endswith((".type", ".method")) and "." in r]
+    flat: list[SpecError] = []
+    for e in errors:
+        flat += e.errors if isinstance(e, SpecErrors) else [e]
+    return [e for e in flat if not any(
+        (e.path or "") == r or (e.path or "").startswith((f"{r}.", f"{r}[")) for r in roots)]
+
+
+def suggested(errors: list[SpecError]) -> list[SpecError]:
+    """Each error naming an unknown name with its valid ones gets the closest valid name
+    ("did you mean 'slope'?") when it has none yet."""
+    out = []
+    for e in errors:
+        valid = e.valid if isinstance(e.valid, (list, tuple)) else None
+        name = e.value if isinstance(e.value, str) else None
+        if valid and name is not None and "did you mean" not in e.message and name not in valid:
+            hint = _suggest(name, [str(v) for v in valid])
+            if hint:
+                e = SpecError(e.path, e.message + hint, e.value, e.valid)
+        out.append(e)
+    return out
+
+
+def _kind_names(spec: Spec, names: ModelNames, ctrl_spec) -> list[SpecError]:
+    """The names a run kind's section uses, checked against the model's (``optimize:``:
+    its decision signals, terminal states, bounds), cheaply: each kind with a
+    ``check_names(value, path, names, controller)`` method reports its own."""
+    from dde.spec.kinds import sections
+
+    out: list[SpecError] = []
+    for key, value in spec.kind_sections.items():
+        kind = sections().get(key)
+        check = getattr(kind, "check_names", None)
+        if check is not None:
+            out += list(check(value, key, names, ctrl_spec))
+    return out
 
 
 def _controller_names(ctrl_spec, names: ModelNames, seen: set) -> list[SpecError]:
@@ -249,10 +361,23 @@ _GAIN_ROLE = {"alpha": "it stabilizes holonomic constraints",
               "gamma": "it stabilizes the velocity constraints"}
 
 
+def gain_role(method: str, gain: str) -> str:
+    """What a stabilization gain acts on in ``method`` (3.11-3.12, 3.17)."""
+    if method == "yun_sarkar":
+        return {"sigma": "holonomic constraints at velocity level, Ḣ + σH = 0 (3.17)",
+                "gamma": "the velocity-level set, holonomic ones included: Ḧ + (σ + γ)Ḣ "
+                         "+ γσH = 0 and Ṅ + γN = 0"}.get(gain, "")
+    return {"alpha": "holonomic constraints, Ḧ + 2αḢ + β²H = 0 (3.11)",
+            "beta": "holonomic constraints, Ḧ + 2αḢ + β²H = 0 (3.11)",
+            "gamma": "nonholonomic constraints, Ṅ + γN = 0 (3.12)"}.get(gain, "")
+
+
 def _suggest(name: str, valid: list[str]) -> str:
+    """"; did you mean 'x'?" for the closest valid name (case first: ``X`` is ``x``)."""
     import difflib
 
-    close = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
+    same_case = [v for v in valid if v.lower() == str(name).lower()]
+    close = same_case or difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
@@ -339,6 +464,8 @@ def _assemble(b: Built) -> Experiment:
         _SYSTEMS[fos_key] = formulate(eom, method)
     fos = _SYSTEMS[fos_key]
     lap("formulate_s")
+    if getattr(entry, "kkt_preflight", False):  # model files (pipeline/analysis/kkt.py)
+        preflight(fos, parts["q0"], dict(spec.initial.qdot), params, spec.initial.consistent)
     context = {"model": entry, "system": system, "eom": eom, "fos": fos, "terrain": terrain,
                "params": dict(params), "spec": spec, "base_dir": parts.get("base_dir")}
     controller = design_controller(spec.controller, fos, "controller", context)
@@ -369,7 +496,7 @@ def _assemble(b: Built) -> Experiment:
         solver=SolverOptions(spec.solver.method, spec.solver.rtol, spec.solver.atol,
                              _max_step(spec.solver.max_step, controller.max_step(params)),
                              compile=getattr(spec.solver, "compile", "auto"),
-                             max_total_steps=limits.step_budget(spec.limits)),
+                             max_total_steps=limits.step_budget(spec.limits, spec.horizon)),
         max_residual=spec.solver.max_residual,
         spec=b.resolved,
         controller=controller,

@@ -33,16 +33,24 @@ A kind never publishes, locks or checks a destination itself, and the launchers
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from dde.errors import SimulationFailure, SpecError
+from dde.errors import (
+    EnvironmentFailure,
+    SimulationFailure,
+    SpecError,
+    environment_failure,
+    is_environment_error,
+)
 from dde.io.store import (
     check_destination,
     destination_lock,
+    environment_errors,
     is_up_to_date,
     publish,
     read_record,
@@ -67,6 +75,7 @@ class JobOptions:
     recording: bool | None = None
     base_dir: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    strict: bool = False  # a result with warnings is exit 3 (dde run --strict)
 
 
 @dataclass
@@ -94,6 +103,7 @@ class Job:
     recompiles: bool = False
     progress_total: float | None = None
     resolved: dict = field(default_factory=dict)
+    expect: Mapping[str, Any] = field(default_factory=dict)  # summary metric → bound
 
 
 @dataclass
@@ -220,13 +230,17 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                                            canonical=canonical_only)
 
     def skipped() -> RunResult:
-        return RunResult(job.name, folder, job.key, True, job.kind.name,
-                         record=read_record(folder))
+        res = RunResult(job.name, folder, job.key, True, job.kind.name,
+                        record=read_record(folder))
+        _judge(job, res.record or {}, None, folder)
+        return res
 
     if up_to_date():  # read only: an up-to-date result needs no design and no lock
         return skipped()
     job.kind.check(job)  # what needs the model (a design, a problem): before any write
-    with destination_lock(folder, field_name):
+    # a full disk, a quota, a read-only file system: exit 74 naming the destination, the
+    # staging folder and the lock removed on the way out, the previous result untouched
+    with environment_errors(folder), destination_lock(folder, field_name):
         if up_to_date():  # finished by a concurrent run while this one waited
             return skipped()
         context = RunContext(folder, canonical, dict(invocation or {}), progress)
@@ -238,6 +252,8 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                       "canonical": bool(canonical and outcome.complete)}
             if outcome.complete:
                 record = publish(tmp, folder, record)
+                _follow(outcome, tmp, folder)
+                _judge(job, record, outcome.row, folder)
                 return RunResult(job.name, folder, job.key, False, job.kind.name,
                                  outcome.row, record, outcome.trajectory)
             failed: Path | None = folder.parent / f"{folder.name}-failed"
@@ -246,10 +262,139 @@ def run_one(job: Job, *, out: str | Path | None = None, force: bool = False,
                 check_destination(failed, field_name, name=job.name, failed=True)
                 with destination_lock(failed, field_name):
                     publish(tmp, failed, record)
-            except SpecError as exc:
+                _follow(outcome, tmp, failed)
+            except (SpecError, EnvironmentFailure) as exc:
                 diagnostics["partial_not_kept"] = str(exc)
                 failed = None
+            except (OSError, MemoryError) as exc:
+                if not is_environment_error(exc):
+                    raise
+                diagnostics["partial_not_kept"] = str(environment_failure(exc, failed))
+                failed = None
             raise SimulationFailure(outcome.message, diagnostics, partial=failed)
+
+
+GRACE_S = 3.0
+"""Seconds an interrupt waits for the main thread to act on it (see :func:`interrupts_win`)
+before the watchdog ends the process itself."""
+_WATCHING = [0]  # interrupts_win blocks open in this process (the outermost one watches)
+
+
+class _Watchdog:
+    """A thread that ends the process cleanly when an interrupt cannot reach the main
+    thread: C code that never returns to Python for minutes (one MUMPS factorization of
+    IPOPT's, a long gcc) keeps Python's signal handlers from running, so SIGTERM was
+    ignored for 20 minutes. Python's C-level handler still writes each signal to the
+    wakeup descriptor (:func:`signal.set_wakeup_fd`); when the block has not ended
+    ``GRACE_S`` seconds after a SIGINT or SIGTERM and Python's handler has still not run
+    for it (the main thread never got back to Python: ``hit``, the handlers' record, did
+    not grow), this thread removes the process' staging folders and locks
+    (:func:`dde.io.store.emergency_cleanup`; the previous result is never touched before
+    the swap, which holds signals back) and exits with 130. An interrupt the main thread
+    did get is left to it (the KeyboardInterrupt on its way)."""
+
+    def __init__(self, hit: list[int]) -> None:
+        import socket
+        import threading
+
+        self.hit = hit
+        self.bursts = 0  # interrupts received (signals read together count once)
+        self.read, self.write = socket.socketpair()
+        self.read.setblocking(False)
+        self.write.setblocking(False)
+        self.stop_r, self.stop_w = os.pipe()
+        try:
+            self.previous = signal.set_wakeup_fd(self.write.fileno(), warn_on_full_buffer=False)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread
+            self.previous = None
+            self.close_fds()
+            return
+        self.thread = threading.Thread(target=self._watch, name="dde-interrupt-watchdog",
+                                       daemon=True)
+        self.thread.start()
+
+    def _watch(self) -> None:
+        import select
+
+        with contextlib.suppress(AttributeError, OSError, ValueError):  # the main thread
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        while True:
+            ready, _, _ = select.select([self.read, self.stop_r], [], [])
+            if self.stop_r in ready:
+                return
+            try:
+                data = self.read.recv(256)
+            except OSError:
+                continue
+            if not any(b in (signal.SIGINT, signal.SIGTERM) for b in data):
+                continue
+            self.bursts += 1
+            ended, _, _ = select.select([self.stop_r], [], [], GRACE_S)
+            if ended:
+                return
+            if len(self.hit) >= self.bursts:
+                continue  # the main thread ran its handler: the interrupt is on its way
+            from dde.io.store import emergency_cleanup
+
+            with contextlib.suppress(OSError):
+                os.write(2, b"interrupted: no results written (the solver did not return: "
+                            b"stopped without waiting for it)\n")
+            emergency_cleanup()
+            os._exit(130)
+
+    def close_fds(self) -> None:
+        for closer in (self.read.close, self.write.close, lambda: os.close(self.stop_r),
+                       lambda: os.close(self.stop_w)):
+            with contextlib.suppress(OSError):
+                closer()
+
+    def stop(self) -> None:
+        if self.previous is None:
+            return
+        with contextlib.suppress(OSError):
+            os.write(self.stop_w, b"x")
+        self.thread.join()
+        with contextlib.suppress(ValueError, OSError):
+            signal.set_wakeup_fd(self.previous)
+        self.close_fds()
+
+
+class ExpectationMissed(SimulationFailure):
+    """A complete, published result that misses the spec's ``outputs.expect`` (or, with
+    ``--strict``, has warnings): exit 3, for sweeps and CI (docs/output-format.md,
+    "Warnings and expectations"). The result stays where it was published (``partial``
+    names its folder: a sweep's table keeps its row, with status failed)."""
+
+
+def _judge(job: Job, record: Mapping[str, Any], row: Mapping[str, Any] | None,
+           folder: Path) -> None:
+    """Raise :class:`ExpectationMissed` when the result misses ``job.expect`` (checked
+    against its summary row: a fresh run's, or an up-to-date result's summary.csv) or,
+    with ``job.options.strict``, when its record has warnings."""
+    missed: list[str] = []
+    if job.expect:
+        from dde.io.summary import read_summary
+        from dde.run.sanity import expectation_results
+
+        row = row if row is not None else (read_summary(folder) or {})
+        missed = expectation_results(dict(row), dict(job.expect))[1]
+    warnings = [w.get("message", str(w)) if isinstance(w, Mapping) else str(w)
+                for w in (record.get("warnings") or [])] if job.options.strict else []
+    if missed or warnings:
+        parts = ([f"expectations missed: {'; '.join(missed)}"] if missed else []) + (
+            [f"warnings (--strict): {'; '.join(warnings)}"] if warnings else [])
+        # ``partial`` is the published (complete) result's folder: a sweep reads its row
+        raise ExpectationMissed(f"{job.name}: {' | '.join(parts)} (the result is in "
+                                f"{folder})", {"missed": missed, "warnings": warnings,
+                                               "folder": str(folder)}, partial=folder)
+
+
+def _follow(outcome: Outcome, staged: Path, published: Path) -> None:
+    """A trajectory that reads its arrays from its file (streamed: ``moved``) follows the
+    file from the staging folder to the published one."""
+    moved = getattr(outcome.trajectory, "moved", None)
+    if moved is not None:
+        moved(staged, published)
 
 
 @contextlib.contextmanager
@@ -260,7 +405,9 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
     while they convert numpy arguments into ``NotImplementedError: Wrong number or
     type of arguments``, IPOPT ends its solve with ``User_Requested_Stop``, and Fortran
     callbacks (LSODA) drop it. With ``stop_after`` an interrupt swallowed entirely
-    raises KeyboardInterrupt when the block ends."""
+    raises KeyboardInterrupt when the block ends. And when C code keeps the interrupt
+    from the main thread altogether, the outermost block's :class:`_Watchdog` ends the
+    process after ``GRACE_S`` seconds with 130, nothing published."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -279,6 +426,8 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
 
         previous[sig] = prev
         signal.signal(sig, handler)
+    watchdog = _Watchdog(hit) if previous and not _WATCHING[0] else None
+    _WATCHING[0] += 1
     try:
         yield
     except KeyboardInterrupt:
@@ -288,6 +437,9 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
             raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
         raise
     finally:
+        _WATCHING[0] -= 1
+        if watchdog is not None:
+            watchdog.stop()
         for sig, prev in previous.items():
             signal.signal(sig, prev)
     if hit and stop_after:  # swallowed entirely and the block went on: stop now

@@ -7,6 +7,8 @@ it as an input, so one compiled closed loop serves every parameter value.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -27,6 +29,9 @@ class ClosedLoop:
     reference: dict[str, ca.SX] = field(default_factory=dict)
     work: ca.SX | None = None  # (2,) quadratures: work of the inputs, energy dissipated
     xdot: ca.SX | None = None  # ẋ symbol of implicit systems (augmented)
+    # integral metrics: name → integrand of (t, x, p), integrated by CVODES as quadratures
+    # outside its error test (:func:`integrands`; docs/output-format.md, "Integrals")
+    integrands: dict[str, ca.SX] = field(default_factory=dict)
     _cache: dict = field(default_factory=dict)
 
     @property
@@ -39,17 +44,48 @@ class ClosedLoop:
         return self.fos.nx
 
     def mapped(self, name: str, n: int) -> ca.Function:
-        """``function(name)`` evaluated column-wise over n samples (cached per n)."""
+        """``function(name)`` evaluated column-wise over n samples (cached per n).
+
+        Making the map of n samples counts n evaluations for the compile cost model,
+        once per n (:meth:`note_once`), except inside :meth:`counted_apart`."""
         key = ("map", name, n)
         if key not in self._cache:
-            from dde.simulate.compiled import maybe_compiled, note_evaluations
+            from dde.simulate.compiled import maybe_compiled
 
             f = self.function(name)
             if name in ("outputs", "u", "residuals"):  # evaluated on every output sample
                 f = maybe_compiled(f, "auto", jacobian=False)
-                note_evaluations(f, n)
+                if not self.__dict__.get("_apart"):
+                    self._note(name, f, n)
             self._cache[key] = f.map(n)
         return self._cache[key]
+
+    def _note(self, name: str, f: ca.Function, n: int) -> None:
+        from dde.simulate.compiled import note_evaluations
+
+        if ("noted", name, n) not in self._cache:
+            note_evaluations(f, n)
+            self._cache[("noted", name, n)] = True
+
+    def note_once(self, name: str, n: int) -> None:
+        """Count ``n`` evaluations of ``name`` as making its map of n samples does (once
+        per n): a run that evaluates its outputs chunk by chunk (``simulate``) counts
+        its whole grid, as one evaluation of every sample did before."""
+        if ("map", name, n) in self._cache:
+            return
+        from dde.simulate.compiled import maybe_compiled
+
+        self._note(name, maybe_compiled(self.function(name), "auto", jacobian=False), n)
+
+    @contextlib.contextmanager
+    def counted_apart(self) -> Iterator[None]:
+        """Maps made inside the block count no evaluations (the caller counts them)."""
+        before = self.__dict__.get("_apart", False)
+        self.__dict__["_apart"] = True
+        try:
+            yield
+        finally:
+            self.__dict__["_apart"] = before
 
     def function(self, name: str) -> ca.Function:
         """Compiled functions, built once: rhs, jac, u, outputs, residual, reference."""
@@ -87,6 +123,20 @@ class ClosedLoop:
         return f
 
 
+def integrands(fos: FirstOrderSystem, u: ca.SX, reference: dict[str, ca.SX]
+               ) -> dict[str, ca.SX]:
+    """The integrands of a run's integral metrics: ``effort_<input>`` = u_i² (the effort
+    ∫ u_i² dt) and, for every reference ``<state>_desired`` of a state,
+    ``sq_err_<state>`` = (x_i − x_i,desired)² (the tracking integral whose root mean is
+    ``rms_err_<state>``)."""
+    out = {f"effort_{n}": u[i] ** 2 for i, n in enumerate(fos.input_names)}
+    for name, expr in reference.items():
+        state = name.removesuffix("_desired")
+        if name.endswith("_desired") and state in fos.state_names:
+            out[f"sq_err_{state}"] = (fos.x[fos.state_names.index(state)] - expr) ** 2
+    return out
+
+
 def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
     """Substitute the controller's law for the inputs of ``fos``."""
     t = ca.SX.sym("t")
@@ -109,8 +159,9 @@ def close_loop(fos: FirstOrderSystem, controller) -> ClosedLoop:
     quad = ca.vertcat(power_in, power_diss)
     rhs = ca.vertcat(ca.substitute(fos.rhs, fos.u, u), quad)
     residual = None
-    loop = ClosedLoop(fos, controller, t, p, names, u, rhs, residual,
-                      controller.reference(t, fos, lookup), work)
+    reference = controller.reference(t, fos, lookup)
+    loop = ClosedLoop(fos, controller, t, p, names, u, rhs, residual, reference, work,
+                      integrands=integrands(fos, u, reference))
     if fos.residual is not None:
         wdot = ca.SX.sym("work_dot", 2)
         loop.xdot = ca.vertcat(fos.xdot, wdot)

@@ -29,6 +29,7 @@ disables compilation.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import os
@@ -56,17 +57,64 @@ _GCC_S = [0.0]  # seconds this process waited for gcc (compile: always)
 
 
 def cache_dir() -> Path:
+    """The cache folder (``DDE_CACHE_DIR``, else ``~/.cache/dde/compiled``), created if
+    missing; a SpecError naming the variable when it cannot be (a file in the way: exit 2
+    for ``dde cache``; a run then uses the VM, :func:`cache_usable`)."""
+    from dde.errors import SpecError
+
     env = os.environ.get("DDE_CACHE_DIR")
-    base = Path(env) if env else Path.home() / ".cache" / "dde" / "compiled"
-    base.mkdir(parents=True, exist_ok=True)
+    try:
+        base = Path(env) if env else Path.home() / ".cache" / "dde" / "compiled"
+        base.mkdir(parents=True, exist_ok=True)
+    except (OSError, RuntimeError) as exc:
+        raise SpecError("DDE_CACHE_DIR" if env else "HOME", "the compile cache folder cannot "
+                        f"be created there ({getattr(exc, 'strerror', None) or exc})",
+                        env or os.environ.get("HOME")) from None
     return base
 
 
+def cache_usable() -> bool:
+    """Whether the cache folder exists or can be created (else runs use the VM)."""
+    from dde.errors import SpecError
+
+    try:
+        cache_dir()
+    except SpecError:
+        return False
+    return True
+
+
+def _open_private(path: Path, mode: str = "w"):
+    """``path`` opened for writing as a new file of this process: an existing entry there
+    (a symbolic link planted in the cache, a hard link to another file) is replaced,
+    never written through nor truncated (issue 31)."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+                 0o644)
+    return os.fdopen(fd, mode)
+
+
+def _open_lock(path: Path) -> int:
+    """The rule of :func:`dde.io.store.open_lock` (a floor above): created if missing,
+    never through a symbolic link, never truncated, a regular file with one link."""
+    import stat
+
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC | os.O_NONBLOCK,
+                 0o644)
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink > 1:
+        os.close(fd)
+        raise OSError(22, "a lock file must be a regular file of its own", str(path))
+    return fd
+
+
 def compiler_available() -> bool:
-    return shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
+    return (shutil.which("gcc") is not None and not os.environ.get("DDE_NO_COMPILE")
+            and cache_usable())
 
 
-def dae_function(loop) -> ca.Function:
+def dae_function(loop, quadratures: bool = False) -> ca.Function:
     """The closed loop as a CasADi DAE Function (t, x, z, p, u) → (ode, alg, quad, zero).
 
     The two work integrals are ordinary states of ``ode`` (not CVODES quadratures):
@@ -74,11 +122,21 @@ def dae_function(loop) -> ca.Function:
     step, which cost as much as the RHS itself (measured: pendulum 25 → 16.5 ms,
     2D wheel 2.1 → 1.3 ms for the same trajectory). Their error test keeps the
     energy balance accurate; their Jacobian columns are zero.
+
+    ``quadratures``: ``quad`` holds the integrands of the run's integral metrics
+    (``loop.integrands``: efforts, tracking integrals). This function is only ever
+    given to the integrator on CasADi's virtual machine (never compiled: the library of
+    the ODE stays the one without them), where CASADi evaluates ``quad`` apart from
+    ``ode``: the integrands only, once per step, outside the error test, so the states
+    are those of the run without them, bit for bit
+    (:func:`dde.simulate.integrators.with_quadratures`).
     """
     empty = ca.SX.sym("empty", 0)
+    quad = (ca.vertcat(*loop.integrands.values()) if quadratures and loop.integrands
+            else ca.SX(0, 1))
     return ca.Function(
         "dae", [loop.t, loop.x, empty, loop.p, ca.SX.sym("u_none", 0)],
-        [loop.rhs, ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)],
+        [loop.rhs, ca.SX(0, 1), quad, ca.SX(0, 1)],
         ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
     )
 
@@ -99,7 +157,8 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
         return _LOADED[key]
     name = f"dde_{key}"
     lib = library_path(key)
-    lock = open(cache_dir() / f"{name}.lock", "w")  # noqa: SIM115 - held while building
+    # O_NOFOLLOW, never truncated: a lock planted as a symbolic link truncated its target
+    lock = _open_lock(cache_dir() / f"{name}.lock")
     fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait, then load
     try:
         if not lib.exists():
@@ -108,7 +167,7 @@ def compiled(f: ca.Function, flags: str = "-O1", jacobian: bool = True,
             _GCC_S[0] += time.perf_counter() - t0
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+        os.close(lock)
     ext = ca.external(name, str(lib))
     _LOADED[key] = ext
     return ext
@@ -217,9 +276,14 @@ def _spawn_build(key: str, f: ca.Function, jacobian: bool) -> None:
     if job.exists():
         return  # another process started this build
     tmp = job.with_suffix(f".tmp-{os.getpid()}")
-    tmp.write_text(f.serialize())
-    os.replace(tmp, job)
-    log = open(cache_dir() / f"dde_{key}.log", "w")  # noqa: SIM115 - handed to the child
+    try:
+        with _open_private(tmp) as fh:
+            fh.write(f.serialize())
+        os.replace(tmp, job)
+        log = _open_private(cache_dir() / f"dde_{key}.log")  # handed to the child
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        return  # the cache is not writable: no background build, the VM goes on
     try:
         subprocess.Popen(
             [sys.executable, "-m", "dde.simulate.compile_job", key, "1" if jacobian else "0"],
@@ -246,6 +310,8 @@ def pin(libraries: frozenset[str] | None) -> None:
 
 def snapshot() -> frozenset[str]:
     """The keys of the libraries in the cache now (what a sweep pins)."""
+    if not cache_usable():
+        return frozenset()
     return frozenset(p.stem.removeprefix("dde_") for p in cache_dir().glob("dde_*.so"))
 
 
@@ -254,7 +320,10 @@ def cache_entries() -> list[dict]:
     out = []
     for p in sorted(cache_dir().glob("dde_*")):
         if p.suffix in (".so", ".pending"):
-            st = p.stat()
+            try:
+                st = p.stat()
+            except OSError:  # a dangling link: not an entry
+                continue
             out.append({"key": p.stem.removeprefix("dde_"), "state":
                         "compiled" if p.suffix == ".so" else "building", "bytes": st.st_size,
                         "mtime": st.st_mtime})
@@ -265,9 +334,17 @@ def clear_cache() -> int:
     """Remove every library, pending build, lock and log; returns the files removed."""
     n = 0
     for p in cache_dir().glob("dde_*"):
-        if p.is_file():
-            with open(cache_dir() / f"{p.stem}.lock", "a") as lock:
+        if p.is_file() or p.is_symlink():
+            try:
+                lock = _open_lock(cache_dir() / f"{p.stem}.lock")
+            except OSError:  # a link or a special file at the lock's name: removed
+                p.unlink(missing_ok=True)
+                n += 1
+                continue
+            try:
                 fcntl.flock(lock, fcntl.LOCK_EX)  # never under a running builder
                 p.unlink(missing_ok=True)
+            finally:
+                os.close(lock)
             n += 1
     return n

@@ -7,6 +7,7 @@ errors; every error is a :class:`~dde.errors.SpecError` naming the field.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import (
@@ -17,6 +18,8 @@ from pydantic import (
     ValidationError,
     field_serializer,
     field_validator,
+    model_serializer,
+    model_validator,
 )
 
 from dde.errors import SpecError, raise_all
@@ -35,8 +38,37 @@ class _Section(BaseModel):
 
 
 class ModelSection(_Section):
-    name: str
+    """``name`` (a registered model), ``file`` (a model file, read into ``define`` when the
+    spec is loaded: pipeline/spec/model_file.py) or ``define`` (the model written inline,
+    docs/models-in-yaml.md), and parameter values. The dump (the resolved spec, the
+    spec_hash) has the model's name and, for a model file or an inline one, its content
+    under ``define``; never the file's path."""
+
+    name: str | None = None
+    file: str | None = Field(default=None, exclude=True)
+    define: dict[str, Any] | None = None
     params: dict[str, float] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _one_model(self) -> ModelSection:
+        if self.name is None and self.file is None and self.define is None:
+            raise ValueError("give the model's name, a model file (file:) or the model "
+                             "itself (define:)")
+        if self.define is not None:
+            own = self.define.get("name")
+            if self.name is None:
+                self.name = own if isinstance(own, str) else (
+                    Path(self.file).stem if self.file else "model")
+        elif self.name is None:
+            self.name = Path(self.file).stem
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        out = handler(self)
+        if out.get("define") is None:  # a registered model: the dump it always had
+            out.pop("define", None)
+        return out
 
 
 class FormulationSection(_Section):
@@ -84,10 +116,40 @@ class SolverSection(_Section):
         return v
 
 
+def _expectation(name: str, bound: Any) -> float | dict[str, float]:
+    """One ``outputs.expect`` entry: a number (the upper bound) or {min, max}."""
+    def number(v: Any, what: str) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{name}: {what} must be a number (got {v!r})")
+        return float(v)
+
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{name!r}: a summary metric's name")
+    if not isinstance(bound, dict):
+        return number(bound, "the upper bound")
+    unknown = sorted(set(bound) - {"min", "max"})
+    if unknown or not bound:
+        raise ValueError(f"{name}: give a number (the upper bound) or {{min, max}}"
+                         + (f", not {', '.join(map(str, unknown))}" if unknown else ""))
+    out = {k: number(v, k) for k, v in bound.items()}
+    if "min" in out and "max" in out and out["min"] > out["max"]:
+        raise ValueError(f"{name}: min {out['min']:g} is above max {out['max']:g}")
+    return out
+
+
 class OutputsSection(_Section):
     hdf5: bool = True
     table: bool = True
     rerun: bool = True
+    # expectations on the summary row (metric → upper bound, or {min, max}): a missed
+    # one is exit 3 (docs/output-format.md, "Expectations"); not part of the run, so not
+    # of its dump (they are checked again against the summary of an up-to-date result)
+    expect: dict[str, Any] = Field(default_factory=dict, exclude=True)
+
+    @field_validator("expect")
+    @classmethod
+    def _expectations(cls, v: dict[str, Any]) -> dict[str, Any]:
+        return {k: _expectation(k, b) for k, b in v.items()}
 
 
 class Spec(_Section):
@@ -192,6 +254,108 @@ def validate_structure(data: dict) -> Spec:
     raise AssertionError("unreachable")  # pragma: no cover
 
 
+# values a required field takes while the rest of a spec with schema errors is checked
+# (validate_repairing): any valid value does, since every error at or below a repaired
+# path is the schema's to report
+_PLACEHOLDERS = {"name": "spec", "horizon": {"t_end": 1.0}, "horizon.t_end": 1.0,
+                 "disturbances[].t": 0.0, "disturbances[].state": "?",
+                 "disturbances[].impulse": 0.0}
+
+
+def _split(path: str) -> list[str | int]:
+    import re
+
+    return [int(i) if i else n for n, i in re.findall(r"\.?([^.\[\]]+)|\[(\d+)\]", path)]
+
+
+def _generic(path: str) -> str:
+    import re
+
+    return re.sub(r"\[\d+\]", "[]", path)
+
+
+def _repair(data: Any, path: str) -> bool:
+    """Remove the value at ``path`` from ``data`` (in place), or put a placeholder where
+    the field is required; False if the path does not name a value of ``data``."""
+    parts = _split(path)
+    if not parts:
+        return False
+    node = data
+    for part in parts[:-1]:
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                return False
+        elif not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    last = parts[-1]
+    placeholder = _PLACEHOLDERS.get(_generic(path))
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            return False
+        if placeholder is None:
+            return False  # a list element: its index must stay; not repaired
+        node[last] = placeholder
+        return True
+    if not isinstance(node, dict):
+        return False
+    if placeholder is not None:
+        node[last] = copy_value(placeholder)
+    elif last in node:
+        del node[last]
+    else:
+        return False
+    return True
+
+
+def copy_value(v: Any) -> Any:
+    import copy
+
+    return copy.deepcopy(v)
+
+
+def validate_repairing(data: dict) -> tuple[Spec | None, list[SpecError], list[str]]:
+    """:func:`validate_structure`, collecting instead of raising: the validated spec, the
+    schema's errors and the paths repaired to get it. When the schema finds errors, each
+    offending value is removed (its default applies) or given a placeholder (a required
+    field), and the spec validated again, so that the checks after the schema
+    (registries, model parameters, terrain and controller keys, signals, names) run on the
+    rest of it in the same pass (``dde validate``: every error of every layer at once).
+    The spec is None when the repair does not reach a valid spec (then only the schema's
+    errors are known)."""
+    import copy
+
+    try:
+        return validate_structure(data), [], []
+    except SpecError as exc:
+        errors = list(getattr(exc, "errors", [exc]))
+    if not isinstance(data, dict):
+        return None, errors, []
+    work = copy.deepcopy(data)
+    repaired: list[str] = []
+    pending = list(errors)
+    for _ in range(4):  # a removed required key is missing next time: its placeholder
+        for e in pending:
+            if e.path and e.path not in repaired and _repair(work, e.path):
+                repaired.append(e.path)
+        try:
+            return validate_structure(work), errors, repaired
+        except SpecError as exc:
+            again = list(getattr(exc, "errors", [exc]))
+        pending = [e for e in again if e.path not in repaired]
+        if not pending:
+            break
+        known = {e.path for e in errors}
+        errors += [e for e in pending if e.path not in known and not _under(e.path, repaired)
+                   and e.message != "Field required"]
+    return None, errors, repaired
+
+
+def _under(path: str, roots: list[str]) -> bool:
+    """Whether ``path`` is one of ``roots`` or inside one (``a.b`` is inside ``a``)."""
+    return any(path == r or path.startswith((f"{r}.", f"{r}[")) for r in roots)
+
+
 def file_order(data: Any, path: str) -> tuple:
     """A sort key placing ``path`` (``solver.method``, ``disturbances[1].t``) where it
     stands in the spec ``data`` (keys in the order written; unknown ones last)."""
@@ -267,6 +431,14 @@ def _spec_error(err: dict, path: str) -> SpecError:
     elif err["type"] == "literal_error":
         msg = "not one of the valid choices"  # listed once, below
         valid = err.get("ctx", {}).get("expected")
+    elif err["type"] in ("float_type", "float_parsing", "int_type", "int_parsing") and \
+            isinstance(err.get("input"), str):
+        import re
+
+        number = re.match(r"^\s*([-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*\S", err["input"])
+        if number:  # "150 N/m", "20 s": a number with its unit
+            msg = (f"must be a plain number: units are implied (write {number.group(1)}; "
+                   "dde list models and dde list terrains give each unit)")
     value = short(err.get("input")) if err["type"] != "missing" else None
     return SpecError(path, msg, value, valid)
 

@@ -29,7 +29,7 @@ def _ode(
 ) -> FirstOrderSystem:
     s = eom.system
     g = gain_symbols(gains)
-    u = ca.SX.sym("u", len(s.input_coordinates))
+    u = ca.SX.sym("u", len(s.inputs))
     c_acc = c_acc_fn(eom, g)
     qdd, lam = solve_accelerations(eom, u, c_acc)
     names, units = coordinate_states(eom)
