@@ -86,6 +86,10 @@ def check_section(built, cfg: OptimizeConfig, raw: dict, base_dir: Path | None =
             errors.append(SpecError(f"optimize.objective.effort.{name}", "neither a model "
                                     "input nor a decision signal", name,
                                     inputs + list(cfg.inputs)))
+    for name in (obj.rate if obj else {}):
+        if name not in cfg.inputs:
+            errors.append(SpecError(f"optimize.objective.rate.{name}", "not a decision "
+                                    "signal", name, list(cfg.inputs)))
     for key, where in (("terminal", cfg.terminal), ("bounds", cfg.bounds)):
         for name in where:
             if name not in states:
@@ -98,7 +102,8 @@ def check_section(built, cfg: OptimizeConfig, raw: dict, base_dir: Path | None =
                                         states))
     ft = cfg.final_time
     if ft is not None and ft.free and not (obj and obj.time > 0) \
-            and not (obj and (obj.effort or (obj.tracking and obj.tracking.weight > 0))):
+            and not (obj and (obj.effort or obj.rate
+                              or (obj.tracking and obj.tracking.weight > 0))):
         errors.append(SpecError("optimize.objective", "a free final time needs an objective"))
     t_end = float(built.spec.horizon.t_end)
     t_start, t_stop = 0.0, t_end

@@ -33,6 +33,9 @@ def section_names(cfg: Any, path: str, names: Any, controller: dict | None) -> l
     out += [SpecError(f"{path}.objective.effort.{n}", "neither a model input nor a decision "
                       "signal", n, inputs + list(cfg.inputs))
             for n in effort if n not in inputs and n not in cfg.inputs]
+    rate = cfg.objective.rate if cfg.objective is not None else {}
+    out += [SpecError(f"{path}.objective.rate.{n}", "not a decision signal", n,
+                      list(cfg.inputs)) for n in rate if n not in cfg.inputs]
     for key, where in (("terminal", cfg.terminal), ("bounds", cfg.bounds)):
         out += [SpecError(f"{path}.{key}.{n}", "unknown state", n, states)
                 for n in where if n not in states]

@@ -102,12 +102,17 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
         if name not in inputs and name not in cfg.inputs:
             raise SpecError(f"optimize.objective.effort.{name}", "neither a model input nor a "
                             "decision signal", name, inputs + list(cfg.inputs))
+    for name in (obj.rate if obj else {}):
+        if name not in cfg.inputs:
+            raise SpecError(f"optimize.objective.rate.{name}", "not a decision signal", name,
+                            list(cfg.inputs))
     for key, where in (("terminal", cfg.terminal), ("bounds", cfg.bounds)):
         for name in where:
             if name not in states:
                 raise SpecError(f"optimize.{key}.{name}", "unknown state", name, states)
     if cfg.final_time is not None and cfg.final_time.free and not (obj and obj.time > 0) \
-            and not (obj and (obj.effort or (obj.tracking and obj.tracking.weight > 0))):
+            and not (obj and (obj.effort or obj.rate
+                              or (obj.tracking and obj.tracking.weight > 0))):
         raise SpecError("optimize.objective", "a free final time needs an objective")
 
     # symbols: (t, x, c, t0, h, p); base parameters enter as their numbers
@@ -145,6 +150,8 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
         for name, w in obj.effort.items():  # a model input (feedback included) or a
             sig = u[fos.input_names.index(name)] if name in fos.input_names else exprs[name]
             running = running + w * sig**2  # decision signal (a set-point) squared
+        for name, w in obj.rate.items():  # a decision signal's rate squared
+            running = running + w * ca.jacobian(exprs[name], t)**2
         tr = obj.tracking
         if tr is not None and tr.weight > 0:
             ref = exp.controller.reference(t, fos, lambda n: exp.params[n])

@@ -14,6 +14,7 @@
           upper: 0.5
       objective:
         effort: {tau_d: 1.0}   # ∫ w τ² dt per model input (or decision signal: d_desired)
+        rate: {d_desired: 1.0} # ∫ w ṙ² dt per decision signal (its rate: a regularization)
         time: 0.0              # weight of T (minimum time with a free final time)
         tracking: {weight: 0.0, x: plan_x, y: plan_y, theta: plan_theta}
       terminal: {x: 10.0, y: 10.0, theta: 0.0}   # state name -> target at T
@@ -187,6 +188,10 @@ class Tracking(ComponentConfig):
 class Objective(ComponentConfig):
     effort: typed(_weights) = param({}, "1/(input unit²·s)", "∫ w τ² dt per model input, or "
                                     "∫ w r² dt per decision signal (a set-point r)")
+    # issue 29: a penalty on the rate of a decision signal (the minimum-time problem's
+    # regularization, docs/optimize.md)
+    rate: typed(_weights) = param({}, "1/(signal unit²/s)", "∫ w ṙ² dt per decision "
+                                  "signal r (its rate)")
     time: typed(_nonneg) = param(0.0, "1/s", "weight of the final time T")
     tracking: Tracking = param(None, "-", "cross-track error to a reference path")
 
