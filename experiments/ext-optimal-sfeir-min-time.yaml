@@ -26,9 +26,12 @@ description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize,
 extends: ext-optimal-sfeir-table-5.2.yaml
 optimize:
   objective:
-    effort: {tau_d: 1.0e-6}
+    effort: {tau_d: 1.0e-4}
+    rate: {d_desired: 30.0}
     time: 1.0
-  final_time: {free: true, search: direct, lower: 150.0, upper: 214.06, tolerance: 2.0}
+  back_off: {d: 1.0e-3}
+  final_time: {free: true, search: direct, warm_start: false, lower: 150.0, upper: 214.06,
+               tolerance: 2.0}
   refine: {tolerance: 1.0e-3, rounds: 4}
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
   # make reproduce QUICK=1: the coarse mesh, one refinement (a smoke test, not the result)

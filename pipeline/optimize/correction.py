@@ -62,7 +62,7 @@ def _excursion(check: ReplayCheck, lower: np.ndarray, upper: np.ndarray
 def correct_by_replay(problem: collocation.Problem, mesh: np.ndarray, degree: int,
                       scheme: str, sol: collocation.Solution,
                       replay: Callable[[collocation.Solution], ReplayCheck],
-                      tolerance: float, rounds: int, ipopt: dict
+                      tolerance: float, rounds: int, ipopt: dict, bounds=None
                       ) -> tuple[collocation.Solution, list[dict]]:
     """Shift ``problem``'s terminal targets by the replay's miss (Broyden) and tighten its
     state bounds by the replay's excursion beyond them, until the replay of the optimum
@@ -73,13 +73,15 @@ def correct_by_replay(problem: collocation.Problem, mesh: np.ndarray, degree: in
     1.1 × the excursion (so that the next replay lands inside rather than on it). Returns
     the optimum whose replay was best (accepted, else the smallest of miss and excursion)
     and one record per replay: the targets and bounds the NLP was given, the replay's miss
-    and excursion, the NLP's status and iterations (``chosen``: the one returned)."""
+    and excursion, the NLP's status and iterations (``chosen``: the one returned).
+    ``bounds`` (lower, upper): what the replay is held to, when the NLP's own are backed
+    off inside them (``optimize.back_off``; default: the NLP's)."""
     goal = np.asarray(problem.terminal_target, float)
-    nx = problem.nx
-    lower0 = np.full(nx, -np.inf) if problem.x_lower is None else np.asarray(problem.x_lower)
-    upper0 = np.full(nx, np.inf) if problem.x_upper is None else np.asarray(problem.x_upper)
+    lower, upper = _nlp_bounds(problem)
+    lower0, upper0 = (lower, upper) if bounds is None else (np.asarray(bounds[0], float),
+                                                            np.asarray(bounds[1], float))
     fixed = dataclasses.replace(problem, free_time=False, t_final=float(sol.t_final))
-    target, lower, upper = goal.copy(), lower0.copy(), upper0.copy()
+    target, lower, upper = goal.copy(), lower.copy(), upper.copy()
     best, best_score, best_round, history = sol, (True, np.inf), 0, []
     current = sol
     jac = np.eye(len(goal))  # Broyden's estimate of d miss / d target
@@ -125,6 +127,14 @@ def correct_by_replay(problem: collocation.Problem, mesh: np.ndarray, degree: in
     for i, rec in enumerate(history):
         rec["chosen"] = i == best_round
     return best, history
+
+
+def _nlp_bounds(problem: collocation.Problem) -> tuple[np.ndarray, np.ndarray]:
+    """The NLP's state bounds (±inf where there are none)."""
+    nx = problem.nx
+    lower = np.full(nx, -np.inf) if problem.x_lower is None else np.asarray(problem.x_lower)
+    upper = np.full(nx, np.inf) if problem.x_upper is None else np.asarray(problem.x_upper)
+    return np.asarray(lower, float), np.asarray(upper, float)
 
 
 def _tightened(lower, upper, lower0, upper0) -> dict[int, list[float | None]]:

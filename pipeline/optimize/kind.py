@@ -196,7 +196,8 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
         check = rp.replay_check(job.raw, name, f.base_spec, cfg, helpers["windowed"], folder)
         sol, correction = correct_by_replay(problem, normalized_mesh(sol), cfg.degree,
                                             cfg.scheme, sol, check, cfg.correction.tolerance,
-                                            cfg.correction.rounds, ipopt_options(cfg))
+                                            cfg.correction.rounds, ipopt_options(cfg),
+                                            helpers.get("bounds"))
         (folder / "correction-inputs.csv").unlink(missing_ok=True)
     info: dict[str, Any] = {"hash": job.key, "name": name,
                             "solve_s": time.perf_counter() - t_solve,
@@ -332,7 +333,8 @@ def _refine(job: Job, f, cfg, sol, first, folder: Path):
 
     ref = cfg.refine
     out = refine_by_replay(f.problem, cfg.degree, cfg.scheme, sol, replay, ref.tolerance,
-                           ref.rounds, ref.factor, ref.max_intervals, ipopt_options(cfg))
+                           ref.rounds, ref.factor, ref.max_intervals, ipopt_options(cfg),
+                           f.helpers.get("bounds"))
     (folder / "correction-inputs.csv").unlink(missing_ok=True)
     return out
 

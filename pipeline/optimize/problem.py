@@ -186,6 +186,10 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
     xl, xu = np.full(fos.nx, -np.inf), np.full(fos.nx, np.inf)
     for name, (lo, hi) in cfg.bounds.items():
         xl[states.index(name)], xu[states.index(name)] = lo, hi
+    bounds = (xl.copy(), xu.copy())  # what the replay is held to
+    for name, margin in cfg.back_off.items():  # the NLP's margin inside them
+        xl[states.index(name)] += margin
+        xu[states.index(name)] -= margin
 
     t_start, t_stop = window(cfg, exp.t_end)
     x0 = start_state(exp, t_start)
@@ -212,7 +216,7 @@ def build_problem(built: Built, cfg: OptimizeConfig) -> Formulated:
     helpers = {"u": u_fun, "running": running_fun, "states": states,
                "inputs": list(fos.input_names),
                "window": (t_start, t_stop), "windowed": t_start > 0 or t_stop < exp.t_end,
-               "t_end": exp.t_end}
+               "t_end": exp.t_end, "bounds": bounds}
     return Formulated(problem, base, base_spec, helpers)
 
 

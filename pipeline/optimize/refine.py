@@ -31,7 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from dde.control import collocation
-from dde.optimize.correction import ReplayCheck, _excursion, _tightened
+from dde.optimize.correction import ReplayCheck, _excursion, _nlp_bounds, _tightened
 from dde.optimize.solve import normalized_mesh, record
 
 ORDER = 3  # a local defect shrinks as h^5 for Radau IIA (degree 3) on smooth solutions,
@@ -79,16 +79,17 @@ def refine_by_replay(problem: collocation.Problem, degree: int, scheme: str,
                      sol: collocation.Solution,
                      replay: Callable[[collocation.Solution], ReplayCheck],
                      tolerance: float, rounds: int, factor: float, max_intervals: int,
-                     ipopt: dict) -> tuple[collocation.Solution, list[dict]]:
+                     ipopt: dict, bounds=None) -> tuple[collocation.Solution, list[dict]]:
     """Refine the mesh of ``sol`` until its replay ends within ``tolerance`` of every
     terminal target and inside the state bounds (at most ``rounds`` NLPs). Returns the
     accepted optimum (else the one whose replay missed least) and one record per
-    replay."""
+    replay. ``bounds`` (lower, upper): what the replay is held to, when the NLP's own are
+    backed off inside them (``optimize.back_off``; default: the NLP's)."""
     goal = np.asarray(problem.terminal_target, float)
-    nx = problem.nx
-    lower0 = np.full(nx, -np.inf) if problem.x_lower is None else np.asarray(problem.x_lower)
-    upper0 = np.full(nx, np.inf) if problem.x_upper is None else np.asarray(problem.x_upper)
-    lower, upper = lower0.copy(), upper0.copy()
+    lower, upper = _nlp_bounds(problem)
+    lower0, upper0 = (lower, upper) if bounds is None else (np.asarray(bounds[0], float),
+                                                            np.asarray(bounds[1], float))
+    lower, upper = lower.copy(), upper.copy()
     best, best_score, best_round, history = sol, (True, np.inf), 0, []
     current = sol
     for k in range(rounds + 1):

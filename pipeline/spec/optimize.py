@@ -21,6 +21,8 @@
       terminal_tolerance: 0.0  # |x(T) − target| ≤ tolerance (0: equality)
       final_time: {free: false, lower: 1.0, upper: 500.0}   # fixed: horizon.t_end
       bounds: {d: [-0.5, 0.5]} # state bounds at every collocation point
+      back_off: {d: 1.0e-3}    # the NLP keeps d this far inside its bounds (the replay is
+                               # held to the bounds: a margin for what the mesh misses)
       residual_bound: null     # |H|, |N| ≤ bound at every collocation point
       guess: controller        # the spec's controller run, initial (x0 held, inputs 0), or
                                # {run: results/<name>/replay}: a finished run's states
@@ -280,6 +282,10 @@ class OptimizeConfig(ComponentConfig):
     terminal_tolerance: typed(_nonneg) = param(0.0, "state unit", "allowed |x(T) − target|")
     final_time: FinalTime = param(None, "-", "fixed (horizon.t_end) or free final time")
     bounds: typed(_bounds) = param({}, "state unit", "state name -> [lower, upper]")
+    # issue 29: a margin inside the bounds for the NLP; the replay is held to ``bounds``
+    back_off: typed(_weights) = param({}, "state unit", "state name -> margin: the NLP keeps "
+                                      "the state this far inside its bounds (the replay, "
+                                      "refinement and correction check the bounds)")
     residual_bound: typed(_bound_or_none) = param(None, "constraint unit",
                                                   "|H|, |N| ≤ bound at collocation points")
     guess: typed(_guess) = param("controller", "-", "initial guess: controller (a run of "
@@ -304,6 +310,14 @@ def validate_optimize(section: Any, path: str = "optimize") -> OptimizeConfig:
                                and sig.smooth < sig.degree):
             raise SpecError(f"{path}.inputs.{name}.smooth", "needs continuous: true and a "
                             "polynomial of a higher degree", sig.smooth)
+    for name, margin in cfg.back_off.items():
+        if name not in cfg.bounds:
+            raise SpecError(f"{path}.back_off.{name}", "backs off a state bound: set "
+                            f"bounds.{name} too", margin)
+        lo, hi = cfg.bounds[name]
+        if not 2 * margin < hi - lo:
+            raise SpecError(f"{path}.back_off.{name}", f"must be below half the bounds' "
+                            f"width ({(hi - lo) / 2:g})", margin)
     ft = cfg.final_time
     if ft is not None and ft.lower > ft.upper:
         raise SpecError(f"{path}.final_time.lower", "above final_time.upper", ft.lower)
