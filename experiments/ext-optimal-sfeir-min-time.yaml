@@ -34,5 +34,7 @@ optimize:
                tolerance: 2.0}
   refine: {tolerance: 1.0e-3, rounds: 4}
   ipopt: {max_iter: 300, tol: 1.0e-8, mumps_scaling: 0, mumps_permuting_scaling: 0}
-  # make reproduce QUICK=1: the coarse mesh, one refinement (a smoke test, not the result)
-  quick: {mesh: [[0.0186863, 4], [1.0, 24]], refine: {tolerance: 1.0e-3, rounds: 1}}
+  # make reproduce QUICK=1: the spec's own mesh (one NLP of 56 intervals is the cheap
+  # solve now; the coarse 28-interval mesh missed by 1.9 m and cost a refinement, 9.3 s
+  # against 3.5 s), at most one refinement
+  quick: {mesh: [[0.0186863, 16], [1.0, 40]], refine: {tolerance: 1.0e-3, rounds: 1}}

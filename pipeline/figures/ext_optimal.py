@@ -178,11 +178,13 @@ def min_time_table(results: Path, out: Path) -> Outcome:
         verdict="target met" if ok else "target missed",
         reason="" if ok else "the replayed minimum-time optimum misses 1e-3 m, exceeds the "
                "bound on d, or is not faster than the fixed-T optimum",
-        assumptions=ASSUMED + ["minimum time: T a decision of one NLP (objective T + the "
-                               "effort), started from the fixed-T optimum; the mesh refined "
-                               "where the replay's defects reach the goal (optimize.refine: "
-                               "the signal d_d keeps its 56 polynomials), until the replay "
-                               "ends within the spec's tolerance"],
+        assumptions=ASSUMED + ["minimum time, regularized: T a decision of one NLP "
+                               "(objective T + 1e-4 ∫τ_d² dt + 30 ∫ḋ_d² dt, T the minimum of "
+                               "that objective, not of T alone), started from the spec's "
+                               "guess; |d| backed off 1 mm in the NLP (the replay held to "
+                               "0.525552 m); the mesh refined where the replay's defects "
+                               "reach the goal (optimize.refine) only if the replay misses "
+                               "the spec's tolerance"],
         table_md=md,
     )
 
