@@ -5,7 +5,7 @@ docs/reliability.md, "Threat model").
 
 - names: decision signals (a model input, or a set-point ``<coord>_desired`` of the
   controller's pd laws), effort weights, terminal targets, state bounds and the
-  tracking states; an explicit ODE formulation;
+  tracking states; an ODE formulation for the explicit transcription;
 - times: the window within the horizon, a bisection's lower end below the first T;
 - the size budget of the collocation problem (``limits.nlp_variables`` and
   ``limits.memory_mb``: :func:`dde.spec.limits.check_collocation`), from the mesh, the
@@ -70,9 +70,12 @@ def check_section(built, cfg: OptimizeConfig, raw: dict, base_dir: Path | None =
     inputs = list(system.input_names)
     coords = list(system.coordinate_names)
     errors: list[SpecError] = []
-    if method not in EXPLICIT:
-        errors.append(SpecError("formulation.method", "dde optimize needs an explicit ODE "
-                                "formulation", method, EXPLICIT))
+    # the implicit transcription (the default) collocates every formulation's mass-matrix
+    # DAE, gear's index-1 form included (issue 29); the explicit one needs an ODE
+    if cfg.transcription == "explicit" and method not in EXPLICIT:
+        errors.append(SpecError("formulation.method", "the explicit transcription needs an "
+                                "ODE formulation (the implicit one collocates every "
+                                "formulation)", method, EXPLICIT))
     offered = setpoints(built.resolved.get("controller"), coords)
     valid = inputs + (offered if offered is not None else [f"{c}_desired" for c in coords])
     for name in cfg.inputs:

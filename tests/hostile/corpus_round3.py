@@ -312,7 +312,10 @@ INVALID_OPTIMIZE: list[tuple[str, dict, str]] = [
     ("ipopt-unknown", {"ipopt": {"no_such_option": 1}}, "optimize.ipopt.no_such_option"),
     ("ipopt-linear-solver", {"ipopt": {"linear_solver": "ma57"}},
      "optimize.ipopt.linear_solver"),
-    ("gear", {"__spec__": {"formulation": {"method": "gear"}, "solver": {"method": "idas"}}},
+    # issue 29: the implicit transcription (the default) collocates gear's index-1 DAE
+    # (tests/optimize/test_transcription.py); only the explicit one needs an ODE
+    ("gear", {"transcription": "explicit",
+              "__spec__": {"formulation": {"method": "gear"}, "solver": {"method": "idas"}}},
      "formulation.method"),
 ]
 
