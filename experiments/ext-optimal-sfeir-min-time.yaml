@@ -11,8 +11,8 @@
 # 4e-4 m at T = 163.5 s, 45 x the Table 5.2 solve). Regularized, the optimum weaves
 # gently and replays on the spec's own 56 intervals.
 # Solved by `dde optimize` as one NLP with T a decision, from the spec's guess (the
-# corrected schedule's run; not the fixed-T optimum first: the same optimum in 41
-# iterations against 22 + 32); the bisection over fixed-T problems only if that NLP fails
+# corrected schedule's run; warm_start: false, not the fixed-T optimum first: the same
+# optimum in 41 iterations against 22 + 32, a quarter less time); the bisection over fixed-T problems only if that NLP fails
 # (optimize.json says so); the mesh refined by the replay only if it misses 1e-3 m or
 # passes |d| <= 0.525552 m (optimize.refine; measured: it does not).
 # Verified by replaying the optimum with `dde run` (CVODES) in
@@ -31,11 +31,11 @@
 #   replay's d overshoots them by 0.55-0.6 mm where d_d's ramps meet the bound (kinks
 #   between points 4 s apart); the replay is held to 0.525552 m;
 #   at most 4 refinements (a check, not expected to run).
-# Measured (python -m dde.bench.optimize, load average 3.6-3.7 on the shared 2 cores):
-#   T = 174.29 s, 41 IPOPT iterations, solve 3.05 s against the Table 5.2 solve 2.83 s
-#   (x 1.08; each on its own: 3.2-3.5 s against 1.58 s, x 2.0-2.2); replay 6.3e-4 m from
-#   the goal without refinement or correction, max |d| = 0.52508 m. docs/optimize.md,
-#   "Shipped problems".
+# Measured (python -m dde.bench.optimize --only min-time, load average 0.5-0.6 on the
+#   shared 2 cores): T = 174.29 s, 41 IPOPT iterations, solve 2.72 s against the Table 5.2
+#   solve 1.81 s (x 1.50; repeated: 1.41-1.54, and 1.08-1.12 at load 2-4; with the fixed-T
+#   warm start, warm_start: true, 1.97-2.11); replay 6.3e-4 m from the goal without
+#   refinement or correction, max |d| = 0.52508 m. docs/optimize.md, "Shipped problems".
 name: ext-optimal-sfeir-min-time
 figure: "ext-min-time"
 description: Minimum-time d_d(t) for the Table 5.2 Dubins problem (dde optimize, T a decision)
