@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import sys
 from pathlib import Path
@@ -25,7 +26,17 @@ def _err(msg: str) -> None:
 
 
 def rerun_executable() -> list[str]:
-    """The ``rerun`` of this environment (it matches the SDK that wrote the file)."""
+    """The ``rerun`` of this environment (it matches the SDK that wrote the file): the
+    viewer binary that rerun-sdk ships (``rerun_cli/rerun``) itself, not the Python script
+    in front of it, which starts the binary as a child of its own (ending that script left
+    the server running), else the script, else ``rerun`` on the PATH."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin:
+        binary = Path(spec.origin).with_name("rerun")
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return [str(binary)]
     exe = Path(sys.executable).with_name("rerun")
     return [str(exe)] if exe.is_file() else [shutil.which("rerun") or "rerun"]
 
@@ -100,7 +111,6 @@ def view(
 
 
 def _serve_web(rrd: Path, bind: str, web_port: int, grpc_port: int, print_only: bool) -> None:
-    import signal
     import subprocess
     import threading
 
@@ -123,7 +133,7 @@ def _serve_web(rrd: Path, bind: str, web_port: int, grpc_port: int, print_only: 
         return
     env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "info")}
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, env=env)
+                            text=True, env=env, preexec_fn=_end_with_parent())
     ready = threading.Event()
     log: list[str] = []
 
@@ -159,3 +169,23 @@ def _serve_web(rrd: Path, bind: str, web_port: int, grpc_port: int, print_only: 
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def _end_with_parent():
+    """On Linux, a ``preexec_fn`` that has the kernel send SIGTERM to the server when dde
+    ends, however it ends (SIGKILL included: no orphaned ``rerun --serve-web`` holding a
+    core and the ports); None elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+    except OSError:
+        return None
+    pr_set_pdeathsig = 1
+
+    def preexec() -> None:
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
+
+    return preexec

@@ -90,6 +90,10 @@ def _state_names(system, method: str) -> list[str]:
     return names
 
 
+class _OverBudget(Exception):
+    """The spec's heightmap is beyond its budget (already reported): not built."""
+
+
 def resolve(raw: dict, base_dir: Path | None = None) -> Built:
     """Validate ``raw`` (after extends/overrides), fill defaults, hash. Cheap.
     ``base_dir``: the folder the spec's relative file names are read from (its file's
@@ -108,12 +112,14 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
         raise_all(sort_errors(schema_errors + suggested(after_repair(found, repaired)), raw))
 
     cells = 0
-    for check in (lambda: limits.check_horizon(spec),  # output samples, gain schedule
-                  lambda: limits.check_heightmaps(spec)):  # heightmap cells, from headers
+    heightmap_over_budget = False  # then its terrain is never built (flat ground instead)
+    for check, heightmaps in ((lambda: limits.check_horizon(spec), False),  # samples
+                              (lambda: limits.check_heightmaps(spec), True)):  # cells
         try:
             cells = check() or cells
         except SpecError as exc:
             errors.append(exc)
+            heightmap_over_budget = heightmap_over_budget or heightmaps
     try:  # a registered model, or a model file / inline define (pipeline/spec/model_file.py)
         entry = model_entry(spec.model, spec.limits, base_dir)
     except KeyError:
@@ -136,7 +142,11 @@ def resolve(raw: dict, base_dir: Path | None = None) -> Built:
         errors.append(exc)
         finish(errors)
     try:
+        if heightmap_over_budget:  # checked on flat ground: nothing beyond the budget built
+            raise _OverBudget
         terrain = _terrain(entry, spec)
+    except _OverBudget:
+        terrain = terrain_from_spec({"type": "flat"}) if entry.uses_terrain else None
     except SpecError as exc:  # reported with the others; flat ground to check them on
         errors.append(exc)
         errors += _as_suggested(spec.terrain, exc, "terrain", TERRAINS,
