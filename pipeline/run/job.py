@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -428,6 +429,22 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
         signal.signal(sig, handler)
     watchdog = _Watchdog(hit) if previous and not _WATCHING[0] else None
     _WATCHING[0] += 1
+    unraisable = sys.unraisablehook
+
+    def swallowed(args) -> None:
+        """The interrupt raised inside a finalizer (a weakref callback, a ``__del__``),
+        where Python only prints it ("Exception ignored in ..." with a traceback) and
+        goes on: said nothing of, and delivered again, to the code that runs next."""
+        if args.exc_type is not None and issubclass(args.exc_type, KeyboardInterrupt):
+            # sent from another thread a moment later: the handler then runs in the code
+            # after the finalizer (in this hook it would be swallowed once more)
+            again = signal.SIGINT if signal.SIGINT in previous else signal.SIGTERM
+            threading.Timer(0.005, os.kill, (os.getpid(), again)).start()
+            return
+        unraisable(args)
+
+    if previous:
+        sys.unraisablehook = swallowed
     try:
         yield
     except KeyboardInterrupt:
@@ -438,6 +455,8 @@ def interrupts_win(stop_after: bool = True) -> Iterator[None]:
         raise
     finally:
         _WATCHING[0] -= 1
+        if previous:
+            sys.unraisablehook = unraisable
         if watchdog is not None:
             watchdog.stop()
         for sig, prev in previous.items():

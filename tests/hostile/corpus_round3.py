@@ -35,6 +35,13 @@ PEND = {"name": "pend", "model": {"name": "pendulum"},
         "horizon": {"t_end": 0.05, "dt": 0.01}, "outputs": {"rerun": False}}
 
 
+# a sweep defined in the spec itself: its folder is results/pend-sweep (one changed on the
+# command line goes to results/pend-sweep+<key>: issue 33's sweep identity)
+def _sweep_spec() -> str:
+    return yaml.safe_dump({**PEND, "sweep": {"name": "pend-sweep", "method": "grid",
+                                             "parameters": {"model.params.m": [1, 2]}}},
+                          sort_keys=False)
+
 def spec(data: dict, **sections) -> str:
     out = {**data}
     for k, v in sections.items():
@@ -198,17 +205,17 @@ CASES: list[R3] = [
        ["--out", "character device"]),
     R3("equations-out-inside-a-file", ["equations", "pendulum", "--out", "decoy.txt/x.tex"],
        2, ["--out", "inside a file"]),
-    R3("sweep-folder-symlink", ["sweep", "s.yaml", "-q", "-j", "1", "-s",
-                                "model.params.m=1,2"], 2, ["sweep.name", "symbolic link"],
-       {"s.yaml": spec(PEND), "results/pend-sweep": _symlink("outside/target")},
+    R3("sweep-folder-symlink", ["sweep", "s.yaml", "-q", "-j", "1"], 2,
+       ["sweep.name", "symbolic link"],
+       {"s.yaml": _sweep_spec(), "results/pend-sweep": _symlink("outside/target")},
        creates_results=True),
-    R3("sweep-runs-symlink", ["sweep", "s.yaml", "-q", "-j", "1", "-s", "model.params.m=1,2"],
+    R3("sweep-runs-symlink", ["sweep", "s.yaml", "-q", "-j", "1"],
        2, ["sweep.name", "runs/"],
-       {"s.yaml": spec(PEND), "results/pend-sweep/runs": _symlink("outside/target")},
+       {"s.yaml": _sweep_spec(), "results/pend-sweep/runs": _symlink("outside/target")},
        creates_results=True),
-    R3("sweep-table-symlink", ["sweep", "s.yaml", "-q", "-j", "1", "-s", "model.params.m=1,2"],
+    R3("sweep-table-symlink", ["sweep", "s.yaml", "-q", "-j", "1"],
        2, ["sweep.name", "symbolic link"],
-       {"s.yaml": spec(PEND), "results/pend-sweep/sweep.csv": _symlink("outside/decoy.txt")},
+       {"s.yaml": _sweep_spec(), "results/pend-sweep/sweep.csv": _symlink("outside/decoy.txt")},
        creates_results=True),
     R3("sweep-memory-url", ["sweep", "s.yaml", "-q", "-s", "model.params.m=1,2", "--results",
                             "memory://x"], 2, ["--results", "memory://"],
