@@ -445,9 +445,67 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
             proc.kill()
             proc.communicate()
     assert proc.returncode == 130, err[-2000:]
-    assert "stopped without waiting" in err and "internal error" not in err, err[-2000:]
+    # the watchdog's words when the signal found IPOPT inside one long C call; since issue
+    # 29's block-assembled NLP, a factorization of this problem may be short enough for
+    # Python's own handler to run first (IPOPT then reports the KeyboardInterrupt and the
+    # run ends as any interrupted run): both end in 130 with nothing written. The
+    # watchdog's own path is tested deterministically below.
+    assert ("stopped without waiting" in err or "interrupted: no results written" in err), \
+        err[-2000:]
+    assert "internal error" not in err and "Traceback" not in err, err[-2000:]
     assert sorted(os.listdir(results)) == ["op"], os.listdir(results)
     assert is_up_to_date(results / "op", key, need=("replay/trajectory.h5",))
+
+
+WATCHED = textwrap.dedent("""
+    import signal, sys
+    import numpy as np
+    from dde.cli.options import _sigterm_interrupts
+    from dde.run.job import interrupts_win
+
+    signal.signal(signal.SIGTERM, _sigterm_interrupts)  # as the dde command does
+    a = np.random.default_rng(0).standard_normal((6000, 6000))
+    try:
+        with interrupts_win():
+            print("inside", flush=True)
+            a = a @ a  # one C call of many seconds (one BLAS thread): no bytecode runs
+    except KeyboardInterrupt:
+        print("interrupted by Python's handler", flush=True)
+        sys.exit(130)
+    print("not interrupted", flush=True)
+""")
+
+
+def test_the_watchdog_ends_a_run_whose_c_code_keeps_the_interrupt_from_python(tmp_path):
+    """SIGTERM while the main thread is inside one long C call (a BLAS product on one
+    thread: Python's handler cannot run until it returns): the watchdog thread ends the
+    process after GRACE_S with 130 and says so. The signal is sent once the child has
+    used 2 s of CPU time inside the block (a count, not a clock)."""
+    import time
+
+    from dde.run.job import GRACE_S
+    from tests.helpers import cpu_seconds
+
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-c", WATCHED], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        assert proc.stdout.readline().strip() == "inside"
+        start = cpu_seconds(proc.pid)
+        while proc.poll() is None and cpu_seconds(proc.pid) < start + 2.0:
+            time.sleep(0.05)  # polling only: the moment is counted in CPU seconds
+        assert proc.poll() is None, "the products ended before the signal"
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=GRACE_S * 40)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err[-2000:]
+    assert "not interrupted" not in out and "Python's handler" not in out, out
+    assert "stopped without waiting" in err and "Traceback" not in err, err[-2000:]
 
 
 # ------------------------------------------------------------------ bounded memory
