@@ -18,6 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from dde.io.hdf5 import read_trajectory
 from dde.registry import Registry, import_package_modules
 
@@ -143,6 +145,31 @@ def load(results: Path, name: str):
                            "(canonical: false or no run.json: a run with overrides?); "
                            "rerun the spec as written")
     return read_trajectory(folder / "trajectory.h5")
+
+
+def input_effort(results: Path, name: str, tr, signal: str, t_end: float | None = None
+                 ) -> float:
+    """∫ u² dt of the input ``signal`` of run ``name``: the integrator's quadrature
+    (``effort_<signal>`` of its summary, carried by CVODES over the run's horizon), up to
+    ``t_end`` when that ends before the run does: the quadrature less the tail after
+    ``t_end`` (a trapezoid on the output grid of the tail only, where the figures that ask
+    for it have a smooth input: the schedules after their planned arrival). A sum on the
+    output grid across an optimum's mesh points, where u jumps, is 0.6 % high (Table 5.2:
+    4823.4 against 4796.1), hence the quadrature."""
+    from dde.io.summary import read_summary
+
+    row = read_summary(results / name) or {}
+    quad = row.get(f"effort_{signal}")
+    u2 = tr.column(signal) ** 2
+    if quad is None or not np.isfinite(quad):  # an integrator without quadratures
+        m = tr.t <= (tr.t[-1] if t_end is None else t_end) + 1e-9
+        return float(np.trapezoid(u2[m], tr.t[m]))
+    if t_end is None or t_end >= tr.t[-1] - 1e-9:
+        return float(quad)
+    tail = tr.t > t_end
+    t_tail = np.concatenate([[t_end], tr.t[tail]])
+    u2_tail = np.concatenate([[np.interp(t_end, tr.t, u2)], u2[tail]])
+    return float(quad - np.trapezoid(u2_tail, t_tail))
 
 
 def optimize_record(results: Path, name: str) -> dict:

@@ -14,7 +14,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dde.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
+from dde.figures.base import (
+    Comparison,
+    Outcome,
+    fmt,
+    input_effort,
+    load,
+    optimize_record,
+    register,
+)
 from dde.figures.style import label, panels, save
 from dde.io.summary import to_markdown
 
@@ -28,16 +36,16 @@ ASSUMED = ["the optimal run keeps the corrected run's vehicle, spin law and kp_d
            "is critically damped (kd_d = 800 N·s/m, see the spec)",
            "T = 214.06 s (the corrected plan's arrival); |d_d|, |d| ≤ 0.525552 m",
            "effort = ∫ τ_d² dt up to the arrival (the planned arrival for the schedules, T "
-           "for the optimum)"]
+           "for the optimum): the integrator's quadrature of each run (less the smooth "
+           "tail after a schedule's planned arrival)"]
 
 
-def _row(name: str, tr, t_end: float) -> dict:
+def _row(name: str, tr, t_end: float, effort: float) -> dict:
     m = tr.t <= t_end + 1e-9
     pose = np.array([np.interp(t_end, tr.t, tr.column(c)) for c in ("x", "y", "theta")])
-    tau_d = tr.column("tau_d")[m]
     return {"schedule": name,
             "endpoint_error_m": float(np.hypot(pose[0] - GOAL[0], pose[1] - GOAL[1])),
-            "effort": float(np.trapezoid(tau_d**2, tr.t[m])),
+            "effort": effort,
             "max_abs_d_m": float(np.max(np.abs(tr.column("d")[m]))),
             "orientation_error_rad": float(abs(np.angle(np.exp(1j * (pose[2] - GOAL[2]))))),
             "t_end_s": float(t_end)}
@@ -50,9 +58,10 @@ def optimal_table(results: Path, out: Path) -> Outcome:
     rows = []
     for name, run in (("uncorrected", UNCORR), ("corrected", CORR)):
         tr, _ = load(results, run)
-        rows.append(_row(name, tr, float(tr.reference["plan_arrival"][0])))
+        arrival = float(tr.reference["plan_arrival"][0])
+        rows.append(_row(name, tr, arrival, input_effort(results, run, tr, "tau_d", arrival)))
     tr, _ = load(results, REPLAY)
-    rows.append(_row("optimal", tr, float(tr.t[-1])))
+    rows.append(_row("optimal", tr, float(tr.t[-1]), input_effort(results, REPLAY, tr, "tau_d")))
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
     # the csv has exactly the issue's columns; the markdown adds heading error and T
@@ -104,7 +113,7 @@ def optimal_figure(results: Path, out: Path) -> Outcome:
     label(a, "a", "paths to the arrival", "x [m]", "y [m]")
     label(b, "b", "disk offset d (dotted: bound)", "t [s]", "d [m]")
     f = save(fig, out / "fig-ext-optimal-5.2.png")
-    err = _row("optimal", tr, float(tr.t[-1]))["endpoint_error_m"]
+    err = _row("optimal", tr, float(tr.t[-1]), np.nan)["endpoint_error_m"]
     return Outcome([f], [Comparison("optimal endpoint error (replayed)", "≤ 0.01 m (issue)",
                                     f"{fmt(err, 3)} m")],
                    verdict="target met" if err <= 0.01 else
@@ -144,7 +153,8 @@ def min_time_table(results: Path, out: Path) -> Outcome:
     rows = []
     for name, folder in (("fixed T (214.06 s)", OPTIMAL), ("minimum time", MIN_TIME)):
         tr, _ = load(results, f"{folder}/replay")
-        row = _row(name, tr, float(tr.t[-1]))
+        row = _row(name, tr, float(tr.t[-1]),
+                   input_effort(results, f"{folder}/replay", tr, "tau_d"))
         info = optimize_record(results, folder)
         row["replay_vs_optimizer_m"] = info.get("replay_vs_optimizer_terminal_max", np.nan)
         row["search"], row["ipopt_solves"] = _solves(info)

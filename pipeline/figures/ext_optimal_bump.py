@@ -16,7 +16,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dde.figures.base import Comparison, Outcome, fmt, load, optimize_record, register
+from dde.figures.base import (
+    Comparison,
+    Outcome,
+    fmt,
+    input_effort,
+    load,
+    optimize_record,
+    register,
+)
 from dde.figures.style import label, panels, save
 from dde.io.summary import to_markdown
 
@@ -31,22 +39,31 @@ ASSUMED = ["vehicle, terrain, spin law and d loop of fig-5.13-rough-bump-uncorre
            "optimized over the window [3.5, 10.5] s around the bump (the spec's controller, "
            "d_d = 0, before and after it); at 10.5 s θ = θ̇ = d = ḋ = β = β̇ = 0; "
            "objective 100 ∫ d_d² dt + 1e-3 ∫ τ_d² dt over the window",
-           "effort = ∫ τ_d² dt over the whole 50 s run, for every schedule"]
+           "effort = ∫ τ_d² dt over the whole 50 s run, for every schedule (the integrator's "
+           "quadrature)"]
 
 
-def _row(name: str, tr) -> dict:
-    theta, tau_d, d = tr.column("theta"), tr.column("tau_d"), tr.column("d")
+def _row(name: str, tr, effort: float) -> dict:
+    theta, d = tr.column("theta"), tr.column("d")
     return {"schedule": name,
             "final_heading_change_rad": float(theta[-1] - theta[0]),
-            "effort": float(np.trapezoid(tau_d**2, tr.t)),
+            "effort": effort,
             "max_abs_d_m": float(np.max(np.abs(d))),
             "heading_peak_rad": float(np.max(np.abs(theta - theta[0]))),
             "t_end_s": float(tr.t[-1])}
 
 
+RUNS = (("uncorrected", UNCORR), ("corrected", CORR), ("optimal", REPLAY))
+
+
 def _runs(results: Path):
-    return [(name, *load(results, run)) for name, run in
-            (("uncorrected", UNCORR), ("corrected", CORR), ("optimal", REPLAY))]
+    return [(name, *load(results, run)) for name, run in RUNS]
+
+
+def _rows(results: Path, runs) -> list[dict]:
+    folders = dict(RUNS)
+    return [_row(name, tr, input_effort(results, folders[name], tr, "tau_d"))
+            for name, tr, _ in runs]
 
 
 def heading_agreement(results: Path, replay) -> float:
@@ -77,7 +94,7 @@ def _judge(rows: list[dict], agree: float) -> tuple[bool, float]:
           [UNCORR, CORR, REPLAY])
 def optimal_bump_table(results: Path, out: Path) -> Outcome:
     runs = _runs(results)
-    rows = [_row(name, tr) for name, tr, _ in runs]
+    rows = _rows(results, runs)
     df = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
     # the csv has exactly the issue's columns; the markdown adds the peak and the horizon
@@ -157,7 +174,7 @@ def optimal_bump_figure(results: Path, out: Path) -> Outcome:
     label(b, "b", "disk offset d (solid) and set-point d_d (dashed)", "time t [s]", "d [m]")
     label(c, "c", "|θ − θ(0)| (log scale)", "time t [s]", "|θ − θ(0)| [rad]")
     f = save(fig, out / "fig-ext-optimal-rough-bump.png")
-    rows = [_row(name, tr) for name, tr, _ in runs]
+    rows = _rows(results, runs)
     ok, ratio = _judge(rows, heading_agreement(results, runs[2][1]))
     return Outcome([f], [Comparison("optimal final heading change (replayed)",
                                     "≤ 0.1 % of the uncorrected (issue 20)",
