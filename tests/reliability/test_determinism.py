@@ -166,9 +166,13 @@ def test_same_spec_twice_in_one_process_is_bit_identical(case, dde, workdir):
 
 
 def test_same_spec_in_fresh_processes_is_bit_identical(dde, workdir):
-    """Nothing carried over between processes matters (caches, hash seeds, threads)."""
+    """Nothing carried over between processes matters (caches, hash seeds, threads). The
+    right-hand side's tier is pinned: with ``compile: auto`` a process runs on the
+    compiled tier once another has built the library in the cache (on a cold cache,
+    between these runs or beside them), and the tiers agree to round-off, not bit for
+    bit (docs/architecture.md, "Performance")."""
     path = workdir / "wheel.yaml"
-    path.write_text(yaml.safe_dump(SPECS["wheel-bump"]))
+    path.write_text(yaml.safe_dump({**SPECS["wheel-bump"], "solver": {"compile": "never"}}))
     procs = [subprocess.run([*CMD, "run", str(path), "-q", "--out", out], cwd=workdir,
                             capture_output=True, text=True, timeout=120,
                             env={**_env(), "PYTHONHASHSEED": seed})
