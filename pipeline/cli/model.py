@@ -182,35 +182,24 @@ def linearization(section: dict, at: dict, params: dict, formulation: str | None
     import numpy as np
 
     from dde.control.controllability import kalman_decomposition
-    from dde.control.linearize import Linearizer
-    from dde.control.nominal import nominal_from_coordinates
     from dde.controllers.lqr import weight_matrix
     from dde.errors import SpecError
-    from dde.run.assemble import build
-    from dde.simulate.initial import project_initial
+    from dde.run.control_api import equilibrium_linearization
 
     raw = {"name": "linearize", "model": {**section, "params": params},
-           "initial": {"q": at}, "horizon": {"t_end": 1.0},
-           "solver": {"compile": "never"}, "outputs": {"rerun": False}}
+           "initial": {"q": at}, "horizon": {"t_end": 1.0}}
     if formulation:
         raw["formulation"] = {"method": formulation}
-    b = build(raw)
-    exp = b.experiment
+    try:  # the engine of dde.linearize: build, project onto the constraints, linearize
+        lin, exp, q = equilibrium_linearization(raw, {})
+    except SpecError as exc:
+        if exc.path == "formulation":  # the command line's name for it
+            raise SpecError("--formulation", exc.message, exc.value) from None
+        raise
     fos = exp.fos
-    if fos.kind != "ode":
-        raise SpecError("--formulation", "cannot linearize the implicit gear formulation",
-                        fos.formulation)
     s = fos.eom.system
     coords = s.coordinate_names
-    p_sys = np.array([exp.params[n] for n in s.parameter_names])
-    q = np.array([exp.q0.get(c, 0.0) for c in coords])
-    q, _ = project_initial(fos, q, np.zeros(len(coords)), p_sys)
-    zero = np.zeros((1, len(coords)))
-    nom = nominal_from_coordinates(fos, np.zeros(1), q[None, :], zero, zero,
-                                   np.array([exp.params[n] for n in fos.parameter_names]))
-    x, u = nom.X[0], nom.U[0]
-    p = np.array([exp.params[n] for n in fos.parameter_names])
-    A, B = Linearizer(fos).at(x, u, p)
+    A, B, x, u = lin.A[0], lin.B[0], lin.x[0], lin.u[0]
     ev = np.linalg.eigvals(A)
     ev = ev[np.lexsort((ev.imag, ev.real))]
     scale = max(float(np.max(np.abs(ev))), 1.0) if ev.size else 1.0
@@ -223,7 +212,7 @@ def linearization(section: dict, at: dict, params: dict, formulation: str | None
     dec = kalman_decomposition(A, B, state_names=names) if fos.nu else None
     out = {"model": s.name, "formulation": fos.formulation, "states": names,
            "inputs": list(fos.input_names), "x_bar": x.tolist(), "u_bar": u.tolist(),
-           "equilibrium_residual": float(nom.residual[0]), "A": A.tolist(), "B": B.tolist(),
+           "equilibrium_residual": float(lin.residual[0]), "A": A.tolist(), "B": B.tolist(),
            "eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
            "undamped_frequencies_rad_s": undamped,
            "controllable_dimension": int(dec.c) if dec is not None else 0,

@@ -21,14 +21,6 @@ def _err(msg: str) -> None:
     typer.echo(msg, err=True)
 
 
-def _cell(v: Any) -> str:
-    if isinstance(v, bool) or v is None:
-        return str(v)
-    if isinstance(v, float):
-        return "—" if math.isnan(v) else f"{v:.3g}"
-    return str(v)
-
-
 @APP.callback()
 def runs(
     ctx: typer.Context,
@@ -118,7 +110,7 @@ def diff_cmd(
     """The differences of two runs: their spec (every key whose value differs, dotted),
     their metrics (a, b, b − a), and the code each ran."""
     from dde.errors import SpecError
-    from dde.run.listing import diff
+    from dde.run.listing import cell, diff
 
     if not (math.isfinite(rtol) and rtol >= 0):
         _err(f"error: --rtol: a number >= 0 (got {rtol})")
@@ -151,13 +143,13 @@ def diff_cmd(
             delta = ""
             if _num(x) and _num(y):
                 delta = f"  ({y - x:+.4g}" + (f", {(y - x) / abs(x):+.2%})" if x else ")")
-            typer.echo(f"  {k.ljust(width)}  {_cell(x):>12} -> {_cell(y):<12}{delta}")
+            typer.echo(f"  {k.ljust(width)}  {cell(x):>12} -> {cell(y):<12}{delta}")
     code = {k: v for k, v in d.code.items() if v[0] != v[1]}
     if code:
         typer.echo("code: " + ", ".join(f"{k} {x} -> {y}" for k, (x, y) in code.items()))
     if all_metrics and d.timings:
         typer.echo("timings [s]: " + ", ".join(
-            f"{k.removesuffix('_s')} {_cell(x)} -> {_cell(y)}" for k, (x, y) in
+            f"{k.removesuffix('_s')} {cell(x)} -> {cell(y)}" for k, (x, y) in
             d.timings.items()))
 
 

@@ -277,7 +277,8 @@ def _finite(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _cell(v: Any) -> str:
+def cell(v: Any) -> str:
+    """A value as a table cell: floats to 3 significant digits, NaN as —."""
     if isinstance(v, bool) or v is None:
         return str(v)
     if isinstance(v, float):
@@ -298,7 +299,7 @@ def render(entries: list[RunEntry], metric: list[str] | None = None,
         shown = key_metrics(e, metric)
         rows.append([e.folder, e.key[:8], e.kind, e.origin,
                      " ".join(e.overrides) if e.overrides else "-", e.status,
-                     "  ".join(f"{k}={_cell(v)}" for k, v in shown.items()) or "-",
+                     "  ".join(f"{k}={cell(v)}" for k, v in shown.items()) or "-",
                      format_age(e.age_s(now))])
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(HEAD)]
     widths[4] = min(widths[4], 40)
