@@ -90,7 +90,8 @@ def test_the_optimization_key_covers_the_kind_and_not_the_figures():
     from dde.optimize.kind import problem_key
 
     before = problem_key("0" * 16, {"intervals": 8})
-    for f in ("optimize/correction.py", "optimize/solve.py", "control/collocation.py",
+    for f in ("optimize/correction.py", "optimize/solve.py", "control/collocation/solver.py",
+              "control/collocation/blocks.py", "control/collocation/defects.py",
               "spec/optimize.py", "controllers/table.py", "run/single.py"):
         with edited(f):
             assert problem_key("0" * 16, {"intervals": 8}) != before, f

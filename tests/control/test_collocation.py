@@ -1,4 +1,4 @@
-"""Direct collocation (pipeline/control/collocation.py) against analytic optima and the
+"""Direct collocation (pipeline/control/collocation/) against analytic optima and the
 known convergence orders of Gauss–Legendre (2d) and Radau IIA (2d − 1) collocation."""
 
 from __future__ import annotations
