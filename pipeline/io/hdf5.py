@@ -143,15 +143,8 @@ def _write_body(f: h5py.File, traj: Trajectory) -> None:
         ``columns`` (scale name, labels) for a table, else ``<name>_dim<i>`` indices."""
         arr = np.asarray(data) if dtype is None else np.asarray(data, dtype=dtype)
         ds = _dataset(group, name, arr)
-        timed = arr.ndim >= 1 and arr.shape[0] == n
-        if timed:
-            ds.dims[0].attach_scale(time)
-        for axis in range(1 if timed else 0, arr.ndim):
-            if columns is not None and axis == 1:
-                scale = _label_scale(group, columns[0], columns[1])
-            else:
-                scale = _index_scale(group, f"{name}_dim{axis}", arr.shape[axis])
-            ds.dims[axis].attach_scale(scale)
+        attach_scales(group, ds, name, arr.shape,
+                      time if arr.ndim >= 1 and arr.shape[0] == n else None, columns)
         return ds
 
     def table(group: h5py.Group, name: str, data: Any, scale: str, names: list[str],
@@ -289,6 +282,24 @@ def _virtual_column(group: h5py.Group, name: str, table: h5py.Dataset, j: int,
     dcpl.set_virtual(vspace, b".", table.name.encode(), src)
     dsid = h5py.h5d.create(group.id, name.encode(), h5py.h5t.IEEE_F64LE, vspace, dcpl=dcpl)
     return h5py.Dataset(dsid)
+
+
+def attach_scales(group: h5py.Group, ds: h5py.Dataset, name: str, shape: tuple[int, ...],
+                  time: h5py.Dataset | None,
+                  columns: tuple[str, list[str]] | None = None) -> None:
+    """Dimension scales of ``ds``: ``time`` on axis 0 (when the dataset is a time series),
+    ``columns`` (scale name, labels) on axis 1 of a table, ``<name>_dim<i>`` indices on
+    every other axis (the layout both writers give, docs/output-format.md)."""
+    first = 0
+    if time is not None:
+        ds.dims[0].attach_scale(time)
+        first = 1
+    for axis in range(first, len(shape)):
+        if columns is not None and axis == 1:
+            scale = _label_scale(group, columns[0], columns[1])
+        else:
+            scale = _index_scale(group, f"{name}_dim{axis}", shape[axis])
+        ds.dims[axis].attach_scale(scale)
 
 
 def _label_scale(group: h5py.Group, name: str, labels: list[str]) -> h5py.Dataset:

@@ -39,10 +39,10 @@ from dde.io.hdf5 import (
     RESERVED_ATTRS,
     _chunk_shape,
     _group,
-    _index_scale,
     _label_scale,
     _str_array,
     _validate,
+    attach_scales,
 )
 from dde.io.summary import SummaryChecks
 from dde.simulate.trajectory import ROW_FIELDS, Trajectory
@@ -150,13 +150,7 @@ class TrajectoryStream:
             if arr.ndim >= 1 and 0 in arr.shape[1:]:  # no columns: written by finish
                 return None
             ds = self._dataset(group, field, name, arr, arr.dtype, rows)
-            ds.dims[0].attach_scale(time)
-            for axis in range(1, arr.ndim):
-                if columns is not None and axis == 1:
-                    scale = _label_scale(group, columns[0], columns[1])
-                else:
-                    scale = _index_scale(group, f"{name}_dim{axis}", arr.shape[axis])
-                ds.dims[axis].attach_scale(scale)
+            attach_scales(group, ds, name, arr.shape, time, columns)
             return ds
 
         def table(group, field, name, data, scale, names, units):

@@ -244,14 +244,22 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
                        "constraint_violation": sol.constraint_violation})
     if not p.replay:
         return finish(True, None)
-    res, failure = _replay(folder, replay_raw, p, context, name)
+
+    def replay_verified(sol):
+        """Replay ``sol`` (``dde run``) and record its verification in ``info``:
+        (the replay's RunResult, None) or (None, the failed Outcome's maker)."""
+        res, failure = _replay(folder, replay_raw, p, context, name)
+        if failure is None:
+            info["replay_s"] = res.wall_s
+            info.update(rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"],
+                                  helpers))
+        return res, failure
+
+    res, failure = replay_verified(sol)
     if failure is not None:
         return failure(finish)
-    info["replay_s"] = res.wall_s
-    verified = rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"], helpers)
-    info.update(verified)
     info["replay_miss_before_correction"] = (correction[0]["replay_miss_max"] if correction
-                                             else verified.get("replay_terminal_error_max"))
+                                             else info.get("replay_terminal_error_max"))
     ref = cfg.refine
     if ref is not None and not correction:
         first = rp.check_of(res.trajectory, sol, cfg, helpers["windowed"])
@@ -266,13 +274,10 @@ def _execute(job: Job, folder: Path, context: RunContext) -> Outcome:
             info["iterations_total"] = info.get("iterations_total", history[0]["iterations"]) \
                 + sum(r["iterations"] for r in history[1:] if r.get("iterations"))
             replay_raw = _write_optimum(folder, job, f, cfg, built, sol, info)
-            res, failure = _replay(folder, replay_raw, p, context, name)
+            res, failure = replay_verified(sol)
             if failure is not None:
                 return failure(finish)
-            info["replay_s"] = res.wall_s
-            verified = rp.verify(sol, problem, cfg, res.trajectory, helpers["windowed"], helpers)
-            info.update(verified)
-            info["replay_miss_before_correction"] = verified.get("replay_terminal_error_max")
+            info["replay_miss_before_correction"] = info.get("replay_terminal_error_max")
     outputs.update_h5(folder / "optimization.h5", info)
     return finish(True, res.summary)
 

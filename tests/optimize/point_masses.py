@@ -37,3 +37,15 @@ def point_mass_model(name: str, axes: tuple[str, ...] = ("x",)) -> Iterator[str]
         yield name
     finally:
         MODELS._entries.pop(name, None)
+
+
+def double_integrator_spec(name: str, optimize: dict, *, model: str = "double_integrator",
+                           t_end: float = 2.0, **sections) -> dict:
+    """A spec of the point-mass double integrator (differentiated formulation, CVODES at
+    rtol 1e-10, dt 0.01 s, no recording) with the ``optimize:`` section ``optimize`` and
+    any further ``sections`` (a controller, initial values)."""
+    return {"name": name, "model": {"name": model},
+            "formulation": {"method": "differentiated"},
+            "horizon": {"t_end": t_end, "dt": 0.01},
+            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
+            "outputs": {"rerun": False}, **sections, "optimize": optimize}

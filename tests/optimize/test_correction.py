@@ -15,15 +15,9 @@ from dde.optimize.correction import ReplayCheck, correct_by_replay
 from dde.optimize.problem import build_problem
 from dde.optimize.solve import mesh_breaks
 from dde.run.job import prepare
-from tests.optimize.point_masses import point_mass_model
+from tests.optimize.point_masses import double_integrator_spec
 
 T = 2.0
-
-
-@pytest.fixture
-def double_integrator():
-    with point_mass_model("double_integrator"):
-        yield
 
 
 def _spec(controller: dict | None = None, **optimize) -> dict:
@@ -32,13 +26,8 @@ def _spec(controller: dict | None = None, **optimize) -> dict:
            "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
            "guess": "initial"}
     opt.update(optimize)
-    spec = {"name": "di-correction", "model": {"name": "double_integrator"},
-            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
-            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
-            "outputs": {"rerun": False}, "optimize": opt}
-    if controller is not None:
-        spec["controller"] = controller
-    return spec
+    return double_integrator_spec("di-correction", opt, t_end=T,
+                                  **({"controller": controller} if controller is not None else {}))
 
 
 def _problem(raw: dict):

@@ -16,15 +16,9 @@ from dde.control.collocation import evaluate_table
 from dde.controllers.table import read_table
 from dde.errors import SpecError
 from dde.optimize.api import optimize as optimize_spec
-from tests.optimize.point_masses import point_mass_model
+from tests.optimize.point_masses import double_integrator_spec
 
 T = 2.0
-
-
-@pytest.fixture
-def double_integrator():
-    with point_mass_model("double_integrator"):
-        yield
 
 
 def _spec(**optimize) -> dict:
@@ -33,10 +27,7 @@ def _spec(**optimize) -> dict:
            "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
            "guess": "initial"}
     opt.update(optimize)
-    return {"name": "di-rest-to-rest", "model": {"name": "double_integrator"},
-            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
-            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
-            "outputs": {"rerun": False}, "optimize": opt}
+    return double_integrator_spec("di-rest-to-rest", opt, t_end=T)
 
 
 def test_minimum_effort_transfer_is_the_analytic_optimum(double_integrator, tmp_path,

@@ -13,17 +13,11 @@ from dde.controllers.table import read_table
 from dde.errors import SpecError
 from dde.optimize.api import optimize as optimize_spec
 from dde.optimize.refine import split_mesh, split_plan
-from tests.optimize.point_masses import point_mass_model
+from tests.optimize.point_masses import double_integrator_spec
 
 T = 2.0
 RINGING = {"type": "pd", "laws": {"tau_x": {"kp": 400.0, "kd": 4.0, "feedforward": 0.0}}}
 SETPOINT = {"x_desired": {"shape": "polynomial", "degree": 1, "continuous": True}}
-
-
-@pytest.fixture
-def double_integrator():
-    with point_mass_model("double_integrator"):
-        yield
 
 
 def _spec(controller: dict | None = None, **optimize) -> dict:
@@ -32,13 +26,8 @@ def _spec(controller: dict | None = None, **optimize) -> dict:
            "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
            "guess": "initial"}
     opt.update(optimize)
-    spec = {"name": "di-refine", "model": {"name": "double_integrator"},
-            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
-            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
-            "outputs": {"rerun": False}, "optimize": opt}
-    if controller is not None:
-        spec["controller"] = controller
-    return spec
+    return double_integrator_spec("di-refine", opt, t_end=T,
+                                  **({"controller": controller} if controller is not None else {}))
 
 
 def test_split_plan_takes_the_largest_shares_first():

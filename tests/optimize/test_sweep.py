@@ -17,7 +17,7 @@ from dde.batch.store import open_store
 from dde.batch.sweep import plan_from_raw, read_table, run_sweep, sweep_table
 from dde.cli.main import app
 from dde.optimize.api import optimize as optimize_spec
-from tests.optimize.point_masses import point_mass_model
+from tests.optimize.point_masses import double_integrator_spec, point_mass_model
 
 T = 2.0
 
@@ -34,10 +34,7 @@ def _spec(**optimize) -> dict:
            "objective": {"effort": {"tau_x": 1.0}}, "terminal": {"x": 1.0, "x_dot": 0.0},
            "guess": "initial", "ipopt": {"max_iter": 40}}
     opt.update(optimize)
-    return {"name": "di-sweep", "model": {"name": "double_integrator_sweep"},
-            "formulation": {"method": "differentiated"}, "horizon": {"t_end": T, "dt": 0.01},
-            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
-            "outputs": {"rerun": False}, "optimize": opt}
+    return double_integrator_spec("di-sweep", opt, model="double_integrator_sweep", t_end=T)
 
 
 def _run_in_process(plan, root: Path) -> dict:

@@ -21,15 +21,9 @@ from dde.controllers.table import read_table
 from dde.errors import SpecError
 from dde.io.hdf5 import read_trajectory
 from dde.optimize.api import optimize as optimize_spec
-from tests.optimize.point_masses import point_mass_model
+from tests.optimize.point_masses import double_integrator_spec
 
 T, START, END, X_END = 4.0, 1.0, 3.0, 1.5
-
-
-@pytest.fixture
-def double_integrator():
-    with point_mass_model("double_integrator"):
-        yield
 
 
 def _spec(**optimize) -> dict:
@@ -40,12 +34,8 @@ def _spec(**optimize) -> dict:
            "guess": "initial"}
     opt.update(optimize)
     opt = {k: v for k, v in opt.items() if v is not None}
-    return {"name": "di-window", "model": {"name": "double_integrator"},
-            "formulation": {"method": "differentiated"},
-            "initial": {"q": {"x": 0.0}, "qdot": {"x": 1.0}},
-            "horizon": {"t_end": T, "dt": 0.01},
-            "solver": {"method": "cvodes_bdf", "rtol": 1e-10, "atol": 1e-12},
-            "outputs": {"rerun": False}, "optimize": opt}
+    return double_integrator_spec("di-window", opt, t_end=T,
+                                  initial={"q": {"x": 0.0}, "qdot": {"x": 1.0}})
 
 
 def _analytic() -> tuple[float, float, float]:
