@@ -17,8 +17,10 @@ from typer.testing import CliRunner
 
 from dde.threads import single_threaded_blas
 from tests.helpers import hang_guard as _hang_guard
+from tests.helpers import reuse_click_commands
 
 single_threaded_blas()  # as the dde command does (numpy is not loaded yet)
+reuse_click_commands()  # one click command per app, not one per CliRunner.invoke
 
 # A shell's background job (``make test &``, nohup) starts with SIGINT ignored and Python
 # keeps it ignored: the interrupt tests would then test nothing (and fail). Restore

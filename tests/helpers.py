@@ -30,6 +30,41 @@ def wheel_pd_controller() -> dict:
         "desired": {"type": "ramp", "slope": 0.5}}}}
 
 
+def _registration(app) -> tuple:
+    """What typer builds a click command from: every registered command, group and
+    callback (by identity), recursively; a registration made later changes it."""
+    def info(i):
+        sub = getattr(i, "typer_instance", None)
+        return (id(i), id(getattr(i, "callback", None)), _registration(sub) if sub else ())
+    return (id(app), tuple(map(info, app.registered_commands)),
+            tuple(map(info, app.registered_groups)),
+            info(app.registered_callback) if app.registered_callback else ())
+
+
+def reuse_click_commands() -> None:
+    """typer's ``CliRunner.invoke(app, ...)`` rebuilds the click command from the app at
+    every call (typer.main.get_command: the signatures of every command read again,
+    18 ms for dde's app); the suite invokes the CLI in-process thousands of times. The
+    command built for an app is kept while the app's registrations stay the same (a
+    click command is reusable: each invocation makes its own context)."""
+    import typer.main
+    import typer.testing
+
+    if not hasattr(typer.testing, "_get_command"):  # another typer: nothing to reuse
+        return
+    built: dict = {}
+
+    def get_command(app):
+        key = _registration(app)
+        if key not in built:
+            if len(built) >= 16:
+                built.clear()
+            built[key] = (app, typer.main.get_command(app))  # the app kept: its id stays its
+        return built[key][1]
+
+    typer.testing._get_command = get_command
+
+
 def run(raw: dict):
     b = build(raw)
     return simulate(b.experiment), b
