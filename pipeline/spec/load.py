@@ -148,7 +148,41 @@ def parse_yaml(text: str) -> dict:
     return data
 
 
+MAX_EVENT_DEPTH = 64  # refused before composing; 13-64 levels: check_values names the path
+
+
+def refuse_deep_nesting(text: str) -> None:
+    """SpecError for a document nested more than ``MAX_EVENT_DEPTH`` levels deep, read
+    from the parser's event stream before the document is composed, stopping at the
+    first level too deep: PyYAML's pure-Python scanner is quadratic in the depth of flow
+    collections (``a: [[[[...`` 1000 levels deep took 0.9 s to be refused). The events come
+    from libyaml when PyYAML has it (0.1 ms for a spec; its scanner refuses 1000 levels
+    itself), else from the pure-Python parser (no faster than the loader, but no slower).
+    A document the event parser cannot read otherwise is left to the loader, whose error
+    is the one reported."""
+    loader = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
+    opening = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
+    closing = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+    depth = 0
+    try:
+        for event in yaml.parse(text, Loader=loader):
+            if isinstance(event, opening):
+                depth += 1
+                if depth > MAX_EVENT_DEPTH:
+                    raise SpecError("", f"nesting too deep (more than {MAX_DEPTH} levels)")
+            elif isinstance(event, closing):
+                depth -= 1
+    except SpecError:
+        raise
+    except yaml.YAMLError as exc:
+        if "maximum nesting depth" in str(exc):  # libyaml's own limit (1000 levels)
+            raise SpecError("", f"nesting too deep (more than {MAX_DEPTH} levels)") from None
+    except Exception:  # noqa: BLE001, S110 - the loader below reports what it is
+        pass
+
+
 def _parse_yaml(text: str) -> dict:
+    refuse_deep_nesting(text)
     try:
         data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
     except SpecError:

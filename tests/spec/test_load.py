@@ -37,3 +37,53 @@ def test_a_malformed_text_is_an_error_every_time():
     for _ in range(2):
         with pytest.raises(SpecError, match="malformed YAML"):
             load.parse_yaml("name: [unclosed\n")
+
+
+DEEP = [  # nested far past MAX_EVENT_DEPTH: 1000 levels of flow sequences, of flow
+    "deep: " + "[" * 1000 + "1" + "]" * 1000 + "\n",  # mappings, of block sequences,
+    "deep: " + "[" * 1000 + "\n",  # and an unclosed one
+    "deep: " + "{a: " * 1000 + "1" + "}" * 1000 + "\n",
+    "deep:\n" + "\n".join("  " * i + "-" for i in range(200)) + " 1\n",
+]
+
+
+@pytest.mark.skipif(not getattr(__import__("yaml"), "__with_libyaml__", False),
+                    reason="PyYAML without libyaml: the event stream is read in Python")
+@pytest.mark.parametrize("text", DEEP, ids=["flow-seq", "flow-seq-open", "flow-map", "block"])
+def test_deep_nesting_is_refused_from_the_event_stream_before_composing(text, monkeypatch):
+    """The pure-Python scanner is quadratic in flow depth ([[[... 1000 levels took 0.9 s):
+    such a text is refused from libyaml's events, the loader never runs."""
+    def no_loading(*args, **kwargs):
+        raise AssertionError("the document was composed")
+
+    monkeypatch.setattr(load.yaml, "load", no_loading)
+    with pytest.raises(SpecError, match=r"nesting too deep \(more than 12 levels\)"):
+        load.parse_yaml(text)
+
+
+@pytest.mark.parametrize("text", DEEP, ids=["flow-seq", "flow-seq-open", "flow-map", "block"])
+def test_deep_nesting_is_refused_without_libyaml_too(text, monkeypatch):
+    monkeypatch.delattr(load.yaml, "CSafeLoader", raising=False)
+    with pytest.raises(SpecError, match="nesting too deep"):
+        load.parse_yaml(text)
+
+
+def test_nesting_just_past_the_limit_names_its_path():
+    """13 to MAX_EVENT_DEPTH levels: the plain-data check refuses them, naming the field."""
+    text = "name: x\nsweep: {deep: " + "[" * 20 + "1" + "]" * 20 + "}\n"
+    with pytest.raises(SpecError, match="nesting too deep") as err:
+        load.parse_yaml(text)
+    assert err.value.path.startswith("sweep.deep[0]")
+    assert load.MAX_EVENT_DEPTH > load.MAX_DEPTH + 20
+
+
+def test_valid_specs_parse_as_before_the_event_check():
+    """The event check reads, never changes: every shipped spec parses to what the
+    loader alone gives."""
+    from pathlib import Path
+
+    import yaml
+
+    for path in sorted((Path(__file__).resolve().parents[2] / "experiments").rglob("*.yaml")):
+        text = path.read_text()
+        assert load._parse_yaml(text) == yaml.load(text, Loader=load._SafeLoader), path
