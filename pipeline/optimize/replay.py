@@ -14,6 +14,7 @@ from dde.control import collocation
 from dde.controllers.table import write_table
 from dde.errors import SimulationFailure
 from dde.optimize.correction import ReplayCheck
+from dde.optimize.quadrature import simpson
 from dde.run.assemble import build
 from dde.spec.optimize import OptimizeConfig
 
@@ -95,8 +96,6 @@ def interval_quadrature(traj, sol: collocation.Solution, problem: collocation.Pr
     (the replay's law on that interval); Simpson's rule on those nodes (error O(dt⁴)
     where the old rule on the output grid was off by 0.8 % on the Table 5.2 optimum).
     ``integrand(t, X, k)`` (X: (n, nx), k the interval of every row) → values."""
-    from scipy.integrate import simpson
-
     nx = problem.nx
     tt, X = traj.t, traj.state[:, :nx]
     br = np.asarray(sol.breaks, float)
@@ -139,7 +138,7 @@ def interval_quadrature(traj, sol: collocation.Solution, problem: collocation.Pr
         nodes = np.concatenate([[a], tt[inner], [b]])
         states = np.vstack([ends[0], X[inner], ends[1]])
         vals = integrand(nodes, states, np.full(len(nodes), k))
-        total += float(simpson(vals, x=nodes))
+        total += simpson(vals, nodes)
     return total
 
 
@@ -207,8 +206,6 @@ def verify(sol, problem, cfg, traj, windowed: bool = False, helpers: dict | None
     out["replay_vs_optimizer_state_max"] = float(np.max(np.abs(end_state[:len(final)] - final)))
     # the objective recomputed along the replay (Simpson's rule on the output grid; over
     # the window with one)
-    from scipy.integrate import simpson
-
     obj = cfg.objective
     m = (traj.t >= sol.breaks[0] - 1e-9) & (traj.t <= t_stop + 1e-9)
     if obj is not None and obj.effort:
@@ -217,7 +214,7 @@ def verify(sol, problem, cfg, traj, windowed: bool = False, helpers: dict | None
                 problem, sol, cfg, helpers["u"], helpers["inputs"]))
             out["replay_effort_method"] = "Simpson per mesh interval"
         else:
-            effort = sum(w * simpson(traj.column(n)[m] ** 2, x=traj.t[m])
+            effort = sum(w * simpson(traj.column(n)[m] ** 2, traj.t[m])
                          for n, w in obj.effort.items())
             out["replay_effort"] = float(effort)
             out["replay_effort_method"] = "Simpson on the output grid"
@@ -228,7 +225,7 @@ def verify(sol, problem, cfg, traj, windowed: bool = False, helpers: dict | None
         th = traj.column(tr.theta)
         e = (-(traj.column(tr.state_x) - traj.column(tr.x)) * np.sin(th)
              + (traj.column(tr.state_y) - traj.column(tr.y)) * np.cos(th))
-        out["replay_tracking"] = float(tr.weight * simpson(e[m] ** 2, x=traj.t[m]))
+        out["replay_tracking"] = float(tr.weight * simpson(e[m] ** 2, traj.t[m]))
     return out
 
 
