@@ -408,8 +408,9 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     scaling: half a minute in one C call) never returns to Python, so Python's signal
     handler cannot run: SIGTERM was ignored for 20 minutes. The watchdog ends the run
     with 130 ("stopped without waiting"), its staging folder and lock removed, the
-    previous optimum intact. The signal is sent at 6 s of the child's CPU time (a count,
-    not a clock)."""
+    previous optimum intact. The signal is sent at 3 s of the child's CPU time (a count,
+    not a clock): the solve starts at about 1.5 s (imports, the NLP's build) and its first
+    factorization lasts half a minute."""
     import time
 
     from dde.io.store import is_up_to_date
@@ -435,7 +436,7 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     try:
         while proc.poll() is None and (
                 not any(".tmp-" in n for n in os.listdir(results))
-                or cpu_seconds(proc.pid) < 6.0):
+                or cpu_seconds(proc.pid) < 3.0):
             time.sleep(0.05)  # polling only: the moment is counted in CPU seconds
         assert proc.poll() is None, "the solve ended before the signal"
         proc.send_signal(signal.SIGTERM)
