@@ -204,10 +204,12 @@ def input_unit(name: str, state_units: dict[str, str]) -> str:
 def _log_plots(rec: ra.RrdStream, traj: Trajectory, max_samples: int | None) -> set[str]:
     """Scalar series under ``plots/<group>/``; returns the groups that got data.
 
-    Each series is a function of a block of samples (``traj.block(a, b)``), and the
-    envelope (:func:`envelope`) is taken block by block, one block per bucket: a
-    trajectory read from its file (a streamed run) is read a bucket at a time, never
-    whole, and the rows are those of the whole arrays, to the last bit."""
+    Each series is a function of a block of samples (``traj.block(a, b)``), row by row,
+    and the envelope (:func:`envelope`) is taken a chunk of whole buckets at a time
+    (``CHUNK_ROWS`` rows or so): a trajectory read from its file (a streamed run) is
+    never read whole, a short one is read in one go (reading it a bucket at a time
+    opened the file a hundred times), and the rows are those of the whole arrays, to
+    the last bit."""
     t = np.asarray(traj.t, dtype=np.float64)
     n = len(t)
     plotted: set[str] = set()
@@ -302,11 +304,15 @@ def _has(traj: Trajectory, field: str) -> bool:
     return field in present if present is not None else getattr(traj, field) is not None
 
 
+CHUNK_ROWS = 1 << 16  # samples read back at a time for the plots (io.stream.BLOCK_ROWS)
+
+
 def _envelope_blocks(t: np.ndarray, block: Callable, groups: dict[str, list[Callable]],
-                     at_most: int | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """:func:`envelope` of every group's series (functions of a block of samples),
-    reading the samples one bucket at a time: the same rows as :func:`envelope` of the
-    whole arrays."""
+                     at_most: int | None, rows: int = CHUNK_ROWS
+                     ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """:func:`envelope` of every group's series (functions of a block of samples, row by
+    row), reading the samples a chunk of whole buckets at a time (about ``rows`` rows,
+    at least one bucket): the same rows as :func:`envelope` of the whole arrays."""
     n = len(t)
 
     def values(b, fns) -> np.ndarray:
@@ -320,13 +326,19 @@ def _envelope_blocks(t: np.ndarray, block: Callable, groups: dict[str, list[Call
     first, last = block(0, 1), block(n - 1, n)
     rows_t = [t[:1]]
     rows_v = {g: [values(first, fns)] for g, fns in groups.items()}
+    held: dict[str, np.ndarray] = {}
+    held_a = held_b = 0  # the chunk of rows held_a:held_b, its series in ``held``
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         if b <= a:
             continue
-        blk = block(int(a), int(b))
+        if b > held_b:  # the next chunk: the buckets from a that end within a + rows
+            stop = max(int(edges[np.searchsorted(edges, a + rows, side="right") - 1]), int(b))
+            chunk = block(int(a), stop)
+            held = {g: values(chunk, fns) for g, fns in groups.items()}
+            held_a, held_b = int(a), stop
         rows_t.append(np.array([t[a], t[b - 1]]))
-        for g, fns in groups.items():
-            seg = values(blk, fns)
+        for g in groups:
+            seg = held[g][a - held_a:b - held_a]
             lo, hi = seg.argmin(axis=0), seg.argmax(axis=0)
             cols = np.arange(seg.shape[1])
             first_v = np.where(lo <= hi, seg[lo, cols], seg[hi, cols])

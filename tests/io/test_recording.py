@@ -361,3 +361,32 @@ def test_scene_normalises_paths_and_scalar_radius():
     ring = Ring("/robot/wheel/", np.zeros((3, 3)), np.ones((3, 3)), 0.3)
     assert ring.path == "robot/wheel"
     np.testing.assert_array_equal(ring.radius, [0.3, 0.3, 0.3])
+
+
+def test_the_plots_read_a_chunk_of_whole_buckets_at_a_time_and_match_the_whole_arrays():
+    """_envelope_blocks gives envelope() of the whole arrays to the last bit whatever the
+    chunk (here 1 bucket, a few, all), and reads a short trajectory in one block (it
+    read one block per bucket: a hundred opens of the file for a thesis run)."""
+    from dde.io.recording import _envelope_blocks
+
+    t = np.linspace(0.0, 50.0, 5_003)
+    w = 2 * np.pi * 199 / 50
+    v = np.column_stack([np.sin(w * t), np.log10(1e-3 + t ** 2), 0.5 * np.cos(3 * t)])
+    reads: list[tuple[int, int]] = []
+
+    def block(a, b):
+        reads.append((a, b))
+        return v[a:b]
+
+    groups = {"two": [lambda b: b[:, 0], lambda b: b[:, 1]], "one": [lambda b: b[:, 2]]}
+    want = {"two": envelope(t, v[:, :2], 200), "one": envelope(t, v[:, 2:], 200)}
+    for rows, most_reads in ((1, 2 + 99), (300, 2 + 5_001 // 250 + 1), (1 << 16, 3)):
+        reads.clear()
+        got = _envelope_blocks(t, block, groups, 200, rows=rows)
+        for g, (te, ve) in want.items():
+            assert np.array_equal(got[g][0], te) and np.array_equal(got[g][1], ve), (g, rows)
+        assert len(reads) <= most_reads, (rows, len(reads))
+        inner = sorted(r for r in reads if r[1] - r[0] > 1)  # the chunks, past the ends
+        assert inner[0][0] == 1 and inner[-1][1] == len(t) - 1
+        assert all(a2 == b1 for (_, b1), (a2, _) in zip(inner[:-1], inner[1:]))
+    assert len(reads) == 3  # the first sample, the last, and everything between at once
