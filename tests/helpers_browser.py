@@ -21,7 +21,7 @@ from pathlib import Path
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--no-first-run", "--enable-unsafe-swiftshader", "--mute-audio",
-         "--disable-dev-shm-usage", "--window-size=1400,900"]
+         "--disable-dev-shm-usage", "--window-size=1000,640"]
 
 
 def find_chromium() -> str | None:

@@ -149,7 +149,7 @@ def test_view_web_serves_the_recording_to_a_headless_browser(browser_exe, tmp_pa
             assert expected <= loaded, sorted(expected - loaded)
             assert {"world/ground", "world/robot/wheel", "plots/positions"} <= loaded
             assert browser.evaluate("window.__dde_handle.has_panicked()") is False
-            browser.pump(2.0)  # a few frames drawn
+            browser.pump(1.0)  # a few frames drawn
             browser.screenshot(shot)
             errors = browser.evaluate("window.__dde_errors")
         # the page's own errors, if any: fetches of rerun.io's resources without a network
