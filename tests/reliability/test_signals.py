@@ -48,7 +48,8 @@ SPEC = {
     "model": {"name": "flexible_wheel_2d"},
     "terrain": {"type": "flat"},
     "controller": wheel_pd_controller(),
-    # ~0.2 s of simulation and ~1 s of writing (HDF5 + a 3 MB rerun recording)
+    # ~0.2 s of simulation and ~0.4 s of writing (HDF5 + a 3 MB rerun recording); ~1.1 s
+    # per process with the start-up
     "horizon": {"t_end": 20.0, "dt": 0.002},
     "solver": {"method": "cvodes_bdf", "rtol": 1.0e-9, "atol": 1.0e-11},
 }
