@@ -239,6 +239,16 @@ def mutated_specs(draw) -> dict:
     return spec
 
 
+# the text of a mutated spec, written by libyaml's emitter when PyYAML has it: the
+# test's own step, not dde's (dde reads it with its own loader); the pure-Python
+# emitter was a third of the in-process fuzz's time
+_SPEC_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def spec_text(data) -> str:
+    return yaml.dump(data, Dumper=_SPEC_DUMPER)
+
+
 def _dump(data, draw) -> str:
     style = draw(st.sampled_from(["block", "flow", "json"]))
     if style == "json":
@@ -449,8 +459,8 @@ def sandbox(tmp_path_factory):
 def test_fuzz_mutated_specs_in_process(spec, extra, sandbox):
     path = sandbox / "spec.yaml"
     try:
-        text = yaml.safe_dump(spec)
-    except (yaml.YAMLError, RecursionError):
+        text = spec_text(spec)
+    except (yaml.YAMLError, RecursionError, UnicodeError):
         return
     path.write_text(text)
     check_in_process(path, extra)
@@ -548,8 +558,8 @@ SHORT = ["horizon.t_end=0.03"]
 @given(spec=mutated_specs(), extra=overrides, short=st.booleans())
 def test_fuzz_mutated_specs_through_the_cli(spec, extra, short, sandbox):
     try:
-        text = yaml.safe_dump(spec)
-    except (yaml.YAMLError, RecursionError):
+        text = spec_text(spec)
+    except (yaml.YAMLError, RecursionError, UnicodeError):
         return
     check_cli(text, (SHORT if short else []) + extra, sandbox)
 
