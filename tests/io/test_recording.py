@@ -388,5 +388,5 @@ def test_the_plots_read_a_chunk_of_whole_buckets_at_a_time_and_match_the_whole_a
         assert len(reads) <= most_reads, (rows, len(reads))
         inner = sorted(r for r in reads if r[1] - r[0] > 1)  # the chunks, past the ends
         assert inner[0][0] == 1 and inner[-1][1] == len(t) - 1
-        assert all(a2 == b1 for (_, b1), (a2, _) in zip(inner[:-1], inner[1:]))
+        assert all(a2 == b1 for (_, b1), (a2, _) in zip(inner[:-1], inner[1:], strict=True))
     assert len(reads) == 3  # the first sample, the last, and everything between at once
