@@ -8,6 +8,7 @@ copies of the shipped experiment specs (``workdir``), so ``dde run`` writes into
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 from pathlib import Path
@@ -21,6 +22,14 @@ from tests.helpers import reuse_click_commands
 
 single_threaded_blas()  # as the dde command does (numpy is not loaded yet)
 reuse_click_commands()  # one click command per app, not one per CliRunner.invoke
+
+# No background gcc builds (solver.compile: auto) while testing, in this process and in
+# every dde process it starts: from a cold cache (a fresh clone, CI) the suite started
+# ~26 detached gcc builds that cost more CPU than they saved (5 test folders: 191 s of
+# CPU cold against 137 s warm and 121 s without). The tests of the compiled tier
+# (tests/simulate/test_compiled.py) lift it; DDE_TEST_COMPILE=1 keeps compilation on.
+if not os.environ.get("DDE_TEST_COMPILE"):
+    os.environ["DDE_NO_COMPILE"] = "1"
 
 # A shell's background job (``make test &``, nohup) starts with SIGINT ignored and Python
 # keeps it ignored: the interrupt tests would then test nothing (and fail). Restore
@@ -39,6 +48,13 @@ def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
         shutil.copy(spec, tmp_path / spec.name)
     monkeypatch.chdir(tmp_path)
     return tmp_path
+
+
+@pytest.fixture
+def compiling(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Compilation on for this test and the dde processes it starts (the suite turns it
+    off: DDE_NO_COMPILE above)."""
+    monkeypatch.delenv("DDE_NO_COMPILE", raising=False)
 
 
 @pytest.fixture

@@ -17,6 +17,7 @@ from tests.helpers import spec
 
 REPO = Path(__file__).resolve().parents[2]
 TORQUE = {"type": "constant", "inputs": {"tau_theta": 0.3}}
+pytestmark = pytest.mark.usefixtures("compiling")  # the suite turns compilation off
 
 
 def _wheel(t_end: float, **sections) -> dict:

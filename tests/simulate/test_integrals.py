@@ -28,9 +28,11 @@ def _without_integrands(exp):
 
 
 @pytest.mark.parametrize("compile_mode", ["never", "always"])
-def test_quadratures_leave_the_states_bit_identical(compile_mode):
+def test_quadratures_leave_the_states_bit_identical(compile_mode, request):
     from dde.simulate.compiled import compiler_available
 
+    if compile_mode == "always":
+        request.getfixturevalue("compiling")
     if compile_mode == "always" and not compiler_available():
         pytest.skip("no gcc")
     raw = copy.deepcopy(WHEEL)
