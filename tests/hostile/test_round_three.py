@@ -402,6 +402,28 @@ def test_a_full_disk_is_exit_74_with_nothing_half_written(tmp_path):
 
 
 # ------------------------------------------------------------------ a long C call
+def _sigterm_at_cpu(proc: subprocess.Popen, cpu_s: float, what: str,
+                    ready=lambda: True) -> tuple[str, str]:
+    """SIGTERM to ``proc`` once ``ready()`` holds and it has used ``cpu_s`` seconds of CPU
+    (a count, not a clock; the loop only polls); its (stdout, stderr). Killed if the test
+    fails on the way."""
+    import time
+
+    from dde.run.job import GRACE_S
+    from tests.helpers import cpu_seconds
+
+    try:
+        while proc.poll() is None and (not ready() or cpu_seconds(proc.pid) < cpu_s):
+            time.sleep(0.05)
+        assert proc.poll() is None, f"{what} ended before the signal"
+        proc.send_signal(signal.SIGTERM)
+        return proc.communicate(timeout=GRACE_S * 40)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
 @MANY_RUNS
 def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     """IPOPT inside one long MUMPS factorization (200 intervals with MUMPS' default
@@ -411,11 +433,9 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     previous optimum intact. The signal is sent at 3 s of the child's CPU time (a count,
     not a clock): the solve starts at about 1.5 s (imports, the NLP's build) and its first
     factorization lasts half a minute."""
-    import time
 
     from dde.io.store import is_up_to_date
-    from dde.run.job import GRACE_S, prepare
-    from tests.helpers import cpu_seconds
+    from dde.run.job import prepare
 
     work = tmp_path / "w"
     work.mkdir()
@@ -433,18 +453,8 @@ def test_sigterm_inside_a_long_factorization_is_exit_130(tmp_path):
     proc = subprocess.Popen([*CLI, "optimize", "s.yaml", "-q", "--force"], cwd=work, env=env,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     results = work / "results"
-    try:
-        while proc.poll() is None and (
-                not any(".tmp-" in n for n in os.listdir(results))
-                or cpu_seconds(proc.pid) < 3.0):
-            time.sleep(0.05)  # polling only: the moment is counted in CPU seconds
-        assert proc.poll() is None, "the solve ended before the signal"
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=GRACE_S * 40)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    _, err = _sigterm_at_cpu(proc, 3.0, "the solve",
+                             ready=lambda: any(".tmp-" in n for n in os.listdir(results)))
     assert proc.returncode == 130, err[-2000:]
     # the watchdog's words when the signal found IPOPT inside one long C call; since issue
     # 29's block-assembled NLP, a factorization of this problem may be short enough for
@@ -482,9 +492,7 @@ def test_the_watchdog_ends_a_run_whose_c_code_keeps_the_interrupt_from_python(tm
     thread: Python's handler cannot run until it returns): the watchdog thread ends the
     process after GRACE_S with 130 and says so. The signal is sent once the child has
     used 2 s of CPU time inside the block (a count, not a clock)."""
-    import time
 
-    from dde.run.job import GRACE_S
     from tests.helpers import cpu_seconds
 
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
@@ -494,16 +502,11 @@ def test_the_watchdog_ends_a_run_whose_c_code_keeps_the_interrupt_from_python(tm
                             start_new_session=True)
     try:
         assert proc.stdout.readline().strip() == "inside"
-        start = cpu_seconds(proc.pid)
-        while proc.poll() is None and cpu_seconds(proc.pid) < start + 2.0:
-            time.sleep(0.05)  # polling only: the moment is counted in CPU seconds
-        assert proc.poll() is None, "the products ended before the signal"
-        proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=GRACE_S * 40)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    except BaseException:
+        proc.kill()
+        proc.communicate()
+        raise
+    out, err = _sigterm_at_cpu(proc, cpu_seconds(proc.pid) + 2.0, "the products")
     assert proc.returncode == 130, err[-2000:]
     assert "not interrupted" not in out and "Python's handler" not in out, out
     assert "stopped without waiting" in err and "Traceback" not in err, err[-2000:]
