@@ -24,19 +24,11 @@ _FLOAT_12 = re.compile(
 )
 
 
-class _SafeLoader(yaml.SafeLoader):
-    """Safe loader that refuses alias-heavy documents (billion laughs) and reads
-    YAML 1.2 floats such as ``1e-9`` as numbers (PyYAML's 1.1 rules read them as strings)."""
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.events.AliasEvent):
-            self._aliases = getattr(self, "_aliases", 0) + 1
-            if self._aliases > MAX_ALIASES:
-                raise SpecError("", f"more than {MAX_ALIASES} YAML aliases (refusing expansion)")
-        return super().compose_node(parent, index)
+class _SpecConstruction:
+    """What the spec loader builds differently from PyYAML's safe constructor: a key
+    given twice is an error (YAML would keep the second silently)."""
 
     def construct_mapping(self, node, deep=False):
-        """A key given twice is an error (YAML would keep the second silently)."""
         if isinstance(node, yaml.MappingNode):
             seen: dict = {}
             for key_node, _ in node.value:
@@ -51,14 +43,6 @@ class _SafeLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-_SafeLoader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
-    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_SafeLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
-                                  list("-+0123456789."))
-
-
 def _float_or_int(loader, node):
     text = loader.construct_scalar(node).replace("_", "")
     if re.fullmatch(r"[-+]?\d+", text):
@@ -66,11 +50,41 @@ def _float_or_int(loader, node):
     return loader.construct_yaml_float(node)
 
 
-_SafeLoader.add_constructor("tag:yaml.org,2002:float", _float_or_int)
+def spec_loader(parser: type) -> type:
+    """The spec loader on ``parser`` (``yaml.CSafeLoader`` or ``yaml.SafeLoader``): safe,
+    reads YAML 1.2 floats such as ``1e-9`` as numbers (PyYAML's 1.1 rules read them as
+    strings) and refuses a key given twice. Aliases and nesting are bounded before it
+    runs (:func:`refuse_before_composing`)."""
+    loader = type("SpecLoader", (_SpecConstruction, parser), {
+        "yaml_implicit_resolvers": {
+            k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+            for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()},
+        "yaml_constructors": dict(yaml.SafeLoader.yaml_constructors)})
+    loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+    loader.add_constructor("tag:yaml.org,2002:float", _float_or_int)
+    return loader
+
+
+# libyaml's parser when PyYAML has it (every PyYAML wheel does; 6x faster than the
+# pure-Python one on the shipped specs), else PyYAML's own: one parser per installation,
+# for spec files, overrides and sweep values alike
+_PARSER = yaml.CSafeLoader if getattr(yaml, "__with_libyaml__", False) else yaml.SafeLoader
+_SafeLoader = spec_loader(_PARSER)
 
 
 def load_value(text: str):
-    """One YAML value with the spec's loader (used by overrides)."""
+    """One YAML value with the spec's loader (used by overrides and sweep values); a
+    text that is not YAML raises :class:`yaml.YAMLError`, one nested or aliased beyond
+    the limits :class:`SpecError`."""
+    refuse_before_composing(text)
+    return _load(text)
+
+
+def _load(text: str):
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # a lone surrogate (a command-line byte that is not UTF-8)
+        raise yaml.YAMLError("not UTF-8 text") from None
     return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
 
 
@@ -151,27 +165,32 @@ def parse_yaml(text: str) -> dict:
 MAX_EVENT_DEPTH = 64  # refused before composing; 13-64 levels: check_values names the path
 
 
-def refuse_deep_nesting(text: str) -> None:
-    """SpecError for a document nested more than ``MAX_EVENT_DEPTH`` levels deep, read
-    from the parser's event stream before the document is composed, stopping at the
-    first level too deep: PyYAML's pure-Python scanner is quadratic in the depth of flow
-    collections (``a: [[[[...`` 1000 levels deep took 0.9 s to be refused). The events come
-    from libyaml when PyYAML has it (0.1 ms for a spec; its scanner refuses 1000 levels
-    itself), else from the pure-Python parser (no faster than the loader, but no slower).
-    A document the event parser cannot read otherwise is left to the loader, whose error
-    is the one reported."""
-    loader = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
+def refuse_before_composing(text: str) -> None:
+    """SpecError for a document nested more than ``MAX_EVENT_DEPTH`` levels deep or with
+    more than ``MAX_ALIASES`` aliases, read from the parser's event stream before the
+    document is composed, stopping at the first event past a limit. Nesting: PyYAML's
+    pure-Python scanner is quadratic in the depth of flow collections (``a: [[[[...``
+    1000 levels deep took 0.9 s to be refused) and composing recurses. Aliases: a
+    billion-laughs document is refused before any expansion. The events come from libyaml
+    when PyYAML has it (0.1 ms for a spec; its scanner refuses 1000 levels itself), else
+    from the pure-Python parser. A document the event parser cannot read otherwise is
+    left to the loader, whose error is the one reported."""
     opening = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
     closing = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
-    depth = 0
+    depth = aliases = 0
     try:
-        for event in yaml.parse(text, Loader=loader):
+        for event in yaml.parse(text, Loader=_PARSER):
             if isinstance(event, opening):
                 depth += 1
                 if depth > MAX_EVENT_DEPTH:
                     raise SpecError("", f"nesting too deep (more than {MAX_DEPTH} levels)")
             elif isinstance(event, closing):
                 depth -= 1
+            elif isinstance(event, yaml.AliasEvent):
+                aliases += 1
+                if aliases > MAX_ALIASES:
+                    raise SpecError("", f"more than {MAX_ALIASES} YAML aliases "
+                                    "(refusing expansion)")
     except SpecError:
         raise
     except yaml.YAMLError as exc:
@@ -182,9 +201,9 @@ def refuse_deep_nesting(text: str) -> None:
 
 
 def _parse_yaml(text: str) -> dict:
-    refuse_deep_nesting(text)
+    refuse_before_composing(text)
     try:
-        data = yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - SafeLoader subclass
+        data = _load(text)
     except SpecError:
         raise
     except yaml.YAMLError as exc:

@@ -3,6 +3,8 @@ gives every caller its own copy and stays bounded."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 import dde.spec.load as load
@@ -63,9 +65,18 @@ def test_deep_nesting_is_refused_from_the_event_stream_before_composing(text, mo
 
 @pytest.mark.parametrize("text", DEEP, ids=["flow-seq", "flow-seq-open", "flow-map", "block"])
 def test_deep_nesting_is_refused_without_libyaml_too(text, monkeypatch):
-    monkeypatch.delattr(load.yaml, "CSafeLoader", raising=False)
+    _pure_python_parser(monkeypatch)
     with pytest.raises(SpecError, match="nesting too deep"):
         load.parse_yaml(text)
+
+
+def _pure_python_parser(monkeypatch) -> None:
+    """The loader as it is on a PyYAML built without libyaml."""
+    import yaml
+
+    monkeypatch.setattr(load, "_PARSER", yaml.SafeLoader)
+    monkeypatch.setattr(load, "_SafeLoader", load.spec_loader(yaml.SafeLoader))
+    monkeypatch.setattr(load, "_PARSED", {})
 
 
 def test_nesting_just_past_the_limit_names_its_path():
@@ -87,3 +98,74 @@ def test_valid_specs_parse_as_before_the_event_check():
     for path in sorted((Path(__file__).resolve().parents[2] / "experiments").rglob("*.yaml")):
         text = path.read_text()
         assert load._parse_yaml(text) == yaml.load(text, Loader=load._SafeLoader), path
+
+
+def _shipped_texts() -> list[str]:
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    return [p.read_text() for folder in ("experiments", "pipeline/models/files")
+            for p in sorted((root / folder).rglob("*.yaml"))]
+
+
+def test_libyaml_and_the_pure_python_parser_read_every_shipped_spec_alike():
+    """One parser per installation (libyaml when PyYAML has it): both give the same data,
+    types included (YAML 1.2 floats, integers with underscores), for every shipped spec
+    and model file."""
+    import yaml
+
+    if not getattr(yaml, "__with_libyaml__", False):
+        pytest.skip("PyYAML without libyaml: only the pure-Python parser is here")
+    assert load._PARSER is yaml.CSafeLoader
+    pure = load.spec_loader(yaml.SafeLoader)
+    texts = _shipped_texts()
+    assert len(texts) > 90
+    for text in texts:
+        fast, slow = yaml.load(text, Loader=load._SafeLoader), yaml.load(text, Loader=pure)
+        assert fast == slow
+        assert repr(fast) == repr(slow)  # 1 and 1.0, True and 1 are equal but not alike
+
+
+REFUSED = {  # refused by either parser, each for the same reason
+    "tab": ("name: x\n\tmodel: y\n", "malformed YAML at line 2"),
+    "unclosed": ("name: [x\n", "malformed YAML"),
+    "twice": ("name: x\nname: y\n", "key given twice (lines 1 and 2)"),
+    "control": ("name: x\x07\n", "malformed YAML"),
+    "aliases": ("a: &a [1]\nb: [" + ", ".join(["*a"] * 101) + "]\n",
+                "more than 100 YAML aliases"),
+    "tag": ("name: !!python/object:os.system x\n", "malformed YAML"),
+}
+
+
+@pytest.mark.parametrize("parser", ["installed", "pure-python"])
+@pytest.mark.parametrize("case", sorted(REFUSED))
+def test_both_parsers_refuse_the_same_texts_with_the_same_reason(case, parser, monkeypatch):
+    if parser == "pure-python":
+        _pure_python_parser(monkeypatch)
+    text, reason = REFUSED[case]
+    with pytest.raises(SpecError, match=re.escape(reason)):
+        load.parse_yaml(text)
+
+
+def test_aliases_are_counted_before_composing_in_files_and_values(monkeypatch):
+    """More than MAX_ALIASES aliases is refused from the event stream, before the loader
+    runs: in a spec text and in an override or sweep value."""
+    def no_loading(*args, **kwargs):
+        raise AssertionError("the document was composed")
+
+    text = "[&a [1], " + ", ".join(["*a"] * (load.MAX_ALIASES + 1)) + "]"
+    monkeypatch.setattr(load.yaml, "load", no_loading)
+    with pytest.raises(SpecError, match="YAML aliases"):
+        load.parse_yaml("a: " + text + "\n")
+    with pytest.raises(SpecError, match="YAML aliases"):
+        load.load_value(text)
+
+
+def test_a_value_that_is_not_utf8_is_not_yaml():
+    """A command-line byte that is not UTF-8 arrives as a lone surrogate: the value is not
+    YAML (an override then keeps the text itself, which the plain-data check refuses by
+    its path), never an encoder's traceback."""
+    import yaml
+
+    with pytest.raises(yaml.YAMLError):
+        load.load_value("caf\udce9")
