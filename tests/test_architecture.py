@@ -6,6 +6,7 @@ Every ``import`` statement of every module is read, those inside functions inclu
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
@@ -59,8 +60,10 @@ def _imports(path: Path) -> set[str]:
     return {m for m in found if m.split(".")[0] == "dde"}
 
 
-def _graph() -> dict[str, set[str]]:
-    return {_module_name(p): _imports(p) - {_module_name(p)} for p in ROOT.rglob("*.py")}
+@functools.cache
+def _graph() -> dict[str, frozenset[str]]:
+    """The package's import graph, read once per test process (three tests read it)."""
+    return {_module_name(p): frozenset(_imports(p) - {_module_name(p)}) for p in ROOT.rglob("*.py")}
 
 
 def test_every_room_has_a_floor():
