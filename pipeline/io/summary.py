@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -111,14 +113,82 @@ def read_summary(folder: Path) -> dict | None:
 
 
 def summary_from_csv(source) -> dict | None:
-    """The first row of a summary.csv (a path or a file object) as a dict of Python
-    scalars, or None for an empty table."""
-    import pandas as pd
+    """The first row of a summary.csv (a path or a binary file object) as a dict of Python
+    scalars, or None for an empty table: what ``pandas.read_csv`` gives for it (its type
+    inference and missing-value words, :func:`read_csv_rows`), without importing pandas,
+    which costs 0.4 s of CPU in every process that reads a summary (every sweep worker)."""
+    rows = read_csv_rows(source)
+    return rows[0] if rows else None
 
-    df = pd.read_csv(source)  # pandas 3 parses floats round-trip exactly
-    if df.empty:
-        return None
-    return {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[0].to_dict().items()}
+
+_NA_CELLS = frozenset({  # pandas.read_csv's default missing-value words
+    "", "#N/A", "#N/A N/A", "#NA", "-1.#IND", "-1.#QNAN", "-NaN", "-nan", "1.#IND",
+    "1.#QNAN", "<NA>", "N/A", "NA", "NULL", "NaN", "None", "n/a", "nan", "null"})
+_TRUE_CELLS, _FALSE_CELLS = frozenset({"True", "TRUE", "true"}), frozenset({"False", "FALSE",
+                                                                           "false"})
+_INT_CELL = re.compile(r"\s*[+-]?\d+\s*")
+_FLOAT_CELL = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?)\s*",
+                         re.IGNORECASE)
+
+
+def read_csv_rows(source) -> list[dict]:
+    """The rows of a CSV table (a path or a binary file object) as dicts of Python scalars,
+    as ``pandas.read_csv(source).iloc[i]`` gives them (checked against pandas in
+    tests/io/test_summary.py). Columns are typed as pandas types them: integers are int
+    (float when a cell is missing), numbers float, ``True``/``False`` bool, anything else
+    the cells' text; a missing cell (empty, ``NA``, ``None``, ``nan`` ...) is NaN; blank
+    lines are skipped. A row of numbers only is one numeric type, as a pandas row is: its
+    integers are floats when it also holds a float. Integers beyond int64, which dde never
+    writes, are Python ints (pandas' uint64 and object fallbacks are not followed)."""
+    import csv
+
+    raw = source.read() if hasattr(source, "read") else Path(source).read_bytes()
+    text = raw.decode("utf-8") if isinstance(raw, bytes) else raw
+    lines = [r for r in csv.reader(io.StringIO(text.removeprefix("\ufeff")))
+             if r and not (len(r) == 1 and r[0] and not r[0].strip())]
+    if not lines:
+        return []
+    header, body = _unique(lines[0]), lines[1:]
+    typed = [_typed([row[j] if j < len(row) else "" for row in body])
+             for j in range(len(header))]
+    kinds = {kind for kind, _ in typed}
+    if kinds == {"int", "float"}:  # a pandas row of int64 and float64 columns is float64
+        typed = [("float", [float(v) for v in col]) for _, col in typed]
+    return [{name: col[i] for name, (_, col) in zip(header, typed, strict=True)}
+            for i in range(len(body))]
+
+
+def _unique(names: list[str]) -> list[str]:
+    """Column names as pandas makes them unique: the second ``a`` is ``a.1``."""
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        if name in seen:
+            seen[name] += 1
+            name = f"{name}.{seen[name]}"
+        seen.setdefault(name, 0)
+        out.append(name)
+    return out
+
+
+def _typed(cells: list[str]) -> tuple[str, list]:
+    """A column's pandas type (``int``, ``float``, ``bool`` or ``object``) and values."""
+    missing = [c in _NA_CELLS for c in cells]
+    given = [c for c, m in zip(cells, missing, strict=True) if not m]
+    nan = float("nan")
+    pairs = list(zip(cells, missing, strict=True))
+    if not given:
+        return "float", [nan] * len(cells)
+    if all(c in _TRUE_CELLS or c in _FALSE_CELLS for c in given):
+        return ("object" if any(missing) else "bool",
+                [nan if m else c in _TRUE_CELLS for c, m in pairs])
+    if all(_INT_CELL.fullmatch(c) for c in given):
+        if any(missing):
+            return "float", [nan if m else float(int(c)) for c, m in pairs]
+        return "int", [int(c) for c in cells]
+    if all(_INT_CELL.fullmatch(c) or _FLOAT_CELL.fullmatch(c) for c in given):
+        return "float", [nan if m else float(c) for c, m in pairs]
+    return "object", [nan if m else c for c, m in pairs]
 
 
 def write_summary(folder: Path, rows: list[dict], units: dict[str, str] | None = None,

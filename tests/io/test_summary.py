@@ -96,3 +96,79 @@ def test_timings_are_their_own_block_never_model_metrics(tmp_path):
     write_summary(tmp_path, [row], {"x": "m"})
     cols = list(pd.read_csv(tmp_path / "summary.csv").columns)
     assert cols[-4:] == ["wall_s", "time_derive_s", "time_write_s", "solve_s"]
+
+
+# --------------------------------------------------------------------------- reading it back
+
+CELLS = [  # what write_csv writes, and what a hand-edited or foreign table may hold
+    "1.5", " 1.5", "+1.5", "1.", ".5", "1e5", "1E-05", "-0.0", "inf", "-inf", "Infinity",
+    "nan", "NaN", "1_000", "0x10", "007", "+7", "-0", "0", "3", "12",
+    "9223372036854775807", "-9223372036854775808", "True", "true", "False", "FALSE",
+    "yes", "1,5", "e5", "None",
+    "null", "NA", "n/a", "-nan", "+nan", "", "gear", "idas", "a b", 'x"y', "4.9e-324",
+    "1e-400", "line\nbreak", "[1, 2]", "{'a': 1}",
+]
+
+
+def _pandas_rows(text: str) -> list[dict]:
+    import io
+
+    df = pd.read_csv(io.StringIO(text))
+    return [{k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[i].to_dict().items()}
+            for i in range(len(df))]
+
+
+def _alike(a: list[dict], b: list[dict]) -> bool:
+    import math
+
+    def same(u, v):
+        if type(u) is not type(v):
+            return False
+        return (isinstance(u, float) and math.isnan(u) and math.isnan(v)) or u == v
+    return len(a) == len(b) and all(
+        list(x) == list(y) and all(same(x[k], y[k]) for k in x) for x, y in zip(a, b, strict=True))
+
+
+def test_the_summary_reader_gives_what_pandas_gives_without_importing_it():
+    """read_csv_rows against pandas.read_csv(...).iloc[i] on 3000 random tables of 1-4
+    columns (repeated names included) and 1-4 rows of the cells above: the same names,
+    values and Python types (int stays int, a missing cell NaN, a row of numbers one
+    numeric type). Integers beyond int64 are left out: dde never writes them, and pandas'
+    uint64 and object fallbacks for them are not followed."""
+    import csv
+    import io
+    import random
+
+    from dde.io.summary import read_csv_rows
+
+    rng = random.Random(20261225)
+    for _ in range(3000):
+        ncol = rng.randint(1, 4)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([rng.choice("abca") for _ in range(ncol)])
+        for _ in range(rng.randint(1, 4)):
+            w.writerow([rng.choice(CELLS) for _ in range(ncol)])
+        text = buf.getvalue()
+        ours = read_csv_rows(io.BytesIO(text.encode()))
+        assert _alike(ours, _pandas_rows(text)), (text, ours, _pandas_rows(text))
+
+
+def test_a_written_summary_reads_back_as_pandas_reads_it(tmp_path):
+    import subprocess
+    import sys
+
+    from dde.io.summary import read_summary
+
+    row = {"model": "pendulum", "complete": True, "nfev": 1234, "t_end": 2.0,
+           "max_abs_H": 1.5e-12, "energy_drift": float("nan"), "warnings": "",
+           "spec_hash": "0123456789abcdef", "time_solve": 0.25}
+    write_summary(tmp_path, [row])
+    got = read_summary(tmp_path)
+    assert _alike([got], _pandas_rows((tmp_path / "summary.csv").read_text()))
+    assert type(got["nfev"]) is int and got["complete"] is True and got["t_end"] == 2.0
+    # a sweep worker reads its run's summary without pandas (0.4 s of CPU each)
+    code = ("import sys; from pathlib import Path; from dde.io.summary import read_summary; "
+            f"read_summary(Path({str(tmp_path)!r})); print('pandas' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
