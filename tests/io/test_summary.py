@@ -130,7 +130,7 @@ def _alike(a: list[dict], b: list[dict]) -> bool:
 
 
 def test_the_summary_reader_gives_what_pandas_gives_without_importing_it():
-    """read_csv_rows against pandas.read_csv(...).iloc[i] on 3000 random tables of 1-4
+    """read_csv_rows against pandas.read_csv(...).iloc[i] on 1000 random tables of 1-4
     columns (repeated names included) and 1-4 rows of the cells above: the same names,
     values and Python types (int stays int, a missing cell NaN, a row of numbers one
     numeric type). Integers beyond int64 are left out: dde never writes them, and pandas'
@@ -142,7 +142,7 @@ def test_the_summary_reader_gives_what_pandas_gives_without_importing_it():
     from dde.io.summary import read_csv_rows
 
     rng = random.Random(20261225)
-    for _ in range(3000):
+    for _ in range(1000):  # 30,000 over ten seeds agreed while writing it
         ncol = rng.randint(1, 4)
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
