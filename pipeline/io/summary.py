@@ -127,8 +127,8 @@ _NA_CELLS = frozenset({  # pandas.read_csv's default missing-value words
 _TRUE_CELLS, _FALSE_CELLS = frozenset({"True", "TRUE", "true"}), frozenset({"False", "FALSE",
                                                                            "false"})
 _INT_CELL = re.compile(r"\s*[+-]?\d+\s*")
-_FLOAT_CELL = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?)\s*",
-                         re.IGNORECASE)
+_NUMBER_CELL = re.compile(  # an integer too
+    r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?)\s*", re.IGNORECASE)
 
 
 def read_csv_rows(source) -> list[dict]:
@@ -186,7 +186,7 @@ def _typed(cells: list[str]) -> tuple[str, list]:
         if any(missing):
             return "float", [nan if m else float(int(c)) for c, m in pairs]
         return "int", [int(c) for c in cells]
-    if all(_INT_CELL.fullmatch(c) or _FLOAT_CELL.fullmatch(c) for c in given):
+    if all(_NUMBER_CELL.fullmatch(c) for c in given):
         return "float", [nan if m else float(c) for c, m in pairs]
     return "object", [nan if m else c for c, m in pairs]
 

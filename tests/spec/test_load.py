@@ -111,7 +111,7 @@ def _shipped_texts() -> list[str]:
 def test_libyaml_and_the_pure_python_parser_read_every_shipped_spec_alike():
     """One parser per installation (libyaml when PyYAML has it): both give the same data,
     types included (YAML 1.2 floats, integers with underscores), for every shipped spec
-    and model file."""
+    and, as further texts, the model files (which models/declared.py reads itself)."""
     import yaml
 
     if not getattr(yaml, "__with_libyaml__", False):
