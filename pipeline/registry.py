@@ -31,7 +31,9 @@ yields, and an int where a model entry belongs is ``BROKEN PLUGIN``, never an en
 from __future__ import annotations
 
 import difflib
+import os
 import re
+import sys
 from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
 
@@ -89,9 +91,7 @@ class Registry(Generic[T]):
             self._load_entry_points()
 
     def _load_entry_points(self) -> None:
-        from importlib.metadata import entry_points
-
-        for ep in entry_points(group=self.group):
+        for ep in _entry_points(self.group):
             try:
                 obj = ep.load()
             except Exception as exc:  # noqa: BLE001 - a broken plugin is reported, not fatal
@@ -198,6 +198,40 @@ def _kind(obj: Any) -> str:
     name = obj.__name__ if isinstance(obj, type) else type(obj).__name__
     article = "an" if name[:1].lower() in "aeiou" else "a"
     return f"the class {name}" if isinstance(obj, type) else f"{article} {name}"
+
+
+_SCANNED: dict[str, Any] = {}  # the last scan of every distribution's entry points
+
+
+def _entry_points(group: str) -> Any:
+    """The entry points of ``group``. Every installed distribution's entry points are
+    read in one scan, shared by the registries of this process (a scan reads every
+    ``entry_points.txt`` on ``sys.path`` whatever the group: 5 ms, five times over
+    before), and read again when ``sys.path`` or one of its folders changed (a plugin
+    installed meanwhile adds its ``.dist-info`` folder)."""
+    from importlib.metadata import entry_points
+
+    state = _path_state()
+    if _SCANNED.get("state") != state:
+        _SCANNED.update(state=state, entry_points=entry_points())
+    return _SCANNED["entry_points"].select(group=group)
+
+
+def _path_state() -> tuple:
+    """``sys.path`` with, for each folder, its modification time and the distributions
+    it holds (their names carry their versions; a folder's time alone moves in ticks of
+    milliseconds, so an install right after a scan could keep it)."""
+    state = []
+    for entry in sys.path:
+        try:
+            names = frozenset(n for n in os.listdir(entry or ".") if n.endswith(_DISTS))
+            state.append((entry, os.stat(entry or ".").st_mtime_ns, names))
+        except (OSError, ValueError):
+            state.append((entry, None, None))
+    return tuple(state)
+
+
+_DISTS = (".dist-info", ".egg-info")
 
 
 class _Deferred:

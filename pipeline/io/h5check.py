@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import os
 import stat
+import time
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
+from h5py import h5a, h5t
 
 MAX_DATASET_BYTES = 2_000_000_000
 MAX_CHUNK_BYTES = 64_000_000
@@ -48,8 +50,21 @@ class TrajectoryFileError(ValueError):
         super().__init__(f"{where}: {message}" if where else message)
 
 
+SETTLED_NS = 2_000_000_000
+"""A file whose last change is this old when it passes is remembered as passed (until
+its size or times move): a file's times move in ticks of milliseconds, so a change
+right after a check could keep them; two seconds later, any change moves them."""
+MAX_REMEMBERED = 4096
+_PASSED: dict[tuple[int, int], tuple[int, int, int]] = {}  # (device, inode) -> stat
+
+
 def check_trajectory_file(path: str | os.PathLike[str]) -> None:
-    """Raise :class:`TrajectoryFileError` unless ``path`` is safe to read in full."""
+    """Raise :class:`TrajectoryFileError` unless ``path`` is safe to read in full.
+
+    A file that passed in this process and has not changed since (same inode, size,
+    modification and status-change times) is not walked again: the figures of
+    ``dde reproduce`` and ``Result`` read one file several times, and the walk is most
+    of a read (50 ms for a 13-coordinate result)."""
     p = Path(path)
     try:
         st = p.stat()
@@ -57,6 +72,18 @@ def check_trajectory_file(path: str | os.PathLike[str]) -> None:
         raise TrajectoryFileError("", f"cannot open {p}: {exc.strerror}") from None
     if not stat.S_ISREG(st.st_mode):
         raise TrajectoryFileError("", f"{p} is not a regular file")
+    inode, seen = (st.st_dev, st.st_ino), (st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    if _PASSED.get(inode) == seen:
+        return
+    _check_file(p)
+    if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) >= SETTLED_NS:
+        if len(_PASSED) >= MAX_REMEMBERED:
+            _PASSED.clear()
+        _PASSED[inode] = seen
+
+
+def _check_file(p: Path) -> None:
+    """The check itself: the signature, then every object, attribute and the layout."""
     try:
         with open(p, "rb") as fh:
             head = fh.read(8)
@@ -144,25 +171,54 @@ def _own_table(f: h5py.File, name: str) -> bool:
 
 
 def _check_attrs(obj: Any, where: str) -> None:
-    attrs = obj.attrs
-    for name in attrs:
+    """Every attribute of ``obj``: its size from the metadata, then its value read (so
+    that a reader meets nothing unreadable) and, for text, its JSON nesting. Each
+    attribute is opened once, by index, and read as h5py's ``AttributeManager`` reads
+    it (by name, opened twice, that took three times as long: 0.1 ms an attribute,
+    and a 13-coordinate result has 300)."""
+    oid = obj.id
+    for index in range(h5a.get_num_attrs(oid)):
         try:
-            aid = attrs.get_id(name)
-            size = aid.get_storage_size()
-            nbytes = float(np.prod(aid.shape or (), dtype=np.float64)) * aid.dtype.itemsize
+            aid = h5a.open(oid, index=index)
         except (KeyError, RuntimeError, OSError, TypeError, ValueError):
-            size = nbytes = 0  # an empty (null) attribute
+            raise TrajectoryFileError(f"{where} attribute #{index}", "unreadable") from None
+        name = aid.name.decode("utf-8", "replace")
+        try:
+            shape, dtype = aid.shape, aid.dtype
+            size = aid.get_storage_size()
+            nbytes = float(np.prod(shape or (), dtype=np.float64)) * dtype.itemsize
+        except (KeyError, RuntimeError, OSError, TypeError, ValueError):
+            shape = dtype = None
+            size = nbytes = 0  # an empty (null) attribute, or a type read below fails on
         if max(size, nbytes) > MAX_ATTR_BYTES:
             raise TrajectoryFileError(f"{where} attribute {name}",
                                       f"{max(size, nbytes):.0f} bytes, over {MAX_ATTR_BYTES}")
         try:
-            value = attrs[name]
-        except (OSError, TypeError, ValueError, KeyError, RuntimeError):
+            text = _attribute_text(aid, shape, dtype)
+        except (OSError, TypeError, ValueError, KeyError, RuntimeError, AttributeError):
             raise TrajectoryFileError(f"{where} attribute {name}", "unreadable") from None
-        text = value.decode("utf-8", "replace") if isinstance(value, bytes) else value
-        if isinstance(text, str) and text[:1] in "[{" and _json_depth(text) > MAX_JSON_DEPTH:
+        if text is not None and text[:1] in "[{" and _json_depth(text) > MAX_JSON_DEPTH:
             raise TrajectoryFileError(f"{where} attribute {name}",
                                       f"JSON nested deeper than {MAX_JSON_DEPTH} levels")
+
+
+def _attribute_text(aid: Any, shape: tuple | None, dtype: np.dtype | None) -> str | None:
+    """Read the attribute ``aid`` in full (h5py's conversion: a top-level array type
+    read as extra dimensions); its text when it is one string, else None."""
+    if dtype is None:
+        dtype = aid.dtype  # the type could not be read with the metadata: raises here
+    if shape is None:
+        return None  # an empty dataspace holds no value
+    mtype = h5t.py_create(dtype)
+    if dtype.subdtype is not None:
+        dtype, subshape = dtype.subdtype
+        shape = shape + subshape
+    value = np.zeros(shape, dtype=dtype, order="C")
+    aid.read(value, mtype=mtype)
+    if value.ndim or h5py.check_string_dtype(dtype) is None:
+        return None
+    text = value[()]
+    return text.decode("utf-8", "replace") if isinstance(text, bytes) else str(text)
 
 
 def _json_depth(text: str) -> int:

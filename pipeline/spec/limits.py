@@ -181,12 +181,15 @@ def check_heightmaps(spec: Any, base_dir: Path | None = None) -> int:
     from dde.spec.confine import check_heightmap_paths, heightmap_files, known_roots
     from dde.terrain.heightmap import grid_cells
 
+    files = list(heightmap_files(spec.terrain))
+    if not files:
+        return 0
     # confined before any header is read (a spec built from its raw dict: a sweep point,
     # the Python API; load_spec has checked against the spec's own folder already)
     check_heightmap_paths(spec.terrain, known_roots(), base_dir)
     budget = spec.limits.heightmap_cells
     total = 0
-    for field, file in heightmap_files(spec.terrain):
+    for field, file in files:
         if not isinstance(file, (str, os.PathLike)):
             continue  # the terrain's own validation words this
         cells = grid_cells(file, field, base_dir)

@@ -226,10 +226,8 @@ def test_plugins_of_the_wrong_type_are_listed_as_broken(tmp_path):
 
 def test_a_registry_types_its_entry_points(monkeypatch):
     """In process: what an entry point yields is checked by the registry's interface."""
-    import importlib.metadata as md
-
+    import dde.registry as registry
     from dde.models.registry import ModelEntry
-    from dde.registry import Registry, instance_of
 
     class EP:
         def __init__(self, name, obj):
@@ -242,8 +240,9 @@ def test_a_registry_types_its_entry_points(monkeypatch):
 
     eps = [EP("an_int", 42), EP("a_str", "model"), EP("raises", ImportError("gone")),
            EP("bad name!", ModelEntry.__new__(ModelEntry))]
-    monkeypatch.setattr(md, "entry_points", lambda group: eps)
-    reg = Registry("model", group="dde.test-r3", check=instance_of(ModelEntry, "a ModelEntry"))
+    monkeypatch.setattr(registry, "_entry_points", lambda group: eps)
+    reg = registry.Registry("model", group="dde.test-r3",
+                            check=registry.instance_of(ModelEntry, "a ModelEntry"))
     assert reg.names() == []
     assert set(reg.broken) == {"an_int", "a_str", "raises", "bad name!"}
     assert "not a ModelEntry" in reg.broken["an_int"]
