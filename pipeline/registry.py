@@ -218,16 +218,18 @@ def _entry_points(group: str) -> Any:
 
 
 def _path_state() -> tuple:
-    """``sys.path`` with, for each folder, its modification time and the distributions
-    it holds (their names carry their versions; a folder's time alone moves in ticks of
-    milliseconds, so an install right after a scan could keep it)."""
+    """``sys.path`` with, for each folder, the distributions it holds and when each was
+    written (an install, an upgrade or a reinstall of the same version all move it;
+    the folder's own time also moves when Python writes a ``__pycache__`` there)."""
     state = []
     for entry in sys.path:
         try:
-            names = frozenset(n for n in os.listdir(entry or ".") if n.endswith(_DISTS))
-            state.append((entry, os.stat(entry or ".").st_mtime_ns, names))
+            with os.scandir(entry or ".") as found:
+                dists = frozenset((d.name, d.stat().st_mtime_ns) for d in found
+                                  if d.name.endswith(_DISTS))
         except (OSError, ValueError):
-            state.append((entry, None, None))
+            dists = None
+        state.append((entry, dists))
     return tuple(state)
 
 
