@@ -261,14 +261,33 @@ def check_values(obj, path: str = "", depth: int = 0, budget: list[int] | None =
 
     Run on the parsed YAML and again on the merged dict (extends, overrides, sweeps)
     before validation, so that dates, sets, bytes, NaN, giant integers or strings
-    that are not UTF-8 never reach the model and controller code.
+    that are not UTF-8 never reach the model and controller code. Nodes count after
+    alias expansion, but a mapping or list met again (a YAML alias is the same object)
+    is not walked again: its node count and height are known, so an alias bomb is
+    refused after its few distinct nodes, not after 200 000.
     """
     budget = [MAX_NODES] if budget is None else budget
+    _check_node(obj, path, depth, budget, {})
+
+
+def _check_node(obj, path: str, depth: int, budget: list[int], passed: dict) -> int:
+    """:func:`check_values` of one node; returns its height (1 for a scalar).
+    ``passed``: id of each mapping or list that passed -> (nodes, height)."""
+    if isinstance(obj, (dict, list)) and id(obj) in passed:
+        nodes, height = passed[id(obj)]
+        if depth + height - 1 <= MAX_DEPTH:  # nothing below it too deep: it passes again
+            budget[0] -= nodes
+            if budget[0] < 0:
+                raise SpecError("", f"spec expands to more than {MAX_NODES} nodes "
+                                "(YAML alias bomb?)")
+            return height
+    before = budget[0]
     budget[0] -= 1
     if budget[0] < 0:
         raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
     if depth > MAX_DEPTH:
         raise SpecError(path, f"nesting too deep (more than {MAX_DEPTH} levels)")
+    below = 0
     if isinstance(obj, dict):
         for k, v in obj.items():
             if not isinstance(k, str):
@@ -277,12 +296,12 @@ def check_values(obj, path: str = "", depth: int = 0, budget: list[int] | None =
                 raise SpecError(path, f"key longer than {MAX_KEY} characters", short(k))
             sub = f"{path}.{k}" if path else k
             _check_text(k, sub, "key")
-            check_values(v, sub, depth + 1, budget)
+            below = max(below, _check_node(v, sub, depth + 1, budget, passed))
     elif isinstance(obj, list):
         if len(obj) > 100_000:
             raise SpecError(path, "list too long")
         for i, v in enumerate(obj):
-            check_values(v, f"{path}[{i}]", depth + 1, budget)
+            below = max(below, _check_node(v, f"{path}[{i}]", depth + 1, budget, passed))
     elif isinstance(obj, str):
         _check_text(obj, path, "string")
     elif isinstance(obj, float):
@@ -294,6 +313,9 @@ def check_values(obj, path: str = "", depth: int = 0, budget: list[int] | None =
     elif not isinstance(obj, _PLAIN_SCALARS):
         raise SpecError(path, "values must be strings, numbers, booleans, null, lists or "
                         f"mappings, not {type(obj).__name__}", short(obj))
+    if isinstance(obj, (dict, list)):
+        passed[id(obj)] = (before - budget[0], below + 1)
+    return below + 1
 
 
 def _check_text(text: str, path: str, what: str) -> None:
