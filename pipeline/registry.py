@@ -207,8 +207,8 @@ def _entry_points(group: str) -> Any:
     """The entry points of ``group``. Every installed distribution's entry points are
     read in one scan, shared by the registries of this process (a scan reads every
     ``entry_points.txt`` on ``sys.path`` whatever the group: 5 ms, five times over
-    before), and read again when ``sys.path`` or one of its folders changed (a plugin
-    installed meanwhile adds its ``.dist-info`` folder)."""
+    before), and read again when ``sys.path`` or a distribution on it changed (a plugin
+    installed meanwhile: :func:`_path_state`)."""
     from importlib.metadata import entry_points
 
     state = _path_state()

@@ -278,13 +278,12 @@ def _check_node(obj, path: str, depth: int, budget: list[int], passed: dict) -> 
         if depth + height - 1 <= MAX_DEPTH:  # nothing below it too deep: it passes again
             budget[0] -= nodes
             if budget[0] < 0:
-                raise SpecError("", f"spec expands to more than {MAX_NODES} nodes "
-                                "(YAML alias bomb?)")
+                raise _too_many_nodes()
             return height
     before = budget[0]
     budget[0] -= 1
     if budget[0] < 0:
-        raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
+        raise _too_many_nodes()
     if depth > MAX_DEPTH:
         raise SpecError(path, f"nesting too deep (more than {MAX_DEPTH} levels)")
     below = 0
@@ -316,6 +315,10 @@ def _check_node(obj, path: str, depth: int, budget: list[int], passed: dict) -> 
     if isinstance(obj, (dict, list)):
         passed[id(obj)] = (before - budget[0], below + 1)
     return below + 1
+
+
+def _too_many_nodes() -> SpecError:
+    return SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
 
 
 def _check_text(text: str, path: str, what: str) -> None:
