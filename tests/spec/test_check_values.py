@@ -9,50 +9,25 @@ from __future__ import annotations
 import datetime
 import math
 import random
-import sys
 
 import pytest
 
 import dde.spec.load as load
 from dde.errors import SpecError
-from dde.spec.load import MAX_DEPTH, MAX_KEY, MAX_NODES, _check_text, check_values, short
-
-_PLAIN = (str, bool, int, float, type(None))
+from dde.spec.load import MAX_DEPTH, MAX_KEY, MAX_NODES, check_values
 
 
-def reference(obj, path: str = "", depth: int = 0, budget: list[int] | None = None) -> None:
-    """The check as it was written first: every node after alias expansion, walked."""
-    budget = [MAX_NODES] if budget is None else budget
-    budget[0] -= 1
-    if budget[0] < 0:
-        raise SpecError("", f"spec expands to more than {MAX_NODES} nodes (YAML alias bomb?)")
-    if depth > MAX_DEPTH:
-        raise SpecError(path, f"nesting too deep (more than {MAX_DEPTH} levels)")
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if not isinstance(k, str):
-                raise SpecError(path, "keys must be strings", short(k))
-            if len(k) > MAX_KEY:
-                raise SpecError(path, f"key longer than {MAX_KEY} characters", short(k))
-            sub = f"{path}.{k}" if path else k
-            _check_text(k, sub, "key")
-            reference(v, sub, depth + 1, budget)
-    elif isinstance(obj, list):
-        if len(obj) > 100_000:
-            raise SpecError(path, "list too long")
-        for i, v in enumerate(obj):
-            reference(v, f"{path}[{i}]", depth + 1, budget)
-    elif isinstance(obj, str):
-        _check_text(obj, path, "string")
-    elif isinstance(obj, float):
-        if not math.isfinite(obj):
-            raise SpecError(path, "must be a finite number", obj)
-    elif isinstance(obj, int) and not isinstance(obj, bool):
-        if abs(obj) > sys.float_info.max:
-            raise SpecError(path, "number out of range", short(obj))
-    elif not isinstance(obj, _PLAIN):
-        raise SpecError(path, "values must be strings, numbers, booleans, null, lists or "
-                        f"mappings, not {type(obj).__name__}", short(obj))
+class _Forgetful(dict):
+    """A memo of passed containers that keeps nothing: every node is walked."""
+
+    def __setitem__(self, key, value) -> None:
+        pass
+
+
+def reference(obj, budget: list[int] | None = None) -> None:
+    """The check walking every node after alias expansion: the same per-node rules with
+    nothing remembered (what check_values did before it remembered containers)."""
+    load._check_node(obj, "", 0, [MAX_NODES] if budget is None else budget, _Forgetful())
 
 
 GOOD_LEAVES = [0, -3, 10**300, 1.5, 1e308, True, None, "", "wheel", "ü ß", 2**1023]
